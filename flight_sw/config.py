@@ -1,0 +1,74 @@
+"""Flight-software options (scenario keys under ``fsw.``), with the thesis's defaults.
+
+Defaults follow Sec. 7.2-7.4: Nsteer 25, COUNTdelay 2, update option 2, no altitude
+compensation, RK4 at 0.1 s, Q_desired 1200 psf.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from flight_sw.options import Option, OptionError, between, greater, validate
+
+FSW_SCHEMA: dict[str, Option] = {
+    "fsw.steering": Option(str, "predictive", "steering law",
+                           choices=("predictive", "logarithmic", "exponential")),
+    "fsw.nsteer": Option(int, 25, "steering cycles between predictive updates (Nsteer)",
+                         check=between(1, 1000)),
+    "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
+                              check=between(0, 100)),
+    "fsw.update_option": Option(int, 2, "1: step gamma_p at B; 2: parcel over Nsteer cycles",
+                                choices=(1, 2)),
+    "fsw.altitude_compensation": Option(bool, False, "gamma_c = gamma_p - K_H (H - H_p)"),
+    "fsw.integrator": Option(str, "rk4", "predictor integrator",
+                             choices=("rk4", "modified_euler", "euler")),
+    "fsw.step_s": Option(float, 0.1, "predictor step, s", check=between(0.001, 5.0)),
+    "fsw.q_desired_psf": Option(float, 1200.0, "targeted dynamic pressure at burnout, psf",
+                                check=greater(0.0)),
+    "fsw.ca_scale": Option(float, 1.0, "error factor on the stored CA functionalization",
+                           check=greater(0.0)),
+    "fsw.pressure_scale": Option(float, 1.0, "error factor on stored density and pressure",
+                                 check=greater(0.0)),
+    "fsw.true_thrust_mass": Option(bool, False, "feed truth thrust and mass (Sec. 7.6)"),
+    "fsw.kst_scale": Option(float, 1.0, "factor on the steering gain K_st (sensitivity studies)",
+                            check=greater(0.0)),
+    "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit, deg psf",
+                                       check=greater(0.0)),
+    "fsw.estimator_mode": Option(str, "thesis", "thrust-mass estimator variant",
+                                 choices=("thesis",)),
+}
+
+
+@dataclass(frozen=True)
+class FswConfig:
+    steering: str = "predictive"
+    nsteer: int = 25
+    count_delay: int = 2
+    update_option: int = 2
+    altitude_compensation: bool = False
+    integrator: str = "rk4"
+    step_s: float = 0.1
+    q_desired_psf: float = 1200.0
+    ca_scale: float = 1.0
+    pressure_scale: float = 1.0
+    true_thrust_mass: bool = False
+    kst_scale: float = 1.0
+    qalpha_limit_deg_psf: float = 10_000.0
+    estimator_mode: str = "thesis"
+
+    @classmethod
+    def from_options(cls, values: dict[str, Any]) -> "FswConfig":
+        """From dotted ``fsw.*`` keys (other keys are ignored); raises OptionError."""
+        mine = {k: v for k, v in values.items() if k.startswith("fsw.")}
+        checked = validate(FSW_SCHEMA, mine)
+        return cls(**{k.removeprefix("fsw."): v for k, v in checked.items()})
+
+    def as_options(self) -> dict[str, Any]:
+        return {f"fsw.{f.name}": getattr(self, f.name) for f in fields(self)}
+
+
+# a mismatch between the schema and the dataclass is a programming error: fail at import
+assert {f"fsw.{f.name}" for f in fields(FswConfig)} == set(FSW_SCHEMA), "FSW schema drift"
+assert all(getattr(FswConfig, k.removeprefix("fsw.")) == o.default for k, o in FSW_SCHEMA.items())
+
+__all__ = ["FSW_SCHEMA", "FswConfig", "OptionError"]

@@ -1,0 +1,125 @@
+"""Typed, range-checked options keyed by dotted names, shared by scenario files and ``--set``.
+
+The flight software owns its option schema (``fsw.*``, flight_sw/config.py); the simulator's
+scenario schema (rt_sim/scenario.py) is built from the same ``Option`` type, so both sides
+refuse bad input with the same one-line messages: ``propulsion.kburn2: must be > 0, got -1``.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from typing import Any, Callable
+
+
+class OptionError(ValueError):
+    """A bad option value or key; ``str()`` is the one line to show the user."""
+
+
+@dataclass(frozen=True)
+class Option:
+    kind: type                                  # bool, int, float or str
+    default: Any
+    doc: str
+    choices: tuple | None = None
+    check: Callable[[Any], str | None] | None = None   # returns an error text or None
+
+    def coerce(self, key: str, value: Any) -> Any:
+        if self.kind is bool:
+            if not isinstance(value, bool):
+                raise OptionError(f"{key}: must be true or false, got {value!r}")
+            return value
+        if self.kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise OptionError(f"{key}: must be an integer, got {value!r}")
+        elif self.kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise OptionError(f"{key}: must be a number, got {value!r}")
+            value = float(value)
+            if not math.isfinite(value):
+                raise OptionError(f"{key}: must be finite, got {value!r}")
+        elif self.kind is str:
+            if not isinstance(value, str):
+                raise OptionError(f"{key}: must be a string, got {value!r}")
+        if self.choices is not None and value not in self.choices:
+            raise OptionError(f"{key}: must be one of {', '.join(map(str, self.choices))}, "
+                              f"got {value!r}")
+        if self.check is not None:
+            msg = self.check(value)
+            if msg:
+                raise OptionError(f"{key}: {msg}, got {value!r}")
+        return value
+
+
+def greater(lo: float) -> Callable[[Any], str | None]:
+    return lambda v: None if v > lo else f"must be > {lo:g}"
+
+
+def at_least(lo: float) -> Callable[[Any], str | None]:
+    return lambda v: None if v >= lo else f"must be >= {lo:g}"
+
+
+def between(lo: float, hi: float, open_ends: bool = False) -> Callable[[Any], str | None]:
+    if open_ends:
+        return lambda v: None if lo < v < hi else f"must be between {lo:g} and {hi:g} (exclusive)"
+    return lambda v: None if lo <= v <= hi else f"must be between {lo:g} and {hi:g}"
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse one ``--set key=value``; the value is a TOML literal, or a bare word as a string."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not raw.strip():
+        raise OptionError(f"--set {text!r}: expected KEY=VALUE, e.g. launch.angle_deg=118")
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def validate(schema: dict[str, Option], values: dict[str, Any]) -> dict[str, Any]:
+    """Defaults overlaid with ``values`` (flat dotted keys), every key known and checked."""
+    out = {k: opt.default for k, opt in schema.items()}
+    for key, value in values.items():
+        opt = schema.get(key)
+        if opt is None:
+            raise OptionError(f"{key}: unknown key")
+        out[key] = opt.coerce(key, value)
+    return out
+
+
+def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested TOML tables to dotted keys."""
+    flat: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            flat.update(flatten(v, key + "."))
+        else:
+            flat[key] = v
+    return flat
+
+
+def to_toml(values: dict[str, Any]) -> str:
+    """Dotted keys back to TOML text (tables by first component), for recordings."""
+    top = {k: v for k, v in values.items() if "." not in k}
+    groups: dict[str, dict[str, Any]] = {}
+    for k, v in values.items():
+        if "." in k:
+            head, tail = k.split(".", 1)
+            groups.setdefault(head, {})[tail] = v
+    lines = [f"{k} = {_lit(v)}" for k, v in sorted(top.items())]
+    for head in sorted(groups):
+        lines.append(f"\n[{head}]")
+        lines += [f"{k} = {_lit(v)}" for k, v in sorted(groups[head].items())]
+    return "\n".join(lines) + "\n"
+
+
+def _lit(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(v)

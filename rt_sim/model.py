@@ -1,0 +1,91 @@
+"""The truth model of one scenario: parameter vector, tables and initial state for the kernel.
+
+Plain Python, built once before the clock starts. ``TruthModel.frame`` is the thin call into the
+pure kernel ``rt_sim.plant.plant_frame``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rt_sim import plant, vehicle
+from rt_sim.scenario import Scenario
+from rt_sim.thrust import burnout_time, make_profile
+from rt_sim.wind import make_wind_table, wind_direction_unit
+
+
+@dataclass
+class TruthModel:
+    params: np.ndarray
+    thrust_tab: np.ndarray
+    wind_tab: np.ndarray
+    ca_tab: np.ndarray
+    cn_tab: np.ndarray
+    xcp_tab: np.ndarray
+    launch_angle_rad: float
+    t_burnout_s: float
+
+    def initial_state(self) -> np.ndarray:
+        x = np.zeros(plant.N_STATE)
+        x[plant.S_QUAT:plant.S_QUAT + 4] = plant.initial_quaternion(self.launch_angle_rad)
+        return x
+
+    def frame(self, state: np.ndarray, k: int, cmd_prev: np.ndarray, cmd_new: np.ndarray):
+        """(state at t_k, commands) -> (state, sensor_out, truth_out) at t_{k+1}."""
+        return plant.plant_frame(state, k, cmd_prev, cmd_new, self.params, self.thrust_tab,
+                                 self.wind_tab, self.ca_tab, self.cn_tab, self.xcp_tab)
+
+    def truth_at(self, state: np.ndarray, t_s: float) -> np.ndarray:
+        out = np.empty(plant.N_TRUTH)
+        plant.truth_outputs(t_s, state, self.params, self.thrust_tab, self.wind_tab,
+                            self.ca_tab, self.cn_tab, self.xcp_tab, out)
+        return out
+
+    def frames_to_burnout(self, extra_s: float = 0.0) -> int:
+        """Number of frames whose end reaches burnout (plus ``extra_s``)."""
+        return int(math.ceil(round((self.t_burnout_s + extra_s) / 0.01, 9)))
+
+
+def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = False,
+                 wind_vector_unit: np.ndarray | None = None) -> np.ndarray:
+    p = np.zeros(plant.N_PARAM)
+    p[plant.P_S] = vehicle.REF_AREA_FT2
+    p[plant.P_A_EXIT] = vehicle.NOZZLE_EXIT_AREA_FT2
+    p[plant.P_LENGTH] = vehicle.LENGTH_FT
+    p[plant.P_XCG0] = vehicle.XCG_LIFTOFF_FT
+    p[plant.P_XCG1] = vehicle.XCG_BURNOUT_FT
+    p[plant.P_XIMU] = vehicle.X_IMU_FT
+    p[plant.P_M0] = vehicle.M0_SLUG
+    p[plant.P_MF] = vehicle.MF_SLUG
+    p[plant.P_G] = vehicle.G_FPS2 if gravity else 0.0
+    p[plant.P_WN] = vehicle.ACT_WN_RPS
+    p[plant.P_ZETA] = vehicle.ACT_ZETA
+    p[plant.P_POS_LIM] = vehicle.ACT_POS_LIMIT_RAD
+    p[plant.P_RATE_LIM] = vehicle.ACT_RATE_LIMIT_RPS
+    if wind_vector_unit is not None:
+        p[plant.P_WIND_X:plant.P_WIND_X + 3] = wind_vector_unit
+    p[plant.P_VACUUM] = 1.0 if vacuum else 0.0
+    p[plant.P_SLAVE] = 1.0 if slave else 0.0
+    return p
+
+
+def build_truth_model(scn: Scenario, *, gravity: bool = True, vacuum: bool = False,
+                      aero: bool = True, slave: bool = False) -> TruthModel:
+    """The truth model of a scenario. ``gravity``/``vacuum``/``aero``/``slave`` are test switches."""
+    thrust_tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
+                              gradient_pct=scn["propulsion.gradient_pct"])
+    wind_tab = make_wind_table(scn["wind.profile"])
+    wind_unit = wind_direction_unit(scn["wind.direction"]) * scn["wind.scale"]
+    params = build_params(gravity=gravity, vacuum=vacuum, slave=slave,
+                          wind_vector_unit=wind_unit)
+    ca, cn, xcp = vehicle.CA_TABLE, vehicle.CN_ALPHA_TABLE, vehicle.XCP_TABLE
+    if not aero:
+        ca = np.zeros_like(ca)
+        cn = np.zeros_like(cn)
+    return TruthModel(params=params, thrust_tab=thrust_tab, wind_tab=wind_tab,
+                      ca_tab=np.ascontiguousarray(ca), cn_tab=np.ascontiguousarray(cn),
+                      xcp_tab=np.ascontiguousarray(xcp),
+                      launch_angle_rad=math.radians(scn["launch.angle_deg"]),
+                      t_burnout_s=float(burnout_time(thrust_tab)))

@@ -1,0 +1,152 @@
+"""Vacuum thrust profiles, tabulated as in the thesis's Appendix A (SPEC Sec. 4).
+
+A profile is a float64 array of shape (n, 3), rows (t_s, F_vac_lbf, mass_slug), thrust linear
+in time between rows and masses consistent with it by Eq. A.5,
+
+    m_i = m_{i-1} - (F_i + F_{i-1}) (t_i - t_{i-1}) / (2 Isp g).
+
+Off-nominal profiles keep the nominal mass points and re-derive the times by Eq. A.7,
+
+    t_i = t_{i-1} + 2 g Isp (m_{i-1} - m_i) / (F_{i-1} + F_i),
+
+so every profile has the nominal total impulse and burnout mass. Tables are built in plain
+Python at scenario time; only `thrust_mass_at` and `burnout_time` run in the plant loop.
+"""
+
+import numpy as np
+from numba import njit
+
+ISP_S = 280.0  # constant vacuum specific impulse (thesis Sec. 2.1)
+G_FPS2 = 32.174
+LIFTOFF_WEIGHT_LB = 27900.0
+M0_SLUG = LIFTOFF_WEIGHT_LB / G_FPS2
+
+# Nominal profile (Fig. 2-2): 1 s linear rise, constant thrust, 1 s linear tailoff.
+F_NOM_LBF = 101020.26
+_NOM_T_S = (0.0, 1.0, 42.2, 43.2)
+_NOM_F_LBF = (0.0, F_NOM_LBF, F_NOM_LBF, 0.0)
+
+# Sawtooth (Fig. 2-5): +-4 % about 100,000 lbf between these turning points, before rescaling.
+_SAW_T_S = (0.0, 1.0, 11.3, 21.6, 31.9, 42.2, 43.2)
+_SAW_F_LBF = (0.0, 104000.0, 96000.0, 104000.0, 96000.0, 104000.0, 0.0)
+
+
+def _masses_from_thrust(t, f):
+    """Mass column from times and thrusts by Eq. A.5, starting at the liftoff mass."""
+    m = np.empty(len(t))
+    m[0] = M0_SLUG
+    for i in range(1, len(t)):
+        m[i] = m[i - 1] - (f[i] + f[i - 1]) * (t[i] - t[i - 1]) / (2.0 * ISP_S * G_FPS2)
+    return m
+
+
+def _times_from_mass(f, m):
+    """Time column from thrusts and masses by Eq. A.7, starting at t = 0."""
+    t = np.empty(len(f))
+    t[0] = 0.0
+    for i in range(1, len(f)):
+        fsum = f[i - 1] + f[i]
+        if fsum <= 0.0:
+            raise ValueError("Eq. A.7 needs positive thrust on every segment")
+        t[i] = t[i - 1] + 2.0 * G_FPS2 * ISP_S * (m[i - 1] - m[i]) / fsum
+    return t
+
+
+def _table(t, f, m):
+    return np.ascontiguousarray(np.column_stack((t, f, m)), dtype=np.float64)
+
+
+def impulse_lbf_s(table):
+    """Total impulse of a table, exact for thrust linear in time (Eq. A.3 summed)."""
+    t, f = table[:, 0], table[:, 1]
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)))
+
+
+def nominal_profile():
+    """Nominal constant-thrust profile (Fig. 2-2), masses by Eq. A.5."""
+    t = np.array(_NOM_T_S)
+    f = np.array(_NOM_F_LBF)
+    return _table(t, f, _masses_from_thrust(t, f))
+
+
+_NOMINAL = nominal_profile()
+MF_SLUG = float(_NOMINAL[-1, 2])  # nominal burnout mass, shared by every profile
+NOMINAL_IMPULSE_LBF_S = impulse_lbf_s(_NOMINAL)
+
+
+def scaled_profile(kburn2):
+    """Grain-temperature profile (Fig. 2-3): thrust times KBURN2 (Eq. A.6), times by Eq. A.7."""
+    f = _NOMINAL[:, 1] * kburn2
+    m = _NOMINAL[:, 2].copy()
+    return _table(_times_from_mass(f, m), f, m)
+
+
+def gradient_profile(delk):
+    """Temperature-gradient profile (Fig. 2-4): Eq. A.8 at the nominal mass points, times by Eq. A.7.
+
+    The factor grows linearly with expended mass from 1 at liftoff to 1 + DELK at burnout;
+    thrust stays linear in time between the (four) modified points, as Appendix A assumes.
+    """
+    f_nom = _NOMINAL[:, 1]
+    m = _NOMINAL[:, 2].copy()
+    f = f_nom * (1.0 + delk * (M0_SLUG - m) / (M0_SLUG - MF_SLUG))
+    return _table(_times_from_mass(f, m), f, m)
+
+
+def sawtooth_profile():
+    """Sawtooth profile (Fig. 2-5): +-4 % about 100,000 lbf, rescaled to the nominal impulse.
+
+    The figure is lost; the phase (high, 104,000 lbf, at the end of the rise) is our choice.
+    Scaling every thrust by one factor keeps the shape and gives the nominal total impulse,
+    hence, by Eq. A.5, the nominal burnout mass.
+    """
+    t = np.array(_SAW_T_S)
+    f = np.array(_SAW_F_LBF)
+    f = f * (NOMINAL_IMPULSE_LBF_S / impulse_lbf_s(_table(t, f, np.zeros_like(t))))
+    return _table(t, f, _masses_from_thrust(t, f))
+
+
+def make_profile(name, kburn2=1.0, gradient_pct=0.0):
+    """Profile table by scenario name; gradient_pct is DELK in percent (10 -> DELK = 0.10)."""
+    if name == "nominal":
+        return nominal_profile()
+    if name == "scaled":
+        return scaled_profile(kburn2)
+    if name == "gradient":
+        return gradient_profile(gradient_pct / 100.0)
+    if name == "sawtooth":
+        return sawtooth_profile()
+    raise ValueError(f"unknown thrust profile {name!r}; expected nominal, scaled, gradient or sawtooth")
+
+
+@njit(cache=True)
+def thrust_mass_at(table, t_s):
+    """Vacuum thrust (lbf) and mass (slug) at time t_s from a profile table.
+
+    Thrust is linear in time within a segment; mass is the exact integral of Eq. A.1,
+    m = m_{i-1} - (F_{i-1} + F(t)) (t - t_{i-1}) / (2 Isp g), so dm/dt = -F / (Isp g)
+    holds exactly and the mass reaches the table's value at each row (Eq. A.5).
+    Before the first row: (0, m0); after the last row: (0, burnout mass).
+    """
+    n = table.shape[0]
+    if t_s < table[0, 0]:
+        return 0.0, table[0, 2]
+    if t_s > table[n - 1, 0]:
+        return 0.0, table[n - 1, 2]
+    # A handful of rows: a linear scan beats bisection. Landing on a row starts the next
+    # segment, so the mass there is the table's value, not a recomputed one.
+    i = 1
+    while i < n - 1 and t_s >= table[i, 0]:
+        i += 1
+    t0 = table[i - 1, 0]
+    f0 = table[i - 1, 1]
+    dt = t_s - t0
+    f = f0 + (table[i, 1] - f0) * dt / (table[i, 0] - t0)
+    m = table[i - 1, 2] - 0.5 * (f0 + f) * dt / (ISP_S * G_FPS2)
+    return f, m
+
+
+@njit(cache=True)
+def burnout_time(table):
+    """Burnout time (s): the last row of the profile."""
+    return table[table.shape[0] - 1, 0]

@@ -1,0 +1,134 @@
+"""Truth plant: rocket equation, actuator, IMU, reference trajectory (issue 2)."""
+import math
+
+import numpy as np
+import pytest
+
+from rt_sim import plant
+from rt_sim.model import build_truth_model
+from rt_sim.scenario import load_scenario
+from rt_sim.thrust import G_FPS2, ISP_S, thrust_mass_at
+from rt_sim.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS, ACT_WN_RPS, ACT_ZETA, X_IMU_FT
+
+ZERO = np.zeros(2)
+
+
+def _fly(model, x, k0, k1, cmd=ZERO):
+    rows = []
+    for k in range(k0, k1):
+        x, sens, truth = model.frame(x, k, cmd, cmd)
+        rows.append((sens, truth))
+    return x, rows
+
+
+def test_rocket_equation_in_vacuum_without_gravity():
+    model = build_truth_model(load_scenario("nominal"), gravity=False, vacuum=True, aero=False)
+    x0 = model.initial_state()
+    n = model.frames_to_burnout()
+    x, _ = _fly(model, x0, 0, n)
+    _f, m_end = thrust_mass_at(model.thrust_tab, n * 0.01)
+    dv_expected = ISP_S * G_FPS2 * math.log(x0_mass(model) / m_end)
+    dv = float(np.linalg.norm(x[plant.S_VEL:plant.S_VEL + 3]))
+    assert dv == pytest.approx(dv_expected, rel=1e-6)
+    # and it flew straight up the body axis
+    assert abs(x[plant.S_VEL]) < 1e-6 * dv and abs(x[plant.S_VEL + 1]) < 1e-6 * dv
+
+
+def x0_mass(model):
+    return thrust_mass_at(model.thrust_tab, 0.0)[1]
+
+
+def _actuator_response(step_rad, n_frames=30):
+    """Nozzle pitch response to a step command, sampled at 1 ms, vehicle on the pad."""
+    model = build_truth_model(load_scenario("nominal"))
+    model.thrust_tab = np.array([[0.0, 0.0, 867.0], [100.0, 0.0, 867.0]])   # stays on the pad
+    x = model.initial_state()
+    cmd = np.array([step_rad, 0.0])
+    out = []
+    from rt_sim.plant import _rk4_step
+    k = [np.empty(plant.N_STATE) for _ in range(5)]
+    for i in range(n_frames * 10):
+        _rk4_step(i * 1e-3, x, 1e-3, cmd[0], cmd[1], model.params, model.thrust_tab,
+                  model.wind_tab, model.ca_tab, model.cn_tab, model.xcp_tab, *k)
+        out.append((x[plant.S_DP], x[plant.S_DP + 1]))
+    return np.array(out)
+
+
+def test_actuator_step_overshoot_and_peak_time():
+    step = math.radians(0.5)          # small enough to stay off the rate limit
+    resp = _actuator_response(step)
+    i_peak = int(np.argmax(resp[:, 0]))
+    overshoot = resp[i_peak, 0] / step - 1.0
+    expected_os = math.exp(-ACT_ZETA * math.pi / math.sqrt(1 - ACT_ZETA ** 2))   # 16.3 %
+    expected_tp = math.pi / (ACT_WN_RPS * math.sqrt(1 - ACT_ZETA ** 2))           # 57.8 ms
+    assert overshoot == pytest.approx(expected_os, abs=0.005)
+    assert (i_peak + 1) * 1e-3 == pytest.approx(expected_tp, abs=1.5e-3)
+    assert resp[-1, 0] == pytest.approx(step, rel=1e-3)
+
+
+def test_actuator_rate_and_position_limits_hold():
+    resp = _actuator_response(math.radians(20.0))   # commands past the 6 deg stop
+    assert np.max(np.abs(resp[:, 1])) <= ACT_RATE_LIMIT_RPS + 1e-12
+    assert np.max(np.abs(resp[:, 0])) <= ACT_POS_LIMIT_RAD + 1e-12
+    # it got there at the rate limit: 6 deg at 40 deg/s takes 150 ms
+    assert resp[-1, 0] == pytest.approx(ACT_POS_LIMIT_RAD)
+    t_reach = (np.argmax(resp[:, 0] >= ACT_POS_LIMIT_RAD - 1e-9) + 1) * 1e-3
+    assert 0.150 <= t_reach <= 0.175
+
+
+def test_imu_on_the_pad_reads_plus_g_along_the_body_axis():
+    model = build_truth_model(load_scenario("nominal"))
+    x, rows = _fly(model, model.initial_state(), 0, 5)
+    sens, _ = rows[0]
+    dv = sens[plant.O_DV:plant.O_DV + 3] / 0.01
+    assert dv[0] == pytest.approx(G_FPS2, rel=1e-12)
+    assert abs(dv[1]) < 1e-12 and abs(dv[2]) < 1e-9
+    assert np.all(sens[plant.O_DTH:plant.O_DTH + 3] == 0.0)
+
+
+def test_imu_off_the_cg_reads_the_centripetal_term():
+    """A body spinning at 0.5 rad/s in pitch, in vacuum without gravity or thrust: the IMU,
+    x_imu - x_cg ahead of the CG, senses -omega^2 l along the body axis."""
+    model = build_truth_model(load_scenario("nominal"), gravity=False, vacuum=True, aero=False)
+    model.thrust_tab = np.array([[0.0, 0.0, model.params[plant.P_M0]],
+                                 [100.0, 0.0, model.params[plant.P_M0]]])
+    x = model.initial_state()
+    x[plant.S_RELEASED] = 1.0
+    w = 0.5
+    x[plant.S_OMEGA + 1] = w
+    x, rows = _fly(model, x, 0, 3)
+    sens, truth = rows[-1]
+    lever = X_IMU_FT - truth[plant.T_XCG]
+    dv = sens[plant.O_DV:plant.O_DV + 3] / 0.01
+    assert dv[0] == pytest.approx(-w * w * lever, rel=1e-9)
+    assert abs(dv[2]) < 1e-9
+    assert sens[plant.O_DTH + 1] == pytest.approx(w * 0.01, rel=1e-12)
+
+
+# Table 6-2: nominal predictive trajectory, (time s, velocity ft/s)
+TABLE_6_2 = [(22.1, 1836.7), (32.1, 3091.3), (37.1, 3888.9), (39.6, 4348.6)]
+
+
+def test_reference_trajectory_matches_table_6_2():
+    """Zero alpha, no wind, from the thesis's state at 12.1 s (V 936.6 ft/s, gamma 67.68 deg,
+    altitude 4,900 ft, nominal mass at 12.1 s)."""
+    model = build_truth_model(load_scenario("nominal"), slave=True)
+    x = model.initial_state()
+    x[plant.S_RELEASED] = 1.0
+    gam = math.radians(67.68)
+    x[plant.S_VEL] = 936.6 * math.cos(gam)
+    x[plant.S_VEL + 2] = 936.6 * math.sin(gam)
+    x[plant.S_POS + 2] = 4900.0
+    x[plant.S_QUAT:plant.S_QUAT + 4] = plant.initial_quaternion(gam)
+    at = {round(t * 100): v for t, v in TABLE_6_2}
+    seen = {}
+    k = 1210
+    for k in range(1210, model.frames_to_burnout()):
+        x, _s, truth = model.frame(x, k, ZERO, ZERO)
+        if k + 1 in at:
+            seen[k + 1] = truth[plant.T_VEL]
+        assert abs(truth[plant.T_ALPHA]) < 1e-6
+    for key, v_ref in at.items():
+        assert seen[key] == pytest.approx(v_ref, rel=0.03), f"t={key / 100}"
+    print(f"burnout q {truth[plant.T_QBAR]:.1f} psf, altitude {truth[plant.T_ALT]:.0f} ft")
+    assert 1000.0 < truth[plant.T_QBAR] < 1500.0
