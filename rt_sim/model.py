@@ -68,6 +68,7 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
         p[plant.P_WIND_X:plant.P_WIND_X + 3] = wind_vector_unit
     p[plant.P_VACUUM] = 1.0 if vacuum else 0.0
     p[plant.P_SLAVE] = 1.0 if slave else 0.0
+    p[plant.P_RAIL_FT] = vehicle.RAIL_LENGTH_FT
     return p
 
 

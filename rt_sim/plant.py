@@ -7,7 +7,9 @@ links/messages.py): delivered thrust F' = F - p A (Eq. B.5) along the deflected 
 hinge (station 0); axial force q S CA(M); normal force q S CN_alpha(M) alpha_t at the centre of
 pressure, opposing the air-relative cross-flow; gravity. Roll is held by an ideal roll
 autopilot (p = 0). Pitch and yaw inertia I = m L^2 / 12, CG linear in propellant burned.
-The vehicle sits on the pad, held, until the delivered thrust exceeds its weight.
+The vehicle sits on the pad, held, until the delivered thrust along its axis exceeds the weight
+component along it; it then slides along a launch rail (no rotation, motion along the launch
+attitude) for ``P_RAIL_FT`` before free flight, so a tilted launch leaves at its launch angle.
 
 Integration: RK4 at 1 ms, ten steps per 10 ms frame. The command answering frame k acts from
 t_k + 5 ms (the thesis's computational delay), so steps 0-4 of a frame use the previous command
@@ -35,7 +37,7 @@ S_DP = 13          # nozzle pitch deflection, rad, and its rate
 S_DY = 15          # nozzle yaw deflection, rad, and its rate
 S_DV = 17          # IMU delta-V accumulated over the current frame, body axes, ft/s (3)
 S_DTH = 20         # IMU delta-theta accumulated over the current frame, rad (3)
-S_RELEASED = 23    # 0 while held on the pad, 1 once thrust exceeded weight
+S_RELEASED = 23    # 0 held on the pad, 1 on the launch rail, 2 free flight
 N_STATE = 24
 
 # ---- parameter vector layout ---------------------------------------------------------
@@ -55,7 +57,8 @@ P_RATE_LIM = 12
 P_WIND_X = 13      # wind direction unit vector times scale (3)
 P_VACUUM = 16      # 1: no atmosphere at all (tests)
 P_SLAVE = 17       # 1: body axis slaved to the air-relative velocity, zero alpha (tests)
-N_PARAM = 18
+P_RAIL_FT = 18     # launch rail length: motion constrained along the launch attitude
+N_PARAM = 19
 
 # ---- sensor output layout (one frame) -------------------------------------------------
 O_DV = 0           # delta-V, body, ft/s (3)
@@ -241,6 +244,31 @@ def _derivatives(t, x, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xc
         dx[S_DTH + 2] = 0.0
         return
 
+    if x[S_RELEASED] < 1.5:
+        # On the rail: acceleration along the body axis only, no rotation.
+        ax = r00 * fx + r01 * fy + r02 * fz
+        ay = r10 * fx + r11 * fy + r12 * fz
+        az = r20 * fx + r21 * fy + r22 * fz - m * g
+        along = (ax * r00 + ay * r10 + az * r20) / m
+        for i in range(3):
+            dx[S_POS + i] = x[S_VEL + i]
+        dx[S_VEL] = along * r00
+        dx[S_VEL + 1] = along * r10
+        dx[S_VEL + 2] = along * r20
+        for i in range(S_QUAT, S_DP):
+            dx[i] = 0.0
+        # specific force = acceleration minus gravity, in body axes
+        sx = dx[S_VEL]
+        sy = dx[S_VEL + 1]
+        sz = dx[S_VEL + 2] + g
+        dx[S_DV] = r00 * sx + r10 * sy + r20 * sz
+        dx[S_DV + 1] = r01 * sx + r11 * sy + r21 * sz
+        dx[S_DV + 2] = r02 * sx + r12 * sy + r22 * sz
+        dx[S_DTH] = 0.0
+        dx[S_DTH + 1] = 0.0
+        dx[S_DTH + 2] = 0.0
+        return
+
     p = 0.0                       # ideal roll autopilot
     q = x[S_OMEGA + 1]
     rr = x[S_OMEGA + 2]
@@ -315,14 +343,21 @@ def _slave_to_velocity(t, x, wind_tab, P):
 
 @njit(cache=True)
 def _check_release(t, x, P, thrust_tab):
+    """Pad -> rail when thrust along the axis beats the weight along it; rail -> free at its end."""
+    if x[S_RELEASED] >= 1.5:
+        return
     if x[S_RELEASED] >= 0.5:
+        d = math.sqrt(x[S_POS] ** 2 + x[S_POS + 1] ** 2 + x[S_POS + 2] ** 2)
+        if d >= P[P_RAIL_FT]:
+            x[S_RELEASED] = 2.0
         return
     f_vac, m = thrust_mass_at(thrust_tab, t)
     press = 0.0
     if P[P_VACUUM] <= 0.0:
         _rho, press, _temp, _a = atmosphere(x[S_POS + 2])
-    if f_vac - press * P[P_A_EXIT] > m * P[P_G] and f_vac > 0.0:
-        x[S_RELEASED] = 1.0
+    r00, _a1, _a2, _b0, _b1, _b2, r20, _c1, _c2 = _rot(x)
+    if f_vac > 0.0 and f_vac - press * P[P_A_EXIT] > m * P[P_G] * r20:
+        x[S_RELEASED] = 1.0 if P[P_RAIL_FT] > 0.0 else 2.0
 
 
 @njit(cache=True)

@@ -20,6 +20,7 @@ LENGTH_FT = 47.0             # body stations measured forward from the nozzle hi
 XCG_LIFTOFF_FT = 21.0        # CG moves forward as the aft-loaded propellant burns
 XCG_BURNOUT_FT = 25.0
 X_IMU_FT = 40.0
+RAIL_LENGTH_FT = 30.0        # launcher rail*: a tilted launch leaves it at its launch angle
 
 # Truth aero tables, (Mach, value), linear between points, constant beyond the ends.
 CA_TABLE = np.array([
@@ -37,6 +38,6 @@ ACT_RATE_LIMIT_RPS = math.radians(40.0)
 
 __all__ = [
     "REF_AREA_FT2", "NOZZLE_EXIT_AREA_FT2", "LENGTH_FT", "XCG_LIFTOFF_FT", "XCG_BURNOUT_FT",
-    "X_IMU_FT", "CA_TABLE", "CN_ALPHA_TABLE", "XCP_TABLE", "ACT_WN_RPS", "ACT_ZETA",
+    "X_IMU_FT", "RAIL_LENGTH_FT", "CA_TABLE", "CN_ALPHA_TABLE", "XCP_TABLE", "ACT_WN_RPS", "ACT_ZETA",
     "ACT_POS_LIMIT_RAD", "ACT_RATE_LIMIT_RPS", "G_FPS2", "ISP_S", "M0_SLUG", "MF_SLUG",
 ]

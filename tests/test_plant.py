@@ -93,7 +93,7 @@ def test_imu_off_the_cg_reads_the_centripetal_term():
     model.thrust_tab = np.array([[0.0, 0.0, model.params[plant.P_M0]],
                                  [100.0, 0.0, model.params[plant.P_M0]]])
     x = model.initial_state()
-    x[plant.S_RELEASED] = 1.0
+    x[plant.S_RELEASED] = 2.0   # free flight
     w = 0.5
     x[plant.S_OMEGA + 1] = w
     x, rows = _fly(model, x, 0, 3)
@@ -114,7 +114,7 @@ def test_reference_trajectory_matches_table_6_2():
     altitude 4,900 ft, nominal mass at 12.1 s)."""
     model = build_truth_model(load_scenario("nominal"), slave=True)
     x = model.initial_state()
-    x[plant.S_RELEASED] = 1.0
+    x[plant.S_RELEASED] = 2.0   # free flight
     gam = math.radians(67.68)
     x[plant.S_VEL] = 936.6 * math.cos(gam)
     x[plant.S_VEL + 2] = 936.6 * math.sin(gam)

@@ -1,0 +1,62 @@
+"""Flight control, every 10 ms, pitch and yaw alike (Sec. 2.5.2, 6.1).
+
+Launch maneuver: attitude and attitude-rate feedback, delta_c = K_c (e_theta - K_fb w).
+Steering phase: angle of attack and rate feedback with proportional plus integral action,
+delta_c = K_c (e_alpha + K_i integral(e_alpha) - K_fb w), e_alpha = alpha_c - alpha_est + E_bias.
+K_fb = 0.25 s, K_i = 0.5 /s; K_c is scheduled as log K_c, linear in estimated mass between the
+four design points (stability.py designs them). The command is limited to the 6 deg stop, and
+the integrator holds while the command sits on it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+K_FB_S = 0.25
+K_I = 0.5
+NOZZLE_LIMIT_RAD = math.radians(6.0)
+
+# (estimated mass slug, K_c rad/rad) at t = 12.0, 24.0, 31.1, 42.5 s of the nominal trajectory,
+# from `python -m flight_sw.stability --design` (6 dB high-frequency gain margin at each).
+KC_SCHEDULE = np.array([
+    [396.7, 2.0],
+    [524.0, 2.6],
+    [603.6, 2.5],
+    [738.2, 1.6],
+])
+
+
+def kc_for_mass(mass_slug: float, schedule: np.ndarray = KC_SCHEDULE) -> float:
+    """K_c from the log-linear schedule, held beyond its end points."""
+    logk = np.interp(mass_slug, schedule[:, 0], np.log(schedule[:, 1]))
+    return float(math.exp(logk))
+
+
+class Controller:
+    def __init__(self, period_s: float = 0.01, schedule: np.ndarray = KC_SCHEDULE):
+        self.T = period_s
+        self.schedule = schedule
+        self.integ = [0.0, 0.0]
+        self.kc = 0.0
+
+    def attitude(self, err: tuple[float, float], rate: tuple[float, float],
+                 mass_slug: float) -> tuple[float, float]:
+        self.kc = kc_for_mass(mass_slug, self.schedule)
+        return tuple(_limit(self.kc * (err[i] - K_FB_S * rate[i])) for i in range(2))
+
+    def alpha(self, err: tuple[float, float], rate: tuple[float, float],
+              mass_slug: float) -> tuple[float, float]:
+        self.kc = kc_for_mass(mass_slug, self.schedule)
+        out = []
+        for i in range(2):
+            trial = self.integ[i] + K_I * err[i] * self.T
+            raw = self.kc * (err[i] + trial - K_FB_S * rate[i])
+            if abs(raw) <= NOZZLE_LIMIT_RAD or abs(trial) < abs(self.integ[i]):
+                self.integ[i] = trial          # integrate unless it winds further into a stop
+            out.append(_limit(self.kc * (err[i] + self.integ[i] - K_FB_S * rate[i])))
+        return out[0], out[1]
+
+
+def _limit(x: float) -> float:
+    return max(-NOZZLE_LIMIT_RAD, min(NOZZLE_LIMIT_RAD, x))

@@ -1,0 +1,41 @@
+"""Launch maneuver, 0-12 s: the attitude program of the Autonetics-style kick (Sec. 2.5.1).
+
+Held at the launch attitude while the vehicle clears the launcher, a rapid pitchover carries
+the commanded attitude to theta_0, then a constant pitch rate carries it to gamma_kickf at the
+end of the maneuver. theta_0 and gamma_kickf are targeted before launch (prelaunch.py) so that
+on the nominal trajectory the velocity meets the attitude at 12 s (near-zero alpha) and the
+zero-alpha continuation reaches Q_desired at burnout. The program starts from the *measured*
+launch attitude: an off-nominal launch angle is not re-targeted, it is something the steering
+that follows must absorb (Sec. 7.8.2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from numba import njit
+
+T_HOLD_S = 2.0          # clear the launcher before pitching
+T_PITCHOVER_END_S = 5.0 # end of the rapid pitchover
+T_KICK_S = 12.0         # launch maneuver duration (t_kick)
+
+
+@njit(cache=True)
+def kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf):
+    """Commanded pitch attitude of the launch maneuver at time t_s, rad."""
+    if t_s <= T_HOLD_S:
+        return theta_launch
+    if t_s <= T_PITCHOVER_END_S:
+        f = (t_s - T_HOLD_S) / (T_PITCHOVER_END_S - T_HOLD_S)
+        return theta_launch + f * (theta_0 - theta_launch)
+    f = min((t_s - T_PITCHOVER_END_S) / (T_KICK_S - T_PITCHOVER_END_S), 1.0)
+    return theta_0 + f * (gamma_kickf - theta_0)
+
+
+@dataclass(frozen=True)
+class KickProgram:
+    theta_launch: float
+    theta_0: float
+    gamma_kickf: float
+
+    def theta_cmd(self, t_s: float) -> float:
+        return kick_theta_cmd(t_s, self.theta_launch, self.theta_0, self.gamma_kickf)

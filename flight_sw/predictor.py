@@ -1,0 +1,160 @@
+"""The predictive steering's in-flight vehicle simulation: zero-alpha flight to burnout.
+
+Sec. 3.4: from the current (V, gamma, H, m) integrate
+
+    dV/dt     = (F - p A)/m - S q CA / m - g sin(gamma)      (Eq. 3.13)
+    dgamma/dt = -(g / V) cos(gamma)                          (Eq. 3.14)
+    dH/dt     = V sin(gamma)                                 (Eq. 3.15)
+    dm/dt     = -F / (Isp g)                                 (Eq. 3.16)
+
+with the flight software's functionalizations of p, rho and CA, and the thrust from the stored
+nominal table scaled by KB = F_est / F_nom(M_est) (Eq. 3.17-3.18), its times re-derived by
+Eq. A.7 (``scaled_table``). Integrators (Sec. 7.1): RK4 (Eq. 7.2), rectangular / modified
+Euler (Eq. 7.3) and simplified rectangular / Euler (Eq. 7.4), fixed step, the last step cut to
+land on burnout. All numba; one call integrates one trajectory.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
+                                     density_est, nominal_thrust_at_mass, pressure_est)
+
+RK4 = 0
+MODIFIED_EULER = 1
+EULER = 2
+INTEGRATORS = {"rk4": RK4, "modified_euler": MODIFIED_EULER, "euler": EULER}
+
+
+@njit(cache=True)
+def scaled_table(nom_tab, m_est, kb):
+    """Thrust table from the current point on: rows (tau s from now, KB F lbf, m slug).
+
+    The first row is the current estimated mass with KB F_nom(M_est) (Eq. 3.17-3.18); the
+    remaining rows are the stored mass points below M_est with their thrusts times KB, and
+    times from Eq. A.7, t_i = t_{i-1} + 2 g Isp (m_{i-1} - m_i) / (F_{i-1} + F_i).
+    """
+    n = nom_tab.shape[0]
+    first = n
+    for i in range(n):
+        if nom_tab[i, 2] < m_est:
+            first = i
+            break
+    rows = 1 + (n - first)
+    out = np.empty((rows, 3))
+    out[0, 0] = 0.0
+    out[0, 1] = kb * nominal_thrust_at_mass(nom_tab, m_est)
+    out[0, 2] = m_est
+    for j in range(1, rows):
+        i = first + j - 1
+        out[j, 1] = kb * nom_tab[i, 1]
+        out[j, 2] = nom_tab[i, 2]
+        fsum = out[j - 1, 1] + out[j, 1]
+        if fsum <= 0.0:
+            fsum = 1e-9
+        out[j, 0] = out[j - 1, 0] + 2.0 * G_FPS2 * ISP_S * (out[j - 1, 2] - out[j, 2]) / fsum
+    return out
+
+
+@njit(cache=True)
+def _thrust(tab, tau):
+    n = tab.shape[0]
+    if tau <= tab[0, 0]:
+        return tab[0, 1]
+    if tau >= tab[n - 1, 0]:
+        return tab[n - 1, 1]
+    i = 1
+    while tab[i, 0] < tau:
+        i += 1
+    f = (tau - tab[i - 1, 0]) / (tab[i, 0] - tab[i - 1, 0])
+    return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
+
+
+@njit(cache=True)
+def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale):
+    f = _thrust(tab, tau)
+    rho = density_est(h, 1.0)
+    q = 0.5 * rho * v * v
+    dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
+        - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
+    dg = -(G_FPS2 / v) * math.cos(gam)
+    dh = v * math.sin(gam)
+    dm = -f / (ISP_S * G_FPS2)
+    return dv, dg, dh, dm
+
+
+@njit(cache=True)
+def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale):
+    """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
+    tau = 0.0
+    while tau < tau_end - 1e-12:
+        dt = min(step, tau_end - tau)
+        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale)
+        if method == RK4:
+            k2v, k2g, k2h, k2m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g,
+                                        h + 0.5 * dt * k1h, m + 0.5 * dt * k1m, tab, ca_scale,
+                                        p_scale)
+            k3v, k3g, k3h, k3m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g,
+                                        h + 0.5 * dt * k2h, m + 0.5 * dt * k2m, tab, ca_scale,
+                                        p_scale)
+            k4v, k4g, k4h, k4m = _deriv(tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h,
+                                        m + dt * k3m, tab, ca_scale, p_scale)
+            v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            gam += dt / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
+            h += dt / 6.0 * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
+            m += dt / 6.0 * (k1m + 2.0 * k2m + 2.0 * k3m + k4m)
+        elif method == MODIFIED_EULER:
+            zv, zg, zh, zm = v + dt * k1v, gam + dt * k1g, h + dt * k1h, m + dt * k1m
+            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale)
+            v += 0.5 * dt * (k1v + k2v)
+            gam += 0.5 * dt * (k1g + k2g)
+            h += 0.5 * dt * (k1h + k2h)
+            m += 0.5 * dt * (k1m + k2m)
+        else:
+            v += dt * k1v
+            gam += dt * k1g
+            h += dt * k1h
+            m += dt * k1m
+        tau += dt
+    return v, gam, h, m
+
+
+@njit(cache=True)
+def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale):
+    """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout."""
+    tau_bo = tab[tab.shape[0] - 1, 0]
+    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale)
+    qb = 0.5 * density_est(hb, 1.0) * vb * vb
+    return vb, gb, hb, qb
+
+
+@njit(cache=True)
+def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
+                      p_scale, delay_s):
+    """One predictive update at point A (Sec. 3.3.1, steps 1-8).
+
+    Returns (gamma_sim1, gamma_sim2, Q1, Q2, H1, H2, gamma_simA, gamma_simB, H_B, KB, K_H).
+    """
+    kb = f_est / max(nominal_thrust_at_mass(nom_tab, m_est), 1.0)
+    tab = scaled_table(nom_tab, m_est, kb)
+    g1 = gam
+    _v1, _gb1, h1, q1 = predict_burnout(v, g1, h, m_est, tab, step, method, ca_scale, p_scale)
+    # a steeper path reaches burnout higher, in thinner air: perturb toward Q_desired
+    dg = math.radians(1.0) if q1 > q_des else -math.radians(1.0)
+    g2 = g1 + dg
+    _v2, _gb2, h2, q2 = predict_burnout(v, g2, h, m_est, tab, step, method, ca_scale, p_scale)
+    if q2 != q1:
+        k = (q_des - q2) / (q2 - q1)                       # Eq. 3.2
+    else:
+        k = 0.0
+    g_a = g2 + k * (g2 - g1)                               # Eq. 3.1
+    k_h = (g2 - g1) / (h2 - h1) if h2 != h1 else 0.0      # Eq. 3.3
+    if delay_s > 0.0:
+        _vb, g_b, h_b, _mb = integrate(v, g_a, h, m_est, tab, delay_s, step, method, ca_scale,
+                                       p_scale)
+    else:
+        g_b, h_b = g_a, h
+    return g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h

@@ -1,0 +1,164 @@
+"""Prelaunch computations: kick targeting and the fixed steering fits (Sec. 2.5.1, 5.2.1, 5.3.1).
+
+Before launch the flight software flies its own model of the nominal flight (nominal thrust,
+vertical launch, no wind): the kick as a point mass following the attitude program, then the
+zero-alpha trajectory to burnout with the predictor. It iterates
+
+* theta_0 so that the velocity meets the attitude at the end of the kick (alpha(12 s) = 0),
+* gamma_kickf so that the zero-alpha continuation reaches Q_desired at burnout (Sec. 5.2.1),
+
+and from that reference trajectory fits the logarithmic slope M (Eq. 5.15) and the exponential
+k_s and gamma_cmdf (Eq. 5.12-5.13, at max q and just before tailoff).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from flight_sw import vehicle_model as vm
+from flight_sw.launch import T_KICK_S, kick_theta_cmd
+from flight_sw.predictor import RK4, integrate, predict_burnout, scaled_table
+
+RAIL_LENGTH_FT = 30.0         # the launcher, known to the flight software
+KICK_STEP_S = 0.01
+
+
+@njit(cache=True)
+def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
+    """Point-mass model of the kick, attitude = program: returns (V, gamma, H, m, x) at t_end."""
+    h = KICK_STEP_S
+    t = 0.0
+    v = 0.0
+    gam = theta_launch
+    alt = 0.0
+    dist = 0.0
+    m = nom_tab[0, 2]
+    g = vm.G_FPS2
+    n = int(round(t_end / h))
+    for k in range(n):
+        t = k * h
+        f = 0.0
+        # nominal thrust vs time (linear between rows)
+        for i in range(1, nom_tab.shape[0]):
+            if t <= nom_tab[i, 0]:
+                fr = (t - nom_tab[i - 1, 0]) / (nom_tab[i, 0] - nom_tab[i - 1, 0])
+                f = nom_tab[i - 1, 1] + fr * (nom_tab[i, 1] - nom_tab[i - 1, 1])
+                break
+        fp = f - vm.pressure_est(alt, 1.0) * vm.NOZZLE_AREA_FT2
+        if fp < 0.0:
+            fp = 0.0
+        theta = kick_theta_cmd(t, theta_launch, theta_0, gamma_kickf)
+        if dist < RAIL_LENGTH_FT:
+            acc = fp / m - g * math.sin(theta_launch)
+            if acc > 0.0 or v > 0.0:
+                v += acc * h
+                dist += v * h
+                alt += v * math.sin(theta_launch) * h
+            gam = theta_launch
+        else:
+            alpha = theta - gam
+            q = 0.5 * vm.density_est(alt, 1.0) * v * v
+            s = vm.REF_AREA_FT2
+            mach = vm.mach_est(v, alt)
+            cn = vm.interp(vm.CN_ALPHA_VS_MACH, mach)
+            dv = (fp * math.cos(alpha) - q * s * vm.ca_est(v, 1.0)) / m - g * math.sin(gam)
+            dg = (fp * math.sin(alpha) + q * s * cn * alpha) / (m * v) - g * math.cos(gam) / v
+            v += dv * h
+            gam += dg * h
+            alt += v * math.sin(gam) * h
+        m -= f / (vm.ISP_S * g) * h
+    return v, gam, alt, m
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The prelaunch reference trajectory and everything fitted to it."""
+
+    theta_0: float
+    gamma_kickf: float
+    v_kick_fps: float
+    alt_kick_ft: float
+    mass_kick_slug: float
+    q_burnout_psf: float
+    t_burnout_s: float
+    times_s: np.ndarray          # zero-alpha reference from t_kick to burnout
+    gamma_rad: np.ndarray
+    vel_fps: np.ndarray
+    qbar_psf: np.ndarray
+    log_slope: float             # M, Eq. 5.15 (natural log)
+    exp_ks: float                # k_s, Eq. 5.12
+    exp_gamma_cmdf: float        # gamma_cmdf, Eq. 5.13
+    t_maxq_s: float
+
+
+def _zero_alpha_q(v, gam, alt, m, nom_tab, q_des_unused=None):
+    tab = scaled_table(nom_tab, m, 1.0)
+    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0)[3]
+
+
+def _secant(fun, x0, x1, tol, iters=30):
+    f0, f1 = fun(x0), fun(x1)
+    for _ in range(iters):
+        if abs(f1) < tol or f1 == f0:
+            break
+        x0, x1, f0 = x1, x1 - f1 * (x1 - x0) / (f1 - f0), f1
+        f1 = fun(x1)
+    return x1
+
+
+def target_kick(q_desired_psf: float, theta_launch: float = math.pi / 2) -> tuple[float, float]:
+    """(theta_0, gamma_kickf) for alpha(12 s) = 0 and Q(burnout) = Q_desired, nominal flight."""
+    tab = vm.NOMINAL_THRUST_TABLE
+
+    def theta0_for(gk):
+        # velocity meets attitude at the end of the kick
+        return _secant(lambda th0: kick_flight(theta_launch, th0, gk, tab, T_KICK_S)[1] - gk,
+                       gk + math.radians(8.0), gk + math.radians(10.0), 1e-7)
+
+    def q_miss(gk):
+        th0 = theta0_for(gk)
+        v, gam, alt, m = kick_flight(theta_launch, th0, gk, tab, T_KICK_S)
+        return _zero_alpha_q(v, gam, alt, m, tab) - q_desired_psf
+
+    gk = _secant(q_miss, math.radians(66.0), math.radians(68.0), 0.01)
+    return theta0_for(gk), gk
+
+
+def build_reference(q_desired_psf: float) -> Reference:
+    tab = vm.NOMINAL_THRUST_TABLE
+    th0, gk = target_kick(q_desired_psf)
+    v, gam, alt, m = kick_flight(math.pi / 2, th0, gk, tab, T_KICK_S)
+    stab = scaled_table(tab, m, 1.0)
+    tau_bo = float(stab[-1, 0])
+    n = int(math.floor(tau_bo / 0.1))
+    taus = np.concatenate([np.arange(n + 1) * 0.1, [tau_bo]])
+    gams, vels, qs = [gk], [v], [0.5 * vm.density_est(alt, 1.0) * v * v]
+    state = (v, gk, alt, m)
+    for i in range(1, len(taus)):
+        # integrate segment by segment on the same thrust table (times relative to t_kick)
+        seg = stab.copy()
+        seg[:, 0] -= taus[i - 1]
+        state = integrate(state[0], state[1], state[2], state[3], seg, taus[i] - taus[i - 1],
+                          0.1, RK4, 1.0, 1.0)
+        gams.append(state[1])
+        vels.append(state[0])
+        qs.append(0.5 * vm.density_est(state[2], 1.0) * state[0] ** 2)
+    times = T_KICK_S + taus
+    gams, vels, qs = np.array(gams), np.array(vels), np.array(qs)
+    t_bo = T_KICK_S + tau_bo
+    # Eq. 5.15: M from the initial and final points of the reference
+    log_slope = (gk - gams[-1]) / math.log(t_bo / T_KICK_S)
+    # Eq. 5.12-5.13 at max q (t1) and just before tailoff (t2)
+    i1 = int(np.argmax(qs))
+    t_tailoff = T_KICK_S + float(stab[-2, 0])
+    i2 = int(np.searchsorted(times, t_tailoff) - 1)
+    t1, t2 = times[i1], times[i2]
+    ks = math.log(vels[i2] * math.cos(gams[i1]) / (vels[i1] * math.cos(gams[i2]))) / (t2 - t1)
+    g_cmdf = gk - vm.G_FPS2 * math.cos(gams[i1]) * math.exp(ks * (t1 - T_KICK_S)) / (vels[i1] * ks)
+    return Reference(theta_0=th0, gamma_kickf=gk, v_kick_fps=v, alt_kick_ft=alt, mass_kick_slug=m,
+                     q_burnout_psf=float(qs[-1]), t_burnout_s=t_bo, times_s=times,
+                     gamma_rad=gams, vel_fps=vels, qbar_psf=qs, log_slope=log_slope, exp_ks=ks,
+                     exp_gamma_cmdf=g_cmdf, t_maxq_s=float(t1))

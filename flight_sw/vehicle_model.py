@@ -1,0 +1,144 @@
+"""The flight software's own functionalizations of the vehicle (SPEC Sec. 6).
+
+The flight software never reads the plant's truth. What it knows of the vehicle is stored here
+as a handful of numbers, shaped as in the thesis and fitted once to a nominal, no-wind
+reference run of the truth model (Sec. 4.2.2); ``rt_sim/fsw_fit.py`` re-derives them and a
+test keeps the two in step. What these fits get wrong off-nominal (the Mach-vs-velocity
+relation in a wind, the exponential density away from its fit, thrust off the nominal table)
+is part of what the estimators must live with, as in the thesis.
+
+All scalar kernels are numba so the predictor (a numba kernel) can call them; parameters
+travel as one float64 vector ``MODEL`` with the index constants below.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+G_FPS2 = 32.174
+ISP_S = 280.0                 # constant vacuum specific impulse (Sec. 2.1)
+REF_AREA_FT2 = 16.9           # S
+NOZZLE_AREA_FT2 = 4.8         # A (Eq. B.5)
+LENGTH_FT = 47.0
+
+# ---- stored nominal vacuum thrust table (Fig. 2-2): time s, thrust lbf, mass slug --------
+_F_NOM = 101020.26
+_T_NOM = (0.0, 1.0, 42.2, 43.2)
+_FS_NOM = (0.0, _F_NOM, _F_NOM, 0.0)
+
+
+def _nominal_table() -> np.ndarray:
+    m0 = 27900.0 / G_FPS2
+    tab = np.zeros((4, 3))
+    tab[:, 0] = _T_NOM
+    tab[:, 1] = _FS_NOM
+    tab[0, 2] = m0
+    for i in range(1, 4):                       # Eq. A.5
+        tab[i, 2] = tab[i - 1, 2] - (tab[i, 1] + tab[i - 1, 1]) * (tab[i, 0] - tab[i - 1, 0]) / (
+            2.0 * ISP_S * G_FPS2)
+    return tab
+
+
+NOMINAL_THRUST_TABLE = _nominal_table()
+M0_SLUG = float(NOMINAL_THRUST_TABLE[0, 2])
+MF_SLUG = float(NOMINAL_THRUST_TABLE[-1, 2])
+
+# ---- functionalizations, fitted to the nominal reference run (rt_sim/fsw_fit.py) ----------
+# CA vs sensed (earth-relative) velocity: four straight segments, breakpoints as Fig. 4-1.
+CA_VS_VEL = np.array([[0.0, 0.272], [1080.0, 0.272], [1160.0, 0.415], [2800.0, 0.228],
+                      [5000.0, 0.170]])
+RHO0_SLUG_FT3 = 0.0023769     # Eq. 4.4, sea-level density
+# hs, functionalized vs altitude (Eq. 4.4): exact density at each breakpoint
+RHO_SCALE_HEIGHT_VS_ALT = np.array([
+    [0.0, 34163.0], [10000.0, 33002.0], [20000.0, 31800.0], [30000.0, 30564.0],
+    [40000.0, 28611.0], [50000.0, 26644.0], [60000.0, 25481.0], [70000.0, 24669.0],
+    [80000.0, 24078.0], [90000.0, 23681.0], [100000.0, 23411.0], [120000.0, 23005.0]])
+P0_PSF = 2116.22              # Eq. 4.5
+P_SCALE_HEIGHT_FT = 24748.0   # h's, exact at 30 kft (Table 4-1)
+# speed of sound vs altitude (for a Mach estimate): linear to the tropopause, then constant
+SOUND_VS_ALT = np.array([[0.0, 1116.45], [36089.0, 968.35], [65617.0, 968.08],
+                         [80000.0, 977.6], [100000.0, 990.9]])
+CN_ALPHA_VS_MACH = np.array([[0.0, 2.5], [0.8, 2.5], [1.2, 3.0], [3.0, 2.6]])
+XCP_VS_MACH = np.array([[0.0, 34.0], [0.8, 34.0], [1.5, 31.0]])
+XCG_LIFTOFF_FT = 21.0
+XCG_BURNOUT_FT = 25.0
+X_IMU_FT = 40.0
+
+
+@njit(cache=True)
+def interp(tab, x):
+    """Piecewise-linear lookup in an (n, 2) table, held constant beyond its ends."""
+    n = tab.shape[0]
+    if x <= tab[0, 0]:
+        return tab[0, 1]
+    if x >= tab[n - 1, 0]:
+        return tab[n - 1, 1]
+    i = 1
+    while tab[i, 0] < x:
+        i += 1
+    f = (x - tab[i - 1, 0]) / (tab[i, 0] - tab[i - 1, 0])
+    return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
+
+
+@njit(cache=True)
+def density_est(alt_ft, scale):
+    """rho_est = rho0 exp(-h / hs(h)) (Eq. 4.4), times the study's error factor."""
+    h = max(alt_ft, 0.0)
+    return scale * RHO0_SLUG_FT3 * math.exp(-h / interp(RHO_SCALE_HEIGHT_VS_ALT, h))
+
+
+@njit(cache=True)
+def pressure_est(alt_ft, scale):
+    """p_est = P0 exp(-h / h's) (Eq. 4.5), times the study's error factor."""
+    return scale * P0_PSF * math.exp(-max(alt_ft, 0.0) / P_SCALE_HEIGHT_FT)
+
+
+@njit(cache=True)
+def ca_est(vel_fps, scale):
+    return scale * interp(CA_VS_VEL, vel_fps)
+
+
+@njit(cache=True)
+def mach_est(vel_fps, alt_ft):
+    return vel_fps / interp(SOUND_VS_ALT, alt_ft)
+
+
+def xcg_est(mass_slug: float) -> float:
+    burned = (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
+    return XCG_LIFTOFF_FT + (XCG_BURNOUT_FT - XCG_LIFTOFF_FT) * min(max(burned, 0.0), 1.0)
+
+
+def l_imu_est(mass_slug: float) -> float:
+    """Distance CG -> IMU, functionalized vs mass (Sec. 4.2.1)."""
+    return X_IMU_FT - xcg_est(mass_slug)
+
+
+def inertia_est(mass_slug: float) -> float:
+    return mass_slug * LENGTH_FT ** 2 / 12.0
+
+
+def cn_alpha_est(mach: float) -> float:
+    return float(interp(CN_ALPHA_VS_MACH, mach))
+
+
+def xcp_est(mach: float) -> float:
+    return float(interp(XCP_VS_MACH, mach))
+
+
+@njit(cache=True)
+def nominal_thrust_at_mass(tab, mass):
+    """F_nom at mass ``mass`` on a (t, F, m) table, thrust linear in time (Eq. 3.18)."""
+    n = tab.shape[0]
+    if mass >= tab[0, 2]:
+        return tab[0, 1]
+    for i in range(1, n):
+        if mass >= tab[i, 2]:
+            f0 = tab[i - 1, 1]
+            slope = (tab[i, 1] - f0) / (tab[i, 0] - tab[i - 1, 0])
+            # m_{i-1} - m = (f0 tau + slope tau^2 / 2) / (Isp g), F = f0 + slope tau:
+            # F^2 = f0^2 + 2 slope Isp g (m_{i-1} - m)
+            f2 = f0 * f0 + 2.0 * slope * ISP_S * G_FPS2 * (tab[i - 1, 2] - mass)
+            return math.sqrt(max(f2, 0.0))
+    return 0.0
