@@ -45,11 +45,16 @@ class AlphaCommand:
         if in_tailoff or t_go_s < T_GO_ZERO_S:
             self.limited = False
             return 0.0
-        self.e_int += e * Ts
         ramp = min(max((t_s - self.t_start_s) / RAMP_S, 0.0), 1.0)
         kp = k_prime_st(veh, speed_fps)
         self.last_kprime = kp
-        alpha_c = ramp * kp * K_ST * self.kst_scale * (e + K_INT * self.e_int)
+        gain = ramp * kp * K_ST * self.kst_scale
         lim = math.radians(self.qalpha_limit_deg_psf / max(veh.qbar_psf, 1.0))
+        e_int = self.e_int + e * Ts
+        alpha_c = gain * (e + K_INT * e_int)
         self.limited = abs(alpha_c) > lim
+        # Integrate only while the command is free, or when the error unwinds the integral:
+        # an integral wound up against the q-alpha limit later drives alpha the wrong way.
+        if not self.limited or e * self.e_int < 0.0:
+            self.e_int = e_int
         return max(-lim, min(lim, alpha_c))

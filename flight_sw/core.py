@@ -88,7 +88,8 @@ class FlightSoftware:
         t = imu.t_ns * 1e-9
         ang = nav_angles(nav)
         if self.kick is None:
-            self.kick = KickProgram(ang.theta, self.ref.theta_0, self.ref.gamma_kickf)
+            self.kick = KickProgram(ang.theta, self.ref.theta_0, self.ref.gamma_kickf,
+                                    self.ref.kick_t_s, self.ref.kick_gamma)
         if not self.lifted_off and (ang.speed_fps > 1.0 or nav.alt_ft > 1.0):
             self.lifted_off = True
         aided = self.cfg.true_thrust_mass and math.isfinite(imu.aid_mass_slug)
@@ -111,7 +112,7 @@ class FlightSoftware:
 
         if t < T_KICK_S:
             self.phase = PHASE_KICK if self.lifted_off else PHASE_PAD
-            theta_c = self.kick.theta_cmd(t)
+            theta_c = self.kick.theta_cmd(t, ang.gamma)
             err = (wrap_pi(theta_c - ang.theta), wrap_pi(0.0 - ang.psi))
             self.e_bias0 = err
             cmd = self.ctrl.attitude(err, rates, mass)

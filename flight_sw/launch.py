@@ -5,18 +5,29 @@ the commanded attitude to theta_0, then a constant pitch rate carries it to gamm
 end of the maneuver. theta_0 and gamma_kickf are targeted before launch (prelaunch.py) so that
 on the nominal trajectory the velocity meets the attitude at 12 s (near-zero alpha) and the
 zero-alpha continuation reaches Q_desired at burnout. The program starts from the *measured*
-launch attitude: an off-nominal launch angle is not re-targeted, it is something the steering
-that follows must absorb (Sec. 7.8.2).
+launch attitude.
+
+The thesis's kick "varies the commanded attitude continuously ... to produce close to zero
+angle of attack as well as a desired attitude at the end of the maneuver" (Sec. 1.1): after the
+pitchover the command is corrected by the velocity's departure from the prelaunch reference,
+theta_c = theta_prog + K_GAMMA (gamma_ref - gamma), so that an off-nominal launch angle or
+thrust still brings the velocity to gamma_kickf with little alpha at 12 s.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from numba import njit
 
 T_HOLD_S = 2.0          # clear the launcher before pitching
 T_PITCHOVER_END_S = 5.0 # end of the rapid pitchover
 T_KICK_S = 12.0         # launch maneuver duration (t_kick)
+K_GAMMA = 1.5           # attitude correction per unit flight-path-angle deviation
+BLEND_S = 1.0           # the correction fades in over this after the pitchover
+MAX_CORRECTION_RAD = math.radians(15.0)
 
 
 @njit(cache=True)
@@ -36,6 +47,14 @@ class KickProgram:
     theta_launch: float
     theta_0: float
     gamma_kickf: float
+    ref_t_s: np.ndarray          # prelaunch reference velocity direction during the kick
+    ref_gamma: np.ndarray
 
-    def theta_cmd(self, t_s: float) -> float:
-        return kick_theta_cmd(t_s, self.theta_launch, self.theta_0, self.gamma_kickf)
+    def theta_cmd(self, t_s: float, gamma: float) -> float:
+        base = kick_theta_cmd(t_s, self.theta_launch, self.theta_0, self.gamma_kickf)
+        if t_s <= T_PITCHOVER_END_S:
+            return base
+        blend = min((t_s - T_PITCHOVER_END_S) / BLEND_S, 1.0)
+        dev = float(np.interp(t_s, self.ref_t_s, self.ref_gamma)) - gamma
+        corr = max(-MAX_CORRECTION_RAD, min(MAX_CORRECTION_RAD, K_GAMMA * dev))
+        return base + blend * corr

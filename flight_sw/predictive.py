@@ -5,7 +5,8 @@ burnout from the current state, interpolates the flight path angle that gives Q_
 (gamma_simA) and propagates it over COUNTdelay cycles (gamma_simB, H_B). Between updates
 gamma_p, H_p follow the zero-alpha equations (Eq. 3.8-3.9). At B, option 1 sets gamma_p =
 gamma_simB (Eq. 3.6-3.7); option 2 spreads the correction over Nsteer cycles (Eq. 3.4-3.5,
-3.10-3.11). The first update always takes effect at once (the flowchart's initial pass).
+3.10-3.11). The initial pass (Fig. 3-3) starts gamma_p, H_p from the current state, so the
+first correction, like every later one, is applied as the option says.
 Optional altitude compensation: gamma_c = gamma_p - K_H (H - H_p) (Eq. 3.12).
 """
 from __future__ import annotations
@@ -81,7 +82,7 @@ class PredictiveSteering:
         if self.pending is not None and self.cycle == self.pending_b_cycle:
             upd = self.pending
             self.k_h = upd.k_h
-            if cfg.update_option == 1 or self.last_update is None:
+            if cfg.update_option == 1:
                 self.gamma_p, self.h_p = upd.gamma_sim_b, upd.h_b_ft      # Eq. 3.6-3.7
                 self.parcel_left = 0
             else:

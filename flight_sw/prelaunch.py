@@ -28,7 +28,14 @@ KICK_STEP_S = 0.01
 
 @njit(cache=True)
 def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
-    """Point-mass model of the kick, attitude = program: returns (V, gamma, H, m, x) at t_end."""
+    """Point-mass model of the kick, attitude = program: (V, gamma, H, m) at t_end."""
+    out = kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end)
+    return out[0], out[1], out[2], out[3]
+
+
+@njit(cache=True)
+def kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
+    """As kick_flight, plus gamma every 0.1 s: (V, gamma, H, m, times, gammas)."""
     h = KICK_STEP_S
     t = 0.0
     v = 0.0
@@ -38,7 +45,12 @@ def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
     m = nom_tab[0, 2]
     g = vm.G_FPS2
     n = int(round(t_end / h))
+    times = np.empty(n // 10 + 1)
+    gammas = np.empty(n // 10 + 1)
     for k in range(n):
+        if k % 10 == 0:
+            times[k // 10] = k * h
+            gammas[k // 10] = gam
         t = k * h
         f = 0.0
         # nominal thrust vs time (linear between rows)
@@ -70,7 +82,9 @@ def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
             gam += dg * h
             alt += v * math.sin(gam) * h
         m -= f / (vm.ISP_S * g) * h
-    return v, gam, alt, m
+    times[n // 10] = n * h
+    gammas[n // 10] = gam
+    return v, gam, alt, m, times, gammas
 
 
 @dataclass(frozen=True)
@@ -79,6 +93,8 @@ class Reference:
 
     theta_0: float
     gamma_kickf: float
+    kick_t_s: np.ndarray          # the kick's velocity direction, every 0.1 s
+    kick_gamma: np.ndarray
     v_kick_fps: float
     alt_kick_ft: float
     mass_kick_slug: float
@@ -87,6 +103,7 @@ class Reference:
     times_s: np.ndarray          # zero-alpha reference from t_kick to burnout
     gamma_rad: np.ndarray
     vel_fps: np.ndarray
+    alt_ft: np.ndarray
     qbar_psf: np.ndarray
     log_slope: float             # M, Eq. 5.15 (natural log)
     exp_ks: float                # k_s, Eq. 5.12
@@ -130,12 +147,12 @@ def target_kick(q_desired_psf: float, theta_launch: float = math.pi / 2) -> tupl
 def build_reference(q_desired_psf: float) -> Reference:
     tab = vm.NOMINAL_THRUST_TABLE
     th0, gk = target_kick(q_desired_psf)
-    v, gam, alt, m = kick_flight(math.pi / 2, th0, gk, tab, T_KICK_S)
+    v, gam, alt, m, kick_t, kick_g = kick_history(math.pi / 2, th0, gk, tab, T_KICK_S)
     stab = scaled_table(tab, m, 1.0)
     tau_bo = float(stab[-1, 0])
     n = int(math.floor(tau_bo / 0.1))
     taus = np.concatenate([np.arange(n + 1) * 0.1, [tau_bo]])
-    gams, vels, qs = [gk], [v], [0.5 * vm.density_est(alt, 1.0) * v * v]
+    gams, vels, alts, qs = [gk], [v], [alt], [0.5 * vm.density_est(alt, 1.0) * v * v]
     state = (v, gk, alt, m)
     for i in range(1, len(taus)):
         # integrate segment by segment on the same thrust table (times relative to t_kick)
@@ -145,9 +162,10 @@ def build_reference(q_desired_psf: float) -> Reference:
                           0.1, RK4, 1.0, 1.0)
         gams.append(state[1])
         vels.append(state[0])
+        alts.append(state[2])
         qs.append(0.5 * vm.density_est(state[2], 1.0) * state[0] ** 2)
     times = T_KICK_S + taus
-    gams, vels, qs = np.array(gams), np.array(vels), np.array(qs)
+    gams, vels, alts, qs = np.array(gams), np.array(vels), np.array(alts), np.array(qs)
     t_bo = T_KICK_S + tau_bo
     # Eq. 5.15: M from the initial and final points of the reference
     log_slope = (gk - gams[-1]) / math.log(t_bo / T_KICK_S)
@@ -158,7 +176,8 @@ def build_reference(q_desired_psf: float) -> Reference:
     t1, t2 = times[i1], times[i2]
     ks = math.log(vels[i2] * math.cos(gams[i1]) / (vels[i1] * math.cos(gams[i2]))) / (t2 - t1)
     g_cmdf = gk - vm.G_FPS2 * math.cos(gams[i1]) * math.exp(ks * (t1 - T_KICK_S)) / (vels[i1] * ks)
-    return Reference(theta_0=th0, gamma_kickf=gk, v_kick_fps=v, alt_kick_ft=alt, mass_kick_slug=m,
+    return Reference(theta_0=th0, gamma_kickf=gk, kick_t_s=kick_t, kick_gamma=kick_g,
+                     v_kick_fps=v, alt_kick_ft=alt, mass_kick_slug=m,
                      q_burnout_psf=float(qs[-1]), t_burnout_s=t_bo, times_s=times,
-                     gamma_rad=gams, vel_fps=vels, qbar_psf=qs, log_slope=log_slope, exp_ks=ks,
+                     gamma_rad=gams, vel_fps=vels, alt_ft=alts, qbar_psf=qs, log_slope=log_slope, exp_ks=ks,
                      exp_gamma_cmdf=g_cmdf, t_maxq_s=float(t1))

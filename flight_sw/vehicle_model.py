@@ -46,9 +46,17 @@ M0_SLUG = float(NOMINAL_THRUST_TABLE[0, 2])
 MF_SLUG = float(NOMINAL_THRUST_TABLE[-1, 2])
 
 # ---- functionalizations, fitted to the nominal reference run (rt_sim/fsw_fit.py) ----------
-# CA vs sensed (earth-relative) velocity: four straight segments, breakpoints as Fig. 4-1.
-CA_VS_VEL = np.array([[0.0, 0.272], [1080.0, 0.272], [1160.0, 0.415], [2800.0, 0.228],
-                      [5000.0, 0.170]])
+# CA vs sensed (earth-relative) velocity, piecewise linear (Fig. 4-1's construction; six
+# segments because RV-1's CA has one break more than the thesis's vehicle): rt_sim/fsw_fit.py
+CA_VS_VEL = np.array([
+    [0.0, 0.2707],
+    [663.7, 0.2695],
+    [1142.6, 0.4195],
+    [1194.3, 0.4200],
+    [1596.2, 0.3015],
+    [2671.2, 0.2298],
+    [4864.5, 0.1686],
+])
 RHO0_SLUG_FT3 = 0.0023769     # Eq. 4.4, sea-level density
 # hs, functionalized vs altitude (Eq. 4.4): exact density at each breakpoint
 RHO_SCALE_HEIGHT_VS_ALT = np.array([

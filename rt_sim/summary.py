@@ -45,9 +45,11 @@ def flight_summary(times_s: np.ndarray, truth: np.ndarray, fsw_t_s: np.ndarray,
         "downrange_burnout_ft": interp_at(times_s, truth[:, plant.T_DOWNRANGE], t_burnout_s),
         "max_qbar_psf": float(np.max(truth[flown, plant.T_QBAR])),
     }
-    # Estimates are updated every steering cycle and describe the cycle just ended: the thrust
-    # is its mean (compare with truth half a cycle earlier), the mass its end value.
-    win = (fsw_t_s > EST_WINDOW_START_S) & (fsw_t_s < t_tailoff_s)
+    # Estimates are updated every steering cycle (every 10th frame) and describe the cycle just
+    # ended: the thrust is its mean (compare with truth half a cycle earlier), the mass its end
+    # value. Between updates they are held, so only the update instants are compared.
+    update = (np.round(fsw_t_s * 100.0).astype(np.int64) % 10) == 0
+    win = update & (fsw_t_s > EST_WINDOW_START_S) & (fsw_t_s < t_tailoff_s)
     t_w = fsw_t_s[win]
     f_true = np.interp(t_w - 0.05, times_s, truth[:, plant.T_FVAC])
     m_true = np.interp(t_w, times_s, truth[:, plant.T_MASS])
