@@ -20,10 +20,10 @@ NOZZLE_LIMIT_RAD = math.radians(6.0)
 # (estimated mass slug, K_c rad/rad) at t = 12.0, 24.0, 31.1, 42.5 s of the nominal trajectory,
 # from `python -m flight_sw.stability --design` (6 dB high-frequency gain margin at each).
 KC_SCHEDULE = np.array([
-    [396.7, 3.508],
-    [524.0, 3.434],
-    [603.6, 4.132],
-    [738.2, 5.404],
+    [396.7, 3.488],
+    [524.0, 3.414],
+    [603.6, 4.108],
+    [738.2, 5.373],
 ])
 
 

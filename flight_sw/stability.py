@@ -45,6 +45,7 @@ TS = 0.1
 WN, ZETA = 62.8, 0.5
 W_CROSS = 4.0
 GM_TARGET_DB = 6.0
+DESIGN_GM_DB = 6.05        # designed a little above the objective, so the stored 3 decimals keep it
 OMEGA = np.logspace(-2.5, math.log10(250.0), 6000)
 
 
@@ -150,11 +151,11 @@ def analyse(t_s: float, kc: float, steering: bool) -> Margins:
 
 
 def design_kc(t_s: float) -> float:
-    """K_c giving exactly GM_TARGET_DB of high-frequency gain margin (no steering)."""
+    """K_c giving DESIGN_GM_DB of high-frequency gain margin (no steering)."""
     lo, hi = 0.05, 50.0
     for _ in range(60):
         mid = math.sqrt(lo * hi)
-        if analyse(t_s, mid, False).gm_high_db > GM_TARGET_DB:
+        if analyse(t_s, mid, False).gm_high_db > DESIGN_GM_DB:
             lo = mid
         else:
             hi = mid

@@ -1,0 +1,137 @@
+"""The ``rtsim`` command line.
+
+Every user error (unknown scenario or key, bad value, bad ``--set``, unreadable file) ends
+with exit status 2 and one line naming what is wrong; no traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from flight_sw.options import OptionError
+
+EXIT_USAGE = 2
+
+SUMMARY_ROWS = (
+    ("q at burnout", "q_burnout_psf", "psf", "{:.2f}"),
+    ("Q_err", "q_err_psf", "psf", "{:+.2f}"),
+    ("max q-alpha", "max_qalpha_deg_psf", "deg psf", "{:.0f}"),
+    ("  at", "t_max_qalpha_s", "s", "{:.2f}"),
+    ("burnout", "t_burnout_s", "s", "{:.2f}"),
+    ("altitude at burnout", "alt_burnout_ft", "ft", "{:.0f}"),
+    ("velocity at burnout", "v_burnout_fps", "ft/s", "{:.1f}"),
+    ("gamma at burnout", "gamma_burnout_deg", "deg", "{:.2f}"),
+    ("thrust est. max err (t>16 s)", "thrust_est_max_err_pct", "%", "{:+.3f}"),
+    ("mass est. max err (t>16 s)", "mass_est_max_err_pct", "%", "{:+.3f}"),
+    ("wall time", "wall_s", "s", "{:.2f}"),
+    ("real-time factor", "realtime_factor", "x", "{:.1f}"),
+)
+
+
+class UsageError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def format_summary(summary: dict) -> str:
+    head = f"{summary['scenario']} / {summary['steering']} / {summary['mode']}"
+    lines = [head, "-" * len(head)]
+    for label, key, unit, fmt in SUMMARY_ROWS:
+        if key in summary:
+            lines.append(f"{label:<30} {fmt.format(summary[key]):>12} {unit}")
+    for key in ("late_commands", "frames"):
+        if key in summary:
+            lines.append(f"{key.replace('_', ' '):<30} {summary[key]:>12}")
+    return "\n".join(lines)
+
+
+def _scenario_from_args(args):
+    from rt_sim.scenario import load_scenario
+    sets = list(args.set or [])
+    if getattr(args, "steering", None):
+        sets.append(f"fsw.steering={args.steering}")
+    return load_scenario(args.scenario, sets)
+
+
+def cmd_fly(args) -> int:
+    scn = _scenario_from_args(args)
+    if args.summary:
+        _check_writable(Path(args.summary), "--summary")
+    if args.mode == "batch":
+        from rt_sim.executive import fly_batch
+        rec = fly_batch(scn)
+    else:
+        from rt_sim.hil import fly_linked
+        rec = fly_linked(scn, args)
+    print(format_summary(rec.summary))
+    if args.summary:
+        Path(args.summary).write_text(json.dumps(rec.summary, indent=2, sort_keys=True) + "\n")
+    return 0
+
+
+def cmd_scenarios(args) -> int:
+    from rt_sim.scenario import builtin_names, load_scenario
+    for name in builtin_names():
+        print(f"{name:<12} {load_scenario(name)['description']}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    print(_scenario_from_args(args).to_toml(), end="")
+    return 0
+
+
+def _check_writable(path: Path, flag: str) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"{flag} {path}: directory {parent} does not exist")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="rtsim", description="Real-time boost-phase simulator")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    fly = sub.add_parser("fly", help="fly one scenario")
+    fly.add_argument("scenario", help="built-in scenario name or path to a .toml file")
+    fly.add_argument("--mode", choices=("realtime", "lockstep", "batch"), default="realtime")
+    fly.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
+    fly.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override a scenario key (repeatable), e.g. launch.angle_deg=118")
+    fly.add_argument("--summary", metavar="PATH", help="write the summary as JSON")
+    fly.add_argument("--fsw", default="builtin", metavar="CMD",
+                     help="flight software: builtin (python -m flight_sw), a command, or external")
+    fly.add_argument("--port", type=int, default=0, help="zenoh listen port (0: pick a free one)")
+    fly.add_argument("--run-id", default=None, help="run id (default: generated)")
+    fly.add_argument("--zenoh-config", metavar="PATH", help="your own zenoh JSON5 configuration")
+    fly.add_argument("--allow-remote", action="store_true",
+                     help="allow non-loopback endpoints (a remote flight computer)")
+    fly.add_argument("--listen", metavar="ENDPOINT", help="zenoh listen endpoint")
+    fly.set_defaults(func=cmd_fly)
+
+    lst = sub.add_parser("scenarios", help="list the built-in scenarios")
+    lst.set_defaults(func=cmd_scenarios)
+
+    show = sub.add_parser("show", help="print a scenario, resolved, as TOML")
+    show.add_argument("scenario")
+    show.add_argument("--set", action="append", metavar="KEY=VALUE")
+    show.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
+    show.set_defaults(func=cmd_show)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (OptionError, UsageError, ValueError) as exc:
+        print(f"rtsim: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("rtsim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,385 @@
+"""links/transport.py and links/zenoh_config.py over real zenoh sessions on 127.0.0.1.
+
+Every test opens its sessions on a fresh free loopback port, waits only with bounded
+timeouts, and closes everything it opened (fixtures close in ``finally``)."""
+from __future__ import annotations
+
+import json
+import os
+import math
+import struct
+import threading
+import time
+import zlib
+
+import pytest
+import zenoh
+
+from links import wire
+from links.messages import (
+    EndReason,
+    Hello,
+    HelloStatus,
+    ImuFrame,
+    NavFrame,
+    NozzleCommand,
+    RefuseReason,
+    Role,
+    SensorFrame,
+)
+from links.transport import FswLink, HandshakeError, Keys, PlantLink, check_run_id
+from links.zenoh_config import (
+    check_endpoints,
+    describe,
+    free_loopback_port,
+    is_loopback_endpoint,
+    make_config,
+    tcp_endpoint,
+)
+
+WAIT = 3.0  # generous bound for any single wait on a loaded 2-core machine
+
+
+def frame(k: int) -> SensorFrame:
+    t = k * 10_000_000
+    return SensorFrame(
+        k,
+        ImuFrame(t, (0.1 * k, -32.174 + 1e-9 * k, 1e-300), (1e-6 * k, -2e-6, math.pi / k if k else 0.0),
+                 0.001 * k, -0.002 * k),
+        NavFrame(t, (1.5 * k, -0.25, 1000.0 + k / 3.0), (10.0, 0.0, 300.0 + k), 1000.0 + k / 3.0,
+                 (math.cos(0.001 * k), 0.0, math.sin(0.001 * k), 0.0)),
+    )
+
+
+def wait_until(pred, timeout: float = WAIT) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.005)
+    return pred()
+
+
+@pytest.fixture
+def endpoint():
+    return tcp_endpoint(free_loopback_port())
+
+
+@pytest.fixture
+def links(request, endpoint):
+    run_id = f"t{abs(hash(request.node.name)) % 10**8}"
+    opened = []
+    try:
+        plant = PlantLink(run_id, listen=endpoint, recording_id="rec-1")
+        opened.append(plant)
+        fsw = FswLink(run_id, connect=endpoint, recording_id="rec-1")
+        opened.append(fsw)
+        yield plant, fsw
+    finally:
+        for link in reversed(opened):
+            link.close()
+
+
+# ---- zenoh_config -------------------------------------------------------------------------
+
+def test_is_loopback_endpoint():
+    assert is_loopback_endpoint("tcp/127.0.0.1:7447")
+    assert is_loopback_endpoint("tcp/127.1.2.3:1")
+    assert is_loopback_endpoint("tcp/[::1]:7447")
+    assert is_loopback_endpoint("tcp/localhost:7447")
+    assert is_loopback_endpoint("tls/127.0.0.1:7447#iface=lo")
+    assert is_loopback_endpoint("unixsock-stream//tmp/rtsim.sock")
+    for ep in ("tcp/0.0.0.0:7447", "tcp/[::]:0", "tcp/192.168.1.10:7447", "tcp/10.0.0.1:1",
+               "tcp/example.com:7447", "tcp/127.0.0.1", "tcp/127.0.0.1:http", "127.0.0.1:7447",
+               "serial//dev/ttyUSB0", "", "tcp/:7447"):
+        assert not is_loopback_endpoint(ep), ep
+
+
+def test_make_config_defaults():
+    ep = tcp_endpoint(free_loopback_port())
+    p = describe(make_config("plant", listen=[ep]))
+    f = describe(make_config("fsw", connect=[ep]))
+    for d in (p, f):
+        assert d["mode"] == "peer"
+        assert d["scouting/multicast/enabled"] is False
+        assert d["scouting/gossip/enabled"] is False
+        assert d["transport/unicast/lowlatency"] is True
+        assert d["transport/unicast/qos/enabled"] is False
+        assert d["transport/link/tx/lease"] == 1000
+    assert p["listen/endpoints"] == [ep] and p["connect/endpoints"] == []
+    assert f["listen/endpoints"] == [] and f["connect/endpoints"] == [ep]
+    assert describe(make_config("plant"))["listen/endpoints"] == ["tcp/127.0.0.1:7447"]
+    assert describe(make_config(Role.FSW))["connect/endpoints"] == ["tcp/127.0.0.1:7447"]
+    with pytest.raises(ValueError):
+        make_config("ground")
+
+
+def test_make_config_refuses_remote_endpoints():
+    with pytest.raises(ValueError, match="192.0.2.7"):
+        make_config("fsw", connect=["tcp/192.0.2.7:7447"])
+    with pytest.raises(ValueError, match="listen"):
+        make_config("plant", listen=["tcp/0.0.0.0:7447"])
+    conf = make_config("fsw", connect=["tcp/192.0.2.7:7447"], allow_remote=True)  # not opened
+    assert describe(conf)["connect/endpoints"] == ["tcp/192.0.2.7:7447"]
+    with pytest.raises(ValueError) as exc:
+        check_endpoints(["tcp/127.0.0.1:1", "tcp/[::]:0"], "listen")
+    assert "\n" not in str(exc.value) and "tcp/[::]:0" in str(exc.value)
+
+
+def test_make_config_user_file(tmp_path):
+    ep = tcp_endpoint(free_loopback_port())
+    plain = tmp_path / "fc.json5"
+    plain.write_text(
+        "// remote flight computer\n{\n  mode: 'peer',\n"
+        f"  connect: {{ endpoints: ['{ep}'], }},\n"
+        "  transport: { link: { tx: { lease: 2000 } } },  /* keep */\n}\n"
+    )
+    d = describe(make_config("fsw", user_config_path=plain))
+    assert d["scouting/multicast/enabled"] is False      # forced off: the file is silent
+    assert d["scouting/gossip/enabled"] is False
+    assert d["listen/endpoints"] == []                   # never the all-interfaces default
+    assert d["connect/endpoints"] == [ep]
+    assert d["transport/link/tx/lease"] == 2000          # the file wins over our default
+    assert d["transport/unicast/lowlatency"] is True
+
+    explicit = tmp_path / "mc.json5"
+    explicit.write_text(json.dumps({"scouting": {"multicast": {"enabled": True}},
+                                    "connect": {"endpoints": [ep]}}))
+    d = describe(make_config("fsw", user_config_path=explicit))
+    assert d["scouting/multicast/enabled"] is True       # set explicitly: kept
+
+    remote = tmp_path / "remote.json5"
+    remote.write_text('{ connect: { endpoints: ["tcp/198.51.100.4:7447"] } }')
+    with pytest.raises(ValueError, match="198.51.100.4"):
+        make_config("fsw", user_config_path=remote)
+    d = describe(make_config("fsw", user_config_path=remote, allow_remote=True))
+    assert d["connect/endpoints"] == ["tcp/198.51.100.4:7447"]
+    # An explicit argument beats the file.
+    d = describe(make_config("fsw", connect=[ep], user_config_path=remote))
+    assert d["connect/endpoints"] == [ep]
+
+    broken = tmp_path / "broken.json5"
+    broken.write_text("{ mode: ")
+    with pytest.raises(ValueError):
+        make_config("fsw", user_config_path=broken)
+
+
+def test_run_id_validation():
+    assert check_run_id("run-1_a.b") == "run-1_a.b"
+    for bad in ("", "a/b", "a*", "x" * 33, "sp ace", "$x"):
+        with pytest.raises(ValueError):
+            check_run_id(bad)
+
+
+# ---- transport ----------------------------------------------------------------------------
+
+def test_hello_handshake(links):
+    plant, fsw = links
+    reply = fsw.hello(timeout_s=WAIT)
+    assert reply.status == HelloStatus.ACCEPTED and reply.role == Role.PLANT
+    assert reply.frame_period_ns == 10_000_000 and reply.command_delay_ns == 5_000_000
+    assert reply.run_id == plant.run_id and reply.proto_version == wire.PROTOCOL_VERSION
+    got = plant.wait_for_fsw(WAIT)
+    assert got is not None and got.role == Role.FSW and got.recording_id == "rec-1"
+    assert plant.fsw_alive and fsw.plant_alive
+    assert sum(plant.dropped.values()) == 0 and sum(fsw.dropped.values()) == 0
+
+
+def test_hello_refused_timing_and_foreign_version(endpoint):
+    run = "refuse"
+    with PlantLink(run, listen=endpoint) as plant, \
+            FswLink(run, connect=endpoint, expect_frame_period_ns=20_000_000) as fsw:
+        with pytest.raises(HandshakeError, match="TIMING") as exc:
+            fsw.hello(timeout_s=WAIT)
+        assert exc.value.reply.reason == RefuseReason.TIMING
+        assert plant.fsw_hello is None and plant.refused_hellos >= 1
+        # A hello framed in protocol version 2: the plant answers REFUSED/VERSION in version 1.
+        body = bytearray(wire.encode_hello(Hello(role=Role.FSW, software="v2", run_id=run,
+                                                 seq=50))[:-4])
+        struct.pack_into("<H", body, 4, 2)
+        fsw.session.put(fsw.keys.control_fsw, bytes(body) + struct.pack("<I", zlib.crc32(body)))
+        answers = []
+
+        def got_version_refusal():
+            m = fsw.poll_control()
+            if m is not None:
+                answers.append(m)
+            return any(isinstance(a, Hello) and a.reason == RefuseReason.VERSION
+                       and a.seq == 50 for a in answers)
+
+        assert wait_until(got_version_refusal)
+        assert plant.control_decoder.dropped["bad_version"] == 1
+
+
+def test_200_frames_round_trip(links):
+    plant, fsw = links
+    fsw.hello(timeout_s=WAIT)
+    assert plant.wait_for_fsw(WAIT)
+    t0 = time.perf_counter()
+    for k in range(200):
+        f = frame(k)
+        plant.publish_sensor(f)
+        s = fsw.recv_sensor(timeout_s=WAIT)
+        assert s == f  # bit-exact: dataclass equality of the floats themselves
+        fsw.send_command(NozzleCommand(s.seq, s.t_ns, 0.001 * k, -0.0005 * k))
+        c = plant.recv_command(timeout_s=WAIT)
+        assert c == NozzleCommand(k, k * 10_000_000, 0.001 * k, -0.0005 * k)
+    elapsed = time.perf_counter() - t0
+    assert plant.poll_command() is None and fsw.poll_sensor() is None
+    assert fsw.decoder.accepted == 200 and plant.decoder.accepted == 200
+    assert sum(plant.dropped.values()) == 0 and sum(fsw.dropped.values()) == 0
+    assert elapsed < 8.0
+
+
+def test_recv_timeout_is_bounded_and_close_unblocks(links):
+    plant, fsw = links
+    t0 = time.perf_counter()
+    assert plant.recv_command(timeout_s=0.05) is None
+    assert fsw.recv_sensor(timeout_s=0.05) is None
+    assert time.perf_counter() - t0 < 1.0
+    out = []
+    th = threading.Thread(target=lambda: out.append(fsw.recv_sensor(timeout_s=None)))
+    th.start()
+    time.sleep(0.1)
+    fsw.close()
+    th.join(WAIT)
+    assert not th.is_alive() and out == [None]
+    fsw.close()  # idempotent
+
+
+def test_liveliness_loss_detected(endpoint):
+    lost = threading.Event()
+    plant = PlantLink("live", listen=endpoint, on_fsw_lost=lost.set)
+    fsw = None
+    try:
+        fsw = FswLink("live", connect=endpoint)
+        assert plant.wait_fsw_alive(WAIT) and fsw.wait_plant_alive(WAIT)
+        t0 = time.perf_counter()
+        fsw.close()
+        assert lost.wait(WAIT)
+        assert not plant.fsw_alive and plant.peer_lost_count == 1
+        assert time.perf_counter() - t0 < 2.0
+        # A new flight software comes back: seen alive again.
+        fsw = FswLink("live", connect=endpoint)
+        assert plant.wait_fsw_alive(WAIT)
+        plant_lost = threading.Event()
+        fsw.on_peer_lost = plant_lost.set
+        plant.close()
+        assert plant_lost.wait(WAIT) and not fsw.plant_alive
+    finally:
+        plant.close()
+        if fsw is not None:
+            fsw.close()
+
+
+def test_malformed_frames_counted_not_raised(links):
+    plant, fsw = links
+    fsw.hello(timeout_s=WAIT)
+    keys = plant.keys
+    good = wire.encode_sensor(frame(1))
+    bad_crc = bytearray(good)
+    bad_crc[40] ^= 0xFF
+    junk = [b"", b"hello world", b"XTSM" + good[4:], bytes(bad_crc), good + b"!", good[:100]]
+    for j in junk:
+        plant.session.put(keys.sensors, j)
+    plant.publish_sensor(frame(1))
+    plant.publish_sensor(frame(1))   # duplicate
+    plant.publish_sensor(frame(0))   # stale
+    plant.publish_sensor(frame(2))   # sentinel
+    assert fsw.recv_sensor(timeout_s=WAIT) == frame(1)
+    assert fsw.recv_sensor(timeout_s=WAIT) == frame(2)
+    d = fsw.decoder.dropped
+    assert d["short"] == 3 and d["bad_magic"] == 1 and d["bad_crc"] == 1 and d["long"] == 1
+    assert d["duplicate"] == 1 and d["stale"] == 1
+    # And a NaN command put directly on the command key never reaches the plant.
+    nan = wire.encode_command(NozzleCommand(5, 50_000_000, math.nan, 0.0), check_finite=False)
+    fsw.session.put(keys.command, nan)
+    fsw.session.put(keys.command, b"\x00" * 60)
+    fsw.send_command(NozzleCommand(6, 60_000_000, 0.01, 0.02))
+    assert plant.recv_command(timeout_s=WAIT) == NozzleCommand(6, 60_000_000, 0.01, 0.02)
+    assert plant.decoder.dropped["non_finite"] == 1 and plant.decoder.dropped["bad_magic"] == 1
+    with pytest.raises(ValueError):
+        fsw.send_command(NozzleCommand(7, 70_000_000, math.inf, 0.0))
+    # Junk on the control key too.
+    fsw.session.put(keys.control_fsw, b"garbage")
+    assert wait_until(lambda: plant.control_decoder.dropped["short"] == 1)
+
+
+def test_end_of_run_and_heartbeat(links):
+    plant, fsw = links
+    fsw.hello(timeout_s=WAIT)
+    fsw.send_heartbeat(t_ns=0)
+    assert wait_until(lambda: plant.peer_heartbeat is not None)
+    assert plant.peer_heartbeat.role == Role.FSW
+    plant.send_end_of_run(EndReason.BURNOUT, t_ns=60_000_000_000, last_seq=6000,
+                          detail="burnout")
+    e = fsw.wait_end_of_run(WAIT)
+    assert e is not None and e.reason == EndReason.BURNOUT and e.last_seq == 6000
+    assert e.role == Role.PLANT and e.detail == "burnout" and e.t_ns == 60_000_000_000
+
+
+def test_two_run_ids_do_not_see_each_other(endpoint):
+    opened = []
+    try:
+        plant_a = PlantLink("run-a", listen=endpoint)
+        opened.append(plant_a)
+        fsw_a = FswLink("run-a", connect=endpoint)
+        opened.append(fsw_a)
+        fsw_b = FswLink("run-b", connect=endpoint)
+        opened.append(fsw_b)
+        fsw_a.hello(timeout_s=WAIT)
+        assert fsw_a.plant_alive
+        with pytest.raises(HandshakeError):
+            fsw_b.hello(timeout_s=0.5)  # no plant on run-b
+        assert not fsw_b.plant_alive
+        for k in range(5):
+            plant_a.publish_sensor(frame(k))
+        for k in range(5):
+            assert fsw_a.recv_sensor(timeout_s=WAIT) == frame(k)
+        assert fsw_b.recv_sensor(timeout_s=0.2) is None
+        assert fsw_b.decoder.accepted == 0 and sum(fsw_b.dropped.values()) == 0
+        fsw_b.send_command(NozzleCommand(0, 0, 0.1, 0.1))
+        assert plant_a.recv_command(timeout_s=0.2) is None
+        assert plant_a.fsw_hello.run_id == "run-a"
+        # Keys differ only by the run id.
+        assert Keys.for_run("run-a").sensors == "rtsim/run-a/sensors"
+    finally:
+        for link in reversed(opened):
+            link.close()
+
+
+def _own_listening_sockets() -> list[tuple[str, int]]:
+    """(ip hex, port) of every TCP socket in LISTEN state owned by this process (Linux)."""
+    import os
+    inodes = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as fh:
+            for line in fh.readlines()[1:]:
+                cols = line.split()
+                local, state, inode = cols[1], cols[3], cols[9]
+                if state == "0A" and inode in inodes:
+                    ip, port = local.split(":")
+                    out.append((ip, int(port, 16)))
+    return out
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs Linux /proc")
+def test_sessions_listen_on_loopback_only(endpoint):
+    before = set(_own_listening_sockets())
+    port = int(endpoint.rsplit(":", 1)[1])
+    with PlantLink("lo-only", listen=endpoint) as plant, \
+            FswLink("lo-only", connect=endpoint) as fsw:
+        assert fsw.hello(timeout_s=WAIT) and plant.fsw_alive
+        new = set(_own_listening_sockets()) - before
+    # Exactly one new listener: the plant's, on 127.0.0.1 (hex 0100007F); the flight
+    # software listens nowhere, and nothing listens on a wildcard address.
+    assert new == {("0100007F", port)}
+    assert set(_own_listening_sockets()) - before == set()  # closed again
