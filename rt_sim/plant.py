@@ -112,7 +112,7 @@ STEPS_PER_FRAME = 10
 DELAY_STEPS = 5
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _interp(tab, x):
     """Piecewise-linear lookup in an (n, 2) table, held constant beyond its ends."""
     n = tab.shape[0]
@@ -128,7 +128,7 @@ def _interp(tab, x):
     return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _rot(x):
     """Direction cosine matrix body -> earth of the state's quaternion, as 9 scalars (row major).
 
@@ -154,7 +154,7 @@ def initial_quaternion(theta_rad):
     return np.array([0.0, c, 0.0, s])
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
     """Body-axis force (lbf) and pitch/yaw moments (lbf ft), with the quantities behind them."""
     f_vac, m = thrust_mass_at(thrust_tab, t)
@@ -216,7 +216,7 @@ def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
             alpha_t, u, v, w, vair, wind)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _derivatives(t, x, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, dx):
     (fx, fy, fz, my, mz, m, inertia, xcg, _fv, _fd, _rho, _p, _mach, _qb, _at, _u, _v, _w,
      _va, _wind) = _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab)

@@ -119,7 +119,7 @@ def make_profile(name, kburn2=1.0, gradient_pct=0.0):
     raise ValueError(f"unknown thrust profile {name!r}; expected nominal, scaled, gradient or sawtooth")
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def thrust_mass_at(table, t_s):
     """Vacuum thrust (lbf) and mass (slug) at time t_s from a profile table.
 

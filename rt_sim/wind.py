@@ -30,7 +30,7 @@ _DIRECTIONS = {
 }
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def wind_speed_fps(table, alt_ft):
     """Wind speed (ft/s) at alt_ft, linear in altitude between the table's rows (SPEC Sec. 3).
 
