@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/rtsim fly nominal
+	$(VENV)/bin/rtsim fly nominal --mode batch
 
 test: $(STAMP)
 	$(PY) -m pytest -q

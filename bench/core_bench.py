@@ -1,0 +1,133 @@
+"""Plant and flight-software benchmarks (issues 2 and 3), each beside a baseline of the same run.
+
+Machines here swing about 3x from hour to hour, so every number is paired with something
+measured in the same process moments apart (or with its stated target).
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+from numba import njit
+
+from flight_sw import vehicle_model as vm
+from flight_sw.core import FlightSoftware
+from flight_sw.predictor import RK4, predictive_update
+from rt_sim import plant
+from rt_sim.executive import fly_batch
+from rt_sim.model import build_truth_model
+from rt_sim.scenario import load_scenario
+from rt_sim.sensors import make_sensor_model
+
+
+def _best(fn, repeat=5):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+@njit(cache=True)
+def _trivial_frames(x, n):
+    """Baseline: the same RK4 bookkeeping (10 steps x 4 stages, 24 states) on dx = -x."""
+    k = np.empty(x.shape[0])
+    for _ in range(n):
+        for _s in range(40):
+            for i in range(x.shape[0]):
+                k[i] = -x[i]
+            for i in range(x.shape[0]):
+                x[i] += 1e-6 * k[i]
+    return x
+
+
+def plant_benchmarks(results: list) -> None:
+    scn = load_scenario("nominal")
+    m = build_truth_model(scn)
+    x0 = m.initial_state()
+    n = m.frames_to_burnout()
+    cmd = np.zeros(2)
+    args = (m.params, m.thrust_tab, m.wind_tab, m.ca_tab, m.cn_tab, m.xcp_tab)
+    plant.fly_fixed_nozzle(x0, n, cmd, *args)               # compile / load the cache
+    _trivial_frames(x0.copy(), 10)
+    wall = _best(lambda: plant.fly_fixed_nozzle(x0, n, cmd, *args))
+    base = _best(lambda: _trivial_frames(x0.copy(), n))
+    results.append({"name": "plant_frame_cost", "value": wall / n * 1e6, "unit": "us/frame",
+                    "baseline": {"name": "trivial_rk4_frame_same_bookkeeping",
+                                 "value": base / n * 1e6, "unit": "us/frame"}})
+    results.append({"name": "fixed_nozzle_flight_realtime_factor", "value": n * 0.01 / wall,
+                    "unit": "x real time",
+                    "baseline": {"name": "target", "value": 2000.0, "unit": "x real time"}})
+    # the same frames through the Python-level call the executive makes
+    x = x0.copy()
+    t0 = time.perf_counter()
+    for k in range(n):
+        x, _s, _t = m.frame(x, k, cmd, cmd)
+    py = time.perf_counter() - t0
+    results.append({"name": "plant_frame_cost_python_call", "value": py / n * 1e6,
+                    "unit": "us/frame",
+                    "baseline": {"name": "plant_frame_cost_in_kernel_loop",
+                                 "value": wall / n * 1e6, "unit": "us/frame"}})
+
+
+def fsw_benchmarks(results: list) -> None:
+    ref_state = (2700.0, np.radians(60.0), 30000.0, 560.0, 101020.0)
+    args = (*ref_state, vm.NOMINAL_THRUST_TABLE, 1200.0, 0.1, RK4, 1.0, 1.0, 0.2)
+    predictive_update(*args)
+    reps = 200
+    t_upd = _best(lambda: [predictive_update(*args) for _ in range(reps)]) / reps
+    results.append({"name": "predictive_update_cost", "value": t_upd * 1e6, "unit": "us",
+                    "baseline": {"name": "target", "value": 200.0, "unit": "us"}})
+    # one step(): replay the sensor frames of a nominal batch flight into a fresh instance
+    scn = load_scenario("nominal")
+    model = build_truth_model(scn)
+    sensors = make_sensor_model("off", 0)
+    x = model.initial_state()
+    sens = plant.sensor_outputs(x)
+    frames = []
+    cmd = np.zeros(2)
+    fsw = FlightSoftware()
+    for k in range(model.frames_to_burnout()):
+        fr = sensors.frame(k, k * 10_000_000, sens)
+        frames.append(fr)
+        c = fsw.step(fr.imu, fr.nav, k)
+        new = np.array([c.pitch_rad, c.yaw_rad])
+        x, sens, _t = model.frame(x, k, cmd, new)
+        cmd = new
+    fresh = FlightSoftware()
+    per = []
+    for fr in frames:
+        t0 = time.perf_counter()
+        fresh.step(fr.imu, fr.nav, fr.seq)
+        per.append(time.perf_counter() - t0)
+    steer = [p for i, p in enumerate(per) if i and i % 10 == 0]
+    ctrl = [p for i, p in enumerate(per) if i % 10]
+    results.append({"name": "fsw_step_cost_control_cycle", "value": statistics.median(ctrl) * 1e6,
+                    "unit": "us (median)",
+                    "baseline": {"name": "frame_period", "value": 10_000.0, "unit": "us"}})
+    results.append({"name": "fsw_step_cost_steering_cycle_p99",
+                    "value": float(np.percentile(np.array(steer) * 1e6, 99)), "unit": "us (p99)",
+                    "baseline": {"name": "command_deadline", "value": 5_000.0, "unit": "us"}})
+    fly_batch(scn)
+    wall = _best(lambda: fly_batch(scn), repeat=3)
+    flight_s = model.frames_to_burnout() * 0.01
+    results.append({"name": "batch_predictive_flight_realtime_factor", "value": flight_s / wall,
+                    "unit": "x real time",
+                    "baseline": {"name": "fixed_nozzle_plant_alone",
+                                 "value": next(r["value"] for r in results
+                                               if r["name"] == "fixed_nozzle_flight_realtime_factor"),
+                                 "unit": "x real time"}})
+
+
+def run(results: list) -> None:
+    plant_benchmarks(results)
+    fsw_benchmarks(results)
+
+
+if __name__ == "__main__":
+    out: list = []
+    run(out)
+    for r in out:
+        print(r)
