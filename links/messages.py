@@ -21,6 +21,7 @@ Units are US customary: ft, ft/s, rad, s.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 FRAME_PERIOD_NS = 10_000_000      # control cycle T = 10 ms (SPEC Sec. 1)
@@ -38,6 +39,10 @@ class ImuFrame:
     ``dv_body_fps``: integral of specific force (gravity excluded, lever arm included) over the
     cycle. ``dtheta_body_rad``: integral of body rate over the cycle. Nozzle pickoffs are the
     measured actuator positions at ``t_ns``.
+
+    ``aid_thrust_lbf`` / ``aid_mass_slug``: truth vacuum thrust and mass, NaN unless the
+    scenario asks to feed the flight software truth (``fsw.true_thrust_mass``, thesis Sec. 7.6);
+    a study aid, not something a real IMU has.
     """
 
     t_ns: int
@@ -45,6 +50,8 @@ class ImuFrame:
     dtheta_body_rad: Vec3
     nozzle_pitch_rad: float
     nozzle_yaw_rad: float
+    aid_thrust_lbf: float = math.nan
+    aid_mass_slug: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,3 +93,110 @@ class NozzleCommand:
 
 
 NEUTRAL_COMMAND = NozzleCommand(seq=-1, t_ns=0, pitch_rad=0.0, yaw_rad=0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Link-control messages (appended with links/wire.py; byte layouts in links/PROTOCOL.md).
+# The integer codes below are wire values: never renumber them, only add.
+# --------------------------------------------------------------------------------------------
+
+from enum import IntEnum  # noqa: E402  (kept beside the types that use it)
+
+
+class Role(IntEnum):
+    """Who sent a message."""
+
+    PLANT = 1
+    FSW = 2
+
+
+class HelloStatus(IntEnum):
+    """``Hello.status``: a request (fsw -> plant) or the plant's answer."""
+
+    REQUEST = 0
+    ACCEPTED = 1
+    REFUSED = 2
+
+
+class RefuseReason(IntEnum):
+    """``Hello.reason`` when ``status == REFUSED`` (``NONE`` otherwise)."""
+
+    NONE = 0
+    VERSION = 1        # protocol version mismatch
+    RUN_ID = 2         # the hello names another run
+    ROLE = 3           # the sender is not a flight computer
+    TIMING = 4         # frame period / command delay expected by the fsw differ from the plant's
+    BUSY = 5           # the plant already has a flight computer and refuses a second one
+
+
+class LinkState(IntEnum):
+    """``Heartbeat.state``: what the sender is doing."""
+
+    IDLE = 0           # up, waiting for the handshake or the start of the run
+    RUNNING = 1        # flying: sensor frames / commands are flowing
+    ENDING = 2         # the run is over, shutting down
+
+
+class EndReason(IntEnum):
+    """``EndOfRun.reason``."""
+
+    UNSPECIFIED = 0
+    BURNOUT = 1        # the boost phase ended normally (motor burnout)
+    COMPLETED = 2      # the scenario's end time was reached
+    ABORT = 3          # the flight software (or the plant's limits) aborted the flight
+    INTERRUPTED = 4    # operator interrupt (Ctrl-C / SIGTERM)
+    PEER_LOST = 5      # the other side disappeared (liveliness lost / deadline missed too often)
+    ERROR = 6          # an internal error ended the run
+    GROUND_IMPACT = 7  # the vehicle hit the ground
+
+
+@dataclass(frozen=True, slots=True)
+class Hello:
+    """Handshake: the flight software sends one (``status == REQUEST``), the plant answers.
+
+    ``software`` (<= 32 bytes UTF-8), ``run_id`` (<= 32 bytes) and ``recording_id`` (<= 64 bytes)
+    travel NUL-padded. ``frame_period_ns`` / ``command_delay_ns``: in a request, what the flight
+    software expects (0 = no expectation); in the plant's answer, what the plant runs.
+    ``seq``/``t_ns`` are the frame header's: a per-sender hello counter and the sender's sim time.
+    """
+
+    role: int
+    software: str
+    run_id: str
+    recording_id: str = ""
+    status: int = HelloStatus.REQUEST
+    reason: int = RefuseReason.NONE
+    proto_version: int = 1
+    capabilities: int = 0
+    frame_period_ns: int = 0
+    command_delay_ns: int = 0
+    seq: int = 0
+    t_ns: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Heartbeat:
+    """Sent by either side on its control key (about 1 Hz is plenty; liveliness does the rest).
+
+    ``t_ns``: the sender's sim time (0 before ignition); ``mono_ns``: the sender's monotonic
+    clock (``time.monotonic_ns()``), only meaningful to the sender (echo / drift checks).
+    """
+
+    seq: int
+    t_ns: int
+    role: int
+    state: int = LinkState.IDLE
+    mono_ns: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class EndOfRun:
+    """The sender ends the run. ``last_seq``: the last sensor seq published (plant) or answered
+    (fsw); ``detail``: free text, <= 48 bytes UTF-8."""
+
+    seq: int
+    t_ns: int
+    role: int
+    reason: int
+    last_seq: int = 0
+    detail: str = ""

@@ -13,7 +13,6 @@ import time
 import zlib
 
 import pytest
-import zenoh
 
 from links import wire
 from links.messages import (
@@ -65,14 +64,15 @@ def endpoint():
     return tcp_endpoint(free_loopback_port())
 
 
-@pytest.fixture
+@pytest.fixture(params=["queue", "channel"])
 def links(request, endpoint):
+    """A plant and a flight software on one fresh port, in each receive mode."""
     run_id = f"t{abs(hash(request.node.name)) % 10**8}"
     opened = []
     try:
-        plant = PlantLink(run_id, listen=endpoint, recording_id="rec-1")
+        plant = PlantLink(run_id, listen=endpoint, recording_id="rec-1", rx=request.param)
         opened.append(plant)
-        fsw = FswLink(run_id, connect=endpoint, recording_id="rec-1")
+        fsw = FswLink(run_id, connect=endpoint, recording_id="rec-1", rx=request.param)
         opened.append(fsw)
         yield plant, fsw
     finally:
@@ -179,7 +179,7 @@ def test_hello_handshake(links):
     assert reply.status == HelloStatus.ACCEPTED and reply.role == Role.PLANT
     assert reply.frame_period_ns == 10_000_000 and reply.command_delay_ns == 5_000_000
     assert reply.run_id == plant.run_id and reply.proto_version == wire.PROTOCOL_VERSION
-    got = plant.wait_for_fsw(WAIT)
+    got = plant.wait_for_fsw(WAIT)  # hello accepted and the fsw's token seen
     assert got is not None and got.role == Role.FSW and got.recording_id == "rec-1"
     assert plant.fsw_alive and fsw.plant_alive
     assert sum(plant.dropped.values()) == 0 and sum(fsw.dropped.values()) == 0
@@ -237,6 +237,9 @@ def test_recv_timeout_is_bounded_and_close_unblocks(links):
     assert plant.recv_command(timeout_s=0.05) is None
     assert fsw.recv_sensor(timeout_s=0.05) is None
     assert time.perf_counter() - t0 < 1.0
+    t0 = time.perf_counter()
+    assert plant.recv_command(timeout_s=0.0) is None and plant.poll_command() is None
+    assert time.perf_counter() - t0 < 0.5
     out = []
     th = threading.Thread(target=lambda: out.append(fsw.recv_sensor(timeout_s=None)))
     th.start()
@@ -245,6 +248,24 @@ def test_recv_timeout_is_bounded_and_close_unblocks(links):
     th.join(WAIT)
     assert not th.is_alive() and out == [None]
     fsw.close()  # idempotent
+
+
+def test_queue_overflow_drops_oldest(endpoint):
+    with PlantLink("ovf", listen=endpoint, command_capacity=8) as plant, \
+            FswLink("ovf", connect=endpoint) as fsw:
+        fsw.hello(timeout_s=WAIT)
+        for k in range(20):
+            fsw.send_command(NozzleCommand(k, k * 10_000_000, 0.0, 0.0))
+        assert wait_until(lambda: plant.overflow == 12)
+        got = []
+        while (c := plant.poll_command()) is not None:
+            got.append(c.seq)
+        assert got == list(range(12, 20))  # the newest 8, in order
+
+
+def test_rx_mode_validated(endpoint):
+    with pytest.raises(ValueError, match="rx"):
+        PlantLink("bad", listen=endpoint, rx="callback")
 
 
 def test_liveliness_loss_detected(endpoint):
@@ -377,7 +398,7 @@ def test_sessions_listen_on_loopback_only(endpoint):
     port = int(endpoint.rsplit(":", 1)[1])
     with PlantLink("lo-only", listen=endpoint) as plant, \
             FswLink("lo-only", connect=endpoint) as fsw:
-        assert fsw.hello(timeout_s=WAIT) and plant.fsw_alive
+        assert fsw.hello(timeout_s=WAIT) and plant.wait_for_fsw(WAIT)
         new = set(_own_listening_sockets()) - before
     # Exactly one new listener: the plant's, on 127.0.0.1 (hex 0100007F); the flight
     # software listens nowhere, and nothing listens on a wildcard address.
