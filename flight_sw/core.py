@@ -83,6 +83,17 @@ class FlightSoftware:
         self.speed_prev = 0.0
         self.tlm: dict[str, float] = {}
 
+    def warm_up(self) -> None:
+        """Compile (or load from cache) every numba kernel a flight will call, before the clock
+        starts: a predictive update costs seconds the first time, not 50 us."""
+        from flight_sw.predictor import INTEGRATORS, predictive_update
+        r = self.ref
+        predictive_update(r.v_kick_fps, r.gamma_kickf, r.alt_kick_ft, r.mass_kick_slug,
+                          float(vm.NOMINAL_THRUST_TABLE[1, 1]), vm.NOMINAL_THRUST_TABLE,
+                          self.cfg.q_desired_psf, self.cfg.step_s,
+                          INTEGRATORS[self.cfg.integrator], 1.0, 1.0, 0.2)
+        scaled_table(vm.NOMINAL_THRUST_TABLE, r.mass_kick_slug, 1.0)
+
     # ---- the control cycle ---------------------------------------------------------------
     def step(self, imu: ImuFrame, nav: NavFrame, seq: int = -1) -> NozzleCommand:
         t = imu.t_ns * 1e-9

@@ -79,6 +79,11 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     return key, value
 
 
+def format_assignment(key: str, value: Any) -> str:
+    """The ``--set`` text that ``parse_assignment`` turns back into (key, value)."""
+    return f"{key}={_lit(value)}"
+
+
 def validate(schema: dict[str, Option], values: dict[str, Any]) -> dict[str, Any]:
     """Defaults overlaid with ``values`` (flat dotted keys), every key known and checked."""
     out = {k: opt.default for k, opt in schema.items()}

@@ -1,23 +1,34 @@
-"""The executive: runs frames of plant -> sensor frame -> flight software -> command -> plant.
+"""The executive: the frame loop plant -> sensor frame -> flight software -> command -> plant.
 
-This module holds the frame loop shared by every mode and the batch mode (flight software
-in-process, as fast as the machine allows). Each frame k:
+One loop serves every mode; what differs is behind two small interfaces:
+
+* a **flight-software port**: ``InProcessPort`` calls ``FlightSoftware.step`` directly (batch);
+  ``rt_sim.hil.LinkPort`` publishes the frame over zenoh and waits for the answer,
+* a **clock**: ``NoClock`` (batch, lockstep: as fast as the port allows); ``rt_sim.hil``'s
+  wall clock paces frames to absolute monotonic deadlines.
+
+Each frame k:
 
   1. the sensor model turns the kernel's outputs at t_k into SensorFrame k,
-  2. the flight software answers with NozzleCommand k,
-  3. the plant integrates t_k -> t_{k+1}, command k-1 until t_k + 5 ms, command k after.
+  2. (realtime) the clock waits for t_k, then the port delivers the frame,
+  3. the port returns NozzleCommand k, or None when it missed its deadline: the last command
+     is held (counted as late),
+  4. the plant integrates t_k -> t_{k+1}: command k-1 until t_k + 5 ms, command k after.
+
+The command's effect time is fixed by the frame schedule, never by when it arrived, so a run
+without late commands is the same trajectory in every mode.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
-from links.messages import FRAME_PERIOD_NS, SensorFrame
+from links.messages import FRAME_PERIOD_NS, NozzleCommand, SensorFrame
 from rt_sim import plant
 from rt_sim.model import TruthModel, build_truth_model
 from rt_sim.scenario import Scenario
@@ -38,27 +49,63 @@ class FlightRecord:
     nozzle_cmd: np.ndarray                 # (frames, 2) commands as applied
     summary: dict = field(default_factory=dict)
     predictive_updates: list = field(default_factory=list)
+    timing: dict[str, np.ndarray] = field(default_factory=dict)   # per-frame link/clock data
 
 
-def aiding_for(scn: Scenario, truth_prev: np.ndarray) -> tuple[float, float]:
+class InProcessPort:
+    """The flight software in this process: batch campaigns."""
+
+    def __init__(self, cfg: FswConfig):
+        self.fsw = FlightSoftware(cfg)
+        self.rows: list[dict] = []
+
+    def exchange(self, frame: SensorFrame, k: int) -> NozzleCommand | None:
+        cmd = self.fsw.step(frame.imu, frame.nav, frame.seq)
+        self.rows.append(dict(self.fsw.tlm))
+        return cmd
+
+    def telemetry_rows(self, n: int) -> list[dict]:
+        """One telemetry dict per frame 0..n-1."""
+        return self.rows[:n]
+
+    def predictive_updates(self) -> list:
+        return list(getattr(self.fsw.steering, "updates", []))
+
+
+class NoClock:
+    """As fast as the port allows."""
+
+    def start(self) -> None:
+        pass
+
+    def wait_frame(self, k: int) -> int:
+        return 0
+
+
+@dataclass
+class LoopResult:
+    truth: np.ndarray
+    cmds: np.ndarray
+    tlm_rows: list
+    late: np.ndarray
+    lateness_ns: np.ndarray
+    compute_ns: np.ndarray
+    frames_flown: int
+    interrupted: bool = False
+    fault: dict | None = None
+
+
+def aiding(scn: Scenario, truth_prev: np.ndarray) -> tuple[float, float]:
+    """Truth thrust and mass for ``fsw.true_thrust_mass`` (Sec. 7.6), else NaN."""
     if scn["fsw.true_thrust_mass"]:
         return float(truth_prev[plant.T_FVAC]), float(truth_prev[plant.T_MASS])
     return math.nan, math.nan
 
 
-def with_aiding(frame: SensorFrame, aid: tuple[float, float]) -> SensorFrame:
-    if math.isnan(aid[0]):
-        return frame
-    from dataclasses import replace
-    return replace(frame, imu=replace(frame.imu, aid_thrust_lbf=aid[0], aid_mass_slug=aid[1]))
-
-
-def fly_batch(scn: Scenario) -> FlightRecord:
-    """Plant and flight software in one process, no link, no clock."""
-    wall0 = time.perf_counter()
-    model = build_truth_model(scn)
+def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> LoopResult:
+    """The frame loop. ``on_frame(k, t_s, truth_row, cmd, lateness_ns, compute_ns, late)``
+    (optional) sees every frame, e.g. a recorder."""
     sensors = make_sensor_model(scn["sensors.noise"], scn["seed"])
-    fsw = FlightSoftware(FswConfig.from_options(scn.values))
     n = model.frames_to_burnout(scn["run.extra_s"])
     x = model.initial_state()
     truth_prev = model.truth_at(x, 0.0)
@@ -66,34 +113,75 @@ def fly_batch(scn: Scenario) -> FlightRecord:
     cmd_prev = np.zeros(2)
     truth = np.empty((n, plant.N_TRUTH))
     cmds = np.empty((n, 2))
-    tlm_rows: list[dict] = []
-    for k in range(n):
-        frame = sensors.frame(k, k * FRAME_PERIOD_NS, sens)
-        frame = with_aiding(frame, aiding_for(scn, truth_prev))
-        cmd = fsw.step(frame.imu, frame.nav, k)
-        cmd_new = np.array([cmd.pitch_rad, cmd.yaw_rad])
-        x, sens, truth_prev = model.frame(x, k, cmd_prev, cmd_new)
-        truth[k] = truth_prev
-        cmds[k] = cmd_new
-        cmd_prev = cmd_new
-        tlm_rows.append(dict(fsw.tlm))
+    late = np.zeros(n, dtype=bool)
+    lateness = np.zeros(n, dtype=np.int64)
+    compute = np.zeros(n, dtype=np.int64)
+    k = 0
+    interrupted = False
+    clock.start()
+    try:
+        for k in range(n):
+            c0 = time.perf_counter_ns()
+            frame = sensors.frame(k, k * FRAME_PERIOD_NS, sens)
+            aid = aiding(scn, truth_prev)
+            if not math.isnan(aid[0]):
+                frame = replace(frame, imu=replace(frame.imu, aid_thrust_lbf=aid[0],
+                                                   aid_mass_slug=aid[1]))
+            c1 = time.perf_counter_ns()
+            lateness[k] = clock.wait_frame(k)
+            cmd = port.exchange(frame, k)
+            c2 = time.perf_counter_ns()
+            if cmd is None:
+                late[k] = True
+                cmd_new = cmd_prev          # hold the last command
+            else:
+                cmd_new = np.array([cmd.pitch_rad, cmd.yaw_rad])
+            x, sens, truth_prev = model.frame(x, k, cmd_prev, cmd_new)
+            truth[k] = truth_prev
+            cmds[k] = cmd_new
+            cmd_prev = cmd_new
+            compute[k] = (c1 - c0) + (time.perf_counter_ns() - c2)
+            if on_frame is not None:
+                on_frame(k, (k + 1) * 0.01, truth_prev, cmd_new, lateness[k], compute[k], late[k])
+        k = n
+    except KeyboardInterrupt:
+        interrupted = True
+    flown = k
+    return LoopResult(truth[:flown], cmds[:flown], port.telemetry_rows(flown), late[:flown],
+                      lateness[:flown], compute[:flown], flown, interrupted)
+
+
+def fly_batch(scn: Scenario) -> FlightRecord:
+    """Plant and flight software in one process, no link, no clock."""
+    wall0 = time.perf_counter()
+    model = build_truth_model(scn)
+    port = InProcessPort(FswConfig.from_options(scn.values))
+    res = run_frames(scn, model, port, NoClock())
     wall = time.perf_counter() - wall0
-    return finish_record(scn, model, truth, tlm_rows, cmds, fsw, wall, mode="batch")
+    return finish_record(scn, model, res, port.predictive_updates(), wall, mode="batch")
 
 
-def finish_record(scn, model, truth, tlm_rows, cmds, fsw, wall_s, mode) -> FlightRecord:
-    n = truth.shape[0]
+def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightRecord:
+    n = res.frames_flown
     truth_t = (np.arange(n) + 1) * 0.01
     fsw_t = np.arange(n) * 0.01
-    names = sorted({k for row in tlm_rows for k in row})
-    tlm = {k: np.array([row.get(k, math.nan) for row in tlm_rows]) for k in names}
+    names = sorted({k for row in res.tlm_rows for k in row})
+    tlm = {k: np.array([row.get(k, math.nan) for row in res.tlm_rows]) for k in names}
     t_bo = model.t_burnout_s
     t_tailoff = float(model.thrust_tab[-2, 0])
     summ = {"scenario": scn.name, "steering": scn["fsw.steering"], "mode": mode}
-    summ.update(flight_summary(truth_t, truth, fsw_t, tlm["thrust_est_lbf"],
-                               tlm["mass_est_slug"], t_bo, t_tailoff, scn["fsw.q_desired_psf"]))
+    if n and truth_t[-1] >= t_bo - 1e-9:
+        nan = np.full(n, math.nan)
+        summ.update(flight_summary(truth_t, res.truth, fsw_t, tlm.get("thrust_est_lbf", nan),
+                                   tlm.get("mass_est_slug", nan), t_bo, t_tailoff,
+                                   scn["fsw.q_desired_psf"]))
     summ["wall_s"] = wall_s
     summ["realtime_factor"] = (n * 0.01) / wall_s if wall_s > 0 else math.inf
     summ["frames"] = n
-    ups = list(getattr(fsw.steering, "updates", []))
-    return FlightRecord(scn, model, truth_t, truth, fsw_t, tlm, cmds, summ, ups)
+    summ["late_commands"] = int(res.late.sum())
+    if res.interrupted:
+        summ["interrupted"] = True
+        summ["t_reached_s"] = n * 0.01
+    timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
+    return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,
+                        timing)
