@@ -34,8 +34,10 @@ FSW_SCHEMA: dict[str, Option] = {
                             check=greater(0.0)),
     "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit, deg psf",
                                        check=greater(0.0)),
-    "fsw.estimator_mode": Option(str, "thesis", "thrust-mass estimator variant",
-                                 choices=("thesis",)),
+    "fsw.estimator_mode": Option(str, "thesis",
+                                 "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
+                                 "from the two angles of attack (Chapter 8)",
+                                 choices=("thesis", "wind")),
 }
 
 

@@ -27,6 +27,7 @@ from flight_sw.prelaunch import build_reference
 from flight_sw.rate_estimator import RateEstimator
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import estimate_vehicle
+from flight_sw.wind_estimator import WindEstimator
 from links.messages import STEERING_DIVIDER, ImuFrame, NavFrame, NozzleCommand
 
 T_CONTROL_S = 0.01
@@ -57,6 +58,7 @@ class FlightSoftware:
         self.alpha_est = AlphaEstimator(T_CONTROL_S)
         self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale)
         self.ctrl = Controller(T_CONTROL_S)
+        self.wind_est = WindEstimator(T_CONTROL_S) if cfg.estimator_mode == "wind" else None
         self.alpha_cmd = AlphaCommand(kst_scale=cfg.kst_scale,
                                       qalpha_limit_deg_psf=cfg.qalpha_limit_deg_psf,
                                       t_start_s=T_KICK_S)
@@ -106,7 +108,8 @@ class FlightSoftware:
         aided = self.cfg.true_thrust_mass and math.isfinite(imu.aid_mass_slug)
         mass = imu.aid_mass_slug if aided else self.mass_est
         thrust = imu.aid_thrust_lbf if aided else self.thrust_est
-        veh = estimate_vehicle(mass, thrust, ang.speed_fps, ang.alt_ft, self.cfg.ca_scale,
+        speed_air = self._air_speed(ang)
+        veh = estimate_vehicle(mass, thrust, speed_air, ang.alt_ft, self.cfg.ca_scale,
                                self.cfg.pressure_scale)
 
         nozzle = (imu.nozzle_pitch_rad, imu.nozzle_yaw_rad)
@@ -116,6 +119,9 @@ class FlightSoftware:
         alpha = self.alpha_est.update(dth, imu.dv_body_fps, tuple(self.rate_est.accel), nozzle,
                                       ang.theta, ang.psi, ang.gamma, ang.chi, veh)
         self.dvx_sum += imu.dv_body_fps[0]
+        if self.wind_est is not None:
+            self.wind_est.update(alpha, (wrap_pi(ang.theta - ang.gamma), wrap_pi(ang.psi - ang.chi)),
+                                 ang.gamma, ang.speed_fps, veh.qbar_psf)
 
         if self.cycle > 0 and self.cycle % STEERING_DIVIDER == 0:
             self._steering_cycle(t, ang, veh, rates, aided, imu)
@@ -140,10 +146,17 @@ class FlightSoftware:
         self._telemetry(t, ang, veh, rates, alpha, alpha_c, cmd, mass, thrust)
         return NozzleCommand(seq=seq, t_ns=imu.t_ns, pitch_rad=cmd[0], yaw_rad=cmd[1])
 
+    def _air_speed(self, ang) -> float:
+        """The speed the drag terms use: earth-relative as in the thesis, or air-relative."""
+        if self.wind_est is None:
+            return ang.speed_fps
+        return self.wind_est.air_speed(ang.speed_fps, ang.gamma)
+
     # ---- the steering cycle (10 Hz) --------------------------------------------------------
     def _steering_cycle(self, t, ang, veh, rates, aided, imu) -> None:
         w = math.hypot(rates[0], rates[1])
-        est = self.tm_est.update(self.dvx_sum, ang.speed_fps, ang.alt_ft, w, t, self.lifted_off)
+        est = self.tm_est.update(self.dvx_sum, self._air_speed(ang), ang.alt_ft, w, t,
+                                 self.lifted_off)
         self.dvx_sum = 0.0
         self.mass_est, self.thrust_est = est.mass_slug, est.thrust_vac_lbf
         mass = imu.aid_mass_slug if aided else self.mass_est
@@ -157,11 +170,11 @@ class FlightSoftware:
         t_go = self.t_burnout_est - t
         if t >= T_KICK_S - 1e-9:
             if isinstance(self.steering, PredictiveSteering):
-                self.gamma_c = self.steering.step(t, ang.gamma, ang.alt_ft, ang.speed_fps,
+                self.gamma_c = self.steering.step(t, ang.gamma_elev, ang.alt_ft, ang.speed_fps,
                                                   self.speed_prev, mass, thrust)
             else:
                 self.gamma_c = self.steering.step(t)
-            a_c = self.alpha_cmd.step(t, self.gamma_c, ang.gamma, veh, ang.speed_fps, t_go,
+            a_c = self.alpha_cmd.step(t, self.gamma_c, ang.gamma_elev, veh, ang.speed_fps, t_go,
                                       in_tailoff, T_STEER_S)
             self.alpha_c_prev = self._current_alpha_c()
             self.alpha_c_target = (a_c, 0.0)
@@ -193,6 +206,9 @@ class FlightSoftware:
         tl["qbar_est_psf"] = veh.qbar_psf
         tl["kc"] = self.ctrl.kc
         tl["t_burnout_est_s"] = self.t_burnout_est
+        if self.wind_est is not None:
+            tl["wind_x_est_fps"] = self.wind_est.w_x
+            tl["wind_y_est_fps"] = self.wind_est.w_y
         if isinstance(self.steering, PredictiveSteering):
             tl["gamma_p_rad"] = self.steering.gamma_p
             upd = self.steering.last_update

@@ -18,7 +18,8 @@ from links.messages import NavFrame
 class NavAngles:
     theta: float        # pitch attitude, rad
     psi: float          # yaw attitude, right of the pitch plane, rad
-    gamma: float        # earth-relative flight path angle, rad
+    gamma: float        # earth-relative flight path angle in the pitch plane, rad
+    gamma_elev: float   # elevation of the earth-relative velocity above the horizontal, rad
     chi: float          # velocity heading, right of the pitch plane, rad
     speed_fps: float    # earth-relative speed
     alt_ft: float
@@ -35,10 +36,14 @@ def nav_angles(nav: NavFrame) -> NavAngles:
     psi = -math.asin(max(-1.0, min(1.0, r10)))
     if speed > 1e-6:
         gamma = math.atan2(vz, vx)
+        # the gravity turn's gamma: out-of-plane velocity (a cross wind's drift) lowers it;
+        # beyond vertical (vx < 0) it keeps counting past 90 deg, as the pitch-plane angle does
+        horiz = math.hypot(vx, vy)
+        gamma_elev = math.atan2(vz, horiz if vx >= 0.0 else -horiz)
         chi = -math.asin(max(-1.0, min(1.0, vy / speed)))
     else:
-        gamma, chi = theta, psi
-    return NavAngles(theta, psi, gamma, chi, speed, nav.alt_ft)
+        gamma, gamma_elev, chi = theta, theta, psi
+    return NavAngles(theta, psi, gamma, gamma_elev, chi, speed, nav.alt_ft)
 
 
 def wrap_pi(angle: float) -> float:

@@ -75,3 +75,29 @@ def test_zero_alpha_for_the_last_three_seconds(flight):
     last = (t > rec.model.t_burnout_s - 2.9) & (t < rec.model.t_burnout_s)
     assert (rec.fsw["alpha_cmd_rad"][last] == 0.0).all()
     assert math.degrees(abs(rec.truth[-1, 9])) < 0.5   # alpha at burnout small
+
+
+def test_cross_wind_drift_does_not_bias_the_gravity_turn(flight):
+    """The steering's gamma is the velocity's elevation, not its pitch-plane projection."""
+    s = flight("crosswind", "fsw.steering=predictive").summary
+    assert abs(s["q_err_psf"]) <= 10.0, s
+
+
+@pytest.mark.parametrize("name", ["headwind", "tailwind"])
+def test_wind_aware_estimator_beats_the_thesis_estimator(flight, name):
+    """Chapter 8's recommendation: air-relative drag from the two angles of attack."""
+    base = flight(name, "fsw.estimator_mode=thesis").summary
+    wind = flight(name, "fsw.estimator_mode=wind").summary
+    assert abs(wind["thrust_est_max_err_pct"]) < 0.5 * abs(base["thrust_est_max_err_pct"])
+    assert abs(wind["mass_est_max_err_pct"]) < 0.5 * abs(base["mass_est_max_err_pct"])
+    assert abs(wind["q_err_psf"]) < abs(base["q_err_psf"])
+
+
+def test_wind_estimate_tracks_the_head_wind(flight):
+    import numpy as np
+    from rt_sim import plant
+    rec = flight("headwind", "fsw.estimator_mode=wind")
+    k = [int(t * 100) for t in (20.0, 25.0, 30.0)]
+    est = -rec.fsw["wind_x_est_fps"][k]           # a head wind blows toward -x
+    true = rec.truth[k, plant.T_WIND]
+    assert np.all(np.abs(est - true) < 0.15 * true + 10.0), (est, true)

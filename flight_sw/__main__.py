@@ -1,0 +1,105 @@
+"""The flight software as its own process, behind the zenoh link.
+
+    python -m flight_sw --run-id ID --connect tcp/127.0.0.1:PORT [--steering S] [--set K=V]
+
+Compiles its kernels, says hello (the plant checks protocol versions), then answers every
+sensor frame with a nozzle command (and a TELEMETRY frame of its internal signals) until the
+plant ends the run. If the plant disappears (liveliness) or goes silent, it says so in one line
+and exits non-zero within a second. Run id and endpoint can also come from the environment
+(RTSIM_RUN_ID, RTSIM_ENDPOINT), as rtsim passes them to any flight software it starts.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import threading
+import time
+
+EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE = 0, 2, 3, 4
+SILENCE_S = 1.0          # no sensor frame for this long, plant alive or not: give up
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="python -m flight_sw", description=__doc__.split("\n")[0])
+    ap.add_argument("--run-id", default=os.environ.get("RTSIM_RUN_ID"))
+    ap.add_argument("--connect", default=os.environ.get("RTSIM_ENDPOINT"),
+                    help="the plant's zenoh endpoint, e.g. tcp/127.0.0.1:7447")
+    ap.add_argument("--recording-id", default=os.environ.get("RTSIM_RECORDING_ID", ""))
+    ap.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
+    ap.add_argument("--set", action="append", default=[], metavar="fsw.KEY=VALUE")
+    ap.add_argument("--zenoh-config", default=os.environ.get("RTSIM_ZENOH_CONFIG"))
+    ap.add_argument("--allow-remote", action="store_true")
+    ap.add_argument("--hello-timeout", type=float, default=30.0)
+    ap.add_argument("--no-telemetry", action="store_true", help="do not send TELEMETRY frames")
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    from flight_sw.config import FswConfig
+    from flight_sw.options import OptionError, parse_assignment
+    try:
+        if not args.run_id or not args.connect:
+            raise OptionError("--run-id and --connect (or RTSIM_RUN_ID, RTSIM_ENDPOINT) are needed")
+        opts = dict(parse_assignment(s) for s in args.set)
+        if args.steering:
+            opts["fsw.steering"] = args.steering
+        for key in opts:
+            if not key.startswith("fsw."):
+                raise OptionError(f"{key}: not a flight-software option (fsw.*)")
+        cfg = FswConfig.from_options(opts)
+    except (OptionError, ValueError) as exc:
+        print(f"flight_sw: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+    from flight_sw.core import FlightSoftware
+    from links.messages import FswTelemetry
+    from links.transport import FswLink, HandshakeError
+    from links.zenoh_config import make_config
+
+    fsw = FlightSoftware(cfg)
+    fsw.warm_up()
+    lost = threading.Event()
+    try:
+        conf = make_config("fsw", connect=[args.connect], user_config_path=args.zenoh_config,
+                           allow_remote=args.allow_remote)
+        link = FswLink(args.run_id, config=conf, software="rtsim-fsw 0.1.0",
+                       recording_id=args.recording_id, on_plant_lost=lost.set)
+    except ValueError as exc:
+        print(f"flight_sw: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        try:
+            link.hello(timeout_s=args.hello_timeout)
+        except HandshakeError as exc:
+            print(f"flight_sw: {exc}", file=sys.stderr)
+            return EXIT_HANDSHAKE
+        last_seq = -1
+        last_rx = time.monotonic()
+        while True:
+            frame = link.recv_sensor(timeout_s=0.05)
+            if frame is None:
+                if link.peer_end_of_run is not None:
+                    return EXIT_OK
+                silent = time.monotonic() - last_rx
+                if lost.is_set() or not link.plant_alive or silent > SILENCE_S:
+                    why = "liveliness lost" if (lost.is_set() or not link.plant_alive) else \
+                        f"no sensor frame for {silent:.1f} s"
+                    print(f"flight_sw: plant lost after frame {last_seq} ({why})", file=sys.stderr)
+                    return EXIT_PLANT_LOST
+                continue
+            last_rx = time.monotonic()
+            cmd = fsw.step(frame.imu, frame.nav, frame.seq)
+            link.send_command(cmd)
+            if not args.no_telemetry:
+                link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, fsw.tlm))
+            last_seq = frame.seq
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        link.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
