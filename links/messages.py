@@ -200,3 +200,65 @@ class EndOfRun:
     reason: int
     last_seq: int = 0
     detail: str = ""
+
+
+# --------------------------------------------------------------------------------------------
+# Flight-software telemetry (optional, fsw -> plant): the flight software's internal signals
+# for the bench's recording and summary. One f64 per name, in this order on the wire; the
+# order is part of the protocol (PROTOCOL.md, TELEMETRY): never reorder, only append (and an
+# append changes the payload size, so it needs a new protocol version once released).
+# NaN means "not available" (e.g. gamma_cmd_rad before steering starts).
+# --------------------------------------------------------------------------------------------
+
+TELEMETRY_NAMES: tuple[str, ...] = (
+    "phase",                  # 0 pad, 1 kick, 2 steering, 3 terminal (as a float)
+    "gamma_rad",              # flight path angle (navigation)
+    "theta_rad",              # pitch attitude (navigation)
+    "gamma_cmd_rad",          # commanded flight path angle (steering output)
+    "gamma_p_rad",            # predictive steering: propagated flight path angle gamma_p
+    "alpha_est_rad",          # estimated angle of attack (pitch plane)
+    "alpha_y_est_rad",        # estimated yaw-plane angle of attack (-beta)
+    "alpha_cmd_rad",          # commanded angle of attack (after the flare-in)
+    "rate_q_est_rps",         # estimated pitch rate
+    "rate_r_est_rps",         # estimated yaw rate
+    "nozzle_cmd_pitch_rad",   # nozzle pitch command sent for this frame
+    "nozzle_cmd_yaw_rad",     # nozzle yaw command sent for this frame
+    "thrust_est_lbf",         # estimated vacuum thrust
+    "mass_est_slug",          # estimated mass
+    "qbar_est_psf",           # estimated dynamic pressure
+    "kc",                     # control gain K_c (rad of nozzle per rad of error)
+    "t_burnout_est_s",        # estimated burnout time since ignition
+    "kb",                     # thrust scale factor KB (estimated / nominal thrust)
+    "gamma_sim1_rad",         # predictor: start flight path angle of trial trajectory 1
+    "gamma_sim2_rad",         # predictor: start flight path angle of trial trajectory 2
+    "q1_psf",                 # predictor: dynamic pressure at burnout of trial 1
+    "q2_psf",                 # predictor: dynamic pressure at burnout of trial 2
+    "gamma_sim_a_rad",        # predictor: flight path angle giving Q_desired at point A
+    "gamma_sim_b_rad",        # predictor: gamma_sim_a propagated to point B (after the delay)
+)
+
+_TELEMETRY_INDEX = {name: i for i, name in enumerate(TELEMETRY_NAMES)}
+
+
+@dataclass(frozen=True, slots=True)
+class FswTelemetry:
+    """The flight software's internal signals for sensor frame ``seq`` (stamped ``t_ns``, the
+    frame's t_k). ``values[i]`` is the value of ``TELEMETRY_NAMES[i]``; NaN = not available."""
+
+    seq: int
+    t_ns: int
+    values: tuple[float, ...]
+
+    @classmethod
+    def from_dict(cls, seq: int, t_ns: int, d: dict) -> "FswTelemetry":
+        """Values by name; names missing from ``d`` are NaN, names not in TELEMETRY_NAMES are
+        ignored."""
+        nan = math.nan
+        return cls(seq, t_ns, tuple(float(d.get(name, nan)) for name in TELEMETRY_NAMES))
+
+    def as_dict(self) -> dict[str, float]:
+        """``{name: value}`` in TELEMETRY_NAMES order (NaN included)."""
+        return dict(zip(TELEMETRY_NAMES, self.values))
+
+    def __getitem__(self, name: str) -> float:
+        return self.values[_TELEMETRY_INDEX[name]]

@@ -6,6 +6,7 @@ Key expressions (``run_id`` is part of every key, so two runs never see each oth
 
 * ``rtsim/{run_id}/sensors``        SENSOR frames, plant -> fsw
 * ``rtsim/{run_id}/command``        COMMAND frames, fsw -> plant
+* ``rtsim/{run_id}/telemetry``      TELEMETRY frames, fsw -> plant (optional)
 * ``rtsim/{run_id}/control/fsw``    HELLO / HEARTBEAT / END_OF_RUN sent by the fsw
 * ``rtsim/{run_id}/control/plant``  HELLO answers / HEARTBEAT / END_OF_RUN sent by the plant
 * ``rtsim/{run_id}/alive/plant``    liveliness token of the plant
@@ -31,6 +32,12 @@ In both modes ``spin_s`` > 0 busy-polls that long first (lower latency, costs a 
 ``timeout_s=None`` waits until a frame arrives or the link closes (``close()`` unblocks it).
 Frames are decoded on the caller's thread by ``self.decoder``.
 
+Flight-software telemetry (optional; a flight software may never send it) always arrives
+through a callback into the plant's own bounded FIFO (``telemetry_capacity``, oldest dropped
+and counted in ``telemetry_overflow``) and is decoded on the caller's thread by
+``plant.telemetry_decoder`` (seq-checked on TELEMETRY): ``poll_telemetry()``,
+``drain_telemetry(timeout_s)``.
+
 Control messages and liveliness changes arrive through callbacks on zenoh's thread (they are
 rare), so the plant answers a hello whatever its main loop is doing; user callbacks
 (``on_peer_lost`` ...) run on that thread too and must return quickly.
@@ -53,6 +60,7 @@ from links.messages import (
     FRAME_PERIOD_NS,
     EndOfRun,
     EndReason,
+    FswTelemetry,
     Heartbeat,
     Hello,
     HelloStatus,
@@ -90,13 +98,15 @@ class Keys:
     control_fsw: str
     alive_plant: str
     alive_fsw: str
+    telemetry: str
 
     @classmethod
     def for_run(cls, run_id: str) -> "Keys":
         check_run_id(run_id)
         base = f"rtsim/{run_id}"
         return cls(run_id, f"{base}/sensors", f"{base}/command", f"{base}/control/plant",
-                   f"{base}/control/fsw", f"{base}/alive/plant", f"{base}/alive/fsw")
+                   f"{base}/control/fsw", f"{base}/alive/plant", f"{base}/alive/fsw",
+                   f"{base}/telemetry")
 
 
 def check_run_id(run_id: str) -> str:
@@ -157,6 +167,9 @@ class _Link:
             else:
                 self._data_sub = self.session.declare_subscriber(
                     data_key_in, zenoh.handlers.RingChannel(self.capacity))
+            # Further inputs, declared before the control subscriber: the plant answers a
+            # hello only once they are declared, so the peer knows them when it sees the answer.
+            self._declare_inputs()
             self._control_sub = self.session.declare_subscriber(
                 getattr(k, f"control_{peer}"), self._on_control)
             self._token = self.session.liveliness().declare_token(getattr(k, f"alive_{me}"))
@@ -165,6 +178,9 @@ class _Link:
         except BaseException:
             self._safe_close_session()
             raise
+
+    def _declare_inputs(self) -> None:  # overridden by the plant (telemetry)
+        pass
 
     # ---- liveliness ------------------------------------------------------------------------
     def _on_liveliness(self, sample: zenoh.Sample) -> None:
@@ -343,11 +359,14 @@ class _Link:
                 return msg
 
     # ---- counters, close -------------------------------------------------------------------
+    def _decoders(self) -> tuple[Decoder, ...]:
+        return (self.decoder, self.control_decoder)
+
     @property
     def dropped(self) -> dict[str, int]:
-        """Frames dropped by reason, data and control paths together."""
-        return {k: self.decoder.dropped[k] + self.control_decoder.dropped[k]
-                for k in self.decoder.dropped}
+        """Frames dropped by reason, all receive paths (data, control, telemetry) together."""
+        decs = self._decoders()
+        return {k: sum(d.dropped[k] for d in decs) for k in self.decoder.dropped}
 
     def _safe_close_session(self) -> None:
         try:
@@ -365,8 +384,8 @@ class _Link:
             if self._closed:
                 return
             self._closed = True
-            for name in ("_alive_sub", "_token", "_control_sub", "_data_sub", "_control_pub",
-                         "_data_pub"):
+            for name in ("_alive_sub", "_token", "_control_sub", "_data_sub", "_telemetry_sub",
+                         "_control_pub", "_data_pub", "_telemetry_pub"):
                 ent = getattr(self, name, None)
                 if ent is not None:
                     try:
@@ -375,8 +394,12 @@ class _Link:
                         pass
             self._safe_close_session()
             self._data_q.put(_CLOSED)
+            self._on_closed()
         with self._cond:
             self._cond.notify_all()
+
+    def _on_closed(self) -> None:  # overridden: wake other blocked readers
+        pass
 
     @property
     def closed(self) -> bool:
@@ -398,7 +421,9 @@ class PlantLink(_Link):
     are announced in the hello answer, and a flight software expecting other values is refused.
     ``on_fsw_lost()`` / ``on_fsw_alive()`` run on zenoh's thread when the fsw's liveliness
     token goes / comes. ``rx``, ``command_capacity``, ``poll_interval_s``, ``spin_s``: how
-    commands are received (module docstring).
+    commands are received (module docstring). ``telemetry_capacity``: how many undrained
+    TELEMETRY frames are kept (the oldest beyond it are dropped, counted in
+    ``telemetry_overflow``).
     """
 
     ROLE = Role.PLANT
@@ -411,7 +436,7 @@ class PlantLink(_Link):
                  command_delay_ns: int = COMMAND_DELAY_NS,
                  on_fsw_lost: Callable[[], None] | None = None,
                  on_fsw_alive: Callable[[], None] | None = None,
-                 command_capacity: int = 256,
+                 command_capacity: int = 256, telemetry_capacity: int = 1024,
                  rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
                  spin_s: float = 0.0):
         if config is None:
@@ -422,6 +447,12 @@ class PlantLink(_Link):
         self.fsw_hello: Hello | None = None
         self.refused_hellos = 0
         self._hello_event = threading.Event()
+        # Telemetry path: zenoh's callback -> own bounded FIFO -> decoded on the caller's thread.
+        self.telemetry_capacity = int(telemetry_capacity)
+        self.telemetry_overflow = 0
+        self.telemetry_ignored = 0   # valid frames of another type found on the telemetry key
+        self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY})
+        self._tlm_q: queue.SimpleQueue = queue.SimpleQueue()
         keys = Keys.for_run(run_id)
         super().__init__(run_id, config=config, software=software, recording_id=recording_id,
                          data_key_in=keys.command, data_seq_type=MsgType.COMMAND,
@@ -434,6 +465,16 @@ class PlantLink(_Link):
         except BaseException:
             self.close()
             raise
+
+    def _declare_inputs(self) -> None:
+        self._telemetry_sub = self.session.declare_subscriber(
+            self.keys.telemetry, self._on_telemetry)
+
+    def _decoders(self) -> tuple[Decoder, ...]:
+        return (self.decoder, self.control_decoder, self.telemetry_decoder)
+
+    def _on_closed(self) -> None:
+        self._tlm_q.put(_CLOSED)
 
     # liveliness, under the plant's names
     @property
@@ -456,6 +497,77 @@ class PlantLink(_Link):
         closes). Malformed, stale, duplicate and non-finite commands are dropped and counted in
         ``self.decoder.dropped``."""
         return self._recv_data(timeout_s)
+
+    # ---- telemetry (optional, fsw -> plant) -------------------------------------------------
+    def _on_telemetry(self, sample: zenoh.Sample) -> None:  # zenoh's thread
+        q = self._tlm_q
+        q.put(sample.payload.to_bytes())
+        if q.qsize() > self.telemetry_capacity:
+            try:
+                q.get_nowait()
+                self.telemetry_overflow += 1
+            except queue.Empty:
+                pass
+
+    def _tlm_raw(self, timeout_s: float | None = 0.0):
+        """Next raw telemetry payload: at once (``timeout_s`` 0), within ``timeout_s``, or
+        (None) until one comes or the link closes; None if there is none."""
+        try:
+            if timeout_s is not None and timeout_s <= 0.0:
+                raw = self._tlm_q.get_nowait()
+            else:
+                raw = self._tlm_q.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+        if raw is _CLOSED:
+            self._tlm_q.put(_CLOSED)  # stays at the end: wakes every later reader
+            return None
+        return raw
+
+    def _tlm_decode(self, raw) -> FswTelemetry | None:
+        msg = self.telemetry_decoder.decode(raw)
+        if msg is None or type(msg) is FswTelemetry:
+            return msg
+        self.telemetry_ignored += 1
+        return None
+
+    def poll_telemetry(self) -> FswTelemetry | None:
+        """Next valid telemetry frame (FIFO order), or None at once if there is none.
+        Malformed, stale, duplicate and infinite-valued frames are dropped and counted in
+        ``self.telemetry_decoder.dropped`` (and in ``dropped``)."""
+        while (raw := self._tlm_raw()) is not None:
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                return msg
+        return None
+
+    def drain_telemetry(self, timeout_s: float | None = 0.0) -> list[FswTelemetry]:
+        """Every valid telemetry frame queued now, oldest first. If there is none, wait up to
+        ``timeout_s`` (None: until one comes or the link closes) for at least one, then take
+        whatever else has queued behind it. Returns [] on a timeout."""
+        out: list[FswTelemetry] = []
+        while (raw := self._tlm_raw()) is not None:
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                out.append(msg)
+        if out or self._closed or (timeout_s is not None and timeout_s <= 0.0):
+            return out
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while not out:
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0.0:
+                return out
+            raw = self._tlm_raw(left)
+            if raw is None:  # timed out, or closed
+                return out
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                out.append(msg)
+        while (raw := self._tlm_raw()) is not None:
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                out.append(msg)
+        return out
 
     @property
     def last_command_status(self) -> int:
@@ -555,6 +667,9 @@ class FswLink(_Link):
         try:
             self._data_pub = self.session.declare_publisher(
                 self.keys.command, express=True, congestion_control=zenoh.CongestionControl.DROP)
+            self._telemetry_pub = self.session.declare_publisher(
+                self.keys.telemetry, express=True,
+                congestion_control=zenoh.CongestionControl.DROP)
         except BaseException:
             self.close()
             raise
@@ -624,6 +739,12 @@ class FswLink(_Link):
     def send_command(self, cmd: NozzleCommand, status: int = 0) -> None:
         """Encode and publish one command (ValueError for non-finite deflections)."""
         self._data_pub.put(wire.encode_command(cmd, status=status))
+
+    def send_telemetry(self, tel: FswTelemetry) -> None:
+        """Encode and publish one TELEMETRY frame (optional; ``tel.seq`` / ``tel.t_ns``: those
+        of the sensor frame it belongs to). ValueError for a wrong number of values or an
+        infinite one (NaN, "not available", is fine)."""
+        self._telemetry_pub.put(wire.encode_telemetry(tel))
 
 
 __all__ = ["PlantLink", "FswLink", "Keys", "HandshakeError", "check_run_id",

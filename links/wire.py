@@ -26,8 +26,10 @@ from enum import IntEnum
 from typing import Iterable, Union
 
 from links.messages import (
+    TELEMETRY_NAMES,
     EndOfRun,
     EndReason,
+    FswTelemetry,
     Heartbeat,
     Hello,
     HelloStatus,
@@ -52,6 +54,7 @@ class MsgType(IntEnum):
     HELLO = 3
     HEARTBEAT = 4
     END_OF_RUN = 5
+    TELEMETRY = 6
 
 
 # ------------------------------------------------------------------------------------------
@@ -80,7 +83,12 @@ SENSOR_FIELDS: tuple[Field, ...] = (
     ("vel_fps", "3d"),
     ("alt_ft", "d"),
     ("quat_be", "4d"),
+    ("aid_thrust_lbf", "d"),   # NaN allowed (absent, the normal case)
+    ("aid_mass_slug", "d"),    # NaN allowed (absent, the normal case)
 )
+
+# Sensor fields that may be NaN (not available); the others must be finite.
+SENSOR_NAN_FIELDS: tuple[str, ...] = ("aid_thrust_lbf", "aid_mass_slug")
 
 COMMAND_FIELDS: tuple[Field, ...] = (
     ("pitch_rad", "d"),
@@ -121,6 +129,9 @@ END_OF_RUN_FIELDS: tuple[Field, ...] = (
     ("detail", "48s"),
 )
 
+# One f64 per name of messages.TELEMETRY_NAMES, in that order; NaN allowed in every field.
+TELEMETRY_FIELDS: tuple[Field, ...] = tuple((name, "d") for name in TELEMETRY_NAMES)
+
 TRAILER_FIELDS: tuple[Field, ...] = (("crc32", "I"),)
 
 LAYOUTS: dict[str, tuple[Field, ...]] = {
@@ -130,6 +141,7 @@ LAYOUTS: dict[str, tuple[Field, ...]] = {
     "HELLO": HELLO_FIELDS,
     "HEARTBEAT": HEARTBEAT_FIELDS,
     "END_OF_RUN": END_OF_RUN_FIELDS,
+    "TELEMETRY": TELEMETRY_FIELDS,
     "TRAILER": TRAILER_FIELDS,
 }
 
@@ -139,6 +151,7 @@ PAYLOAD_FIELDS: dict[MsgType, tuple[Field, ...]] = {
     MsgType.HELLO: HELLO_FIELDS,
     MsgType.HEARTBEAT: HEARTBEAT_FIELDS,
     MsgType.END_OF_RUN: END_OF_RUN_FIELDS,
+    MsgType.TELEMETRY: TELEMETRY_FIELDS,
 }
 
 STRING_FIELDS: dict[str, int] = {
@@ -186,11 +199,13 @@ _COMMAND_BODY = _BODY[MsgType.COMMAND]
 _HELLO_BODY = _BODY[MsgType.HELLO]
 _HEARTBEAT_BODY = _BODY[MsgType.HEARTBEAT]
 _EOR_BODY = _BODY[MsgType.END_OF_RUN]
+_TLM_BODY = _BODY[MsgType.TELEMETRY]
 _SENSOR_PAYLOAD = PAYLOAD_STRUCTS[MsgType.SENSOR]
 _COMMAND_PAYLOAD = PAYLOAD_STRUCTS[MsgType.COMMAND]
 _HELLO_PAYLOAD = PAYLOAD_STRUCTS[MsgType.HELLO]
 _HEARTBEAT_PAYLOAD = PAYLOAD_STRUCTS[MsgType.HEARTBEAT]
 _EOR_PAYLOAD = PAYLOAD_STRUCTS[MsgType.END_OF_RUN]
+_TLM_PAYLOAD = PAYLOAD_STRUCTS[MsgType.TELEMETRY]
 _CRC_PACK = TRAILER.pack
 _CRC_UNPACK_FROM = TRAILER.unpack_from
 _HEADER_UNPACK_FROM = HEADER.unpack_from
@@ -201,19 +216,41 @@ _T_COMMAND = int(MsgType.COMMAND)
 _T_HELLO = int(MsgType.HELLO)
 _T_HEARTBEAT = int(MsgType.HEARTBEAT)
 _T_EOR = int(MsgType.END_OF_RUN)
+_T_TLM = int(MsgType.TELEMETRY)
 _N_SENSOR = PAYLOAD_SIZES[_T_SENSOR]
 _N_COMMAND = PAYLOAD_SIZES[_T_COMMAND]
 _N_HELLO = PAYLOAD_SIZES[_T_HELLO]
 _N_HEARTBEAT = PAYLOAD_SIZES[_T_HEARTBEAT]
 _N_EOR = PAYLOAD_SIZES[_T_EOR]
+_N_TLM = PAYLOAD_SIZES[_T_TLM]
+_N_TLM_VALUES = len(TELEMETRY_NAMES)
+
+# Sensor payload (all f64): values [0, _N_SENSOR_FINITE) must be finite; the two trailing aid
+# fields may be NaN. Their index in the unpacked tuple and byte offset in the frame:
+assert tuple(n for n, _ in SENSOR_FIELDS[-2:]) == SENSOR_NAN_FIELDS == (
+    "aid_thrust_lbf", "aid_mass_slug")
+_N_SENSOR_FINITE = (_N_SENSOR - 16) // 8                     # 19
+_I_AID_THRUST = _N_SENSOR_FINITE
+_I_AID_MASS = _N_SENSOR_FINITE + 1
+_AID_THRUST_ABS = HEADER_SIZE + 8 * _I_AID_THRUST
+_AID_MASS_ABS = HEADER_SIZE + 8 * _I_AID_MASS
+_TLM_ABS = tuple(HEADER_SIZE + 8 * i for i in range(_N_TLM_VALUES))
 
 _crc32 = zlib.crc32
 _isfinite = math.isfinite
+_INF = math.inf
+_NINF = -math.inf
+# The canonical quiet NaN (math.nan's bits). A decoded NaN with exactly these bits is returned
+# as the math.nan object itself, so that a decoded message compares equal (==) to one built
+# with math.nan (Python compares NaN by identity inside tuples and dataclasses); any other NaN
+# bit pattern is returned as it came: the round trip stays bit-exact either way.
+_NAN = math.nan
+_NAN_BYTES = struct.pack("<d", math.nan)
 
 
 # ------------------------------------------------------------------------------------------
 # Encoding. Encoders raise ValueError on values that cannot be represented (negative seq,
-# wrong tuple lengths, over-long strings, non-finite command deflections).
+# wrong tuple lengths, over-long strings, non-finite command deflections, infinite telemetry).
 # ------------------------------------------------------------------------------------------
 
 def _finish(body: bytes) -> bytes:
@@ -240,6 +277,7 @@ def encode_sensor(frame: SensorFrame) -> bytes:
             MAGIC, _V, _T_SENSOR, frame.seq, imu.t_ns, _N_SENSOR, 0,
             *imu.dv_body_fps, *imu.dtheta_body_rad, imu.nozzle_pitch_rad, imu.nozzle_yaw_rad,
             *nav.pos_ft, *nav.vel_fps, nav.alt_ft, *nav.quat_be,
+            imu.aid_thrust_lbf, imu.aid_mass_slug,
         )
     except struct.error as exc:
         raise ValueError(f"cannot encode sensor frame seq={frame.seq!r}: {exc}") from None
@@ -261,6 +299,27 @@ def encode_command(cmd: NozzleCommand, *, status: int = 0, check_finite: bool = 
         )
     except struct.error as exc:
         raise ValueError(f"cannot encode command seq={cmd.seq!r}: {exc}") from None
+    return body + _CRC_PACK(_crc32(body))
+
+
+def encode_telemetry(tel: FswTelemetry, *, check_finite: bool = True) -> bytes:
+    """TELEMETRY frame for sensor frame ``tel.seq`` (stamped ``tel.t_ns``).
+
+    ``tel.values`` must hold one float per name of ``TELEMETRY_NAMES``. NaN ("not available")
+    is fine; an infinity raises ValueError, since the receiver would drop the frame
+    (``check_finite=False`` exists for tests only).
+    """
+    v = tel.values
+    if len(v) != _N_TLM_VALUES:
+        raise ValueError(f"telemetry seq={tel.seq!r} has {len(v)} values, "
+                         f"TELEMETRY_NAMES has {_N_TLM_VALUES}")
+    if check_finite and (_INF in v or _NINF in v):
+        bad = [n for n, x in zip(TELEMETRY_NAMES, v) if x in (_INF, _NINF)]
+        raise ValueError(f"infinite telemetry seq={tel.seq}: {', '.join(bad)}")
+    try:
+        body = _TLM_BODY.pack(MAGIC, _V, _T_TLM, tel.seq, tel.t_ns, _N_TLM, 0, *v)
+    except struct.error as exc:
+        raise ValueError(f"cannot encode telemetry seq={tel.seq!r}: {exc}") from None
     return body + _CRC_PACK(_crc32(body))
 
 
@@ -313,6 +372,8 @@ def encode(msg) -> bytes:
         return encode_heartbeat(msg)
     if isinstance(msg, EndOfRun):
         return encode_end_of_run(msg)
+    if isinstance(msg, FswTelemetry):
+        return encode_telemetry(msg)
     raise TypeError(f"not a link message: {type(msg).__name__}")
 
 
@@ -330,13 +391,13 @@ DROP_REASONS: tuple[str, ...] = (
     "unknown_type",  # CRC-valid frame of a message type this decoder does not know
     "bad_length",    # CRC-valid frame whose payload_len is not its type's fixed payload size
     "bad_field",     # a field out of its domain (role, status, string not UTF-8, ...)
-    "non_finite",    # a NaN or infinite float
+    "non_finite",    # an infinite float, or a NaN where NaN is not allowed
     "stale",         # sequence older than the last accepted one of that type
     "duplicate",     # same sequence as the last accepted one of that type
     "internal",      # a bug in the decoder (caught so decode() still never raises)
 )
 
-Message = Union[SensorFrame, NozzleCommand, Hello, Heartbeat, EndOfRun]
+Message = Union[SensorFrame, NozzleCommand, Hello, Heartbeat, EndOfRun, FswTelemetry]
 
 
 def _enum(cls, value):
@@ -378,6 +439,12 @@ class Decoder:
     between accepted frames), ``last_drop`` (``(reason, msg_type, version)`` of the most
     recent drop, msg_type/version None where unknown) and ``last_status`` (the status/flags u32
     of the last accepted COMMAND).
+
+    Floats must be finite, except where NaN means "not available": SENSOR's
+    ``aid_thrust_lbf`` / ``aid_mass_slug`` and every TELEMETRY value (an infinity is still
+    ``non_finite`` there). A NaN with math.nan's bits decodes to the ``math.nan`` object itself
+    (so decoded messages compare equal to ones built with ``math.nan``); other NaN bit patterns
+    are kept as they came.
     """
 
     __slots__ = ("seq_check", "accepted", "accepted_by_type", "dropped", "gaps",
@@ -448,12 +515,24 @@ class Decoder:
             if plen != _N_SENSOR:
                 return self._drop("bad_length", mtype, version)
             v = _SENSOR_PAYLOAD.unpack_from(buf, HEADER_SIZE)
-            s = sum(v)
-            if not _isfinite(s) and not all(map(_isfinite, v)):
+            core = v[:_N_SENSOR_FINITE]
+            if not _isfinite(sum(core)) and not all(map(_isfinite, core)):
+                return self._drop("non_finite", mtype, version)
+            a_thrust = v[_I_AID_THRUST]
+            a_mass = v[_I_AID_MASS]
+            if a_thrust != a_thrust:  # NaN: allowed (absent)
+                if buf[_AID_THRUST_ABS:_AID_THRUST_ABS + 8] == _NAN_BYTES:
+                    a_thrust = _NAN
+            elif a_thrust == _INF or a_thrust == _NINF:
+                return self._drop("non_finite", mtype, version)
+            if a_mass != a_mass:
+                if buf[_AID_MASS_ABS:_AID_MASS_ABS + 8] == _NAN_BYTES:
+                    a_mass = _NAN
+            elif a_mass == _INF or a_mass == _NINF:
                 return self._drop("non_finite", mtype, version)
             msg = SensorFrame(
                 seq,
-                ImuFrame(t_ns, v[0:3], v[3:6], v[6], v[7]),
+                ImuFrame(t_ns, v[0:3], v[3:6], v[6], v[7], a_thrust, a_mass),
                 NavFrame(t_ns, v[8:11], v[11:14], v[14], v[15:19]),
             )
         elif mtype == _T_COMMAND:
@@ -499,6 +578,20 @@ class Decoder:
             except UnicodeDecodeError:
                 return self._drop("bad_field", mtype, version)
             msg = EndOfRun(seq, t_ns, Role(role), _enum(EndReason, reason), last, detail)
+        elif mtype == _T_TLM:
+            if plen != _N_TLM:
+                return self._drop("bad_length", mtype, version)
+            v = _TLM_PAYLOAD.unpack_from(buf, HEADER_SIZE)
+            s = sum(v)
+            if not _isfinite(s):
+                # NaN (not available) is allowed, an infinity is not. (A finite sum is
+                # conclusive; an infinite or NaN one needs the per-value look.)
+                if _INF in v or _NINF in v:
+                    return self._drop("non_finite", mtype, version)
+                if s != s:
+                    v = tuple(_NAN if (x != x and buf[o:o + 8] == _NAN_BYTES) else x
+                              for x, o in zip(v, _TLM_ABS))
+            msg = FswTelemetry(seq, t_ns, v)
         else:
             return self._drop("unknown_type", mtype, version)
 
@@ -524,6 +617,6 @@ __all__ = [
     "TRAILER_FIELDS", "HEADER", "TRAILER", "HEADER_SIZE", "TRAILER_SIZE", "MIN_FRAME_SIZE",
     "PAYLOAD_STRUCTS", "PAYLOAD_SIZES", "FRAME_SIZES", "STRING_FIELDS", "DROP_REASONS",
     "layout_format", "layout_offsets", "encode", "encode_sensor", "encode_command",
-    "encode_hello", "encode_heartbeat", "encode_end_of_run", "peek_header", "Decoder",
-    "Message",
+    "encode_hello", "encode_heartbeat", "encode_end_of_run", "encode_telemetry", "peek_header",
+    "Decoder", "Message", "TELEMETRY_FIELDS", "SENSOR_NAN_FIELDS",
 ]

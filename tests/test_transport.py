@@ -16,7 +16,9 @@ import pytest
 
 from links import wire
 from links.messages import (
+    TELEMETRY_NAMES,
     EndReason,
+    FswTelemetry,
     Hello,
     HelloStatus,
     ImuFrame,
@@ -364,9 +366,96 @@ def test_two_run_ids_do_not_see_each_other(endpoint):
         assert plant_a.fsw_hello.run_id == "run-a"
         # Keys differ only by the run id.
         assert Keys.for_run("run-a").sensors == "rtsim/run-a/sensors"
+        assert Keys.for_run("run-a").telemetry == "rtsim/run-a/telemetry"
     finally:
         for link in reversed(opened):
             link.close()
+
+
+def tlm(k: int, **over) -> FswTelemetry:
+    d = {name: 0.001 * k + i for i, name in enumerate(TELEMETRY_NAMES)}
+    d["gamma_cmd_rad"] = math.nan if k < 50 else 0.5   # not available before "steering"
+    del d["kb"]                                         # never available: NaN
+    d.update(over)
+    return FswTelemetry.from_dict(k, k * 10_000_000, d)
+
+
+def drain_n(plant: PlantLink, n: int, timeout: float = WAIT) -> list[FswTelemetry]:
+    got: list[FswTelemetry] = []
+    deadline = time.monotonic() + timeout
+    while len(got) < n and time.monotonic() < deadline:
+        got += plant.drain_telemetry(timeout_s=max(0.0, deadline - time.monotonic()))
+    return got
+
+
+def test_100_telemetry_frames_drained_in_order(links):
+    plant, fsw = links
+    fsw.hello(timeout_s=WAIT)
+    assert plant.wait_for_fsw(WAIT)
+    assert plant.poll_telemetry() is None and plant.drain_telemetry() == []
+    sent = [tlm(k) for k in range(100)]
+    for t in sent:
+        fsw.send_telemetry(t)
+    got = drain_n(plant, 100)
+    assert [t.seq for t in got] == list(range(100))
+    assert got == sent  # values bit for bit, NaN included (canonical NaN decodes to math.nan)
+    assert all(math.isnan(t["kb"]) for t in got)
+    assert plant.telemetry_decoder.accepted == 100 and plant.telemetry_overflow == 0
+    assert plant.drain_telemetry() == [] and plant.poll_telemetry() is None
+    # Telemetry does not touch the command path, and nothing was dropped anywhere.
+    assert plant.poll_command() is None and plant.decoder.accepted == 0
+    assert sum(plant.dropped.values()) == 0 and sum(fsw.dropped.values()) == 0
+
+
+def test_telemetry_poll_drops_and_bounded_waits(links):
+    plant, fsw = links
+    fsw.hello(timeout_s=WAIT)
+    assert plant.wait_for_fsw(WAIT)
+    t0 = time.perf_counter()
+    assert plant.drain_telemetry(timeout_s=0.05) == []
+    assert time.perf_counter() - t0 < 1.0
+    key = plant.keys.telemetry
+    good = wire.encode_telemetry(tlm(3))
+    bad_crc = bytearray(good)
+    bad_crc[60] ^= 0xFF
+    inf = wire.encode_telemetry(tlm(4, q1_psf=math.inf), check_finite=False)
+    for raw in (bytes(bad_crc), good[:100], inf):
+        fsw.session.put(key, raw)
+    fsw.send_telemetry(tlm(3))
+    fsw.send_telemetry(tlm(3))   # duplicate
+    fsw.send_telemetry(tlm(2))   # stale
+    fsw.send_telemetry(tlm(5))   # sentinel
+    got = drain_n(plant, 2)
+    assert [t.seq for t in got] == [3, 5]
+    d = plant.telemetry_decoder.dropped
+    assert d["bad_crc"] == 1 and d["short"] == 1 and d["non_finite"] == 1
+    assert d["duplicate"] == 1 and d["stale"] == 1
+    total = plant.dropped
+    assert total["bad_crc"] == 1 and total["non_finite"] == 1 and total["stale"] == 1
+    assert plant.decoder.total_dropped == 0     # the command path saw none of it
+    with pytest.raises(ValueError):
+        fsw.send_telemetry(tlm(6, kc=-math.inf))
+    fsw.send_telemetry(tlm(7))
+    assert wait_until(lambda: (t := plant.poll_telemetry()) is not None and t.seq == 7)
+    # close() unblocks a drain waiting without a bound.
+    out = []
+    th = threading.Thread(target=lambda: out.append(plant.drain_telemetry(timeout_s=None)))
+    th.start()
+    time.sleep(0.1)
+    plant.close()
+    th.join(WAIT)
+    assert not th.is_alive() and out == [[]]
+    assert plant.drain_telemetry(timeout_s=1.0) == []  # closed: at once
+
+
+def test_telemetry_queue_overflow_drops_oldest(endpoint):
+    with PlantLink("tovf", listen=endpoint, telemetry_capacity=8) as plant, \
+            FswLink("tovf", connect=endpoint) as fsw:
+        fsw.hello(timeout_s=WAIT)
+        for k in range(20):
+            fsw.send_telemetry(tlm(k))
+        assert wait_until(lambda: plant.telemetry_overflow == 12)
+        assert [t.seq for t in plant.drain_telemetry()] == list(range(12, 20))
 
 
 def _own_listening_sockets() -> list[tuple[str, int]]:

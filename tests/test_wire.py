@@ -10,8 +10,10 @@ import pytest
 
 from links import wire
 from links.messages import (
+    TELEMETRY_NAMES,
     EndOfRun,
     EndReason,
+    FswTelemetry,
     Heartbeat,
     Hello,
     HelloStatus,
@@ -59,7 +61,17 @@ def end_of_run() -> EndOfRun:
                     last_seq=6000, detail="motor burnout at t=60.0 s")
 
 
-ALL = [sensor(), command(), hello(), heartbeat(), end_of_run()]
+def telemetry(seq: int = 3, **over) -> FswTelemetry:
+    """Some values, some NaN (not available), some extreme but finite."""
+    d = {name: (i + 1) * 0.125 - 1.0 for i, name in enumerate(TELEMETRY_NAMES)}
+    d.update(phase=2.0, gamma_cmd_rad=math.nan, kc=-0.0, q1_psf=1.7976931348623157e308,
+             q2_psf=5e-324)
+    del d["gamma_sim_b_rad"]            # missing -> NaN
+    d.update(over)
+    return FswTelemetry.from_dict(seq, seq * 10_000_000, d)
+
+
+ALL = [sensor(), command(), hello(), heartbeat(), end_of_run(), telemetry()]
 
 
 def bits(x: float) -> int:
@@ -102,7 +114,9 @@ def test_special_floats_bit_exact_in_sensor():
 
 def test_sizes_and_header():
     assert wire.HEADER_SIZE == 32 and wire.TRAILER_SIZE == 4
-    assert wire.FRAME_SIZES == {1: 188, 2: 60, 3: 196, 4: 52, 5: 100}
+    assert wire.FRAME_SIZES == {1: 204, 2: 60, 3: 196, 4: 52, 5: 100, 6: 228}
+    assert wire.PAYLOAD_SIZES[MsgType.SENSOR] == 168
+    assert wire.PAYLOAD_SIZES[MsgType.TELEMETRY] == 8 * len(TELEMETRY_NAMES) == 192
     for msg in ALL:
         buf = wire.encode(msg)
         magic, ver, mtype, seq, t_ns, plen, flags = wire.HEADER.unpack_from(buf)
@@ -194,9 +208,12 @@ def test_drop_unknown_type():
 
 def test_drop_bad_length():
     d = Decoder()
-    # A CRC-valid sensor frame whose payload is 8 bytes short of a sensor payload.
-    assert d.decode(reframe(header(mtype=1, plen=144) + bytes(144))) is None
-    only_drop(d, "bad_length")
+    # CRC-valid frames whose payload is 8 bytes short of their type's payload (the old,
+    # pre-aid sensor size among them).
+    assert d.decode(reframe(header(mtype=1, plen=160) + bytes(160))) is None
+    assert d.decode(reframe(header(mtype=1, plen=152) + bytes(152))) is None
+    assert d.decode(reframe(header(mtype=6, plen=184) + bytes(184))) is None
+    only_drop(d, "bad_length", 3)
 
 
 def test_drop_bad_crc_every_byte():
@@ -329,3 +346,170 @@ def test_fuzz_never_raises():
     assert d.accepted + d.total_dropped == n
     assert d.dropped["internal"] == 0
     assert d.dropped["bad_crc"] > 0 and d.dropped["short"] > 0
+
+
+# ---- SENSOR study-aid fields -------------------------------------------------------------
+
+def aided(thrust: float, mass: float, seq: int = 4) -> SensorFrame:
+    f = sensor(seq)
+    return SensorFrame(f.seq, ImuFrame(f.imu.t_ns, f.imu.dv_body_fps, f.imu.dtheta_body_rad,
+                                       f.imu.nozzle_pitch_rad, f.imu.nozzle_yaw_rad,
+                                       thrust, mass), f.nav)
+
+
+def test_sensor_aid_fields_layout():
+    names = [n for n, _ in wire.SENSOR_FIELDS]
+    assert names[-2:] == ["aid_thrust_lbf", "aid_mass_slug"] and names[-3] == "quat_be"
+    buf = wire.encode_sensor(aided(123456.5, 789.25))
+    assert struct.unpack_from("<2d", buf, wire.HEADER_SIZE + 152) == (123456.5, 789.25)
+    nan_buf = wire.encode_sensor(sensor())  # defaults: NaN (absent)
+    a, m = struct.unpack_from("<2d", nan_buf, wire.HEADER_SIZE + 152)
+    assert math.isnan(a) and math.isnan(m)
+
+
+@pytest.mark.parametrize("thrust,mass", [(math.nan, math.nan), (180000.0, 720.5),
+                                         (math.nan, 650.0), (-0.0, 5e-324)])
+def test_sensor_aid_round_trip_bit_exact(thrust, mass):
+    f = aided(thrust, mass)
+    out = Decoder().decode(wire.encode_sensor(f))
+    assert out == f  # a decoded canonical NaN is math.nan itself, so == holds
+    assert [bits(x) for x in floats_of(out)] == [bits(x) for x in floats_of(f)]
+    assert bits(out.imu.aid_thrust_lbf) == bits(thrust)
+    assert bits(out.imu.aid_mass_slug) == bits(mass)
+
+
+def test_sensor_aid_other_nan_bit_patterns_kept():
+    neg_nan = struct.unpack("<d", struct.pack("<Q", 0xFFF8000000000000))[0]
+    payload_nan = struct.unpack("<d", struct.pack("<Q", 0x7FF0000000000001))[0]  # signalling
+    f = aided(neg_nan, payload_nan)
+    out = Decoder().decode(wire.encode_sensor(f))
+    assert out is not None
+    assert bits(out.imu.aid_thrust_lbf) == 0xFFF8000000000000
+    assert bits(out.imu.aid_mass_slug) == 0x7FF0000000000001
+
+
+@pytest.mark.parametrize("thrust,mass", [(math.inf, 700.0), (180000.0, -math.inf),
+                                         (math.nan, math.inf), (-math.inf, math.nan)])
+def test_sensor_aid_infinite_dropped(thrust, mass):
+    d = Decoder()
+    assert d.decode(wire.encode_sensor(aided(thrust, mass))) is None
+    only_drop(d, "non_finite")
+
+
+@pytest.mark.parametrize("index", range(19))
+def test_sensor_nan_only_allowed_in_aid_fields(index):
+    d = Decoder(seq_check=False)
+    body = bytearray(wire.encode_sensor(aided(180000.0, 720.5))[:-4])
+    struct.pack_into("<d", body, wire.HEADER_SIZE + 8 * index, math.nan)
+    assert d.decode(reframe(bytes(body))) is None
+    struct.pack_into("<d", body, wire.HEADER_SIZE + 8 * index, math.inf)
+    assert d.decode(reframe(bytes(body))) is None
+    only_drop(d, "non_finite", 2)
+
+
+# ---- TELEMETRY ---------------------------------------------------------------------------
+
+def test_telemetry_names_once_and_layout():
+    assert len(TELEMETRY_NAMES) == len(set(TELEMETRY_NAMES)) == 24
+    assert TELEMETRY_NAMES[0] == "phase" and TELEMETRY_NAMES[-1] == "gamma_sim_b_rad"
+    assert wire.LAYOUTS["TELEMETRY"] == tuple((n, "d") for n in TELEMETRY_NAMES)
+    assert MsgType.TELEMETRY == 6
+
+
+def test_telemetry_from_dict_and_as_dict():
+    t = FswTelemetry.from_dict(7, 70_000_000, {"gamma_rad": 1.25, "phase": 3, "t_s": 0.07,
+                                               "no_such_signal": 1.0})
+    assert t.seq == 7 and t.t_ns == 70_000_000 and len(t.values) == len(TELEMETRY_NAMES)
+    d = t.as_dict()
+    assert list(d) == list(TELEMETRY_NAMES)
+    assert d["gamma_rad"] == 1.25 and d["phase"] == 3.0 and type(d["phase"]) is float
+    assert t["gamma_rad"] == 1.25
+    assert sum(math.isnan(v) for v in t.values) == len(TELEMETRY_NAMES) - 2
+    assert "t_s" not in d and "no_such_signal" not in d
+    assert FswTelemetry.from_dict(7, 70_000_000, d) == t  # as_dict -> from_dict round trip
+
+
+def test_telemetry_round_trip_with_nans():
+    t = telemetry(11)
+    buf = wire.encode_telemetry(t)
+    assert len(buf) == wire.FRAME_SIZES[MsgType.TELEMETRY] == 228
+    hdr = wire.HEADER.unpack_from(buf)
+    assert hdr[2] == 6 and hdr[3] == 11 and hdr[4] == 110_000_000 and hdr[5] == 192
+    d = Decoder()
+    out = d.decode(buf)
+    assert out == t and type(out) is FswTelemetry
+    assert [bits(x) for x in out.values] == [bits(x) for x in t.values]
+    assert math.isnan(out.as_dict()["gamma_cmd_rad"]) and math.isnan(out["gamma_sim_b_rad"])
+    assert d.accepted_by_type[MsgType.TELEMETRY] == 1
+    all_nan = FswTelemetry.from_dict(12, 120_000_000, {})
+    out = d.decode(wire.encode_telemetry(all_nan))
+    assert out == all_nan and all(math.isnan(v) for v in out.values)
+    assert wire.encode(t) == buf
+
+
+def test_telemetry_other_nan_bit_patterns_kept():
+    neg_nan = struct.unpack("<d", struct.pack("<Q", 0xFFF8000000000000))[0]
+    t = telemetry(1, gamma_rad=neg_nan)
+    out = Decoder().decode(wire.encode_telemetry(t))
+    assert [bits(x) for x in out.values] == [bits(x) for x in t.values]
+
+
+def test_telemetry_encoder_refuses():
+    with pytest.raises(ValueError, match="infinite"):
+        wire.encode_telemetry(telemetry(kb=math.inf))
+    with pytest.raises(ValueError, match="infinite"):
+        wire.encode_telemetry(telemetry(q1_psf=-math.inf))
+    with pytest.raises(ValueError, match="values"):
+        wire.encode_telemetry(FswTelemetry(1, 0, (0.0,) * 23))
+    with pytest.raises(ValueError):
+        wire.encode_telemetry(FswTelemetry(-1, 0, telemetry().values))  # seq is a u64
+
+
+@pytest.mark.parametrize("name", ["phase", "kb", "gamma_sim_b_rad"])
+@pytest.mark.parametrize("value", [math.inf, -math.inf])
+def test_telemetry_drop_non_finite_inf(name, value):
+    d = Decoder()
+    buf = wire.encode_telemetry(telemetry(**{name: value}), check_finite=False)
+    assert d.decode(buf) is None
+    only_drop(d, "non_finite")
+    assert d.accepted == 0
+
+
+def test_telemetry_finite_values_whose_sum_overflows_accepted():
+    big = {n: 1.7e308 for n in TELEMETRY_NAMES}
+    t = FswTelemetry.from_dict(1, 0, big)
+    assert Decoder().decode(wire.encode_telemetry(t)) == t
+
+
+def test_telemetry_drop_bad_crc_and_short():
+    good = wire.encode_telemetry(telemetry())
+    d = Decoder(seq_check=False)
+    for i in range(8, len(good)):  # seq, t_ns, payload_len, flags, payload, trailer
+        buf = bytearray(good)
+        buf[i] ^= 0x04
+        d.decode(bytes(buf))
+    # A flipped payload_len byte makes the length wrong (short / long) before the CRC check.
+    n_len = d.dropped["short"] + d.dropped["long"]
+    assert n_len == 4
+    assert d.dropped["bad_crc"] == len(good) - 8 - 4
+    assert d.accepted == 0
+    d = Decoder(seq_check=False)
+    for buf in (good[:35], good[:36], good[:-1], good[:100]):
+        assert d.decode(buf) is None
+    only_drop(d, "short", 4)
+
+
+def test_telemetry_stale_and_duplicate_when_seq_checked():
+    d = Decoder(seq_check={MsgType.TELEMETRY})
+    assert d.decode(wire.encode_telemetry(telemetry(5))) is not None
+    assert d.decode(wire.encode_telemetry(telemetry(5))) is None       # duplicate
+    assert d.decode(wire.encode_telemetry(telemetry(4))) is None       # stale
+    assert d.decode(wire.encode_sensor(sensor(4))) is not None         # other type: unchecked
+    assert d.decode(wire.encode_telemetry(telemetry(9))) is not None   # gap: accepted, counted
+    assert d.dropped["duplicate"] == 1 and d.dropped["stale"] == 1
+    assert d.gaps[MsgType.TELEMETRY] == 3
+    # Not configured: no seq checks on telemetry (the flight software's decoder, say).
+    d = Decoder(seq_check={MsgType.SENSOR})
+    for _ in range(3):
+        assert d.decode(wire.encode_telemetry(telemetry(5))) is not None
+    assert d.total_dropped == 0

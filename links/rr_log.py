@@ -1,0 +1,269 @@
+"""Column-batched Rerun logging, shared by the plant and the flight-software processes.
+
+Why this exists: one ``rr.log`` per signal per frame costs 0.5-0.8 ms a frame (PLATFORM-NOTES),
+too much for a 10 ms real-time frame. Here rows of scalars are copied into a preallocated
+buffer (a few us) and sent as columns with ``send_columns`` every ``flush_rows`` rows. When a
+buffer fills, it is swapped for a second one and its entities are sent one per following row,
+so no single frame pays for the whole flush.
+
+Signals are grouped into wide entities (one ``Group`` = one entity with named series) chosen so
+a blueprint can plot meaningful pairs by including whole entities. Angles are converted to
+degrees for display and their series named ``*_deg``.
+
+Every call takes a ``rr.RecordingStream`` explicitly: no global recording, so each process (or
+a test) owns its own streams. Timelines: ``frame`` (sequence, the 10 ms tick of the row's sim
+time) and ``sim_time`` (duration, ns).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import rerun as rr
+
+RAD2DEG = 180.0 / math.pi
+FRAME_S = 0.01
+FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
+QALPHA_LIMITS_DEG_PSF = (10_000.0, 12_000.0)
+QALPHA_LIMITS_ENTITY = "/plant/aero/qalpha_limits"
+
+
+@dataclass(frozen=True)
+class Group:
+    """One wide entity: ``series[i]`` = ``scales[i]`` * source ``sources[i]``.
+
+    A source is whatever the row producer indexes by: an int (a truth-row column) or a str
+    (a telemetry key); ``RowRecorder`` turns either into positions of a flat vector.
+    """
+
+    entity: str
+    series: tuple[str, ...]
+    sources: tuple
+    scales: tuple[float, ...]
+    points: bool = False            # discrete updates: markers rather than lines
+    mask_by: object = None          # a source: while it is NaN the whole row is a gap
+
+
+def group(entity: str, *specs: tuple, points: bool = False, mask_by=None) -> Group:
+    """``group("/plant/gamma", ("gamma_deg", T_GAMMA, RAD2DEG))``; scale defaults to 1.
+
+    ``mask_by``: a source that is NaN while the group means nothing yet (gamma_p before the
+    first steering cycle is a placeholder 0, which would squash the plot's axis)."""
+    series, sources, scales = [], [], []
+    for spec in specs:
+        series.append(spec[0])
+        sources.append(spec[1])
+        scales.append(float(spec[2]) if len(spec) > 2 else 1.0)
+    return Group(entity, tuple(series), tuple(sources), tuple(scales), points, mask_by)
+
+
+def ns_of(t_s) -> np.ndarray:
+    """Seconds -> integer nanoseconds, rounded (rerun's float path truncates 0.29 s to ...99 ns)."""
+    return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
+
+
+def frames_of(t_s) -> np.ndarray:
+    """The ``frame`` timeline value of a sim time: its 10 ms tick, so both processes agree."""
+    return np.round(np.asarray(t_s, dtype=np.float64) / FRAME_S).astype(np.int64)
+
+
+def time_columns(frames: np.ndarray, t_ns: np.ndarray) -> list:
+    return [rr.TimeColumn("frame", sequence=frames),
+            rr.TimeColumn("sim_time", duration=t_ns.astype("timedelta64[ns]"))]
+
+
+def declare_series(rec: rr.RecordingStream, g: Group) -> None:
+    """The series names (and style), once, as static data: not repeated with every row."""
+    if g.points:
+        rec.log(g.entity, rr.SeriesPoints(names=list(g.series), marker_sizes=[4.0] * len(g.series)),
+                static=True)
+    else:
+        rec.log(g.entity, rr.SeriesLines(names=list(g.series)), static=True)
+
+
+def send_rows(rec: rr.RecordingStream, entity: str, frames, t_ns, values: np.ndarray,
+              indexes: list | None = None) -> None:
+    """Send ``values`` (rows x series) of one entity as columns."""
+    vals = np.ascontiguousarray(values, dtype=np.float64)
+    if vals.ndim == 1:
+        vals = vals[:, None]
+    rec.send_columns(entity, indexes=indexes or time_columns(np.asarray(frames), np.asarray(t_ns)),
+                     columns=rr.Scalars.columns(scalars=vals))
+
+
+class ColumnLogger:
+    """Buffers rows of one wide entity and sends them as columns every ``flush_rows`` rows."""
+
+    def __init__(self, rec: rr.RecordingStream, entity: str, names: Sequence[str], *,
+                 flush_rows: int = FLUSH_ROWS, points: bool = False):
+        self.rec = rec
+        self.entity = entity
+        self.flush_rows = flush_rows
+        declare_series(rec, Group(entity, tuple(names), tuple(names), (1.0,) * len(names), points))
+        self._vals = np.empty((flush_rows, len(names)))
+        self._frames = np.empty(flush_rows, np.int64)
+        self._t_ns = np.empty(flush_rows, np.int64)
+        self._n = 0
+
+    def add(self, t_s: float, values: Sequence[float]) -> None:
+        n = self._n
+        self._vals[n] = values
+        self._t_ns[n] = round(t_s * 1e9)
+        self._frames[n] = round(t_s / FRAME_S)
+        self._n = n + 1
+        if self._n == self.flush_rows:
+            self.flush()
+
+    def flush(self) -> None:
+        n = self._n
+        if n:
+            send_rows(self.rec, self.entity, self._frames[:n].copy(), self._t_ns[:n].copy(),
+                      self._vals[:n].copy())
+            self._n = 0
+
+
+class RowRecorder:
+    """Rows of a flat source vector -> several wide entities (``Group``s), batched.
+
+    ``sources``: the order of the flat vector ``add`` takes (truth-row indices, telemetry keys,
+    ...). Each group's series are picked and scaled out of it with one fancy-index per row.
+    """
+
+    def __init__(self, rec: rr.RecordingStream, groups: Sequence[Group], sources: Sequence,
+                 *, flush_rows: int = FLUSH_ROWS):
+        if len(groups) >= flush_rows:
+            raise ValueError("more entities than rows per flush: the staggered send would lag")
+        self.rec = rec
+        self.groups = tuple(groups)
+        self.flush_rows = flush_rows
+        pos = {s: i for i, s in enumerate(sources)}
+        idx, scale, self._slices = [], [], []
+        for g in self.groups:
+            start = len(idx)
+            for src, sc in zip(g.sources, g.scales):
+                idx.append(pos[src])
+                scale.append(sc)
+            self._slices.append(slice(start, len(idx)))
+            declare_series(rec, g)
+        self._masks = [(pos[g.mask_by], sl) for g, sl in zip(self.groups, self._slices)
+                       if g.mask_by is not None]
+        self._idx = np.array(idx, dtype=np.int64)
+        self._scale = np.array(scale)
+        ncol = len(idx)
+        # two buffers: one filling, one being sent a group per row (see module docstring)
+        self._bufs = [(np.empty((flush_rows, ncol)), np.empty(flush_rows, np.int64),
+                       np.empty(flush_rows, np.int64)) for _ in range(2)]
+        self._cur = 0
+        self._n = 0
+        self._pending: tuple | None = None     # (values, indexes, next group, rows)
+
+    def add(self, t_s: float, src: np.ndarray) -> None:
+        vals, frames, t_ns = self._bufs[self._cur]
+        n = self._n
+        np.multiply(src[self._idx], self._scale, out=vals[n])
+        for m, sl in self._masks:
+            if src[m] != src[m]:                          # NaN
+                vals[n, sl] = math.nan
+        t_ns[n] = round(t_s * 1e9)
+        frames[n] = round(t_s / FRAME_S)
+        self._n = n + 1
+        if self._pending is not None:
+            self._send_pending(1)
+        if self._n == self.flush_rows:
+            self._swap()
+
+    def _swap(self) -> None:
+        if self._pending is not None:
+            self._send_pending(len(self.groups))
+        vals, frames, t_ns = self._bufs[self._cur]
+        n = self._n
+        # one pair of time columns shared by every entity of this block
+        self._pending = (vals[:n], time_columns(frames[:n].copy(), t_ns[:n].copy()), 0)
+        self._cur ^= 1
+        self._n = 0
+
+    def _send_pending(self, count: int) -> None:
+        vals, indexes, gi = self._pending
+        stop = min(len(self.groups), gi + count)
+        for i in range(gi, stop):
+            self.rec.send_columns(self.groups[i].entity, indexes=indexes,
+                                  columns=rr.Scalars.columns(
+                                      scalars=np.ascontiguousarray(vals[:, self._slices[i]])))
+        self._pending = None if stop == len(self.groups) else (vals, indexes, stop)
+
+    def flush(self) -> None:
+        """Send everything buffered now (end of run, or before a viewer must see it)."""
+        if self._n:
+            self._swap()
+        if self._pending is not None:
+            self._send_pending(len(self.groups))
+
+    def send_block(self, t_s: np.ndarray, src: np.ndarray) -> None:
+        """A whole history at once (batch mode): ``src`` is (rows, sources)."""
+        t_s = np.asarray(t_s, dtype=np.float64)
+        indexes = time_columns(frames_of(t_s), ns_of(t_s))
+        src = np.asarray(src, dtype=np.float64)
+        vals = src[:, self._idx] * self._scale
+        for m, sl in self._masks:
+            vals[np.isnan(src[:, m]), sl] = math.nan
+        for g, sl in zip(self.groups, self._slices):
+            self.rec.send_columns(g.entity, indexes=indexes,
+                                  columns=rr.Scalars.columns(scalars=np.ascontiguousarray(vals[:, sl])))
+
+
+class DictRowRecorder(RowRecorder):
+    """A ``RowRecorder`` fed with dicts (telemetry): missing keys become NaN (gaps)."""
+
+    def __init__(self, rec: rr.RecordingStream, groups: Sequence[Group], *,
+                 flush_rows: int = FLUSH_ROWS):
+        keys: list = []
+        for g in groups:
+            for k in (*g.sources, *(() if g.mask_by is None else (g.mask_by,))):
+                if k not in keys:
+                    keys.append(k)
+        self.keys = tuple(keys)
+        super().__init__(rec, groups, self.keys, flush_rows=flush_rows)
+        self._row = np.empty(len(self.keys))
+
+    def add_dict(self, t_s: float, d: Mapping[str, float]) -> None:
+        row = self._row
+        get = d.get
+        for i, k in enumerate(self.keys):
+            row[i] = get(k, math.nan)
+        self.add(t_s, row)
+
+    def block_from_columns(self, cols: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+        """(n, keys) matrix from per-key arrays (FlightRecord.fsw); missing keys NaN."""
+        out = np.full((n, len(self.keys)), math.nan)
+        for i, k in enumerate(self.keys):
+            if k in cols:
+                out[:, i] = cols[k]
+        return out
+
+
+def log_qalpha_limits(rec: rr.RecordingStream, t_start_s: float, t_end_s: float) -> None:
+    """The 10,000 / 12,000 deg psf q-alpha lines as a two-point constant series.
+
+    Static scalars are not drawn by a time-series view, so the lines are logged at the start
+    and at the end of the flight (call again with a later end to extend them live).
+    """
+    rec.log(QALPHA_LIMITS_ENTITY,
+            rr.SeriesLines(names=[f"limit_{int(v)}_deg_psf" for v in QALPHA_LIMITS_DEG_PSF],
+                           colors=[[230, 160, 0], [220, 40, 40]], widths=[1.5, 1.5]),
+            static=True)
+    t = np.array([t_start_s, t_end_s])
+    send_rows(rec, QALPHA_LIMITS_ENTITY, frames_of(t), ns_of(t),
+              np.tile(np.array(QALPHA_LIMITS_DEG_PSF), (2, 1)))
+
+
+def log_text_events(rec: rr.RecordingStream, entity: str, t_s: Iterable[float],
+                    texts: Iterable[str], level: str = "INFO") -> None:
+    """Rare events (steering phase changes) as a text log, stamped on both timelines."""
+    t = np.asarray(list(t_s), dtype=np.float64)
+    texts = list(texts)
+    if not texts:
+        return
+    rec.send_columns(entity, indexes=time_columns(frames_of(t), ns_of(t)),
+                     columns=rr.TextLog.columns(text=texts, level=[level] * len(texts)))
