@@ -32,6 +32,8 @@ def parse_args(argv):
     ap.add_argument("--allow-remote", action="store_true")
     ap.add_argument("--hello-timeout", type=float, default=30.0)
     ap.add_argument("--no-telemetry", action="store_true", help="do not send TELEMETRY frames")
+    ap.add_argument("--realtime", action="store_true",
+                    help="ask for real-time scheduling (a wall-clock paced run)")
     return ap.parse_args(argv)
 
 
@@ -70,6 +72,13 @@ def main(argv=None) -> int:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     try:
+        if args.realtime:
+            import gc
+            from links import realtime
+            realtime.elevate()
+            gc.collect()
+            gc.freeze()
+            gc.disable()     # the loop allocates little; a full collection could miss a deadline
         try:
             link.hello(timeout_s=args.hello_timeout)
         except HandshakeError as exc:

@@ -86,15 +86,25 @@ class FlightSoftware:
         self.tlm: dict[str, float] = {}
 
     def warm_up(self) -> None:
-        """Compile (or load from cache) every numba kernel a flight will call, before the clock
-        starts: a predictive update costs seconds the first time, not 50 us."""
-        from flight_sw.predictor import INTEGRATORS, predictive_update
+        """Before the clock starts, run every code path a flight takes once, on a throwaway
+        instance: numba kernels compile (or load), Python's first calls are paid. A first
+        predictive update costs seconds cold, 50 us warm; a cold first step, milliseconds."""
+        spare = FlightSoftware(self.cfg)
         r = self.ref
-        predictive_update(r.v_kick_fps, r.gamma_kickf, r.alt_kick_ft, r.mass_kick_slug,
-                          float(vm.NOMINAL_THRUST_TABLE[1, 1]), vm.NOMINAL_THRUST_TABLE,
-                          self.cfg.q_desired_psf, self.cfg.step_s,
-                          INTEGRATORS[self.cfg.integrator], 1.0, 1.0, 0.2)
-        scaled_table(vm.NOMINAL_THRUST_TABLE, r.mass_kick_slug, 1.0)
+        g = vm.G_FPS2
+        for k in range(12):                                  # on the pad: kick code paths
+            imu = ImuFrame(k * 10_000_000, (g * 0.01, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
+            nav = NavFrame(k * 10_000_000, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
+                           (0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5)))
+            spare.step(imu, nav, k)
+        c, s_ = math.cos(0.5 * r.gamma_kickf), math.sin(0.5 * r.gamma_kickf)
+        vel = (r.v_kick_fps * math.cos(r.gamma_kickf), 0.0, r.v_kick_fps * math.sin(r.gamma_kickf))
+        for k in range(1200, 1212):                          # steering, a predictive update
+            imu = ImuFrame(k * 10_000_000, (1.2, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
+            nav = NavFrame(k * 10_000_000, (0.0, 0.0, r.alt_kick_ft), vel, r.alt_kick_ft,
+                           (0.0, c, 0.0, s_))
+            spare.lifted_off = True
+            spare.step(imu, nav, k)
 
     # ---- the control cycle ---------------------------------------------------------------
     def step(self, imu: ImuFrame, nav: NavFrame, seq: int = -1) -> NozzleCommand:

@@ -20,14 +20,14 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import rerun as rr
 
-from links.rr_log import (FLUSH_ROWS, RAD2DEG, DictRowRecorder, Group, declare_series, frames_of,
-                          group, log_text_events, ns_of, send_rows)
+from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Group, colored,
+                          declare_series, frames_of, group, log_text_events, ns_of, send_rows)
 
 APP_ID = "rtsim"
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")    # flight_sw.core.PHASE_* order
 
 D = RAD2DEG
-FSW_GROUPS: tuple[Group, ...] = (
+FSW_GROUPS: tuple[Group, ...] = colored((
     group("/fsw/nav", ("gamma_deg", "gamma_rad", D), ("theta_deg", "theta_rad", D)),
     group("/fsw/steering", ("gamma_cmd_deg", "gamma_cmd_rad", D), ("gamma_p_deg", "gamma_p_rad", D),
           mask_by="gamma_cmd_rad"),
@@ -40,14 +40,15 @@ FSW_GROUPS: tuple[Group, ...] = (
     group("/fsw/estimate/mass", ("mass_est_slug", "mass_est_slug")),
     group("/fsw/estimate/qbar", ("qbar_est_psf", "qbar_est_psf")),
     group("/fsw/estimate/t_burnout", ("t_burnout_est_s", "t_burnout_est_s")),
+    group("/fsw/estimate/wind", ("wind_x_est_fps", "wind_x_est_fps"), ("wind_y_est_fps", "wind_y_est_fps")),
     group("/fsw/control/kc", ("kc", "kc")),
     group("/fsw/phase", ("phase", "phase")),
-)
+), FSW_COLORS)
 
 # Predictive updates: discrete, one row per update, drawn as markers. Sources are attributes
 # of flight_sw.predictive.PredictiveUpdate; the tlm dict carries the first eight (the last
 # update applied), under the keys of PRED_TLM_KEYS.
-PRED_GROUPS: tuple[Group, ...] = (
+PRED_GROUPS: tuple[Group, ...] = colored((
     group("/fsw/predictive/gamma", ("gamma_sim1_deg", "gamma_sim1", D), ("gamma_sim2_deg", "gamma_sim2", D),
           ("gamma_sim_a_deg", "gamma_sim_a", D), ("gamma_sim_b_deg", "gamma_sim_b", D), points=True),
     group("/fsw/predictive/q", ("q1_psf", "q1_psf"), ("q2_psf", "q2_psf"), points=True),
@@ -55,7 +56,7 @@ PRED_GROUPS: tuple[Group, ...] = (
     group("/fsw/predictive/altitude", ("h1_ft", "h1_ft"), ("h2_ft", "h2_ft"), ("h_b_ft", "h_b_ft"),
           points=True),
     group("/fsw/predictive/t_burnout", ("t_burnout_s", "t_burnout_s"), points=True),
-)
+), FSW_COLORS)
 PRED_TLM_KEYS = {"gamma_sim1": "gamma_sim1_rad", "gamma_sim2": "gamma_sim2_rad", "q1_psf": "q1_psf",
                  "q2_psf": "q2_psf", "gamma_sim_a": "gamma_sim_a_rad",
                  "gamma_sim_b": "gamma_sim_b_rad", "kb": "kb"}

@@ -44,9 +44,11 @@ class Group:
     scales: tuple[float, ...]
     points: bool = False            # discrete updates: markers rather than lines
     mask_by: object = None          # a source: while it is NaN the whole row is a gap
+    colors: tuple | None = None     # RGB per series; None: the viewer's automatic colors
 
 
-def group(entity: str, *specs: tuple, points: bool = False, mask_by=None) -> Group:
+def group(entity: str, *specs: tuple, points: bool = False, mask_by=None,
+          colors: Sequence | None = None) -> Group:
     """``group("/plant/gamma", ("gamma_deg", T_GAMMA, RAD2DEG))``; scale defaults to 1.
 
     ``mask_by``: a source that is NaN while the group means nothing yet (gamma_p before the
@@ -56,7 +58,23 @@ def group(entity: str, *specs: tuple, points: bool = False, mask_by=None) -> Gro
         series.append(spec[0])
         sources.append(spec[1])
         scales.append(float(spec[2]) if len(spec) > 2 else 1.0)
-    return Group(entity, tuple(series), tuple(sources), tuple(scales), points, mask_by)
+    if colors is not None:
+        colors = tuple(tuple(c) for c in colors)[:len(series)]
+    return Group(entity, tuple(series), tuple(sources), tuple(scales), points, mask_by, colors)
+
+
+# Colour convention of every view: truth in blues and greens, flight software in oranges and
+# reds, so "estimate vs truth" and "command vs actual" read the same way everywhere.
+TRUTH_COLORS = ((31, 119, 180), (44, 160, 44), (23, 190, 207))
+FSW_COLORS = ((255, 127, 14), (214, 39, 40), (227, 119, 194), (140, 86, 75))
+LINK_COLORS = ((148, 103, 189), (127, 127, 127), (188, 189, 34))
+
+
+def colored(groups: Iterable[Group], palette: Sequence) -> tuple[Group, ...]:
+    """The groups with series colours from ``palette`` (where none were given)."""
+    from dataclasses import replace
+    return tuple(g if g.colors else replace(g, colors=tuple(tuple(c) for c in palette[:len(g.series)]))
+                 for g in groups)
 
 
 def ns_of(t_s) -> np.ndarray:
@@ -76,11 +94,12 @@ def time_columns(frames: np.ndarray, t_ns: np.ndarray) -> list:
 
 def declare_series(rec: rr.RecordingStream, g: Group) -> None:
     """The series names (and style), once, as static data: not repeated with every row."""
+    colors = [list(c) for c in g.colors] if g.colors else None
     if g.points:
-        rec.log(g.entity, rr.SeriesPoints(names=list(g.series), marker_sizes=[4.0] * len(g.series)),
-                static=True)
+        rec.log(g.entity, rr.SeriesPoints(names=list(g.series), colors=colors,
+                                          marker_sizes=[4.0] * len(g.series)), static=True)
     else:
-        rec.log(g.entity, rr.SeriesLines(names=list(g.series)), static=True)
+        rec.log(g.entity, rr.SeriesLines(names=list(g.series), colors=colors), static=True)
 
 
 def send_rows(rec: rr.RecordingStream, entity: str, frames, t_ns, values: np.ndarray,

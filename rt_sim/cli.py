@@ -67,7 +67,15 @@ def cmd_fly(args) -> int:
     print(format_summary(rec.summary))
     if args.summary:
         Path(args.summary).write_text(json.dumps(rec.summary, indent=2, sort_keys=True) + "\n")
+    if args.mode == "batch":
+        from rt_sim.recording import record_and_show
+        record_and_show(rec, args.record, args.viewer)
     return 0
+
+
+def cmd_view(args) -> int:
+    from rt_sim.viewer import view
+    return view(args.recording, args.web)
 
 
 def cmd_scenarios(args) -> int:
@@ -107,6 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--allow-remote", action="store_true",
                      help="allow non-loopback endpoints (a remote flight computer)")
     fly.add_argument("--listen", metavar="ENDPOINT", help="zenoh listen endpoint")
+    fly.add_argument("--record", metavar="PATH",
+                     help="Rerun recording to write (default: recordings/<time>-<scenario>-<steering>.rrd)")
+    fly.add_argument("--viewer", choices=("spawn", "web", "none"), default=None,
+                     help="live viewer: native (web without a display), web on 127.0.0.1, or none "
+                          "(default: spawn from a terminal, none otherwise)")
     fly.set_defaults(func=cmd_fly)
 
     lst = sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -117,6 +130,12 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--set", action="append", metavar="KEY=VALUE")
     show.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
     show.set_defaults(func=cmd_show)
+
+    view = sub.add_parser("view", help="open a Rerun recording with the rtsim layout")
+    view.add_argument("recording", help="an .rrd file written by rtsim fly")
+    view.add_argument("--web", action="store_true",
+                      help="serve the web viewer on 127.0.0.1 (printed URL) instead of the native one")
+    view.set_defaults(func=cmd_view)
     return ap
 
 

@@ -107,6 +107,8 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     (optional) sees every frame, e.g. a recorder."""
     sensors = make_sensor_model(scn["sensors.noise"], scn["seed"])
     n = model.frames_to_burnout(scn["run.extra_s"])
+    if scn["run.stop_s"] > 0.0:
+        n = min(n, int(round(scn["run.stop_s"] / 0.01)))
     x = model.initial_state()
     truth_prev = model.truth_at(x, 0.0)
     sens = plant.sensor_outputs(x)

@@ -33,6 +33,8 @@ PLANT_SCHEMA: dict[str, Option] = {
     "wind.scale": Option(float, 1.0, "factor on the wind profile's speed", check=between(0, 5)),
     "sensors.noise": Option(str, "off", "IMU and navigation errors", choices=("off", "realistic")),
     "run.extra_s": Option(float, 0.0, "seconds flown past burnout", check=between(0.0, 60.0)),
+    "run.stop_s": Option(float, 0.0, "stop the flight here (0: at burnout + run.extra_s)",
+                         check=between(0.0, 600.0)),
 }
 
 SCHEMA: dict[str, Option] = {**PLANT_SCHEMA, **FSW_SCHEMA}

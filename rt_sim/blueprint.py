@@ -1,0 +1,148 @@
+"""The Rerun blueprint sent with every rtsim recording: the flight at a glance.
+
+Tab "Flight" (active): altitude and downrange, the 3D path with the body axis, gamma vs its
+command and gamma_p, alpha truth/estimate/command, q, q-alpha vs the 10,000 / 12,000 deg psf
+lines, nozzle commanded vs actual, thrust and mass estimate vs truth and their % errors, and
+link timing (linked modes) or Mach and wind (batch). Further tabs: steering detail (predictive
+updates, phase), vehicle detail, link, run metadata.
+
+Views include whole entities (see links/rr_log.py for why signals are grouped as they are);
+tests check every path named here exists in a recorded flight.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+APP_ID = "rtsim"
+
+
+def _ts(name: str, *entities: str, y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
+    kwargs = {}
+    if y_range is not None:
+        kwargs["axis_y"] = rrb.ScalarAxis(range=y_range)
+    return rrb.TimeSeriesView(name=name, origin="/", contents=list(entities),
+                              plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop), **kwargs)
+
+
+def _path3d() -> rrb.Spatial3DView:
+    # latest-at: the path logged up to the cursor and the arrow at it (recording.log_path);
+    # seen from the side of the pitch plane (-y), z up, framing a nominal 80 kft boost
+    return rrb.Spatial3DView(
+        name="3D path and body axis", origin="/plant/space",
+        eye_controls=rrb.EyeControls3D(position=(20_000.0, -110_000.0, 38_000.0),
+                                       look_target=(20_000.0, 0.0, 38_000.0), eye_up=(0.0, 0.0, 1.0)),
+    )
+
+
+def flight_tab(linked: bool) -> rrb.Grid:
+    last = (_ts("Frame timing (us)", "/link/timing") if linked
+            else _ts("Mach and wind", "/plant/mach", "/plant/wind", "/fsw/estimate/wind"))
+    return rrb.Grid(
+        _ts("Altitude and downrange (ft)", "/plant/trajectory"),
+        _path3d(),
+        _ts("Gamma vs command (deg)", "/plant/gamma", "/fsw/steering"),
+        _ts("Alpha vs command (deg)", "/plant/aero/alpha", "/fsw/alpha"),
+        _ts("Dynamic pressure q (psf)", "/plant/aero/q", "/fsw/estimate/qbar"),
+        _ts("q-alpha vs limits (deg psf)", "/plant/aero/qalpha", "/plant/aero/qalpha_limits"),
+        _ts("Nozzle commanded vs actual (deg)", "/plant/nozzle", "/fsw/nozzle_cmd"),
+        _ts("Thrust estimate vs truth (lbf)", "/plant/propulsion/thrust", "/fsw/estimate/thrust"),
+        _ts("Mass estimate vs truth (slug)", "/plant/propulsion/mass", "/fsw/estimate/mass"),
+        _ts("Estimate errors (%)", "/fsw/estimate/error_pct"),
+        last,
+        rrb.TextLogView(name="Steering phase", origin="/fsw/phase_log"),
+        grid_columns=4, name="Flight",
+    )
+
+
+def steering_tab() -> rrb.Grid:
+    return rrb.Grid(
+        _ts("Gamma, gamma_p and predictive updates (deg)", "/plant/gamma", "/fsw/steering",
+            "/fsw/predictive/gamma"),
+        _ts("Predicted q at burnout Q1/Q2 (psf)", "/fsw/predictive/q"),
+        _ts("Thrust scale KB", "/fsw/predictive/kb"),
+        _ts("Predicted altitudes (ft)", "/fsw/predictive/altitude"),
+        _ts("Burnout time: estimate and prediction (s)", "/fsw/estimate/t_burnout",
+            "/fsw/predictive/t_burnout"),
+        _ts("Steering phase", "/fsw/phase"),
+        _ts("Control gain K_c", "/fsw/control/kc"),
+        rrb.TextLogView(name="Phase changes", origin="/fsw/phase_log"),
+        grid_columns=4, name="Steering",
+    )
+
+
+def vehicle_tab() -> rrb.Grid:
+    return rrb.Grid(
+        _ts("Attitude truth (deg)", "/plant/attitude"),
+        _ts("Attitude and gamma, flight software (deg)", "/fsw/nav"),
+        _ts("Body rates truth vs estimate (deg/s)", "/plant/rates", "/fsw/rates"),
+        _ts("Total angle of attack (deg)", "/plant/aero/alpha_total"),
+        _ts("Speed (ft/s)", "/plant/speed"),
+        _ts("Mach", "/plant/mach"),
+        _ts("Wind truth vs estimate (ft/s)", "/plant/wind", "/fsw/estimate/wind"),
+        _ts("Delivered thrust and CG", "/plant/propulsion/thrust", "/plant/propulsion/xcg"),
+        _ts("Density (slug/ft3)", "/plant/atmosphere/rho"),
+        _ts("Pressure (psf)", "/plant/atmosphere/pressure"),
+        grid_columns=4, name="Vehicle",
+    )
+
+
+def link_tab() -> rrb.Grid:
+    return rrb.Grid(
+        _ts("Frame lateness, compute, round trip (us)", "/link/timing"),
+        _ts("Late and dropped commands (cumulative count)", "/link/counts"),
+        _ts("Command applied by the plant (deg)", "/link/cmd_applied", "/fsw/nozzle_cmd"),
+        grid_columns=3, name="Link",
+    )
+
+
+def meta_tab() -> rrb.Grid:
+    return rrb.Grid(
+        rrb.TextDocumentView(name="Run", origin="/meta/run"),
+        rrb.TextDocumentView(name="Scenario (resolved)", origin="/meta/scenario"),
+        rrb.TextDocumentView(name="Flight-software parameters", origin="/meta/fsw_params"),
+        rrb.TextDocumentView(name="Versions", origin="/meta/versions"),
+        grid_columns=2, name="Run",
+    )
+
+
+def build_blueprint(linked: bool = True) -> rrb.Blueprint:
+    """The rtsim layout; ``linked`` (frame timing recorded under /link) puts the timing view in
+    the first tab and adds the Link tab; without it Mach and wind take its place."""
+    tabs = [flight_tab(linked), steering_tab(), vehicle_tab()]
+    if linked:
+        tabs.append(link_tab())
+    tabs.append(meta_tab())
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs, active_tab=0),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
+        auto_views=False,
+    )
+
+
+def view_entities(bp_linked: bool = True) -> set[str]:
+    """Every entity path the blueprint names (for tests: each must exist in a recording)."""
+    paths: set[str] = set()
+    for tab in (flight_tab(bp_linked), steering_tab(), vehicle_tab(), link_tab()):
+        for view in tab.contents:
+            contents = getattr(view, "contents", None)
+            if isinstance(contents, (list, tuple)):
+                paths.update(str(c) for c in contents)
+            origin = str(getattr(view, "origin", ""))
+            if origin and origin != "/":
+                paths.add(origin)
+    return paths
+
+
+def save_blueprint(path: str | Path, linked: bool = True) -> Path:
+    """The blueprint as an ``.rbl`` file (for ``rtsim view`` on a file without one)."""
+    build_blueprint(linked).save(APP_ID, str(path))
+    return Path(path)
+
+
+def send_blueprint(rec: rr.RecordingStream, linked: bool = True) -> None:
+    rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)

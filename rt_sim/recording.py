@@ -1,0 +1,561 @@
+"""Rerun recordings of flights: batch (``record_flight``) and linked modes (``PlantRecorder``).
+
+Layout: truth under ``/plant/...`` (PLANT_GROUPS, every column of the truth row), flight
+software under ``/fsw/...`` (flight_sw/recorder.py), link timing under ``/link/...``, static
+metadata under ``/meta/...``; timelines ``frame`` and ``sim_time`` (links/rr_log.py).
+
+One recording from two processes: the plant picks the recording id and writes its own file
+at the final path; the flight-software process writes ``<path stem>.fsw.rrd`` with the same
+id; ``PlantRecorder.close`` merges the part into the final file (``rerun rrd merge``). With a
+live viewer, both processes also stream to the viewer's gRPC server on 127.0.0.1.
+
+Interrupted runs: the file sink writes chunks as they are flushed (every ``FLUSH_ROWS``
+frames), so a killed run leaves a loadable file without the footer (``rerun rrd verify
+--check-footers false`` passes; ``rerun rrd optimize`` adds the footer); a Ctrl-C'd run closes
+normally and writes it.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import math
+import os
+import platform
+import subprocess
+import uuid
+from collections import deque
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+import rerun as rr
+
+from flight_sw.recorder import (APP_ID, FSW_GROUPS, PHASE_LOG_ENTITY, declare_predictive,
+                                log_predictive_updates, make_stream, phase_changes)
+from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LIMITS_DEG_PSF,
+                          QALPHA_LIMITS_ENTITY, RAD2DEG, TRUTH_COLORS, DictRowRecorder,
+                          RowRecorder, colored, declare_series, frames_of, group,
+                          log_qalpha_limits, log_text_events, ns_of, send_rows, time_columns)
+from rt_sim import plant as P
+from rt_sim.blueprint import build_blueprint
+
+ROOT = Path(__file__).resolve().parent.parent
+RECORDINGS_DIR = Path("recordings")
+
+D = RAD2DEG
+PLANT_GROUPS = colored((
+    group("/plant/trajectory", ("alt_ft", P.T_ALT), ("downrange_ft", P.T_DOWNRANGE),
+          ("crossrange_ft", P.T_CROSSRANGE)),
+    group("/plant/speed", ("vel_fps", P.T_VEL), ("vair_fps", P.T_VAIR)),
+    group("/plant/wind", ("wind_fps", P.T_WIND)),
+    group("/plant/mach", ("mach", P.T_MACH)),
+    group("/plant/gamma", ("gamma_deg", P.T_GAMMA, D)),
+    group("/plant/attitude", ("theta_deg", P.T_THETA, D), ("psi_deg", P.T_PSI, D)),
+    group("/plant/rates", ("rate_q_dps", P.T_RATE_Q, D), ("rate_r_dps", P.T_RATE_R, D)),
+    group("/plant/aero/alpha", ("alpha_deg", P.T_ALPHA, D), ("beta_deg", P.T_BETA, D)),
+    group("/plant/aero/alpha_total", ("alpha_total_deg", P.T_ALPHA_TOT, D)),
+    group("/plant/aero/q", ("qbar_psf", P.T_QBAR)),
+    group("/plant/aero/qalpha", ("qalpha_deg_psf", P.T_QALPHA)),
+    group("/plant/nozzle", ("pitch_deg", P.T_NOZ_P, D), ("yaw_deg", P.T_NOZ_Y, D)),
+    group("/plant/propulsion/thrust", ("thrust_vac_lbf", P.T_FVAC),
+          ("thrust_delivered_lbf", P.T_FDEL)),
+    group("/plant/propulsion/mass", ("mass_slug", P.T_MASS)),
+    group("/plant/propulsion/xcg", ("xcg_ft", P.T_XCG)),
+    group("/plant/atmosphere/rho", ("rho_slug_ft3", P.T_RHO)),
+    group("/plant/atmosphere/pressure", ("pressure_psf", P.T_PRESS)),
+), TRUTH_COLORS)
+TRUTH_SOURCES = tuple(range(P.N_TRUTH))
+
+LINK_SOURCES = ("lateness_us", "compute_us", "round_trip_us", "late", "dropped",
+                "cmd_pitch_rad", "cmd_yaw_rad")
+LINK_GROUPS = colored((
+    group("/link/timing", ("lateness_us", "lateness_us"), ("compute_us", "compute_us"),
+          ("round_trip_us", "round_trip_us")),
+    group("/link/counts", ("late", "late"), ("dropped", "dropped")),
+    group("/link/cmd_applied", ("cmd_pitch_deg", "cmd_pitch_rad", D),
+          ("cmd_yaw_deg", "cmd_yaw_rad", D)),
+), LINK_COLORS)
+ERROR_GROUP = group("/fsw/estimate/error_pct", ("thrust_err_pct", 0), ("mass_err_pct", 1),
+                    colors=FSW_COLORS)
+
+SPACE = "/plant/space"
+ARROW_FT = 6000.0                 # body-axis arrow length: visible at the path's 80 kft scale
+GHOST_EVERY_S = 5.0
+PATH_EVERY = 5                    # frames per 3D path point (20 Hz is smooth at this scale)
+FRAME_S = 0.01
+
+
+# ---- ids, paths, metadata -------------------------------------------------------------------
+
+def new_recording_id() -> str:
+    return uuid.uuid4().hex
+
+
+def default_record_path(scenario: str, steering: str, now: _dt.datetime | None = None) -> Path:
+    """``recordings/20261212-053000-nominal-predictive.rrd`` (recordings/ is git-ignored)."""
+    now = now or _dt.datetime.now()
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in scenario)
+    return RECORDINGS_DIR / f"{now:%Y%m%d-%H%M%S}-{safe}-{steering}.rrd"
+
+
+def fsw_part_path(path: str | Path) -> Path:
+    """Where the flight-software process writes its part of the recording."""
+    p = Path(path)
+    return p.with_name(p.stem + ".fsw.rrd")
+
+
+def git_commit() -> str:
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                              text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (head or "unknown") + (" (modified)" if dirty else "")
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for dist in ("rtsim", "numpy", "numba", "rerun-sdk", "eclipse-zenoh"):
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def fsw_params_text(scenario) -> str:
+    from flight_sw import core
+    from flight_sw.config import FswConfig
+    cfg = FswConfig.from_options(scenario.values)
+    lines = [f"{k} = {v!r}" for k, v in asdict(cfg).items()]
+    lines += ["", "# fixed by the flight software",
+              f"control_period_s = {core.T_CONTROL_S}", f"steering_period_s = {core.T_STEER_S}",
+              f"flare_cycles = {core.FLARE_CYCLES}", f"kick_end_s = {core.T_KICK_S}"]
+    return "\n".join(lines) + "\n"
+
+
+def log_meta(rec: rr.RecordingStream, run_id: str, scenario=None, mode: str = "",
+             extra: Mapping[str, str] | None = None) -> None:
+    """Static ``/meta`` documents: run, scenario TOML, flight-software parameters, versions."""
+    run = {"run_id": run_id, "recording_id": rec.get_recording_id() or "", "mode": mode,
+           "git_commit": git_commit(), "host": platform.node(),
+           "started": _dt.datetime.now().isoformat(timespec="seconds")}
+    run.update(extra or {})
+    md = rr.MediaType.MARKDOWN
+    rec.log("/meta/run", rr.TextDocument("\n".join(f"- **{k}**: `{v}`" for k, v in run.items()),
+                                         media_type=md), static=True)
+    rec.log("/meta/versions", rr.TextDocument(
+        "\n".join(f"- {k}: {v}" for k, v in versions().items()), media_type=md), static=True)
+    if scenario is not None:
+        rec.log("/meta/scenario", rr.TextDocument(scenario.to_toml(), media_type=rr.MediaType.TEXT),
+                static=True)
+        rec.log("/meta/fsw_params", rr.TextDocument(fsw_params_text(scenario),
+                                                    media_type=rr.MediaType.TEXT), static=True)
+
+
+def log_summary(rec: rr.RecordingStream, summary: Mapping) -> None:
+    text = "\n".join(f"{k} = {v!r}" for k, v in sorted(summary.items()))
+    rec.log("/meta/summary", rr.TextDocument(text, media_type=rr.MediaType.TEXT), static=True)
+
+
+def open_recording(run_id: str, recording_id: str, path: str | Path | None, viewer=None, *,
+                   scenario=None, mode: str = "", linked: bool = True) -> rr.RecordingStream:
+    """A stream of app ``rtsim`` and ``recording_id`` to ``path`` and, if given, a viewer.
+
+    ``viewer``: an ``rt_sim.viewer.Viewer``, a gRPC URL, or None. Sends the blueprint and the
+    static metadata. The FSW process joins the same recording with the same id
+    (flight_sw.recorder.FswRecorder).
+    """
+    url = viewer if isinstance(viewer, str) else getattr(viewer, "grpc_url", None)
+    rec = make_stream(recording_id, path, url, APP_ID)
+    rec.send_recording_name(f"{getattr(scenario, 'name', 'rtsim')} {mode} {run_id}".strip())
+    rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    declare_space(rec)
+    log_meta(rec, run_id, scenario, mode)
+    return rec
+
+
+# ---- derived signals -------------------------------------------------------------------------
+
+def estimate_errors(record) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, thrust %, mass %) at each steering update, as rt_sim.summary compares them."""
+    fsw_t = np.asarray(record.fsw_t_s)
+    if "thrust_est_lbf" not in record.fsw:
+        return np.empty(0), np.empty(0), np.empty(0)
+    update = (np.round(fsw_t * 100.0).astype(np.int64) % 10) == 0
+    t_tailoff = float(record.model.thrust_tab[-2, 0])
+    win = update & (fsw_t > 1.0) & (fsw_t < t_tailoff)
+    t = fsw_t[win]
+    f_true = np.interp(t - 0.05, record.truth_t_s, record.truth[:, P.T_FVAC])
+    m_true = np.interp(t, record.truth_t_s, record.truth[:, P.T_MASS])
+    f_err = 100.0 * (record.fsw["thrust_est_lbf"][win] - f_true) / f_true
+    m_err = 100.0 * (record.fsw["mass_est_slug"][win] - m_true) / m_true
+    return t, f_err, m_err
+
+
+def log_estimate_errors(rec: rr.RecordingStream, record) -> None:
+    t, f_err, m_err = estimate_errors(record)
+    declare_series(rec, ERROR_GROUP)
+    if t.size:
+        send_rows(rec, ERROR_GROUP.entity, frames_of(t), ns_of(t), np.stack([f_err, m_err], 1))
+
+
+def positions(truth: np.ndarray) -> np.ndarray:
+    """Earth-frame points (x downrange, y crossrange, z up), ft."""
+    return np.stack([truth[:, P.T_DOWNRANGE], truth[:, P.T_CROSSRANGE], truth[:, P.T_ALT]], 1)
+
+
+def body_axes(truth: np.ndarray) -> np.ndarray:
+    """Unit body x axis in the earth frame from theta (pitch plane) and psi (out of it)."""
+    th, ps = truth[:, P.T_THETA], truth[:, P.T_PSI]
+    return np.stack([np.cos(ps) * np.cos(th), np.sin(ps), np.cos(ps) * np.sin(th)], 1)
+
+
+def log_path(rec: rr.RecordingStream, t_s: float, pts: np.ndarray) -> None:
+    """The path flown up to ``t_s``, as one strip stamped ``t_s``: the 3D view's latest-at
+    query then shows the path up to the time cursor, and the arrow the pose at it."""
+    rec.send_columns(f"{SPACE}/path", indexes=time_columns(frames_of([t_s]), ns_of([t_s])),
+                     columns=rr.LineStrips3D.columns(strips=[pts]))
+
+
+def log_vehicle(rec: rr.RecordingStream, t_s: np.ndarray, pts: np.ndarray, axes: np.ndarray) -> None:
+    """The body axis as an arrow at each given time (one arrow per row)."""
+    rec.send_columns(f"{SPACE}/vehicle", indexes=time_columns(frames_of(t_s), ns_of(t_s)),
+                     columns=rr.Arrows3D.columns(origins=pts, vectors=axes * ARROW_FT))
+
+
+def declare_space(rec: rr.RecordingStream) -> None:
+    rec.log(SPACE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(f"{SPACE}/path", rr.LineStrips3D.from_fields(radii=[-1.5], colors=[[80, 160, 255]]),
+            static=True)
+    rec.log(f"{SPACE}/vehicle", rr.Arrows3D.from_fields(radii=[-2.5], colors=[[255, 120, 40]]),
+            static=True)
+
+
+def log_path_batch(rec: rr.RecordingStream, t_s: np.ndarray, truth: np.ndarray) -> None:
+    pts, axes = positions(truth), body_axes(truth)
+    sub = np.arange(0, len(t_s), PATH_EVERY)                   # 20 points a second
+    per_s = int(round(1.0 / FRAME_S))
+    ends = list(range(per_s - 1, len(t_s), per_s))
+    if not ends or ends[-1] != len(t_s) - 1:
+        ends.append(len(t_s) - 1)
+    for i in ends:                                              # the path so far, each second
+        log_path(rec, float(t_s[i]), np.vstack([pts[sub[sub < i]], pts[i]]))
+    every = 10                                                  # the arrow each 0.1 s
+    log_vehicle(rec, t_s[::every], pts[::every], axes[::every])
+    ghost = np.unique(np.searchsorted(t_s, np.arange(0.0, t_s[-1] + 1e-9, GHOST_EVERY_S)))
+    ghost = ghost[ghost < len(t_s)]
+    rec.log(f"{SPACE}/axes_every_5s", rr.Arrows3D(origins=pts[ghost], vectors=axes[ghost] * ARROW_FT,
+                                                  colors=[[170, 170, 170]], radii=[-1.5]),
+            static=True)
+
+
+# ---- batch -------------------------------------------------------------------------------------
+
+def record_flight(record, path: str | Path | None = None, viewer=None, run_id: str | None = None,
+                  recording_id: str | None = None) -> Path:
+    """Record a batch FlightRecord: every truth and telemetry signal, updates, 3D path.
+
+    ``viewer``: a running ``rt_sim.viewer.Viewer`` (or gRPC URL) to stream to as well, or None.
+    Returns the path written.
+    """
+    scn = record.scenario
+    if isinstance(viewer, str) and not viewer.startswith("rerun"):
+        if viewer != "none":
+            raise TypeError("record_flight: pass a started rt_sim.viewer.Viewer, not a mode name")
+        viewer = None
+    path = Path(path) if path is not None else default_record_path(scn.name, scn["fsw.steering"])
+    run_id = run_id or f"{_dt.datetime.now():%Y%m%d-%H%M%S}-{scn.name}"
+    timing = getattr(record, "timing", None) or {}
+    rec = open_recording(run_id, recording_id or new_recording_id(), path, viewer,
+                         scenario=scn, mode=record.summary.get("mode", "batch"),
+                         linked=bool(timing))
+    try:
+        RowRecorder(rec, PLANT_GROUPS, TRUTH_SOURCES).send_block(record.truth_t_s, record.truth)
+        fsw = DictRowRecorder(rec, FSW_GROUPS)
+        n = len(record.fsw_t_s)
+        fsw.send_block(record.fsw_t_s, fsw.block_from_columns(record.fsw, n))
+        declare_predictive(rec)
+        log_predictive_updates(rec, record.predictive_updates)
+        if "phase" in record.fsw:
+            log_text_events(rec, PHASE_LOG_ENTITY, *phase_changes(record.fsw_t_s, record.fsw["phase"]))
+        log_qalpha_limits(rec, 0.0, float(record.truth_t_s[-1]))
+        if timing:
+            log_timing_batch(rec, record)
+        log_estimate_errors(rec, record)
+        log_path_batch(rec, record.truth_t_s, record.truth)
+        log_summary(rec, record.summary)
+    finally:
+        rec.flush()
+        rec.disconnect()
+    return path
+
+
+def log_timing_batch(rec: rr.RecordingStream, record) -> None:
+    """FlightRecord.timing (per frame: compute_ns, lateness_ns, late) under /link, stamped t_k,
+    with the commands as applied; counts are cumulative, as in the linked modes."""
+    tm = record.timing
+    n = len(record.fsw_t_s)
+    nan = np.full(n, math.nan)
+
+    def col(key, scale=1.0):
+        v = tm.get(key)
+        return nan if v is None else np.asarray(v, dtype=np.float64)[:n] * scale
+
+    late = tm.get("late")
+    block = np.stack([col("lateness_ns", 1e-3), col("compute_ns", 1e-3), col("round_trip_ns", 1e-3),
+                      nan if late is None else np.cumsum(np.asarray(late, dtype=np.float64)[:n]),
+                      nan if tm.get("dropped") is None else np.cumsum(col("dropped")),
+                      record.nozzle_cmd[:n, 0], record.nozzle_cmd[:n, 1]], 1)
+    RowRecorder(rec, LINK_GROUPS, LINK_SOURCES).send_block(record.fsw_t_s, block)
+
+
+# ---- linked modes ------------------------------------------------------------------------------
+
+class PlantRecorder:
+    """The plant's recorder in the realtime and lockstep modes: one ``add_frame`` per frame.
+
+    Construct before frame 0 (it opens the file, sends the blueprint and metadata, and warms
+    rerun up so the first flush is not slow); pass ``recording_id``, ``fsw_part`` and
+    ``viewer_url`` to the flight-software process for its ``FswRecorder``; ``close()`` after
+    the flight software has exited (it merges the FSW part into ``path``).
+    """
+
+    def __init__(self, run_id: str, recording_id: str | None = None, path: str | Path | None = None,
+                 viewer=None, *, scenario=None, mode: str = "realtime",
+                 flush_rows: int = FLUSH_ROWS):
+        self.run_id = run_id
+        self.recording_id = recording_id or new_recording_id()
+        if path is None:
+            name = getattr(scenario, "name", "flight")
+            steering = scenario["fsw.steering"] if scenario is not None else "fsw"
+            path = default_record_path(name, steering)
+        self.path = Path(path)
+        self.fsw_part = fsw_part_path(self.path)
+        self.viewer_url = viewer if isinstance(viewer, str) else getattr(viewer, "grpc_url", None)
+        self.rec = open_recording(run_id, self.recording_id, self.path, self.viewer_url,
+                                  scenario=scenario, mode=mode, linked=True)
+        self.truth = RowRecorder(self.rec, PLANT_GROUPS, TRUTH_SOURCES, flush_rows=flush_rows)
+        self.link = RowRecorder(self.rec, LINK_GROUPS, LINK_SOURCES, flush_rows=flush_rows)
+        self.flush_rows = flush_rows
+        self._link_row = np.full(len(LINK_SOURCES), math.nan)
+        cap = int(60.0 / FRAME_S / PATH_EVERY) + 8           # grows if a flight runs longer
+        self._path = np.empty((cap, 3))
+        self._npath = 0
+        self._arrows: list[tuple[float, tuple, tuple]] = []
+        self._deferred: deque[Callable[[], None]] = deque()
+        self._frames_seen = 0
+        self._last_pose: tuple | None = None
+        self.closed = False
+        log_qalpha_limits(self.rec, 0.0, 0.0)
+        declare_series(self.rec, ERROR_GROUP)
+        self.rec.flush()
+
+    def fsw_recorder_args(self) -> dict:
+        """Keyword arguments for ``FswRecorder`` in the flight-software process."""
+        return {"recording_id": self.recording_id, "path": str(self.fsw_part),
+                "live_url": self.viewer_url}
+
+    def add_frame(self, k: int, t_s: float, truth_row: np.ndarray, cmd_pitch_yaw,
+                  link_stats: Mapping[str, float]) -> None:
+        """Frame ``k``: the truth row stamped ``t_s`` (t_{k+1}), the command applied during it
+        (pitch, yaw rad), and its link statistics, stamped t_k: ``lateness_us``,
+        ``compute_us``, ``round_trip_us`` and the cumulative ``late`` and ``dropped`` counts so
+        far (LINK_SOURCES; a missing key is a gap). Cost: a few us, plus one ``send_columns``
+        in some of the frames after every ``flush_rows``-th (see links/rr_log.py)."""
+        self.truth.add(t_s, truth_row)
+        row = self._link_row
+        get = link_stats.get
+        for i in range(5):
+            row[i] = get(LINK_SOURCES[i], math.nan)
+        row[5] = cmd_pitch_yaw[0]
+        row[6] = cmd_pitch_yaw[1]
+        self.link.add(k * 0.01, row)
+        pos = (truth_row[P.T_DOWNRANGE], truth_row[P.T_CROSSRANGE], truth_row[P.T_ALT])
+        th, ps = truth_row[P.T_THETA], truth_row[P.T_PSI]
+        self._last_pose = (t_s, pos, (math.cos(ps) * math.cos(th), math.sin(ps),
+                                      math.cos(ps) * math.sin(th)))
+        self._frames_seen += 1
+        if (self._frames_seen - 1) % PATH_EVERY == 0:
+            if self._npath == len(self._path):
+                self._path = np.vstack([self._path, np.empty_like(self._path)])
+            self._path[self._npath] = pos
+            self._npath += 1
+        if self._frames_seen % 10 == 0:
+            self._arrows.append(self._last_pose)
+        if self._frames_seen % self.flush_rows == 0:
+            self._queue_space()
+        elif self._deferred:
+            self._deferred.popleft()()
+
+    def _queue_space(self) -> None:
+        """Queue the 3D path so far, the arrows since the last time and the extended limit
+        lines: sent one per following frame."""
+        if self._last_pose is None:
+            return
+        t_end, pos_end, _ax = self._last_pose
+        pts = np.vstack([self._path[:self._npath], np.asarray(pos_end)[None, :]])
+        arrows, self._arrows = self._arrows, []
+        self._deferred.append(lambda: log_path(self.rec, t_end, pts))
+        if arrows:
+            t = np.array([a[0] for a in arrows])
+            o = np.array([a[1] for a in arrows])
+            v = np.array([a[2] for a in arrows])
+            self._deferred.append(lambda: log_vehicle(self.rec, t, o, v))
+        self._deferred.append(lambda: send_rows(
+            self.rec, QALPHA_LIMITS_ENTITY, frames_of([t_end]), ns_of([t_end]),
+            np.array([QALPHA_LIMITS_DEG_PSF])))
+
+    def flush(self) -> None:
+        self.truth.flush()
+        self.link.flush()
+        self._queue_space()
+        while self._deferred:
+            self._deferred.popleft()()
+        self.rec.flush()
+
+    def close(self, record=None, parts: Iterable[str | Path] | None = None) -> Path:
+        """Flush, add what needs the whole flight, write the footer, merge the FSW part(s).
+
+        ``record``: the flight's FlightRecord, if available: adds the thrust and mass
+        estimate errors and the summary. ``parts``: files to merge (default: the FSW part,
+        if the flight software wrote one). Idempotent; returns the final path.
+        """
+        if self.closed:
+            return self.path
+        self.flush()
+        if record is not None:
+            log_estimate_errors(self.rec, record)
+            log_summary(self.rec, record.summary)
+        self.rec.flush()
+        self.rec.disconnect()
+        self.closed = True
+        parts = [Path(p) for p in (parts if parts is not None else [self.fsw_part])]
+        parts = [p for p in parts if p.is_file() and p.stat().st_size > 0]
+        if parts:
+            merge_recordings([self.path, *parts], self.path)
+            for p in parts:
+                p.unlink()
+        return self.path
+
+    def __enter__(self) -> "PlantRecorder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# ---- files ----------------------------------------------------------------------------------
+
+def _rerun(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
+    from rt_sim.viewer import child_env, rerun_binary
+    return subprocess.run([rerun_binary(), *args], capture_output=True, text=True,
+                          timeout=timeout_s, env=child_env())
+
+
+def merge_recordings(parts: Sequence[str | Path], out: str | Path) -> Path:
+    """Merge .rrd files (same recording id: one recording) into ``out`` (may be a part).
+
+    ``--continue-on-error``: a part cut short by a killed process still contributes what it
+    holds. Written to a temporary file and renamed, so ``out`` is never half-written.
+    """
+    out = Path(out)
+    tmp = out.with_name(out.name + ".merging")
+    res = _rerun("rrd", "merge", "--continue-on-error", *[str(p) for p in parts], "-o", str(tmp))
+    if res.returncode != 0 or not tmp.is_file():
+        tmp.unlink(missing_ok=True)
+        raise RuntimeError(f"rerun rrd merge failed: {res.stderr.strip()[-500:]}")
+    os.replace(tmp, out)
+    return out
+
+
+def verify_recording(path: str | Path, check_footers: bool = True) -> tuple[bool, str]:
+    """``rerun rrd verify``: (passed, its output)."""
+    res = _rerun("rrd", "verify", "--check-footers", "true" if check_footers else "false", str(path))
+    return res.returncode == 0, (res.stdout + res.stderr).strip()
+
+
+# ---- the CLI's batch path ---------------------------------------------------------------------
+
+def default_viewer_mode() -> str:
+    """``spawn`` (the web viewer on a headless machine) when run from a terminal, else none:
+    a script or a test calling ``rtsim fly`` must not be left serving a viewer."""
+    import sys
+    return "spawn" if (sys.stdin.isatty() and sys.stdout.isatty()) else "none"
+
+
+def record_and_show(record, path: str | Path | None, viewer_mode: str | None,
+                    announce=print, serve_s: float | None = None) -> Path:
+    """After a batch flight: start the viewer, record (streaming to it), print the path; with
+    the web viewer, keep serving until Ctrl-C (or ``serve_s`` seconds)."""
+    from rt_sim.viewer import start_viewer
+    viewer = start_viewer(viewer_mode or default_viewer_mode())
+    try:
+        out = record_flight(record, path, viewer)
+        announce(f"recording: {out}")
+        if viewer is not None:
+            announce(f"{viewer.describe()}" + ("  (Ctrl-C to stop)" if viewer.mode == "web" else ""))
+            if viewer.mode == "web":
+                viewer.wait_until_interrupted(serve_s)
+    except BaseException:
+        if viewer is not None:
+            viewer.stop()
+        raise
+    return out
+
+
+# ---- reading back (tests, tools) ---------------------------------------------------------------
+
+def read_scalars(path: str | Path, prefix: str = "/") -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{entity: (sim_time s, values rows x series)}`` of every scalar entity under ``prefix``,
+    read with rerun's own reader (no extra packages), sorted by time."""
+    import warnings
+
+    import pyarrow as pa
+    import rerun.chunk as rc
+    parts: dict[str, list] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")           # footer-less files: a whole-file scan, fine
+        reader = rc.RrdReader(str(path))
+        chunks = reader.stream().to_chunks()
+    for ch in chunks:
+        ent = ch.entity_path
+        if ch.is_static or not ent.startswith(prefix):
+            continue
+        rb = ch.to_record_batch()
+        names = rb.schema.names
+        col = next((n for n in names if n.endswith("Scalars:scalars")), None)
+        if col is None or "sim_time" not in names:
+            continue
+        t = rb.column("sim_time").cast(pa.int64()).to_numpy(zero_copy_only=False) * 1e-9
+        vals = rb.column(col).to_pylist()
+        parts.setdefault(ent, []).append((t, np.array(vals, dtype=np.float64)))
+    out = {}
+    for ent, lst in parts.items():
+        t = np.concatenate([a for a, _ in lst])
+        v = np.concatenate([b for _, b in lst])
+        order = np.argsort(t, kind="stable")
+        out[ent] = (t[order], v[order])
+    return out
+
+
+def recording_ids(path: str | Path) -> list[str]:
+    """The recording ids (data stores, blueprints excluded) in an .rrd file."""
+    import warnings
+
+    import rerun.chunk as rc
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return [s.recording_id for s in rc.RrdReader(str(path)).recordings()]
+
+
+def entity_paths(path: str | Path) -> set[str]:
+    import warnings
+
+    import rerun.chunk as rc
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {ch.entity_path for ch in rc.RrdReader(str(path)).stream().to_chunks()}

@@ -1,0 +1,337 @@
+"""Viewer processes: the native Rerun viewer, the web viewer, or none; loopback only.
+
+Every server is started through the ``rerun`` CLI binary with ``--bind 127.0.0.1`` (rerun's
+own serving calls default to 0.0.0.0), in its own process group so that stopping it ends the
+binary and anything it started. Analytics: ``rerun analytics disable`` switches them off in the
+user's config; the children are also started with ``CI=1``, which makes rerun's analytics
+pipeline stand down whatever the config says (re_analytics/native/pipeline.rs), so nothing
+leaves the machine even on a fresh account.
+
+The web viewer's own page, once in a browser, would call out too (tel.rerun.io analytics,
+api.github.com, app.rerun.io, Google fonts: measured with headless Chromium; the wasm viewer
+has no switch for it). So the page is served through ``CspProxy``, which adds a
+Content-Security-Policy letting the page connect to 127.0.0.1 only: the browser itself refuses
+every other request.
+
+Modes: ``spawn`` (native window; only with a display: else the web viewer, with a note),
+``web`` (web viewer over HTTP plus the gRPC data endpoint, URL printed), ``none``.
+Live data: SDK streams connect to ``Viewer.grpc_url`` (``rr.GrpcSink``).
+"""
+from __future__ import annotations
+
+import http.client
+import http.server
+import importlib.util
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.parse
+from dataclasses import dataclass, field
+from pathlib import Path
+
+HOST = "127.0.0.1"
+MODES = ("spawn", "web", "none")
+START_TIMEOUT_S = 20.0
+# The page may load its own scripts and wasm, and connect to loopback only (its gRPC data).
+CSP = ("default-src 'self' data: blob:; "
+       "script-src 'self' 'unsafe-inline' 'unsafe-eval' 'wasm-unsafe-eval' blob:; "
+       "style-src 'self' 'unsafe-inline'; font-src 'self' data:; img-src 'self' data: blob:; "
+       "worker-src 'self' blob:; frame-src 'none'; "
+       f"connect-src 'self' http://{HOST}:* ws://{HOST}:* data: blob:")
+
+
+def rerun_binary() -> str:
+    """The rerun CLI binary itself (not the Python wrapper, which would add a process)."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec and spec.submodule_search_locations:
+        exe = Path(list(spec.submodule_search_locations)[0]) / "rerun"
+        if exe.is_file():
+            return str(exe)
+    exe = shutil.which("rerun")
+    if exe is None:
+        raise RuntimeError("rerun CLI not found (pip install rerun-sdk)")
+    return exe
+
+
+def child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["CI"] = "1"                 # rerun analytics off in this child, whatever the config
+    env.setdefault("RUST_LOG", "warn")
+    return env
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+def _listening(port: int) -> bool:
+    try:
+        with socket.create_connection((HOST, port), timeout=0.2):
+            return True
+    except OSError:
+        return False
+
+
+class CspProxy:
+    """Serves rerun's web-viewer page and assets from ``upstream_port`` on 127.0.0.1, adding
+    the loopback-only Content-Security-Policy (module docstring). Assets are cached: the wasm
+    is fetched from rerun once."""
+
+    def __init__(self, upstream_port: int, port: int = 0):
+        cache: dict[str, tuple[int, list, bytes]] = {}
+        lock = threading.Lock()
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            protocol_version = "HTTP/1.1"
+
+            def do_GET(self):                              # noqa: N802 (http.server's name)
+                with lock:
+                    hit = cache.get(self.path)
+                if hit is None:
+                    try:
+                        hit = _fetch(upstream_port, self.path)
+                    except OSError as exc:
+                        self.send_error(502, f"rerun web viewer: {exc}")
+                        return
+                    if hit[0] == 200:
+                        with lock:
+                            cache[self.path] = hit
+                status, headers, body = hit
+                self.send_response(status)
+                for k, v in headers:
+                    self.send_header(k, v)
+                self.send_header("Content-Security-Policy", CSP)
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *args):                  # quiet
+                pass
+
+        self.server = http.server.ThreadingHTTPServer((HOST, port), Handler)
+        self.server.daemon_threads = True
+        self.port = self.server.server_address[1]
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+        self.thread.start()
+
+    def stop(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+_HOP = {"connection", "keep-alive", "transfer-encoding", "content-length",
+        "content-security-policy", "server", "date"}
+
+
+def _fetch(port: int, path: str) -> tuple[int, list, bytes]:
+    conn = http.client.HTTPConnection(HOST, port, timeout=30)
+    try:
+        conn.request("GET", path, headers={"Accept-Encoding": "gzip"})
+        resp = conn.getresponse()
+        body = resp.read()                 # raw: a gzip body stays gzip, headers say so
+        headers = [(k, v) for k, v in resp.getheaders() if k.lower() not in _HOP]
+        return resp.status, headers, body
+    finally:
+        conn.close()
+
+
+@dataclass
+class Viewer:
+    """A running viewer process (native or web) bound to 127.0.0.1."""
+
+    mode: str                      # "spawn" or "web"
+    proc: subprocess.Popen
+    grpc_port: int
+    web_port: int | None = None             # the page (the CSP proxy's port)
+    temp_files: list = field(default_factory=list)
+    proxy: CspProxy | None = None
+    rerun_web_port: int | None = None       # rerun's own page server, behind the proxy
+
+    @property
+    def grpc_url(self) -> str:
+        """Where SDK streams send live data (``rr.GrpcSink(url)``)."""
+        return f"rerun+http://{HOST}:{self.grpc_port}/proxy"
+
+    @property
+    def web_url(self) -> str | None:
+        """The page to open; None for the native viewer. WebGL is the safe default renderer
+        (WebGPU crashes on software rasterizers)."""
+        if self.web_port is None:
+            return None
+        q = urllib.parse.quote(self.grpc_url, safe="")
+        return f"http://{HOST}:{self.web_port}/?url={q}&renderer=webgl"
+
+    @property
+    def pids(self) -> list[int]:
+        """The binary and its children, for tests that inspect the sockets."""
+        try:
+            import psutil
+            p = psutil.Process(self.proc.pid)
+            return [p.pid] + [c.pid for c in p.children(recursive=True)]
+        except Exception:
+            return [self.proc.pid]
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def describe(self) -> str:
+        if self.mode == "web":
+            return f"web viewer: {self.web_url}"
+        return f"native viewer (data at {self.grpc_url})"
+
+    def wait_until_interrupted(self, duration_s: float | None = None) -> None:
+        """Keep serving until Ctrl-C (or ``duration_s``, for tests), then stop."""
+        t_end = None if duration_s is None else time.monotonic() + duration_s
+        try:
+            while self.alive() and (t_end is None or time.monotonic() < t_end):
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.stop()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """End the viewer's whole process group: SIGTERM, then SIGKILL after ``timeout_s``."""
+        if self.proc.poll() is None:
+            for sig in (signal.SIGTERM, signal.SIGKILL):
+                try:
+                    os.killpg(self.proc.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    self.proc.wait(timeout=timeout_s)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+        else:
+            try:                      # children left behind by an exited binary
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        if self.proxy is not None:
+            self.proxy.stop()
+            self.proxy = None
+        for f in self.temp_files:
+            Path(f).unlink(missing_ok=True)
+        self.temp_files.clear()
+
+
+def resolve_mode(mode: str, *, quiet: bool = False) -> str:
+    """``spawn`` needs a display; without one it falls back to ``web`` (one-line note)."""
+    if mode not in MODES:
+        raise ValueError(f"--viewer {mode}: expected one of {', '.join(MODES)}")
+    if mode == "spawn" and not has_display():
+        if not quiet:
+            print("rtsim: no display (DISPLAY/WAYLAND_DISPLAY unset): using the web viewer instead",
+                  file=sys.stderr)
+        return "web"
+    return mode
+
+
+def start_viewer(mode: str, files: tuple = (), *, grpc_port: int = 0, web_port: int = 0,
+                 quiet: bool = False) -> Viewer | None:
+    """Start a viewer (``mode`` spawn/web/none) on 127.0.0.1, optionally loading ``files``.
+
+    Returns once its gRPC port (and web page) accept connections; None for ``none``.
+    ``web_port``: the page's port (0: any free one).
+    """
+    mode = resolve_mode(mode, quiet=quiet)
+    if mode == "none":
+        return None
+    last_err = ""
+    for _attempt in range(3):          # a picked free port can be taken before rerun binds it
+        gp = grpc_port or free_port()
+        wp = free_port() if mode == "web" else None     # rerun's page server, proxied
+        cmd = [rerun_binary(), "--bind", HOST, "--port", str(gp)]
+        if mode == "web":
+            cmd += ["--serve-web", "--web-viewer-port", str(wp)]
+        cmd += [str(f) for f in files]
+        proc = subprocess.Popen(cmd, env=child_env(), stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                start_new_session=True)
+        viewer = Viewer(mode, proc, gp, None, rerun_web_port=wp)
+        t_end = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < t_end and proc.poll() is None:
+            if _listening(gp) and (wp is None or _listening(wp)):
+                # stderr is no longer needed; a full pipe must never block the viewer
+                _drain_stderr(proc)
+                if wp is not None:
+                    try:
+                        viewer.proxy = CspProxy(wp, web_port)
+                    except OSError:
+                        viewer.stop()
+                        raise
+                    viewer.web_port = viewer.proxy.port
+                return viewer
+            time.sleep(0.05)
+        if proc.poll() is not None:
+            last_err = (proc.stderr.read() or b"").decode(errors="replace").strip()[-400:]
+        viewer.stop()
+        if grpc_port:
+            break
+    raise RuntimeError(f"rerun viewer did not start ({' '.join(cmd)}): {last_err}")
+
+
+def _drain_stderr(proc: subprocess.Popen) -> None:
+    import threading
+
+    def drain():
+        try:
+            for _ in proc.stderr:
+                pass
+        except (OSError, ValueError):
+            pass
+    threading.Thread(target=drain, daemon=True).start()
+
+
+def view(recording_path: str | Path, web: bool, *, duration_s: float | None = None,
+         announce=print) -> int:
+    """``rtsim view RECORDING [--web]``: open a recording with the rtsim blueprint.
+
+    rtsim recordings carry their blueprint; one without (another tool's, or a part file) gets
+    the rtsim blueprint from a temporary ``.rbl`` loaded after it. Serves until Ctrl-C (the
+    native viewer: until its window is closed).
+    """
+    from rt_sim.blueprint import save_blueprint
+    path = Path(recording_path)
+    if not path.is_file():
+        raise ValueError(f"recording {path}: not found")
+    files: list = [path]
+    if not _has_blueprint(path):
+        fd, rbl = tempfile.mkstemp(prefix="rtsim-", suffix=".rbl")
+        os.close(fd)
+        save_blueprint(rbl, linked=True)
+        files.append(rbl)
+    try:
+        viewer = start_viewer("web" if web else "spawn", tuple(files))
+    finally:
+        if len(files) > 1 and "viewer" not in locals():
+            Path(files[1]).unlink(missing_ok=True)
+    viewer.temp_files.extend(files[1:])
+    announce(f"{viewer.describe()}  ({path}; Ctrl-C to stop)")
+    viewer.wait_until_interrupted(duration_s)
+    return 0
+
+
+def _has_blueprint(path: Path) -> bool:
+    import warnings
+
+    import rerun.chunk as rc
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return bool(rc.RrdReader(str(path)).blueprints())
+    except Exception:
+        return False

@@ -1,0 +1,222 @@
+"""Rerun recordings (issue 5): values read back with rerun's own reader equal the summary's,
+every signal is recorded, two processes end in one recording id, files verify, and a killed
+run leaves a loadable file."""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flight_sw.recorder import FSW_GROUPS, PHASE_NAMES, FswRecorder, logged_tlm_keys
+from rt_sim import plant
+from rt_sim.blueprint import view_entities
+from rt_sim.recording import (PLANT_GROUPS, PlantRecorder, entity_paths, merge_recordings,
+                              read_scalars, record_flight, recording_ids, verify_recording)
+
+ROOT = Path(__file__).resolve().parent.parent
+REL = 1e-6
+
+
+def _q_burnout_and_max_qalpha(path, t_bo):
+    d = read_scalars(path, "/plant/aero")
+    t_q, q = d["/plant/aero/q"]
+    t_qa, qa = d["/plant/aero/qalpha"]
+    flown = t_qa <= t_bo + 1e-9
+    return float(np.interp(t_bo, t_q, q[:, 0])), float(np.max(qa[flown, 0]))
+
+
+def _assert_matches_summary(path, summary):
+    q_bo, qa_max = _q_burnout_and_max_qalpha(path, summary["t_burnout_s"])
+    assert q_bo == pytest.approx(summary["q_burnout_psf"], rel=REL)
+    assert qa_max == pytest.approx(summary["max_qalpha_deg_psf"], rel=REL)
+
+
+@pytest.fixture(scope="module")
+def batch_file(tmp_path_factory, flight):
+    rec = flight("nominal")
+    return rec, record_flight(rec, tmp_path_factory.mktemp("rec") / "nominal.rrd", run_id="t1")
+
+
+def test_batch_recording_equals_summary(batch_file):
+    rec, path = batch_file
+    _assert_matches_summary(path, rec.summary)
+    assert len(recording_ids(path)) == 1
+
+
+def test_batch_recording_has_every_signal_and_the_blueprint_entities(batch_file):
+    rec, path = batch_file
+    # every truth column and every telemetry key has a home (a new one must be mapped)
+    covered = sorted(s for g in PLANT_GROUPS for s in g.sources)
+    assert covered == list(range(plant.N_TRUTH))
+    assert set(rec.fsw) <= logged_tlm_keys(), set(rec.fsw) - logged_tlm_keys()
+    paths = entity_paths(path)
+    missing = view_entities(True) - paths      # batch records frame timing under /link too
+    assert not missing
+    assert {"/meta/run", "/meta/scenario", "/meta/fsw_params", "/meta/versions"} <= paths
+    d = read_scalars(path)
+    assert d["/fsw/predictive/gamma"][1].shape == (len(rec.predictive_updates), 4)
+    # degrees for display, NaN-free truth; gamma_p hidden until steering starts
+    t, gamma = d["/plant/gamma"]
+    assert gamma[-1, 0] == pytest.approx(rec.summary["gamma_burnout_deg"], abs=0.5)
+    t_s, steer = d["/fsw/steering"]
+    assert np.all(np.isnan(steer[t_s < 11.9]))
+    assert np.all(np.isfinite(steer[t_s > 12.2]))
+
+
+def test_batch_recording_metadata_is_the_resolved_scenario(batch_file):
+    import rerun.chunk as rc
+    rec, path = batch_file
+    texts = {}
+    for ch in rc.RrdReader(str(path)).stream().to_chunks():
+        if ch.entity_path.startswith("/meta/"):
+            rb = ch.to_record_batch()
+            col = next(n for n in rb.schema.names if n.endswith("TextDocument:text"))
+            texts[ch.entity_path] = rb.column(col).to_pylist()[0][0]
+    assert texts["/meta/scenario"] == rec.scenario.to_toml()
+    assert tomllib.loads(texts["/meta/scenario"])["name"] == "nominal"
+    assert "nsteer = 25" in texts["/meta/fsw_params"]
+    assert "rerun-sdk: 0.41" in texts["/meta/versions"]
+    assert "run_id" in texts["/meta/run"]
+
+
+def test_recording_passes_rerun_verify(batch_file):
+    ok, out = verify_recording(batch_file[1])
+    assert ok, out
+
+
+def test_phase_names_match_the_flight_software():
+    from flight_sw import core
+    assert PHASE_NAMES == core.PHASE_NAMES
+
+
+def test_flight_software_recorder_does_not_import_the_plant():
+    code = ("import sys, flight_sw.recorder; "
+            "bad = [m for m in sys.modules if m == 'rt_sim' or m.startswith('rt_sim.')]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, timeout=60)
+
+
+# ---- two processes, one recording ------------------------------------------------------------
+
+FSW_PROCESS = textwrap.dedent("""
+    # The flight-software side of a linked run, in its own process: it gets the recording id
+    # and its part path from the plant, as flight_sw/__main__.py would.
+    import json, sys
+    from flight_sw.recorder import FswRecorder
+    from rt_sim.executive import fly_batch          # only to replay a flight's telemetry
+    from rt_sim.scenario import load_scenario
+    args = json.loads(sys.argv[1])
+    rec = fly_batch(load_scenario("nominal"))
+    keys = list(rec.fsw)
+    ups = rec.predictive_updates
+    with FswRecorder(**args) as r:
+        for k, t in enumerate(rec.fsw_t_s):
+            tlm = {key: float(rec.fsw[key][k]) for key in keys}
+            r.add_step(k, float(t), tlm, [u for u in ups if u.t_a_s <= t + 1e-9])
+""")
+
+
+def test_two_processes_end_in_one_recording(tmp_path, flight):
+    rec = flight("nominal")
+    path = tmp_path / "linked.rrd"
+    pr = PlantRecorder("linked-1", None, path, scenario=rec.scenario, mode="lockstep")
+    import json
+    fsw = subprocess.Popen([sys.executable, "-c", FSW_PROCESS, json.dumps(pr.fsw_recorder_args())],
+                           cwd=ROOT)
+    for k in range(rec.truth.shape[0]):
+        pr.add_frame(k, float(rec.truth_t_s[k]), rec.truth[k], rec.nozzle_cmd[k],
+                     {"lateness_us": 5.0, "compute_us": 40.0, "round_trip_us": 120.0,
+                      "late": 0, "dropped": 0})
+    assert fsw.wait(timeout=180) == 0
+    out = pr.close(record=rec)
+    assert out == path and not pr.fsw_part.exists()
+    assert recording_ids(path) == [pr.recording_id]
+    paths = entity_paths(path)
+    assert {"/plant/aero/q", "/fsw/steering", "/fsw/predictive/q", "/link/timing",
+            "/fsw/estimate/error_pct", "/plant/space/path"} <= paths
+    assert not (view_entities(True) - paths)
+    _assert_matches_summary(path, rec.summary)
+    d = read_scalars(path, "/fsw")
+    t, thrust = d["/fsw/estimate/thrust"]
+    assert np.allclose(thrust[:, 0], rec.fsw["thrust_est_lbf"], rtol=1e-12)
+    assert d["/fsw/predictive/gamma"][1].shape[0] == len(rec.predictive_updates)
+    ok, msg = verify_recording(path)
+    assert ok, msg
+
+
+def test_fsw_recorder_without_update_list_logs_applied_updates(tmp_path, flight):
+    rec = flight("nominal")
+    path = tmp_path / "fsw.rrd"
+    with FswRecorder("rid-x", path, flush_rows=25) as r:
+        for k, t in enumerate(rec.fsw_t_s):
+            r.add_step(k, float(t), {key: float(v[k]) for key, v in rec.fsw.items()})
+    d = read_scalars(path)
+    applied = np.unique(rec.fsw["gamma_sim1_rad"][np.isfinite(rec.fsw["gamma_sim1_rad"])]).size
+    assert d["/fsw/predictive/gamma"][1].shape[0] == applied
+    assert d["/fsw/nav"][1].shape[0] == len(rec.fsw_t_s)       # nothing lost in the staggering
+    assert {g.entity for g in FSW_GROUPS} <= set(d)
+
+
+# ---- interrupted runs -------------------------------------------------------------------------
+
+KILLED = textwrap.dedent("""
+    import sys, time
+    import numpy as np
+    from rt_sim.recording import PlantRecorder
+    pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
+    row = np.zeros(25)
+    for k in range(100000):
+        row[0] = k
+        pr.add_frame(k, (k + 1) * 0.01, row, (0.0, 0.0), {})
+        if k == 200:
+            print("flushing", flush=True)
+        time.sleep(0.002)
+""")
+
+
+def test_killed_run_leaves_a_loadable_file(tmp_path):
+    path = tmp_path / "killed.rrd"
+    p = subprocess.Popen([sys.executable, "-c", KILLED, str(path)], cwd=ROOT,
+                         stdout=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "flushing"
+        time.sleep(1.0)                     # the batcher writes what was sent
+    finally:
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+    ok, msg = verify_recording(path, check_footers=False)
+    assert ok, msg
+    t, alt = read_scalars(path, "/plant/trajectory")["/plant/trajectory"]
+    assert alt.shape[0] >= 150 and np.all(np.diff(alt[:, 0]) == 1.0)
+    # a merge (what close() would have done) rewrites it with its footer
+    merge_recordings([path], path)
+    ok, msg = verify_recording(path)
+    assert ok, msg
+    assert recording_ids(path) == ["rid-killed"]
+
+
+def test_cli_batch_fly_records_and_prints_the_path(tmp_path, capsys):
+    from rt_sim.cli import main
+    out = tmp_path / "cli.rrd"
+    assert main(["fly", "nominal", "--mode", "batch", "--record", str(out), "--viewer", "none"]) == 0
+    assert f"recording: {out}" in capsys.readouterr().out
+    ok, msg = verify_recording(out)
+    assert ok, msg
+
+
+def test_default_record_path_is_timestamped_under_recordings():
+    import datetime as dt
+
+    from rt_sim.recording import default_record_path
+    p = default_record_path("nominal", "predictive", dt.datetime(2026, 12, 12, 5, 30, 0))
+    assert p == Path("recordings/20261212-053000-nominal-predictive.rrd")
+    assert not math.isnan(0.0)

@@ -1,0 +1,180 @@
+"""Viewer serving (issue 5): the web viewer and its data endpoint on 127.0.0.1 only, both
+answer, everything stops. Every server here is ours and stopped within bounded time."""
+from __future__ import annotations
+
+import http.client
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from rt_sim.recording import record_flight, recording_ids
+from rt_sim.viewer import HOST, resolve_mode, start_viewer
+
+ROOT = Path(__file__).resolve().parent.parent
+GRPC_READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"
+
+
+@pytest.fixture(scope="module")
+def nominal_rrd(tmp_path_factory, flight):
+    return record_flight(flight("nominal"), tmp_path_factory.mktemp("view") / "nominal.rrd")
+
+
+def listening(pids) -> list[tuple[str, int, int]]:
+    """(ip, port, pid) of every listening TCP socket of ``pids``."""
+    out = []
+    for pid in pids:
+        try:
+            conns = psutil.Process(pid).net_connections(kind="inet")
+        except psutil.NoSuchProcess:
+            continue
+        out += [(c.laddr.ip, c.laddr.port, pid) for c in conns if c.status == psutil.CONN_LISTEN]
+    return out
+
+
+def tree(pid: int) -> list[int]:
+    try:
+        p = psutil.Process(pid)
+        return [pid] + [c.pid for c in p.children(recursive=True)]
+    except psutil.NoSuchProcess:
+        return []
+
+
+def get_page(port: int, path: str = "/") -> tuple[int, dict, bytes]:
+    c = http.client.HTTPConnection(HOST, port, timeout=20)
+    try:
+        c.request("GET", path)
+        r = c.getresponse()
+        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+    finally:
+        c.close()
+
+
+def read_data(grpc_port: int, origin_port: int) -> tuple[int, str, bytes]:
+    """The first bytes of the gRPC-web message stream, as the browser page asks for them."""
+    c = http.client.HTTPConnection(HOST, grpc_port, timeout=20)
+    try:
+        c.request("POST", GRPC_READ, body=b"\x00\x00\x00\x00\x00",
+                  headers={"content-type": "application/grpc-web+proto", "x-grpc-web": "1",
+                           "Origin": f"http://{HOST}:{origin_port}"})
+        r = c.getresponse()
+        return r.status, r.getheader("content-type", ""), r.read1(65536)
+    finally:
+        c.close()
+
+
+def assert_loopback_only(sockets):
+    assert sockets, "no listening socket found"
+    bad = [s for s in sockets if s[0] != HOST]
+    assert not bad, f"listening beyond 127.0.0.1: {bad}"
+
+
+def test_web_viewer_serves_on_loopback_only_and_answers(nominal_rrd):
+    v = start_viewer("web", (nominal_rrd,))
+    pids = v.pids
+    try:
+        rerun_sockets = listening(pids)
+        assert_loopback_only(rerun_sockets)
+        ports = {p for _ip, p, _pid in rerun_sockets}
+        assert v.grpc_port in ports and v.rerun_web_port in ports
+        # the page itself is served by this process (the CSP proxy): loopback too
+        own = [s for s in listening([os.getpid()]) if s[1] == v.web_port]
+        assert own and all(ip == HOST for ip, _p, _pid in own)
+
+        status, headers, body = get_page(v.web_port)
+        assert status == 200 and b"<html" in body.lower() and b"re_viewer" in body
+        assert "connect-src 'self' http://127.0.0.1:*" in headers["content-security-policy"]
+        assert v.web_url.startswith(f"http://{HOST}:{v.web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1")
+
+        status, ctype, data = read_data(v.grpc_port, v.web_port)
+        assert status == 200 and ctype.startswith("application/grpc-web")
+        assert recording_ids(nominal_rrd)[0].encode() in data
+    finally:
+        v.stop()
+    assert not v.alive()
+    assert not [p for p in pids if psutil.pid_exists(p) and psutil.Process(p).status() != "zombie"]
+
+
+def test_spawn_falls_back_to_web_without_a_display(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert resolve_mode("spawn") == "web"
+    assert "no display" in capsys.readouterr().err
+    assert resolve_mode("none") == "none"
+    with pytest.raises(ValueError):
+        resolve_mode("bogus")
+
+
+def _run_until_url(cmd: list[str], timeout_s: float = 120.0):
+    env = dict(os.environ)
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    t_end = time.monotonic() + timeout_s
+    lines = []
+    while time.monotonic() < t_end:
+        line = p.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        m = re.search(r"(http://127\.0\.0\.1:(\d+)/\?url=\S+)", line)
+        if m:
+            return p, m.group(1), int(m.group(2)), lines
+    _stop(p)
+    raise AssertionError(f"no URL printed: {''.join(lines)} {p.stderr.read()}")
+
+
+def _stop(p: subprocess.Popen) -> int:
+    """Ctrl-C as a user would (SIGINT to the group), then make sure, by process group."""
+    try:
+        os.killpg(p.pid, signal.SIGINT)
+        return p.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        return p.wait(timeout=10)
+    except ProcessLookupError:
+        return p.wait(timeout=10)
+
+
+def test_cli_fly_viewer_web_serves_loopback_only(tmp_path):
+    out = tmp_path / "fly.rrd"
+    p, url, web_port, lines = _run_until_url(
+        [sys.executable, "-m", "rt_sim.cli", "fly", "nominal", "--mode", "batch",
+         "--viewer", "web", "--record", str(out)])
+    try:
+        assert any(f"recording: {out}" in line for line in lines)
+        pids = tree(p.pid)
+        assert len(pids) >= 2                      # rtsim and the rerun binary
+        assert_loopback_only(listening(pids))
+        status, _h, body = get_page(web_port)
+        assert status == 200 and b"re_viewer" in body
+        grpc_port = int(re.search(r"127\.0\.0\.1%3A(\d+)%2Fproxy", url).group(1))
+        status, ctype, data = read_data(grpc_port, web_port)
+        assert status == 200 and ctype.startswith("application/grpc-web") and data
+    finally:
+        rc = _stop(p)
+    assert rc == 0
+    time.sleep(0.5)
+    assert not [q for q in pids if psutil.pid_exists(q) and psutil.Process(q).status() != "zombie"]
+    assert out.is_file()
+
+
+def test_cli_view_web_opens_a_recording(nominal_rrd):
+    p, url, web_port, _lines = _run_until_url(
+        [sys.executable, "-m", "rt_sim.cli", "view", str(nominal_rrd), "--web"])
+    try:
+        pids = tree(p.pid)
+        assert_loopback_only(listening(pids))
+        assert get_page(web_port)[0] == 200
+        grpc_port = int(re.search(r"127\.0\.0\.1%3A(\d+)%2Fproxy", url).group(1))
+        status, _ct, data = read_data(grpc_port, web_port)
+        assert status == 200 and recording_ids(nominal_rrd)[0].encode() in data
+    finally:
+        assert _stop(p) == 0
