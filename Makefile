@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/rtsim fly nominal --mode batch
+	$(VENV)/bin/rtsim fly nominal
 
 test: $(STAMP)
 	$(PY) -m pytest -q

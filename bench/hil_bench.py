@@ -1,0 +1,66 @@
+"""HIL benchmarks (issue 4): lockstep speed, realtime frame lateness beside a bare loop.
+
+Targets: lockstep >= 50x real time; realtime p99 lateness <= 200 us and no late commands over
+a full flight on 2 cores. The bare sleep-and-spin loop at 100 Hz, measured in the same run, is
+the floor this machine allows at that moment (a shared VM can stall for ~100 ms).
+"""
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from rt_sim.hil import SPIN_NS, fly_linked
+from rt_sim.scenario import load_scenario
+
+
+def _args(mode):
+    return SimpleNamespace(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
+                           allow_remote=False, fsw="builtin")
+
+
+def bare_loop_lateness_us(frames: int) -> np.ndarray:
+    period = 10_000_000
+    t0 = time.monotonic_ns() + period
+    out = np.empty(frames)
+    for k in range(frames):
+        d = t0 + k * period
+        now = time.monotonic_ns()
+        if d - now > SPIN_NS:
+            time.sleep((d - now - SPIN_NS) * 1e-9)
+        while time.monotonic_ns() < d:
+            pass
+        out[k] = (time.monotonic_ns() - d) / 1000.0
+    return out
+
+
+def run(results: list) -> None:
+    lock = fly_linked(load_scenario("nominal"), _args("lockstep")).summary
+    results.append({"name": "lockstep_nominal_realtime_factor", "value": lock["realtime_factor"],
+                    "unit": "x real time",
+                    "baseline": {"name": "target", "value": 50.0, "unit": "x real time"}})
+    results.append({"name": "lockstep_rtt_p50", "value": lock["rtt_us"]["p50"], "unit": "us",
+                    "baseline": {"name": "lockstep_rtt_p99", "value": lock["rtt_us"]["p99"],
+                                 "unit": "us"}})
+    rt = fly_linked(load_scenario("nominal"), _args("realtime")).summary
+    bare = bare_loop_lateness_us(rt["frames"])
+    for q in ("p50", "p99", "max"):
+        base = {"p50": np.percentile(bare, 50), "p99": np.percentile(bare, 99),
+                "max": bare.max()}[q]
+        results.append({"name": f"realtime_frame_lateness_{q}", "value": rt["frame_lateness_us"][q],
+                        "unit": "us", "baseline": {"name": f"bare_sleep_spin_loop_{q}",
+                                                   "value": float(base), "unit": "us"}})
+    results.append({"name": "realtime_late_commands", "value": float(rt["late_commands"]),
+                    "unit": f"of {rt['frames']} frames",
+                    "baseline": {"name": "bare_loop_frames_over_5ms",
+                                 "value": float((bare > 5000).sum()), "unit": "frames"}})
+    results.append({"name": "realtime_rtt_p99", "value": rt["rtt_us"]["p99"], "unit": "us",
+                    "baseline": {"name": "command_deadline", "value": 5000.0, "unit": "us"}})
+
+
+if __name__ == "__main__":
+    out: list = []
+    run(out)
+    for r in out:
+        print(r)
