@@ -17,7 +17,7 @@ import threading
 import time
 
 EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE = 0, 2, 3, 4
-SILENCE_S = 1.0          # no sensor frame for this long, plant alive or not: give up
+SILENCE_S = 0.5          # no sensor frame for this long, plant alive or not: give up
 
 
 def parse_args(argv):
@@ -96,6 +96,8 @@ def main(argv=None) -> int:
                     why = "liveliness lost" if (lost.is_set() or not link.plant_alive) else \
                         f"no sensor frame for {silent:.1f} s"
                     print(f"flight_sw: plant lost after frame {last_seq} ({why})", file=sys.stderr)
+                    if os.environ.get("RTSIM_DEBUG"):
+                        print(f"flight_sw: t={time.monotonic():.3f}", file=sys.stderr)
                     return EXIT_PLANT_LOST
                 continue
             last_rx = time.monotonic()
@@ -107,8 +109,20 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         return 130
     finally:
-        link.close()
+        _close_quickly(link)
+
+
+def _close_quickly(link, limit_s: float = 0.1) -> None:
+    """Close the link, but never wait long for it: with the plant gone, zenoh's close can
+    hang on the dead peer, and this process must be gone within a second."""
+    t = threading.Thread(target=link.close, daemon=True)
+    t.start()
+    t.join(limit_s)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # Exit now: with the plant gone, interpreter shutdown can block in zenoh's finalisers.
+    os._exit(code)

@@ -3,8 +3,9 @@
 numba keys a cached kernel on its own source file only. A kernel that calls a kernel of
 another module, or reads another module's global table, keeps running the stale machine code
 after that other module changes (the cached predictor kept an old density table here once).
-Keying the whole cache on every source file of the project makes any edit recompile, at the
-price of one compile after each change. Runs before numba is first imported; a user's own
+Keying the whole cache on every source file that holds kernels (any file using ``njit``) makes
+any edit to kernel code or tables recompile, at the price of one compile after such a change;
+edits elsewhere (the CLI, the link) keep the cache. Runs before numba is first imported; a user's own
 NUMBA_CACHE_DIR wins.
 """
 from __future__ import annotations
@@ -24,8 +25,11 @@ def _source_hash() -> str:
         if not base.is_dir():
             continue
         for path in sorted(base.rglob("*.py")):
+            src = path.read_bytes()
+            if b"njit" not in src:
+                continue
             h.update(str(path.relative_to(_ROOT)).encode())
-            h.update(path.read_bytes())
+            h.update(src)
     return h.hexdigest()[:16]
 
 

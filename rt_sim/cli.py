@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
 from pathlib import Path
 
 from flight_sw.options import OptionError
+from rt_sim import cli_campaign
 
 EXIT_USAGE = 2
 
@@ -43,6 +46,13 @@ def format_summary(summary: dict) -> str:
     for key in ("late_commands", "frames"):
         if key in summary:
             lines.append(f"{key.replace('_', ' '):<30} {summary[key]:>12}")
+    if "fault" in summary:
+        f = summary["fault"]
+        lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "
+                     f"policy {f['policy']}")
+    if summary.get("interrupted") or "t_reached_s" in summary:
+        lines.append(f"{'INTERRUPTED' if summary.get('interrupted') else 'ENDED'} at "
+                     f"{summary.get('t_reached_s', 0.0):.2f} s")
     return "\n".join(lines)
 
 
@@ -56,6 +66,9 @@ def _scenario_from_args(args):
 
 def cmd_fly(args) -> int:
     scn = _scenario_from_args(args)
+    if args.montecarlo:
+        from rt_sim.cli_campaign import montecarlo_scenario
+        scn = montecarlo_scenario(args)
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
     if args.mode == "batch":
@@ -70,7 +83,9 @@ def cmd_fly(args) -> int:
     if args.mode == "batch":
         from rt_sim.recording import record_and_show
         record_and_show(rec, args.record, args.viewer)
-    return 0
+    if rec.summary.get("interrupted"):
+        return 130
+    return 1 if rec.summary.get("aborted") else 0
 
 
 def cmd_view(args) -> int:
@@ -115,11 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--allow-remote", action="store_true",
                      help="allow non-loopback endpoints (a remote flight computer)")
     fly.add_argument("--listen", metavar="ENDPOINT", help="zenoh listen endpoint")
+    fly.add_argument("--connect", action="append", metavar="ENDPOINT",
+                     help="also connect to this zenoh endpoint (another bench, a router)")
     fly.add_argument("--record", metavar="PATH",
                      help="Rerun recording to write (default: recordings/<time>-<scenario>-<steering>.rrd)")
     fly.add_argument("--viewer", choices=("spawn", "web", "none"), default=None,
                      help="live viewer: native (web without a display), web on 127.0.0.1, or none "
                           "(default: spawn from a terminal, none otherwise)")
+    fly.add_argument("--montecarlo", metavar="S:INDEX", help="re-fly Monte Carlo run S:INDEX[:PATH]")
     fly.set_defaults(func=cmd_fly)
 
     lst = sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -136,10 +154,19 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--web", action="store_true",
                       help="serve the web viewer on 127.0.0.1 (printed URL) instead of the native one")
     view.set_defaults(func=cmd_view)
+    cli_campaign.register(sub)
     return ap
 
 
+def _sigterm_as_interrupt(_signum, _frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    try:
+        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)   # stop cleanly, keep the data
+    except ValueError:
+        pass                                                   # not the main thread
     ap = build_parser()
     args = ap.parse_args(argv)
     try:
@@ -148,8 +175,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rtsim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        if os.environ.get("RTSIM_DEBUG"):
+            raise
         print("rtsim: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:             # one line, not a traceback, for anything unforeseen
+        if os.environ.get("RTSIM_DEBUG"):
+            raise
+        print(f"rtsim: internal error: {exc.__class__.__name__}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

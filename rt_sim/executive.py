@@ -72,6 +72,10 @@ class InProcessPort:
         return list(getattr(self.fsw.steering, "updates", []))
 
 
+class AbortFlight(Exception):
+    """Raised by a port to end the flight (fault policy ``abort``)."""
+
+
 class NoClock:
     """As fast as the port allows."""
 
@@ -120,6 +124,7 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     compute = np.zeros(n, dtype=np.int64)
     k = 0
     interrupted = False
+    fault = None
     clock.start()
     try:
         for k in range(n):
@@ -148,9 +153,11 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
         k = n
     except KeyboardInterrupt:
         interrupted = True
+    except AbortFlight as exc:
+        fault = {"reason": str(exc), "frame": k, "t_s": k * 0.01, "policy": "abort"}
     flown = k
     return LoopResult(truth[:flown], cmds[:flown], port.telemetry_rows(flown), late[:flown],
-                      lateness[:flown], compute[:flown], flown, interrupted)
+                      lateness[:flown], compute[:flown], flown, interrupted, fault)
 
 
 def fly_batch(scn: Scenario) -> FlightRecord:
@@ -183,6 +190,9 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
     summ["late_commands"] = int(res.late.sum())
     if res.interrupted:
         summ["interrupted"] = True
+    if res.fault is not None:
+        summ["aborted"] = True
+    if n * 0.01 < t_bo - 1e-9:
         summ["t_reached_s"] = n * 0.01
     timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
     return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,

@@ -17,6 +17,7 @@ import gc
 import math
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import threading
@@ -29,13 +30,15 @@ from flight_sw.options import format_assignment
 from links.messages import COMMAND_DELAY_NS, FRAME_PERIOD_NS, TELEMETRY_NAMES, EndReason
 from links import realtime
 from links.transport import PlantLink
+from links.wire import Decoder
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
-from rt_sim.executive import NoClock, finish_record, run_frames
+from links.messages import NozzleCommand
+from rt_sim.executive import AbortFlight, NoClock, finish_record, run_frames
 from rt_sim.model import build_truth_model
 from rt_sim.scenario import Scenario
 
 SPIN_NS = 300_000                 # spin the last 0.3 ms before a deadline
-LOCKSTEP_TIMEOUT_S = 2.0          # bounded wait per command in lockstep
+WAIT_SLICE_S = 0.02               # re-check the flight software's liveliness this often
 FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for a while
 START_LEAD_NS = 100_000_000       # first deadline this long after the loop starts
 
@@ -65,42 +68,93 @@ class WallClock:
 
 
 class LinkPort:
-    """The flight software behind the link: publish frame k, wait for command k."""
+    """The flight software behind the link: publish frame k, wait for command k.
 
-    def __init__(self, link: PlantLink, clock, lockstep: bool):
+    Losing the flight software (its liveliness token gone, or ``max_late`` late commands in a
+    row: a hung process keeps its token until the lease runs out) is a fault: it is recorded
+    once, and from then on every frame gets the policy's command without waiting: ``hold``
+    the last one, ``center`` the nozzle, or ``abort`` the run.
+    """
+
+    def __init__(self, link: PlantLink, clock, lockstep: bool, lost_event: threading.Event,
+                 policy: str = "hold", max_late: int = 20, lockstep_timeout_s: float = 0.5):
         self.link = link
         self.clock = clock
         self.lockstep = lockstep
+        self.lost_event = lost_event
+        self.policy = policy
+        self.max_late = max_late
+        self.lockstep_timeout_ns = int(lockstep_timeout_s * 1e9)
         self.rtt_ns: list[int] = []
         self.late_arrivals = 0          # commands that came after their deadline
+        self.seq_drops = {"stale": 0, "duplicate": 0, "future": 0}
+        self._answered = -1
         self.telemetry: dict[int, tuple] = {}
-        self.fsw_lost_frame: int | None = None
+        self.fault: dict | None = None
+        self._late_run = 0
+        self.drill = None               # fault drill hook: called with k before each frame
+
+    def _declare_lost(self, k: int, reason: str):
+        if self.fault is None:
+            self.fault = {"reason": reason, "frame": k, "t_s": k * 0.01, "policy": self.policy}
+        if self.policy == "abort":
+            raise AbortFlight(reason)
+
+    def _policy_command(self, frame):
+        if self.policy == "center":
+            return NozzleCommand(frame.seq, frame.t_ns, 0.0, 0.0)
+        return None                     # hold: the loop keeps the last command
 
     def exchange(self, frame, k: int):
+        if self.drill is not None:
+            self.drill(k)
+        if self.fault is not None:
+            self._declare_lost(k, self.fault["reason"])
+            return self._policy_command(frame)
+        if self.lost_event.is_set():
+            self._declare_lost(k, "flight software lost (liveliness)")
+            return self._policy_command(frame)
         link = self.link
         link.publish_sensor(frame)
         t_pub = time.monotonic_ns()
         if self.lockstep:
-            deadline = t_pub + int(LOCKSTEP_TIMEOUT_S * 1e9)
+            deadline = t_pub + self.lockstep_timeout_ns
         else:
-            deadline = self.clock.deadline_ns(k) + COMMAND_DELAY_NS
+            # 5 ms from the frame's deadline, or from when it actually went out if the plant
+            # itself overran (a stalled machine): a plant overrun is recorded as frame
+            # lateness, not blamed on the flight software
+            deadline = max(self.clock.deadline_ns(k), t_pub) + COMMAND_DELAY_NS
         cmd = None
         while True:
             left = (deadline - time.monotonic_ns()) * 1e-9
-            if left <= 0:
+            if left <= 0 or self.lost_event.is_set():
                 break
-            got = link.recv_command(timeout_s=left)
+            got = link.recv_command(timeout_s=min(left, WAIT_SLICE_S))
             if got is None:
-                break
+                continue
             if got.seq == k:
                 cmd = got
+                self._answered = k
                 self.rtt_ns.append(time.monotonic_ns() - t_pub)
                 break
-            if got.seq < k:
-                self.late_arrivals += 1      # the answer to an earlier frame, too late
-        if self.fsw_lost_frame is None and not link.fsw_alive:
-            self.fsw_lost_frame = k
+            if got.seq > k:
+                self.seq_drops["future"] += 1     # no flight software answers a frame not sent
+            elif got.seq <= self._answered:
+                self.seq_drops["duplicate" if got.seq == self._answered else "stale"] += 1
+            else:
+                self.late_arrivals += 1           # the answer to an earlier frame, too late
         self._drain_telemetry()
+        if cmd is None:
+            self._late_run += 1
+            if self.lost_event.is_set():
+                self._declare_lost(k, "flight software lost (liveliness)")
+                return self._policy_command(frame)
+            if self._late_run >= self.max_late:
+                self._declare_lost(k, f"flight software unresponsive ({self._late_run} late "
+                                      "commands in a row)")
+                return self._policy_command(frame)
+        else:
+            self._late_run = 0
         return cmd
 
     def _drain_telemetry(self, timeout_s: float = 0.0) -> None:
@@ -145,16 +199,22 @@ def fly_linked(scn: Scenario, args):
     recording_id = str(uuid.uuid4())
     endpoint = args.listen or tcp_endpoint(args.port or free_loopback_port())
     check_endpoints([endpoint], "--listen", allow_remote=args.allow_remote)
+    connect = list(getattr(args, "connect", None) or [])
+    check_endpoints(connect, "--connect", allow_remote=args.allow_remote)
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
     # compile (or load) the plant kernel before anything is timed
     x0 = model.initial_state()
     model.frame(x0, 0, np.zeros(2), np.zeros(2))
-    conf = make_config("plant", listen=[endpoint], user_config_path=args.zenoh_config,
-                       allow_remote=args.allow_remote)
+    conf = make_config("plant", listen=[endpoint], connect=connect or None,
+                       user_config_path=args.zenoh_config, allow_remote=args.allow_remote)
     lost = threading.Event()
     link = PlantLink(run_id, config=conf, recording_id=recording_id, software="rtsim-plant 0.1.0",
                      on_fsw_lost=lost.set)
+    # The plant judges a command's seq against the frame it waits for (LinkPort), rather than
+    # against the last one accepted: a forged or corrupt "future" seq must not make the real
+    # answers look stale.
+    link.decoder = Decoder(seq_check=False)
     proc = None
     try:
         argv = _fsw_command(args.fsw, scn, run_id, endpoint, recording_id, mode == "realtime")
@@ -172,7 +232,11 @@ def fly_linked(scn: Scenario, args):
         startup_s = time.perf_counter() - wall0
         scheduling = realtime.elevate() if mode == "realtime" else "normal"
         clock = WallClock() if mode == "realtime" else NoClock()
-        port = LinkPort(link, clock, lockstep=(mode == "lockstep"))
+        port = LinkPort(link, clock, lockstep=(mode == "lockstep"), lost_event=lost,
+                        policy=scn["fault.fsw_loss"], max_late=scn["fault.max_consecutive_late"],
+                        lockstep_timeout_s=scn["run.lockstep_timeout_s"])
+        port.drill = _fault_drill(scn, proc)
+        print(f"rtsim: {mode} flight started: run id {run_id}, endpoint {endpoint}", flush=True)
         loop0 = time.perf_counter()
         gc.collect()
         gc.freeze()          # a full collection mid-flight can cost a frame deadline
@@ -202,14 +266,34 @@ def fly_linked(scn: Scenario, args):
     s["startup_s"] = startup_s
     s["scheduling"] = scheduling
     s["recording_id"] = recording_id
+    for reason, count in port.seq_drops.items():
+        dropped[reason] = dropped.get(reason, 0) + count
     s["dropped_frames"] = {k: v for k, v in dropped.items() if v}
     s["late_arrivals"] = port.late_arrivals
     s["frame_lateness_us"] = _percentiles_us(res.lateness_ns if mode == "realtime" else [])
     s["rtt_us"] = _percentiles_us(port.rtt_ns)
-    if port.fsw_lost_frame is not None:
-        s["fsw_lost_frame"] = port.fsw_lost_frame
+    fault = port.fault or res.fault
+    if fault is not None:
+        s["fault"] = fault
     rec.timing["rtt_ns"] = np.asarray(port.rtt_ns)
     return rec
+
+
+def _fault_drill(scn: Scenario, proc):
+    """The scenario's fault drill (kill or stop the flight software at a sim time), or None."""
+    if proc is None:
+        return None
+    plan = [(int(round(scn[key] / 0.01)), sig) for key, sig in
+            (("fault.kill_fsw_at_s", signal.SIGKILL), ("fault.stop_fsw_at_s", signal.SIGSTOP))
+            if scn[key] > 0.0]
+    if not plan:
+        return None
+
+    def drill(k: int) -> None:
+        for frame, sig in plan:
+            if k == frame and proc.poll() is None:
+                os.kill(proc.pid, sig)
+    return drill
 
 
 def _wait_for_fsw(link: PlantLink, proc, spec: str) -> None:
@@ -226,12 +310,17 @@ def _wait_for_fsw(link: PlantLink, proc, spec: str) -> None:
     raise ValueError(f"no flight software hello within {FSW_START_TIMEOUT_S:.0f} s")
 
 
-def _stop(proc) -> None:
+def _stop(proc, grace_s: float = 5.0) -> None:
     """End the flight software we started (and only it): wait, then TERM, then KILL."""
     if proc is None:
         return
+    if proc.poll() is None:
+        try:
+            os.kill(proc.pid, signal.SIGCONT)      # a stopped process cannot act on TERM
+        except OSError:
+            pass
     try:
-        proc.wait(timeout=5.0)
+        proc.wait(timeout=grace_s)
     except subprocess.TimeoutExpired:
         proc.terminate()
         try:

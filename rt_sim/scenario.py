@@ -33,6 +33,17 @@ PLANT_SCHEMA: dict[str, Option] = {
     "wind.scale": Option(float, 1.0, "factor on the wind profile's speed", check=between(0, 5)),
     "sensors.noise": Option(str, "off", "IMU and navigation errors", choices=("off", "realistic")),
     "run.extra_s": Option(float, 0.0, "seconds flown past burnout", check=between(0.0, 60.0)),
+    "fault.fsw_loss": Option(str, "hold", "when the flight software is lost: hold the last "
+                             "command, center the nozzle, or abort the run",
+                             choices=("hold", "center", "abort")),
+    "fault.max_consecutive_late": Option(int, 20, "late commands in a row that count as losing "
+                                         "the flight software", check=between(1, 100_000)),
+    "fault.kill_fsw_at_s": Option(float, 0.0, "fault drill: SIGKILL the flight software rtsim "
+                                  "started at this sim time (0: never)", check=at_least(0.0)),
+    "fault.stop_fsw_at_s": Option(float, 0.0, "fault drill: SIGSTOP it (a hang) at this sim "
+                                  "time (0: never)", check=at_least(0.0)),
+    "run.lockstep_timeout_s": Option(float, 0.5, "lockstep: longest wait for one command, s",
+                                     check=between(0.001, 60.0)),
     "run.stop_s": Option(float, 0.0, "stop the flight here (0: at burnout + run.extra_s)",
                          check=between(0.0, 600.0)),
 }

@@ -1,0 +1,339 @@
+"""Faults (issue 8): a dying or hung flight software, a dying plant, garbage on the link,
+two runs side by side, Ctrl-C, a hello of the wrong protocol version."""
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+import zlib
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import psutil
+import pytest
+import zenoh
+
+from links import wire
+from links.messages import NozzleCommand
+from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
+from rt_sim.executive import fly_batch
+from rt_sim.hil import fly_linked
+from rt_sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+RTSIM = [sys.executable, "-m", "rt_sim.cli"]
+
+
+def _args(mode, **kw):
+    base = dict(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
+                allow_remote=False, fsw="builtin", connect=None)
+    base.update(kw)
+    return SimpleNamespace(**base)
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_fsw_killed_is_seen_within_three_frames_and_the_policy_applies(mode):
+    sets = ["fault.kill_fsw_at_s=3.0", "fault.fsw_loss=center", "run.stop_s=4.0"]
+    rec = fly_linked(load_scenario("nominal", sets), _args(mode))
+    fault = rec.summary["fault"]
+    assert 300 <= fault["frame"] <= 303, fault
+    assert "liveliness" in fault["reason"] and fault["policy"] == "center"
+    assert rec.summary["frames"] == 400                      # kept flying to the stop time
+    assert np.all(rec.nozzle_cmd[fault["frame"]:] == 0.0)    # centered
+
+
+def test_fsw_killed_with_abort_policy_ends_the_run():
+    sets = ["fault.kill_fsw_at_s=2.0", "fault.fsw_loss=abort"]
+    rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
+    s = rec.summary
+    assert s["aborted"] and s["fault"]["policy"] == "abort"
+    assert 200 <= s["frames"] <= 203 and s["t_reached_s"] == pytest.approx(s["frames"] * 0.01)
+    assert "q_err_psf" not in s                              # never reached burnout
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_fsw_hung_counts_late_commands_then_applies_the_policy(mode):
+    sets = ["fault.stop_fsw_at_s=2.0", "fault.max_consecutive_late=5", "fault.fsw_loss=hold",
+            "run.lockstep_timeout_s=0.05", "run.stop_s=3.0"]
+    rec = fly_linked(load_scenario("nominal", sets), _args(mode))
+    fault = rec.summary["fault"]
+    assert "unresponsive" in fault["reason"] and fault["policy"] == "hold"
+    # frames 200..204 late (the 5th trips the fault); the rest hold the last command
+    assert 204 <= fault["frame"] <= 206, fault
+    assert rec.summary["late_commands"] >= 100 - 5
+    held = rec.nozzle_cmd[fault["frame"]:]
+    assert np.all(held == held[0])
+
+
+def _children(pid):
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _started(proc) -> psutil.Process:
+    """Wait for the 'flight started' line; return the flight-software child process."""
+    for line in proc.stdout:
+        if "flight started" in line:
+            break
+    kids = [p for p in _children(proc.pid) if "flight_sw" in " ".join(p.cmdline())]
+    assert kids, "no flight software child"
+    return kids[0]
+
+
+def test_plant_killed_makes_the_flight_software_exit_within_a_second(tmp_path):
+    proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        fsw = _started(proc)
+        time.sleep(2.0)                                       # mid-flight
+        proc.kill()
+        t0 = time.monotonic()
+        # the orphaned flight software is reaped by init, not by us: "exited" is zombie or gone
+        while time.monotonic() - t0 < 5.0:
+            try:
+                if fsw.status() == psutil.STATUS_ZOMBIE:
+                    break
+            except psutil.NoSuchProcess:
+                break
+            time.sleep(0.01)
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for p in _children(proc.pid):
+            p.kill()
+        proc.wait()
+    err = proc.stderr.read().strip().splitlines()
+    # its one line says what happened (its exit status goes to init: the line is the evidence)
+    assert any(line.startswith("flight_sw: plant lost after frame") for line in err), err
+
+
+def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
+    out = tmp_path / "s.json"
+    proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--summary", str(out)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    fsw = _started(proc)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=20)
+        fsw.wait(timeout=10)                   # it was told the run ended, and went
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert "plant lost" not in proc.stderr.read()     # an orderly end, not a lost plant
+    s = json.loads(out.read_text())
+    assert s["interrupted"] is True and 0.5 < s["t_reached_s"] < 40.0
+    assert "INTERRUPTED at" in proc.stdout.read()
+
+
+def _garbage(run_id: str, endpoint: str, count: int, stop: threading.Event, sent: dict):
+    """Publish ``count`` bad frames on the run's own keys: random, truncated, oversized, wrong
+    version or type, bad CRC, replayed, out of order."""
+    rng = random.Random(1234)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:          # the plant is listening
+        try:
+            import socket
+            socket.create_connection(("127.0.0.1", int(endpoint.rsplit(":", 1)[1])), 0.2).close()
+            break
+        except OSError:
+            time.sleep(0.1)
+    s = zenoh.open(make_config("fsw", connect=[endpoint]))
+    flying = threading.Event()
+    seen = {"sensor": None, "command": None}
+
+    def capture(name):
+        check = wire.Decoder(seq_check=False)
+
+        def cb(sample):
+            raw = sample.payload.to_bytes()
+            if check.decode(raw) is not None:     # our own garbage comes back too: skip it
+                seen[name] = raw
+                flying.set()
+        return cb
+    subs = [s.declare_subscriber(f"rtsim/{run_id}/sensors", capture("sensor")),
+            s.declare_subscriber(f"rtsim/{run_id}/command", capture("command"))]
+    keys = [f"rtsim/{run_id}/{k}" for k in ("command", "sensors", "telemetry", "control/fsw")]
+    pubs = [s.declare_publisher(k) for k in keys]
+    good = wire.encode_command(NozzleCommand(0, 0, 0.001, 0.0))
+    flying.wait(120)                            # send while the flight is on
+    try:
+        for i in range(count):
+            if stop.is_set():
+                break
+            kind = i % 8
+            if kind == 0:
+                frame = bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 300)))
+            elif kind == 1:
+                frame = good[: rng.randint(0, len(good) - 1)]
+            elif kind == 2:
+                frame = good + bytes(rng.randint(1, 64))
+            elif kind == 3:
+                frame = good[:4] + (7).to_bytes(2, "little") + good[6:]       # version 7
+            elif kind == 4:
+                body = bytearray(good[:-4])
+                body[6:8] = (99).to_bytes(2, "little")                         # type 99
+                frame = bytes(body) + zlib.crc32(body).to_bytes(4, "little")
+            elif kind == 5:
+                frame = good[:-4] + bytes(4)                                          # bad CRC
+            elif kind == 6:                                                    # replay
+                name = rng.choice(("sensor", "command"))
+                frame = seen[name] or good
+                pubs[1 if name == "sensor" else 0].put(frame)
+                sent[kind] = sent.get(kind, 0) + 1
+                continue
+            else:                                                              # out of order
+                hdr = wire.peek_header(seen["command"] or good)
+                cmd = NozzleCommand(max(0, hdr[3] - rng.randint(1, 50)), 0, 0.002, 0.0)
+                pubs[0].put(wire.encode_command(cmd))
+                sent[kind] = sent.get(kind, 0) + 1
+                continue
+            pubs[rng.randrange(len(pubs))].put(frame)
+            sent[kind] = sent.get(kind, 0) + 1
+            if i % 100 == 0:
+                time.sleep(0.005)
+    finally:
+        for sub in subs:
+            sub.undeclare()
+        s.close()
+
+
+def test_garbage_on_the_link_changes_nothing():
+    """Bit-identical summary with 10,000+ bad frames on the run's keys."""
+    clean = fly_batch(load_scenario("nominal"))
+    port = free_loopback_port()
+    run_id = "garbagerun"
+    stop = threading.Event()
+    sent: dict = {}
+    t = threading.Thread(target=_garbage, args=(run_id, tcp_endpoint(port), 12_000, stop, sent))
+    rec = {}
+
+    def fly():
+        rec["r"] = fly_linked(load_scenario("nominal", ["run.lockstep_timeout_s=2.0"]),
+                              _args("lockstep", port=port, run_id=run_id))
+    f = threading.Thread(target=fly)
+    t.start()
+    f.start()
+    t.join(timeout=200)
+    f.join(timeout=300)
+    stop.set()
+    r = rec["r"]
+    assert sum(sent.values()) >= 10_000
+    keep = {"q_burnout_psf", "q_err_psf", "max_qalpha_deg_psf", "t_max_qalpha_s",
+            "alt_burnout_ft", "v_burnout_fps", "thrust_est_max_err_pct", "mass_est_max_err_pct"}
+    assert {k: r.summary[k] for k in keep} == {k: clean.summary[k] for k in keep}
+    assert np.array_equal(r.truth, clean.truth)
+    dropped = r.summary["dropped_frames"]
+    assert sum(dropped.values()) > 0
+    for reason in ("short", "long", "bad_magic", "bad_version", "bad_crc", "unknown_type",
+                   "stale"):
+        assert dropped.get(reason, 0) > 0, (reason, dropped)
+
+
+def test_two_runs_on_one_network_do_not_see_each_other():
+    """Run B's plant is connected to run A's: their keys differ only by run id."""
+    port_a = free_loopback_port()
+    out = {}
+
+    def fly(name, **kw):
+        out[name] = fly_linked(load_scenario("nominal", ["run.stop_s=8.0"]),
+                               _args("lockstep", **kw))
+    a = threading.Thread(target=fly, args=("a",), kwargs=dict(port=port_a, run_id="runA"))
+    a.start()
+    time.sleep(1.0)
+    b = threading.Thread(target=fly, args=("b",),
+                         kwargs=dict(run_id="runB", connect=[tcp_endpoint(port_a)]))
+    b.start()
+    a.join(300)
+    b.join(300)
+    for name in "ab":
+        s = out[name].summary
+        assert s["late_commands"] == 0 and s["dropped_frames"] == {}, (name, s)
+    assert np.array_equal(out["a"].truth, out["b"].truth)
+
+
+def test_a_hello_of_another_protocol_version_is_refused_with_one_line(tmp_path):
+    fake = tmp_path / "fake_fsw.py"
+    fake.write_text(
+        "import os, time, zenoh\n"
+        "from links import wire\n"
+        "from links.messages import Hello, HelloStatus, Role\n"
+        "from links.zenoh_config import make_config\n"
+        "s = zenoh.open(make_config('fsw', connect=[os.environ['RTSIM_ENDPOINT']]))\n"
+        "run = os.environ['RTSIM_RUN_ID']\n"
+        "h = Hello(role=Role.FSW, software='old', run_id=run, recording_id='',\n"
+        "          status=HelloStatus.REQUEST, proto_version=2)\n"
+        "raw = bytearray(wire.encode_hello(h)); raw[4:6] = (2).to_bytes(2, 'little')\n"
+        "import zlib; body = bytes(raw[:-4]); raw = body + zlib.crc32(body).to_bytes(4, 'little')\n"
+        "time.sleep(0.5)\n"
+        "for _ in range(20):\n"
+        "    s.put(f'rtsim/{run}/control/fsw', raw); time.sleep(0.1)\n"
+        "s.close()\n")
+    proc = subprocess.run(RTSIM + ["fly", "nominal", "--mode", "lockstep", "--fsw",
+                                   f"{sys.executable} {fake}"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and "protocol version" in err[0], err
+
+
+def test_non_loopback_endpoint_needs_allow_remote(capsys):
+    from rt_sim.cli import main
+    assert main(["fly", "nominal", "--mode", "lockstep", "--listen", "tcp/10.1.2.3:7447"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "10.1.2.3" in err
+
+
+STAND_IN_PLANT = """
+import sys, time
+from links.messages import ImuFrame, NavFrame, SensorFrame
+from links.transport import PlantLink
+from links.zenoh_config import make_config
+link = PlantLink(sys.argv[1], config=make_config('plant', listen=[sys.argv[2]]))
+assert link.wait_for_fsw(60) is not None
+print('flying', flush=True)
+k = 0
+while True:                                   # pad frames at 100 Hz until killed
+    t = k * 10_000_000
+    link.publish_sensor(SensorFrame(k, ImuFrame(t, (0.32174, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0),
+                                    NavFrame(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
+                                             (0.0, 0.7071067811865476, 0.0, 0.7071067811865476))))
+    link.recv_command(0.01)
+    k += 1
+    time.sleep(0.01)
+"""
+
+
+def test_flight_software_exit_status_when_its_plant_dies(tmp_path):
+    """The same, with the flight software as our own child, to read its exit status."""
+    script = tmp_path / "plant.py"
+    script.write_text(STAND_IN_PLANT)
+    endpoint = tcp_endpoint(free_loopback_port())
+    plant = subprocess.Popen([sys.executable, str(script), "standin", endpoint], cwd=ROOT,
+                             stdout=subprocess.PIPE, text=True)
+    fsw = subprocess.Popen([sys.executable, "-m", "flight_sw", "--run-id", "standin",
+                            "--connect", endpoint], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    try:
+        assert plant.stdout.readline().strip() == "flying"
+        time.sleep(1.0)
+        assert fsw.poll() is None
+        plant.kill()
+        t0 = time.monotonic()
+        code = fsw.wait(timeout=5.0)
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        for p in (plant, fsw):
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    assert code == 3
+    err = fsw.stderr.read().strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("flight_sw: plant lost after frame"), err
