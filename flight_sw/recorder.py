@@ -13,15 +13,15 @@ viewer server, which shows them as one recording because the ids match.
 from __future__ import annotations
 
 import math
-from collections import deque
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import rerun as rr
 
-from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Group, colored,
-                          declare_series, frames_of, group, log_text_events, ns_of, send_rows)
+from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Group, SendQueue,
+                          colored, declare_series, frames_of, group, log_text_events, ns_of,
+                          send_rows, warm_up)
 
 APP_ID = "rtsim"
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")    # flight_sw.core.PHASE_* order
@@ -135,18 +135,20 @@ class FswRecorder:
 
     ``recording_id``: chosen by the plant. ``path``: this process's part file (the plant merges
     it). ``live_url``: ``rerun+http://127.0.0.1:PORT/proxy`` of a live viewer, or None.
-    Cost per step: a dict -> vector copy (a few us); a ``send_columns`` per entity is spread
-    over the steps after every ``flush_rows`` steps; rare events (predictive updates, phase
-    changes) are queued and sent one per step.
+    Cost per step: a dict -> vector copy (a few us) and at most one ``send_columns`` (the
+    entities of every ``flush_rows`` steps, and rare events - predictive updates, phase
+    changes - wait in one queue and go one per step).
     """
 
     def __init__(self, recording_id: str, path: str | Path | None = None,
                  live_url: str | None = None, *, app_id: str = APP_ID,
                  flush_rows: int = FLUSH_ROWS, stream: rr.RecordingStream | None = None):
         self.rec = stream if stream is not None else make_stream(recording_id, path, live_url, app_id)
-        self.rows = DictRowRecorder(self.rec, FSW_GROUPS, flush_rows=flush_rows)
+        warm_up()
+        self.queue = SendQueue()            # every send of this process, one per step
+        self.flush_rows = flush_rows
+        self.rows = DictRowRecorder(self.rec, FSW_GROUPS, flush_rows=flush_rows, queue=self.queue)
         declare_predictive(self.rec)
-        self._deferred: deque[Callable[[], None]] = deque()
         self._phase = None
         self._n_updates = 0
         self._last_pred: tuple | None = None
@@ -163,7 +165,7 @@ class FswRecorder:
         phase = tlm.get("phase")
         if phase is not None and phase != self._phase:
             self._phase = phase
-            self._deferred.append(lambda t=t_s, p=phase: log_text_events(
+            self.queue.put(lambda t=t_s, p=phase: log_text_events(
                 self.rec, PHASE_LOG_ENTITY, [t], [f"phase: {phase_name(p)}"]))
         if updates is not None:
             while self._n_updates < len(updates):
@@ -172,8 +174,7 @@ class FswRecorder:
                 self._defer_rows([u.t_a_s], [update_row(u)], PRED_GROUPS)
         else:
             self._check_tlm_update(t_s, tlm)
-        if self._deferred:
-            self._deferred.popleft()()
+        self.queue.pump(1, backlog=self.flush_rows)
 
     def _check_tlm_update(self, t_s: float, tlm: Mapping[str, float]) -> None:
         vals = tuple(tlm.get(k, math.nan) for k in PRED_TLM_KEYS.values())
@@ -185,12 +186,10 @@ class FswRecorder:
 
     def _defer_rows(self, t_s, rows, groups) -> None:
         for g in groups:
-            self._deferred.append(lambda g=g: log_predictive_rows(self.rec, t_s, rows, (g,)))
+            self.queue.put(lambda g=g: log_predictive_rows(self.rec, t_s, rows, (g,)))
 
     def flush(self) -> None:
-        self.rows.flush()
-        while self._deferred:
-            self._deferred.popleft()()
+        self.rows.flush()                   # drains the shared queue too
         self.rec.flush()
 
     def close(self) -> None:

@@ -1,26 +1,30 @@
-"""Column-batched Rerun logging, shared by the plant and the flight-software processes.
+"""Batched Rerun logging, shared by the plant and the flight-software processes.
 
-Why this exists: one ``rr.log`` per signal per frame costs 0.5-0.8 ms a frame (PLATFORM-NOTES),
-too much for a 10 ms real-time frame. Here rows of scalars are copied into a preallocated
-buffer (a few us) and sent as columns with ``send_columns`` every ``flush_rows`` rows. When a
-buffer fills, it is swapped for a second one and its entities are sent one per following row,
-so no single frame pays for the whole flush.
+Why this exists: one ``rr.log`` per signal per frame costs 0.5-1 ms a frame (PLATFORM-NOTES;
+``bench/logging_bench.py`` measures it beside ours), too much for a 10 ms real-time frame.
+Here a frame's row of scalars is copied into a preallocated buffer (a few us); every
+``flush_rows`` rows (0.5 s) the block goes out as Arrow record batches of several entities
+each (``send_record_batch``: one call for six entities costs about one ``send_columns``), and
+those sends wait in a ``SendQueue`` that runs one per frame, so no frame pays for a whole
+flush.
 
-Signals are grouped into wide entities (one ``Group`` = one entity with named series) chosen so
-a blueprint can plot meaningful pairs by including whole entities. Angles are converted to
-degrees for display and their series named ``*_deg``.
+Signals are grouped into wide entities (one ``Group`` = one entity with named series, the
+names sent once as static ``SeriesLines``) chosen so a blueprint can plot meaningful pairs by
+including whole entities. Angles are converted to degrees for display and named ``*_deg``.
 
 Every call takes a ``rr.RecordingStream`` explicitly: no global recording, so each process (or
 a test) owns its own streams. Timelines: ``frame`` (sequence, the 10 ms tick of the row's sim
-time) and ``sim_time`` (duration, ns).
+time, so both processes agree) and ``sim_time`` (duration, ns).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Sequence
+from collections import deque
+from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 RAD2DEG = 180.0 / math.pi
@@ -67,7 +71,7 @@ def group(entity: str, *specs: tuple, points: bool = False, mask_by=None,
 # reds, so "estimate vs truth" and "command vs actual" read the same way everywhere.
 TRUTH_COLORS = ((31, 119, 180), (44, 160, 44), (23, 190, 207))
 FSW_COLORS = ((255, 127, 14), (214, 39, 40), (227, 119, 194), (140, 86, 75))
-LINK_COLORS = ((148, 103, 189), (127, 127, 127), (188, 189, 34))
+LINK_COLORS = ((148, 103, 189), (188, 189, 34), (23, 190, 207))
 
 
 def colored(groups: Iterable[Group], palette: Sequence) -> tuple[Group, ...]:
@@ -112,6 +116,33 @@ def send_rows(rec: rr.RecordingStream, entity: str, frames, t_ns, values: np.nda
                      columns=rr.Scalars.columns(scalars=vals))
 
 
+class SendQueue:
+    """Sends waiting their turn: ``pump()`` runs one per frame, so a frame pays for at most one
+    ``send_columns`` (about 60-150 us) whatever the number of entities flushed together."""
+
+    def __init__(self):
+        self._q: deque[Callable[[], None]] = deque()
+
+    def put(self, fn: Callable[[], None]) -> None:
+        self._q.append(fn)
+
+    def pump(self, n: int = 1, backlog: int | None = None) -> None:
+        """Run ``n`` queued sends (twice as many while more than ``backlog`` wait)."""
+        q = self._q
+        if backlog is not None and len(q) > backlog:
+            n *= 2
+        while n > 0 and q:
+            q.popleft()()
+            n -= 1
+
+    def drain(self) -> None:
+        while self._q:
+            self._q.popleft()()
+
+    def __len__(self) -> int:
+        return len(self._q)
+
+
 class ColumnLogger:
     """Buffers rows of one wide entity and sends them as columns every ``flush_rows`` rows."""
 
@@ -143,20 +174,41 @@ class ColumnLogger:
             self._n = 0
 
 
+def _scalar_field(entity: str) -> pa.Field:
+    meta = {b"rerun:entity_path": entity.encode(), b"rerun:kind": b"data",
+            b"rerun:component": b"Scalars:scalars", b"rerun:archetype": b"rerun.archetypes.Scalars",
+            b"rerun:component_type": b"rerun.components.Scalar"}
+    return pa.field(f"{entity}:Scalars:scalars", pa.list_(pa.float64()), metadata=meta)
+
+
+_INDEX_FIELDS = (
+    pa.field("frame", pa.int64(), metadata={b"rerun:kind": b"index", b"rerun:index_name": b"frame"}),
+    pa.field("sim_time", pa.duration("ns"),
+             metadata={b"rerun:kind": b"index", b"rerun:index_name": b"sim_time"}),
+)
+
+
 class RowRecorder:
     """Rows of a flat source vector -> several wide entities (``Group``s), batched.
 
     ``sources``: the order of the flat vector ``add`` takes (truth-row indices, telemetry keys,
     ...). Each group's series are picked and scaled out of it with one fancy-index per row.
+
+    Every ``flush_rows`` rows the block is sent as Arrow record batches holding several
+    entities each (``send_record_batch``; rerun splits them into one chunk per entity): one
+    call for ``pack`` entities costs about what ``send_columns`` costs for one, measured 3x
+    cheaper over 17 entities. The packs wait in ``queue``: with its own queue (the default)
+    each ``add`` sends at most one; a shared queue is pumped by its owner, so several recorders
+    together still cost one send a frame.
     """
 
     def __init__(self, rec: rr.RecordingStream, groups: Sequence[Group], sources: Sequence,
-                 *, flush_rows: int = FLUSH_ROWS):
-        if len(groups) >= flush_rows:
-            raise ValueError("more entities than rows per flush: the staggered send would lag")
+                 *, flush_rows: int = FLUSH_ROWS, queue: SendQueue | None = None, pack: int = 6):
         self.rec = rec
         self.groups = tuple(groups)
         self.flush_rows = flush_rows
+        self.queue = queue if queue is not None else SendQueue()
+        self._own_queue = queue is None
         pos = {s: i for i, s in enumerate(sources)}
         idx, scale, self._slices = [], [], []
         for g in self.groups:
@@ -170,80 +222,87 @@ class RowRecorder:
                        if g.mask_by is not None]
         self._idx = np.array(idx, dtype=np.int64)
         self._scale = np.array(scale)
-        ncol = len(idx)
-        # two buffers: one filling, one being sent a group per row (see module docstring)
-        self._bufs = [(np.empty((flush_rows, ncol)), np.empty(flush_rows, np.int64),
-                       np.empty(flush_rows, np.int64)) for _ in range(2)]
-        self._cur = 0
+        self._ncol = len(idx)
+        ids = list(range(len(self.groups)))
+        self._packs = [ids[i:i + pack] for i in range(0, len(ids), pack)]
+        self._schemas = [pa.schema([*_INDEX_FIELDS, *(_scalar_field(self.groups[i].entity) for i in p)])
+                         for p in self._packs]
+        self._offsets: dict[tuple[int, int], pa.Array] = {}
+        self._new_buffers()
+
+    def _new_buffers(self) -> None:
+        # fresh arrays per block: the queued sends keep referring to the previous ones
+        self._vals = np.empty((self.flush_rows, self._ncol))
+        self._frames = np.empty(self.flush_rows, np.int64)
+        self._t_ns = np.empty(self.flush_rows, np.int64)
         self._n = 0
-        self._pending: tuple | None = None     # (values, indexes, next group, rows)
 
     def add(self, t_s: float, src: np.ndarray) -> None:
-        vals, frames, t_ns = self._bufs[self._cur]
         n = self._n
+        vals = self._vals
         np.multiply(src[self._idx], self._scale, out=vals[n])
         for m, sl in self._masks:
             if src[m] != src[m]:                          # NaN
                 vals[n, sl] = math.nan
-        t_ns[n] = round(t_s * 1e9)
-        frames[n] = round(t_s / FRAME_S)
+        self._t_ns[n] = round(t_s * 1e9)
+        self._frames[n] = round(t_s / FRAME_S)
         self._n = n + 1
-        if self._pending is not None:
-            self._send_pending(1)
+        if self._own_queue:
+            self.queue.pump()
         if self._n == self.flush_rows:
-            self._swap()
+            self._hand_over()
 
-    def _swap(self) -> None:
-        if self._pending is not None:
-            self._send_pending(len(self.groups))
-        vals, frames, t_ns = self._bufs[self._cur]
+    def _hand_over(self) -> None:
+        """Queue one record-batch send per pack of entities for the rows buffered so far."""
         n = self._n
-        # one pair of time columns shared by every entity of this block
-        self._pending = (vals[:n], time_columns(frames[:n].copy(), t_ns[:n].copy()), 0)
-        self._cur ^= 1
-        self._n = 0
+        if not n:
+            return
+        vals, frames, t_ns = self._vals[:n], self._frames[:n], self._t_ns[:n]
+        for p in range(len(self._packs)):
+            self.queue.put(lambda p=p: self._send_pack(p, frames, t_ns, vals))
+        self._new_buffers()
 
-    def _send_pending(self, count: int) -> None:
-        vals, indexes, gi = self._pending
-        stop = min(len(self.groups), gi + count)
-        for i in range(gi, stop):
-            self.rec.send_columns(self.groups[i].entity, indexes=indexes,
-                                  columns=rr.Scalars.columns(
-                                      scalars=np.ascontiguousarray(vals[:, self._slices[i]])))
-        self._pending = None if stop == len(self.groups) else (vals, indexes, stop)
+    def _send_pack(self, p: int, frames: np.ndarray, t_ns: np.ndarray, vals: np.ndarray) -> None:
+        n = len(frames)
+        arrays = [pa.array(frames), pa.array(t_ns.astype("timedelta64[ns]"))]
+        for i in self._packs[p]:
+            block = np.ascontiguousarray(vals[:, self._slices[i]])
+            w = block.shape[1]
+            off = self._offsets.get((n, w))
+            if off is None:
+                off = self._offsets[(n, w)] = pa.array(np.arange(0, n * w + 1, w, dtype=np.int32))
+            arrays.append(pa.ListArray.from_arrays(off, pa.array(block.ravel())))
+        self.rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=self._schemas[p]))
 
     def flush(self) -> None:
         """Send everything buffered now (end of run, or before a viewer must see it)."""
-        if self._n:
-            self._swap()
-        if self._pending is not None:
-            self._send_pending(len(self.groups))
+        self._hand_over()
+        self.queue.drain()
 
     def send_block(self, t_s: np.ndarray, src: np.ndarray) -> None:
         """A whole history at once (batch mode): ``src`` is (rows, sources)."""
         t_s = np.asarray(t_s, dtype=np.float64)
-        indexes = time_columns(frames_of(t_s), ns_of(t_s))
         src = np.asarray(src, dtype=np.float64)
         vals = src[:, self._idx] * self._scale
         for m, sl in self._masks:
             vals[np.isnan(src[:, m]), sl] = math.nan
-        for g, sl in zip(self.groups, self._slices):
-            self.rec.send_columns(g.entity, indexes=indexes,
-                                  columns=rr.Scalars.columns(scalars=np.ascontiguousarray(vals[:, sl])))
+        frames, t_ns = frames_of(t_s), ns_of(t_s)
+        for p in range(len(self._packs)):
+            self._send_pack(p, frames, t_ns, vals)
 
 
 class DictRowRecorder(RowRecorder):
     """A ``RowRecorder`` fed with dicts (telemetry): missing keys become NaN (gaps)."""
 
     def __init__(self, rec: rr.RecordingStream, groups: Sequence[Group], *,
-                 flush_rows: int = FLUSH_ROWS):
+                 flush_rows: int = FLUSH_ROWS, queue: SendQueue | None = None):
         keys: list = []
         for g in groups:
             for k in (*g.sources, *(() if g.mask_by is None else (g.mask_by,))):
                 if k not in keys:
                     keys.append(k)
         self.keys = tuple(keys)
-        super().__init__(rec, groups, self.keys, flush_rows=flush_rows)
+        super().__init__(rec, groups, self.keys, flush_rows=flush_rows, queue=queue)
         self._row = np.empty(len(self.keys))
 
     def add_dict(self, t_s: float, d: Mapping[str, float]) -> None:
@@ -260,6 +319,23 @@ class DictRowRecorder(RowRecorder):
             if k in cols:
                 out[:, i] = cols[k]
         return out
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Pay rerun's and pyarrow's first-call costs (about 20 ms) before frame 0, not in it."""
+    global _warm
+    if _warm:
+        return
+    f = np.zeros(2, np.int64)
+    time_columns(f, f)
+    rr.Scalars.columns(scalars=np.zeros((2, 2)))
+    rr.LineStrips3D.columns(strips=[np.zeros((2, 3))])
+    rr.Arrows3D.columns(origins=np.zeros((2, 3)), vectors=np.zeros((2, 3)))
+    rr.TextLog.columns(text=["x"], level=["INFO"])
+    _warm = True
 
 
 def log_qalpha_limits(rec: rr.RecordingStream, t_start_s: float, t_end_s: float) -> None:

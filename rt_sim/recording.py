@@ -23,10 +23,9 @@ import os
 import platform
 import subprocess
 import uuid
-from collections import deque
 from dataclasses import asdict
 from pathlib import Path
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import rerun as rr
@@ -35,8 +34,9 @@ from flight_sw.recorder import (APP_ID, FSW_GROUPS, PHASE_LOG_ENTITY, declare_pr
                                 log_predictive_updates, make_stream, phase_changes)
 from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LIMITS_DEG_PSF,
                           QALPHA_LIMITS_ENTITY, RAD2DEG, TRUTH_COLORS, DictRowRecorder,
-                          RowRecorder, colored, declare_series, frames_of, group,
-                          log_qalpha_limits, log_text_events, ns_of, send_rows, time_columns)
+                          RowRecorder, SendQueue, colored, declare_series, frames_of, group,
+                          log_qalpha_limits, log_text_events, ns_of, send_rows, time_columns,
+                          warm_up)
 from rt_sim import plant as P
 from rt_sim.blueprint import build_blueprint
 
@@ -82,6 +82,8 @@ ERROR_GROUP = group("/fsw/estimate/error_pct", ("thrust_err_pct", 0), ("mass_err
 SPACE = "/plant/space"
 ARROW_FT = 6000.0                 # body-axis arrow length: visible at the path's 80 kft scale
 GHOST_EVERY_S = 5.0
+PATH_COLOR = (80, 160, 255)
+ARROW_COLOR = (255, 120, 40)
 PATH_EVERY = 5                    # frames per 3D path point (20 Hz is smooth at this scale)
 FRAME_S = 0.01
 
@@ -229,9 +231,9 @@ def log_vehicle(rec: rr.RecordingStream, t_s: np.ndarray, pts: np.ndarray, axes:
 
 def declare_space(rec: rr.RecordingStream) -> None:
     rec.log(SPACE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    rec.log(f"{SPACE}/path", rr.LineStrips3D.from_fields(radii=[-1.5], colors=[[80, 160, 255]]),
+    rec.log(f"{SPACE}/path", rr.LineStrips3D.from_fields(radii=[-1.5], colors=[PATH_COLOR]),
             static=True)
-    rec.log(f"{SPACE}/vehicle", rr.Arrows3D.from_fields(radii=[-2.5], colors=[[255, 120, 40]]),
+    rec.log(f"{SPACE}/vehicle", rr.Arrows3D.from_fields(radii=[-2.5], colors=[ARROW_COLOR]),
             static=True)
 
 
@@ -338,15 +340,18 @@ class PlantRecorder:
         self.viewer_url = viewer if isinstance(viewer, str) else getattr(viewer, "grpc_url", None)
         self.rec = open_recording(run_id, self.recording_id, self.path, self.viewer_url,
                                   scenario=scenario, mode=mode, linked=True)
-        self.truth = RowRecorder(self.rec, PLANT_GROUPS, TRUTH_SOURCES, flush_rows=flush_rows)
-        self.link = RowRecorder(self.rec, LINK_GROUPS, LINK_SOURCES, flush_rows=flush_rows)
+        warm_up()
+        self.queue = SendQueue()            # every send of the plant, one per frame
+        self.truth = RowRecorder(self.rec, PLANT_GROUPS, TRUTH_SOURCES, flush_rows=flush_rows,
+                                 queue=self.queue)
+        self.link = RowRecorder(self.rec, LINK_GROUPS, LINK_SOURCES, flush_rows=flush_rows,
+                                queue=self.queue)
         self.flush_rows = flush_rows
         self._link_row = np.full(len(LINK_SOURCES), math.nan)
         cap = int(60.0 / FRAME_S / PATH_EVERY) + 8           # grows if a flight runs longer
         self._path = np.empty((cap, 3))
         self._npath = 0
         self._arrows: list[tuple[float, tuple, tuple]] = []
-        self._deferred: deque[Callable[[], None]] = deque()
         self._frames_seen = 0
         self._last_pose: tuple | None = None
         self.closed = False
@@ -388,8 +393,7 @@ class PlantRecorder:
             self._arrows.append(self._last_pose)
         if self._frames_seen % self.flush_rows == 0:
             self._queue_space()
-        elif self._deferred:
-            self._deferred.popleft()()
+        self.queue.pump(1, backlog=self.flush_rows)
 
     def _queue_space(self) -> None:
         """Queue the 3D path so far, the arrows since the last time and the extended limit
@@ -399,13 +403,13 @@ class PlantRecorder:
         t_end, pos_end, _ax = self._last_pose
         pts = np.vstack([self._path[:self._npath], np.asarray(pos_end)[None, :]])
         arrows, self._arrows = self._arrows, []
-        self._deferred.append(lambda: log_path(self.rec, t_end, pts))
+        self.queue.put(lambda: log_path(self.rec, t_end, pts))
         if arrows:
             t = np.array([a[0] for a in arrows])
             o = np.array([a[1] for a in arrows])
             v = np.array([a[2] for a in arrows])
-            self._deferred.append(lambda: log_vehicle(self.rec, t, o, v))
-        self._deferred.append(lambda: send_rows(
+            self.queue.put(lambda: log_vehicle(self.rec, t, o, v))
+        self.queue.put(lambda: send_rows(
             self.rec, QALPHA_LIMITS_ENTITY, frames_of([t_end]), ns_of([t_end]),
             np.array([QALPHA_LIMITS_DEG_PSF])))
 
@@ -413,8 +417,7 @@ class PlantRecorder:
         self.truth.flush()
         self.link.flush()
         self._queue_space()
-        while self._deferred:
-            self._deferred.popleft()()
+        self.queue.drain()
         self.rec.flush()
 
     def close(self, record=None, parts: Iterable[str | Path] | None = None) -> Path:

@@ -1,0 +1,114 @@
+"""``rtsim campaign thesis`` and ``rtsim montecarlo``; the ``fly --montecarlo`` helper.
+
+    rtsim campaign thesis [--out DIR] [--scheduler tcp://HOST:PORT] [--workers N]
+    rtsim montecarlo --runs N --seed S [--steering LAW] [--scenario NAME] [--out DIR]
+                     [--scheduler tcp://HOST:PORT] [--workers N] [--dispersions PATH]
+    rtsim fly nominal --mode batch --montecarlo S:INDEX[:PATH]
+
+Both campaigns run on rt_sim.distributed: an embedded loopback cluster by default, an existing
+Dask cluster with ``--scheduler``. User errors end with one line and exit status 2 (the main
+CLI's handler: OptionError / ValueError).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+STEERING = ("predictive", "logarithmic", "exponential")
+
+
+def _add_engine_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on an existing Dask cluster (default: an embedded local cluster "
+                        "on 127.0.0.1; 'inprocess': serially in this process, no Dask)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="worker processes of the embedded cluster (default 2)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _engine(args):
+    from rt_sim.distributed import Engine
+    return Engine(args.scheduler, n_workers=args.workers, progress=not args.no_progress)
+
+
+def _out_dir(text: str, flag: str = "--out") -> Path:
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{flag} {out}: exists and is not a directory")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {out}: directory {parent} does not exist")
+    return out
+
+
+def cmd_campaign_thesis(args) -> int:
+    from rt_sim import campaign
+    out = _out_dir(args.out)
+    with _engine(args) as engine:
+        print(f"thesis campaign on {engine.description}", file=sys.stderr)
+        result = campaign.run_thesis(engine)
+    paths = campaign.write_campaign(result, out)
+    for tab in result.tables:
+        print(campaign.table_markdown(tab))
+    print(f"{len(result.flights)} distinct flights in {result.wall_s:.1f} s on {result.engine}")
+    for name, ok, detail in campaign.acceptance(result):
+        print(f"{'PASS' if ok else 'MISS'}: {name} ({detail})")
+    print(f"wrote {len(paths)} files to {out} (README table: {out / 'README_table.md'})")
+    return 0
+
+
+def cmd_montecarlo(args) -> int:
+    from rt_sim import montecarlo as mc
+    from rt_sim.scenario import load_scenario
+    if args.runs < 1:
+        raise ValueError(f"--runs {args.runs}: must be at least 1")
+    if args.seed < 0:
+        raise ValueError(f"--seed {args.seed}: must be >= 0")
+    dset = mc.load_dispersions(args.dispersions)
+    load_scenario(args.scenario, [f"fsw.steering={args.steering}"])
+    out = _out_dir(args.out or f"results/montecarlo-s{args.seed}-{args.steering}")
+    with _engine(args) as engine:
+        print(f"montecarlo: {args.runs} runs, seed {args.seed}, {args.steering}, on "
+              f"{engine.description}", file=sys.stderr)
+        res = mc.run_campaign(args.runs, args.seed, args.steering, args.scenario, dset, engine)
+    paths = mc.write_outputs(res, out)
+    mc.print_report(res, paths)
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``campaign`` and ``montecarlo`` to the ``rtsim`` sub-commands."""
+    camp = subparsers.add_parser("campaign", help="fly a campaign of batch flights")
+    csub = camp.add_subparsers(dest="campaign", required=True)
+    th = csub.add_parser("thesis", help="every Chapter 7 case of SPEC section 7, ours beside "
+                                        "the thesis's: Markdown, CSV and PNG per table")
+    th.add_argument("--out", default="results/thesis", metavar="DIR",
+                    help="output directory (default results/thesis)")
+    _add_engine_args(th)
+    th.set_defaults(func=cmd_campaign_thesis)
+
+    mcp = subparsers.add_parser("montecarlo", help="dispersed batch flights, each reproducible "
+                                                   "from (seed, index)")
+    mcp.add_argument("--runs", type=int, required=True, metavar="N")
+    mcp.add_argument("--seed", type=int, required=True, metavar="S")
+    mcp.add_argument("--steering", choices=STEERING, default="predictive")
+    mcp.add_argument("--scenario", default="nominal",
+                     help="base scenario the dispersions apply to (default nominal)")
+    mcp.add_argument("--dispersions", metavar="PATH",
+                     help="dispersion TOML (default: the package's rt_sim/dispersions.toml)")
+    mcp.add_argument("--out", metavar="DIR",
+                     help="output directory (default results/montecarlo-s<S>-<steering>)")
+    _add_engine_args(mcp)
+    mcp.set_defaults(func=cmd_montecarlo)
+
+
+def montecarlo_scenario(args):
+    """The scenario of ``rtsim fly SCENARIO --montecarlo S:INDEX[:PATH]``: exactly the one
+    run INDEX of ``rtsim montecarlo --seed S --scenario SCENARIO`` flew (``--set`` is applied
+    before the draws; a dispersed key wins)."""
+    from rt_sim import montecarlo as mc
+    seed, index, path = mc.parse_run_ref(args.montecarlo)
+    dset = mc.load_dispersions(path)
+    return mc.mc_scenario(args.scenario, seed, index, dset, list(args.set or []),
+                          getattr(args, "steering", None))
