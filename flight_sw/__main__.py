@@ -56,7 +56,6 @@ def main(argv=None) -> int:
         return EXIT_USAGE
 
     from flight_sw.core import FlightSoftware
-    from links.messages import FswTelemetry
     from links.transport import FswLink, HandshakeError
     from links.zenoh_config import make_config
 
@@ -67,7 +66,7 @@ def main(argv=None) -> int:
         conf = make_config("fsw", connect=[args.connect], user_config_path=args.zenoh_config,
                            allow_remote=args.allow_remote)
         link = FswLink(args.run_id, config=conf, software="rtsim-fsw 0.1.0",
-                       recording_id=args.recording_id, on_plant_lost=lost.set)
+                       recording_id=args.recording_id, on_plant_lost=lost.set, rx="channel")
     except ValueError as exc:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -84,32 +83,58 @@ def main(argv=None) -> int:
         except HandshakeError as exc:
             print(f"flight_sw: {exc}", file=sys.stderr)
             return EXIT_HANDSHAKE
-        last_seq = -1
-        last_rx = time.monotonic()
-        while True:
-            frame = link.recv_sensor(timeout_s=0.05)
-            if frame is None:
-                if link.peer_end_of_run is not None:
-                    return EXIT_OK
-                silent = time.monotonic() - last_rx
-                if lost.is_set() or not link.plant_alive or silent > SILENCE_S:
-                    why = "liveliness lost" if (lost.is_set() or not link.plant_alive) else \
-                        f"no sensor frame for {silent:.1f} s"
-                    print(f"flight_sw: plant lost after frame {last_seq} ({why})", file=sys.stderr)
-                    if os.environ.get("RTSIM_DEBUG"):
-                        print(f"flight_sw: t={time.monotonic():.3f}", file=sys.stderr)
-                    return EXIT_PLANT_LOST
-                continue
-            last_rx = time.monotonic()
-            cmd = fsw.step(frame.imu, frame.nav, frame.seq)
-            link.send_command(cmd)
-            if not args.no_telemetry:
-                link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, fsw.tlm))
-            last_seq = frame.seq
+        return _serve(fsw, link, lost, telemetry=not args.no_telemetry)
     except KeyboardInterrupt:
         return 130
     finally:
         _close_quickly(link)
+
+
+def _serve(fsw, link, lost: threading.Event, telemetry: bool) -> int:
+    """Answer sensor frames until the run ends or the plant is gone.
+
+    The main thread blocks in the link's fastest receive (no timeout); a watchdog thread ends
+    the loop by closing the link when the plant says the run is over, its liveliness token
+    goes, or it falls silent for SILENCE_S.
+    """
+    from links.messages import FswTelemetry
+    state = {"why": None, "rx": time.monotonic(), "seq": -1}
+
+    def watchdog() -> None:
+        while state["why"] is None:
+            time.sleep(0.02)
+            if link.peer_end_of_run is not None:
+                state["why"] = "end"
+            elif lost.is_set() or not link.plant_alive:
+                state["why"] = "liveliness lost"
+            elif time.monotonic() - state["rx"] > SILENCE_S:
+                state["why"] = f"no sensor frame for {SILENCE_S:.1f} s"
+            else:
+                continue
+            _close_quickly(link)         # unblocks the receive below
+
+    threading.Thread(target=watchdog, name="fsw-watchdog", daemon=True).start()
+    try:
+        while True:
+            frame = link.recv_sensor(None)
+            if frame is None:
+                break
+            state["rx"] = time.monotonic()
+            cmd = fsw.step(frame.imu, frame.nav, frame.seq)
+            link.send_command(cmd)
+            if telemetry:
+                link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, fsw.tlm))
+            state["seq"] = frame.seq
+    except Exception:                    # the watchdog closed the link under a send
+        if state["why"] is None:
+            raise
+    while state["why"] is None and not link.closed:
+        time.sleep(0.01)
+    why = state["why"] or "link closed"
+    if why == "end":
+        return EXIT_OK
+    print(f"flight_sw: plant lost after frame {state['seq']} ({why})", file=sys.stderr)
+    return EXIT_PLANT_LOST
 
 
 def _close_quickly(link, limit_s: float = 0.1) -> None:
