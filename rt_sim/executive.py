@@ -50,6 +50,27 @@ class FlightRecord:
     summary: dict = field(default_factory=dict)
     predictive_updates: list = field(default_factory=list)
     timing: dict[str, np.ndarray] = field(default_factory=dict)   # per-frame link/clock data
+    sensors: np.ndarray | None = None      # (frames, len(SENSOR_FIELDS)): the frames sent
+
+
+# The sensor frame flattened, in the order of the wire layout (links/PROTOCOL.md, SENSOR).
+SENSOR_FIELDS = ("dv_x_fps", "dv_y_fps", "dv_z_fps", "dtheta_x_rad", "dtheta_y_rad",
+                 "dtheta_z_rad", "nozzle_pitch_rad", "nozzle_yaw_rad", "pos_x_ft", "pos_y_ft",
+                 "pos_z_ft", "vel_x_fps", "vel_y_fps", "vel_z_fps", "alt_ft", "quat_w",
+                 "quat_x", "quat_y", "quat_z", "aid_thrust_lbf", "aid_mass_slug")
+
+
+def flatten_sensor(frame: SensorFrame) -> tuple:
+    i, n = frame.imu, frame.nav
+    return (*i.dv_body_fps, *i.dtheta_body_rad, i.nozzle_pitch_rad, i.nozzle_yaw_rad,
+            *n.pos_ft, *n.vel_fps, n.alt_ft, *n.quat_be, i.aid_thrust_lbf, i.aid_mass_slug)
+
+
+def unflatten_sensor(seq: int, t_ns: int, v) -> SensorFrame:
+    from links.messages import ImuFrame, NavFrame
+    v = [float(x) for x in v]
+    return SensorFrame(seq, ImuFrame(t_ns, tuple(v[0:3]), tuple(v[3:6]), v[6], v[7], v[19], v[20]),
+                       NavFrame(t_ns, tuple(v[8:11]), tuple(v[11:14]), v[14], tuple(v[15:19])))
 
 
 class InProcessPort:
@@ -97,6 +118,7 @@ class LoopResult:
     frames_flown: int
     interrupted: bool = False
     fault: dict | None = None
+    sensors: np.ndarray | None = None
 
 
 def aiding(scn: Scenario, truth_prev: np.ndarray) -> tuple[float, float]:
@@ -122,6 +144,7 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     late = np.zeros(n, dtype=bool)
     lateness = np.zeros(n, dtype=np.int64)
     compute = np.zeros(n, dtype=np.int64)
+    sent = np.empty((n, len(SENSOR_FIELDS)))
     k = 0
     interrupted = False
     fault = None
@@ -134,6 +157,7 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
             if not math.isnan(aid[0]):
                 frame = replace(frame, imu=replace(frame.imu, aid_thrust_lbf=aid[0],
                                                    aid_mass_slug=aid[1]))
+            sent[k] = flatten_sensor(frame)
             c1 = time.perf_counter_ns()
             lateness[k] = clock.wait_frame(k)
             cmd = port.exchange(frame, k)
@@ -157,7 +181,7 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
         fault = {"reason": str(exc), "frame": k, "t_s": k * 0.01, "policy": "abort"}
     flown = k
     return LoopResult(truth[:flown], cmds[:flown], port.telemetry_rows(flown), late[:flown],
-                      lateness[:flown], compute[:flown], flown, interrupted, fault)
+                      lateness[:flown], compute[:flown], flown, interrupted, fault, sent[:flown])
 
 
 def fly_batch(scn: Scenario) -> FlightRecord:
@@ -196,4 +220,4 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
         summ["t_reached_s"] = n * 0.01
     timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
     return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,
-                        timing)
+                        timing, res.sensors)

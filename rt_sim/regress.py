@@ -1,0 +1,347 @@
+"""Recorded-run regression: golden recordings, signal-by-signal comparison, sensor replay.
+
+Golden runs live in ``recordings/golden/<name>/``: ``run.rrd`` (a Rerun recording, read back
+with rerun's own reader), ``scenario.toml`` and ``summary.json`` it came from. Beside them,
+``tolerances.toml`` (per-signal absolute and relative tolerances, reviewed like code) and
+``BLESSINGS.json`` (why and at which commit each blessing happened).
+
+What a golden holds, and why (a few hundred kB each):
+
+* ``/golden/compare``: the signals a reviewer compares, every 10th frame (10 Hz, the steering
+  rate: fast enough to place a divergence to 0.1 s, small enough to keep the files small):
+  plant truth (altitude, speed, gamma, theta, q, q-alpha, alpha, mass, nozzle) and flight
+  software (gamma and alpha commands, alpha estimate, thrust and mass estimates, nozzle
+  commands).
+* ``/golden/sensor`` and ``/golden/command``: every sensor frame sent and every command
+  applied, at 100 Hz and full float64 precision: what ``replay`` feeds a flight software and
+  compares its answers with.
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import time
+import tomllib
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rt_sim import plant
+
+GOLDEN_DIR = Path(__file__).resolve().parents[1] / "recordings" / "golden"
+COMPARE_EVERY = 10
+
+# (name, scenario, overrides): the chosen set of lockstep runs
+GOLDEN_RUNS = (
+    ("nominal-predictive", "nominal", ("fsw.steering=predictive",)),
+    ("nominal-logarithmic", "nominal", ("fsw.steering=logarithmic",)),
+    ("thrust110-predictive", "thrust110", ("fsw.steering=predictive",)),
+    ("launch118-headwind-predictive", "launch118",
+     ("fsw.steering=predictive", "wind.profile=thesis99", "wind.direction=head")),
+)
+
+DEG = 180.0 / math.pi
+# (name, source, column or key, scale): what /golden/compare holds, in this order
+COMPARE_SIGNALS = (
+    ("alt_ft", "truth", plant.T_ALT, 1.0),
+    ("vel_fps", "truth", plant.T_VEL, 1.0),
+    ("gamma_deg", "truth", plant.T_GAMMA, DEG),
+    ("theta_deg", "truth", plant.T_THETA, DEG),
+    ("qbar_psf", "truth", plant.T_QBAR, 1.0),
+    ("qalpha_deg_psf", "truth", plant.T_QALPHA, 1.0),
+    ("alpha_deg", "truth", plant.T_ALPHA, DEG),
+    ("mass_slug", "truth", plant.T_MASS, 1.0),
+    ("nozzle_pitch_deg", "truth", plant.T_NOZ_P, DEG),
+    ("nozzle_yaw_deg", "truth", plant.T_NOZ_Y, DEG),
+    ("gamma_cmd_deg", "fsw", "gamma_cmd_rad", DEG),
+    ("alpha_cmd_deg", "fsw", "alpha_cmd_rad", DEG),
+    ("alpha_est_deg", "fsw", "alpha_est_rad", DEG),
+    ("thrust_est_lbf", "fsw", "thrust_est_lbf", 1.0),
+    ("mass_est_slug", "fsw", "mass_est_slug", 1.0),
+    ("nozzle_cmd_pitch_deg", "fsw", "nozzle_cmd_pitch_rad", DEG),
+    ("nozzle_cmd_yaw_deg", "fsw", "nozzle_cmd_yaw_rad", DEG),
+)
+COMMAND_SIGNALS = ("nozzle_cmd_pitch_deg", "nozzle_cmd_yaw_deg")
+
+
+class GoldenError(ValueError):
+    """A golden that is missing, truncated or of another format: one line for the user."""
+
+
+@dataclass
+class Divergence:
+    signal: str
+    t_s: float
+    golden: float
+    flown: float
+    ratio: float = math.inf                    # deviation / tolerance
+    also: tuple[str, ...] = ()                 # other signals out at the same sample
+
+
+@dataclass
+class Report:
+    name: str
+    passed: bool
+    first: Divergence | None              # the first (time, signal) out of tolerance
+    worst: tuple[str, float, float] | None  # (signal, time, |deviation| / tolerance)
+    n_signals: int
+
+    def line(self) -> str:
+        if self.passed:
+            return f"PASS {self.name}: {self.n_signals} signals within tolerance"
+        f = self.first
+        w = self.worst
+        also = f" (also {', '.join(f.also)})" if f.also else ""
+        return (f"FAIL {self.name}: first divergence at t = {f.t_s:.2f} s in {f.signal} "
+                f"(golden {f.golden:.10g}, flown {f.flown:.10g}){also}; worst {w[0]} at "
+                f"t = {w[1]:.2f} s, {w[2]:.3g} x its tolerance")
+
+
+# ---- tolerances -------------------------------------------------------------------------------
+
+def load_tolerances(path: Path | None = None) -> dict[str, tuple[float, float]]:
+    path = path or GOLDEN_DIR / "tolerances.toml"
+    try:
+        table = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise GoldenError(f"tolerances file {path}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise GoldenError(f"tolerances file {path}: malformed TOML ({exc})") from None
+    out = {}
+    for name, *_ in COMPARE_SIGNALS:
+        entry = table.get(name)
+        if not isinstance(entry, dict) or "abs" not in entry or "rel" not in entry:
+            raise GoldenError(f"tolerances file {path}: {name} needs abs and rel")
+        out[name] = (float(entry["abs"]), float(entry["rel"]))
+    return out
+
+
+# ---- writing and reading goldens ----------------------------------------------------------------
+
+def compare_matrix(rec) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, rows x COMPARE_SIGNALS) every COMPARE_EVERY-th frame of a FlightRecord.
+
+    Truth rows are stamped t_{k+1}, flight-software rows t_k: both are put on the truth's time
+    (the command of frame k acts on the interval that ends there)."""
+    idx = np.arange(COMPARE_EVERY - 1, rec.truth.shape[0], COMPARE_EVERY)
+    cols = []
+    for _name, src, key, scale in COMPARE_SIGNALS:
+        if src == "truth":
+            cols.append(rec.truth[idx, key] * scale)
+        else:
+            arr = rec.fsw.get(key)
+            cols.append((arr[idx] if arr is not None else np.full(idx.size, np.nan)) * scale)
+    return rec.truth_t_s[idx], np.column_stack(cols)
+
+
+def write_golden(rec, out_dir: Path) -> Path:
+    import rerun as rr
+    from links.rr_log import send_rows
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "run.rrd"
+    stream = rr.RecordingStream("rtsim-golden", recording_id=str(uuid.uuid4()))
+    stream.save(str(path))
+    t, m = compare_matrix(rec)
+    frames = np.round(t / 0.01).astype(np.int64)
+    send_rows(stream, "/golden/compare", frames, np.round(t * 1e9).astype(np.int64), m)
+    k = np.arange(rec.sensors.shape[0])
+    t_ns = k * 10_000_000
+    send_rows(stream, "/golden/sensor", k, t_ns, rec.sensors)
+    send_rows(stream, "/golden/command", k, t_ns, rec.nozzle_cmd * DEG)
+    stream.flush()
+    stream.disconnect()
+    (out_dir / "scenario.toml").write_text(rec.scenario.to_toml())
+    (out_dir / "summary.json").write_text(json.dumps(rec.summary, indent=2, sort_keys=True) + "\n")
+    return path
+
+
+def read_golden(gdir: Path) -> dict:
+    """{'compare': (t, m), 'sensor': (t, m), 'command': (t, m), 'scenario_toml': str}."""
+    from rt_sim.recording import read_scalars
+    path = gdir / "run.rrd"
+    if not path.exists():
+        raise GoldenError(f"golden {gdir.name}: {path} not found (re-bless with --update)")
+    for extra in ("scenario.toml", "summary.json"):
+        if not (gdir / extra).exists():
+            raise GoldenError(f"golden {gdir.name}: {gdir / extra} not found")
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head[:3] != b"RRF":
+        raise GoldenError(f"golden {gdir.name}: {path} is not a Rerun recording")
+    try:
+        data = read_scalars(path, "/golden/")
+    except Exception as exc:               # the reader's own words for a broken file
+        raise GoldenError(f"golden {gdir.name}: {path} cannot be read "
+                          f"({exc.__class__.__name__}: {str(exc).splitlines()[0][:120]})") from None
+    out = {}
+    for part, width in (("compare", len(COMPARE_SIGNALS)), ("sensor", 21), ("command", 2)):
+        got = data.get(f"/golden/{part}")
+        if got is None or got[1].ndim != 2 or got[1].shape[1] != width:
+            raise GoldenError(f"golden {gdir.name}: {path} is truncated or of another format "
+                              f"(/golden/{part} missing or malformed)")
+        out[part] = got
+    n = out["sensor"][0].size
+    if out["command"][0].size != n or out["compare"][0].size != n // COMPARE_EVERY:
+        raise GoldenError(f"golden {gdir.name}: {path} is truncated ({n} sensor frames, "
+                          f"{out['compare'][0].size} comparison rows)")
+    out["scenario_toml"] = (gdir / "scenario.toml").read_text()
+    return out
+
+
+# ---- comparing --------------------------------------------------------------------------------
+
+def compare(name: str, t_g: np.ndarray, golden: np.ndarray, t_f: np.ndarray, flown: np.ndarray,
+            names, tolerances: dict[str, tuple[float, float]]) -> Report:
+    """Signal-by-signal comparison aligned on sim time (the golden's grid)."""
+    firsts: list[Divergence] = []
+    worst = None
+    for j, sig in enumerate(names):
+        a_tol, r_tol = tolerances[sig]
+        g = golden[:, j]
+        f = np.interp(t_g, t_f, flown[:, j], left=np.nan, right=np.nan) if t_f.size else \
+            np.full_like(g, np.nan)
+        tol = a_tol + r_tol * np.abs(g)
+        both_nan = np.isnan(g) & np.isnan(f)
+        dev = np.where(both_nan, 0.0, np.abs(f - g))
+        dev = np.where(np.isnan(dev), np.inf, dev)       # one side missing: a divergence
+        ratio = dev / np.maximum(tol, 1e-300)
+        bad = np.flatnonzero(ratio > 1.0)
+        if bad.size:
+            i = bad[0]
+            firsts.append(Divergence(sig, float(t_g[i]), float(g[i]), float(f[i]),
+                                     float(ratio[i])))
+        i_w = int(np.argmax(ratio)) if ratio.size else 0
+        if ratio.size and (worst is None or ratio[i_w] > worst[2]):
+            worst = (sig, float(t_g[i_w]), float(ratio[i_w]))
+    first = None
+    if firsts:
+        t0 = min(d.t_s for d in firsts)
+        at = sorted((d for d in firsts if d.t_s == t0), key=lambda d: -d.ratio)
+        first = at[0]
+        first.also = tuple(d.signal for d in at[1:])
+    return Report(name, first is None, first, worst, len(names))
+
+
+def _fly(scenario_toml: str, overrides: list[str], mode: str):
+    from types import SimpleNamespace
+
+    from rt_sim.executive import fly_batch
+    from rt_sim.hil import fly_linked
+    from rt_sim.scenario import Scenario, SCHEMA
+    from flight_sw.options import flatten, parse_assignment, validate
+    values = flatten(tomllib.loads(scenario_toml))
+    for item in overrides:
+        k, v = parse_assignment(item)
+        values[k] = v
+    scn = Scenario(values.get("name", "golden"), validate(SCHEMA, values), "golden")
+    if mode == "batch":
+        return fly_batch(scn)
+    return fly_linked(scn, SimpleNamespace(mode=mode, run_id=None, port=0, listen=None,
+                                           zenoh_config=None, allow_remote=False,
+                                           fsw="builtin", connect=None))
+
+
+def regress(overrides: list[str] | None = None, mode: str = "lockstep",
+            golden_dir: Path = GOLDEN_DIR, only: list[str] | None = None) -> list[Report]:
+    tol = load_tolerances(golden_dir / "tolerances.toml")
+    reports = []
+    names = [c[0] for c in COMPARE_SIGNALS]
+    for name, _scn, _sets in GOLDEN_RUNS:
+        if only and name not in only:
+            continue
+        gold = read_golden(golden_dir / name)
+        rec = _fly(gold["scenario_toml"], list(overrides or []), mode)
+        t_f, m_f = compare_matrix(rec)
+        t_g, m_g = gold["compare"]
+        reports.append(compare(name, t_g, m_g, t_f, m_f, names, tol))
+    return reports
+
+
+def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) -> list[Path]:
+    """Re-fly every golden scenario and overwrite its recording; record why and at which commit."""
+    from rt_sim.scenario import load_scenario
+    paths = []
+    for name, scn_name, sets in GOLDEN_RUNS:
+        scn = load_scenario(scn_name, list(sets))
+        rec = _fly(scn.to_toml(), [], mode)
+        paths.append(write_golden(rec, golden_dir / name))
+    log = golden_dir / "BLESSINGS.json"
+    history = json.loads(log.read_text()) if log.exists() else []
+    history.append({"when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                    "reason": reason, "commit": _git_commit(), "mode": mode,
+                    "runs": [n for n, *_ in GOLDEN_RUNS]})
+    log.write_text(json.dumps(history, indent=2) + "\n")
+    return paths
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parents[1], timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+
+
+# ---- replay --------------------------------------------------------------------------------------
+
+def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None = None,
+           timeout_s: float = 2.0) -> Report:
+    """Feed a golden's recorded sensor frames, open loop and as fast as the link allows, into a
+    flight software process and compare its commands with the recorded ones."""
+    import os
+    import sys
+    import threading
+
+    from links.transport import PlantLink
+    from links.wire import Decoder
+    from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
+    from rt_sim.executive import unflatten_sensor
+    from rt_sim.hil import _fsw_command, _stop, _wait_for_fsw
+    from rt_sim.scenario import SCHEMA, Scenario
+    from flight_sw.options import flatten, validate
+
+    gdir = recording.parent if recording.is_file() else recording
+    gold = read_golden(gdir)
+    tol = load_tolerances(tolerances_path or GOLDEN_DIR / "tolerances.toml")
+    values = flatten(tomllib.loads(gold["scenario_toml"]))
+    scn = Scenario(values.get("name", "golden"), validate(SCHEMA, values), "golden")
+    run_id = f"replay{uuid.uuid4().hex[:8]}"
+    endpoint = tcp_endpoint(free_loopback_port())
+    lost = threading.Event()
+    link = PlantLink(run_id, config=make_config("plant", listen=[endpoint]),
+                     software="rtsim-replay 0.1.0", on_fsw_lost=lost.set)
+    link.decoder = Decoder(seq_check=False)
+    proc = None
+    t_s, sensors = gold["sensor"]
+    cmds = np.full((t_s.size, 2), np.nan)
+    try:
+        argv = _fsw_command(fsw, scn, run_id, endpoint, "")
+        env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint, RTSIM_MODE="replay")
+        proc = subprocess.Popen(argv, env=env, start_new_session=True) if argv else None
+        _wait_for_fsw(link, proc, fsw)
+        for k in range(t_s.size):
+            link.publish_sensor(unflatten_sensor(k, k * 10_000_000, sensors[k]))
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline and not lost.is_set():
+                got = link.recv_command(min(0.02, deadline - time.monotonic()))
+                if got is not None and got.seq == k:
+                    cmds[k] = (got.pitch_rad * DEG, got.yaw_rad * DEG)
+                    break
+            if lost.is_set():
+                break
+        try:
+            from links.messages import EndReason
+            link.send_end_of_run(EndReason.COMPLETED, last_seq=max(0, t_s.size - 1))
+        except Exception:
+            pass
+    finally:
+        _stop(proc, grace_s=3.0)
+        link.close()
+    t_c, recorded = gold["command"]
+    tol_cmd = {f"nozzle_cmd_{ax}_deg": tol[f"nozzle_cmd_{ax}_deg"] for ax in ("pitch", "yaw")}
+    return compare(f"replay {gdir.name} -> {fsw}", t_c, recorded, t_c, cmds,
+                   list(tol_cmd), tol_cmd)
