@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from flight_sw.options import OptionError
-from rt_sim import cli_campaign
+from rt_sim import cli_campaign, cli_regress
 
 EXIT_USAGE = 2
 
@@ -155,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="serve the web viewer on 127.0.0.1 (printed URL) instead of the native one")
     view.set_defaults(func=cmd_view)
     cli_campaign.register(sub)
+    cli_regress.register(sub)
     return ap
 
 

@@ -1,0 +1,47 @@
+"""``rtsim regress`` and ``rtsim replay`` (recorded-run regression, rt_sim/regress.py)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def cmd_regress(args) -> int:
+    from rt_sim import regress
+    if args.update:
+        if not args.reason:
+            raise regress.GoldenError("--update needs --reason TEXT (it is kept beside the goldens)")
+        if args.set:
+            raise regress.GoldenError("--update re-blesses the goldens as they are: no --set")
+        for path in regress.bless(args.reason, mode=args.mode):
+            print(f"blessed {path}")
+        return 0
+    reports = regress.regress(args.set or [], mode=args.mode, only=args.run or None)
+    for r in reports:
+        print(r.line())
+    failed = sum(not r.passed for r in reports)
+    print(f"{len(reports) - failed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+def cmd_replay(args) -> int:
+    from rt_sim import regress
+    rep = regress.replay(Path(args.recording), fsw=args.fsw)
+    print(rep.line())
+    return 0 if rep.passed else 1
+
+
+def register(sub) -> None:
+    reg = sub.add_parser("regress", help="re-fly the golden runs and compare them signal by signal")
+    reg.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override applied to every re-flight (what does it change?)")
+    reg.add_argument("--mode", choices=("lockstep", "batch"), default="lockstep")
+    reg.add_argument("--run", action="append", metavar="NAME", help="only this golden run")
+    reg.add_argument("--update", action="store_true", help="re-bless the goldens (overwrites)")
+    reg.add_argument("--reason", help="why the goldens are re-blessed (kept in BLESSINGS.json)")
+    reg.set_defaults(func=cmd_regress)
+
+    rep = sub.add_parser("replay", help="feed a golden's sensor frames to a flight software and "
+                                        "compare its commands with the recorded ones")
+    rep.add_argument("recording", help="a golden run's directory or its run.rrd")
+    rep.add_argument("--fsw", default="builtin", metavar="CMD",
+                     help="flight software to check: builtin, or a command (see rtsim fly --fsw)")
+    rep.set_defaults(func=cmd_replay)

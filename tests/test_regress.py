@@ -1,0 +1,86 @@
+"""Recorded-run regression and replay (issue 6)."""
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from rt_sim import regress
+from rt_sim.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = ROOT / "recordings" / "golden"
+
+
+def test_regress_passes_on_a_clean_checkout(capsys):
+    before = {p: p.stat().st_mtime_ns for p in GOLDEN.rglob("*") if p.is_file()}
+    assert main(["regress"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("PASS ") == len(regress.GOLDEN_RUNS) and "0 failed" in out
+    # nothing is ever overwritten without --update
+    assert {p: p.stat().st_mtime_ns for p in GOLDEN.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("change", ["fsw.nsteer=12", "fsw.kst_scale=1.1"])
+def test_a_deliberate_change_fails_and_names_what_moved_first(change):
+    (rep,) = regress.regress([change], mode="batch", only=["nominal-predictive"])
+    assert not rep.passed
+    moved = {rep.first.signal, *rep.first.also}
+    # the steering reacts at the first update after the launch maneuver (t >= 12 s); the
+    # flight software's command moves there, and nothing moved before it
+    assert 12.0 <= rep.first.t_s <= 12.5, rep.line()
+    assert "nozzle_cmd_pitch_deg" in moved and "alpha_cmd_deg" in moved, rep.line()
+    assert "alt_ft" not in moved and "mass_slug" not in moved
+
+
+def test_replay_into_the_default_flight_software_reproduces_its_commands():
+    rep = regress.replay(GOLDEN / "nominal-predictive")
+    assert rep.passed, rep.line()
+
+
+def test_replay_into_the_example_flight_software_reports_the_difference():
+    example = f"{sys.executable} {ROOT / 'examples' / 'gravity_turn_fsw.py'}"
+    rep = regress.replay(GOLDEN / "nominal-predictive", fsw=example)
+    assert not rep.passed
+    assert rep.first.signal.startswith("nozzle_cmd_") and rep.first.t_s >= 2.0   # kick starts
+    assert "first divergence" in rep.line()
+
+
+def _one_line_error(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    return err
+
+
+def test_a_missing_truncated_or_foreign_golden_gives_one_line(tmp_path, capsys):
+    src = GOLDEN / "nominal-predictive"
+    g = tmp_path / "g"
+    shutil.copytree(src, g)
+    assert "not found" in _one_line_error(["replay", str(tmp_path / "nope")], capsys)
+    data = (g / "run.rrd").read_bytes()
+    (g / "run.rrd").write_bytes(data[: len(data) // 3])
+    err = _one_line_error(["replay", str(g)], capsys)
+    assert "truncated" in err or "cannot be read" in err
+    (g / "run.rrd").write_bytes(b'{"not": "a recording"}')
+    assert "not a Rerun recording" in _one_line_error(["replay", str(g)], capsys)
+    (g / "scenario.toml").unlink()
+    assert "scenario.toml not found" in _one_line_error(["replay", str(g)], capsys)
+
+
+def test_update_reblesses_and_records_the_reason(tmp_path, monkeypatch):
+    gdir = tmp_path / "golden"
+    gdir.mkdir()
+    shutil.copy(GOLDEN / "tolerances.toml", gdir)
+    monkeypatch.setattr(regress, "GOLDEN_RUNS", regress.GOLDEN_RUNS[:1])
+    paths = regress.bless("a test blessing", mode="batch", golden_dir=gdir)
+    assert paths and paths[0].exists()
+    log = json.loads((gdir / "BLESSINGS.json").read_text())
+    assert log[-1]["reason"] == "a test blessing" and len(log[-1]["commit"]) >= 7
+    (rep,) = regress.regress(mode="batch", golden_dir=gdir)
+    assert rep.passed
+
+
+def test_update_needs_a_reason(capsys):
+    assert "--reason" in _one_line_error(["regress", "--update"], capsys)
