@@ -21,7 +21,8 @@ import numpy as np
 from numba import njit
 
 from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
-                                     density_est, nominal_thrust_at_mass, pressure_est)
+                                     density_est, interp, nominal_thrust_at_mass,
+                                     pressure_est)
 
 RK4 = 0
 MODIFIED_EULER = 1
@@ -60,22 +61,8 @@ def scaled_table(nom_tab, m_est, kb):
 
 
 @njit(cache=True)
-def _thrust(tab, tau):
-    n = tab.shape[0]
-    if tau <= tab[0, 0]:
-        return tab[0, 1]
-    if tau >= tab[n - 1, 0]:
-        return tab[n - 1, 1]
-    i = 1
-    while tab[i, 0] < tau:
-        i += 1
-    f = (tau - tab[i - 1, 0]) / (tab[i, 0] - tab[i - 1, 0])
-    return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
-
-
-@njit(cache=True)
 def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale):
-    f = _thrust(tab, tau)
+    f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
     q = 0.5 * rho * v * v
     dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \

@@ -80,7 +80,8 @@ X_IMU_FT = 40.0
 
 @njit(cache=True)
 def interp(tab, x):
-    """Piecewise-linear lookup in an (n, 2) table, held constant beyond its ends."""
+    """Piecewise-linear lookup of column 1 against column 0 of a table (n rows, >= 2 columns),
+    held constant beyond its ends."""
     n = tab.shape[0]
     if x <= tab[0, 0]:
         return tab[0, 1]
