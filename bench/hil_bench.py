@@ -17,7 +17,7 @@ from rt_sim.scenario import load_scenario
 
 def _args(mode):
     return SimpleNamespace(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
-                           allow_remote=False, fsw="builtin")
+                           allow_remote=False, fsw="builtin", no_record=True)
 
 
 def bare_loop_lateness_us(frames: int) -> np.ndarray:

@@ -32,6 +32,9 @@ def parse_args(argv):
     ap.add_argument("--allow-remote", action="store_true")
     ap.add_argument("--hello-timeout", type=float, default=30.0)
     ap.add_argument("--no-telemetry", action="store_true", help="do not send TELEMETRY frames")
+    ap.add_argument("--record", default=None, metavar="PATH",
+                    help="write this process's part of the run's Rerun recording here")
+    ap.add_argument("--live-url", default=None, help="also send it to this viewer (gRPC URL)")
     ap.add_argument("--realtime", action="store_true",
                     help="ask for real-time scheduling (a wall-clock paced run)")
     return ap.parse_args(argv)
@@ -83,14 +86,22 @@ def main(argv=None) -> int:
         except HandshakeError as exc:
             print(f"flight_sw: {exc}", file=sys.stderr)
             return EXIT_HANDSHAKE
-        return _serve(fsw, link, lost, telemetry=not args.no_telemetry)
+        recorder = None
+        if args.record or args.live_url:
+            from flight_sw.recorder import FswRecorder
+            recorder = FswRecorder(args.recording_id, args.record, args.live_url)
+        try:
+            return _serve(fsw, link, lost, telemetry=not args.no_telemetry, recorder=recorder)
+        finally:
+            if recorder is not None:
+                recorder.close()
     except KeyboardInterrupt:
         return 130
     finally:
         _close_quickly(link)
 
 
-def _serve(fsw, link, lost: threading.Event, telemetry: bool) -> int:
+def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None) -> int:
     """Answer sensor frames until the run ends or the plant is gone.
 
     The main thread blocks in the link's fastest receive (no timeout); a watchdog thread ends
@@ -124,6 +135,9 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool) -> int:
             link.send_command(cmd)
             if telemetry:
                 link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, fsw.tlm))
+            if recorder is not None:          # after the command: logging never delays it
+                recorder.add_step(frame.seq, frame.t_ns * 1e-9, fsw.tlm,
+                                  getattr(fsw.steering, "updates", None))
             state["seq"] = frame.seq
     except Exception:                    # the watchdog closed the link under a send
         if state["why"] is None:

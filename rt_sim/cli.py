@@ -134,6 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also connect to this zenoh endpoint (another bench, a router)")
     fly.add_argument("--record", metavar="PATH",
                      help="Rerun recording to write (default: recordings/<time>-<scenario>-<steering>.rrd)")
+    fly.add_argument("--no-record", action="store_true",
+                     help="linked modes: no recording and no viewer (fastest lockstep)")
     fly.add_argument("--viewer", choices=("spawn", "web", "none"), default=None,
                      help="live viewer: native (web without a display), web on 127.0.0.1, or none "
                           "(default: spawn from a terminal, none otherwise)")

@@ -101,7 +101,7 @@ class Engine:
     """
 
     def __init__(self, scheduler: str | None = None, n_workers: int = 2, progress: bool = True,
-                 connect_timeout_s: float = 20.0):
+                 connect_timeout_s: float = 20.0, min_workers: int = 1):
         if scheduler not in (None, INPROCESS):
             check_scheduler_address(scheduler)
         if n_workers < 1:
@@ -110,6 +110,7 @@ class Engine:
         self.n_workers = n_workers
         self.progress = progress
         self.connect_timeout_s = connect_timeout_s
+        self.min_workers = min_workers            # an existing cluster: wait for this many
         self.cluster = None
         self.client = None
         self.worker_pids: list[int] = []
@@ -122,9 +123,12 @@ class Engine:
             return self
         from dask.distributed import Client, LocalCluster
         if self.scheduler is None:
+            # dashboard off; the scheduler's bare HTTP endpoint (health, metrics) on a free
+            # loopback port instead of its default 8787
             self.cluster = LocalCluster(host=LOOPBACK, scheduler_port=0, dashboard_address=None,
                                         processes=True, n_workers=self.n_workers,
-                                        threads_per_worker=1, worker_dashboard_address=None)
+                                        threads_per_worker=1, worker_dashboard_address=None,
+                                        scheduler_kwargs={"dashboard_address": f"{LOOPBACK}:0"})
             self.client = Client(self.cluster)
         else:
             try:
@@ -133,10 +137,11 @@ class Engine:
                 raise EngineError(f"--scheduler {self.scheduler}: cannot connect "
                                   f"({exc.__class__.__name__})") from None
             try:
-                self.client.wait_for_workers(1, timeout=self.connect_timeout_s)
+                self.client.wait_for_workers(self.min_workers, timeout=self.connect_timeout_s)
             except (OSError, TimeoutError):
                 self.client.close()
-                raise EngineError(f"--scheduler {self.scheduler}: no workers joined within "
+                raise EngineError(f"--scheduler {self.scheduler}: fewer than "
+                                  f"{self.min_workers} workers joined within "
                                   f"{self.connect_timeout_s:.0f} s") from None
         pids = self.client.run(warm_worker)
         self.worker_pids = sorted(pids.values())

@@ -168,7 +168,7 @@ class LinkPort:
 
 
 def _fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,
-                 scn_mode_realtime: bool = False):
+                 scn_mode_realtime: bool = False, record: dict | None = None):
     """argv of the flight software to start, or None for ``external``."""
     if spec == "external":
         return None
@@ -179,6 +179,10 @@ def _fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording
             argv += ["--set", format_assignment(key, value)]
         if scn_mode_realtime:
             argv.append("--realtime")
+        if record and record.get("path"):
+            argv += ["--record", str(record["path"])]
+        if record and record.get("live_url"):
+            argv += ["--live-url", record["live_url"]]
         return argv
     subst = {"run_id": run_id, "endpoint": endpoint, "recording_id": recording_id}
     return [part.format(**subst) for part in shlex.split(spec)]
@@ -209,6 +213,11 @@ def fly_linked(scn: Scenario, args):
     conf = make_config("plant", listen=[endpoint], connect=connect or None,
                        user_config_path=args.zenoh_config, allow_remote=args.allow_remote)
     lost = threading.Event()
+    pr = viewer = None
+    if not getattr(args, "no_record", False):
+        from rt_sim.recording import open_live
+        pr, viewer = open_live(run_id, recording_id, scn, mode, getattr(args, "record", None),
+                               getattr(args, "viewer", None))
     link = PlantLink(run_id, config=conf, recording_id=recording_id, software="rtsim-plant 0.1.0",
                      on_fsw_lost=lost.set)
     # The plant judges a command's seq against the frame it waits for (LinkPort), rather than
@@ -217,7 +226,8 @@ def fly_linked(scn: Scenario, args):
     link.decoder = Decoder(seq_check=False)
     proc = None
     try:
-        argv = _fsw_command(args.fsw, scn, run_id, endpoint, recording_id, mode == "realtime")
+        argv = _fsw_command(args.fsw, scn, run_id, endpoint, recording_id, mode == "realtime",
+                            pr.fsw_recorder_args() if pr is not None else None)
         if argv is None:
             print(f"rtsim: waiting for a flight software: run id {run_id}, endpoint {endpoint}",
                   flush=True)
@@ -242,7 +252,8 @@ def fly_linked(scn: Scenario, args):
         gc.freeze()          # a full collection mid-flight can cost a frame deadline
         gc.disable()
         try:
-            res = run_frames(scn, model, port, clock)
+            res = run_frames(scn, model, port, clock,
+                             on_frame=pr.on_frame if pr is not None else None)
         finally:
             gc.enable()
             gc.unfreeze()
@@ -258,6 +269,8 @@ def fly_linked(scn: Scenario, args):
         _stop(proc)
         dropped = dict(link.dropped)
         link.close()
+        if pr is not None and "rec" not in locals():
+            pr.close()                       # a failed start still leaves a loadable file
     s = rec.summary
     s["run_id"] = run_id
     if args.fsw != "builtin":
@@ -276,6 +289,9 @@ def fly_linked(scn: Scenario, args):
     if fault is not None:
         s["fault"] = fault
     rec.timing["rtt_ns"] = np.asarray(port.rtt_ns)
+    if pr is not None:
+        from rt_sim.recording import finish_live
+        s["recording"] = str(finish_live(pr, viewer, record=rec))
     return rec
 
 

@@ -294,7 +294,8 @@ def mc_scenario(base: str, seed: int, index: int, dset: DispersionSet,
     scn = load_scenario(base, sets)
     over = draw(dset, seed, index)
     over["name"] = run_name(scn.name, seed, index)
-    return scn.with_overrides(over)
+    out = scn.with_overrides(over)
+    return Scenario(out["name"], out.values, out.source)
 
 
 def deterministic_summary(summary: dict) -> dict:
@@ -471,13 +472,16 @@ def runs_csv(res: MonteCarloResult) -> str:
     return buf.getvalue()
 
 
-def _row_inputs(r: dict) -> str:
+def _row_inputs(res: MonteCarloResult, r: dict) -> str:
+    """The keys this run's draws set (conditional ones only where they apply), constants
+    left out."""
+    applied = draw(res.dset, res.seed, r["index"])
+    const = {d.key for d in res.dset.dispersions if d.dist == "constant"}
     parts = []
-    for k, v in r["inputs"].items():
-        if k == "seed":
+    for k, v in applied.items():
+        if k == "seed" or k in const:
             continue
-        parts.append(f"{k.split('.', 1)[-1]}={v:.4g}" if isinstance(v, float) else
-                     f"{k.split('.', 1)[-1]}={v}")
+        parts.append(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}")
     return ", ".join(parts)
 
 
@@ -523,7 +527,7 @@ def stats_markdown(res: MonteCarloResult, n_worst: int = 10) -> str:
               if sm else r["error"])
         qe = f"{sm['q_err_psf']:+.2f}" if sm else ""
         cmd = reflight_command(res.base, res.steering, res.seed, r["index"], res.dset)
-        lines.append(f"| {r['index']} | {why} | {qe} | {qa} | {_row_inputs(r)} | `{cmd}` |")
+        lines.append(f"| {r['index']} | {why} | {qe} | {qa} | {_row_inputs(res, r)} | `{cmd}` |")
     return "\n".join(lines) + "\n"
 
 

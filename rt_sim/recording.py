@@ -9,10 +9,10 @@ at the final path; the flight-software process writes ``<path stem>.fsw.rrd`` wi
 id; ``PlantRecorder.close`` merges the part into the final file (``rerun rrd merge``). With a
 live viewer, both processes also stream to the viewer's gRPC server on 127.0.0.1.
 
-Interrupted runs: the file sink writes chunks as they are flushed (every ``FLUSH_ROWS``
+Interrupted runs: the file sink writes chunks as they are sent (every ``FLUSH_ROWS``
 frames), so a killed run leaves a loadable file without the footer (``rerun rrd verify
---check-footers false`` passes; ``rerun rrd optimize`` adds the footer); a Ctrl-C'd run closes
-normally and writes it.
+--check-footers false`` passes, the viewer and ``read_scalars`` load it;
+``merge_recordings([f], f)`` rewrites it with a footer); a Ctrl-C'd run closes normally.
 """
 from __future__ import annotations
 
@@ -284,6 +284,8 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
         log_predictive_updates(rec, record.predictive_updates)
         if "phase" in record.fsw:
             log_text_events(rec, PHASE_LOG_ENTITY, *phase_changes(record.fsw_t_s, record.fsw["phase"]))
+        if len(record.truth_t_s) == 0:
+            return path                       # interrupted before frame 0: metadata only
         log_qalpha_limits(rec, 0.0, float(record.truth_t_s[-1]))
         if timing:
             log_timing_batch(rec, record)
@@ -353,6 +355,8 @@ class PlantRecorder:
         self._npath = 0
         self._arrows: list[tuple[float, tuple, tuple]] = []
         self._frames_seen = 0
+        self._late_count = 0
+        self._hook_stats: dict[str, float] = {}
         self._last_pose: tuple | None = None
         self.closed = False
         log_qalpha_limits(self.rec, 0.0, 0.0)
@@ -394,6 +398,17 @@ class PlantRecorder:
         if self._frames_seen % self.flush_rows == 0:
             self._queue_space()
         self.queue.pump(1, backlog=self.flush_rows)
+
+    def on_frame(self, k: int, t_s: float, truth_row: np.ndarray, cmd, lateness_ns: int,
+                 compute_ns: int, late: bool) -> None:
+        """``run_frames``'s ``on_frame`` hook (rt_sim/executive.py): the same as ``add_frame``
+        with the executive's own per-frame numbers; late commands are counted here."""
+        self._late_count += bool(late)
+        st = self._hook_stats
+        st["lateness_us"] = lateness_ns * 1e-3
+        st["compute_us"] = compute_ns * 1e-3
+        st["late"] = self._late_count
+        self.add_frame(k, t_s, truth_row, cmd, st)
 
     def _queue_space(self) -> None:
         """Queue the 3D path so far, the arrows since the last time and the extended limit
@@ -562,3 +577,42 @@ def entity_paths(path: str | Path) -> set[str]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return {ch.entity_path for ch in rc.RrdReader(str(path)).stream().to_chunks()}
+
+
+# ---- the CLI's linked-mode path (for rt_sim/hil.py) ------------------------------------------
+
+def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=None,
+              viewer_mode: str | None = None):
+    """Start the viewer (if any) and the plant's recorder for a realtime/lockstep flight.
+
+    Returns ``(plant_recorder, viewer)``. Hand ``plant_recorder.fsw_recorder_args()``
+    (recording id, part path, live URL) to the flight-software process; give
+    ``plant_recorder.on_frame`` to ``run_frames``; then ``finish_live``.
+    """
+    from rt_sim.viewer import start_viewer
+    viewer = start_viewer(viewer_mode or default_viewer_mode())
+    try:
+        pr = PlantRecorder(run_id, recording_id, record_path, viewer, scenario=scenario, mode=mode)
+    except BaseException:
+        if viewer is not None:
+            viewer.stop()
+        raise
+    return pr, viewer
+
+
+def finish_live(pr: PlantRecorder, viewer, record=None, announce=print,
+                serve_s: float | None = None) -> Path:
+    """After the flight software has exited: close (merging its part), print the path, and
+    with the web viewer keep serving until Ctrl-C (or ``serve_s`` seconds)."""
+    try:
+        out = pr.close(record=record)
+        announce(f"recording: {out}")
+        if viewer is not None:
+            announce(viewer.describe() + ("  (Ctrl-C to stop)" if viewer.mode == "web" else ""))
+            if viewer.mode == "web":
+                viewer.wait_until_interrupted(serve_s)
+    except BaseException:
+        if viewer is not None:
+            viewer.stop()
+        raise
+    return out

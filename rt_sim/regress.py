@@ -241,7 +241,7 @@ def _fly(scenario_toml: str, overrides: list[str], mode: str):
         return fly_batch(scn)
     return fly_linked(scn, SimpleNamespace(mode=mode, run_id=None, port=0, listen=None,
                                            zenoh_config=None, allow_remote=False,
-                                           fsw="builtin", connect=None))
+                                           fsw="builtin", connect=None, no_record=True))
 
 
 def regress(overrides: list[str] | None = None, mode: str = "lockstep",

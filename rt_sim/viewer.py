@@ -258,42 +258,30 @@ def start_viewer(mode: str, files: tuple = (), *, grpc_port: int = 0, web_port: 
         if mode == "web":
             cmd += ["--serve-web", "--web-viewer-port", str(wp)]
         cmd += [str(f) for f in files]
-        proc = subprocess.Popen(cmd, env=child_env(), stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                start_new_session=True)
-        viewer = Viewer(mode, proc, gp, None, rerun_web_port=wp)
-        t_end = time.monotonic() + START_TIMEOUT_S
-        while time.monotonic() < t_end and proc.poll() is None:
-            if _listening(gp) and (wp is None or _listening(wp)):
-                # stderr is no longer needed; a full pipe must never block the viewer
-                _drain_stderr(proc)
-                if wp is not None:
-                    try:
-                        viewer.proxy = CspProxy(wp, web_port)
-                    except OSError:
-                        viewer.stop()
-                        raise
-                    viewer.web_port = viewer.proxy.port
-                return viewer
-            time.sleep(0.05)
-        if proc.poll() is not None:
-            last_err = (proc.stderr.read() or b"").decode(errors="replace").strip()[-400:]
-        viewer.stop()
+        # stderr to an unlinked temporary file, not a pipe: a native viewer outlives rtsim,
+        # and a pipe nobody reads would block it, or end it with SIGPIPE once rtsim exits
+        with tempfile.TemporaryFile() as err:
+            proc = subprocess.Popen(cmd, env=child_env(), stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+            viewer = Viewer(mode, proc, gp, None, rerun_web_port=wp)
+            t_end = time.monotonic() + START_TIMEOUT_S
+            while time.monotonic() < t_end and proc.poll() is None:
+                if _listening(gp) and (wp is None or _listening(wp)):
+                    if wp is not None:
+                        try:
+                            viewer.proxy = CspProxy(wp, web_port)
+                        except OSError:
+                            viewer.stop()
+                            raise
+                        viewer.web_port = viewer.proxy.port
+                    return viewer
+                time.sleep(0.05)
+            viewer.stop()
+            err.seek(0)
+            last_err = err.read().decode(errors="replace").strip()[-400:]
         if grpc_port:
             break
     raise RuntimeError(f"rerun viewer did not start ({' '.join(cmd)}): {last_err}")
-
-
-def _drain_stderr(proc: subprocess.Popen) -> None:
-    import threading
-
-    def drain():
-        try:
-            for _ in proc.stderr:
-                pass
-        except (OSError, ValueError):
-            pass
-    threading.Thread(target=drain, daemon=True).start()
 
 
 def view(recording_path: str | Path, web: bool, *, duration_s: float | None = None,

@@ -5,8 +5,8 @@ the blueprint's views must show data. Saves docs/screenshot-nominal.png.
 What is detectable: the viewer draws everything, titles included, into one WebGL canvas (no
 DOM, no accessibility tree), so the check is on the screenshot's pixels: the Flight tab is a
 4 x 3 grid of views, and every time-series cell must hold line pixels of the series colours
-(truth blues/greens, flight-software oranges/reds: links/rr_log.py), which the welcome screen
-or an empty view never has. The page may only reach 127.0.0.1: any other request is counted
+(truth blues/greens, flight-software oranges/reds, link purple: links/rr_log.py; the 3D
+path's blue), which the welcome screen or an empty view never has. The page may only reach 127.0.0.1: any other request is counted
 (and refused) - there must be none, the CSP proxy having made the browser refuse them itself.
 """
 from __future__ import annotations
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from links.rr_log import FSW_COLORS, TRUTH_COLORS
-from rt_sim.recording import record_flight
+from links.rr_log import FSW_COLORS, LINK_COLORS, TRUTH_COLORS
+from rt_sim.recording import PATH_COLOR, record_flight
 from rt_sim.viewer import HOST, start_viewer
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,7 +46,8 @@ def colour_cells(png: bytes, rows: int = 3, cols: int = 4) -> np.ndarray:
     img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int32)
     h, w, _ = img.shape
     top, bottom = int(0.08 * h), int(0.96 * h)          # below the tab bar, above the time bar
-    palette = np.array(TRUTH_COLORS[:2] + FSW_COLORS[:2])
+    # series colours and the 3D path's
+    palette = np.array(TRUTH_COLORS[:2] + FSW_COLORS[:2] + LINK_COLORS[:2] + (PATH_COLOR,))
     dist = np.abs(img[:, :, None, :] - palette[None, None, :, :]).sum(-1).min(-1)
     hits = dist < 40
     counts = np.zeros((rows, cols), dtype=int)
@@ -85,8 +86,8 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path):
                     time.sleep(3.0)
                     png = page.screenshot()
                     counts = colour_cells(png)
-                    # every view of the grid but the 3D one and the text log shows series lines
-                    plots = np.delete(counts.ravel(), [1, 11])
+                    # every view of the grid but the text log (cell 11) shows lines
+                    plots = counts.ravel()[:11]
                     if np.all(plots > 150):
                         break
                 SCREENSHOT.parent.mkdir(exist_ok=True)
@@ -97,6 +98,6 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path):
         viewer.stop()
         shutil.rmtree(profile, ignore_errors=True)
     assert counts is not None
-    plots = np.delete(counts.ravel(), [1, 11])
+    plots = counts.ravel()[:11]
     assert np.all(plots > 150), f"views without data (series-colour pixels per cell):\n{counts}"
     assert not outside, f"the page tried to leave the machine: {outside}"

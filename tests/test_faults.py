@@ -30,7 +30,7 @@ RTSIM = [sys.executable, "-m", "rt_sim.cli"]
 
 def _args(mode, **kw):
     base = dict(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
-                allow_remote=False, fsw="builtin", connect=None)
+                allow_remote=False, fsw="builtin", connect=None, no_record=True)
     base.update(kw)
     return SimpleNamespace(**base)
 
@@ -87,8 +87,8 @@ def _started(proc) -> psutil.Process:
 
 
 def test_plant_killed_makes_the_flight_software_exit_within_a_second(tmp_path):
-    proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime"], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--no-record"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         fsw = _started(proc)
         time.sleep(2.0)                                       # mid-flight
@@ -116,7 +116,9 @@ def test_plant_killed_makes_the_flight_software_exit_within_a_second(tmp_path):
 
 def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     out = tmp_path / "s.json"
-    proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--summary", str(out)],
+    rrd = tmp_path / "run.rrd"
+    proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--summary", str(out),
+                                     "--viewer", "none", "--record", str(rrd)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     fsw = _started(proc)
     time.sleep(3.0)
@@ -132,6 +134,13 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     s = json.loads(out.read_text())
     assert s["interrupted"] is True and 0.5 < s["t_reached_s"] < 40.0
     assert "INTERRUPTED at" in proc.stdout.read()
+    # the recording was flushed and loads, both processes' parts in it
+    from rt_sim.recording import entity_paths, recording_ids, verify_recording
+    ok, msg = verify_recording(rrd)
+    assert ok, msg
+    assert len(recording_ids(rrd)) == 1
+    paths = entity_paths(rrd)
+    assert any(p.startswith("/plant") for p in paths) and any(p.startswith("/fsw") for p in paths)
 
 
 def _garbage(run_id: str, endpoint: str, count: int, stop: threading.Event, sent: dict):
@@ -277,7 +286,7 @@ def test_a_hello_of_another_protocol_version_is_refused_with_one_line(tmp_path):
         "for _ in range(20):\n"
         "    s.put(f'rtsim/{run}/control/fsw', raw); time.sleep(0.1)\n"
         "s.close()\n")
-    proc = subprocess.run(RTSIM + ["fly", "nominal", "--mode", "lockstep", "--fsw",
+    proc = subprocess.run(RTSIM + ["fly", "nominal", "--mode", "lockstep", "--no-record", "--fsw",
                                    f"{sys.executable} {fake}"], cwd=ROOT, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 2

@@ -25,7 +25,7 @@ LINK_ONLY = {"wall_s", "realtime_factor", "mode", "run_id", "recording_id", "sta
 
 def _args(mode, fsw="builtin"):
     return SimpleNamespace(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
-                           allow_remote=False, fsw=fsw)
+                           allow_remote=False, fsw=fsw, no_record=True)
 
 
 @pytest.fixture(scope="module")
@@ -56,23 +56,42 @@ def test_lockstep_summary_has_the_link_numbers(lockstep_nominal):
     assert s["dropped_frames"] == {}
 
 
-def test_realtime_matches_lockstep_while_no_command_is_late(lockstep_nominal):
-    """10 s paced to the wall clock. The command's effect time is fixed by the schedule, so
-    every frame before the first late command is the lockstep trajectory; a late command is
-    counted and the previous one held. (On a quiet machine no command is late; a shared VM
-    can stall ~100 ms at a time, which is exactly the late-command policy's business.)"""
+class _LateReplica:
+    """The in-process flight software, its answers to the given frames withheld (late)."""
+
+    def __init__(self, late_frames):
+        from flight_sw.config import FswConfig
+        from rt_sim.executive import InProcessPort
+        self.inner = InProcessPort(FswConfig())
+        self.late = set(int(k) for k in late_frames)
+
+    def exchange(self, frame, k):
+        cmd = self.inner.exchange(frame, k)        # it computes it either way, as over the link
+        return None if k in self.late else cmd
+
+    def telemetry_rows(self, n):
+        return self.inner.telemetry_rows(n)
+
+
+def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nominal):
+    """10 s paced to the wall clock. A command's effect time is fixed by the schedule and a late
+    one is replaced by the previous command, so the realtime trajectory is exactly the one an
+    unpaced run gives with the same frames late: with none late (a quiet machine), the lockstep
+    trajectory itself. (A shared VM can stall ~100 ms at a time: that is what the policy is for.)"""
+    from rt_sim.executive import NoClock, run_frames
+    from rt_sim.model import build_truth_model
     scn = load_scenario("nominal", ["run.stop_s=10.0"])
     rt = fly_linked(scn, _args("realtime"))
-    n = rt.truth.shape[0]
-    assert n == 1000
+    assert rt.truth.shape[0] == 1000
     late = np.flatnonzero(rt.timing["late"])
-    first_late = late[0] if late.size else n
-    assert first_late >= 100, f"late from frame {first_late}: {late[:20]}"
-    assert np.array_equal(rt.truth[:first_late], lockstep_nominal.truth[:first_late])
-    for k in late:
-        if k > 0:
-            assert np.array_equal(rt.nozzle_cmd[k], rt.nozzle_cmd[k - 1])   # held
     assert rt.summary["late_commands"] == late.size
+    if late.size == 0:
+        assert np.array_equal(rt.truth, lockstep_nominal.truth[:1000])
+    replica = run_frames(scn, build_truth_model(scn), _LateReplica(late), NoClock())
+    assert np.array_equal(rt.truth, replica.truth)
+    assert np.array_equal(rt.nozzle_cmd, replica.cmds)
+    first = late[0] if late.size else 1000
+    assert np.array_equal(rt.truth[:first], lockstep_nominal.truth[:first])
     assert rt.summary["frame_lateness_us"]["p50"] < 1000.0
 
 
@@ -92,7 +111,8 @@ def test_the_example_flight_software_flies_a_full_run():
 def test_default_run_listens_on_loopback_only(tmp_path):
     out = tmp_path / "s.json"
     proc = subprocess.Popen([sys.executable, "-m", "rt_sim.cli", "fly", "nominal", "--mode",
-                             "lockstep", "--summary", str(out)], cwd=ROOT,
+                             "lockstep", "--summary", str(out), "--viewer", "none",
+                             "--record", str(tmp_path / "run.rrd")], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     seen = set()
     saw_fsw = False
@@ -124,3 +144,24 @@ def test_default_run_listens_on_loopback_only(tmp_path):
     assert saw_fsw
     assert seen and seen <= {"127.0.0.1"}, seen
     assert json.loads(out.read_text())["late_commands"] == 0
+
+
+def test_a_lockstep_recording_holds_both_processes_and_the_summary_numbers(tmp_path):
+    """Issue 5: one recording id, /plant and /fsw from the two processes, values read back with
+    rerun's own reader equal to the summary's; passes `rerun rrd verify`."""
+    from rt_sim.recording import entity_paths, read_scalars, recording_ids, verify_recording
+    from rt_sim.cli import main
+    rrd, summ = tmp_path / "run.rrd", tmp_path / "s.json"
+    assert main(["fly", "nominal", "--mode", "lockstep", "--viewer", "none", "--record", str(rrd),
+                 "--summary", str(summ)]) == 0
+    s = json.loads(summ.read_text())
+    ok, msg = verify_recording(rrd)
+    assert ok, msg
+    assert recording_ids(rrd) == [s["recording_id"]]
+    paths = entity_paths(rrd)
+    assert {"/plant/aero/q", "/fsw/steering", "/link/timing"} <= paths
+    d = read_scalars(rrd, "/plant/aero")
+    t_q, q = d["/plant/aero/q"]
+    t_qa, qa = d["/plant/aero/qalpha"]
+    assert np.interp(s["t_burnout_s"], t_q, q[:, 0]) == pytest.approx(s["q_burnout_psf"], rel=1e-6)
+    assert np.nanmax(qa[:, 0]) == pytest.approx(s["max_qalpha_deg_psf"], rel=1e-6)

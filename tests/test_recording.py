@@ -3,7 +3,6 @@ every signal is recorded, two processes end in one recording id, files verify, a
 run leaves a loadable file."""
 from __future__ import annotations
 
-import math
 import os
 import signal
 import subprocess
@@ -193,6 +192,7 @@ def test_killed_run_leaves_a_loadable_file(tmp_path):
     finally:
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=10)
+        p.stdout.close()
     ok, msg = verify_recording(path, check_footers=False)
     assert ok, msg
     t, alt = read_scalars(path, "/plant/trajectory")["/plant/trajectory"]
@@ -219,4 +219,38 @@ def test_default_record_path_is_timestamped_under_recordings():
     from rt_sim.recording import default_record_path
     p = default_record_path("nominal", "predictive", dt.datetime(2026, 12, 12, 5, 30, 0))
     assert p == Path("recordings/20261212-053000-nominal-predictive.rrd")
-    assert not math.isnan(0.0)
+
+
+def test_a_cut_short_fsw_part_still_merges(tmp_path):
+    part = tmp_path / "x.fsw.rrd"
+    with FswRecorder("rid-cut", part, flush_rows=25) as r:
+        for k in range(500):
+            r.add_step(k, k * 0.01, {"gamma_rad": 1.0, "phase": 1.0})
+    size = part.stat().st_size
+    with open(part, "r+b") as f:                # a killed FSW process: the tail never written
+        f.truncate(size * 2 // 3)
+    pr = PlantRecorder("cut", "rid-cut", tmp_path / "x.rrd", flush_rows=25)
+    for k in range(100):
+        pr.add_frame(k, (k + 1) * 0.01, np.zeros(plant.N_TRUTH), (0.0, 0.0), {})
+    out = pr.close()                            # merges x.fsw.rrd, the default part
+    assert recording_ids(out) == ["rid-cut"] and not part.exists()
+    d = read_scalars(out)
+    assert d["/plant/trajectory"][1].shape[0] == 100 and d["/fsw/nav"][1].shape[0] > 0
+    ok, msg = verify_recording(out)
+    assert ok, msg
+
+
+def test_column_logger_sends_every_n_rows(tmp_path):
+    import rerun as rr
+
+    from links.rr_log import ColumnLogger
+    rec = rr.RecordingStream("rtsim", recording_id="cl")
+    rec.set_sinks(rr.FileSink(str(tmp_path / "cl.rrd")))
+    log = ColumnLogger(rec, "/x/wide", ["a", "b"], flush_rows=7)
+    for k in range(30):
+        log.add(k * 0.01, (k, 2 * k))
+    log.flush()
+    rec.disconnect()
+    t, v = read_scalars(tmp_path / "cl.rrd")["/x/wide"]
+    assert v.shape == (30, 2) and np.array_equal(v[:, 1], 2 * np.arange(30))
+    assert np.allclose(t, np.arange(30) * 0.01)

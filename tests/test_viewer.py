@@ -135,12 +135,16 @@ def _stop(p: subprocess.Popen) -> int:
     """Ctrl-C as a user would (SIGINT to the group), then make sure, by process group."""
     try:
         os.killpg(p.pid, signal.SIGINT)
-        return p.wait(timeout=20)
+        rc = p.wait(timeout=20)
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
-        return p.wait(timeout=10)
+        rc = p.wait(timeout=10)
     except ProcessLookupError:
-        return p.wait(timeout=10)
+        rc = p.wait(timeout=10)
+    for f in (p.stdout, p.stderr):
+        if f is not None:
+            f.close()
+    return rc
 
 
 def test_cli_fly_viewer_web_serves_loopback_only(tmp_path):
@@ -178,3 +182,8 @@ def test_cli_view_web_opens_a_recording(nominal_rrd):
         assert status == 200 and recording_ids(nominal_rrd)[0].encode() in data
     finally:
         assert _stop(p) == 0
+
+
+def test_spawn_is_native_with_a_display(monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert resolve_mode("spawn") == "spawn"

@@ -1,0 +1,170 @@
+"""Issue 7: the thesis campaign (every SPEC section 7 case, ours beside the thesis's).
+
+The whole campaign (~70 batch flights) runs once per session on the embedded two-worker
+loopback cluster (about 15-20 s); every test reads its tables.
+"""
+import math
+
+import pytest
+
+from rt_sim import campaign
+from rt_sim.distributed import Engine
+
+# SPEC section 7's rows (its 62 / 118 deg wind rows split per wind)
+SPEC_CASES = [
+    "90 deg launch, nominal, no wind", "thrust 90 %", "thrust 110 %", "gradient 5 %",
+    "gradient 10 %", "launch 62 deg", "launch 118 deg", "90 deg, tail wind",
+    "90 deg, head wind", "90 deg, cross wind", "62 deg, tail wind", "62 deg, head wind",
+    "62 deg, cross wind", "118 deg, tail wind", "118 deg, head wind", "118 deg, cross wind",
+    "FSW CA x 1.05", "FSW pressure x 1.05",
+]
+BOUND_TABLES = ("7-9", "7-10", "7-11", "7-12", "7-13")
+
+# Rows where our predictive steering misses the issue's 20 psf bound today (batch, noise off;
+# the thesis's own numbers are in brackets). The bound is not relaxed: each is a strict xfail,
+# so a fix shows up as XPASS and fails until its entry is removed here.
+#   winds (thesis estimator: earth-relative q): tail -28.3 [-14.5], head +23.7 [-3.7]; with
+#   fsw.estimator_mode=wind (Chapter 8) they drop to -14.0 / +7.9 (table 8-wind);
+#   CA x 1.05: -21.7 [-21.4] (the thesis's own row misses too).
+KNOWN_MISSES = {
+    ("7-12", ("predictive", "90 deg", "tail")): "-28.3 psf [thesis -14.5]",
+    ("7-12", ("predictive", "90 deg", "head")): "+23.7 psf [thesis -3.7]",
+    ("7-12", ("predictive", "62 deg", "tail")): "-28.5 psf [thesis -14.4]",
+    ("7-12", ("predictive", "62 deg", "head")): "+24.0 psf [thesis -3.8]",
+    ("7-12", ("predictive", "118 deg", "tail")): "-26.1 psf [thesis -14.1]",
+    ("7-12", ("predictive", "118 deg", "head")): "+22.0 psf [thesis -4.0]",
+    ("7-13", ("1.05", "1.00")): "-21.7 psf [thesis -21.4]",
+}
+
+
+@pytest.fixture(scope="session")
+def thesis():
+    with Engine(None, n_workers=2, progress=False) as engine:
+        result = campaign.run_thesis(engine)
+    return result
+
+
+@pytest.fixture(scope="session")
+def tables(thesis):
+    return {t.id: t for t in thesis.tables}
+
+
+def _bound_rows():
+    out = []
+    for tab in campaign.all_tables():
+        if tab.id not in BOUND_TABLES:
+            continue
+        for i, row in enumerate(tab.rows):
+            if row.cases[""].steering != "predictive":
+                continue
+            miss = KNOWN_MISSES.get((tab.id, row.cond))
+            marks = ([pytest.mark.xfail(strict=True, reason=f"misses 20 psf today: {miss}")]
+                     if miss else [])
+            out.append(pytest.param(tab.id, i, id=f"{tab.id}:{'/'.join(row.cond)}",
+                                    marks=marks))
+    return out
+
+
+def _log_rows():
+    out = []
+    for tab in campaign.all_tables():
+        for i, row in enumerate(tab.rows):
+            if tab.id in BOUND_TABLES and row.cases[""].steering == "logarithmic" \
+                    and abs(row.thesis["q_err"]) > campaign.LOG_MISS_PSF:
+                out.append(pytest.param(tab.id, i, id=f"{tab.id}:{'/'.join(row.cond)}"))
+    return out
+
+
+def test_rows_exist_for_every_spec_case(tables):
+    main = tables["main"]
+    assert [r.cond[0] for r in main.rows] == SPEC_CASES
+    for row in main.rows:
+        for m in main.metrics:
+            if m.case in row.cases:
+                val = row.ours[m.id]
+                v = val[0] if isinstance(val, tuple) else val
+                assert math.isfinite(v), (row.cond, m.id)
+            assert (row.thesis[m.id] is None) == (m.case not in row.cases)
+    expected = {"7-9": 4, "7-10": 4, "7-11": 6, "7-12": 24, "7-13": 3, "5-1": 2, "4-2": 11,
+                "7-1": 4, "7-2": 4, "7-3": 15, "7-5": 6, "7-6": 6, "7-8": 6}
+    for tid, n in expected.items():
+        assert len(tables[tid].rows) == n, tid
+        for row in tables[tid].rows:
+            for m in tables[tid].metrics:
+                assert row.ours.get(m.id) is not None, (tid, row.cond, m.id)
+
+
+@pytest.mark.parametrize("tid,i", _bound_rows())
+def test_predictive_q_err_within_20_psf(tables, tid, i):
+    row = tables[tid].rows[i]
+    assert abs(row.ours["q_err"]) <= campaign.PREDICTIVE_Q_ERR_BOUND_PSF, row.ours["q_err"]
+
+
+@pytest.mark.parametrize("tid,i", _log_rows())
+def test_logarithmic_misses_by_80_psf_where_the_thesis_does(tables, tid, i):
+    row = tables[tid].rows[i]
+    assert abs(row.ours["q_err"]) > campaign.LOG_MISS_PSF, (row.ours["q_err"],
+                                                           row.thesis["q_err"])
+
+
+def test_max_qalpha_under_the_design_limit_in_the_main_table(tables):
+    for row in tables["main"].rows:
+        for m in tables["main"].metrics:
+            if m.tkey and m.case in row.cases:
+                assert row.ours[m.id][0] < 12_000.0, (row.cond, m.case)
+
+
+def test_estimator_errors_are_of_the_thesis_size(tables):
+    """Table 4-2: the thesis's worst over its 11 runs is 0.73 % (thrust), 0.23 % (mass)."""
+    rows = tables["4-2"].rows
+    worst_f = max(abs(r.ours["thrust_max_err"][0]) for r in rows)
+    worst_m = max(abs(r.ours["mass_max_err"][0]) for r in rows)
+    assert worst_f <= 2.0 * 0.73
+    assert worst_m <= 2.0 * 0.23
+    nominal = rows[0].ours
+    assert abs(nominal["thrust_max_err"][0]) <= 0.73 and abs(nominal["mass_max_err"][0]) <= 0.23
+
+
+def test_integrator_ordering(tables):
+    """Tables 7-1 / 7-2: RK4 beats modified Euler beats Euler from 0.5 s steps on."""
+    for tid in ("7-1", "7-2"):
+        for row in tables[tid].rows[1:]:
+            o = row.ours
+            assert abs(o["rk4"]) < abs(o["modified_euler"]) < abs(o["euler"]), (tid, row.cond)
+        assert tables[tid].rows[0].ours["rk4"] == 0.0
+
+
+def test_outputs_markdown_csv_readme_and_plots(thesis, tmp_path):
+    paths = campaign.write_campaign(thesis, tmp_path)
+    names = {p.name for p in paths}
+    for tab in thesis.tables:
+        assert f"{tab.slug}.md" in names and f"{tab.slug}.csv" in names
+        csv_text = (tmp_path / f"{tab.slug}.csv").read_text()
+        assert len(csv_text.strip().splitlines()) == len(tab.rows) + 1
+    readme = (tmp_path / "README_table.md").read_text()
+    for case in SPEC_CASES:
+        assert f"| {case} |" in readme
+    assert "[-272.09]" in readme                     # thesis values in brackets
+    for png in ("pred_vs_log.png", "estimator_errors.png", "nsteer.png"):
+        assert (tmp_path / png).stat().st_size > 10_000
+
+
+def test_row_commands_fly_the_row_scenario(tables):
+    """The command written beside each row resolves to the scenario the row was flown with."""
+    import shlex
+
+    from rt_sim.cli import _scenario_from_args, build_parser
+    ap = build_parser()
+    for tid in ("7-3", "7-12", "7-13", "8-wind"):
+        for row in tables[tid].rows:
+            case = row.cases[""]
+            args = ap.parse_args(shlex.split(row.commands[""])[1:])
+            assert _scenario_from_args(args).values == case.scenario_obj().values
+
+
+def test_shared_rows_are_one_flight(thesis):
+    """Rows that are the same flight share it, so they agree exactly."""
+    by_key, case_key = campaign.distinct_flights(thesis.tables)
+    assert len(thesis.flights) == len(by_key) < len(case_key)
+    tabs = {t.id: t for t in thesis.tables}
+    assert tabs["7-12"].rows[0].ours == tabs["7-13"].rows[0].ours     # nominal, predictive

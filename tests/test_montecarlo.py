@@ -1,0 +1,270 @@
+"""Issue 7: Monte Carlo dispersions, reproducibility from (seed, index), the distributed
+engine (embedded loopback cluster and a separately started local Dask scheduler)."""
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import psutil
+import pytest
+
+from flight_sw.options import OptionError
+from rt_sim import montecarlo as mc
+from rt_sim.distributed import INPROCESS, Engine, EngineError
+
+SEED = 11
+RUNS = 20
+
+
+@pytest.fixture(scope="module")
+def dset():
+    return mc.load_dispersions()
+
+
+@pytest.fixture(scope="module")
+def embedded():
+    with Engine(None, n_workers=2, progress=False) as engine:
+        yield engine
+
+
+@pytest.fixture(scope="module")
+def campaign_twice(embedded, dset):
+    a = mc.run_campaign(RUNS, SEED, dset=dset, engine=embedded)
+    b = mc.run_campaign(RUNS, SEED, dset=dset, engine=embedded)
+    return a, b
+
+
+# ------------------------------------------------------------------ dispersions and draws
+def test_default_dispersions_cover_the_issue(dset):
+    keys = set(dset.keys())
+    assert {"propulsion.kburn2", "propulsion.gradient_pct", "launch.angle_deg", "wind.scale",
+            "wind.direction", "fsw.ca_scale", "fsw.pressure_scale", "sensors.noise"} <= keys
+    assert dset.is_default and len(dset.sha256) == 64
+    for d in dset.dispersions:
+        assert d.describe()
+
+
+def test_draws_are_a_pure_function_of_seed_and_index(dset):
+    a = mc.draw(dset, SEED, 3)
+    assert a == mc.draw(dset, SEED, 3)
+    assert a != mc.draw(dset, SEED, 4) and a != mc.draw(dset, SEED + 1, 3)
+    assert a["seed"] == mc.noise_seed(SEED, 3)
+    # KBURN2 applies to the scaled profile only, the gradient to the gradient profile only
+    for i in range(30):
+        d = mc.draw(dset, SEED, i)
+        assert ("propulsion.kburn2" in d) == (d["propulsion.profile"] == "scaled")
+        assert ("propulsion.gradient_pct" in d) == (d["propulsion.profile"] == "gradient")
+        assert 62.0 <= d["launch.angle_deg"] <= 118.0
+        assert 0.95 <= d["fsw.ca_scale"] <= 1.05
+
+
+def test_each_key_has_its_own_stream(dset):
+    """Removing one dispersion leaves every other key's draws unchanged."""
+    table = {"launch": {"angle_deg": {"dist": "uniform", "min": 80.0, "max": 100.0}},
+             "fsw": {"ca_scale": {"dist": "normal", "mean": 1.0, "std": 0.01}}}
+    both = mc.parse_dispersions(table)
+    del table["fsw"]
+    one = mc.parse_dispersions(table)
+    for i in range(5):
+        assert mc.draw(both, 3, i)["launch.angle_deg"] == mc.draw(one, 3, i)["launch.angle_deg"]
+
+
+@pytest.mark.parametrize("table,msg", [
+    ({"launch": {"angle": {"dist": "uniform", "min": 1, "max": 2}}}, "unknown scenario key"),
+    ({"seed": {"dist": "constant", "value": 3}}, "cannot be dispersed"),
+    ({"launch": {"angle_deg": {"dist": "gauss", "mean": 90, "std": 1}}}, "dist must be"),
+    ({"launch": {"angle_deg": {"dist": "uniform", "min": 100, "max": 80}}}, "min must be < max"),
+    ({"launch": {"angle_deg": {"dist": "uniform", "min": 80, "max": 200}}}, "launch.angle_deg"),
+    ({"launch": {"angle_deg": {"dist": "normal", "mean": 90}}}, "needs std"),
+    ({"wind": {"direction": {"dist": "choice", "values": ["up"]}}}, "wind.direction"),
+    ({"wind": {"scale": {"dist": "uniform", "min": 0, "max": 1,
+                         "when": {"wind.profile": "thesis99"}}}}, "not another dispersed key"),
+])
+def test_bad_dispersions_refused_with_one_line(table, msg):
+    with pytest.raises(OptionError) as exc:
+        mc.parse_dispersions(table)
+    assert msg in str(exc.value) and "\n" not in str(exc.value)
+
+
+# ------------------------------------------------------------------ reproducibility
+def test_twenty_runs_identical_run_twice(campaign_twice):
+    a, b = campaign_twice
+    assert len(a.records) == RUNS
+    assert mc.runs_csv(a) == mc.runs_csv(b)
+    assert [r["summary"] for r in a.records] == [r["summary"] for r in b.records]
+    assert a.stats == b.stats
+
+
+def test_reflying_one_index_gives_its_summary_exactly(campaign_twice):
+    from rt_sim.cli import build_parser
+    from rt_sim.cli_campaign import montecarlo_scenario
+    from rt_sim.executive import fly_batch
+    a, _ = campaign_twice
+    rec = a.records[7]
+    cmd = mc.reflight_command(a.base, a.steering, a.seed, rec["index"], a.dset)
+    assert cmd == f"rtsim fly nominal --mode batch --montecarlo {SEED}:7"
+    args = build_parser().parse_args(cmd.split()[1:])
+    flight = fly_batch(montecarlo_scenario(args))
+    assert mc.deterministic_summary(flight.summary) == rec["summary"]
+
+
+def test_serial_in_process_matches_the_cluster(campaign_twice, dset):
+    a, _ = campaign_twice
+    serial = mc.run_campaign(4, SEED, dset=dset)
+    assert [r["summary"] for r in serial.records] == [r["summary"] for r in a.records[:4]]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _listening(pids) -> list:
+    out = []
+    for pid in pids:
+        try:
+            conns = psutil.Process(pid).net_connections(kind="inet")
+        except psutil.NoSuchProcess:
+            continue
+        out += [c.laddr for c in conns if c.status == psutil.CONN_LISTEN]
+    return out
+
+
+def _stop(procs) -> None:
+    """Terminate the scheduler and worker processes we started, and their children, by pid."""
+    pids = []
+    for p in procs:
+        try:
+            pids += [c.pid for c in psutil.Process(p.pid).children(recursive=True)]
+        except psutil.NoSuchProcess:
+            pass
+        pids.append(p.pid)
+    for p in reversed(procs):
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+    for pid in pids:
+        try:
+            psutil.Process(pid).kill()
+        except psutil.NoSuchProcess:
+            pass
+
+
+def test_identical_on_a_separately_started_local_scheduler(campaign_twice, dset, tmp_path):
+    a, _ = campaign_twice
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    env = dict(os.environ)
+    log = open(tmp_path / "dask.log", "w")
+    sched = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--no-dashboard",
+                              "--dashboard-address", "127.0.0.1:0"],
+                             stdout=log, stderr=subprocess.STDOUT, env=env)
+    procs = [sched]
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        worker = subprocess.Popen([sys.executable, "-m", "dask", "worker", addr, "--host",
+                                   "127.0.0.1", "--nworkers", "2", "--nthreads", "1",
+                                   "--no-dashboard", "--dashboard-address", "127.0.0.1:0"],
+                                  stdout=log, stderr=subprocess.STDOUT, env=env)
+        procs.append(worker)
+        with Engine(addr, progress=False, min_workers=2, connect_timeout_s=60) as engine:
+            assert len(engine.worker_pids) == 2
+            b = mc.run_campaign(RUNS, SEED, dset=dset, engine=engine)
+            tree = [p.pid for p in procs]
+            for p in procs:
+                tree += [c.pid for c in psutil.Process(p.pid).children(recursive=True)]
+            for laddr in _listening(tree):
+                assert laddr.ip == "127.0.0.1", laddr
+        assert mc.runs_csv(b) == mc.runs_csv(a)
+        assert b.engine == f"cluster {addr}, 2 workers"
+    finally:
+        _stop(procs)
+        log.close()
+
+
+def test_embedded_cluster_is_loopback_only():
+    """Every socket the embedded cluster opens (scheduler, its HTTP endpoint and the nannies
+    in this process; the worker processes) listens on 127.0.0.1."""
+    me = psutil.Process()
+    before = set(_listening([me.pid]))
+    with Engine(None, n_workers=2, progress=False) as engine:
+        cluster = engine.cluster
+        addrs = [cluster.scheduler_address] + [w.address for w in cluster.workers.values()]
+        addrs += list(engine.client.scheduler_info()["workers"])
+        assert len(addrs) == 1 + 2 + 2
+        for a in addrs:
+            assert a.startswith("tcp://127.0.0.1:"), a
+        new = set(_listening([me.pid])) - before
+        assert new, "the scheduler listens in this process"
+        children = [c.pid for c in me.children(recursive=True)]
+        assert set(engine.worker_pids) <= set(children) and len(engine.worker_pids) == 2
+        for laddr in list(new) + _listening(engine.worker_pids):
+            assert laddr.ip == "127.0.0.1", laddr
+
+
+# ------------------------------------------------------------------ failures and output
+def test_failures_are_counted_and_exceptions_kept(dset, monkeypatch):
+    import rt_sim.executive as ex
+    real = ex.fly_batch
+
+    def flaky(scn):
+        if scn.name.endswith(":1"):
+            raise RuntimeError("boom")
+        return real(scn)
+    monkeypatch.setattr(ex, "fly_batch", flaky)
+    res = mc.run_campaign(3, SEED, dset=dset)
+    assert res.records[1]["failure"] == "exception" and "boom" in res.records[1]["error"]
+    assert res.stats["exceptions"] == 1 and res.stats["flown"] == 2
+    assert res.stats["failures"] >= 1 and 1 in res.stats["failure_indices"]
+    fake = {"error": "", "summary": {"q_err_psf": 60.0, "max_qalpha_deg_psf": 12_500.0}}
+    assert mc.failure_reason(fake) == "|Q_err| > 50 psf; max q-alpha > 12,000 deg psf"
+
+
+def test_outputs_and_worst_case_commands(campaign_twice, tmp_path):
+    a, _ = campaign_twice
+    paths = mc.write_outputs(a, tmp_path)
+    runs = paths["runs"].read_text().splitlines()
+    assert len(runs) == RUNS + 1 and runs[0].startswith("index,in.propulsion.profile")
+    text = paths["stats"].read_text()
+    for word in ("mean", "std", "0.135 %", "99.865 %", "Failures", "Worst cases"):
+        assert word in text
+    assert f"`rtsim fly nominal --mode batch --montecarlo {SEED}:" in text
+    st = a.stats
+    assert math.isfinite(st["q_err_psf"]["std"]) and st["runs"] == RUNS
+    assert st["q_err_psf"]["p0.135"] <= st["q_err_psf"]["mean"] <= st["q_err_psf"]["p99.865"]
+
+
+def test_cli_montecarlo_and_fly_errors(tmp_path, capsys):
+    from rt_sim.cli import main
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "--runs", "2", "--seed", "3", "--scheduler", INPROCESS,
+                 "--no-progress", "--out", str(out)]) == 0
+    assert (out / "runs.csv").exists() and (out / "stats.md").exists()
+    assert "--montecarlo 3:1" in capsys.readouterr().out
+    assert main(["montecarlo", "--runs", "2", "--seed", "3", "--scheduler", "0.0.0.0:8786",
+                 "--out", str(out)]) == 2
+    assert main(["fly", "nominal", "--mode", "batch", "--montecarlo", "x"]) == 2
+    assert main(["montecarlo", "--runs", "2", "--seed", "3", "--dispersions",
+                 str(tmp_path / "none.toml"), "--out", str(out)]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_bad_scheduler_address_refused():
+    with pytest.raises(EngineError):
+        Engine("127.0.0.1:8786")
