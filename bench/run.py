@@ -39,9 +39,12 @@ def main() -> int:
     out = Path(__file__).with_name("results.json")
     out.write_text(json.dumps(doc, indent=2) + "\n")
     for r in results:
-        b = r.get("baseline", {})
-        print(f"{r['name']:<45} {r['value']:>12.3f} {r['unit']:<16} | {b.get('name', '')}: "
-              f"{b.get('value', float('nan')):.3f} {b.get('unit', '')}")
+        b = r.get("baseline")
+        if isinstance(b, dict):
+            base = f"{b.get('name', '')}: {b.get('value', float('nan')):.3f} {b.get('unit', '')}"
+        else:
+            base = f"baseline: {b}"
+        print(f"{r['name']:<45} {r['value']:>12.3f} {r['unit']:<16} | {base}")
     print(f"wrote {out}")
     return 1 if failures else 0
 
