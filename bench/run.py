@@ -13,7 +13,8 @@ import time
 import traceback
 from pathlib import Path
 
-MODULES = ("bench.core_bench", "bench.link_bench", "bench.hil_bench", "bench.logging_bench")
+MODULES = ("bench.core_bench", "bench.link_bench", "bench.hil_bench", "bench.logging_bench",
+           "bench.mc_bench")
 
 
 def main() -> int:

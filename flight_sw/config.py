@@ -1,7 +1,10 @@
 """Flight-software options (scenario keys under ``fsw.``), with the thesis's defaults.
 
 Defaults follow Sec. 7.2-7.4: Nsteer 25, COUNTdelay 2, update option 2, no altitude
-compensation, RK4 at 0.1 s, Q_desired 1200 psf.
+compensation, RK4 at 0.1 s, Q_desired 1200 psf. One default goes beyond the thesis: the
+thrust-mass estimator takes its drag from air-relative q, with the wind estimated from the two
+angles of attack (Chapter 8's first recommendation, ``fsw.estimator_mode = "wind"``); set
+``"thesis"`` for Sec. 4's estimator exactly (earth-relative q), as the Table 4-2 reproduction does.
 """
 from __future__ import annotations
 
@@ -34,7 +37,7 @@ FSW_SCHEMA: dict[str, Option] = {
                             check=greater(0.0)),
     "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit, deg psf",
                                        check=greater(0.0)),
-    "fsw.estimator_mode": Option(str, "thesis",
+    "fsw.estimator_mode": Option(str, "wind",
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
                                  choices=("thesis", "wind")),
@@ -56,7 +59,7 @@ class FswConfig:
     true_thrust_mass: bool = False
     kst_scale: float = 1.0
     qalpha_limit_deg_psf: float = 10_000.0
-    estimator_mode: str = "thesis"
+    estimator_mode: str = "wind"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

@@ -328,7 +328,9 @@ def table_4_2() -> Table:
         (11, "logarithmic", "head", "nominal", Case.of("headwind", "logarithmic"),
          (-0.64, 18.49), (0.18, 32.99), (0.26, 0.14)),
     ]
-    rows = [Row((str(n), steer, wind, what), {"": case},
+    # the thesis's estimator (earth-relative drag), which this table is about
+    rows = [Row((str(n), steer, wind, what),
+                {"": case.with_sets(**{"fsw.estimator_mode": "thesis"})},
                 {"thrust_max_err": f, "mass_max_err": m, "thrust_err_39": a39[0],
                  "mass_err_39": a39[1]})
             for n, steer, wind, what, case, f, m, a39 in spec]
@@ -421,23 +423,28 @@ def table_main() -> Table:
 
 
 def table_8_wind() -> Table:
-    """Beyond the thesis (Chapter 8): the wind cases with the wind-aware estimator."""
+    """Reproduction beside improvement: the wind cases with the thesis's own estimator.
+
+    Since the wind-aware estimator (Chapter 8) is the flight software's default, Tables 7-9 to
+    7-13 fly it; this table flies the same wind cases with ``fsw.estimator_mode = thesis``
+    (drag from earth-relative q, Sec. 4), the estimator the thesis flew."""
     rows = []
     for launch in (90, 62, 118):
         for wind in ("tail", "head", "cross"):
             v = T7_12[launch][wind]
             case = wind_case(launch, wind, "predictive").with_sets(
-                **{"fsw.estimator_mode": "wind"})
+                **{"fsw.estimator_mode": "thesis"})
             rows.append(_r((f"{launch} deg", f"{wind}, nominal thrust"), case, *v[:3]))
     rows.append(_r(("90 deg", "head, 10 % gradient"),
-                   COND_G10H[1].with_sets(**{"fsw.estimator_mode": "wind"}),
+                   COND_G10H[1].with_sets(**{"fsw.estimator_mode": "thesis"}),
                    10210, 34.06, 9.40))
-    return Table("8-wind", "Beyond the thesis: wind-aware thrust-mass estimation (Chapter 8)",
+    return Table("8-wind", "The wind cases with the thesis's estimator (earth-relative q)",
                  ("launch", "wind"), FLIGHT_METRICS, rows,
-                 ("Predictive steering with fsw.estimator_mode = wind (air-relative q from the "
-                  "estimated and earth-relative angles of attack, Sec. 8.2). The thesis column "
-                  "is the thesis's own estimator in the same case (Tables 7-12 and 7-6); the "
-                  "thesis did not fly this option.",))
+                 ("Predictive steering with fsw.estimator_mode = thesis: the thrust-mass "
+                  "estimator of Sec. 4, drag from earth-relative q. The default, wind-aware "
+                  "estimator (Chapter 8: air-relative q from the estimated and earth-relative "
+                  "angles of attack) flies Tables 7-9 to 7-13; this is the reproduction it "
+                  "improves on.",))
 
 
 def all_tables() -> list[Table]:

@@ -23,16 +23,10 @@ BOUND_TABLES = ("7-9", "7-10", "7-11", "7-12", "7-13")
 # Rows where our predictive steering misses the 20 psf bound today (batch, noise off;
 # the thesis's own numbers are in brackets). The bound is not relaxed: each is a strict xfail,
 # so a fix shows up as XPASS and fails until its entry is removed here.
-#   winds (thesis estimator: earth-relative q): tail -28.3 [-14.5], head +23.7 [-3.7]; with
-#   fsw.estimator_mode=wind (Chapter 8) they drop to -14.0 / +7.9 (table 8-wind);
-#   CA x 1.05: -21.7 [-21.4] (the thesis's own row misses too).
+#   CA x 1.05: -21.7 [-21.4] (the thesis's own row misses too: a 5 % drag-model error the
+#   estimator cannot see). The wind rows pass with the default, wind-aware estimator; with
+#   the thesis's (table 8-wind) they miss: tail -28.3 [-14.5], head +23.7 [-3.7].
 KNOWN_MISSES = {
-    ("7-12", ("predictive", "90 deg", "tail")): "-28.3 psf [thesis -14.5]",
-    ("7-12", ("predictive", "90 deg", "head")): "+23.7 psf [thesis -3.7]",
-    ("7-12", ("predictive", "62 deg", "tail")): "-28.5 psf [thesis -14.4]",
-    ("7-12", ("predictive", "62 deg", "head")): "+24.0 psf [thesis -3.8]",
-    ("7-12", ("predictive", "118 deg", "tail")): "-26.1 psf [thesis -14.1]",
-    ("7-12", ("predictive", "118 deg", "head")): "+22.0 psf [thesis -4.0]",
     ("7-13", ("1.05", "1.00")): "-21.7 psf [thesis -21.4]",
 }
 
