@@ -36,9 +36,10 @@ def _out_dir(text: str, flag: str = "--out") -> Path:
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise ValueError(f"{flag} {out}: exists and is not a directory")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise ValueError(f"{flag} {out}: directory {parent} does not exist")
+    try:
+        out.mkdir(parents=True, exist_ok=True)      # results/thesis on a fresh checkout
+    except OSError as exc:
+        raise ValueError(f"{flag} {out}: cannot create ({exc.strerror})") from None
     return out
 
 
