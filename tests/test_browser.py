@@ -11,6 +11,7 @@ path's blue), which the welcome screen or an empty view never has. The page may 
 """
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -90,8 +91,12 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path):
                     plots = counts.ravel()[:11]
                     if np.all(plots > 150):
                         break
-                SCREENSHOT.parent.mkdir(exist_ok=True)
-                SCREENSHOT.write_bytes(png)
+                # the README's picture is refreshed on request only: a test run leaves the
+                # checkout as it found it
+                target = SCREENSHOT if os.environ.get("RTSIM_UPDATE_SCREENSHOT") else \
+                    Path(profile).with_suffix(".png")
+                target.parent.mkdir(exist_ok=True)
+                target.write_bytes(png)
             finally:
                 ctx.close()
     finally:
