@@ -9,6 +9,7 @@ the integrator holds while the command sits on it.
 """
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -27,27 +28,44 @@ KC_SCHEDULE = np.array([
 ])
 
 
+class GainSchedule:
+    """K_c vs estimated mass: log K_c linear between the design points, held beyond them
+    (Sec. 6.1 item 7). Plain lists: it is looked up every control cycle."""
+
+    def __init__(self, schedule: np.ndarray = KC_SCHEDULE):
+        self.masses = schedule[:, 0].tolist()
+        self.logs = np.log(schedule[:, 1]).tolist()
+
+    def __call__(self, mass_slug: float) -> float:
+        m, lg = self.masses, self.logs
+        if mass_slug <= m[0]:
+            return math.exp(lg[0])
+        if mass_slug >= m[-1]:
+            return math.exp(lg[-1])
+        i = bisect.bisect_right(m, mass_slug)
+        f = (mass_slug - m[i - 1]) / (m[i] - m[i - 1])
+        return math.exp(lg[i - 1] + f * (lg[i] - lg[i - 1]))
+
+
 def kc_for_mass(mass_slug: float, schedule: np.ndarray = KC_SCHEDULE) -> float:
-    """K_c from the log-linear schedule, held beyond its end points."""
-    logk = np.interp(mass_slug, schedule[:, 0], np.log(schedule[:, 1]))
-    return float(math.exp(logk))
+    return GainSchedule(schedule)(mass_slug)
 
 
 class Controller:
     def __init__(self, period_s: float = 0.01, schedule: np.ndarray = KC_SCHEDULE):
         self.T = period_s
-        self.schedule = schedule
+        self.gains = GainSchedule(schedule)
         self.integ = [0.0, 0.0]
         self.kc = 0.0
 
     def attitude(self, err: tuple[float, float], rate: tuple[float, float],
                  mass_slug: float) -> tuple[float, float]:
-        self.kc = kc_for_mass(mass_slug, self.schedule)
+        self.kc = self.gains(mass_slug)
         return tuple(_limit(self.kc * (err[i] - K_FB_S * rate[i])) for i in range(2))
 
     def alpha(self, err: tuple[float, float], rate: tuple[float, float],
               mass_slug: float) -> tuple[float, float]:
-        self.kc = kc_for_mass(mass_slug, self.schedule)
+        self.kc = self.gains(mass_slug)
         out = []
         for i in range(2):
             trial = self.integ[i] + K_I * err[i] * self.T

@@ -8,6 +8,7 @@ scenario, drawn in a fixed order every frame, so a run is reproducible. Off by d
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,70 +54,89 @@ ERROR_SETS = {"off": SensorErrors(), "realistic": REALISTIC}
 
 
 class SensorModel:
-    """Stateful shell (biases, quantization residuals, generator) around the ideal outputs."""
+    """Stateful shell (biases, quantization residuals, generator) around the ideal outputs.
+
+    Per-frame work is plain float arithmetic on lists: numpy's per-call overhead on 3-vectors
+    costs more than the arithmetic (this runs 4,320 times a flight, 1,000s of flights a
+    campaign). Normals are drawn in blocks; the stream is the same as drawing per frame.
+    """
+
+    NOISE_PER_FRAME = 14           # dv 3, dtheta 3, velocity 3, position 3, attitude 2
+    BLOCK_FRAMES = 512
 
     def __init__(self, errors: SensorErrors, seed: int):
         self.errors = errors
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5E5]))
         e = errors
-        self._accel_bias = self._rng.standard_normal(3) * e.accel_bias_fps2
-        self._gyro_bias = self._rng.standard_normal(3) * e.gyro_bias_rps
-        self._dv_resid = np.zeros(3)
-        self._dth_resid = np.zeros(3)
+        self._accel_bias = (self._rng.standard_normal(3) * e.accel_bias_fps2).tolist()
+        self._gyro_bias = (self._rng.standard_normal(3) * e.gyro_bias_rps).tolist()
+        self._dv_resid = [0.0, 0.0, 0.0]
+        self._dth_resid = [0.0, 0.0, 0.0]
+        self._block: list = []
+        self._i = 0
+
+    def _noise(self) -> list:
+        if self._i >= len(self._block):
+            self._block = self._rng.standard_normal(
+                (self.BLOCK_FRAMES, self.NOISE_PER_FRAME)).tolist()
+            self._i = 0
+        row = self._block[self._i]
+        self._i += 1
+        return row
 
     @staticmethod
-    def _quantize(value: np.ndarray, resid: np.ndarray, quantum: float) -> np.ndarray:
+    def _quantize(values, resid: list, quantum: float) -> list:
+        """Pulse quantization: whole quanta out, the remainder carried to the next frame."""
         if quantum <= 0.0:
-            return value
-        total = value + resid
-        out = np.round(total / quantum) * quantum
-        resid[:] = total - out
+            return values
+        out = []
+        for i, v in enumerate(values):
+            total = v + resid[i]
+            q = round(total / quantum) * quantum
+            resid[i] = total - q
+            out.append(q)
         return out
 
     def frame(self, seq: int, t_ns: int, out: np.ndarray) -> SensorFrame:
         """SensorFrame ``seq`` stamped ``t_ns`` from the kernel's sensor vector ``out``."""
-        dv = out[plant.O_DV:plant.O_DV + 3]
-        dth = out[plant.O_DTH:plant.O_DTH + 3]
-        pos = out[plant.O_POS:plant.O_POS + 3]
-        vel = out[plant.O_VEL:plant.O_VEL + 3]
-        quat = out[plant.O_QUAT:plant.O_QUAT + 4]
+        v = out.tolist()
+        dv = v[plant.O_DV:plant.O_DV + 3]
+        dth = v[plant.O_DTH:plant.O_DTH + 3]
+        pos = v[plant.O_POS:plant.O_POS + 3]
+        vel = v[plant.O_VEL:plant.O_VEL + 3]
+        quat = v[plant.O_QUAT:plant.O_QUAT + 4]
         e = self.errors
         if e.any:
-            n = self._rng.standard_normal(12)
-            sq = np.sqrt(FRAME_S)
-            dv = self._quantize(dv + self._accel_bias * FRAME_S + n[0:3] * e.accel_noise_fps_rtHz * sq,
-                                self._dv_resid, e.dv_quantum_fps)
-            dth = self._quantize(dth + self._gyro_bias * FRAME_S + n[3:6] * e.gyro_noise_rad_rtHz * sq,
-                                 self._dth_resid, e.dtheta_quantum_rad)
-            vel = vel + n[6:9] * e.nav_vel_noise_fps
-            pos = pos + n[9:12] * e.nav_pos_noise_ft
+            n = self._noise()
+            sq = math.sqrt(FRAME_S)
+            ab, gb = self._accel_bias, self._gyro_bias
+            dv = self._quantize([dv[i] + ab[i] * FRAME_S + n[i] * e.accel_noise_fps_rtHz * sq
+                                 for i in range(3)], self._dv_resid, e.dv_quantum_fps)
+            dth = self._quantize([dth[i] + gb[i] * FRAME_S + n[3 + i] * e.gyro_noise_rad_rtHz * sq
+                                  for i in range(3)], self._dth_resid, e.dtheta_quantum_rad)
+            vel = [vel[i] + n[6 + i] * e.nav_vel_noise_fps for i in range(3)]
+            pos = [pos[i] + n[9 + i] * e.nav_pos_noise_ft for i in range(3)]
             if e.nav_att_noise_rad > 0.0:
                 # a small rotation error about body y and z (pitch and yaw)
-                quat = _perturb(quat, 0.0, self._rng.standard_normal() * e.nav_att_noise_rad,
-                                self._rng.standard_normal() * e.nav_att_noise_rad)
-        imu = ImuFrame(t_ns=t_ns,
-                       dv_body_fps=(float(dv[0]), float(dv[1]), float(dv[2])),
-                       dtheta_body_rad=(float(dth[0]), float(dth[1]), float(dth[2])),
-                       nozzle_pitch_rad=float(out[plant.O_NOZ_P]),
-                       nozzle_yaw_rad=float(out[plant.O_NOZ_Y]))
-        nav = NavFrame(t_ns=t_ns,
-                       pos_ft=(float(pos[0]), float(pos[1]), float(pos[2])),
-                       vel_fps=(float(vel[0]), float(vel[1]), float(vel[2])),
-                       alt_ft=float(pos[2]),
-                       quat_be=(float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])))
-        return SensorFrame(seq=seq, imu=imu, nav=nav)
+                quat = _perturb(quat, 0.0, n[12] * e.nav_att_noise_rad,
+                                n[13] * e.nav_att_noise_rad)
+        imu = ImuFrame(t_ns, (dv[0], dv[1], dv[2]), (dth[0], dth[1], dth[2]),
+                       v[plant.O_NOZ_P], v[plant.O_NOZ_Y])
+        nav = NavFrame(t_ns, (pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]), pos[2],
+                       (quat[0], quat[1], quat[2], quat[3]))
+        return SensorFrame(seq, imu, nav)
 
 
-def _perturb(q: np.ndarray, ax: float, ay: float, az: float) -> np.ndarray:
+def _perturb(q, ax: float, ay: float, az: float) -> list:
     """q * dq for a small body rotation (ax, ay, az), renormalised."""
-    dq = np.array([1.0, 0.5 * ax, 0.5 * ay, 0.5 * az])
     w1, x1, y1, z1 = q
-    w2, x2, y2, z2 = dq
-    r = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                  w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-    return r / np.linalg.norm(r)
+    w2, x2, y2, z2 = 1.0, 0.5 * ax, 0.5 * ay, 0.5 * az
+    r = [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+         w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
+    norm = math.sqrt(sum(c * c for c in r))
+    return [c / norm for c in r]
 
 
 def make_sensor_model(noise: str, seed: int) -> SensorModel:
