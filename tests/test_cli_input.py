@@ -35,6 +35,12 @@ def test_malformed_and_unreadable_scenario_files(tmp_path, capsys):
     assert "malformed TOML" in capsys.readouterr().err
     assert main(["fly", str(tmp_path / "missing.toml"), "--mode", "batch"]) == 2
     assert "not found" in capsys.readouterr().err
+    unreadable = tmp_path / "binary.toml"
+    unreadable.write_bytes(b"\xff\xfe\x00garbage\x80")
+    assert main(["fly", str(unreadable), "--mode", "batch"]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    assert main(["fly", str(tmp_path), "--mode", "batch"]) == 2      # a directory
+    assert "cannot read" in capsys.readouterr().err
     wrong = tmp_path / "wrong.toml"
     wrong.write_text("[launch]\nangle_deg = \"steep\"\n")
     assert main(["fly", str(wrong), "--mode", "batch"]) == 2
