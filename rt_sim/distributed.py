@@ -7,7 +7,7 @@ version); the embedded cluster is then not started. ``scheduler="inprocess"`` ru
 in this process, one after another, without Dask (tests, baselines).
 
 An external cluster on this machine, loopback only (Dask's command-line tools otherwise open
-their HTTP endpoint on 0.0.0.0, dashboard or not)::
+their HTTP endpoint on all interfaces, dashboard or not)::
 
     dask scheduler --host 127.0.0.1 --port 8786 --no-dashboard --dashboard-address 127.0.0.1:0
     dask worker tcp://127.0.0.1:8786 --host 127.0.0.1 --nworkers 2 --nthreads 1 \

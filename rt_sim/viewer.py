@@ -1,7 +1,7 @@
 """Viewer processes: the native Rerun viewer, the web viewer, or none; loopback only.
 
 Every server is started through the ``rerun`` CLI binary with ``--bind 127.0.0.1`` (rerun's
-own serving calls default to 0.0.0.0), in its own process group so that stopping it ends the
+own serving calls default to all interfaces), in its own process group so that stopping it ends the
 binary and anything it started. Analytics: ``rerun analytics disable`` switches them off in the
 user's config; the children are also started with ``CI=1``, which makes rerun's analytics
 pipeline stand down whatever the config says (re_analytics/native/pipeline.rs), so nothing
