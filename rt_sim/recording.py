@@ -513,11 +513,7 @@ def record_and_show(record, path: str | Path | None, viewer_mode: str | None,
     viewer = start_viewer(viewer_mode or default_viewer_mode())
     try:
         out = record_flight(record, path, viewer)
-        announce(f"recording: {out}")
-        if viewer is not None:
-            announce(f"{viewer.describe()}" + ("  (Ctrl-C to stop)" if viewer.mode == "web" else ""))
-            if viewer.mode == "web":
-                viewer.wait_until_interrupted(serve_s)
+        _announce_and_serve(out, viewer, announce, serve_s)
     except BaseException:
         if viewer is not None:
             viewer.stop()
@@ -581,6 +577,15 @@ def entity_paths(path: str | Path) -> set[str]:
 
 # ---- the CLI's linked-mode path (for rt_sim/hil.py) ------------------------------------------
 
+def _announce_and_serve(out: Path, viewer, announce, serve_s: float | None) -> None:
+    """Print where the recording is and, with the web viewer, serve it until Ctrl-C."""
+    announce(f"recording: {out}")
+    if viewer is not None:
+        announce(viewer.describe() + ("  (Ctrl-C to stop)" if viewer.mode == "web" else ""))
+        if viewer.mode == "web":
+            viewer.wait_until_interrupted(serve_s)
+
+
 def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=None,
               viewer_mode: str | None = None):
     """Start the viewer (if any) and the plant's recorder for a realtime/lockstep flight.
@@ -606,11 +611,7 @@ def finish_live(pr: PlantRecorder, viewer, record=None, announce=print,
     with the web viewer keep serving until Ctrl-C (or ``serve_s`` seconds)."""
     try:
         out = pr.close(record=record)
-        announce(f"recording: {out}")
-        if viewer is not None:
-            announce(viewer.describe() + ("  (Ctrl-C to stop)" if viewer.mode == "web" else ""))
-            if viewer.mode == "web":
-                viewer.wait_until_interrupted(serve_s)
+        _announce_and_serve(out, viewer, announce, serve_s)
     except BaseException:
         if viewer is not None:
             viewer.stop()
