@@ -55,16 +55,18 @@ def test_fsw_killed_with_abort_policy_ends_the_run():
     assert "q_err_psf" not in s                              # never reached burnout
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_fsw_hung_counts_late_commands_then_applies_the_policy(mode):
-    sets = ["fault.stop_fsw_at_s=2.0", "fault.max_consecutive_late=5", "fault.fsw_loss=hold",
-            "run.lockstep_timeout_s=0.05", "run.stop_s=3.0"]
+@pytest.mark.parametrize("mode,max_late", [("lockstep", 5), ("realtime", 20)])
+def test_fsw_hung_counts_late_commands_then_applies_the_policy(mode, max_late):
+    """SIGSTOP at 2.0 s: frames from 200 on are late; the max_late-th in a row trips the fault.
+    (Paced, 20 frames = 200 ms: a shared VM's own stalls must not trip it first.)"""
+    sets = ["fault.stop_fsw_at_s=2.0", f"fault.max_consecutive_late={max_late}",
+            "fault.fsw_loss=hold", "run.lockstep_timeout_s=0.05", "run.stop_s=3.0"]
     rec = fly_linked(load_scenario("nominal", sets), _args(mode))
     fault = rec.summary["fault"]
     assert "unresponsive" in fault["reason"] and fault["policy"] == "hold"
-    # frames 200..204 late (the 5th trips the fault); the rest hold the last command
-    assert 204 <= fault["frame"] <= 206, fault
-    assert rec.summary["late_commands"] >= 100 - 5
+    first = 200 + max_late - 1
+    assert first <= fault["frame"] <= first + 2, fault
+    assert rec.summary["late_commands"] >= 100 - max_late
     held = rec.nozzle_cmd[fault["frame"]:]
     assert np.all(held == held[0])
 
