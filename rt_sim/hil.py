@@ -27,12 +27,12 @@ import uuid
 import numpy as np
 
 from flight_sw.options import format_assignment
-from links.messages import COMMAND_DELAY_NS, FRAME_PERIOD_NS, TELEMETRY_NAMES, EndReason
 from links import realtime
+from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, TELEMETRY_NAMES, EndReason,
+                            NozzleCommand)
 from links.transport import PlantLink
 from links.wire import Decoder
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
-from links.messages import NozzleCommand
 from rt_sim.executive import AbortFlight, NoClock, finish_record, run_frames
 from rt_sim.model import build_truth_model
 from rt_sim.scenario import Scenario

@@ -293,7 +293,6 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     """Feed a golden's recorded sensor frames, open loop and as fast as the link allows, into a
     flight software process and compare its commands with the recorded ones."""
     import os
-    import sys
     import threading
 
     from links.transport import PlantLink
