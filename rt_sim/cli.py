@@ -83,6 +83,9 @@ def cmd_fly(args) -> int:
     if args.mode == "batch":
         from rt_sim.recording import record_and_show
         record_and_show(rec, args.record, args.viewer)
+    elif rec.viewer is not None:
+        from rt_sim.recording import serve_viewer
+        serve_viewer(rec.viewer)         # after the summary: a web viewer serves until Ctrl-C
     if rec.summary.get("interrupted"):
         return 130
     return 1 if rec.summary.get("aborted") else 0

@@ -51,6 +51,7 @@ class FlightRecord:
     predictive_updates: list = field(default_factory=list)
     timing: dict[str, np.ndarray] = field(default_factory=dict)   # per-frame link/clock data
     sensors: np.ndarray | None = None      # (frames, len(SENSOR_FIELDS)): the frames sent
+    viewer: object = None                  # a live viewer still running (linked modes)
 
 
 # The sensor frame flattened, in the order of the wire layout (links/PROTOCOL.md, SENSOR).

@@ -290,8 +290,16 @@ def fly_linked(scn: Scenario, args):
         s["fault"] = fault
     rec.timing["rtt_ns"] = np.asarray(port.rtt_ns)
     if pr is not None:
-        from rt_sim.recording import finish_live
-        s["recording"] = str(finish_live(pr, viewer, record=rec))
+        # the file now; the viewer is served by the caller after it has shown the summary
+        try:
+            out = pr.close(record=rec)
+        except BaseException:
+            if viewer is not None:
+                viewer.stop()
+            raise
+        print(f"recording: {out}", flush=True)
+        s["recording"] = str(out)
+        rec.viewer = viewer
     return rec
 
 

@@ -581,9 +581,15 @@ def _announce_and_serve(out: Path, viewer, announce, serve_s: float | None) -> N
     """Print where the recording is and, with the web viewer, serve it until Ctrl-C."""
     announce(f"recording: {out}")
     if viewer is not None:
-        announce(viewer.describe() + ("  (Ctrl-C to stop)" if viewer.mode == "web" else ""))
-        if viewer.mode == "web":
-            viewer.wait_until_interrupted(serve_s)
+        serve_viewer(viewer, announce, serve_s)
+
+
+def serve_viewer(viewer, announce=print, serve_s: float | None = None) -> None:
+    """Say where the viewer is; a web viewer keeps serving until Ctrl-C (or ``serve_s``)."""
+    web = viewer.mode == "web"
+    announce(viewer.describe() + ("  (Ctrl-C to stop)" if web else ""))
+    if web:
+        viewer.wait_until_interrupted(serve_s)
 
 
 def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=None,
@@ -592,7 +598,8 @@ def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=N
 
     Returns ``(plant_recorder, viewer)``. Hand ``plant_recorder.fsw_recorder_args()``
     (recording id, part path, live URL) to the flight-software process; give
-    ``plant_recorder.on_frame`` to ``run_frames``; then ``finish_live``.
+    ``plant_recorder.on_frame`` to ``run_frames``; after the flight software has exited,
+    ``plant_recorder.close(record=...)`` merges its part (rt_sim/hil.py).
     """
     from rt_sim.viewer import start_viewer
     viewer = start_viewer(viewer_mode or default_viewer_mode())
@@ -605,15 +612,3 @@ def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=N
     return pr, viewer
 
 
-def finish_live(pr: PlantRecorder, viewer, record=None, announce=print,
-                serve_s: float | None = None) -> Path:
-    """After the flight software has exited: close (merging its part), print the path, and
-    with the web viewer keep serving until Ctrl-C (or ``serve_s`` seconds)."""
-    try:
-        out = pr.close(record=record)
-        _announce_and_serve(out, viewer, announce, serve_s)
-    except BaseException:
-        if viewer is not None:
-            viewer.stop()
-        raise
-    return out
