@@ -253,8 +253,14 @@ _NAN_BYTES = struct.pack("<d", math.nan)
 # wrong tuple lengths, over-long strings, non-finite command deflections, infinite telemetry).
 # ------------------------------------------------------------------------------------------
 
-def _finish(body: bytes) -> bytes:
-    return body + _CRC_PACK(_crc32(body))
+def _pack(body: struct.Struct, what: str, *values) -> bytes:
+    """Header + payload packed, CRC appended; a value struct cannot take is a ValueError
+    naming the message and its seq (the header's 4th field)."""
+    try:
+        raw = body.pack(*values)
+    except struct.error as exc:
+        raise ValueError(f"cannot encode {what} seq={values[3]!r}: {exc}") from None
+    return raw + _CRC_PACK(_crc32(raw))
 
 
 def _str_field(value: str, size: int, name: str) -> bytes:
@@ -272,16 +278,13 @@ def encode_sensor(frame: SensorFrame) -> bytes:
     nav = frame.nav
     if imu.t_ns != nav.t_ns:
         raise ValueError(f"imu.t_ns {imu.t_ns} != nav.t_ns {nav.t_ns}: one frame has one time")
-    try:
-        body = _SENSOR_BODY.pack(
-            MAGIC, _V, _T_SENSOR, frame.seq, imu.t_ns, _N_SENSOR, 0,
-            *imu.dv_body_fps, *imu.dtheta_body_rad, imu.nozzle_pitch_rad, imu.nozzle_yaw_rad,
-            *nav.pos_ft, *nav.vel_fps, nav.alt_ft, *nav.quat_be,
-            imu.aid_thrust_lbf, imu.aid_mass_slug,
-        )
-    except struct.error as exc:
-        raise ValueError(f"cannot encode sensor frame seq={frame.seq!r}: {exc}") from None
-    return body + _CRC_PACK(_crc32(body))
+    return _pack(
+        _SENSOR_BODY, "sensor frame",
+        MAGIC, _V, _T_SENSOR, frame.seq, imu.t_ns, _N_SENSOR, 0,
+        *imu.dv_body_fps, *imu.dtheta_body_rad, imu.nozzle_pitch_rad, imu.nozzle_yaw_rad,
+        *nav.pos_ft, *nav.vel_fps, nav.alt_ft, *nav.quat_be,
+        imu.aid_thrust_lbf, imu.aid_mass_slug,
+    )
 
 
 def encode_command(cmd: NozzleCommand, *, status: int = 0, check_finite: bool = True) -> bytes:
@@ -293,13 +296,8 @@ def encode_command(cmd: NozzleCommand, *, status: int = 0, check_finite: bool = 
     y = cmd.yaw_rad
     if check_finite and not (_isfinite(p) and _isfinite(y)):
         raise ValueError(f"non-finite nozzle command seq={cmd.seq}: pitch={p!r} yaw={y!r}")
-    try:
-        body = _COMMAND_BODY.pack(
-            MAGIC, _V, _T_COMMAND, cmd.seq, cmd.t_ns, _N_COMMAND, 0, p, y, status, 0
-        )
-    except struct.error as exc:
-        raise ValueError(f"cannot encode command seq={cmd.seq!r}: {exc}") from None
-    return body + _CRC_PACK(_crc32(body))
+    return _pack(_COMMAND_BODY, "command",
+                 MAGIC, _V, _T_COMMAND, cmd.seq, cmd.t_ns, _N_COMMAND, 0, p, y, status, 0)
 
 
 def encode_telemetry(tel: FswTelemetry, *, check_finite: bool = True) -> bytes:
@@ -316,48 +314,32 @@ def encode_telemetry(tel: FswTelemetry, *, check_finite: bool = True) -> bytes:
     if check_finite and (_INF in v or _NINF in v):
         bad = [n for n, x in zip(TELEMETRY_NAMES, v) if x in (_INF, _NINF)]
         raise ValueError(f"infinite telemetry seq={tel.seq}: {', '.join(bad)}")
-    try:
-        body = _TLM_BODY.pack(MAGIC, _V, _T_TLM, tel.seq, tel.t_ns, _N_TLM, 0, *v)
-    except struct.error as exc:
-        raise ValueError(f"cannot encode telemetry seq={tel.seq!r}: {exc}") from None
-    return body + _CRC_PACK(_crc32(body))
+    return _pack(_TLM_BODY, "telemetry",
+                 MAGIC, _V, _T_TLM, tel.seq, tel.t_ns, _N_TLM, 0, *v)
 
 
 def encode_hello(h: Hello) -> bytes:
-    try:
-        body = _HELLO_BODY.pack(
-            MAGIC, _V, _T_HELLO, h.seq, h.t_ns, _N_HELLO, 0,
-            h.role, h.status, h.proto_version, h.reason, 0, h.capabilities, 0,
-            h.frame_period_ns, h.command_delay_ns,
-            _str_field(h.software, 32, "software"),
-            _str_field(h.run_id, 32, "run_id"),
-            _str_field(h.recording_id, 64, "recording_id"),
-        )
-    except struct.error as exc:
-        raise ValueError(f"cannot encode hello: {exc}") from None
-    return _finish(body)
+    return _pack(
+        _HELLO_BODY, "hello",
+        MAGIC, _V, _T_HELLO, h.seq, h.t_ns, _N_HELLO, 0,
+        h.role, h.status, h.proto_version, h.reason, 0, h.capabilities, 0,
+        h.frame_period_ns, h.command_delay_ns,
+        _str_field(h.software, 32, "software"),
+        _str_field(h.run_id, 32, "run_id"),
+        _str_field(h.recording_id, 64, "recording_id"),
+    )
 
 
 def encode_heartbeat(hb: Heartbeat) -> bytes:
-    try:
-        body = _HEARTBEAT_BODY.pack(
-            MAGIC, _V, _T_HEARTBEAT, hb.seq, hb.t_ns, _N_HEARTBEAT, 0,
-            hb.role, hb.state, 0, 0, hb.mono_ns,
-        )
-    except struct.error as exc:
-        raise ValueError(f"cannot encode heartbeat: {exc}") from None
-    return _finish(body)
+    return _pack(_HEARTBEAT_BODY, "heartbeat",
+                 MAGIC, _V, _T_HEARTBEAT, hb.seq, hb.t_ns, _N_HEARTBEAT, 0,
+                 hb.role, hb.state, 0, 0, hb.mono_ns)
 
 
 def encode_end_of_run(e: EndOfRun) -> bytes:
-    try:
-        body = _EOR_BODY.pack(
-            MAGIC, _V, _T_EOR, e.seq, e.t_ns, _N_EOR, 0,
-            e.reason, e.role, 0, 0, e.last_seq, _str_field(e.detail, 48, "detail"),
-        )
-    except struct.error as exc:
-        raise ValueError(f"cannot encode end-of-run: {exc}") from None
-    return _finish(body)
+    return _pack(_EOR_BODY, "end-of-run",
+                 MAGIC, _V, _T_EOR, e.seq, e.t_ns, _N_EOR, 0,
+                 e.reason, e.role, 0, 0, e.last_seq, _str_field(e.detail, 48, "detail"))
 
 
 def encode(msg) -> bytes:
