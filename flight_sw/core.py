@@ -147,9 +147,7 @@ class FlightSoftware:
         else:
             # flare-in: parcel the latest steering change over the following control cycles
             self.flare_k = min(self.flare_k + 1, FLARE_CYCLES)
-            f = self.flare_k / FLARE_CYCLES
-            alpha_c = tuple(self.alpha_c_prev[i] + f * (self.alpha_c_target[i] - self.alpha_c_prev[i])
-                            for i in range(2))
+            alpha_c = self._current_alpha_c()
             bias_f = max(0.0, 1.0 - (t - T_KICK_S) / RAMP_S)        # E_bias ramps out (Sec. 3.6)
             err = tuple(alpha_c[i] - alpha[i] + bias_f * self.e_bias0[i] for i in range(2))
             cmd = self.ctrl.alpha(err, rates, mass)
@@ -193,6 +191,7 @@ class FlightSoftware:
         self.speed_prev = ang.speed_fps
 
     def _current_alpha_c(self) -> tuple[float, float]:
+        """The flared-in alpha command: the latest steering change, flare_k tenths of the way."""
         f = self.flare_k / FLARE_CYCLES
         return tuple(self.alpha_c_prev[i] + f * (self.alpha_c_target[i] - self.alpha_c_prev[i])
                      for i in range(2))
