@@ -124,8 +124,7 @@ class _Link:
     PEER: Role
 
     def __init__(self, run_id: str, *, config: zenoh.Config, software: str, recording_id: str,
-                 data_key_in: str, data_key_out: str, data_seq_type: MsgType,
-                 data_capacity: int,
+                 data_key_in: str, data_seq_type: MsgType, data_capacity: int,
                  on_peer_lost: Callable[[], None] | None,
                  on_peer_alive: Callable[[], None] | None,
                  poll_interval_s: float, spin_s: float, rx: str):
@@ -163,9 +162,6 @@ class _Link:
             k = self.keys
             self._control_pub = self.session.declare_publisher(
                 getattr(k, f"control_{me}"), express=True)
-            # per-frame data: express, and dropped rather than queued behind a slow peer
-            self._data_pub = self.session.declare_publisher(
-                data_key_out, express=True, congestion_control=zenoh.CongestionControl.DROP)
             if rx == "queue":
                 self._data_sub = self.session.declare_subscriber(data_key_in, self._on_data)
             else:
@@ -459,11 +455,16 @@ class PlantLink(_Link):
         self._tlm_q: queue.SimpleQueue = queue.SimpleQueue()
         keys = Keys.for_run(run_id)
         super().__init__(run_id, config=config, software=software, recording_id=recording_id,
-                         data_key_in=keys.command, data_key_out=keys.sensors,
-                         data_seq_type=MsgType.COMMAND,
+                         data_key_in=keys.command, data_seq_type=MsgType.COMMAND,
                          data_capacity=command_capacity, on_peer_lost=on_fsw_lost,
                          on_peer_alive=on_fsw_alive, poll_interval_s=poll_interval_s,
                          spin_s=spin_s, rx=rx)
+        try:
+            self._data_pub = self.session.declare_publisher(
+                self.keys.sensors, express=True, congestion_control=zenoh.CongestionControl.DROP)
+        except BaseException:
+            self.close()
+            raise
 
     def _declare_inputs(self) -> None:
         self._telemetry_sub = self.session.declare_subscriber(
@@ -659,12 +660,13 @@ class FswLink(_Link):
         self._hello_replies: collections.deque = collections.deque(maxlen=64)
         keys = Keys.for_run(run_id)
         super().__init__(run_id, config=config, software=software, recording_id=recording_id,
-                         data_key_in=keys.sensors, data_key_out=keys.command,
-                         data_seq_type=MsgType.SENSOR,
+                         data_key_in=keys.sensors, data_seq_type=MsgType.SENSOR,
                          data_capacity=sensor_capacity, on_peer_lost=on_plant_lost,
                          on_peer_alive=on_plant_alive, poll_interval_s=poll_interval_s,
                          spin_s=spin_s, rx=rx)
         try:
+            self._data_pub = self.session.declare_publisher(
+                self.keys.command, express=True, congestion_control=zenoh.CongestionControl.DROP)
             self._telemetry_pub = self.session.declare_publisher(
                 self.keys.telemetry, express=True,
                 congestion_control=zenoh.CongestionControl.DROP)
