@@ -64,8 +64,13 @@ def test_fsw_hung_counts_late_commands_then_applies_the_policy(mode, max_late):
     rec = fly_linked(load_scenario("nominal", sets), _args(mode))
     fault = rec.summary["fault"]
     assert "unresponsive" in fault["reason"] and fault["policy"] == "hold"
-    first = 200 + max_late - 1
-    assert first <= fault["frame"] <= first + 2, fault
+    # every frame from the stop on is late, and the fault trips once max_late are late in a
+    # row: at frame 200 + max_late - 1, or a little sooner if the machine's own stall made
+    # the frames just before the stop late too (the run of lates then starts earlier)
+    k = fault["frame"]
+    assert 200 <= k <= 200 + max_late + 1, fault
+    assert rec.timing["late"][200:k + 1].all()
+    assert rec.timing["late"][k - max_late + 1:k + 1].all()
     assert rec.summary["late_commands"] >= 100 - max_late
     held = rec.nozzle_cmd[fault["frame"]:]
     assert np.all(held == held[0])
