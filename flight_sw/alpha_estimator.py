@@ -9,9 +9,13 @@ seconds), the low-frequency input is the earth-relative theta - gamma from navig
 High frequencies: alpha' = theta' - gamma', from delta-theta and the navigation velocity.
 
 Yaw uses the same filter on alpha_y = -beta, positive with the nose right of the velocity.
+State: state.ALPHA, PATH, HAVE_PATH, ALPHA_LF.
 """
 from __future__ import annotations
 
+from numba import njit
+
+from flight_sw import state as S
 from flight_sw.navigation import wrap_pi
 from flight_sw.vehicle_model import REF_AREA_FT2
 
@@ -19,38 +23,34 @@ CROSSOVER_RPS = 4.0
 MIN_QBAR_PSF = 40.0       # below this the normal-force route is mostly noise and model error
 
 
-class AlphaEstimator:
-    def __init__(self, period_s: float = 0.01):
-        self.T = period_s
-        self.alpha = [0.0, 0.0]
-        self._last_path = None          # (gamma, chi) of the previous cycle
-        self.alpha_lf = [0.0, 0.0]      # last low-frequency inputs, for logging
-
-    def reset(self, alpha_pitch: float, alpha_yaw: float, gamma: float, chi: float) -> None:
-        self.alpha = [alpha_pitch, alpha_yaw]
-        self._last_path = (gamma, chi)
-
-    def update(self, dtheta: tuple[float, float], dv_body: tuple[float, float, float],
-               ang_accel: tuple[float, float], nozzle: tuple[float, float],
-               theta: float, psi: float, gamma: float, chi: float, veh) -> tuple[float, float]:
-        T = self.T
-        if self._last_path is None:
-            self.reset(wrap_pi(theta - gamma), wrap_pi(psi - chi), gamma, chi)
-        dgam = wrap_pi(gamma - self._last_path[0])
-        dchi = wrap_pi(chi - self._last_path[1])
-        self._last_path = (gamma, chi)
-        qsc = veh.qbar_psf * REF_AREA_FT2 * veh.cn_alpha
-        if veh.qbar_psf >= MIN_QBAR_PSF and qsc > 0.0:
-            # normal specific force at the CG (tangential lever-arm term removed)
-            a_z = dv_body[2] / T + ang_accel[0] * veh.l_imu_ft
-            a_y = dv_body[1] / T - ang_accel[1] * veh.l_imu_ft
-            lf_p = (veh.thrust_lbf * nozzle[0] - veh.mass_slug * a_z) / qsc
-            lf_y = (veh.mass_slug * a_y + veh.thrust_lbf * nozzle[1]) / qsc
-        else:
-            lf_p = wrap_pi(theta - gamma)
-            lf_y = wrap_pi(psi - chi)
-        self.alpha_lf = [lf_p, lf_y]
-        hf = (dtheta[0] - dgam, dtheta[1] - dchi)
-        for i, lf in enumerate((lf_p, lf_y)):
-            self.alpha[i] += hf[i] + CROSSOVER_RPS * T * (lf - self.alpha[i])
-        return self.alpha[0], self.alpha[1]
+@njit(cache=True)
+def alpha_update(fs, cv, T, dtheta_pitch, dtheta_yaw, dv_y, dv_z, nozzle_pitch, nozzle_yaw):
+    """One cycle, after the rate estimator (its angular accelerations move the IMU's reading
+    to the CG); navigation angles and the vehicle estimate come from the cycle values."""
+    theta, psi = cv[S.C_THETA], cv[S.C_PSI]
+    gamma, chi = cv[S.C_GAMMA], cv[S.C_CHI]
+    if fs[S.HAVE_PATH] == 0.0:
+        fs[S.ALPHA] = wrap_pi(theta - gamma)
+        fs[S.ALPHA + 1] = wrap_pi(psi - chi)
+        fs[S.PATH] = gamma
+        fs[S.PATH + 1] = chi
+        fs[S.HAVE_PATH] = 1.0
+    dgam = wrap_pi(gamma - fs[S.PATH])
+    dchi = wrap_pi(chi - fs[S.PATH + 1])
+    fs[S.PATH] = gamma
+    fs[S.PATH + 1] = chi
+    qbar = cv[S.V_QBAR]
+    qsc = qbar * REF_AREA_FT2 * cv[S.V_CNA]
+    if qbar >= MIN_QBAR_PSF and qsc > 0.0:
+        # normal specific force at the CG (tangential lever-arm term removed)
+        a_z = dv_z / T + fs[S.ACC] * cv[S.V_LIMU]
+        a_y = dv_y / T - fs[S.ACC + 1] * cv[S.V_LIMU]
+        lf_p = (cv[S.V_F] * nozzle_pitch - cv[S.V_MASS] * a_z) / qsc
+        lf_y = (cv[S.V_MASS] * a_y + cv[S.V_F] * nozzle_yaw) / qsc
+    else:
+        lf_p = wrap_pi(theta - gamma)
+        lf_y = wrap_pi(psi - chi)
+    fs[S.ALPHA_LF] = lf_p
+    fs[S.ALPHA_LF + 1] = lf_y
+    fs[S.ALPHA] += (dtheta_pitch - dgam) + CROSSOVER_RPS * T * (lf_p - fs[S.ALPHA])
+    fs[S.ALPHA + 1] += (dtheta_yaw - dchi) + CROSSOVER_RPS * T * (lf_y - fs[S.ALPHA + 1])

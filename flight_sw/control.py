@@ -5,14 +5,16 @@ Steering phase: angle of attack and rate feedback with proportional plus integra
 delta_c = K_c (e_alpha + K_i integral(e_alpha) - K_fb w), e_alpha = alpha_c - alpha_est + E_bias.
 K_fb = 0.25 s, K_i = 0.5 /s; K_c is scheduled as log K_c, linear in estimated mass between the
 four design points (stability.py designs them). The command is limited to the 6 deg stop, and
-the integrator holds while the command sits on it.
+the integrator holds while the command sits on it. State: state.INTEG, state.KC.
 """
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
+from numba import njit
+
+from flight_sw import state as S
 
 K_FB_S = 0.25
 K_I = 0.5
@@ -28,53 +30,64 @@ KC_SCHEDULE = np.array([
 ])
 
 
-class GainSchedule:
+def log_schedule(schedule: np.ndarray = KC_SCHEDULE) -> np.ndarray:
+    """(mass, log K_c) rows: the form the kernel interpolates."""
+    return np.ascontiguousarray(np.column_stack((schedule[:, 0], np.log(schedule[:, 1]))))
+
+
+KC_LOG_SCHEDULE = log_schedule()
+
+
+@njit(cache=True)
+def kc_lookup(log_tab, mass_slug):
     """K_c vs estimated mass: log K_c linear between the design points, held beyond them
-    (Sec. 6.1 item 7). Plain lists: it is looked up every control cycle."""
-
-    def __init__(self, schedule: np.ndarray = KC_SCHEDULE):
-        self.masses = schedule[:, 0].tolist()
-        self.logs = np.log(schedule[:, 1]).tolist()
-
-    def __call__(self, mass_slug: float) -> float:
-        m, lg = self.masses, self.logs
-        if mass_slug <= m[0]:
-            return math.exp(lg[0])
-        if mass_slug >= m[-1]:
-            return math.exp(lg[-1])
-        i = bisect.bisect_right(m, mass_slug)
-        f = (mass_slug - m[i - 1]) / (m[i] - m[i - 1])
-        return math.exp(lg[i - 1] + f * (lg[i] - lg[i - 1]))
+    (Sec. 6.1 item 7)."""
+    n = log_tab.shape[0]
+    if mass_slug <= log_tab[0, 0]:
+        return math.exp(log_tab[0, 1])
+    if mass_slug >= log_tab[n - 1, 0]:
+        return math.exp(log_tab[n - 1, 1])
+    i = 1
+    while log_tab[i, 0] <= mass_slug:
+        i += 1
+    f = (mass_slug - log_tab[i - 1, 0]) / (log_tab[i, 0] - log_tab[i - 1, 0])
+    return math.exp(log_tab[i - 1, 1] + f * (log_tab[i, 1] - log_tab[i - 1, 1]))
 
 
 def kc_for_mass(mass_slug: float, schedule: np.ndarray = KC_SCHEDULE) -> float:
-    return GainSchedule(schedule)(mass_slug)
+    return kc_lookup(log_schedule(schedule), mass_slug)
 
 
-class Controller:
-    def __init__(self, period_s: float = 0.01, schedule: np.ndarray = KC_SCHEDULE):
-        self.T = period_s
-        self.gains = GainSchedule(schedule)
-        self.integ = [0.0, 0.0]
-        self.kc = 0.0
-
-    def attitude(self, err: tuple[float, float], rate: tuple[float, float],
-                 mass_slug: float) -> tuple[float, float]:
-        self.kc = self.gains(mass_slug)
-        return tuple(_limit(self.kc * (err[i] - K_FB_S * rate[i])) for i in range(2))
-
-    def alpha(self, err: tuple[float, float], rate: tuple[float, float],
-              mass_slug: float) -> tuple[float, float]:
-        self.kc = self.gains(mass_slug)
-        out = []
-        for i in range(2):
-            trial = self.integ[i] + K_I * err[i] * self.T
-            raw = self.kc * (err[i] + trial - K_FB_S * rate[i])
-            if abs(raw) <= NOZZLE_LIMIT_RAD or abs(trial) < abs(self.integ[i]):
-                self.integ[i] = trial          # integrate unless it winds further into a stop
-            out.append(_limit(self.kc * (err[i] + self.integ[i] - K_FB_S * rate[i])))
-        return out[0], out[1]
-
-
-def _limit(x: float) -> float:
+@njit(cache=True, inline='always')
+def _limit(x):
     return max(-NOZZLE_LIMIT_RAD, min(NOZZLE_LIMIT_RAD, x))
+
+
+@njit(cache=True)
+def attitude_control(fs, log_tab, err_p, err_y, rate_p, rate_y, mass_slug):
+    """Launch maneuver: (pitch, yaw) nozzle commands from the attitude errors."""
+    kc = kc_lookup(log_tab, mass_slug)
+    fs[S.KC] = kc
+    return _limit(kc * (err_p - K_FB_S * rate_p)), _limit(kc * (err_y - K_FB_S * rate_y))
+
+
+@njit(cache=True)
+def alpha_control(fs, log_tab, T, err_p, err_y, rate_p, rate_y, mass_slug):
+    """Steering phase: (pitch, yaw) nozzle commands from the alpha errors."""
+    kc = kc_lookup(log_tab, mass_slug)
+    fs[S.KC] = kc
+    out_p = 0.0
+    out_y = 0.0
+    for i in range(2):
+        err = err_p if i == 0 else err_y
+        rate = rate_p if i == 0 else rate_y
+        trial = fs[S.INTEG + i] + K_I * err * T
+        raw = kc * (err + trial - K_FB_S * rate)
+        if abs(raw) <= NOZZLE_LIMIT_RAD or abs(trial) < abs(fs[S.INTEG + i]):
+            fs[S.INTEG + i] = trial          # integrate unless it winds further into a stop
+        out = _limit(kc * (err + fs[S.INTEG + i] - K_FB_S * rate))
+        if i == 0:
+            out_p = out
+        else:
+            out_y = out
+    return out_p, out_y

@@ -1,41 +1,52 @@
 """The flight software core: one 10 ms control cycle per ``step(imu, nav)``.
 
-Pure: no clocks, no I/O, no knowledge of the plant. The same object runs in-process (batch
-campaigns) and behind the zenoh link (flight_sw/__main__.py). Per call, in data-flow order:
+Pure: no clocks, no I/O, no knowledge of the plant. The same code runs in-process (the fused
+batch loop of campaigns, rt_sim/batch.py, calls the kernels below directly) and behind the zenoh
+link (flight_sw/__main__.py). Per call, in data-flow order:
 
-  sensors -> vehicle estimate -> rate and alpha estimators -> [every 10th call: thrust-mass
-  estimator -> steering (kick program | predictive | logarithmic | exponential) -> alpha
-  command] -> flare-in -> attitude or alpha control -> nozzle command
+  sensors -> navigation angles -> vehicle estimate -> rate and alpha estimators -> wind
+  [every 10th call: thrust-mass estimator -> steering (kick program | predictive | logarithmic
+  | exponential) -> alpha command] -> flare-in -> attitude or alpha control -> nozzle command
 
+The 100 Hz parts are two numba kernels on the state vectors of flight_sw/state.py,
+``estimate_cycle`` (up to the wind estimate) and ``control_cycle`` (flare-in, control,
+telemetry); the 10 Hz steering cycle between them is Python (``FlightSoftware.steering_cycle``).
 Time is the sensor frame's stamp; the launch maneuver runs for t < 12 s, steering after it.
 """
 from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
+from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.alpha_command import AlphaCommand, RAMP_S
-from flight_sw.alpha_estimator import AlphaEstimator
+from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
-from flight_sw.control import Controller
+from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
 from flight_sw.fixed_steering import ExponentialSteering, LogarithmicSteering
-from flight_sw.launch import T_KICK_S, KickProgram
-from flight_sw.navigation import nav_angles, wrap_pi
+from flight_sw.launch import T_KICK_S, kick_attitude_cmd
+from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveSteering
 from flight_sw.predictor import scaled_table
 from flight_sw.prelaunch import build_reference
-from flight_sw.rate_estimator import RateEstimator
+from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
-from flight_sw.vehicle_estimate import estimate_vehicle
-from flight_sw.wind_estimator import WindEstimator
-from links.messages import STEERING_DIVIDER, ImuFrame, NavFrame, NozzleCommand
+from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
+from flight_sw.wind_estimator import air_speed, wind_update
+from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, STEERING_DIVIDER, SV_ALT,
+                            SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
+                            ImuFrame, NavFrame, NozzleCommand, flatten_sensor)
 
 T_CONTROL_S = 0.01
 T_STEER_S = 0.1
 FLARE_CYCLES = 10           # a steering command change is parcelled over 10 control cycles
 
-PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
-PHASE_NAMES = ("pad", "kick", "steering", "terminal")
+PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = (S.PHASE_PAD, S.PHASE_KICK, S.PHASE_STEER,
+                                                      S.PHASE_TERMINAL)
+PHASE_NAMES = S.PHASE_NAMES
 
 _REFERENCES: dict[float, object] = {}
 
@@ -48,42 +59,149 @@ def reference_for(q_desired_psf: float):
     return ref
 
 
+# ---- the 100 Hz kernels --------------------------------------------------------------------
+@njit(cache=True)
+def estimate_cycle(fs, sens, cv, t_s):
+    """Sensor vector (links.messages.SENSOR_FIELDS order) -> navigation angles, vehicle
+    estimate, rate, alpha and wind estimates, into the cycle values ``cv`` and state ``fs``."""
+    T = T_CONTROL_S
+    cv[S.C_T] = t_s
+    nav_cycle(sens, cv)
+    if fs[S.KICK_SET] == 0.0:                    # the kick starts from the measured attitude
+        fs[S.KICK_THETA_LAUNCH] = cv[S.C_THETA]
+        fs[S.KICK_SET] = 1.0
+    if fs[S.LIFTED_OFF] == 0.0 and (cv[S.C_SPEED] > 1.0 or sens[SV_ALT] > 1.0):
+        fs[S.LIFTED_OFF] = 1.0
+    aided = fs[S.AID_CFG] != 0.0 and math.isfinite(sens[SV_AID_MASS])
+    cv[S.C_AIDED] = 1.0 if aided else 0.0
+    cv[S.C_AID_THRUST] = sens[SV_AID_THRUST]
+    cv[S.C_AID_MASS] = sens[SV_AID_MASS]
+    mass = sens[SV_AID_MASS] if aided else fs[S.MASS_EST]
+    thrust = sens[SV_AID_THRUST] if aided else fs[S.THRUST_EST]
+    cv[S.C_MASS] = mass
+    cv[S.C_THRUST] = thrust
+    # the speed the drag terms use: earth-relative as in the thesis, or air-relative
+    speed = cv[S.C_SPEED]
+    speed_air = air_speed(fs, speed, cv[S.C_GAMMA]) if fs[S.WIND_MODE] != 0.0 else speed
+    cv[S.C_SPEED_AIR] = speed_air
+    vehicle_cycle(mass, thrust, speed_air, cv[S.C_ALT], fs[S.CA_SCALE], fs[S.P_SCALE], cv)
+    dth_p, dth_y = sens[SV_DTH + 1], sens[SV_DTH + 2]
+    noz_p, noz_y = sens[SV_NOZ_P], sens[SV_NOZ_Y]
+    rate_update(fs, T, dth_p, dth_y, noz_p, noz_y, m_alpha(cv), m_delta(cv), cv[S.V_INERTIA])
+    alpha_update(fs, cv, T, dth_p, dth_y, sens[SV_DV + 1], sens[SV_DV + 2], noz_p, noz_y)
+    fs[S.DVX_SUM] += sens[SV_DV]
+    if fs[S.WIND_MODE] != 0.0:
+        wind_update(fs, cv, T)
+    for i in range(2):
+        cv[S.C_RATE + i] = fs[S.RATE + i]
+        cv[S.C_ALPHA + i] = fs[S.ALPHA + i]
+
+
+@njit(cache=True)
+def steering_due(fs):
+    """Is this cycle (estimate done, control not yet) a steering cycle?"""
+    c = int(fs[S.CYCLE])
+    return c > 0 and c % STEERING_DIVIDER == 0
+
+
+@njit(cache=True)
+def flared_alpha_cmd(fs):
+    """The flared-in alpha command: the latest steering change, FLARE_K tenths of the way."""
+    f = fs[S.FLARE_K] / FLARE_CYCLES
+    p = fs[S.ALPHA_C_PREV] + f * (fs[S.ALPHA_C_TARGET] - fs[S.ALPHA_C_PREV])
+    y = fs[S.ALPHA_C_PREV + 1] + f * (fs[S.ALPHA_C_TARGET + 1] - fs[S.ALPHA_C_PREV + 1])
+    return p, y
+
+
+@njit(cache=True)
+def control_cycle(fs, cv, kick_t_s, kick_gamma, kc_log, tlm):
+    """Flare-in and control -> nozzle command (cv[C_CMD]), and the cycle's telemetry row."""
+    fs[S.CYCLE] += 1.0
+    t = cv[S.C_T]
+    mass = cv[S.C_MASS]
+    rate_p, rate_y = cv[S.C_RATE], cv[S.C_RATE + 1]
+    if t < T_KICK_S:
+        fs[S.PHASE] = S.PHASE_KICK if fs[S.LIFTED_OFF] != 0.0 else S.PHASE_PAD
+        theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], fs[S.THETA_0],
+                                    fs[S.GAMMA_KICKF], kick_t_s, kick_gamma)
+        err_p = wrap_pi(theta_c - cv[S.C_THETA])
+        err_y = wrap_pi(0.0 - cv[S.C_PSI])
+        fs[S.E_BIAS0] = err_p
+        fs[S.E_BIAS0 + 1] = err_y
+        cmd_p, cmd_y = attitude_control(fs, kc_log, err_p, err_y, rate_p, rate_y, mass)
+        ac_p = ac_y = 0.0
+    else:
+        # flare-in: parcel the latest steering change over the following control cycles
+        fs[S.FLARE_K] = min(fs[S.FLARE_K] + 1.0, float(FLARE_CYCLES))
+        ac_p, ac_y = flared_alpha_cmd(fs)
+        bias_f = max(0.0, 1.0 - (t - T_KICK_S) / RAMP_S)        # E_bias ramps out (Sec. 3.6)
+        err_p = ac_p - cv[S.C_ALPHA] + bias_f * fs[S.E_BIAS0]
+        err_y = ac_y - cv[S.C_ALPHA + 1] + bias_f * fs[S.E_BIAS0 + 1]
+        cmd_p, cmd_y = alpha_control(fs, kc_log, T_CONTROL_S, err_p, err_y, rate_p, rate_y,
+                                     mass)
+    cv[S.C_ALPHA_CMD] = ac_p
+    cv[S.C_ALPHA_CMD + 1] = ac_y
+    cv[S.C_CMD] = cmd_p
+    cv[S.C_CMD + 1] = cmd_y
+    _telemetry(fs, cv, tlm)
+
+
+@njit(cache=True)
+def _telemetry(fs, cv, tlm):
+    """One row in state.TLM_NAMES order."""
+    vals = (cv[S.C_T], fs[S.PHASE], cv[S.C_GAMMA], cv[S.C_THETA], fs[S.GAMMA_C],
+            cv[S.C_ALPHA], cv[S.C_ALPHA + 1], cv[S.C_ALPHA_CMD], cv[S.C_RATE],
+            cv[S.C_RATE + 1], cv[S.C_CMD], cv[S.C_CMD + 1], fs[S.THRUST_EST], fs[S.MASS_EST],
+            cv[S.V_QBAR], fs[S.KC], fs[S.T_BURNOUT_EST], fs[S.WIND], fs[S.WIND + 1],
+            fs[S.GAMMA_P], fs[S.GAMMA_SIM1], fs[S.GAMMA_SIM2], fs[S.Q1], fs[S.Q2],
+            fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B], fs[S.KB])
+    for i in range(len(vals)):
+        tlm[i] = vals[i]
+
+
 class FlightSoftware:
-    """One instance per flight. ``step`` is the only entry point during flight."""
+    """One instance per flight. ``step`` (objects) or ``step_vector`` (a sensor vector) is the
+    only entry point during flight."""
 
     def __init__(self, cfg: FswConfig | None = None):
         self.cfg = cfg = cfg or FswConfig()
-        self.ref = reference_for(cfg.q_desired_psf)
-        self.rate_est = RateEstimator(T_CONTROL_S)
-        self.alpha_est = AlphaEstimator(T_CONTROL_S)
+        self.ref = ref = reference_for(cfg.q_desired_psf)
         self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale)
-        self.ctrl = Controller(T_CONTROL_S)
-        self.wind_est = WindEstimator(T_CONTROL_S) if cfg.estimator_mode == "wind" else None
         self.alpha_cmd = AlphaCommand(kst_scale=cfg.kst_scale,
                                       qalpha_limit_deg_psf=cfg.qalpha_limit_deg_psf,
                                       t_start_s=T_KICK_S)
         if cfg.steering == "predictive":
             self.steering = PredictiveSteering(cfg)
         elif cfg.steering == "logarithmic":
-            self.steering = LogarithmicSteering(self.ref.gamma_kickf, self.ref.log_slope)
+            self.steering = LogarithmicSteering(ref.gamma_kickf, ref.log_slope)
         else:
-            self.steering = ExponentialSteering(self.ref.gamma_kickf, self.ref.exp_gamma_cmdf,
-                                                self.ref.exp_ks)
-        self.kick: KickProgram | None = None
-        self.cycle = 0
-        self.dvx_sum = 0.0
-        self.lifted_off = False
-        self.phase = PHASE_PAD
-        self.mass_est = vm.M0_SLUG
-        self.thrust_est = 0.0
-        self.gamma_c = math.nan
-        self.alpha_c_target = (0.0, 0.0)     # latest steering output
-        self.alpha_c_prev = (0.0, 0.0)       # the one before, for the flare-in
-        self.flare_k = FLARE_CYCLES
-        self.e_bias0 = (0.0, 0.0)
-        self.t_burnout_est = self.ref.t_burnout_s
-        self.speed_prev = 0.0
-        self.tlm: dict[str, float] = {}
+            self.steering = ExponentialSteering(ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks)
+        self.predictive = isinstance(self.steering, PredictiveSteering)
+        self.wind_mode = cfg.estimator_mode == "wind"
+        self.kick_t_s = np.ascontiguousarray(ref.kick_t_s, dtype=np.float64)
+        self.kick_gamma = np.ascontiguousarray(ref.kick_gamma, dtype=np.float64)
+        self.kc_log = KC_LOG_SCHEDULE
+        fs = self.fs = S.new_state()
+        fs[S.MASS_EST] = vm.M0_SLUG
+        fs[S.GAMMA_C] = math.nan
+        fs[S.FLARE_K] = FLARE_CYCLES
+        fs[S.T_BURNOUT_EST] = ref.t_burnout_s
+        fs[S.GAMMA_SIM1:S.GAMMA_SIM_B + 1] = math.nan
+        fs[S.KB] = math.nan
+        fs[S.GAMMA_P] = 0.0 if self.predictive else math.nan
+        fs[S.CA_SCALE] = cfg.ca_scale
+        fs[S.P_SCALE] = cfg.pressure_scale
+        fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
+        fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
+        fs[S.THETA_0] = ref.theta_0
+        fs[S.GAMMA_KICKF] = ref.gamma_kickf
+        self.cv = S.new_cycle_values()
+        self.tlm_row = np.full(S.N_TLM, math.nan)
+        self.tlm_names = tuple(n for i, n in enumerate(S.TLM_NAMES)
+                               if (self.wind_mode or i not in S.TLM_WIND)
+                               and (self.predictive or i < S.TLM_PREDICTIVE_FIRST))
+        self._tlm_index = [S.TLM_NAMES.index(n) for n in self.tlm_names]
+        self._sens = np.empty(N_SENSOR_VECTOR)
 
     def warm_up(self) -> None:
         """Before the clock starts, run every code path a flight takes once, on a throwaway
@@ -93,139 +211,95 @@ class FlightSoftware:
         r = self.ref
         g = vm.G_FPS2
         for k in range(12):                                  # on the pad: kick code paths
-            imu = ImuFrame(k * 10_000_000, (g * 0.01, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
-            nav = NavFrame(k * 10_000_000, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
+            imu = ImuFrame(k * FRAME_PERIOD_NS, (g * 0.01, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
+            nav = NavFrame(k * FRAME_PERIOD_NS, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
                            (0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5)))
             spare.step(imu, nav, k)
         c, s_ = math.cos(0.5 * r.gamma_kickf), math.sin(0.5 * r.gamma_kickf)
         vel = (r.v_kick_fps * math.cos(r.gamma_kickf), 0.0, r.v_kick_fps * math.sin(r.gamma_kickf))
+        spare.fs[S.LIFTED_OFF] = 1.0
         for k in range(1200, 1212):                          # steering, a predictive update
-            imu = ImuFrame(k * 10_000_000, (1.2, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
-            nav = NavFrame(k * 10_000_000, (0.0, 0.0, r.alt_kick_ft), vel, r.alt_kick_ft,
+            imu = ImuFrame(k * FRAME_PERIOD_NS, (1.2, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
+            nav = NavFrame(k * FRAME_PERIOD_NS, (0.0, 0.0, r.alt_kick_ft), vel, r.alt_kick_ft,
                            (0.0, c, 0.0, s_))
-            spare.lifted_off = True
             spare.step(imu, nav, k)
 
     # ---- the control cycle ---------------------------------------------------------------
     def step(self, imu: ImuFrame, nav: NavFrame, seq: int = -1) -> NozzleCommand:
-        t = imu.t_ns * 1e-9
-        ang = nav_angles(nav)
-        if self.kick is None:
-            self.kick = KickProgram(ang.theta, self.ref.theta_0, self.ref.gamma_kickf,
-                                    self.ref.kick_t_s, self.ref.kick_gamma)
-        if not self.lifted_off and (ang.speed_fps > 1.0 or nav.alt_ft > 1.0):
-            self.lifted_off = True
-        aided = self.cfg.true_thrust_mass and math.isfinite(imu.aid_mass_slug)
-        mass = imu.aid_mass_slug if aided else self.mass_est
-        thrust = imu.aid_thrust_lbf if aided else self.thrust_est
-        speed_air = self._air_speed(ang)
-        veh = estimate_vehicle(mass, thrust, speed_air, ang.alt_ft, self.cfg.ca_scale,
-                               self.cfg.pressure_scale)
+        self._sens[:] = flatten_sensor(imu, nav)
+        pitch, yaw = self.step_vector(self._sens, imu.t_ns * 1e-9)
+        return NozzleCommand(seq=seq, t_ns=imu.t_ns, pitch_rad=pitch, yaw_rad=yaw)
 
-        nozzle = (imu.nozzle_pitch_rad, imu.nozzle_yaw_rad)
-        dth = (imu.dtheta_body_rad[1], imu.dtheta_body_rad[2])
-        rates = self.rate_est.update(dth[0], dth[1], tuple(self.alpha_est.alpha), nozzle,
-                                     veh.m_alpha, veh.m_delta, veh.inertia_slug_ft2)
-        alpha = self.alpha_est.update(dth, imu.dv_body_fps, tuple(self.rate_est.accel), nozzle,
-                                      ang.theta, ang.psi, ang.gamma, ang.chi, veh)
-        self.dvx_sum += imu.dv_body_fps[0]
-        if self.wind_est is not None:
-            self.wind_est.update(alpha, (wrap_pi(ang.theta - ang.gamma), wrap_pi(ang.psi - ang.chi)),
-                                 ang.gamma, ang.speed_fps, veh.qbar_psf)
+    def step_vector(self, sens: np.ndarray, t_s: float) -> tuple[float, float]:
+        """One control cycle on a sensor vector (links.messages.SENSOR_FIELDS order) stamped
+        ``t_s``: the (pitch, yaw) nozzle command, rad."""
+        estimate_cycle(self.fs, sens, self.cv, t_s)
+        if steering_due(self.fs):
+            self.steering_cycle()
+        control_cycle(self.fs, self.cv, self.kick_t_s, self.kick_gamma, self.kc_log,
+                      self.tlm_row)
+        return float(self.cv[S.C_CMD]), float(self.cv[S.C_CMD + 1])
 
-        if self.cycle > 0 and self.cycle % STEERING_DIVIDER == 0:
-            self._steering_cycle(t, ang, veh, rates, aided, imu)
-        self.cycle += 1
+    @property
+    def tlm(self) -> dict[str, float]:
+        """The last cycle's telemetry by name (the names this configuration has)."""
+        row = self.tlm_row.tolist()
+        return {n: row[i] for n, i in zip(self.tlm_names, self._tlm_index)}
 
-        if t < T_KICK_S:
-            self.phase = PHASE_KICK if self.lifted_off else PHASE_PAD
-            theta_c = self.kick.theta_cmd(t, ang.gamma)
-            err = (wrap_pi(theta_c - ang.theta), wrap_pi(0.0 - ang.psi))
-            self.e_bias0 = err
-            cmd = self.ctrl.attitude(err, rates, mass)
-            alpha_c = (0.0, 0.0)
-        else:
-            # flare-in: parcel the latest steering change over the following control cycles
-            self.flare_k = min(self.flare_k + 1, FLARE_CYCLES)
-            alpha_c = self._current_alpha_c()
-            bias_f = max(0.0, 1.0 - (t - T_KICK_S) / RAMP_S)        # E_bias ramps out (Sec. 3.6)
-            err = tuple(alpha_c[i] - alpha[i] + bias_f * self.e_bias0[i] for i in range(2))
-            cmd = self.ctrl.alpha(err, rates, mass)
-        self._telemetry(t, ang, veh, rates, alpha, alpha_c, cmd, mass, thrust)
-        return NozzleCommand(seq=seq, t_ns=imu.t_ns, pitch_rad=cmd[0], yaw_rad=cmd[1])
-
-    def _air_speed(self, ang) -> float:
-        """The speed the drag terms use: earth-relative as in the thesis, or air-relative."""
-        if self.wind_est is None:
-            return ang.speed_fps
-        return self.wind_est.air_speed(ang.speed_fps, ang.gamma)
+    @property
+    def phase(self) -> int:
+        return int(self.fs[S.PHASE])
 
     # ---- the steering cycle (10 Hz) --------------------------------------------------------
-    def _steering_cycle(self, t, ang, veh, rates, aided, imu) -> None:
-        w = math.hypot(rates[0], rates[1])
-        est = self.tm_est.update(self.dvx_sum, self._air_speed(ang), ang.alt_ft, w, t,
-                                 self.lifted_off)
-        self.dvx_sum = 0.0
-        self.mass_est, self.thrust_est = est.mass_slug, est.thrust_vac_lbf
-        mass = imu.aid_mass_slug if aided else self.mass_est
-        thrust = imu.aid_thrust_lbf if aided else self.thrust_est
+    def steering_cycle(self) -> None:
+        """Between the cycle's estimates and its control: thrust-mass estimate, steering and
+        the alpha command. Reads the cycle values, writes the state's steering slots."""
+        fs, cv = self.fs, self.cv
+        t, speed, alt = float(cv[S.C_T]), float(cv[S.C_SPEED]), float(cv[S.C_ALT])
+        gamma, gamma_elev = float(cv[S.C_GAMMA]), float(cv[S.C_GAMMA_ELEV])
+        w = math.hypot(float(cv[S.C_RATE]), float(cv[S.C_RATE + 1]))
+        speed_drag = float(air_speed(fs, speed, gamma)) if self.wind_mode else speed
+        est = self.tm_est.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t,
+                                 fs[S.LIFTED_OFF] != 0.0)
+        fs[S.DVX_SUM] = 0.0
+        fs[S.MASS_EST], fs[S.THRUST_EST] = est.mass_slug, est.thrust_vac_lbf
+        aided = cv[S.C_AIDED] != 0.0
+        mass = float(cv[S.C_AID_MASS]) if aided else est.mass_slug
+        thrust = float(cv[S.C_AID_THRUST]) if aided else est.thrust_vac_lbf
         # time to go and tailoff from the estimates (the nominal table scaled by KB)
         f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass)
         kb = thrust / f_nom if f_nom > 1.0 else 1.0
         in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
         if not in_tailoff and kb > 0.2:
-            self.t_burnout_est = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb)[-1, 0])
-        t_go = self.t_burnout_est - t
+            fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb)[-1, 0])
+        t_go = float(fs[S.T_BURNOUT_EST]) - t
         if t >= T_KICK_S - 1e-9:
-            if isinstance(self.steering, PredictiveSteering):
-                self.gamma_c = self.steering.step(t, ang.gamma_elev, ang.alt_ft, ang.speed_fps,
-                                                  self.speed_prev, mass, thrust)
+            if self.predictive:
+                gamma_c = self.steering.step(t, gamma_elev, alt, speed, float(fs[S.SPEED_PREV]),
+                                             mass, thrust)
+                self._mirror_predictive()
             else:
-                self.gamma_c = self.steering.step(t)
-            a_c = self.alpha_cmd.step(t, self.gamma_c, ang.gamma_elev, veh, ang.speed_fps, t_go,
-                                      in_tailoff, T_STEER_S)
-            self.alpha_c_prev = self._current_alpha_c()
-            self.alpha_c_target = (a_c, 0.0)
-            self.flare_k = 0
-            self.phase = PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else PHASE_STEER
-        self.speed_prev = ang.speed_fps
+                gamma_c = self.steering.step(t)
+            fs[S.GAMMA_C] = gamma_c
+            veh = VehicleEstimate.from_cycle(cv)
+            a_c = self.alpha_cmd.step(t, gamma_c, gamma_elev, veh, speed, t_go, in_tailoff,
+                                      T_STEER_S)
+            fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
+            fs[S.ALPHA_C_TARGET], fs[S.ALPHA_C_TARGET + 1] = a_c, 0.0
+            fs[S.FLARE_K] = 0.0
+            fs[S.PHASE] = PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else PHASE_STEER
+        fs[S.SPEED_PREV] = speed
 
-    def _current_alpha_c(self) -> tuple[float, float]:
-        """The flared-in alpha command: the latest steering change, flare_k tenths of the way."""
-        f = self.flare_k / FLARE_CYCLES
-        return tuple(self.alpha_c_prev[i] + f * (self.alpha_c_target[i] - self.alpha_c_prev[i])
-                     for i in range(2))
+    def _mirror_predictive(self) -> None:
+        """Predictive steering's numbers into the state, for the telemetry row."""
+        fs, st = self.fs, self.steering
+        fs[S.GAMMA_P] = st.gamma_p
+        upd = st.last_update
+        if upd is not None:
+            fs[S.GAMMA_SIM1], fs[S.GAMMA_SIM2] = upd.gamma_sim1, upd.gamma_sim2
+            fs[S.Q1], fs[S.Q2] = upd.q1_psf, upd.q2_psf
+            fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B] = upd.gamma_sim_a, upd.gamma_sim_b
+            fs[S.KB] = upd.kb
 
-    def _telemetry(self, t, ang, veh, rates, alpha, alpha_c, cmd, mass, thrust) -> None:
-        tl = self.tlm
-        tl["t_s"] = t
-        tl["phase"] = float(self.phase)
-        tl["gamma_rad"] = ang.gamma
-        tl["theta_rad"] = ang.theta
-        tl["gamma_cmd_rad"] = self.gamma_c
-        tl["alpha_est_rad"] = alpha[0]
-        tl["alpha_y_est_rad"] = alpha[1]
-        tl["alpha_cmd_rad"] = alpha_c[0]
-        tl["rate_q_est_rps"] = rates[0]
-        tl["rate_r_est_rps"] = rates[1]
-        tl["nozzle_cmd_pitch_rad"] = cmd[0]
-        tl["nozzle_cmd_yaw_rad"] = cmd[1]
-        tl["thrust_est_lbf"] = self.thrust_est
-        tl["mass_est_slug"] = self.mass_est
-        tl["qbar_est_psf"] = veh.qbar_psf
-        tl["kc"] = self.ctrl.kc
-        tl["t_burnout_est_s"] = self.t_burnout_est
-        if self.wind_est is not None:
-            tl["wind_x_est_fps"] = self.wind_est.w_x
-            tl["wind_y_est_fps"] = self.wind_est.w_y
-        if isinstance(self.steering, PredictiveSteering):
-            tl["gamma_p_rad"] = self.steering.gamma_p
-            upd = self.steering.last_update
-            if upd is not None:
-                tl["gamma_sim1_rad"] = upd.gamma_sim1
-                tl["gamma_sim2_rad"] = upd.gamma_sim2
-                tl["q1_psf"] = upd.q1_psf
-                tl["q2_psf"] = upd.q2_psf
-                tl["gamma_sim_a_rad"] = upd.gamma_sim_a
-                tl["gamma_sim_b_rad"] = upd.gamma_sim_b
-                tl["kb"] = upd.kb
+
+assert S.N_TLM == 27, "telemetry row drift: update core._telemetry with state.TLM_NAMES"

@@ -16,8 +16,6 @@ thrust still brings the velocity to gamma_kickf with little alpha at 12 s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 
 from numba import njit
@@ -42,19 +40,14 @@ def kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf):
     return theta_0 + f * (gamma_kickf - theta_0)
 
 
-@dataclass(frozen=True)
-class KickProgram:
-    theta_launch: float
-    theta_0: float
-    gamma_kickf: float
-    ref_t_s: np.ndarray          # prelaunch reference velocity direction during the kick
-    ref_gamma: np.ndarray
-
-    def theta_cmd(self, t_s: float, gamma: float) -> float:
-        base = kick_theta_cmd(t_s, self.theta_launch, self.theta_0, self.gamma_kickf)
-        if t_s <= T_PITCHOVER_END_S:
-            return base
-        blend = min((t_s - T_PITCHOVER_END_S) / BLEND_S, 1.0)
-        dev = float(np.interp(t_s, self.ref_t_s, self.ref_gamma)) - gamma
-        corr = max(-MAX_CORRECTION_RAD, min(MAX_CORRECTION_RAD, K_GAMMA * dev))
-        return base + blend * corr
+@njit(cache=True)
+def kick_attitude_cmd(t_s, gamma, theta_launch, theta_0, gamma_kickf, ref_t_s, ref_gamma):
+    """The program plus the velocity-departure correction; ``ref_t_s``/``ref_gamma`` are the
+    prelaunch reference velocity direction during the kick."""
+    base = kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf)
+    if t_s <= T_PITCHOVER_END_S:
+        return base
+    blend = min((t_s - T_PITCHOVER_END_S) / BLEND_S, 1.0)
+    dev = np.interp(t_s, ref_t_s, ref_gamma) - gamma
+    corr = max(-MAX_CORRECTION_RAD, min(MAX_CORRECTION_RAD, K_GAMMA * dev))
+    return base + blend * corr

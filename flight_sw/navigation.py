@@ -9,28 +9,20 @@ positive pitch deflection increase theta: both axes then share one control law.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from links.messages import NavFrame
+from numba import njit
 
-
-@dataclass(frozen=True, slots=True)
-class NavAngles:
-    theta: float        # pitch attitude, rad
-    psi: float          # yaw attitude, right of the pitch plane, rad
-    gamma: float        # earth-relative flight path angle in the pitch plane, rad
-    gamma_elev: float   # elevation of the earth-relative velocity above the horizontal, rad
-    chi: float          # velocity heading, right of the pitch plane, rad
-    speed_fps: float    # earth-relative speed
-    alt_ft: float
+from flight_sw import state as S
+from links.messages import SV_ALT, SV_QUAT, SV_VEL
 
 
-def nav_angles(nav: NavFrame) -> NavAngles:
-    w, a, b, c = nav.quat_be
+@njit(cache=True)
+def angles(w, a, b, c, vx, vy, vz):
+    """(theta, psi, gamma, gamma_elev, chi, speed_fps) from the body-to-earth quaternion and
+    the earth-relative velocity."""
     r00 = 1.0 - 2.0 * (b * b + c * c)
     r10 = 2.0 * (a * b + w * c)
     r20 = 2.0 * (a * c - w * b)
-    vx, vy, vz = nav.vel_fps
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
     theta = math.atan2(r20, r00)
     psi = -math.asin(max(-1.0, min(1.0, r10)))
@@ -43,9 +35,25 @@ def nav_angles(nav: NavFrame) -> NavAngles:
         chi = -math.asin(max(-1.0, min(1.0, vy / speed)))
     else:
         gamma, gamma_elev, chi = theta, theta, psi
-    return NavAngles(theta, psi, gamma, gamma_elev, chi, speed, nav.alt_ft)
+    return theta, psi, gamma, gamma_elev, chi, speed
 
 
-def wrap_pi(angle: float) -> float:
+@njit(cache=True)
+def nav_cycle(sens, cv):
+    """The navigation angles of sensor vector ``sens`` into the cycle values."""
+    q, v = SV_QUAT, SV_VEL
+    th, ps, ga, ge, ch, sp = angles(sens[q], sens[q + 1], sens[q + 2], sens[q + 3],
+                                    sens[v], sens[v + 1], sens[v + 2])
+    cv[S.C_THETA] = th
+    cv[S.C_PSI] = ps
+    cv[S.C_GAMMA] = ga
+    cv[S.C_GAMMA_ELEV] = ge
+    cv[S.C_CHI] = ch
+    cv[S.C_SPEED] = sp
+    cv[S.C_ALT] = sens[SV_ALT]
+
+
+@njit(cache=True)
+def wrap_pi(angle):
     """Angle difference into (-pi, pi]."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

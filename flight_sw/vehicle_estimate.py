@@ -2,12 +2,50 @@
 
 Everything here is computed from the flight software's own functionalizations
 (vehicle_model.py) at the estimated mass, thrust, speed and altitude; nothing from the plant.
+The cycle kernel ``vehicle_cycle`` writes them into the cycle values (state.V_*);
+``VehicleEstimate`` is the same numbers as an object, for the Python side (steering cycle,
+stability analysis).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
+from flight_sw import state as S
 from flight_sw import vehicle_model as vm
+
+
+@njit(cache=True)
+def vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, pressure_scale, cv):
+    rho = vm.density_est(alt_ft, 1.0)
+    mach = vm.mach_est(speed_fps, alt_ft)
+    xcg = vm.xcg_est(mass_slug)
+    cv[S.V_MASS] = mass_slug
+    cv[S.V_FVAC] = thrust_vac_lbf
+    cv[S.V_F] = max(thrust_vac_lbf - vm.pressure_est(alt_ft, pressure_scale) * vm.NOZZLE_AREA_FT2,
+                    0.0)                                                   # Eq. B.5
+    cv[S.V_QBAR] = 0.5 * rho * speed_fps * speed_fps
+    cv[S.V_MACH] = mach
+    cv[S.V_CNA] = vm.cn_alpha_est(mach)
+    cv[S.V_CA] = vm.ca_est(speed_fps, ca_scale)
+    cv[S.V_LCP] = vm.xcp_est(mach) - xcg
+    cv[S.V_LCG] = xcg
+    cv[S.V_LIMU] = vm.X_IMU_FT - xcg
+    cv[S.V_INERTIA] = vm.inertia_est(mass_slug)
+
+
+@njit(cache=True, inline='always')
+def m_alpha(cv):
+    """Aerodynamic pitching moment per rad of alpha, lbf ft (destabilizing, > 0)."""
+    return cv[S.V_QBAR] * vm.REF_AREA_FT2 * cv[S.V_CNA] * cv[S.V_LCP]
+
+
+@njit(cache=True, inline='always')
+def m_delta(cv):
+    """Control moment per rad of nozzle deflection, lbf ft."""
+    return cv[S.V_F] * cv[S.V_LCG]
 
 
 @dataclass(frozen=True, slots=True)
@@ -15,7 +53,7 @@ class VehicleEstimate:
     mass_slug: float
     thrust_vac_lbf: float
     thrust_lbf: float          # F' = F - p A (Eq. B.5)
-    qbar_psf: float            # from earth-relative speed and estimated density
+    qbar_psf: float            # from the drag speed and estimated density
     mach: float
     cn_alpha: float
     ca: float
@@ -24,26 +62,21 @@ class VehicleEstimate:
     l_imu_ft: float            # IMU ahead of the CG
     inertia_slug_ft2: float
 
+    @classmethod
+    def from_cycle(cls, cv: np.ndarray) -> "VehicleEstimate":
+        return cls(*cv[S.V_MASS:S.V_INERTIA + 1].tolist())
+
     @property
     def m_alpha(self) -> float:
-        """Aerodynamic pitching moment per rad of alpha, lbf ft (destabilizing, > 0)."""
         return self.qbar_psf * vm.REF_AREA_FT2 * self.cn_alpha * self.l_cp_ft
 
     @property
     def m_delta(self) -> float:
-        """Control moment per rad of nozzle deflection, lbf ft."""
         return self.thrust_lbf * self.l_cg_ft
 
 
 def estimate_vehicle(mass_slug: float, thrust_vac_lbf: float, speed_fps: float, alt_ft: float,
                      ca_scale: float = 1.0, pressure_scale: float = 1.0) -> VehicleEstimate:
-    rho = vm.density_est(alt_ft, 1.0)
-    qbar = 0.5 * rho * speed_fps * speed_fps
-    mach = vm.mach_est(speed_fps, alt_ft)
-    xcg = vm.xcg_est(mass_slug)
-    thrust = max(thrust_vac_lbf - vm.pressure_est(alt_ft, pressure_scale) * vm.NOZZLE_AREA_FT2, 0.0)
-    return VehicleEstimate(
-        mass_slug=mass_slug, thrust_vac_lbf=thrust_vac_lbf, thrust_lbf=thrust, qbar_psf=qbar,
-        mach=mach, cn_alpha=vm.cn_alpha_est(mach), ca=float(vm.ca_est(speed_fps, ca_scale)),
-        l_cp_ft=vm.xcp_est(mach) - xcg, l_cg_ft=xcg, l_imu_ft=vm.X_IMU_FT - xcg,
-        inertia_slug_ft2=vm.inertia_est(mass_slug))
+    cv = S.new_cycle_values()
+    vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, pressure_scale, cv)
+    return VehicleEstimate.from_cycle(cv)

@@ -117,26 +117,31 @@ def mach_est(vel_fps, alt_ft):
     return vel_fps / interp(SOUND_VS_ALT, alt_ft)
 
 
-def xcg_est(mass_slug: float) -> float:
+@njit(cache=True)
+def xcg_est(mass_slug):
     burned = (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
     return XCG_LIFTOFF_FT + (XCG_BURNOUT_FT - XCG_LIFTOFF_FT) * min(max(burned, 0.0), 1.0)
 
 
-def l_imu_est(mass_slug: float) -> float:
+@njit(cache=True)
+def l_imu_est(mass_slug):
     """Distance CG -> IMU, functionalized vs mass (Sec. 4.2.1)."""
     return X_IMU_FT - xcg_est(mass_slug)
 
 
-def inertia_est(mass_slug: float) -> float:
+@njit(cache=True)
+def inertia_est(mass_slug):
     return mass_slug * LENGTH_FT ** 2 / 12.0
 
 
-def cn_alpha_est(mach: float) -> float:
-    return float(interp(CN_ALPHA_VS_MACH, mach))
+@njit(cache=True)
+def cn_alpha_est(mach):
+    return interp(CN_ALPHA_VS_MACH, mach)
 
 
-def xcp_est(mach: float) -> float:
-    return float(interp(XCP_VS_MACH, mach))
+@njit(cache=True)
+def xcp_est(mach):
+    return interp(XCP_VS_MACH, mach)
 
 
 @njit(cache=True)

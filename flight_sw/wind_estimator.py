@@ -11,36 +11,42 @@ w_x sin(gamma) / V, so
 uses earth-relative velocity for the drag term, which is why winds cost it 0.6-0.9 % of thrust;
 with ``fsw.estimator_mode = "wind"`` the thrust-mass estimator and the vehicle estimate use
 V_air instead. Only trusted where the normal-force route to alpha_air means something
-(q above MIN_QBAR_PSF); elsewhere the estimate decays to zero.
+(q above MIN_QBAR_PSF); elsewhere the estimate decays to zero. State: state.WIND.
 """
 from __future__ import annotations
 
 import math
+
+from numba import njit
+
+from flight_sw import state as S
+from flight_sw.navigation import wrap_pi
 
 MIN_QBAR_PSF = 150.0
 MIN_SIN_GAMMA = 0.3
 FILTER_RPS = 1.0          # smooth the estimate: the difference of two angles is noisy
 
 
-class WindEstimator:
-    def __init__(self, period_s: float = 0.01):
-        self.T = period_s
-        self.w_x = 0.0      # ft/s, earth x (downrange); a head wind is negative
-        self.w_y = 0.0      # ft/s, earth y
+@njit(cache=True)
+def wind_update(fs, cv, T):
+    """One cycle, after the alpha estimator."""
+    gamma, speed = cv[S.C_GAMMA], cv[S.C_SPEED]
+    a = FILTER_RPS * T
+    if cv[S.V_QBAR] >= MIN_QBAR_PSF and abs(math.sin(gamma)) >= MIN_SIN_GAMMA:
+        alpha_earth_p = wrap_pi(cv[S.C_THETA] - gamma)
+        alpha_earth_y = wrap_pi(cv[S.C_PSI] - cv[S.C_CHI])
+        wx = speed * (alpha_earth_p - fs[S.ALPHA]) / math.sin(gamma)
+        wy = -speed * (alpha_earth_y - fs[S.ALPHA + 1])
+    else:
+        wx = wy = 0.0
+    fs[S.WIND] += a * (wx - fs[S.WIND])
+    fs[S.WIND + 1] += a * (wy - fs[S.WIND + 1])
 
-    def update(self, alpha_air: tuple[float, float], alpha_earth: tuple[float, float],
-               gamma: float, speed_fps: float, qbar_psf: float) -> tuple[float, float]:
-        a = FILTER_RPS * self.T
-        if qbar_psf >= MIN_QBAR_PSF and abs(math.sin(gamma)) >= MIN_SIN_GAMMA:
-            wx = speed_fps * (alpha_earth[0] - alpha_air[0]) / math.sin(gamma)
-            wy = -speed_fps * (alpha_earth[1] - alpha_air[1])
-        else:
-            wx = wy = 0.0
-        self.w_x += a * (wx - self.w_x)
-        self.w_y += a * (wy - self.w_y)
-        return self.w_x, self.w_y
 
-    def air_speed(self, speed_fps: float, gamma: float) -> float:
-        along = speed_fps - self.w_x * math.cos(gamma)
-        normal = self.w_x * math.sin(gamma)
-        return math.sqrt(along * along + normal * normal + self.w_y * self.w_y)
+@njit(cache=True)
+def air_speed(fs, speed_fps, gamma):
+    """V_air from the earth-relative speed and the wind estimate."""
+    w_x, w_y = fs[S.WIND], fs[S.WIND + 1]
+    along = speed_fps - w_x * math.cos(gamma)
+    normal = w_x * math.sin(gamma)
+    return math.sqrt(along * along + normal * normal + w_y * w_y)

@@ -95,6 +95,34 @@ class NozzleCommand:
 NEUTRAL_COMMAND = NozzleCommand(seq=-1, t_ns=0, pitch_rad=0.0, yaw_rad=0.0)
 
 
+# The sensor frame flattened to one float64 vector, in the order of the wire layout
+# (links/PROTOCOL.md, SENSOR): what numba kernels on either side take instead of the objects.
+SENSOR_FIELDS: tuple[str, ...] = (
+    "dv_x_fps", "dv_y_fps", "dv_z_fps", "dtheta_x_rad", "dtheta_y_rad", "dtheta_z_rad",
+    "nozzle_pitch_rad", "nozzle_yaw_rad", "pos_x_ft", "pos_y_ft", "pos_z_ft", "vel_x_fps",
+    "vel_y_fps", "vel_z_fps", "alt_ft", "quat_w", "quat_x", "quat_y", "quat_z",
+    "aid_thrust_lbf", "aid_mass_slug")
+SV_DV, SV_DTH, SV_NOZ_P, SV_NOZ_Y, SV_POS, SV_VEL, SV_ALT, SV_QUAT = 0, 3, 6, 7, 8, 11, 14, 15
+SV_AID_THRUST, SV_AID_MASS = 19, 20
+N_SENSOR_VECTOR = len(SENSOR_FIELDS)
+
+
+def flatten_sensor(imu: ImuFrame, nav: NavFrame) -> tuple[float, ...]:
+    """The frame's values in SENSOR_FIELDS order."""
+    return (*imu.dv_body_fps, *imu.dtheta_body_rad, imu.nozzle_pitch_rad, imu.nozzle_yaw_rad,
+            *nav.pos_ft, *nav.vel_fps, nav.alt_ft, *nav.quat_be, imu.aid_thrust_lbf,
+            imu.aid_mass_slug)
+
+
+def unflatten_sensor(seq: int, t_ns: int, v) -> SensorFrame:
+    """SensorFrame ``seq`` stamped ``t_ns`` from a vector in SENSOR_FIELDS order."""
+    v = [float(x) for x in v]
+    return SensorFrame(seq, ImuFrame(t_ns, (v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6], v[7],
+                                     v[19], v[20]),
+                       NavFrame(t_ns, (v[8], v[9], v[10]), (v[11], v[12], v[13]), v[14],
+                                (v[15], v[16], v[17], v[18])))
+
+
 # --------------------------------------------------------------------------------------------
 # Link-control messages (appended with links/wire.py; byte layouts in links/PROTOCOL.md).
 # The integer codes below are wire values: never renumber them, only add.

@@ -2,7 +2,7 @@
 
 One loop serves every mode; what differs is behind two small interfaces:
 
-* a **flight-software port**: ``InProcessPort`` calls ``FlightSoftware.step`` directly (batch);
+* a **flight-software port**: ``InProcessPort`` calls ``FlightSoftware.step`` directly;
   ``rt_sim.hil.LinkPort`` publishes the frame over zenoh and waits for the answer,
 * a **clock**: ``NoClock`` (batch, lockstep: as fast as the port allows); ``rt_sim.hil``'s
   wall clock paces frames to absolute monotonic deadlines.
@@ -16,19 +16,22 @@ Each frame k:
   4. the plant integrates t_k -> t_{k+1}: command k-1 until t_k + 5 ms, command k after.
 
 The command's effect time is fixed by the frame schedule, never by when it arrived, so a run
-without late commands is the same trajectory in every mode.
+without late commands is the same trajectory in every mode. Batch flights (``fly_batch``) run
+the same steps with the same kernels fused into one numba loop (rt_sim/batch.py); a test holds
+it bit-identical to this loop with an ``InProcessPort``.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
-from links.messages import FRAME_PERIOD_NS, NozzleCommand, SensorFrame
+from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, SV_AID_MASS, SV_AID_THRUST,
+                            NozzleCommand, SensorFrame, unflatten_sensor)
 from rt_sim import plant
 from rt_sim.model import TruthModel, build_truth_model
 from rt_sim.scenario import Scenario
@@ -50,28 +53,8 @@ class FlightRecord:
     summary: dict = field(default_factory=dict)
     predictive_updates: list = field(default_factory=list)
     timing: dict[str, np.ndarray] = field(default_factory=dict)   # per-frame link/clock data
-    sensors: np.ndarray | None = None      # (frames, len(SENSOR_FIELDS)): the frames sent
+    sensors: np.ndarray | None = None      # (frames, N_SENSOR_VECTOR): the frames sent
     viewer: object = None                  # a live viewer still running (linked modes)
-
-
-# The sensor frame flattened, in the order of the wire layout (links/PROTOCOL.md, SENSOR).
-SENSOR_FIELDS = ("dv_x_fps", "dv_y_fps", "dv_z_fps", "dtheta_x_rad", "dtheta_y_rad",
-                 "dtheta_z_rad", "nozzle_pitch_rad", "nozzle_yaw_rad", "pos_x_ft", "pos_y_ft",
-                 "pos_z_ft", "vel_x_fps", "vel_y_fps", "vel_z_fps", "alt_ft", "quat_w",
-                 "quat_x", "quat_y", "quat_z", "aid_thrust_lbf", "aid_mass_slug")
-
-
-def flatten_sensor(frame: SensorFrame) -> tuple:
-    i, n = frame.imu, frame.nav
-    return (*i.dv_body_fps, *i.dtheta_body_rad, i.nozzle_pitch_rad, i.nozzle_yaw_rad,
-            *n.pos_ft, *n.vel_fps, n.alt_ft, *n.quat_be, i.aid_thrust_lbf, i.aid_mass_slug)
-
-
-def unflatten_sensor(seq: int, t_ns: int, v) -> SensorFrame:
-    from links.messages import ImuFrame, NavFrame
-    v = [float(x) for x in v]
-    return SensorFrame(seq, ImuFrame(t_ns, tuple(v[0:3]), tuple(v[3:6]), v[6], v[7], v[19], v[20]),
-                       NavFrame(t_ns, tuple(v[8:11]), tuple(v[11:14]), v[14], tuple(v[15:19])))
 
 
 class InProcessPort:
@@ -108,11 +91,17 @@ class NoClock:
         return 0
 
 
+def rows_to_columns(rows: list[dict]) -> dict[str, np.ndarray]:
+    """Per-frame telemetry dicts -> one array per name (NaN where a frame lacks it)."""
+    names = sorted({k for row in rows for k in row})
+    return {k: np.array([row.get(k, math.nan) for row in rows]) for k in names}
+
+
 @dataclass
 class LoopResult:
     truth: np.ndarray
     cmds: np.ndarray
-    tlm_rows: list
+    tlm: dict
     late: np.ndarray
     lateness_ns: np.ndarray
     compute_ns: np.ndarray
@@ -122,20 +111,19 @@ class LoopResult:
     sensors: np.ndarray | None = None
 
 
-def aiding(scn: Scenario, truth_prev: np.ndarray) -> tuple[float, float]:
-    """Truth thrust and mass for ``fsw.true_thrust_mass`` (Sec. 7.6), else NaN."""
-    if scn["fsw.true_thrust_mass"]:
-        return float(truth_prev[plant.T_FVAC]), float(truth_prev[plant.T_MASS])
-    return math.nan, math.nan
+def frames_to_fly(scn: Scenario, model: TruthModel) -> int:
+    n = model.frames_to_burnout(scn["run.extra_s"])
+    if scn["run.stop_s"] > 0.0:
+        n = min(n, int(round(scn["run.stop_s"] / 0.01)))
+    return n
 
 
 def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> LoopResult:
     """The frame loop. ``on_frame(k, t_s, truth_row, cmd, lateness_ns, compute_ns, late)``
     (optional) sees every frame, e.g. a recorder."""
-    sensors = make_sensor_model(scn["sensors.noise"], scn["seed"])
-    n = model.frames_to_burnout(scn["run.extra_s"])
-    if scn["run.stop_s"] > 0.0:
-        n = min(n, int(round(scn["run.stop_s"] / 0.01)))
+    n = frames_to_fly(scn, model)
+    sensors = make_sensor_model(scn["sensors.noise"], scn["seed"], n)
+    aided = scn["fsw.true_thrust_mass"]
     x = model.initial_state()
     truth_prev = model.truth_at(x, 0.0)
     sens = plant.sensor_outputs(x)
@@ -145,7 +133,7 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     late = np.zeros(n, dtype=bool)
     lateness = np.zeros(n, dtype=np.int64)
     compute = np.zeros(n, dtype=np.int64)
-    sent = np.empty((n, len(SENSOR_FIELDS)))
+    sent = np.empty((n, N_SENSOR_VECTOR))
     k = 0
     interrupted = False
     fault = None
@@ -153,12 +141,11 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     try:
         for k in range(n):
             c0 = time.perf_counter_ns()
-            frame = sensors.frame(k, k * FRAME_PERIOD_NS, sens)
-            aid = aiding(scn, truth_prev)
-            if not math.isnan(aid[0]):
-                frame = replace(frame, imu=replace(frame.imu, aid_thrust_lbf=aid[0],
-                                                   aid_mass_slug=aid[1]))
-            sent[k] = flatten_sensor(frame)
+            vec = sensors.vector(k, sens, sent[k])
+            if aided:                       # truth thrust and mass (Sec. 7.6), else NaN
+                vec[SV_AID_THRUST] = truth_prev[plant.T_FVAC]
+                vec[SV_AID_MASS] = truth_prev[plant.T_MASS]
+            frame = unflatten_sensor(k, k * FRAME_PERIOD_NS, vec)
             c1 = time.perf_counter_ns()
             lateness[k] = clock.wait_frame(k)
             cmd = port.exchange(frame, k)
@@ -181,12 +168,25 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     except AbortFlight as exc:
         fault = {"reason": str(exc), "frame": k, "t_s": k * 0.01, "policy": "abort"}
     flown = k
-    return LoopResult(truth[:flown], cmds[:flown], port.telemetry_rows(flown), late[:flown],
+    return LoopResult(truth[:flown], cmds[:flown], rows_to_columns(port.telemetry_rows(flown)), late[:flown],
                       lateness[:flown], compute[:flown], flown, interrupted, fault, sent[:flown])
 
 
 def fly_batch(scn: Scenario) -> FlightRecord:
-    """Plant and flight software in one process, no link, no clock."""
+    """Plant and flight software in one process, no link, no clock: the fused loop."""
+    from rt_sim.batch import fly_fused
+    wall0 = time.perf_counter()
+    model = build_truth_model(scn)
+    fsw = FlightSoftware(FswConfig.from_options(scn.values))
+    res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
+    wall = time.perf_counter() - wall0
+    return finish_record(scn, model, res, list(getattr(fsw.steering, "updates", [])), wall,
+                         mode="batch")
+
+
+def fly_batch_stepwise(scn: Scenario) -> FlightRecord:
+    """``fly_batch`` through ``run_frames`` and an ``InProcessPort``: a frame at a time, the
+    flight software called as the flight-software process calls it (the fused loop's check)."""
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
     port = InProcessPort(FswConfig.from_options(scn.values))
@@ -199,8 +199,7 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
     n = res.frames_flown
     truth_t = (np.arange(n) + 1) * 0.01
     fsw_t = np.arange(n) * 0.01
-    names = sorted({k for row in res.tlm_rows for k in row})
-    tlm = {k: np.array([row.get(k, math.nan) for row in res.tlm_rows]) for k in names}
+    tlm = res.tlm
     t_bo = model.t_burnout_s
     t_tailoff = float(model.thrust_tab[-2, 0])
     summ = {"scenario": scn.name, "steering": scn["fsw.steering"], "mode": mode}

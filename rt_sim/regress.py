@@ -298,7 +298,7 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     from links.transport import PlantLink
     from links.wire import Decoder
     from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
-    from rt_sim.executive import unflatten_sensor
+    from links.messages import unflatten_sensor
     from rt_sim.hil import _fsw_command, _stop, _wait_for_fsw
     from rt_sim.scenario import SCHEMA, Scenario
     from flight_sw.options import flatten, validate

@@ -13,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from links.messages import ImuFrame, NavFrame, SensorFrame
+from numba import njit
+
+from links.messages import (SV_AID_MASS, SV_AID_THRUST, SV_ALT, SV_DTH, SV_DV, SV_NOZ_P,
+                            SV_NOZ_Y, SV_POS, SV_QUAT, SV_VEL)
 from rt_sim import plant
 
 FRAME_S = 0.01
@@ -53,91 +56,100 @@ REALISTIC = SensorErrors(
 ERROR_SETS = {"off": SensorErrors(), "realistic": REALISTIC}
 
 
-class SensorModel:
-    """Stateful shell (biases, quantization residuals, generator) around the ideal outputs.
+# SensorErrors as the kernel's parameter vector
+E_ACCEL_BIAS, E_ACCEL_NOISE, E_DV_QUANTUM, E_GYRO_BIAS, E_GYRO_NOISE, E_DTH_QUANTUM, \
+    E_NAV_VEL, E_NAV_POS, E_NAV_ATT, E_ANY = range(10)
+# sensor-model state: biases drawn once, quantization residuals
+M_ACCEL_BIAS, M_GYRO_BIAS, M_DV_RESID, M_DTH_RESID = 0, 3, 6, 9
+N_MODEL_STATE = 12
+NOISE_PER_FRAME = 14           # dv 3, dtheta 3, velocity 3, position 3, attitude 2
 
-    Per-frame work is plain float arithmetic on lists: numpy's per-call overhead on 3-vectors
-    costs more than the arithmetic (this runs 4,320 times a flight, 1,000s of flights a
-    campaign). Normals are drawn in blocks; the stream is the same as drawing per frame.
+assert (plant.O_DV, plant.O_DTH, plant.O_NOZ_P, plant.O_NOZ_Y, plant.O_POS, plant.O_VEL,
+        plant.O_ALT, plant.O_QUAT) == (SV_DV, SV_DTH, SV_NOZ_P, SV_NOZ_Y, SV_POS, SV_VEL, SV_ALT,
+                                       SV_QUAT), "the kernel's sensor outputs lead the vector"
+
+
+@njit(cache=True)
+def _quantize(out, i0, resid, r0, quantum):
+    """Pulse quantization of out[i0:i0+3]: whole quanta out, the remainder carried."""
+    if quantum <= 0.0:
+        return
+    for i in range(3):
+        total = out[i0 + i] + resid[r0 + i]
+        q = np.rint(total / quantum) * quantum           # half to even, as Python's round
+        resid[r0 + i] = total - q
+        out[i0 + i] = q
+
+
+@njit(cache=True)
+def sensor_vector(ideal, noise, k, err, mstate, out):
+    """Sensor vector of frame ``k`` (links.messages.SENSOR_FIELDS order; the aiding fields are
+    left NaN) from the kernel's ideal outputs, the errors ``err`` and the frame's normals
+    ``noise[k]``; updates the quantization residuals in ``mstate``."""
+    for i in range(plant.N_SENSOR):
+        out[i] = ideal[i]
+    out[SV_AID_THRUST] = math.nan
+    out[SV_AID_MASS] = math.nan
+    if err[E_ANY] == 0.0:
+        return
+    n = noise[k]
+    sq = math.sqrt(FRAME_S)
+    for i in range(3):
+        out[SV_DV + i] = (ideal[SV_DV + i] + mstate[M_ACCEL_BIAS + i] * FRAME_S
+                          + n[i] * err[E_ACCEL_NOISE] * sq)
+        out[SV_DTH + i] = (ideal[SV_DTH + i] + mstate[M_GYRO_BIAS + i] * FRAME_S
+                           + n[3 + i] * err[E_GYRO_NOISE] * sq)
+        out[SV_VEL + i] = ideal[SV_VEL + i] + n[6 + i] * err[E_NAV_VEL]
+        out[SV_POS + i] = ideal[SV_POS + i] + n[9 + i] * err[E_NAV_POS]
+    _quantize(out, SV_DV, mstate, M_DV_RESID, err[E_DV_QUANTUM])
+    _quantize(out, SV_DTH, mstate, M_DTH_RESID, err[E_DTH_QUANTUM])
+    out[SV_ALT] = out[SV_POS + 2]
+    if err[E_NAV_ATT] > 0.0:
+        # a small rotation error about body y and z (pitch and yaw): q * dq, renormalised
+        w1, x1, y1, z1 = ideal[SV_QUAT], ideal[SV_QUAT + 1], ideal[SV_QUAT + 2], ideal[SV_QUAT + 3]
+        w2, x2 = 1.0, 0.0
+        y2 = 0.5 * (n[12] * err[E_NAV_ATT])
+        z2 = 0.5 * (n[13] * err[E_NAV_ATT])
+        r0 = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+        r1 = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+        r2 = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+        r3 = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+        norm = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+        out[SV_QUAT] = r0 / norm
+        out[SV_QUAT + 1] = r1 / norm
+        out[SV_QUAT + 2] = r2 / norm
+        out[SV_QUAT + 3] = r3 / norm
+
+
+class SensorModel:
+    """Stateful shell (biases, quantization residuals, the frames' normals) around the kernel.
+
+    All draws come from one generator, in a fixed order: the six biases, then NOISE_PER_FRAME
+    normals per frame, drawn for the whole flight before it starts (the stream is the same as
+    drawing frame by frame).
     """
 
-    NOISE_PER_FRAME = 14           # dv 3, dtheta 3, velocity 3, position 3, attitude 2
     BLOCK_FRAMES = 512
 
-    def __init__(self, errors: SensorErrors, seed: int):
-        self.errors = errors
-        self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5E5]))
-        e = errors
-        self._accel_bias = (self._rng.standard_normal(3) * e.accel_bias_fps2).tolist()
-        self._gyro_bias = (self._rng.standard_normal(3) * e.gyro_bias_rps).tolist()
-        self._dv_resid = [0.0, 0.0, 0.0]
-        self._dth_resid = [0.0, 0.0, 0.0]
-        self._block: list = []
-        self._i = 0
+    def __init__(self, errors: SensorErrors, seed: int, n_frames: int):
+        self.errors = e = errors
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5E5]))
+        self.err = np.array([e.accel_bias_fps2, e.accel_noise_fps_rtHz, e.dv_quantum_fps,
+                             e.gyro_bias_rps, e.gyro_noise_rad_rtHz, e.dtheta_quantum_rad,
+                             e.nav_vel_noise_fps, e.nav_pos_noise_ft, e.nav_att_noise_rad,
+                             1.0 if e.any else 0.0])
+        self.state = np.zeros(N_MODEL_STATE)
+        self.state[M_ACCEL_BIAS:M_ACCEL_BIAS + 3] = rng.standard_normal(3) * e.accel_bias_fps2
+        self.state[M_GYRO_BIAS:M_GYRO_BIAS + 3] = rng.standard_normal(3) * e.gyro_bias_rps
+        rows = -(-max(n_frames, 1) // self.BLOCK_FRAMES) * self.BLOCK_FRAMES if e.any else 1
+        self.noise = (rng.standard_normal((rows, NOISE_PER_FRAME)) if e.any
+                      else np.zeros((1, NOISE_PER_FRAME)))
 
-    def _noise(self) -> list:
-        if self._i >= len(self._block):
-            self._block = self._rng.standard_normal(
-                (self.BLOCK_FRAMES, self.NOISE_PER_FRAME)).tolist()
-            self._i = 0
-        row = self._block[self._i]
-        self._i += 1
-        return row
-
-    @staticmethod
-    def _quantize(values, resid: list, quantum: float) -> list:
-        """Pulse quantization: whole quanta out, the remainder carried to the next frame."""
-        if quantum <= 0.0:
-            return values
-        out = []
-        for i, v in enumerate(values):
-            total = v + resid[i]
-            q = round(total / quantum) * quantum
-            resid[i] = total - q
-            out.append(q)
+    def vector(self, k: int, ideal: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Frame ``k``'s sensor vector into ``out`` (aiding fields NaN)."""
+        sensor_vector(ideal, self.noise, k if self.errors.any else 0, self.err, self.state, out)
         return out
 
-    def frame(self, seq: int, t_ns: int, out: np.ndarray) -> SensorFrame:
-        """SensorFrame ``seq`` stamped ``t_ns`` from the kernel's sensor vector ``out``."""
-        v = out.tolist()
-        dv = v[plant.O_DV:plant.O_DV + 3]
-        dth = v[plant.O_DTH:plant.O_DTH + 3]
-        pos = v[plant.O_POS:plant.O_POS + 3]
-        vel = v[plant.O_VEL:plant.O_VEL + 3]
-        quat = v[plant.O_QUAT:plant.O_QUAT + 4]
-        e = self.errors
-        if e.any:
-            n = self._noise()
-            sq = math.sqrt(FRAME_S)
-            ab, gb = self._accel_bias, self._gyro_bias
-            dv = self._quantize([dv[i] + ab[i] * FRAME_S + n[i] * e.accel_noise_fps_rtHz * sq
-                                 for i in range(3)], self._dv_resid, e.dv_quantum_fps)
-            dth = self._quantize([dth[i] + gb[i] * FRAME_S + n[3 + i] * e.gyro_noise_rad_rtHz * sq
-                                  for i in range(3)], self._dth_resid, e.dtheta_quantum_rad)
-            vel = [vel[i] + n[6 + i] * e.nav_vel_noise_fps for i in range(3)]
-            pos = [pos[i] + n[9 + i] * e.nav_pos_noise_ft for i in range(3)]
-            if e.nav_att_noise_rad > 0.0:
-                # a small rotation error about body y and z (pitch and yaw)
-                quat = _perturb(quat, 0.0, n[12] * e.nav_att_noise_rad,
-                                n[13] * e.nav_att_noise_rad)
-        imu = ImuFrame(t_ns, (dv[0], dv[1], dv[2]), (dth[0], dth[1], dth[2]),
-                       v[plant.O_NOZ_P], v[plant.O_NOZ_Y])
-        nav = NavFrame(t_ns, (pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]), pos[2],
-                       (quat[0], quat[1], quat[2], quat[3]))
-        return SensorFrame(seq, imu, nav)
 
-
-def _perturb(q, ax: float, ay: float, az: float) -> list:
-    """q * dq for a small body rotation (ax, ay, az), renormalised."""
-    w1, x1, y1, z1 = q
-    w2, x2, y2, z2 = 1.0, 0.5 * ax, 0.5 * ay, 0.5 * az
-    r = [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-         w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
-    norm = math.sqrt(sum(c * c for c in r))
-    return [c / norm for c in r]
-
-
-def make_sensor_model(noise: str, seed: int) -> SensorModel:
-    return SensorModel(ERROR_SETS[noise], seed)
+def make_sensor_model(noise: str, seed: int, n_frames: int) -> SensorModel:
+    return SensorModel(ERROR_SETS[noise], seed, n_frames)

@@ -1,0 +1,111 @@
+"""The flight software's memory between cycles and its per-cycle values, as float64 vectors.
+
+The 100 Hz control cycle (navigation angles, vehicle estimate, rate, alpha and wind
+estimators, flare-in, control) is numba kernels that read and write these vectors in place, so
+a cycle costs a few microseconds and the same kernels serve the flight-software process and the
+fused batch loop of fast campaigns (rt_sim/batch.py). The 10 Hz steering cycle stays Python
+and talks to the kernels through the same slots. Each block below belongs to one module, named
+beside it; flags are 0.0 / 1.0.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# ---- FS: state carried from cycle to cycle ----------------------------------------------
+RATE = 0                 # rate_estimator: (q, r) estimates, rad/s (2)
+ACC = 2                  # rate_estimator: model angular accelerations, rad/s^2 (2)
+ALPHA = 4                # alpha_estimator: (pitch, yaw) estimates, rad (2)
+PATH = 6                 # alpha_estimator: (gamma, chi) of the previous cycle (2)
+HAVE_PATH = 8            # alpha_estimator: PATH is set
+ALPHA_LF = 9             # alpha_estimator: last low-frequency inputs (2)
+WIND = 11                # wind_estimator: (w_x, w_y), ft/s (2)
+INTEG = 13               # control: alpha-loop integrators (2)
+KC = 15                  # control: the gain in use
+CYCLE = 16               # core: control cycles so far
+DVX_SUM = 17             # core: IMU x-increments since the last steering cycle, ft/s
+LIFTED_OFF = 18          # core
+PHASE = 19               # core: PHASE_* below
+MASS_EST = 20            # thrust-mass estimator output (written by the steering cycle)
+THRUST_EST = 21
+GAMMA_C = 22             # steering output, rad
+ALPHA_C_TARGET = 23      # latest steering alpha command (2)
+ALPHA_C_PREV = 25        # the one before, for the flare-in (2)
+FLARE_K = 27             # control cycles since the last steering command
+E_BIAS0 = 28             # attitude error at the end of the kick (2)
+T_BURNOUT_EST = 30
+SPEED_PREV = 31          # speed at the previous steering cycle, ft/s
+KICK_THETA_LAUNCH = 32   # launch: measured launch attitude, rad
+KICK_SET = 33
+GAMMA_P = 34             # predictive steering, mirrored for telemetry
+KB = 35
+GAMMA_SIM1 = 36
+GAMMA_SIM2 = 37
+Q1 = 38
+Q2 = 39
+GAMMA_SIM_A = 40
+GAMMA_SIM_B = 41
+# configuration, constant through a flight
+CA_SCALE = 42
+P_SCALE = 43
+WIND_MODE = 44           # fsw.estimator_mode == "wind"
+AID_CFG = 45             # fsw.true_thrust_mass
+THETA_0 = 46             # launch: prelaunch targets
+GAMMA_KICKF = 47
+N_FS = 48
+
+PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
+PHASE_NAMES = ("pad", "kick", "steering", "terminal")
+
+# ---- CV: one cycle's values, from the estimate kernel to steering and control -----------
+C_T = 0                  # frame stamp, s
+C_THETA = 1              # navigation angles (navigation.py)
+C_PSI = 2
+C_GAMMA = 3
+C_GAMMA_ELEV = 4
+C_CHI = 5
+C_SPEED = 6              # earth-relative, ft/s
+C_ALT = 7
+C_AIDED = 8              # truth thrust and mass fed (Sec. 7.6)
+C_AID_THRUST = 9
+C_AID_MASS = 10
+C_MASS = 11              # mass and thrust the cycle used
+C_THRUST = 12
+C_SPEED_AIR = 13
+V_MASS = 14              # vehicle estimate (vehicle_estimate.py)
+V_FVAC = 15
+V_F = 16                 # F' = F - p A
+V_QBAR = 17
+V_MACH = 18
+V_CNA = 19
+V_CA = 20
+V_LCP = 21
+V_LCG = 22
+V_LIMU = 23
+V_INERTIA = 24
+C_RATE = 25              # rate estimates (2)
+C_ALPHA = 27             # alpha estimates (2)
+C_ALPHA_CMD = 29         # flared-in alpha command (2)
+C_CMD = 31               # nozzle command (pitch, yaw), rad (2)
+N_CV = 33
+
+# ---- TLM: the telemetry row of a cycle, by name ------------------------------------------
+TLM_NAMES: tuple[str, ...] = (
+    "t_s", "phase", "gamma_rad", "theta_rad", "gamma_cmd_rad", "alpha_est_rad",
+    "alpha_y_est_rad", "alpha_cmd_rad", "rate_q_est_rps", "rate_r_est_rps",
+    "nozzle_cmd_pitch_rad", "nozzle_cmd_yaw_rad", "thrust_est_lbf", "mass_est_slug",
+    "qbar_est_psf", "kc", "t_burnout_est_s",
+    "wind_x_est_fps", "wind_y_est_fps",                                    # wind mode only
+    "gamma_p_rad", "gamma_sim1_rad", "gamma_sim2_rad", "q1_psf", "q2_psf",  # predictive only
+    "gamma_sim_a_rad", "gamma_sim_b_rad", "kb",
+)
+N_TLM = len(TLM_NAMES)
+TLM_WIND = (TLM_NAMES.index("wind_x_est_fps"), TLM_NAMES.index("wind_y_est_fps"))
+TLM_PREDICTIVE_FIRST = TLM_NAMES.index("gamma_p_rad")
+
+
+def new_state() -> np.ndarray:
+    return np.zeros(N_FS)
+
+
+def new_cycle_values() -> np.ndarray:
+    return np.zeros(N_CV)
