@@ -5,6 +5,9 @@ compensation, RK4 at 0.1 s, Q_desired 1200 psf. One default goes beyond the thes
 thrust-mass estimator takes its drag from air-relative q, with the wind estimated from the two
 angles of attack (Chapter 8's first recommendation, ``fsw.estimator_mode = "wind"``); set
 ``"thesis"`` for Sec. 4's estimator exactly (earth-relative q), as the Table 4-2 reproduction does.
+``fsw.drag_model = "adaptive"`` (beyond the thesis, off by default) estimates a factor on the
+stored drag in flight and feeds it to the thrust-mass estimator and the predictor
+(flight_sw/drag_estimator.py).
 """
 from __future__ import annotations
 
@@ -41,6 +44,11 @@ FSW_SCHEMA: dict[str, Option] = {
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
                                  choices=("thesis", "wind")),
+    "fsw.drag_model": Option(str, "fixed",
+                             "fixed: the stored CA as is (Sec. 4); adaptive: a drag factor "
+                             "estimated in flight beside thrust level and gradient, used by "
+                             "the thrust-mass estimator and the predictor",
+                             choices=("fixed", "adaptive")),
 }
 
 
@@ -60,6 +68,7 @@ class FswConfig:
     kst_scale: float = 1.0
     qalpha_limit_deg_psf: float = 10_000.0
     estimator_mode: str = "wind"
+    drag_model: str = "fixed"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

@@ -166,7 +166,8 @@ class FlightSoftware:
     def __init__(self, cfg: FswConfig | None = None):
         self.cfg = cfg = cfg or FswConfig()
         self.ref = ref = reference_for(cfg.q_desired_psf)
-        self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale)
+        self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale,
+                                          adaptive_drag=cfg.drag_model == "adaptive")
         self.alpha_cmd = AlphaCommand(kst_scale=cfg.kst_scale,
                                       qalpha_limit_deg_psf=cfg.qalpha_limit_deg_psf,
                                       t_start_s=T_KICK_S)
@@ -276,7 +277,7 @@ class FlightSoftware:
         if t >= T_KICK_S - 1e-9:
             if self.predictive:
                 gamma_c = self.steering.step(t, gamma_elev, alt, speed, float(fs[S.SPEED_PREV]),
-                                             mass, thrust)
+                                             mass, thrust, est.kd)
                 self._mirror_predictive()
             else:
                 gamma_c = self.steering.step(t)

@@ -59,8 +59,10 @@ class PredictiveSteering:
     updates: list = field(default_factory=list)
 
     def step(self, t_s: float, gamma: float, alt_ft: float, speed_fps: float,
-             speed_prev_fps: float, mass_est: float, thrust_est: float) -> float:
-        """One steering cycle: returns gamma_c."""
+             speed_prev_fps: float, mass_est: float, thrust_est: float,
+             drag_scale: float = 1.0) -> float:
+        """One steering cycle: returns gamma_c. ``drag_scale`` is the estimated factor on the
+        stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA."""
         cfg = self.cfg
         Ts = STEER_PERIOD_S
         if self.initialized:
@@ -70,7 +72,8 @@ class PredictiveSteering:
             self.gamma_p = g_old - (vm.G_FPS2 / vbar) * math.cos(g_old) * Ts
             self.h_p += vbar * math.sin(g_old) * Ts
         if self.cycle % cfg.nsteer == 0:
-            upd = self._predict(t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est)
+            upd = self._predict(t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
+                                drag_scale)
             self.pending = upd
             self.pending_b_cycle = self.cycle + cfg.count_delay
             if not self.initialized:
@@ -100,11 +103,13 @@ class PredictiveSteering:
             gamma_c -= self.k_h * (alt_ft - self.h_p)                     # Eq. 3.12
         return gamma_c
 
-    def _predict(self, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est) -> PredictiveUpdate:
+    def _predict(self, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
+                 drag_scale=1.0) -> PredictiveUpdate:
         cfg = self.cfg
         out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est,
                                 vm.NOMINAL_THRUST_TABLE, cfg.q_desired_psf, cfg.step_s,
-                                INTEGRATORS[cfg.integrator], cfg.ca_scale, cfg.pressure_scale,
+                                INTEGRATORS[cfg.integrator], cfg.ca_scale * drag_scale,
+                                cfg.pressure_scale,
                                 cfg.count_delay * STEER_PERIOD_S)
         g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
         tau_bo = float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb)[-1, 0])

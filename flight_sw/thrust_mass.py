@@ -14,12 +14,25 @@ magnitude of the estimated body rate at the steering times.
 On the pad the accelerometers sense the pad's reaction, not thrust; until liftoff (navigation
 shows the vehicle moving) the estimate follows the stored nominal thrust-time table, which is
 what the thesis's initialisation at ignition amounts to.
+
+Optionally (``fsw.drag_model = "adaptive"``, Chapter 8 in spirit) the stored drag is scaled by
+KD from the drag-scale estimator (drag_estimator.py) that splits the residual between thrust and
+drag: A_aero = KD S q CA_est / M. Since KD is a constant of the flight whose estimate sharpens
+late, each change of KD also re-evaluates the mass burned so far as if the newest KD had been
+used from liftoff: by Eq. 4.9, d(ln M) = -A_thrust Ts / (Isp g), so
+
+    M_k <- M_k exp(-(KD_new - KD_old) J_k),   J_k = sum_j S q_j CA_j Ts / (M_{j-1} Isp g)
+
+(first order in the change, which is exact enough: KD moves by percent, J is about 0.1).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 from flight_sw import vehicle_model as vm
+from flight_sw.drag_estimator import T_START_S, DragScaleEstimator, pressure_fine
 
 
 @dataclass
@@ -30,16 +43,20 @@ class ThrustMassEstimate:
     a_aero_fps2: float = 0.0
     a_atmo_fps2: float = 0.0
     a_cent_fps2: float = 0.0
+    kd: float = 1.0                   # factor on the stored drag (1 unless adaptive)
 
 
 class ThrustMassEstimator:
     def __init__(self, steer_period_s: float = 0.1, ca_scale: float = 1.0,
-                 pressure_scale: float = 1.0):
+                 pressure_scale: float = 1.0, adaptive_drag: bool = False):
         self.Ts = steer_period_s
         self.ca_scale = ca_scale
         self.pressure_scale = pressure_scale
         self.est = ThrustMassEstimate(thrust_vac_lbf=0.0, mass_slug=vm.M0_SLUG)
         self._w_prev = 0.0
+        self.drag_est = DragScaleEstimator() if adaptive_drag else None
+        self.kd = 1.0
+        self._j_drag = 0.0            # J_k: past drag as d(ln M), per unit KD
 
     def update(self, dvx_sum_fps: float, speed_fps: float, alt_ft: float, w_rps: float,
                t_s: float, lifted_off: bool) -> ThrustMassEstimate:
@@ -51,18 +68,37 @@ class ThrustMassEstimator:
             a_aero = a_atmo = a_cent = 0.0
         else:
             rho = vm.density_est(alt_ft, 1.0)
-            a_aero = vm.REF_AREA_FT2 * 0.5 * rho * speed_fps ** 2 * vm.ca_est(
-                speed_fps, self.ca_scale) / m_prev
+            drag_lbf = vm.REF_AREA_FT2 * 0.5 * rho * speed_fps ** 2 * vm.ca_est(
+                speed_fps, self.ca_scale)
             a_atmo = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, self.pressure_scale) / m_prev
             l_imu = vm.l_imu_est(m_prev)
             a_cent = l_imu * (w_rps ** 2 + w_rps * self._w_prev + self._w_prev ** 2) / 3.0
+            if self.drag_est is not None:
+                a_atmo_fine = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale) / m_prev
+                m_prev = self._adapt_drag(dvx_sum_fps / Ts + a_atmo_fine + a_cent, m_prev,
+                                          drag_lbf, t_s)
+            a_aero = self.kd * drag_lbf / m_prev
             a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
+            self._j_drag += drag_lbf / m_prev * Ts / (vm.ISP_S * vm.G_FPS2)
         self._w_prev = w_rps
         dm = m_prev * a_thrust * Ts / (vm.ISP_S * vm.G_FPS2)
         m_new = m_prev - dm
         f_est = a_thrust * (m_prev - 0.5 * dm)
-        self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent)
+        self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent, self.kd)
         return self.est
+
+    def _adapt_drag(self, a_net_fps2: float, m_prev: float, drag_lbf: float,
+                    t_s: float) -> float:
+        """Update KD from this cycle's net axial force; returns M_{k-1} re-evaluated with it.
+
+        Not in tailoff: there the stored thrust-vs-mass shape (a linear ramp in time) is the
+        least trustworthy, and steering is over anyway (alpha_c = 0, Sec. 2.5.1)."""
+        if t_s < T_START_S or m_prev < vm.NOMINAL_THRUST_TABLE[-2, 2]:
+            return m_prev
+        kd_new = self.drag_est.update(m_prev * a_net_fps2, m_prev, drag_lbf)
+        m_prev *= math.exp(-(kd_new - self.kd) * self._j_drag)
+        self.kd = kd_new
+        return m_prev
 
 
 def _nominal_thrust_at_time(t_s: float) -> float:

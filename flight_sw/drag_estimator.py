@@ -1,0 +1,97 @@
+"""Drag-scale estimator: split the axial force residual between thrust and drag (Chapter 8).
+
+The thesis's thrust-mass estimator (Eq. 4.1-4.12) credits thrust with everything the
+accelerometer sees that its drag and back-pressure models do not explain. A drag model
+wrong by a factor (fsw.ca_scale, or the CA fit off its reference trajectory) is then read as
+thrust, and through Eq. 4.9 as mass flow: the mass estimate drifts by the integral of the drag
+error, the predicted burnout comes early or late, and Q at burnout misses (Table 7-13).
+
+One accelerometer cannot tell thrust from drag at one instant, but the two have different time
+shapes. In terms of the estimated mass M (the stored profiles are functions of mass burned,
+Appendix A) the measured net axial force is modelled as
+
+    z_k = M_{k-1} (dVx/Ts + A_atmo + A_cent)
+        = KB F_nom(M) + KG F_nom(M) x(M) - KD D_fsw + v_k                  (cf. Eq. 4.1-4.6)
+
+    x(M)  = (M0 - M) / (M0 - Mf)       fraction burned: a thrust gradient (Eq. A.8)
+    D_fsw = S q_est CA_est(V)          the stored drag model, the force of Eq. 4.3
+
+KB (level, Eq. 3.17, A.6) and KG (gradient, Eq. A.8) are nuisance parameters: without them a
+thrust dispersion would be read as drag. KD, the factor on the stored drag, is what the flight
+software uses. The three are constants, estimated by a Kalman filter without process noise
+(sequential weighted least squares) from a prior whose standard deviations are the design
+dispersions (motor tolerance, CA uncertainty). v_k is the part of z no model explains (fit
+errors of CA vs velocity, nozzle deflection, wind-estimate errors); sigma_z is its size.
+
+Observability is limited and the filter says so: while q rises, drag looks much like a thrust
+ramp, so KD moves off its prior mostly once q has peaked and falls. That is why the mass is
+re-evaluated with the newest KD over the whole flight (thrust_mass.py), not only from now on.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from flight_sw import vehicle_model as vm
+
+# Back-pressure for the drag estimator's force balance: P0 exp(-h / h's(h)), h's functionalized
+# vs altitude and exact (US 1976) at each breakpoint, as Eq. 4.4 does for density. The single
+# h's of Eq. 4.5 (exact at 30 kft) is off by up to ~40 psf at 15 and 50 kft, i.e. ~200 lbf of
+# p A: the same size as a 5 % drag error, and with a shape that mimics one.
+PRESS_SCALE_HEIGHT_VS_ALT = np.array([
+    [0.0, 27680.0], [5000.0, 27200.3], [10000.0, 26722.8], [15000.0, 26239.3],
+    [20000.0, 25749.3], [25000.0, 25252.5], [30000.0, 24748.5], [35000.0, 24236.8],
+    [36089.0, 24124.3], [40000.0, 23763.5], [45000.0, 23405.9], [50000.0, 23128.7],
+    [55000.0, 22907.8], [60000.0, 22727.9], [65000.0, 22578.8], [70000.0, 22457.5],
+    [75000.0, 22365.0], [80000.0, 22295.5], [85000.0, 22244.5], [90000.0, 22208.7],
+    [95000.0, 22185.3], [100000.0, 22172.3], [120000.0, 22240.8]])
+
+
+def pressure_fine(alt_ft: float, scale: float) -> float:
+    h = max(alt_ft, 0.0)
+    return scale * vm.P0_PSF * math.exp(-h / float(vm.interp(PRESS_SCALE_HEIGHT_VS_ALT, h)))
+
+# prior 1-sigma of the parameters: the Monte Carlo's design dispersions (3 sigma: 10 % thrust
+# level, 10 % gradient) and the drag uncertainty (3 sigma about 9 %: 5 % CA plus its fit)
+SIGMA_KB = 0.0333
+SIGMA_KG = 0.0333
+SIGMA_KD = 0.03
+SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
+T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
+
+
+class DragScaleEstimator:
+    """theta = (KB, KG, KD) and its covariance; ``kd`` is the current drag factor."""
+
+    def __init__(self, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
+                 sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF):
+        self.theta = [1.0, 0.0, 1.0]
+        self.P = [[sigma_kb ** 2, 0.0, 0.0], [0.0, sigma_kg ** 2, 0.0],
+                  [0.0, 0.0, sigma_kd ** 2]]
+        self.r = sigma_z_lbf ** 2
+        self.n_updates = 0
+
+    @property
+    def kd(self) -> float:
+        return self.theta[2]
+
+    @property
+    def kd_sigma(self) -> float:
+        return math.sqrt(self.P[2][2])
+
+    def update(self, z_lbf: float, mass_slug: float, drag_lbf: float) -> float:
+        """One measurement (one steering cycle); returns the new KD."""
+        f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
+        burned = (vm.M0_SLUG - mass_slug) / (vm.M0_SLUG - vm.MF_SLUG)
+        h = (f_nom, f_nom * burned, -drag_lbf)
+        P, th = self.P, self.theta
+        ph = [sum(P[i][j] * h[j] for j in range(3)) for i in range(3)]       # P h
+        s = sum(h[i] * ph[i] for i in range(3)) + self.r                       # h' P h + R
+        k = [ph[i] / s for i in range(3)]                                      # gain
+        innov = z_lbf - sum(h[i] * th[i] for i in range(3))
+        self.theta = [th[i] + k[i] * innov for i in range(3)]
+        # P - K h' P, kept symmetric (P h = ph)
+        self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
+        self.n_updates += 1
+        return self.theta[2]
