@@ -1,0 +1,51 @@
+"""The optional adaptive drag model (fsw.drag_model = "adaptive", flight_sw/drag_estimator.py)."""
+import math
+
+import numpy as np
+import pytest
+
+from flight_sw import vehicle_model as vm
+from flight_sw.config import FswConfig, OptionError
+from flight_sw.drag_estimator import DragScaleEstimator, pressure_fine
+
+
+def test_option_default_off_and_checked():
+    assert FswConfig().drag_model == "fixed"
+    assert FswConfig.from_options({"fsw.drag_model": "adaptive"}).drag_model == "adaptive"
+    with pytest.raises(OptionError):
+        FswConfig.from_options({"fsw.drag_model": "magic"})
+
+
+def test_pressure_fine_exact_at_30kft_and_close_to_ussa76():
+    # the breakpoints are exact (US 1976): 30 kft 629.66 psf, 15 kft 1194.79 psf
+    assert pressure_fine(30000.0, 1.0) == pytest.approx(629.66, rel=1e-3)
+    assert pressure_fine(15000.0, 1.0) == pytest.approx(1194.79, rel=1e-3)
+
+
+def test_filter_separates_drag_from_thrust_level_and_gradient():
+    """Synthetic: thrust x1.04 with a 6 % gradient, true drag 0.95 x the stored one."""
+    est = DragScaleEstimator()
+    m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0      # past the thrust rise
+    for k in range(400):
+        t = 2.0 + 0.1 * k
+        burned = (vm.M0_SLUG - m) / (vm.M0_SLUG - vm.MF_SLUG)
+        f = 1.04 * vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, m) * (1 + 0.06 * burned)
+        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)           # a q-shaped hump
+        est.update(f - 0.95 * drag, m, drag)
+        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+    assert est.kd == pytest.approx(0.95, abs=0.003)
+    assert est.theta[0] == pytest.approx(1.04, abs=0.003)
+
+
+def _fly(**sets):
+    from rt_sim.executive import fly_batch
+    from rt_sim.scenario import load_scenario
+    return fly_batch(load_scenario("nominal", sets))
+
+
+def test_adaptive_drag_recovers_the_ca_error_row_and_is_deterministic():
+    fixed = _fly(**{"fsw.ca_scale": 1.05}).summary["q_err_psf"]
+    a = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})
+    b = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})
+    assert abs(a.summary["q_err_psf"]) < 10.0 < abs(fixed)
+    assert np.array_equal(a.truth, b.truth)
