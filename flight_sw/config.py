@@ -1,13 +1,16 @@
 """Flight-software options (scenario keys under ``fsw.``), with the thesis's defaults.
 
 Defaults follow Sec. 7.2-7.4: Nsteer 25, COUNTdelay 2, update option 2, no altitude
-compensation, RK4 at 0.1 s, Q_desired 1200 psf. One default goes beyond the thesis: the
-thrust-mass estimator takes its drag from air-relative q, with the wind estimated from the two
-angles of attack (Chapter 8's first recommendation, ``fsw.estimator_mode = "wind"``); set
-``"thesis"`` for Sec. 4's estimator exactly (earth-relative q), as the Table 4-2 reproduction does.
-``fsw.drag_model = "adaptive"`` (beyond the thesis, off by default) estimates a factor on the
-stored drag in flight and feeds it to the thrust-mass estimator and the predictor
-(flight_sw/drag_estimator.py).
+compensation, RK4 at 0.1 s, Q_desired 1200 psf. Two defaults go beyond the thesis:
+
+* the thrust-mass estimator takes its drag from air-relative q, with the wind estimated from
+  the two angles of attack (Chapter 8's first recommendation, ``fsw.estimator_mode = "wind"``);
+* a factor on the stored drag is estimated in flight beside thrust level and gradient and fed
+  to the thrust-mass estimator and the predictor (``fsw.drag_model = "adaptive"``,
+  flight_sw/drag_estimator.py): a drag-model error no longer reads as thrust and mass flow.
+
+``fsw.estimator_mode = "thesis"`` with ``fsw.drag_model = "fixed"`` is Sec. 4's estimator
+exactly (earth-relative q, the stored CA as is), as the Table 4-2 reproduction flies it.
 """
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ FSW_SCHEMA: dict[str, Option] = {
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
                                  choices=("thesis", "wind")),
-    "fsw.drag_model": Option(str, "fixed",
+    "fsw.drag_model": Option(str, "adaptive",
                              "fixed: the stored CA as is (Sec. 4); adaptive: a drag factor "
                              "estimated in flight beside thrust level and gradient, used by "
                              "the thrust-mass estimator and the predictor",
@@ -68,7 +71,7 @@ class FswConfig:
     kst_scale: float = 1.0
     qalpha_limit_deg_psf: float = 10_000.0
     estimator_mode: str = "wind"
-    drag_model: str = "fixed"
+    drag_model: str = "adaptive"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

@@ -38,6 +38,8 @@ TAIL = {"wind.profile": "thesis99", "wind.direction": "tail"}
 CROSS = {"wind.profile": "thesis99", "wind.direction": "cross"}
 WINDS = {"none": {}, "tail": TAIL, "head": HEAD, "cross": CROSS}
 LAUNCH = {62: "launch62", 90: "nominal", 118: "launch118"}
+# the thrust-mass estimator of Sec. 4 exactly: earth-relative drag, the stored CA as is
+THESIS_ESTIMATOR = {"fsw.estimator_mode": "thesis", "fsw.drag_model": "fixed"}
 EST_T_START_S = 16.0              # Table 4-2: maximum errors for t > 16 s
 EST_T_CHECK_S = 39.0              # and the errors at 39 s
 HISTORY_T_START_S = 5.0
@@ -328,9 +330,9 @@ def table_4_2() -> Table:
         (11, "logarithmic", "head", "nominal", Case.of("headwind", "logarithmic"),
          (-0.64, 18.49), (0.18, 32.99), (0.26, 0.14)),
     ]
-    # the thesis's estimator (earth-relative drag), which this table is about
+    # the thesis's estimator (earth-relative drag, the stored CA), which this table is about
     rows = [Row((str(n), steer, wind, what),
-                {"": case.with_sets(**{"fsw.estimator_mode": "thesis"})},
+                {"": case.with_sets(**THESIS_ESTIMATOR)},
                 {"thrust_max_err": f, "mass_max_err": m, "thrust_err_39": a39[0],
                  "mass_err_39": a39[1]})
             for n, steer, wind, what, case, f, m, a39 in spec]
@@ -432,25 +434,41 @@ def table_8_wind() -> Table:
     for launch in (90, 62, 118):
         for wind in ("tail", "head", "cross"):
             v = T7_12[launch][wind]
-            case = wind_case(launch, wind, "predictive").with_sets(
-                **{"fsw.estimator_mode": "thesis"})
+            case = wind_case(launch, wind, "predictive").with_sets(**THESIS_ESTIMATOR)
             rows.append(_r((f"{launch} deg", f"{wind}, nominal thrust"), case, *v[:3]))
     rows.append(_r(("90 deg", "head, 10 % gradient"),
-                   COND_G10H[1].with_sets(**{"fsw.estimator_mode": "thesis"}),
+                   COND_G10H[1].with_sets(**THESIS_ESTIMATOR),
                    10210, 34.06, 9.40))
     return Table("8-wind", "The wind cases with the thesis's estimator (earth-relative q)",
                  ("launch", "wind"), FLIGHT_METRICS, rows,
-                 ("Predictive steering with fsw.estimator_mode = thesis: the thrust-mass "
-                  "estimator of Sec. 4, drag from earth-relative q. The default, wind-aware "
-                  "estimator (Chapter 8: air-relative q from the estimated and earth-relative "
-                  "angles of attack) flies Tables 7-9 to 7-13; this is the reproduction it "
-                  "improves on.",))
+                 ("Predictive steering with the thrust-mass estimator of Sec. 4 "
+                  "(fsw.estimator_mode = thesis, fsw.drag_model = fixed): drag from "
+                  "earth-relative q and the stored CA. The default, wind-aware estimator "
+                  "(Chapter 8: air-relative q from the estimated and earth-relative angles of "
+                  "attack) with the adaptive drag model flies Tables 7-9 to 7-13; this is the "
+                  "reproduction it improves on.",))
+
+
+def table_8_drag() -> Table:
+    """Reproduction beside improvement: the main table's cases with the stored drag as is.
+
+    The adaptive drag model (flight_sw/drag_estimator.py) is the default; this table flies
+    the same cases with ``fsw.drag_model = fixed``, the thesis's estimator in that respect."""
+    rows = [_r((label,), pred.with_sets(**{"fsw.drag_model": "fixed"}), *tp)
+            for label, pred, tp, _tl in main_cases()]
+    return Table("8-drag", "Predictive steering with the stored drag model (fsw.drag_model = "
+                 "fixed)", ("case",), FLIGHT_METRICS, rows,
+                 ("The main table's predictive cases with the thrust-mass estimator crediting "
+                  "thrust with every unexplained axial force, as in Sec. 4. The default "
+                  "estimates a factor on the stored drag in flight (beside thrust level and "
+                  "gradient) and flies it in the predictor; this is the reproduction it "
+                  "improves on (the CA x 1.05 row above all).",))
 
 
 def all_tables() -> list[Table]:
     return [table_main(), table_7_9(), table_7_10(), table_7_11(), table_7_12(), table_7_13(),
             table_5_1(), table_4_2(), table_7_1(), table_7_2(), table_7_3(), table_7_5(),
-            table_7_6(), table_7_8(), table_8_wind()]
+            table_7_6(), table_7_8(), table_8_wind(), table_8_drag()]
 
 
 # --------------------------------------------------------------------------- flying

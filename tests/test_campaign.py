@@ -22,13 +22,11 @@ BOUND_TABLES = ("7-9", "7-10", "7-11", "7-12", "7-13")
 
 # Rows where our predictive steering misses the issue's 20 psf bound today (batch, noise off;
 # the thesis's own numbers are in brackets). The bound is not relaxed: each is a strict xfail,
-# so a fix shows up as XPASS and fails until its entry is removed here.
-#   CA x 1.05: -21.7 [-21.4] (the thesis's own row misses too: a 5 % drag-model error the
-#   estimator cannot see). The wind rows pass with the default, wind-aware estimator; with
-#   the thesis's (table 8-wind) they miss: tail -28.3 [-14.5], head +23.7 [-3.7].
-KNOWN_MISSES = {
-    ("7-13", ("1.05", "1.00")): "-21.7 psf [thesis -21.4]",
-}
+# so a fix shows up as XPASS and fails until its entry is removed here. None today: with the
+# thesis's estimator (tables 8-wind, 8-drag) the CA x 1.05 row misses, -21.7 [-21.4], and the
+# tail and head winds, -28.3 [-14.5] and +23.7 [-3.7]; the defaults (wind-aware, adaptive
+# drag) bring them within the bound.
+KNOWN_MISSES: dict = {}
 
 
 @pytest.fixture(scope="session")
@@ -162,3 +160,14 @@ def test_shared_rows_are_one_flight(thesis):
     assert len(thesis.flights) == len(by_key) < len(case_key)
     tabs = {t.id: t for t in thesis.tables}
     assert tabs["7-12"].rows[0].ours == tabs["7-13"].rows[0].ours     # nominal, predictive
+
+
+def test_adaptive_drag_beats_the_reproduced_drag_model_miss(tables):
+    """Table 7-13's CA x 1.05 row: with the stored drag as is (table 8-drag) our flight
+    software misses as the thesis's did (-21.36 psf); the default adaptive drag model holds it
+    well inside the bound."""
+    def q_err(tid):
+        row = next(r for r in tables[tid].rows if r.cond[0] == "FSW CA x 1.05")
+        return row.ours["q_err" if tid == "8-drag" else "pred_q_err"]
+    assert q_err("8-drag") < -campaign.PREDICTIVE_Q_ERR_BOUND_PSF
+    assert abs(q_err("main")) < 0.5 * campaign.PREDICTIVE_Q_ERR_BOUND_PSF

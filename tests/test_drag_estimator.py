@@ -1,4 +1,4 @@
-"""The optional adaptive drag model (fsw.drag_model = "adaptive", flight_sw/drag_estimator.py)."""
+"""The adaptive drag model (fsw.drag_model = "adaptive", the default; flight_sw/drag_estimator.py)."""
 import math
 
 import numpy as np
@@ -9,9 +9,9 @@ from flight_sw.config import FswConfig, OptionError
 from flight_sw.drag_estimator import DragScaleEstimator, pressure_fine
 
 
-def test_option_default_off_and_checked():
-    assert FswConfig().drag_model == "fixed"
-    assert FswConfig.from_options({"fsw.drag_model": "adaptive"}).drag_model == "adaptive"
+def test_option_default_adaptive_and_checked():
+    assert FswConfig().drag_model == "adaptive"
+    assert FswConfig.from_options({"fsw.drag_model": "fixed"}).drag_model == "fixed"
     with pytest.raises(OptionError):
         FswConfig.from_options({"fsw.drag_model": "magic"})
 
@@ -44,7 +44,7 @@ def _fly(**sets):
 
 
 def test_adaptive_drag_recovers_the_ca_error_row_and_is_deterministic():
-    fixed = _fly(**{"fsw.ca_scale": 1.05}).summary["q_err_psf"]
+    fixed = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "fixed"}).summary["q_err_psf"]
     a = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})
     b = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})
     assert abs(a.summary["q_err_psf"]) < 10.0 < abs(fixed)
