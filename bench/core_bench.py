@@ -15,7 +15,8 @@ from flight_sw import vehicle_model as vm
 from flight_sw.core import FlightSoftware
 from flight_sw.predictor import RK4, predictive_update
 from rt_sim import plant
-from rt_sim.executive import fly_batch
+from links.messages import N_SENSOR_VECTOR, unflatten_sensor
+from rt_sim.executive import fly_batch, fly_batch_stepwise
 from rt_sim.model import build_truth_model
 from rt_sim.scenario import load_scenario
 from rt_sim.sensors import make_sensor_model
@@ -83,14 +84,16 @@ def fsw_benchmarks(results: list) -> None:
     # one step(): replay the sensor frames of a nominal batch flight into a fresh instance
     scn = load_scenario("nominal")
     model = build_truth_model(scn)
-    sensors = make_sensor_model("off", 0)
+    n = model.frames_to_burnout()
+    sensors = make_sensor_model("off", 0, n)
     x = model.initial_state()
     sens = plant.sensor_outputs(x)
     frames = []
     cmd = np.zeros(2)
     fsw = FlightSoftware()
-    for k in range(model.frames_to_burnout()):
-        fr = sensors.frame(k, k * 10_000_000, sens)
+    vec = np.empty(N_SENSOR_VECTOR)
+    for k in range(n):
+        fr = unflatten_sensor(k, k * 10_000_000, sensors.vector(k, sens, vec))
         frames.append(fr)
         c = fsw.step(fr.imu, fr.nav, k)
         new = np.array([c.pitch_rad, c.yaw_rad])
@@ -111,14 +114,21 @@ def fsw_benchmarks(results: list) -> None:
                     "value": float(np.percentile(np.array(steer) * 1e6, 99)), "unit": "us (p99)",
                     "baseline": {"name": "command_deadline", "value": 5_000.0, "unit": "us"}})
     fly_batch(scn)
+    fly_batch_stepwise(scn)
     wall = _best(lambda: fly_batch(scn), repeat=3)
+    wall_step = _best(lambda: fly_batch_stepwise(scn), repeat=3)
     flight_s = model.frames_to_burnout() * 0.01
+    plant_alone = next(r["value"] for r in results
+                       if r["name"] == "fixed_nozzle_flight_realtime_factor")
     results.append({"name": "batch_predictive_flight_realtime_factor", "value": flight_s / wall,
                     "unit": "x real time",
-                    "baseline": {"name": "fixed_nozzle_plant_alone",
-                                 "value": next(r["value"] for r in results
-                                               if r["name"] == "fixed_nozzle_flight_realtime_factor"),
+                    "baseline": {"name": "fixed_nozzle_plant_alone", "value": plant_alone,
                                  "unit": "x real time"}})
+    # the fused loop (rt_sim/batch.py) against the same flight a frame at a time through Python
+    results.append({"name": "batch_fused_speedup_vs_stepwise", "value": wall_step / wall,
+                    "unit": "x",
+                    "baseline": {"name": "stepwise_flight_realtime_factor",
+                                 "value": flight_s / wall_step, "unit": "x real time"}})
 
 
 def run(results: list) -> None:
