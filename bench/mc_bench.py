@@ -3,7 +3,7 @@ cores, on the embedded two-worker loopback Dask cluster, beside a single-process
 over the same kind of flights measured in the same run. Target: 1,000 dispersed flights in
 under 60 s.
 
-RTSIM_MC_BENCH_RUNS (default 200) sets the cluster campaign's size; the time for 1,000 is
+RTSIM_MC_BENCH_RUNS (default 1000) sets the cluster campaign's size; the time for 1,000 is
 measured when it is 1,000 or more, else extrapolated from the measured rate (stated in the
 entry's name). Workers are warmed (numba kernels loaded) before timing.
 """
@@ -22,7 +22,7 @@ def run(results: list) -> None:
     from rt_sim import montecarlo as mc
     from rt_sim.distributed import INPROCESS, Engine
 
-    runs = int(os.environ.get("RTSIM_MC_BENCH_RUNS", "200"))
+    runs = int(os.environ.get("RTSIM_MC_BENCH_RUNS", "1000"))
     dset = mc.load_dispersions()
 
     # baseline: the same dispersed flights, one process, a plain loop (warmed)

@@ -247,10 +247,6 @@ class FlightSoftware:
         row = self.tlm_row.tolist()
         return {n: row[i] for n, i in zip(self.tlm_names, self._tlm_index)}
 
-    @property
-    def phase(self) -> int:
-        return int(self.fs[S.PHASE])
-
     # ---- the steering cycle (10 Hz) --------------------------------------------------------
     def steering_cycle(self) -> None:
         """Between the cycle's estimates and its control: thrust-mass estimate, steering and

@@ -9,7 +9,7 @@ One loop serves every mode; what differs is behind two small interfaces:
 
 Each frame k:
 
-  1. the sensor model turns the kernel's outputs at t_k into SensorFrame k,
+  1. the sensor model turns the kernel's outputs at t_k into sensor frame k,
   2. (realtime) the clock waits for t_k, then the port delivers the frame,
   3. the port returns NozzleCommand k, or None when it missed its deadline: the last command
      is held (counted as late),

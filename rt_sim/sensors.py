@@ -1,10 +1,12 @@
-"""Sensor models: the plant's ideal sensor outputs turned into the link's SensorFrame.
+"""Sensor models: the plant's ideal sensor outputs turned into the frame the flight software sees
+(the sensor vector of links.messages.SENSOR_FIELDS; the linked modes send it as a SensorFrame).
 
 SPEC Sec. 5. The IMU increments come out of the kernel ideal; this module adds the scenario's
 errors (``sensors.noise = "realistic"``): accelerometer and gyro bias, white noise and
 quantization (pulse quantization with the residual carried to the next frame, as a real pulse
 counter does), and small navigation errors. All draws come from one generator seeded by the
 scenario, drawn in a fixed order every frame, so a run is reproducible. Off by default.
+``sensor_vector`` is the numba kernel; ``SensorModel`` holds its state.
 """
 from __future__ import annotations
 

@@ -49,3 +49,16 @@ def test_adaptive_drag_recovers_the_ca_error_row_and_is_deterministic():
     b = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})
     assert abs(a.summary["q_err_psf"]) < 10.0 < abs(fixed)
     assert np.array_equal(a.truth, b.truth)
+
+
+def test_pressure_table_is_us76_at_every_breakpoint():
+    """The flight software's fine back-pressure table against the plant's USSA-76 (the flight
+    software never imports the plant; the test holds the two in step)."""
+    from flight_sw.drag_estimator import PRESS_SCALE_HEIGHT_VS_ALT
+    from rt_sim.atmosphere import atmosphere
+    for h in PRESS_SCALE_HEIGHT_VS_ALT[:, 0]:
+        assert pressure_fine(h, 1.0) == pytest.approx(atmosphere(h)[1], rel=2e-4), h
+    # and between breakpoints it stays far closer than Eq. 4.5's single scale height
+    for h in (12_500.0, 47_500.0, 67_500.0):
+        p_true = atmosphere(h)[1]
+        assert abs(pressure_fine(h, 1.0) - p_true) < 0.01 * p_true
