@@ -19,12 +19,12 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw.core import FlightSoftware, control_cycle, estimate_cycle, steering_due
-from links.messages import FRAME_PERIOD_NS, N_SENSOR_VECTOR, SV_AID_MASS, SV_AID_THRUST
+from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
 from rt_sim import plant
-from rt_sim.executive import LoopResult
+from rt_sim.executive import LoopResult, LoopStart
 from rt_sim.model import TruthModel
 from rt_sim.scenario import Scenario
-from rt_sim.sensors import E_ANY, make_sensor_model, sensor_vector
+from rt_sim.sensors import E_ANY, sensor_vector
 
 
 @njit(cache=True)
@@ -62,24 +62,18 @@ def fly_until_steering(k0, n, resume, x, ideal, cmd_prev, truth_prev, noise, err
 
 def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> LoopResult:
     """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
-    sensors = make_sensor_model(scn["sensors.noise"], scn["seed"], n)
-    x = model.initial_state()
-    truth_prev = model.truth_at(x, 0.0)
-    ideal = plant.sensor_outputs(x)
-    cmd_prev = np.zeros(2)
-    truth = np.empty((n, plant.N_TRUTH))
-    cmds = np.empty((n, 2))
-    sent = np.empty((n, N_SENSOR_VECTOR))
+    st = LoopStart.of(scn, model, n)
+    sensors, truth, cmds, sent = st.sensors, st.truth, st.cmds, st.sent
     tlm = np.empty((n, S.N_TLM))
     aided = bool(scn["fsw.true_thrust_mass"])
     k, resume, interrupted = 0, False, False
     try:
         while k < n:
-            k = fly_until_steering(k, n, resume, x, ideal, cmd_prev, truth_prev, sensors.noise,
-                                   sensors.err, sensors.state, aided, fsw.fs, fsw.cv,
-                                   fsw.kick_t_s, fsw.kick_gamma, fsw.kc_log, model.params,
-                                   model.thrust_tab, model.wind_tab, model.ca_tab, model.cn_tab,
-                                   model.xcp_tab, truth, cmds, sent, tlm)
+            k = fly_until_steering(k, n, resume, st.x, st.ideal, st.cmd_prev, st.truth_prev,
+                                   sensors.noise, sensors.err, sensors.state, aided, fsw.fs,
+                                   fsw.cv, fsw.kick_t_s, fsw.kick_gamma, fsw.kc_log,
+                                   model.params, model.thrust_tab, model.wind_tab, model.ca_tab,
+                                   model.cn_tab, model.xcp_tab, truth, cmds, sent, tlm)
             if k < n:
                 fsw.steering_cycle()
                 resume = True

@@ -118,22 +118,40 @@ def frames_to_fly(scn: Scenario, model: TruthModel) -> int:
     return n
 
 
+@dataclass
+class LoopStart:
+    """What every frame loop starts from: the plant on the pad, the sensor model, and the
+    per-frame outputs to fill."""
+
+    sensors: object
+    x: np.ndarray               # plant state at t_0
+    truth_prev: np.ndarray      # truth at t_0 (aiding reads the previous frame's truth)
+    ideal: np.ndarray           # ideal sensor outputs at t_0
+    cmd_prev: np.ndarray
+    truth: np.ndarray           # (n, N_TRUTH)
+    cmds: np.ndarray            # (n, 2)
+    sent: np.ndarray            # (n, N_SENSOR_VECTOR)
+
+    @classmethod
+    def of(cls, scn: Scenario, model: TruthModel, n: int) -> "LoopStart":
+        x = model.initial_state()
+        return cls(make_sensor_model(scn["sensors.noise"], scn["seed"], n), x,
+                   model.truth_at(x, 0.0), plant.sensor_outputs(x), np.zeros(2),
+                   np.empty((n, plant.N_TRUTH)), np.empty((n, 2)),
+                   np.empty((n, N_SENSOR_VECTOR)))
+
+
 def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> LoopResult:
     """The frame loop. ``on_frame(k, t_s, truth_row, cmd, lateness_ns, compute_ns, late)``
     (optional) sees every frame, e.g. a recorder."""
     n = frames_to_fly(scn, model)
-    sensors = make_sensor_model(scn["sensors.noise"], scn["seed"], n)
+    st = LoopStart.of(scn, model, n)
+    sensors, x, truth_prev, sens, cmd_prev = st.sensors, st.x, st.truth_prev, st.ideal, st.cmd_prev
+    truth, cmds, sent = st.truth, st.cmds, st.sent
     aided = scn["fsw.true_thrust_mass"]
-    x = model.initial_state()
-    truth_prev = model.truth_at(x, 0.0)
-    sens = plant.sensor_outputs(x)
-    cmd_prev = np.zeros(2)
-    truth = np.empty((n, plant.N_TRUTH))
-    cmds = np.empty((n, 2))
     late = np.zeros(n, dtype=bool)
     lateness = np.zeros(n, dtype=np.int64)
     compute = np.zeros(n, dtype=np.int64)
-    sent = np.empty((n, N_SENSOR_VECTOR))
     k = 0
     interrupted = False
     fault = None
