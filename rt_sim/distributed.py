@@ -35,6 +35,17 @@ class EngineError(ValueError):
     """A bad ``--scheduler`` or an unreachable cluster: one line for the CLI (exit status 2)."""
 
 
+# Tasks per worker a map is cut into: a flight takes ~50 ms and a Dask task costs the
+# scheduler and client about a millisecond of the same two cores, so flights travel in
+# chunks; twenty per worker still balance the load and keep the progress bar moving.
+CHUNKS_PER_WORKER = 20
+
+
+def run_chunk(fn: Callable, arg_tuples: Sequence[tuple]) -> list[Any]:
+    """One task: ``fn`` over a slice of a map's arguments, in order."""
+    return [fn(*a) for a in arg_tuples]
+
+
 def warm_worker() -> int:
     """Compile or load every numba kernel a batch flight uses; returns the worker's pid."""
     from rt_sim.executive import fly_batch
@@ -75,12 +86,12 @@ class _Progress:
                          f"{self.n}/{self.total}")
         sys.stderr.flush()
 
-    def update(self) -> None:
-        self.n += 1
+    def update(self, n: int = 1) -> None:
+        self.n += n
         if not self.enabled:
             return
         if self._bar is not None:
-            self._bar.update(1)
+            self._bar.update(n)
         else:
             self._draw()
 
@@ -184,11 +195,15 @@ class Engine:
             if self.client is None:
                 raise RuntimeError("Engine.map before start()")
             from dask.distributed import as_completed
-            columns = list(zip(*arg_tuples)) if arg_tuples else []
-            futures = self.client.map(fn, *columns, pure=False)
-            for _f in as_completed(futures):
-                bar.update()
-            result = self.client.gather(futures)
+            args = list(arg_tuples)
+            n_chunks = max(1, len(self.worker_pids) * CHUNKS_PER_WORKER)
+            size = max(1, -(-len(args) // n_chunks))
+            chunks = [args[i:i + size] for i in range(0, len(args), size)]
+            futures = [self.client.submit(run_chunk, fn, c, pure=False) for c in chunks]
+            sizes = {f.key: len(c) for f, c in zip(futures, chunks)}
+            for f in as_completed(futures):
+                bar.update(sizes[f.key])
+            result = [r for part in self.client.gather(futures) for r in part]
             self.client.cancel(futures)
             return result
         finally:
