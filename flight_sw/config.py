@@ -1,7 +1,7 @@
 """Flight-software options (scenario keys under ``fsw.``), with the thesis's defaults.
 
 Defaults follow Sec. 7.2-7.4: Nsteer 25, COUNTdelay 2, update option 2, no altitude
-compensation, RK4 at 0.1 s, Q_desired 1200 psf. Two defaults go beyond the thesis:
+compensation, RK4 at 0.1 s, Q_desired 1200 psf. Defaults beyond the thesis:
 
 * the thrust-mass estimator takes its drag from air-relative q, with the wind estimated from
   the two angles of attack (Chapter 8's first recommendation, ``fsw.estimator_mode = "wind"``);
@@ -9,8 +9,12 @@ compensation, RK4 at 0.1 s, Q_desired 1200 psf. Two defaults go beyond the thesi
   to the thrust-mass estimator and the predictor (``fsw.drag_model = "adaptive"``,
   flight_sw/drag_estimator.py): a drag-model error no longer reads as thrust and mass flow.
 
-``fsw.estimator_mode = "thesis"`` with ``fsw.drag_model = "fixed"`` is Sec. 4's estimator
-exactly (earth-relative q, the stored CA as is), as the Table 4-2 reproduction flies it.
+A third: the thrust-mass estimator's mass flow is the Eq. 4.12 thrust over Isp g
+(``fsw.mass_flow = "midpoint"``, flight_sw/thrust_mass.py); Eq. 4.9 as written over-burns
+~0.4 slug and cost the nominal predictive flight ~2.7 psf of Q_err.
+
+``fsw.estimator_mode = "thesis"`` with ``fsw.drag_model = "fixed"`` and ``fsw.mass_flow =
+"thesis"`` is Sec. 4's estimator exactly (earth-relative q, the stored CA as is, Eq. 4.9).
 """
 from __future__ import annotations
 
@@ -52,6 +56,11 @@ FSW_SCHEMA: dict[str, Option] = {
                              "estimated in flight beside thrust level and gradient, used by "
                              "the thrust-mass estimator and the predictor",
                              choices=("fixed", "adaptive")),
+    "fsw.mass_flow": Option(str, "midpoint",
+                            "thesis: dM = M_{k-1} A_thrust Ts / (Isp g) (Eq. 4.9); midpoint: "
+                            "dM = F_est Ts / (Isp g) with F_est of Eq. 4.12, mass flow "
+                            "consistent with the thrust estimate",
+                            choices=("thesis", "midpoint")),
 }
 
 
@@ -72,6 +81,7 @@ class FswConfig:
     qalpha_limit_deg_psf: float = 10_000.0
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"
+    mass_flow: str = "midpoint"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

@@ -256,8 +256,15 @@ class FlightSoftware:
         gamma, gamma_elev = float(cv[S.C_GAMMA]), float(cv[S.C_GAMMA_ELEV])
         w = math.hypot(float(cv[S.C_RATE]), float(cv[S.C_RATE + 1]))
         speed_drag = float(air_speed(fs, speed, gamma)) if self.wind_mode else speed
-        est = self.tm_est.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t,
-                                 fs[S.LIFTED_OFF] != 0.0)
+        # The thrust-mass estimator leaves its pad model (the nominal table) once navigation
+        # speed exceeds 1 ft/s (20 sigma of realistic nav velocity noise). LIFTED_OFF also trips
+        # on altitude > 1 ft, which 1 ft (1 sigma) nav position noise does on the pad: the
+        # estimator would then read the pad reaction (about 1 g) as thrust, burning ~0.8 slug
+        # too much by the first second and ending ~30 ms early (Q_err ~ -4.5 psf).
+        tm = self.tm_est
+        tm.midpoint_mass_flow = self.cfg.mass_flow == "midpoint"      # fsw.mass_flow
+        tm.moving = tm.moving or (fs[S.LIFTED_OFF] != 0.0 and speed > 1.0)
+        est = tm.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t, tm.moving)
         fs[S.DVX_SUM] = 0.0
         fs[S.MASS_EST], fs[S.THRUST_EST] = est.mass_slug, est.thrust_vac_lbf
         aided = cv[S.C_AIDED] != 0.0

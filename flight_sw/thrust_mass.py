@@ -12,7 +12,7 @@ relative: the estimator has no wind, which is why winds perturb it, Sec. 4.4). W
 magnitude of the estimated body rate at the steering times.
 
 On the pad the accelerometers sense the pad's reaction, not thrust; until liftoff (navigation
-shows the vehicle moving) the estimate follows the stored nominal thrust-time table, which is
+shows the vehicle moving: speed above 1 ft/s, see ``moving``) the estimate follows the stored nominal thrust-time table, which is
 what the thesis's initialisation at ignition amounts to.
 
 Optionally (``fsw.drag_model = "adaptive"``, Chapter 8 in spirit) the stored drag is scaled by
@@ -24,6 +24,24 @@ used from liftoff: by Eq. 4.9, d(ln M) = -A_thrust Ts / (Isp g), so
     M_k <- M_k exp(-(KD_new - KD_old) J_k),   J_k = sum_j S q_j CA_j Ts / (M_{j-1} Isp g)
 
 (first order in the change, which is exact enough: KD moves by percent, J is about 0.1).
+
+With the adaptive drag model, A_atmo uses the same fine back-pressure table as the drag
+estimator's force balance (drag_estimator.pressure_fine): Eq. 4.5's single h's is exact only
+at 30 kft and reads ~20-40 psf too high above it, ~0.1 % of thrust that Eq. 4.9 turns into
+mass burned, and the two would otherwise disagree about the same residual.
+
+Mass flow (``mass_flow = "midpoint"``, the default): Eq. 4.9 multiplies the acceleration by
+M_{k-1}, the mass at the start of the cycle, while Eq. 4.12 credits the cycle's thrust to the
+mid-cycle mass M_{k-1} - dM/2. The propellant burned is thrust over Isp g, so with the
+Eq. 4.12 thrust, dM = A_thrust (M_{k-1} - dM/2) Ts / (Isp g), i.e.
+
+    dM = M_{k-1} x / (1 + x / 2),   x = A_thrust Ts / (Isp g)
+
+Eq. 4.9 as written overstates every cycle's dM by M x^2 / 2 (about 0.001 slug a cycle, 0.4
+slug over the burn): the mass estimate runs low, the predicted burnout (the mass reaching the
+table's last point) comes ~25 ms early, the predictor evaluates q that much before the true
+burnout, where q falls at ~260 psf/s, and the nominal flight lands 2.7 psf low (-4.2 vs -1.5
+psf). ``mass_flow = "thesis"`` keeps Eq. 4.9.
 """
 from __future__ import annotations
 
@@ -48,7 +66,8 @@ class ThrustMassEstimate:
 
 class ThrustMassEstimator:
     def __init__(self, steer_period_s: float = 0.1, ca_scale: float = 1.0,
-                 pressure_scale: float = 1.0, adaptive_drag: bool = False):
+                 pressure_scale: float = 1.0, adaptive_drag: bool = False,
+                 midpoint_mass_flow: bool = False):
         self.Ts = steer_period_s
         self.ca_scale = ca_scale
         self.pressure_scale = pressure_scale
@@ -57,6 +76,8 @@ class ThrustMassEstimator:
         self.drag_est = DragScaleEstimator() if adaptive_drag else None
         self.kd = 1.0
         self._j_drag = 0.0            # J_k: past drag as d(ln M), per unit KD
+        self.midpoint_mass_flow = midpoint_mass_flow
+        self.moving = False           # the estimator's liftoff latch (core.steering_cycle)
 
     def update(self, dvx_sum_fps: float, speed_fps: float, alt_ft: float, w_rps: float,
                t_s: float, lifted_off: bool) -> ThrustMassEstimate:
@@ -70,18 +91,23 @@ class ThrustMassEstimator:
             rho = vm.density_est(alt_ft, 1.0)
             drag_lbf = vm.REF_AREA_FT2 * 0.5 * rho * speed_fps ** 2 * vm.ca_est(
                 speed_fps, self.ca_scale)
-            a_atmo = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, self.pressure_scale) / m_prev
             l_imu = vm.l_imu_est(m_prev)
             a_cent = l_imu * (w_rps ** 2 + w_rps * self._w_prev + self._w_prev ** 2) / 3.0
             if self.drag_est is not None:
                 a_atmo_fine = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale) / m_prev
                 m_prev = self._adapt_drag(dvx_sum_fps / Ts + a_atmo_fine + a_cent, m_prev,
                                           drag_lbf, t_s)
+                # the drag estimator's back-pressure, at the re-evaluated mass
+                a_atmo = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale) / m_prev
+            else:
+                a_atmo = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, self.pressure_scale) / m_prev
             a_aero = self.kd * drag_lbf / m_prev
             a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
             self._j_drag += drag_lbf / m_prev * Ts / (vm.ISP_S * vm.G_FPS2)
         self._w_prev = w_rps
-        dm = m_prev * a_thrust * Ts / (vm.ISP_S * vm.G_FPS2)
+        x = a_thrust * Ts / (vm.ISP_S * vm.G_FPS2)
+        # midpoint: dM = F_est Ts / (Isp g) with F_est = A_thrust (M_{k-1} - dM/2) (Eq. 4.12)
+        dm = m_prev * x / (1.0 + 0.5 * x) if self.midpoint_mass_flow else m_prev * x   # Eq. 4.9
         m_new = m_prev - dm
         f_est = a_thrust * (m_prev - 0.5 * dm)
         self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent, self.kd)
