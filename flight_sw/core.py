@@ -36,7 +36,7 @@ from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
 from flight_sw.wind_estimator import air_speed, wind_update
-from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, STEERING_DIVIDER, SV_ALT,
+from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, STEERING_DIVIDER,
                             SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
                             ImuFrame, NavFrame, NozzleCommand, flatten_sensor)
 
@@ -70,7 +70,10 @@ def estimate_cycle(fs, sens, cv, t_s):
     if fs[S.KICK_SET] == 0.0:                    # the kick starts from the measured attitude
         fs[S.KICK_THETA_LAUNCH] = cv[S.C_THETA]
         fs[S.KICK_SET] = 1.0
-    if fs[S.LIFTED_OFF] == 0.0 and (cv[S.C_SPEED] > 1.0 or sens[SV_ALT] > 1.0):
+    # Liftoff: navigation speed above 1 ft/s, some 10 sigma of realistic velocity noise. Not
+    # altitude: 1 ft of position noise (1 sigma) would trip it on the pad, and the thrust-mass
+    # estimator would take the pad's reaction for thrust (~0.8 slug, ~4.5 psf of Q_err).
+    if fs[S.LIFTED_OFF] == 0.0 and cv[S.C_SPEED] > 1.0:
         fs[S.LIFTED_OFF] = 1.0
     aided = fs[S.AID_CFG] != 0.0 and math.isfinite(sens[SV_AID_MASS])
     cv[S.C_AIDED] = 1.0 if aided else 0.0
@@ -167,7 +170,8 @@ class FlightSoftware:
         self.cfg = cfg = cfg or FswConfig()
         self.ref = ref = reference_for(cfg.q_desired_psf)
         self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale,
-                                          adaptive_drag=cfg.drag_model == "adaptive")
+                                          adaptive_drag=cfg.drag_model == "adaptive",
+                                          midpoint_mass_flow=cfg.mass_flow == "midpoint")
         self.alpha_cmd = AlphaCommand(kst_scale=cfg.kst_scale,
                                       qalpha_limit_deg_psf=cfg.qalpha_limit_deg_psf,
                                       t_start_s=T_KICK_S)
@@ -256,15 +260,8 @@ class FlightSoftware:
         gamma, gamma_elev = float(cv[S.C_GAMMA]), float(cv[S.C_GAMMA_ELEV])
         w = math.hypot(float(cv[S.C_RATE]), float(cv[S.C_RATE + 1]))
         speed_drag = float(air_speed(fs, speed, gamma)) if self.wind_mode else speed
-        # The thrust-mass estimator leaves its pad model (the nominal table) once navigation
-        # speed exceeds 1 ft/s (20 sigma of realistic nav velocity noise). LIFTED_OFF also trips
-        # on altitude > 1 ft, which 1 ft (1 sigma) nav position noise does on the pad: the
-        # estimator would then read the pad reaction (about 1 g) as thrust, burning ~0.8 slug
-        # too much by the first second and ending ~30 ms early (Q_err ~ -4.5 psf).
-        tm = self.tm_est
-        tm.midpoint_mass_flow = self.cfg.mass_flow == "midpoint"      # fsw.mass_flow
-        tm.moving = tm.moving or (fs[S.LIFTED_OFF] != 0.0 and speed > 1.0)
-        est = tm.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t, tm.moving)
+        est = self.tm_est.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t,
+                                 fs[S.LIFTED_OFF] != 0.0)
         fs[S.DVX_SUM] = 0.0
         fs[S.MASS_EST], fs[S.THRUST_EST] = est.mass_slug, est.thrust_vac_lbf
         aided = cv[S.C_AIDED] != 0.0

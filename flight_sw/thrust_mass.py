@@ -12,8 +12,8 @@ relative: the estimator has no wind, which is why winds perturb it, Sec. 4.4). W
 magnitude of the estimated body rate at the steering times.
 
 On the pad the accelerometers sense the pad's reaction, not thrust; until liftoff (navigation
-shows the vehicle moving: speed above 1 ft/s, see ``moving``) the estimate follows the stored nominal thrust-time table, which is
-what the thesis's initialisation at ignition amounts to.
+shows the vehicle moving, faster than 1 ft/s) the estimate follows the stored nominal
+thrust-time table, which is what the thesis's initialisation at ignition amounts to.
 
 Optionally (``fsw.drag_model = "adaptive"``, Chapter 8 in spirit) the stored drag is scaled by
 KD from the drag-scale estimator (drag_estimator.py) that splits the residual between thrust and
@@ -77,7 +77,6 @@ class ThrustMassEstimator:
         self.kd = 1.0
         self._j_drag = 0.0            # J_k: past drag as d(ln M), per unit KD
         self.midpoint_mass_flow = midpoint_mass_flow
-        self.moving = False           # the estimator's liftoff latch (core.steering_cycle)
 
     def update(self, dvx_sum_fps: float, speed_fps: float, alt_ft: float, w_rps: float,
                t_s: float, lifted_off: bool) -> ThrustMassEstimate:

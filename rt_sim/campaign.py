@@ -38,8 +38,12 @@ TAIL = {"wind.profile": "thesis99", "wind.direction": "tail"}
 CROSS = {"wind.profile": "thesis99", "wind.direction": "cross"}
 WINDS = {"none": {}, "tail": TAIL, "head": HEAD, "cross": CROSS}
 LAUNCH = {62: "launch62", 90: "nominal", 118: "launch118"}
-# the thrust-mass estimator of Sec. 4 exactly: earth-relative drag, the stored CA as is
-THESIS_ESTIMATOR = {"fsw.estimator_mode": "thesis", "fsw.drag_model": "fixed"}
+# the thrust-mass estimator of Sec. 4 exactly: earth-relative drag, the stored CA as is, and
+# the mass flow of Eq. 4.9
+THESIS_ESTIMATOR = {"fsw.estimator_mode": "thesis", "fsw.drag_model": "fixed",
+                    "fsw.mass_flow": "thesis"}
+# its drag and mass flow alone (wind-aware q kept): what table 8-drag isolates
+THESIS_DRAG = {"fsw.drag_model": "fixed", "fsw.mass_flow": "thesis"}
 EST_T_START_S = 16.0              # Table 4-2: maximum errors for t > 16 s
 EST_T_CHECK_S = 39.0              # and the errors at 39 s
 HISTORY_T_START_S = 5.0
@@ -450,19 +454,23 @@ def table_8_wind() -> Table:
 
 
 def table_8_drag() -> Table:
-    """Reproduction beside improvement: the main table's cases with the stored drag as is.
+    """Reproduction beside improvement: the main table's cases with Sec. 4's drag and mass flow.
 
-    The adaptive drag model (flight_sw/drag_estimator.py) is the default; this table flies
-    the same cases with ``fsw.drag_model = fixed``, the thesis's estimator in that respect."""
-    rows = [_r((label,), pred.with_sets(**{"fsw.drag_model": "fixed"}), *tp)
+    The adaptive drag model (flight_sw/drag_estimator.py) and the midpoint mass flow
+    (thrust_mass.py) are the defaults; this table flies the same cases with
+    ``fsw.drag_model = fixed`` and ``fsw.mass_flow = thesis``, the thesis's estimator in those
+    respects (the wind-aware q of the default is kept)."""
+    rows = [_r((label,), pred.with_sets(**THESIS_DRAG), *tp)
             for label, pred, tp, _tl in main_cases()]
-    return Table("8-drag", "Predictive steering with the stored drag model (fsw.drag_model = "
-                 "fixed)", ("case",), FLIGHT_METRICS, rows,
+    return Table("8-drag", "Predictive steering with the stored drag model and Eq. 4.9 "
+                 "(fsw.drag_model = fixed, fsw.mass_flow = thesis)", ("case",), FLIGHT_METRICS,
+                 rows,
                  ("The main table's predictive cases with the thrust-mass estimator crediting "
-                  "thrust with every unexplained axial force, as in Sec. 4. The default "
-                  "estimates a factor on the stored drag in flight (beside thrust level and "
-                  "gradient) and flies it in the predictor; this is the reproduction it "
-                  "improves on (the CA x 1.05 row above all).",))
+                  "thrust with every unexplained axial force and burning mass by Eq. 4.9, as "
+                  "in Sec. 4. The defaults estimate a factor on the stored drag in flight "
+                  "(beside thrust level and gradient), fly it in the predictor, and burn mass "
+                  "at the estimated thrust over Isp g; this is the reproduction they improve "
+                  "on (the CA x 1.05 row above all).",))
 
 
 def all_tables() -> list[Table]:

@@ -163,12 +163,11 @@ def test_shared_rows_are_one_flight(thesis):
 
 
 def test_adaptive_drag_beats_the_reproduced_drag_model_miss(tables):
-    """Table 7-13's CA x 1.05 row: with the stored drag as is (table 8-drag) our flight
-    software misses as the thesis's did (-21.36 psf, of which ~-10 is the thesis's nominal
-    bias; ours, with the midpoint mass flow, has ~-1 psf of nominal bias and misses by ~-19);
-    the default adaptive drag model holds it well inside the bound."""
+    """Table 7-13's CA x 1.05 row: with Sec. 4's drag and mass flow (table 8-drag) our flight
+    software misses as the thesis's did (-21.36 psf); the defaults (adaptive drag model,
+    midpoint mass flow) hold it well inside the bound."""
     def q_err(tid):
         row = next(r for r in tables[tid].rows if r.cond[0] == "FSW CA x 1.05")
         return row.ours["q_err" if tid == "8-drag" else "pred_q_err"]
-    assert q_err("8-drag") < -0.75 * campaign.PREDICTIVE_Q_ERR_BOUND_PSF
+    assert q_err("8-drag") < -campaign.PREDICTIVE_Q_ERR_BOUND_PSF
     assert abs(q_err("main")) < 0.5 * campaign.PREDICTIVE_Q_ERR_BOUND_PSF
