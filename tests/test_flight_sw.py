@@ -78,3 +78,14 @@ def test_nominal_thrust_at_mass_inverts_the_table():
     # mid-rise: F = 50,510 lbf at 0.5 s
     m_half = tab[0, 2] - 0.5 * 50510.13 * 0.5 / (vm.ISP_S * vm.G_FPS2)
     assert vm.nominal_thrust_at_mass(tab, m_half) == pytest.approx(50510.13, rel=1e-6)
+
+
+def test_numba_cache_key_covers_the_layouts_kernels_freeze():
+    """Kernels freeze imported constants (state-vector slots, the sensor-vector layout) into
+    their machine code, so the cache key must cover the modules that define them, not only
+    the files that hold kernels; and not the CLI, whose edits should keep the cache."""
+    from flight_sw import _numba_cache as nc
+    names = {str(p.relative_to(nc._ROOT)) for p in nc.kernel_sources()}
+    assert {"flight_sw/state.py", "links/messages.py", "flight_sw/core.py",
+            "rt_sim/plant.py", "rt_sim/batch.py"} <= names
+    assert "rt_sim/cli.py" not in names and "links/transport.py" not in names
