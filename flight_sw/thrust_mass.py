@@ -15,7 +15,7 @@ On the pad the accelerometers sense the pad's reaction, not thrust; until liftof
 shows the vehicle moving, faster than 1 ft/s) the estimate follows the stored nominal
 thrust-time table, which is what the thesis's initialisation at ignition amounts to.
 
-Optionally (``fsw.drag_model = "adaptive"``, Chapter 8 in spirit) the stored drag is scaled by
+By default (``fsw.drag_model = "adaptive"``, Chapter 8 in spirit) the stored drag is scaled by
 KD from the drag-scale estimator (drag_estimator.py) that splits the residual between thrust and
 drag: A_aero = KD S q CA_est / M. Since KD is a constant of the flight whose estimate sharpens
 late, each change of KD also re-evaluates the mass burned so far as if the newest KD had been
@@ -45,9 +45,8 @@ psf). ``mass_flow = "thesis"`` keeps Eq. 4.9.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 from flight_sw import vehicle_model as vm
 from flight_sw.drag_estimator import T_START_S, DragScaleEstimator, pressure_fine
@@ -93,13 +92,12 @@ class ThrustMassEstimator:
             l_imu = vm.l_imu_est(m_prev)
             a_cent = l_imu * (w_rps ** 2 + w_rps * self._w_prev + self._w_prev ** 2) / 3.0
             if self.drag_est is not None:
-                a_atmo_fine = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale) / m_prev
-                m_prev = self._adapt_drag(dvx_sum_fps / Ts + a_atmo_fine + a_cent, m_prev,
-                                          drag_lbf, t_s)
-                # the drag estimator's back-pressure, at the re-evaluated mass
-                a_atmo = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale) / m_prev
+                p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale)
+                m_prev = self._adapt_drag(dvx_sum_fps / Ts + p_atmo_lbf / m_prev + a_cent,
+                                          m_prev, drag_lbf, t_s)
             else:
-                a_atmo = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, self.pressure_scale) / m_prev
+                p_atmo_lbf = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, self.pressure_scale)
+            a_atmo = p_atmo_lbf / m_prev          # at the mass re-evaluated with the newest KD
             a_aero = self.kd * drag_lbf / m_prev
             a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
             self._j_drag += drag_lbf / m_prev * Ts / (vm.ISP_S * vm.G_FPS2)
