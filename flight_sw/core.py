@@ -155,7 +155,7 @@ def _telemetry(fs, cv, tlm):
     vals = (cv[S.C_T], fs[S.PHASE], cv[S.C_GAMMA], cv[S.C_THETA], fs[S.GAMMA_C],
             cv[S.C_ALPHA], cv[S.C_ALPHA + 1], cv[S.C_ALPHA_CMD], cv[S.C_RATE],
             cv[S.C_RATE + 1], cv[S.C_CMD], cv[S.C_CMD + 1], fs[S.THRUST_EST], fs[S.MASS_EST],
-            cv[S.V_QBAR], fs[S.KC], fs[S.T_BURNOUT_EST], fs[S.WIND], fs[S.WIND + 1],
+            cv[S.V_QBAR], fs[S.KC], fs[S.T_BURNOUT_EST], fs[S.KD_EST], fs[S.WIND], fs[S.WIND + 1],
             fs[S.GAMMA_P], fs[S.GAMMA_SIM1], fs[S.GAMMA_SIM2], fs[S.Q1], fs[S.Q2],
             fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B], fs[S.KB])
     for i in range(len(vals)):
@@ -191,6 +191,7 @@ class FlightSoftware:
         fs[S.GAMMA_C] = math.nan
         fs[S.FLARE_K] = FLARE_CYCLES
         fs[S.T_BURNOUT_EST] = ref.t_burnout_s
+        fs[S.KD_EST] = 1.0
         fs[S.GAMMA_SIM1:S.GAMMA_SIM_B + 1] = math.nan
         fs[S.KB] = math.nan
         fs[S.GAMMA_P] = 0.0 if self.predictive else math.nan
@@ -263,7 +264,7 @@ class FlightSoftware:
         est = self.tm_est.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t,
                                  fs[S.LIFTED_OFF] != 0.0)
         fs[S.DVX_SUM] = 0.0
-        fs[S.MASS_EST], fs[S.THRUST_EST] = est.mass_slug, est.thrust_vac_lbf
+        fs[S.MASS_EST], fs[S.THRUST_EST], fs[S.KD_EST] = est.mass_slug, est.thrust_vac_lbf, est.kd
         aided = cv[S.C_AIDED] != 0.0
         mass = float(cv[S.C_AID_MASS]) if aided else est.mass_slug
         thrust = float(cv[S.C_AID_THRUST]) if aided else est.thrust_vac_lbf
@@ -303,4 +304,4 @@ class FlightSoftware:
             fs[S.KB] = upd.kb
 
 
-assert S.N_TLM == 27, "telemetry row drift: update core._telemetry with state.TLM_NAMES"
+assert S.N_TLM == 28, "telemetry row drift: update core._telemetry with state.TLM_NAMES"

@@ -51,7 +51,8 @@ WIND_MODE = 44           # fsw.estimator_mode == "wind"
 AID_CFG = 45             # fsw.true_thrust_mass
 THETA_0 = 46             # launch: prelaunch targets
 GAMMA_KICKF = 47
-N_FS = 48
+KD_EST = 48              # drag_estimator: the factor on the stored drag (1: fixed model)
+N_FS = 49
 
 PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")
@@ -93,7 +94,7 @@ TLM_NAMES: tuple[str, ...] = (
     "t_s", "phase", "gamma_rad", "theta_rad", "gamma_cmd_rad", "alpha_est_rad",
     "alpha_y_est_rad", "alpha_cmd_rad", "rate_q_est_rps", "rate_r_est_rps",
     "nozzle_cmd_pitch_rad", "nozzle_cmd_yaw_rad", "thrust_est_lbf", "mass_est_slug",
-    "qbar_est_psf", "kc", "t_burnout_est_s",
+    "qbar_est_psf", "kc", "t_burnout_est_s", "drag_scale_est",
     "wind_x_est_fps", "wind_y_est_fps",                                    # wind mode only
     "gamma_p_rad", "gamma_sim1_rad", "gamma_sim2_rad", "q1_psf", "q2_psf",  # predictive only
     "gamma_sim_a_rad", "gamma_sim_b_rad", "kb",

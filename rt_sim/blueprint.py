@@ -68,6 +68,7 @@ def steering_tab() -> rrb.Grid:
             "/fsw/predictive/t_burnout"),
         _ts("Steering phase", "/fsw/phase"),
         _ts("Control gain K_c", "/fsw/control/kc"),
+        _ts("Drag factor KD on the stored drag (estimated)", "/fsw/estimate/drag_scale"),
         rrb.TextLogView(name="Phase changes", origin="/fsw/phase_log"),
         grid_columns=4, name="Steering",
     )

@@ -49,6 +49,9 @@ def test_adaptive_drag_recovers_the_ca_error_row_and_is_deterministic():
     b = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})
     assert abs(a.summary["q_err_psf"]) < 10.0 < abs(fixed)
     assert np.array_equal(a.truth, b.truth)
+    # the factor the flight software flew, in its telemetry: the truth is 1 / 1.05 = 0.952
+    kd = a.fsw["drag_scale_est"]
+    assert kd[0] == 1.0 and kd[-1] == pytest.approx(1.0 / 1.05, abs=0.005)
 
 
 def test_pressure_table_is_us76_at_every_breakpoint():
