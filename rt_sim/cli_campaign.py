@@ -1,7 +1,8 @@
 """``rtsim campaign thesis`` and ``rtsim montecarlo``; the ``fly --montecarlo`` helper.
 
     rtsim campaign thesis [--out DIR] [--scheduler tcp://HOST:PORT] [--workers N]
-    rtsim montecarlo --runs N --seed S [--steering LAW] [--scenario NAME] [--out DIR]
+    rtsim montecarlo --runs N --seed S [--steering LAW] [--scenario NAME] [--set K=V ...]
+                     [--out DIR]
                      [--scheduler tcp://HOST:PORT] [--workers N] [--dispersions PATH]
     rtsim fly nominal --mode batch --montecarlo S:INDEX[:PATH]
 
@@ -67,12 +68,14 @@ def cmd_montecarlo(args) -> int:
     if args.seed < 0:
         raise ValueError(f"--seed {args.seed}: must be >= 0")
     dset = mc.load_dispersions(args.dispersions)
-    load_scenario(args.scenario, [f"fsw.steering={args.steering}"])
+    sets = list(args.set or [])
+    load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"])
     out = _out_dir(args.out or f"results/montecarlo-s{args.seed}-{args.steering}")
     with _engine(args) as engine:
         print(f"montecarlo: {args.runs} runs, seed {args.seed}, {args.steering}, on "
               f"{engine.description}", file=sys.stderr)
-        res = mc.run_campaign(args.runs, args.seed, args.steering, args.scenario, dset, engine)
+        res = mc.run_campaign(args.runs, args.seed, args.steering, args.scenario, dset, engine,
+                              sets)
     paths = mc.write_outputs(res, out)
     mc.print_report(res, paths)
     return 0
@@ -96,6 +99,9 @@ def register(subparsers) -> None:
     mcp.add_argument("--steering", choices=STEERING, default="predictive")
     mcp.add_argument("--scenario", default="nominal",
                      help="base scenario the dispersions apply to (default nominal)")
+    mcp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="scenario key for every run, before the draws (repeatable), e.g. "
+                          "--set fsw.drag_model=fixed; a dispersed key wins")
     mcp.add_argument("--dispersions", metavar="PATH",
                      help="dispersion TOML (default: the package's rt_sim/dispersions.toml)")
     mcp.add_argument("--out", metavar="DIR",

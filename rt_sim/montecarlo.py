@@ -21,6 +21,7 @@ import hashlib
 import io
 import json
 import math
+import shlex
 import time
 import tomllib
 import traceback
@@ -28,7 +29,7 @@ import zlib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -316,21 +317,24 @@ def parse_run_ref(text: str) -> tuple[int, int, str | None]:
 
 
 def reflight_command(base: str, steering: str | None, seed: int, index: int,
-                     dset: DispersionSet) -> str:
+                     dset: DispersionSet, sets: Sequence[str] = ()) -> str:
     ref = f"{seed}:{index}" if dset.is_default else f"{seed}:{index}:{dset.source}"
     cmd = f"rtsim fly {base} --mode batch --montecarlo {ref}"
     if steering and steering != "predictive":
         cmd += f" --steering {steering}"
+    for item in sets:
+        cmd += f" --set {shlex.quote(item)}"
     return cmd
 
 
 # --------------------------------------------------------------------------- one run
-def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet) -> dict:
+def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet,
+            sets: Sequence[str] = ()) -> dict:
     """Fly run (seed, index); never raises: a failed flight is a record with ``error``."""
     from rt_sim.executive import fly_batch
     rec: dict[str, Any] = {"index": index, "seed": seed}
     try:
-        scn = mc_scenario(base, seed, index, dset, steering=steering)
+        scn = mc_scenario(base, seed, index, dset, list(sets), steering=steering)
         rec["inputs"] = {k: scn[k] for k in (*dset.keys(), "seed")}
         flight = fly_batch(scn)
         rec["summary"] = deterministic_summary(flight.summary)
@@ -372,31 +376,37 @@ class MonteCarloResult:
     wall_s: float = math.nan
     engine: str = ""
     stats: dict = field(default_factory=dict)
+    sets: tuple = ()                    # --set KEY=VALUE applied to every run, before the draws
 
 
 def run_campaign(runs: int, seed: int, steering: str = "predictive", base: str = "nominal",
-                 dset: DispersionSet | None = None, engine=None) -> MonteCarloResult:
+                 dset: DispersionSet | None = None, engine=None,
+                 sets: Sequence[str] = ()) -> MonteCarloResult:
     """Fly runs 0..runs-1 of campaign ``seed`` on ``engine`` (a started rt_sim.distributed
-    Engine; None: in this process)."""
+    Engine; None: in this process); ``sets`` (``KEY=VALUE``) apply to every run before its
+    draws, as ``rtsim fly --set`` does."""
     from rt_sim.distributed import INPROCESS, Engine
     if runs < 1:
         raise OptionError(f"--runs {runs}: must be at least 1")
     if seed < 0:
         raise OptionError(f"--seed {seed}: must be >= 0")
     dset = dset or load_dispersions()
-    load_scenario(base, [f"fsw.steering={steering}"])         # refuse a bad base up front
+    sets = tuple(sets)
+    load_scenario(base, [*sets, f"fsw.steering={steering}"])  # refuse a bad base or set up front
     own = engine is None
     if own:
         engine = Engine(INPROCESS, progress=False).start()
     try:
         t0 = time.perf_counter()
-        records = engine.map(run_one, [(base, steering, seed, i, dset) for i in range(runs)],
+        records = engine.map(run_one, [(base, steering, seed, i, dset, sets)
+                                       for i in range(runs)],
                              desc=f"montecarlo {seed}")
         wall = time.perf_counter() - t0
     finally:
         if own:
             engine.close()
-    res = MonteCarloResult(base, steering, seed, runs, dset, records, wall, engine.description)
+    res = MonteCarloResult(base, steering, seed, runs, dset, records, wall, engine.description,
+                           sets=sets)
     res.stats = statistics(records)
     return res
 
@@ -468,7 +478,7 @@ def runs_csv(res: MonteCarloResult) -> str:
         w.writerow([r["index"], *[_fmt(inputs.get(k, "")) for k in keys],
                     *[_fmt(r["summary"].get(k, "")) for k in OUTPUT_KEYS], r["failure"],
                     r["error"], reflight_command(res.base, res.steering, res.seed, r["index"],
-                                                 res.dset)])
+                                                 res.dset, res.sets)])
     return buf.getvalue()
 
 
@@ -491,6 +501,9 @@ def stats_markdown(res: MonteCarloResult, n_worst: int = 10) -> str:
     lines = [f"# Monte Carlo: {res.runs} runs, seed {res.seed}, {res.steering} steering, "
              f"base scenario {res.base}", "",
              f"Dispersions: `{res.dset.source}` (sha256 {res.dset.sha256[:12]})", ""]
+    if res.sets:
+        lines[-1:-1] = ["", "Set for every run, before the draws: "
+                        + ", ".join(f"`{x}`" for x in res.sets)]
     for d in res.dset.dispersions:
         lines.append(f"- `{d.key}`: {d.describe()}")
     lines += ["- `seed` (sensor noise): from SeedSequence([seed, index]) per run", "",
@@ -526,21 +539,21 @@ def stats_markdown(res: MonteCarloResult, n_worst: int = 10) -> str:
         qa = (f"{sm['max_qalpha_deg_psf']:,.0f} ({sm['t_max_qalpha_s']:.2f})"
               if sm else r["error"])
         qe = f"{sm['q_err_psf']:+.2f}" if sm else ""
-        cmd = reflight_command(res.base, res.steering, res.seed, r["index"], res.dset)
+        cmd = reflight_command(res.base, res.steering, res.seed, r["index"], res.dset, res.sets)
         lines.append(f"| {r['index']} | {why} | {qe} | {qa} | {_row_inputs(res, r)} | `{cmd}` |")
     return "\n".join(lines) + "\n"
 
 
 def stats_json(res: MonteCarloResult) -> dict:
     return {"base": res.base, "steering": res.steering, "seed": res.seed, "runs": res.runs,
-            "dispersions": res.dset.source, "dispersions_sha256": res.dset.sha256,
+            "sets": list(res.sets), "dispersions": res.dset.source, "dispersions_sha256": res.dset.sha256,
             "failure_definition": {"abs_q_err_psf_gt": FAIL_Q_ERR_PSF,
                                    "max_qalpha_deg_psf_gt": FAIL_QALPHA_DEG_PSF,
                                    "exception": True},
             "statistics": res.stats,
             "worst": [{"index": r["index"], "why": why,
                        "command": reflight_command(res.base, res.steering, res.seed,
-                                                   r["index"], res.dset)}
+                                                   r["index"], res.dset, res.sets)}
                       for why, r in worst_cases(res)]}
 
 

@@ -268,3 +268,27 @@ def test_cli_montecarlo_and_fly_errors(tmp_path, capsys):
 def test_bad_scheduler_address_refused():
     with pytest.raises(EngineError):
         Engine("127.0.0.1:8786")
+
+
+def test_set_applies_to_every_run_and_to_the_reflight():
+    """``rtsim montecarlo --set KEY=VALUE``: every run flies it (before the draws), the
+    outputs say so, and each re-fly command carries it, so re-flying gives that run."""
+    import shlex
+
+    from rt_sim.cli import build_parser
+    from rt_sim.cli_campaign import montecarlo_scenario
+    dset = mc.load_dispersions()
+    sets = ("fsw.drag_model=fixed", "fsw.mass_flow=thesis")
+    res = mc.run_campaign(2, SEED, dset=dset, sets=sets)
+    plain = mc.run_campaign(2, SEED, dset=dset)
+    assert all(r["summary"]["q_err_psf"] != p["summary"]["q_err_psf"]
+               for r, p in zip(res.records, plain.records))
+    assert mc.stats_json(res)["sets"] == list(sets)
+    assert "`fsw.drag_model=fixed`" in mc.stats_markdown(res)
+    cmd = mc.reflight_command(res.base, res.steering, SEED, 1, dset, res.sets)
+    args = build_parser().parse_args(shlex.split(cmd)[1:])
+    scn = montecarlo_scenario(args)
+    assert scn["fsw.drag_model"] == "fixed" and scn["fsw.mass_flow"] == "thesis"
+    from rt_sim.executive import fly_batch
+    again = mc.deterministic_summary(fly_batch(scn).summary)
+    assert again == res.records[1]["summary"]
