@@ -133,11 +133,13 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None) -> 
             state["rx"] = time.monotonic()
             cmd = fsw.step(frame.imu, frame.nav, frame.seq)
             link.send_command(cmd)
-            if telemetry:
-                link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, fsw.tlm))
-            if recorder is not None:          # after the command: logging never delays it
-                recorder.add_step(frame.seq, frame.t_ns * 1e-9, fsw.tlm,
-                                  getattr(fsw.steering, "updates", None))
+            if telemetry or recorder is not None:     # after the command: never delays it
+                tlm = fsw.tlm
+                if telemetry:
+                    link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, tlm))
+                if recorder is not None:
+                    recorder.add_step(frame.seq, frame.t_ns * 1e-9, tlm,
+                                      getattr(fsw.steering, "updates", None))
             state["seq"] = frame.seq
     except Exception:                    # the watchdog closed the link under a send
         if state["why"] is None:
