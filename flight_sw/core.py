@@ -44,8 +44,6 @@ T_CONTROL_S = 0.01
 T_STEER_S = 0.1
 FLARE_CYCLES = 10           # a steering command change is parcelled over 10 control cycles
 
-PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = (S.PHASE_PAD, S.PHASE_KICK, S.PHASE_STEER,
-                                                      S.PHASE_TERMINAL)
 PHASE_NAMES = S.PHASE_NAMES
 
 _REFERENCES: dict[float, object] = {}
@@ -289,7 +287,7 @@ class FlightSoftware:
             fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
             fs[S.ALPHA_C_TARGET], fs[S.ALPHA_C_TARGET + 1] = a_c, 0.0
             fs[S.FLARE_K] = 0.0
-            fs[S.PHASE] = PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else PHASE_STEER
+            fs[S.PHASE] = S.PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else S.PHASE_STEER
         fs[S.SPEED_PREV] = speed
 
     def _mirror_predictive(self) -> None:

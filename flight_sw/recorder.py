@@ -24,7 +24,7 @@ from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Grou
                           send_rows, warm_up)
 
 APP_ID = "rtsim"
-PHASE_NAMES = ("pad", "kick", "steering", "terminal")    # flight_sw.core.PHASE_* order
+PHASE_NAMES = ("pad", "kick", "steering", "terminal")    # flight_sw.state.PHASE_* order
 
 D = RAD2DEG
 FSW_GROUPS: tuple[Group, ...] = colored((

@@ -24,7 +24,7 @@ from rt_sim import plant
 from rt_sim.executive import LoopResult, LoopStart
 from rt_sim.model import TruthModel
 from rt_sim.scenario import Scenario
-from rt_sim.sensors import E_ANY, sensor_vector
+from rt_sim.sensors import sensor_vector
 
 
 @njit(cache=True)
@@ -39,7 +39,7 @@ def fly_until_steering(k0, n, resume, x, ideal, cmd_prev, truth_prev, noise, err
     for k in range(k0, n):
         if not (resume and k == k0):
             s = sent[k]
-            sensor_vector(ideal, noise, k if err[E_ANY] != 0.0 else 0, err, mstate, s)
+            sensor_vector(ideal, noise, k, err, mstate, s)
             if aided:
                 s[SV_AID_THRUST] = truth_prev[plant.T_FVAC]
                 s[SV_AID_MASS] = truth_prev[plant.T_MASS]

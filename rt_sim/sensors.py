@@ -87,7 +87,8 @@ def _quantize(out, i0, resid, r0, quantum):
 def sensor_vector(ideal, noise, k, err, mstate, out):
     """Sensor vector of frame ``k`` (links.messages.SENSOR_FIELDS order; the aiding fields are
     left NaN) from the kernel's ideal outputs, the errors ``err`` and the frame's normals
-    ``noise[k]``; updates the quantization residuals in ``mstate``."""
+    ``noise[k]`` (read only when there are errors: without, ``noise`` may be one row);
+    updates the quantization residuals in ``mstate``."""
     for i in range(plant.N_SENSOR):
         out[i] = ideal[i]
     out[SV_AID_THRUST] = math.nan
@@ -149,7 +150,7 @@ class SensorModel:
 
     def vector(self, k: int, ideal: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Frame ``k``'s sensor vector into ``out`` (aiding fields NaN)."""
-        sensor_vector(ideal, self.noise, k if self.errors.any else 0, self.err, self.state, out)
+        sensor_vector(ideal, self.noise, k, self.err, self.state, out)
         return out
 
 
