@@ -149,15 +149,10 @@ def control_cycle(fs, cv, kick_t_s, kick_gamma, kc_log, tlm):
 
 @njit(cache=True)
 def _telemetry(fs, cv, tlm):
-    """One row in state.TLM_NAMES order."""
-    vals = (cv[S.C_T], fs[S.PHASE], cv[S.C_GAMMA], cv[S.C_THETA], fs[S.GAMMA_C],
-            cv[S.C_ALPHA], cv[S.C_ALPHA + 1], cv[S.C_ALPHA_CMD], cv[S.C_RATE],
-            cv[S.C_RATE + 1], cv[S.C_CMD], cv[S.C_CMD + 1], fs[S.THRUST_EST], fs[S.MASS_EST],
-            cv[S.V_QBAR], fs[S.KC], fs[S.T_BURNOUT_EST], fs[S.KD_EST], fs[S.WIND], fs[S.WIND + 1],
-            fs[S.GAMMA_P], fs[S.GAMMA_SIM1], fs[S.GAMMA_SIM2], fs[S.Q1], fs[S.Q2],
-            fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B], fs[S.KB])
-    for i in range(len(vals)):
-        tlm[i] = vals[i]
+    """One row in state.TLM_NAMES order, gathered from the slots state.py names."""
+    for i in range(S.N_TLM):
+        j = S.TLM_SLOT[i]
+        tlm[i] = cv[j] if S.TLM_FROM_CV[i] else fs[j]
 
 
 class FlightSoftware:
@@ -201,9 +196,9 @@ class FlightSoftware:
         fs[S.GAMMA_KICKF] = ref.gamma_kickf
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
-        self.tlm_names = tuple(n for i, n in enumerate(S.TLM_NAMES)
-                               if (self.wind_mode or i not in S.TLM_WIND)
-                               and (self.predictive or i < S.TLM_PREDICTIVE_FIRST))
+        self.tlm_names = tuple(n for n in S.TLM_NAMES
+                               if (self.wind_mode or n not in S.TLM_WIND_ONLY)
+                               and (self.predictive or n not in S.TLM_PREDICTIVE_ONLY))
         self._tlm_index = [S.TLM_NAMES.index(n) for n in self.tlm_names]
         self._sens = np.empty(N_SENSOR_VECTOR)
 
@@ -301,5 +296,3 @@ class FlightSoftware:
             fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B] = upd.gamma_sim_a, upd.gamma_sim_b
             fs[S.KB] = upd.kb
 
-
-assert S.N_TLM == 28, "telemetry row drift: update core._telemetry with state.TLM_NAMES"

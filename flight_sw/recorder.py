@@ -19,12 +19,12 @@ from typing import Mapping, Sequence
 import numpy as np
 import rerun as rr
 
+from flight_sw.state import PHASE_NAMES
 from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Group, SendQueue,
                           colored, declare_series, frames_of, group, log_text_events, ns_of,
                           send_rows, warm_up)
 
 APP_ID = "rtsim"
-PHASE_NAMES = ("pad", "kick", "steering", "terminal")    # flight_sw.state.PHASE_* order
 
 D = RAD2DEG
 FSW_GROUPS: tuple[Group, ...] = colored((

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from links.messages import TELEMETRY_NAMES
+
 # ---- FS: state carried from cycle to cycle ----------------------------------------------
 RATE = 0                 # rate_estimator: (q, r) estimates, rad/s (2)
 ACC = 2                  # rate_estimator: model angular accelerations, rad/s^2 (2)
@@ -90,18 +92,50 @@ C_CMD = 31               # nozzle command (pitch, yaw), rad (2)
 N_CV = 33
 
 # ---- TLM: the telemetry row of a cycle, by name ------------------------------------------
-TLM_NAMES: tuple[str, ...] = (
-    "t_s", "phase", "gamma_rad", "theta_rad", "gamma_cmd_rad", "alpha_est_rad",
-    "alpha_y_est_rad", "alpha_cmd_rad", "rate_q_est_rps", "rate_r_est_rps",
-    "nozzle_cmd_pitch_rad", "nozzle_cmd_yaw_rad", "thrust_est_lbf", "mass_est_slug",
-    "qbar_est_psf", "kc", "t_burnout_est_s", "drag_scale_est",
-    "wind_x_est_fps", "wind_y_est_fps",                                    # wind mode only
-    "gamma_p_rad", "gamma_sim1_rad", "gamma_sim2_rad", "q1_psf", "q2_psf",  # predictive only
-    "gamma_sim_a_rad", "gamma_sim_b_rad", "kb",
-)
+# The names are the link's (links.messages.TELEMETRY_NAMES: one vocabulary for the wire, this
+# row, the batch loop and every recording), after the cycle's own time stamp. Each name says
+# where its value lives: (FS or CV, slot); a wire name without a slot fails at import.
+FS_VEC, CV_VEC = 0, 1
+_TLM_SOURCE: dict[str, tuple[int, int]] = {
+    "t_s": (CV_VEC, C_T),
+    "phase": (FS_VEC, PHASE),
+    "gamma_rad": (CV_VEC, C_GAMMA),
+    "theta_rad": (CV_VEC, C_THETA),
+    "gamma_cmd_rad": (FS_VEC, GAMMA_C),
+    "gamma_p_rad": (FS_VEC, GAMMA_P),
+    "alpha_est_rad": (CV_VEC, C_ALPHA),
+    "alpha_y_est_rad": (CV_VEC, C_ALPHA + 1),
+    "alpha_cmd_rad": (CV_VEC, C_ALPHA_CMD),
+    "rate_q_est_rps": (CV_VEC, C_RATE),
+    "rate_r_est_rps": (CV_VEC, C_RATE + 1),
+    "nozzle_cmd_pitch_rad": (CV_VEC, C_CMD),
+    "nozzle_cmd_yaw_rad": (CV_VEC, C_CMD + 1),
+    "thrust_est_lbf": (FS_VEC, THRUST_EST),
+    "mass_est_slug": (FS_VEC, MASS_EST),
+    "qbar_est_psf": (CV_VEC, V_QBAR),
+    "kc": (FS_VEC, KC),
+    "t_burnout_est_s": (FS_VEC, T_BURNOUT_EST),
+    "kb": (FS_VEC, KB),
+    "gamma_sim1_rad": (FS_VEC, GAMMA_SIM1),
+    "gamma_sim2_rad": (FS_VEC, GAMMA_SIM2),
+    "q1_psf": (FS_VEC, Q1),
+    "q2_psf": (FS_VEC, Q2),
+    "gamma_sim_a_rad": (FS_VEC, GAMMA_SIM_A),
+    "gamma_sim_b_rad": (FS_VEC, GAMMA_SIM_B),
+    "drag_scale_est": (FS_VEC, KD_EST),
+    "wind_x_est_fps": (FS_VEC, WIND),
+    "wind_y_est_fps": (FS_VEC, WIND + 1),
+}
+TLM_NAMES: tuple[str, ...] = ("t_s", *TELEMETRY_NAMES)
 N_TLM = len(TLM_NAMES)
-TLM_WIND = (TLM_NAMES.index("wind_x_est_fps"), TLM_NAMES.index("wind_y_est_fps"))
-TLM_PREDICTIVE_FIRST = TLM_NAMES.index("gamma_p_rad")
+TLM_FROM_CV = np.array([_TLM_SOURCE[n][0] == CV_VEC for n in TLM_NAMES])
+TLM_SLOT = np.array([_TLM_SOURCE[n][1] for n in TLM_NAMES], dtype=np.int64)
+if set(_TLM_SOURCE) != set(TLM_NAMES):
+    raise ImportError(f"telemetry slots without a name: {sorted(set(_TLM_SOURCE) - set(TLM_NAMES))}")
+# names that mean something only with the wind estimator, or with predictive steering
+TLM_WIND_ONLY = frozenset({"wind_x_est_fps", "wind_y_est_fps"})
+TLM_PREDICTIVE_ONLY = frozenset({"gamma_p_rad", "gamma_sim1_rad", "gamma_sim2_rad", "q1_psf",
+                                 "q2_psf", "gamma_sim_a_rad", "gamma_sim_b_rad", "kb"})
 
 
 def new_state() -> np.ndarray:

@@ -194,7 +194,7 @@ class Hello:
     recording_id: str = ""
     status: int = HelloStatus.REQUEST
     reason: int = RefuseReason.NONE
-    proto_version: int = 1
+    proto_version: int = 2          # links.wire.PROTOCOL_VERSION
     capabilities: int = 0
     frame_period_ns: int = 0
     command_delay_ns: int = 0
@@ -232,9 +232,11 @@ class EndOfRun:
 
 # --------------------------------------------------------------------------------------------
 # Flight-software telemetry (optional, fsw -> plant): the flight software's internal signals
-# for the bench's recording and summary. One f64 per name, in this order on the wire; the
+# for the bench's recording and summary. THE vocabulary of the flight software's signals: the
+# wire layout (links/wire.py), the flight software's telemetry row (flight_sw/state.py) and
+# every recording derive from this list. One f64 per name, in this order on the wire; the
 # order is part of the protocol (PROTOCOL.md, TELEMETRY): never reorder, only append (and an
-# append changes the payload size, so it needs a new protocol version once released).
+# append changes the payload size, so it needs a new protocol version).
 # NaN means "not available" (e.g. gamma_cmd_rad before steering starts).
 # --------------------------------------------------------------------------------------------
 
@@ -263,6 +265,10 @@ TELEMETRY_NAMES: tuple[str, ...] = (
     "q2_psf",                 # predictor: dynamic pressure at burnout of trial 2
     "gamma_sim_a_rad",        # predictor: flight path angle giving Q_desired at point A
     "gamma_sim_b_rad",        # predictor: gamma_sim_a propagated to point B (after the delay)
+    # protocol version 2
+    "drag_scale_est",         # adaptive drag model: the factor KD on the stored drag (1: fixed)
+    "wind_x_est_fps",         # wind estimate, earth x (downrange); NaN without the wind estimator
+    "wind_y_est_fps",         # wind estimate, earth y (crossrange); NaN without the wind estimator
 )
 
 _TELEMETRY_INDEX = {name: i for i, name in enumerate(TELEMETRY_NAMES)}

@@ -43,7 +43,7 @@ from links.messages import (
 )
 
 MAGIC = b"RTSM"
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2          # 2: TELEMETRY gained drag_scale_est, wind_x_est_fps, wind_y_est_fps
 
 
 class MsgType(IntEnum):

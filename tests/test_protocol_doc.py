@@ -144,7 +144,7 @@ def test_test_vector():
 
 
 def test_constants_quoted_in_the_doc():
-    assert "version 1" in TEXT.splitlines()[0] and wire.PROTOCOL_VERSION == 1
+    assert f"version {wire.PROTOCOL_VERSION}" in TEXT.splitlines()[0]
     assert wire.MAGIC == b"RTSM" and "`RTSM`" in TEXT
     assert f"FRAME_PERIOD_NS = {messages.FRAME_PERIOD_NS:_}" in TEXT
     assert f"COMMAND_DELAY_NS = {messages.COMMAND_DELAY_NS:_}" in TEXT

@@ -195,10 +195,11 @@ def test_hello_refused_timing_and_foreign_version(endpoint):
             fsw.hello(timeout_s=WAIT)
         assert exc.value.reply.reason == RefuseReason.TIMING
         assert plant.fsw_hello is None and plant.refused_hellos >= 1
-        # A hello framed in protocol version 2: the plant answers REFUSED/VERSION in version 1.
-        body = bytearray(wire.encode_hello(Hello(role=Role.FSW, software="v2", run_id=run,
+        # A hello framed in the next protocol version: the plant answers REFUSED/VERSION in
+        # its own.
+        body = bytearray(wire.encode_hello(Hello(role=Role.FSW, software="next", run_id=run,
                                                  seq=50))[:-4])
-        struct.pack_into("<H", body, 4, 2)
+        struct.pack_into("<H", body, 4, wire.PROTOCOL_VERSION + 1)
         fsw.session.put(fsw.keys.control_fsw, bytes(body) + struct.pack("<I", zlib.crc32(body)))
         answers = []
 

@@ -114,9 +114,9 @@ def test_special_floats_bit_exact_in_sensor():
 
 def test_sizes_and_header():
     assert wire.HEADER_SIZE == 32 and wire.TRAILER_SIZE == 4
-    assert wire.FRAME_SIZES == {1: 204, 2: 60, 3: 196, 4: 52, 5: 100, 6: 228}
+    assert wire.FRAME_SIZES == {1: 204, 2: 60, 3: 196, 4: 52, 5: 100, 6: 252}
     assert wire.PAYLOAD_SIZES[MsgType.SENSOR] == 168
-    assert wire.PAYLOAD_SIZES[MsgType.TELEMETRY] == 8 * len(TELEMETRY_NAMES) == 192
+    assert wire.PAYLOAD_SIZES[MsgType.TELEMETRY] == 8 * len(TELEMETRY_NAMES) == 216
     for msg in ALL:
         buf = wire.encode(msg)
         magic, ver, mtype, seq, t_ns, plen, flags = wire.HEADER.unpack_from(buf)
@@ -160,7 +160,7 @@ def reframe(body: bytes) -> bytes:
     return body + struct.pack("<I", zlib.crc32(body))
 
 
-def header(mtype=1, seq=0, t_ns=0, plen=152, version=1, magic=b"RTSM", flags=0) -> bytes:
+def header(mtype=1, seq=0, t_ns=0, plen=152, version=wire.PROTOCOL_VERSION, magic=b"RTSM", flags=0) -> bytes:
     return wire.HEADER.pack(magic, version, mtype, seq, t_ns, plen, flags)
 
 
@@ -194,10 +194,11 @@ def test_drop_bad_version():
     d = Decoder()
     good = wire.encode_command(command())
     body = bytearray(good[:-4])
-    struct.pack_into("<H", body, 4, 2)
+    other = wire.PROTOCOL_VERSION + 1
+    struct.pack_into("<H", body, 4, other)
     assert d.decode(reframe(bytes(body))) is None
     only_drop(d, "bad_version")
-    assert d.last_drop == ("bad_version", MsgType.COMMAND, 2)
+    assert d.last_drop == ("bad_version", MsgType.COMMAND, other)
 
 
 def test_drop_unknown_type():
@@ -213,7 +214,8 @@ def test_drop_bad_length():
     assert d.decode(reframe(header(mtype=1, plen=160) + bytes(160))) is None
     assert d.decode(reframe(header(mtype=1, plen=152) + bytes(152))) is None
     assert d.decode(reframe(header(mtype=6, plen=184) + bytes(184))) is None
-    only_drop(d, "bad_length", 3)
+    assert d.decode(reframe(header(mtype=6, plen=192) + bytes(192))) is None   # version 1's
+    only_drop(d, "bad_length", 4)
 
 
 def test_drop_bad_crc_every_byte():
@@ -410,8 +412,8 @@ def test_sensor_nan_only_allowed_in_aid_fields(index):
 # ---- TELEMETRY ---------------------------------------------------------------------------
 
 def test_telemetry_names_once_and_layout():
-    assert len(TELEMETRY_NAMES) == len(set(TELEMETRY_NAMES)) == 24
-    assert TELEMETRY_NAMES[0] == "phase" and TELEMETRY_NAMES[-1] == "gamma_sim_b_rad"
+    assert len(TELEMETRY_NAMES) == len(set(TELEMETRY_NAMES)) == 27
+    assert TELEMETRY_NAMES[0] == "phase" and TELEMETRY_NAMES[-1] == "wind_y_est_fps"
     assert wire.LAYOUTS["TELEMETRY"] == tuple((n, "d") for n in TELEMETRY_NAMES)
     assert MsgType.TELEMETRY == 6
 
@@ -432,9 +434,9 @@ def test_telemetry_from_dict_and_as_dict():
 def test_telemetry_round_trip_with_nans():
     t = telemetry(11)
     buf = wire.encode_telemetry(t)
-    assert len(buf) == wire.FRAME_SIZES[MsgType.TELEMETRY] == 228
+    assert len(buf) == wire.FRAME_SIZES[MsgType.TELEMETRY] == 252
     hdr = wire.HEADER.unpack_from(buf)
-    assert hdr[2] == 6 and hdr[3] == 11 and hdr[4] == 110_000_000 and hdr[5] == 192
+    assert hdr[2] == 6 and hdr[3] == 11 and hdr[4] == 110_000_000 and hdr[5] == 216
     d = Decoder()
     out = d.decode(buf)
     assert out == t and type(out) is FswTelemetry
