@@ -20,7 +20,6 @@ the same run, interleaved in rounds with the zenoh variants, one frame every ~1 
 """
 from __future__ import annotations
 
-import json
 import os
 import socket
 import subprocess
@@ -36,6 +35,7 @@ if str(ROOT) not in sys.path:
 
 from links import wire  # noqa: E402
 from links.messages import ImuFrame, NavFrame, NozzleCommand, SensorFrame  # noqa: E402
+from rt_sim import strict_json  # noqa: E402
 
 SENSOR_BYTES = wire.FRAME_SIZES[wire.MsgType.SENSOR]
 COMMAND_BYTES = wire.FRAME_SIZES[wire.MsgType.COMMAND]
@@ -274,7 +274,7 @@ def main(argv: list[str]) -> int:
     results: list = []
     run(results)
     for r in results:
-        print(json.dumps(r))
+        print(strict_json.dumps(r))
     return 0
 
 

@@ -17,7 +17,6 @@ wall time (target: recording no longer than flying).
 """
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 import time
@@ -28,6 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+from rt_sim import strict_json  # noqa: E402
 
 FRAME_US = 10_000.0
 NAIVE_FRAMES = 300
@@ -192,4 +193,4 @@ if __name__ == "__main__":
         print(f"{r['name']:<40} {r['value']:>12} {r['unit']:<14} | {b.get('name', '')} "
               f"{b.get('value', '')} {b.get('unit', '')}")
     if "--json" in sys.argv:
-        print(json.dumps(out, indent=2))
+        print(strict_json.dumps(out, indent=2))

@@ -6,12 +6,13 @@ Each entry: name, value, unit, and the baseline it is compared with, measured in
 from __future__ import annotations
 
 import importlib
-import json
 import platform
 import sys
 import time
 import traceback
 from pathlib import Path
+
+from rt_sim import strict_json
 
 MODULES = ("bench.core_bench", "bench.link_bench", "bench.hil_bench", "bench.logging_bench",
            "bench.mc_bench")
@@ -38,7 +39,7 @@ def main() -> int:
            "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "results": results, "failed_modules": failures}
     out = Path(__file__).with_name("results.json")
-    out.write_text(json.dumps(doc, indent=2) + "\n")
+    strict_json.write(out, doc)
     for r in results:
         b = r.get("baseline")
         if isinstance(b, dict):

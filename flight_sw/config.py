@@ -21,21 +21,27 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
-from flight_sw.options import Option, OptionError, between, greater, validate
+from flight_sw.options import (Option, OptionError, between, check_conditions, greater,
+                               validate)
+
+# read by flight_sw/predictive.py (PredictiveSteering and its predictor) only
+PREDICTIVE = ("fsw.steering", ("predictive",))
 
 FSW_SCHEMA: dict[str, Option] = {
     "fsw.steering": Option(str, "predictive", "steering law",
                            choices=("predictive", "logarithmic", "exponential")),
     "fsw.nsteer": Option(int, 25, "steering cycles between predictive updates (Nsteer)",
-                         check=between(1, 1000)),
+                         check=between(1, 1000), applies_when=PREDICTIVE),
     "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
-                              check=between(0, 100)),
+                              check=between(0, 100), applies_when=PREDICTIVE),
     "fsw.update_option": Option(int, 2, "1: step gamma_p at B; 2: parcel over Nsteer cycles",
-                                choices=(1, 2)),
-    "fsw.altitude_compensation": Option(bool, False, "gamma_c = gamma_p - K_H (H - H_p)"),
+                                choices=(1, 2), applies_when=PREDICTIVE),
+    "fsw.altitude_compensation": Option(bool, False, "gamma_c = gamma_p - K_H (H - H_p)",
+                                        applies_when=PREDICTIVE),
     "fsw.integrator": Option(str, "rk4", "predictor integrator",
-                             choices=("rk4", "modified_euler", "euler")),
-    "fsw.step_s": Option(float, 0.1, "predictor step, s", check=between(0.001, 5.0)),
+                             choices=("rk4", "modified_euler", "euler"), applies_when=PREDICTIVE),
+    "fsw.step_s": Option(float, 0.1, "predictor step, s", check=between(0.001, 5.0),
+                         applies_when=PREDICTIVE),
     "fsw.q_desired_psf": Option(float, 1200.0, "targeted dynamic pressure at burnout, psf",
                                 check=greater(0.0)),
     "fsw.ca_scale": Option(float, 1.0, "error factor on the stored CA functionalization",
@@ -97,5 +103,6 @@ class FswConfig:
 # a mismatch between the schema and the dataclass is a programming error: fail at import
 assert {f"fsw.{f.name}" for f in fields(FswConfig)} == set(FSW_SCHEMA), "FSW schema drift"
 assert all(getattr(FswConfig, k.removeprefix("fsw.")) == o.default for k, o in FSW_SCHEMA.items())
+check_conditions(FSW_SCHEMA)
 
 __all__ = ["FSW_SCHEMA", "FswConfig", "OptionError"]

@@ -3,6 +3,11 @@
 The flight software owns its option schema (``fsw.*``, flight_sw/config.py); the simulator's
 scenario schema (rt_sim/scenario.py) is built from the same ``Option`` type, so both sides
 refuse bad input with the same one-line messages: ``propulsion.kburn2: must be > 0, got -1``.
+
+An option that only means something under another option's value says so beside its
+declaration, ``applies_when=("propulsion.profile", ("scaled",))``; ``check_applicable``
+refuses such a key that was set explicitly while the condition is false:
+``propulsion.kburn2: has no effect unless propulsion.profile = "scaled" (it is "nominal")``.
 """
 from __future__ import annotations
 
@@ -23,6 +28,8 @@ class Option:
     doc: str
     choices: tuple | None = None
     check: Callable[[Any], str | None] | None = None   # returns an error text or None
+    # (other key, its values under which this option has an effect); None: always has one
+    applies_when: tuple[str, tuple] | None = None
 
     def coerce(self, key: str, value: Any) -> Any:
         if self.kind is bool:
@@ -95,6 +102,48 @@ def validate(schema: dict[str, Option], values: dict[str, Any]) -> dict[str, Any
     return out
 
 
+def applies(schema: dict[str, Option], values: dict[str, Any], key: str) -> bool:
+    """Does ``key`` have an effect under the resolved ``values``?"""
+    cond = schema[key].applies_when
+    return cond is None or values[cond[0]] in cond[1]
+
+
+def condition_text(opt: Option) -> str:
+    """``propulsion.profile = "scaled"`` (or ``is "a" or "b"``): when ``opt`` applies."""
+    other, allowed = opt.applies_when
+    if len(allowed) == 1:
+        return f"{other} = {_lit(allowed[0])}"
+    return f"{other} is {' or '.join(_lit(v) for v in allowed)}"
+
+
+def inapplicable_reason(schema: dict[str, Option], values: dict[str, Any], key: str) -> str:
+    """Why ``key`` has no effect under ``values`` (it must not apply)."""
+    opt = schema[key]
+    return f"has no effect unless {condition_text(opt)} (it is {_lit(values[opt.applies_when[0]])})"
+
+
+def check_applicable(schema: dict[str, Option], values: dict[str, Any], explicit) -> None:
+    """Refuse (OptionError, one line) the first key of ``explicit`` (the keys the user set,
+    whatever their value) that has no effect under the resolved ``values``."""
+    wanted = set(explicit)
+    for key in schema:                      # schema order: the same key first every time
+        if key in wanted and not applies(schema, values, key):
+            raise OptionError(f"{key}: {inapplicable_reason(schema, values, key)}")
+
+
+def check_conditions(schema: dict[str, Option]) -> None:
+    """Every ``applies_when`` names another key of ``schema`` and values it accepts (a
+    programming error otherwise: raised at import)."""
+    for key, opt in schema.items():
+        if opt.applies_when is None:
+            continue
+        other, allowed = opt.applies_when
+        if other not in schema or other == key or not allowed:
+            raise AssertionError(f"{key}: applies_when names {other!r}, not another key")
+        for v in allowed:
+            schema[other].coerce(other, v)
+
+
 def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested TOML tables to dotted keys."""
     flat: dict[str, Any] = {}
@@ -107,19 +156,32 @@ def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def to_toml(values: dict[str, Any]) -> str:
-    """Dotted keys back to TOML text (tables by first component), for recordings."""
+def to_toml(values: dict[str, Any], inactive: dict[str, str] | None = None) -> str:
+    """Dotted keys back to TOML text (tables by first component), for recordings. Keys of
+    ``inactive`` (key -> why) are written commented out with the reason, so the text flies
+    again as it is."""
+    inactive = inactive or {}
+
+    def line(key: str, name: str, v: Any) -> str:
+        if key in inactive:
+            return f"# {name} = {_lit(v)}    # {inactive[key]}"
+        return f"{name} = {_lit(v)}"
     top = {k: v for k, v in values.items() if "." not in k}
     groups: dict[str, dict[str, Any]] = {}
     for k, v in values.items():
         if "." in k:
             head, tail = k.split(".", 1)
             groups.setdefault(head, {})[tail] = v
-    lines = [f"{k} = {_lit(v)}" for k, v in sorted(top.items())]
+    lines = [line(k, k, v) for k, v in sorted(top.items())]
     for head in sorted(groups):
         lines.append(f"\n[{head}]")
-        lines += [f"{k} = {_lit(v)}" for k, v in sorted(groups[head].items())]
+        lines += [line(f"{head}.{k}", k, v) for k, v in sorted(groups[head].items())]
     return "\n".join(lines) + "\n"
+
+
+def toml_literal(v: Any) -> str:
+    """``v`` as a TOML literal: ``"scaled"``, ``true``, ``1.1``."""
+    return _lit(v)
 
 
 def _lit(v: Any) -> str:

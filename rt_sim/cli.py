@@ -6,14 +6,14 @@ with exit status 2 and one line naming what is wrong; no traceback.
 from __future__ import annotations
 
 import argparse
-import json
+import math
 import os
 import signal
 import sys
 from pathlib import Path
 
 from flight_sw.options import OptionError
-from rt_sim import cli_campaign, cli_regress
+from rt_sim import cli_campaign, cli_regress, strict_json
 
 EXIT_USAGE = 2
 
@@ -37,15 +37,39 @@ class UsageError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
+def _cell(fmt: str, value) -> str:
+    """``value`` formatted, or ``n/a`` when there is none (None, NaN, +-inf)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    return fmt.format(value)
+
+
+# linked modes: {p50, p99, max} in microseconds
+LINK_PERCENTILE_ROWS = (("frame lateness, us", "frame_lateness_us"),
+                        ("round trip, us", "rtt_us"))
+
+
 def format_summary(summary: dict) -> str:
     head = f"{summary['scenario']} / {summary['steering']} / {summary['mode']}"
     lines = [head, "-" * len(head)]
     for label, key, unit, fmt in SUMMARY_ROWS:
         if key in summary:
-            lines.append(f"{label:<30} {fmt.format(summary[key]):>12} {unit}")
-    for key in ("late_commands", "frames"):
+            lines.append(f"{label:<30} {_cell(fmt, summary[key]):>12} {unit}")
+    pct = [(label, summary[key]) for label, key in LINK_PERCENTILE_ROWS if key in summary]
+    if pct:
+        lines.append(f"{'':<30} {'p50':>12} {'p99':>9} {'max':>9}")
+        for label, p in pct:
+            p = p or {}
+            lines.append(f"{label:<30} {_cell('{:.0f}', p.get('p50')):>12} "
+                         f"{_cell('{:.0f}', p.get('p99')):>9} {_cell('{:.0f}', p.get('max')):>9}")
+    if "dropped_frames" in summary:
+        by_reason = {k: v for k, v in sorted((summary["dropped_frames"] or {}).items()) if v}
+        detail = " (" + ", ".join(f"{k} {v}" for k, v in by_reason.items()) + ")" \
+            if by_reason else ""
+        lines.append(f"{'dropped frames':<30} {sum(by_reason.values()):>12}{detail}")
+    for key in ("late_arrivals", "late_commands", "frames"):
         if key in summary:
-            lines.append(f"{key.replace('_', ' '):<30} {summary[key]:>12}")
+            lines.append(f"{key.replace('_', ' '):<30} {_cell('{}', summary[key]):>12}")
     if "fault" in summary:
         f = summary["fault"]
         lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "
@@ -71,6 +95,10 @@ def cmd_fly(args) -> int:
         scn = montecarlo_scenario(args)
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
+    if args.no_record and (args.record or args.viewer not in (None, "none")):
+        flag = f"--record {args.record}" if args.record else f"--viewer {args.viewer}"
+        raise UsageError(f"{flag} and --no-record: choose one (--no-record: no recording, "
+                         "no viewer)")
     if args.mode == "batch":
         from rt_sim.executive import fly_batch
         rec = fly_batch(scn)
@@ -79,10 +107,11 @@ def cmd_fly(args) -> int:
         rec = fly_linked(scn, args)
     print(format_summary(rec.summary))
     if args.summary:
-        Path(args.summary).write_text(json.dumps(rec.summary, indent=2, sort_keys=True) + "\n")
+        strict_json.write(args.summary, rec.summary, sort_keys=True)
     if args.mode == "batch":
-        from rt_sim.recording import record_and_show
-        record_and_show(rec, args.record, args.viewer)
+        if not args.no_record:
+            from rt_sim.recording import record_and_show
+            record_and_show(rec, args.record, args.viewer)
     elif rec.viewer is not None:
         from rt_sim.recording import serve_viewer
         serve_viewer(rec.viewer)         # after the summary: a web viewer serves until Ctrl-C
@@ -138,7 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--record", metavar="PATH",
                      help="Rerun recording to write (default: recordings/<time>-<scenario>-<steering>.rrd)")
     fly.add_argument("--no-record", action="store_true",
-                     help="linked modes: no recording and no viewer (fastest lockstep)")
+                     help="no recording and no viewer (batch: nothing written to "
+                          "recordings/; linked modes: the fastest lockstep)")
     fly.add_argument("--viewer", choices=("spawn", "web", "none"), default=None,
                      help="live viewer: native (web without a display), web on 127.0.0.1, or none "
                           "(default: spawn from a terminal, none otherwise)")

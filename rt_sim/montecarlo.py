@@ -19,7 +19,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
-import json
 import math
 import shlex
 import time
@@ -33,7 +32,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from flight_sw.options import OptionError
+from flight_sw.options import OptionError, applies, condition_text, toml_literal
+from rt_sim import strict_json
 from rt_sim.scenario import SCHEMA, Scenario, load_scenario
 
 FAIL_Q_ERR_PSF = 50.0
@@ -184,14 +184,56 @@ def parse_dispersions(table: dict, source: str = "<table>", sha256: str = "",
                                   "another dispersed key")
     dset = DispersionSet(tuple(out), source, sha256, is_default)
     # every value a draw can produce must be one the scenario accepts: check the bounds
-    base = load_scenario("nominal")
     for d in out:
         for v in _extremes(d):
             try:
-                base.with_overrides({d.key: _typed(d.key, v)})
+                SCHEMA[d.key].coerce(d.key, _typed(d.key, v))
             except OptionError as exc:
                 raise OptionError(f"dispersion {d.key}: {exc}") from None
     return dset
+
+
+def _possible(d: Dispersion | None, base: Scenario, key: str) -> set | None:
+    """The values ``key`` can take in a run on ``base`` (d: its dispersion, if any); None when
+    it is drawn from a continuous distribution."""
+    if d is None:
+        return {base[key]}
+    p = dict(d.params)
+    if d.dist == "constant":
+        vals = {_typed(key, p["value"])}
+    elif d.dist == "choice":
+        w = p["weights"] or [1.0] * len(p["values"])
+        vals = {_typed(key, v) for v, wi in zip(p["values"], w) if wi > 0.0}
+    else:
+        return None
+    return vals | {base[key]} if d.when else vals
+
+
+def check_applies(dset: DispersionSet, base: Scenario) -> None:
+    """Refuse (one line) a dispersion that can draw its key in a run where the key has no
+    effect (rt_sim.scenario's applies_when): its condition is neither held by every run on
+    ``base`` nor required by the dispersion's ``when``."""
+    by_key = {d.key: d for d in dset.dispersions}
+    for d in dset.dispersions:
+        cond = SCHEMA[d.key].applies_when
+        if cond is None:
+            continue
+        other, allowed = cond
+        when = dict(d.when)
+        need = f"has no effect unless {condition_text(SCHEMA[d.key])}"
+        if other in when:
+            if when[other] in allowed:
+                continue
+            raise OptionError(f"dispersion {d.key}: {need}, but its when asks for "
+                              f"{other} = {toml_literal(when[other])}")
+        can = _possible(by_key.get(other), base, other)
+        if can is not None and can <= set(allowed):
+            continue
+        if other in by_key:
+            raise OptionError(f"dispersion {d.key}: {need}, which the draws of {other} can "
+                              f"miss: add when = {{ \"{other}\" = {toml_literal(allowed[0])} }}")
+        raise OptionError(f"dispersion {d.key}: {need} (the base scenario has "
+                          f"{toml_literal(base[other])})")
 
 
 def _extremes(d: Dispersion) -> list:
@@ -293,10 +335,15 @@ def mc_scenario(base: str, seed: int, index: int, dset: DispersionSet,
     if steering:
         sets.append(f"fsw.steering={steering}")
     scn = load_scenario(base, sets)
+    check_applies(dset, scn)
     over = draw(dset, seed, index)
     over["name"] = run_name(scn.name, seed, index)
+    # the noise seed only where there is noise (a seed without it would be refused: it has
+    # no effect)
+    if not applies(SCHEMA, {**scn.values, **over}, "seed"):
+        del over["seed"]
     out = scn.with_overrides(over)
-    return Scenario(out["name"], out.values, out.source)
+    return Scenario(out["name"], out.values, out.source, out.explicit)
 
 
 def deterministic_summary(summary: dict) -> dict:
@@ -392,7 +439,8 @@ def run_campaign(runs: int, seed: int, steering: str = "predictive", base: str =
         raise OptionError(f"--seed {seed}: must be >= 0")
     dset = dset or load_dispersions()
     sets = tuple(sets)
-    load_scenario(base, [*sets, f"fsw.steering={steering}"])  # refuse a bad base or set up front
+    # refuse a bad base or set, or a dispersion without effect, up front
+    check_applies(dset, load_scenario(base, [*sets, f"fsw.steering={steering}"]))
     own = engine is None
     if own:
         engine = Engine(INPROCESS, progress=False).start()
@@ -563,7 +611,7 @@ def write_outputs(res: MonteCarloResult, out_dir: str | Path) -> dict[str, Path]
     paths = {"runs": out / "runs.csv", "stats": out / "stats.md", "json": out / "stats.json"}
     paths["runs"].write_text(runs_csv(res))
     paths["stats"].write_text(stats_markdown(res))
-    paths["json"].write_text(json.dumps(stats_json(res), indent=2) + "\n")
+    strict_json.write(paths["json"], stats_json(res))
     try:
         paths["plot"] = plot_scatter(res, out / "montecarlo.png")
     except ImportError:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rt_sim import plant
+from rt_sim import plant, strict_json
 
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "recordings" / "golden"
 COMPARE_EVERY = 10
@@ -154,7 +154,7 @@ def write_golden(rec, out_dir: Path) -> Path:
     stream.flush()
     stream.disconnect()
     (out_dir / "scenario.toml").write_text(rec.scenario.to_toml())
-    (out_dir / "summary.json").write_text(json.dumps(rec.summary, indent=2, sort_keys=True) + "\n")
+    strict_json.write(out_dir / "summary.json", rec.summary, sort_keys=True)
     return path
 
 
@@ -273,7 +273,7 @@ def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) ->
     history.append({"when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                     "reason": reason, "commit": _git_commit(), "mode": mode,
                     "runs": [n for n, *_ in GOLDEN_RUNS]})
-    log.write_text(json.dumps(history, indent=2) + "\n")
+    strict_json.write(log, history)
     return paths
 
 

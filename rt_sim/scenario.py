@@ -3,6 +3,11 @@
 Every key is dotted (``launch.angle_deg``) and typed; an unknown key, a wrong type or an
 out-of-range value is refused with one line naming the key. ``--set KEY=VALUE`` overrides use
 the same keys. Angles are degrees here, radians everywhere inside the code.
+
+A key that only has an effect under another key's value declares it (``applies_when``, beside
+the option); a key set in the scenario file or by ``--set`` (whatever its value) whose
+condition is false under the resolved scenario is refused with one line naming both keys:
+``propulsion.kburn2: has no effect unless propulsion.profile = "scaled" (it is "nominal")``.
 """
 from __future__ import annotations
 
@@ -13,24 +18,30 @@ from pathlib import Path
 from typing import Any
 
 from flight_sw.config import FSW_SCHEMA
-from flight_sw.options import (Option, OptionError, at_least, between, flatten, greater,
-                               parse_assignment, to_toml, validate)
+from flight_sw.options import (Option, OptionError, applies, at_least, between,
+                               check_applicable, check_conditions, flatten, greater,
+                               inapplicable_reason, parse_assignment, to_toml, validate)
 
 PLANT_SCHEMA: dict[str, Option] = {
     "name": Option(str, "custom", "scenario name"),
     "description": Option(str, "", "one line on what the scenario is for"),
-    "seed": Option(int, 0, "seed of every random draw (sensor noise)", check=at_least(0)),
+    "seed": Option(int, 0, "seed of every random draw (sensor noise)", check=at_least(0),
+                   applies_when=("sensors.noise", ("realistic",))),
     "launch.angle_deg": Option(float, 90.0, "launch angle in the pitch plane, deg",
                                check=between(0.0, 180.0, open_ends=True)),
     "propulsion.profile": Option(str, "nominal", "thrust profile (Appendix A)",
                                  choices=("nominal", "scaled", "gradient", "sawtooth")),
     "propulsion.kburn2": Option(float, 1.0, "thrust scale of the 'scaled' profile (KBURN2)",
-                                check=greater(0.0)),
+                                check=greater(0.0),
+                                applies_when=("propulsion.profile", ("scaled",))),
     "propulsion.gradient_pct": Option(float, 0.0, "thrust rise at burnout of 'gradient' (DELK)",
-                                      check=between(-30.0, 30.0)),
+                                      check=between(-30.0, 30.0),
+                                      applies_when=("propulsion.profile", ("gradient",))),
     "wind.profile": Option(str, "none", "wind profile", choices=("none", "thesis99")),
-    "wind.direction": Option(str, "head", "wind direction", choices=("head", "tail", "cross")),
-    "wind.scale": Option(float, 1.0, "factor on the wind profile's speed", check=between(0, 5)),
+    "wind.direction": Option(str, "head", "wind direction", choices=("head", "tail", "cross"),
+                             applies_when=("wind.profile", ("thesis99",))),
+    "wind.scale": Option(float, 1.0, "factor on the wind profile's speed", check=between(0, 5),
+                         applies_when=("wind.profile", ("thesis99",))),
     "sensors.noise": Option(str, "off", "IMU and navigation errors", choices=("off", "realistic")),
     "run.extra_s": Option(float, 0.0, "seconds flown past burnout", check=between(0.0, 60.0)),
     "fault.fsw_loss": Option(str, "hold", "when the flight software is lost: hold the last "
@@ -49,31 +60,46 @@ PLANT_SCHEMA: dict[str, Option] = {
 }
 
 SCHEMA: dict[str, Option] = {**PLANT_SCHEMA, **FSW_SCHEMA}
+check_conditions(SCHEMA)
 
 BUILTIN_PACKAGE = "rt_sim.scenarios"
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: every key of SCHEMA with its value."""
+    """A validated scenario: every key of SCHEMA with its value; ``explicit``: the keys its
+    file(s) and overrides set (the rest are defaults)."""
 
     name: str
     values: dict[str, Any] = field(repr=False)
     source: str = "built-in"
+    explicit: frozenset = field(default=frozenset(), repr=False)
 
     def __getitem__(self, key: str) -> Any:
         return self.values[key]
 
+    def inactive(self) -> dict[str, str]:
+        """{key: why it has no effect} for the keys that have none in this scenario."""
+        return {k: inapplicable_reason(SCHEMA, self.values, k) for k in SCHEMA
+                if not applies(SCHEMA, self.values, k)}
+
     def to_toml(self) -> str:
-        return to_toml(self.values)
+        """Every key; those without effect here commented out, with the reason."""
+        return to_toml(self.values, self.inactive())
 
     def fsw_options(self) -> dict[str, Any]:
         return {k: v for k, v in self.values.items() if k.startswith("fsw.")}
 
     def with_overrides(self, overrides: dict[str, Any]) -> "Scenario":
+        """This scenario with ``overrides`` on top, validated; an override without effect on
+        the result is refused. (Keys of this scenario that the overrides leave without effect,
+        e.g. its wind.direction under an override wind.profile = "none", are not: the
+        override decided.)"""
         merged = dict(self.values)
         merged.update(overrides)
-        return Scenario(self.name, validate(SCHEMA, merged), self.source)
+        checked = validate(SCHEMA, merged)
+        check_applicable(SCHEMA, checked, overrides)
+        return Scenario(self.name, checked, self.source, self.explicit | frozenset(overrides))
 
 
 def builtin_names() -> list[str]:
@@ -105,12 +131,16 @@ def load_scenario(ref: str, overrides: list[str] | dict[str, Any] | None = None)
     except tomllib.TOMLDecodeError as exc:
         raise OptionError(f"scenario {ref}: malformed TOML ({exc})") from None
     values = flatten(table)
+    explicit = set(values)
     values.setdefault("name", Path(ref).stem if source != "built-in" else ref)
     if isinstance(overrides, dict):
         values.update(overrides)
+        explicit |= set(overrides)
     else:
         for item in overrides or []:
             key, value = parse_assignment(item)
             values[key] = value
+            explicit.add(key)
     checked = validate(SCHEMA, values)
-    return Scenario(checked["name"], checked, source)
+    check_applicable(SCHEMA, checked, explicit)
+    return Scenario(checked["name"], checked, source, frozenset(explicit))
