@@ -69,7 +69,8 @@ def cmd_montecarlo(args) -> int:
         raise ValueError(f"--seed {args.seed}: must be >= 0")
     dset = mc.load_dispersions(args.dispersions)
     sets = list(args.set or [])
-    load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"])
+    # a bad base or --set, or a dispersion without effect on it: refused before any engine
+    mc.check_applies(dset, load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"]))
     out = _out_dir(args.out or f"results/montecarlo-s{args.seed}-{args.steering}")
     with _engine(args) as engine:
         print(f"montecarlo: {args.runs} runs, seed {args.seed}, {args.steering}, on "
