@@ -396,3 +396,16 @@ def test_fsw_process_options_are_not_refused():
     assert any(s.startswith("fsw.nsteer=") for s in sets)
     cfg = FswConfig.from_options(dict(parse_assignment(s) for s in sets))
     assert cfg.steering == "logarithmic"
+
+
+def test_golden_scenarios_fly_as_user_files():
+    """A golden's scenario.toml (rtsim's own to_toml) resolves with the check on, to the
+    values the regression flies it with."""
+    import tomllib
+
+    from flight_sw.options import flatten, validate
+    files = sorted((ROOT / "recordings" / "golden").glob("*/scenario.toml"))
+    assert len(files) == 4
+    for f in files:
+        text = f.read_text()
+        assert load_scenario(str(f)).values == validate(SCHEMA, flatten(tomllib.loads(text)))
