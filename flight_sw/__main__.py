@@ -2,11 +2,15 @@
 
     python -m flight_sw --run-id ID --connect tcp/127.0.0.1:PORT [--steering S] [--set K=V]
 
-Compiles its kernels, says hello (the plant checks protocol versions), then answers every
-sensor frame with a nozzle command (and a TELEMETRY frame of its internal signals) until the
-plant ends the run. If the plant disappears (liveliness) or goes silent, it says so in one line
-and exits non-zero within a second. Run id and endpoint can also come from the environment
-(RTSIM_RUN_ID, RTSIM_ENDPOINT), as rtsim passes them to any flight software it starts.
+Compiles its kernels and opens its recorder, then says hello (the plant checks protocol
+versions, and answers once it is ready itself), then answers every sensor frame with a nozzle
+command (and a TELEMETRY frame of its internal signals) until the plant ends the run. If the
+plant disappears (liveliness), or falls silent once the run has begun, it says so in one line
+and exits non-zero. Run id and endpoint can also come from the environment (RTSIM_RUN_ID,
+RTSIM_ENDPOINT), as rtsim passes them to any flight software it starts.
+
+Exit statuses: 0 the plant ended the run; 2 bad arguments; 3 the plant was lost; 4 the
+handshake failed (refused, or no answer within --hello-timeout); 130 interrupted.
 """
 from __future__ import annotations
 
@@ -17,7 +21,12 @@ import threading
 import time
 
 EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE = 0, 2, 3, 4
-SILENCE_S = 0.5          # no sensor frame for this long, plant alive or not: give up
+# No sensor frame for this long once the run has begun, plant alive or not: give up. Paced,
+# the plant sends one every 10 ms; in lockstep it waits only for us, but a loaded machine can
+# stall it, and the plant's own lockstep timeout (run.lockstep_timeout_s) is 10 s by default.
+SILENCE_REALTIME_S = 0.5
+SILENCE_LOCKSTEP_S = 10.0
+START_TIMEOUT_S = 60.0   # from the accepted hello to sensor frame 0 (the plant is warm by then)
 
 
 def parse_args(argv):
@@ -30,7 +39,12 @@ def parse_args(argv):
     ap.add_argument("--set", action="append", default=[], metavar="fsw.KEY=VALUE")
     ap.add_argument("--zenoh-config", default=os.environ.get("RTSIM_ZENOH_CONFIG"))
     ap.add_argument("--allow-remote", action="store_true")
-    ap.add_argument("--hello-timeout", type=float, default=30.0)
+    ap.add_argument("--hello-timeout", type=float, default=30.0,
+                    help="how long to keep resending HELLO until the plant answers, s")
+    ap.add_argument("--silence-timeout", type=float, default=None,
+                    help="give up when no sensor frame came for this long once the run has "
+                         f"begun, s (default {SILENCE_REALTIME_S} with --realtime, else "
+                         f"{SILENCE_LOCKSTEP_S})")
     ap.add_argument("--no-telemetry", action="store_true", help="do not send TELEMETRY frames")
     ap.add_argument("--record", default=None, metavar="PATH",
                     help="write this process's part of the run's Rerun recording here")
@@ -73,7 +87,11 @@ def main(argv=None) -> int:
     except ValueError as exc:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    recorder = None
     try:
+        if args.record or args.live_url:       # before the hello: rerun warms up here
+            from flight_sw.recorder import FswRecorder
+            recorder = FswRecorder(args.recording_id, args.record, args.live_url)
         if args.realtime:
             import gc
             from links import realtime
@@ -86,27 +104,26 @@ def main(argv=None) -> int:
         except HandshakeError as exc:
             print(f"flight_sw: {exc}", file=sys.stderr)
             return EXIT_HANDSHAKE
-        recorder = None
-        if args.record or args.live_url:
-            from flight_sw.recorder import FswRecorder
-            recorder = FswRecorder(args.recording_id, args.record, args.live_url)
-        try:
-            return _serve(fsw, link, lost, telemetry=not args.no_telemetry, recorder=recorder)
-        finally:
-            if recorder is not None:
-                recorder.close()
+        silence_s = args.silence_timeout or (SILENCE_REALTIME_S if args.realtime
+                                             else SILENCE_LOCKSTEP_S)
+        return _serve(fsw, link, lost, telemetry=not args.no_telemetry, recorder=recorder,
+                      silence_s=silence_s)
     except KeyboardInterrupt:
         return 130
     finally:
+        if recorder is not None:
+            recorder.close()
         _close_quickly(link)
 
 
-def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None) -> int:
+def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
+           silence_s: float = SILENCE_REALTIME_S, start_timeout_s: float = START_TIMEOUT_S) -> int:
     """Answer sensor frames until the run ends or the plant is gone.
 
     The main thread blocks in the link's fastest receive (no timeout); a watchdog thread ends
     the loop by closing the link when the plant says the run is over, its liveliness token
-    goes, or it falls silent for SILENCE_S.
+    goes, or it falls silent: for ``silence_s`` once sensor frames flow, or for
+    ``start_timeout_s`` before the first (the silence timer starts at the first frame).
     """
     from links.messages import FswTelemetry
     state = {"why": None, "rx": time.monotonic(), "seq": -1}
@@ -114,12 +131,14 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None) -> 
     def watchdog() -> None:
         while state["why"] is None:
             time.sleep(0.02)
+            limit = silence_s if state["seq"] >= 0 else start_timeout_s
             if link.peer_end_of_run is not None:
                 state["why"] = "end"
             elif lost.is_set() or not link.plant_alive:
                 state["why"] = "liveliness lost"
-            elif time.monotonic() - state["rx"] > SILENCE_S:
-                state["why"] = f"no sensor frame for {SILENCE_S:.1f} s"
+            elif time.monotonic() - state["rx"] > limit:
+                state["why"] = (f"no sensor frame for {limit:.1f} s" if state["seq"] >= 0
+                                else f"no first sensor frame within {limit:.0f} s")
             else:
                 continue
             _close_quickly(link)         # unblocks the receive below

@@ -14,8 +14,7 @@ from pathlib import Path
 
 from flight_sw.options import OptionError
 from rt_sim import cli_campaign, cli_regress, strict_json
-
-EXIT_USAGE = 2
+from rt_sim.outcome import EXIT_INTERNAL, EXIT_USAGE, exit_status
 
 SUMMARY_ROWS = (
     ("q at burnout", "q_burnout_psf", "psf", "{:.2f}"),
@@ -77,6 +76,14 @@ def format_summary(summary: dict) -> str:
     if summary.get("interrupted") or "t_reached_s" in summary:
         lines.append(f"{'INTERRUPTED' if summary.get('interrupted') else 'ENDED'} at "
                      f"{summary.get('t_reached_s', 0.0):.2f} s")
+    if "outcome" in summary:
+        outcome = summary["outcome"]
+        why = ""
+        if outcome == "late":
+            why = (f" ({summary.get('late_commands')} late commands, more than "
+                   f"run.max_late_commands)")
+        lines.append(f"{'outcome':<30} {outcome.upper() if outcome != 'ok' else 'ok':>12}"
+                     f"{why}  (exit {exit_status(outcome)})")
     return "\n".join(lines)
 
 
@@ -99,6 +106,7 @@ def cmd_fly(args) -> int:
         flag = f"--record {args.record}" if args.record else f"--viewer {args.viewer}"
         raise UsageError(f"{flag} and --no-record: choose one (--no-record: no recording, "
                          "no viewer)")
+    _check_drills(scn, args)
     if args.mode == "batch":
         from rt_sim.executive import fly_batch
         rec = fly_batch(scn)
@@ -115,9 +123,22 @@ def cmd_fly(args) -> int:
     elif rec.viewer is not None:
         from rt_sim.recording import serve_viewer
         serve_viewer(rec.viewer)         # after the summary: a web viewer serves until Ctrl-C
-    if rec.summary.get("interrupted"):
-        return 130
-    return 1 if rec.summary.get("aborted") else 0
+    return exit_status(rec.summary["outcome"])
+
+
+DRILL_KEYS = ("fault.kill_fsw_at_s", "fault.stop_fsw_at_s")
+
+
+def _check_drills(scn, args) -> None:
+    """A fault drill needs a flight-software process that rtsim started: refuse it where it
+    would silently not happen."""
+    for key in DRILL_KEYS:
+        if scn[key] > 0.0 and args.mode == "batch":
+            raise UsageError(f"{key}: a fault drill needs a flight-software process "
+                             "(--mode lockstep or realtime), not --mode batch")
+        if scn[key] > 0.0 and args.fsw == "external":
+            raise UsageError(f"{key}: a fault drill needs a flight software rtsim starts, "
+                             "not --fsw external")
 
 
 def cmd_view(args) -> int:
@@ -214,12 +235,12 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("RTSIM_DEBUG"):
             raise
         print("rtsim: interrupted", file=sys.stderr)
-        return 130
+        return exit_status("interrupted")
     except Exception as exc:             # one line, not a traceback, for anything unforeseen
         if os.environ.get("RTSIM_DEBUG"):
             raise
         print(f"rtsim: internal error: {exc.__class__.__name__}: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, SV_AID_MASS, SV_AI
                             NozzleCommand, SensorFrame, unflatten_sensor)
 from rt_sim import plant
 from rt_sim.model import TruthModel, build_truth_model
+from rt_sim.outcome import flight_outcome
 from rt_sim.scenario import Scenario
 from rt_sim.sensors import make_sensor_model
 from rt_sim.summary import flight_summary
@@ -141,9 +142,20 @@ class LoopStart:
                    np.empty((n, N_SENSOR_VECTOR)))
 
 
+def warm_up_kernels(scn: Scenario, model: TruthModel) -> None:
+    """Call every plant-side kernel of the frame loop once, so numba compiles (or loads) them
+    now, before any handshake or clock: the sensor model, the plant frame, truth at t."""
+    st = LoopStart.of(scn, model, 2)
+    vec = st.sensors.vector(0, st.ideal, st.sent[0])
+    unflatten_sensor(0, 0, vec)
+    model.frame(st.x.copy(), 0, st.cmd_prev, np.zeros(2))
+
+
 def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> LoopResult:
-    """The frame loop. ``on_frame(k, t_s, truth_row, cmd, lateness_ns, compute_ns, late)``
-    (optional) sees every frame, e.g. a recorder."""
+    """The frame loop. ``on_frame(k, t_s, truth_row, cmd, stats)`` (optional) sees every
+    frame, e.g. a recorder; ``stats`` holds the frame's ``lateness_us``, ``compute_us``, the
+    cumulative ``late`` count and, from a port that has them (``port.frame_stats(stats)``),
+    ``round_trip_us`` and the cumulative ``dropped`` count (one dict, reused)."""
     n = frames_to_fly(scn, model)
     st = LoopStart.of(scn, model, n)
     sensors, x, truth_prev, sens, cmd_prev = st.sensors, st.x, st.truth_prev, st.ideal, st.cmd_prev
@@ -155,6 +167,9 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
     k = 0
     interrupted = False
     fault = None
+    stats: dict[str, float] = {}
+    late_total = 0
+    port_stats = getattr(port, "frame_stats", None)
     clock.start()
     try:
         for k in range(n):
@@ -179,7 +194,13 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
             cmd_prev = cmd_new
             compute[k] = (c1 - c0) + (time.perf_counter_ns() - c2)
             if on_frame is not None:
-                on_frame(k, (k + 1) * 0.01, truth_prev, cmd_new, lateness[k], compute[k], late[k])
+                late_total += late[k]
+                stats["lateness_us"] = lateness[k] * 1e-3
+                stats["compute_us"] = compute[k] * 1e-3
+                stats["late"] = late_total
+                if port_stats is not None:
+                    port_stats(stats)
+                on_frame(k, (k + 1) * 0.01, truth_prev, cmd_new, stats)
         k = n
     except KeyboardInterrupt:
         interrupted = True
@@ -234,8 +255,25 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
         summ["interrupted"] = True
     if res.fault is not None:
         summ["aborted"] = True
+        summ["fault"] = res.fault
     if n * 0.01 < t_bo - 1e-9:
         summ["t_reached_s"] = n * 0.01
+    bad = ~np.isfinite(res.truth).all(axis=1)
+    if bad.any() and res.fault is None:
+        k_bad = int(np.argmax(bad))
+        summ["fault"] = {"reason": "plant state not finite", "frame": k_bad,
+                         "t_s": (k_bad + 1) * 0.01, "policy": "none"}
+    set_outcome(summ, None)
     timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
     return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,
                         timing, res.sensors)
+
+
+def set_outcome(summ: dict, max_late_commands: int | None) -> str:
+    """``summ["outcome"]`` from the summary's own fields (rt_sim/outcome.py); returns it."""
+    out = flight_outcome(interrupted=bool(summ.get("interrupted")),
+                         aborted=bool(summ.get("aborted")), fault="fault" in summ,
+                         late_commands=int(summ.get("late_commands", 0)),
+                         max_late_commands=max_late_commands)
+    summ["outcome"] = out.value
+    return out.value

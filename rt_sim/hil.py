@@ -4,8 +4,10 @@
 * ``realtime``: frames paced to absolute deadlines on the monotonic clock (sleep, then spin
   the last fraction, never drifting); a command is due 5 ms after its frame's deadline.
 
-Either way a missing command is *late*: counted, and the last command held. The flight
-software is ``python -m flight_sw`` by default, any command (``--fsw CMD``) speaking the
+Paced, a missing command is *late*: counted, and the last command held; too many in a row is
+a fault, more than ``run.max_late_commands`` in all makes the outcome ``late``. In lockstep a
+command that misses ``run.lockstep_timeout_s`` is a fault at once: lockstep flies the batch
+trajectory bit for bit, or says why not. The flight software is ``python -m flight_sw`` by default, any command (``--fsw CMD``) speaking the
 protocol in links/PROTOCOL.md, or ``--fsw external`` (one already running). It is told the
 run id, endpoint and recording id as environment variables ``RTSIM_RUN_ID``,
 ``RTSIM_ENDPOINT``, ``RTSIM_RECORDING_ID``, and ``{run_id}``, ``{endpoint}``,
@@ -33,7 +35,8 @@ from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, TELEMETRY_NAMES, 
 from links.transport import PlantLink
 from links.wire import Decoder
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
-from rt_sim.executive import AbortFlight, NoClock, finish_record, run_frames
+from rt_sim.executive import (AbortFlight, NoClock, finish_record, run_frames, set_outcome,
+                              warm_up_kernels)
 from rt_sim.model import build_truth_model
 from rt_sim.scenario import Scenario
 
@@ -70,10 +73,11 @@ class WallClock:
 class LinkPort:
     """The flight software behind the link: publish frame k, wait for command k.
 
-    Losing the flight software (its liveliness token gone, or ``max_late`` late commands in a
-    row: a hung process keeps its token until the lease runs out) is a fault: it is recorded
-    once, and from then on every frame gets the policy's command without waiting: ``hold``
-    the last one, ``center`` the nozzle, or ``abort`` the run.
+    Losing the flight software (its liveliness token gone; in lockstep, one command missing
+    ``lockstep_timeout_s``; paced, ``max_late`` late commands in a row: a hung process keeps
+    its token until the lease runs out) is a fault: it is recorded once, and from then on
+    every frame gets the policy's command without waiting: ``hold`` the last one, ``center``
+    the nozzle, or ``abort`` the run.
     """
 
     def __init__(self, link: PlantLink, clock, lockstep: bool, lost_event: threading.Event,
@@ -85,7 +89,8 @@ class LinkPort:
         self.policy = policy
         self.max_late = max_late
         self.lockstep_timeout_ns = int(lockstep_timeout_s * 1e9)
-        self.rtt_ns: list[int] = []
+        self.rtt_ns: list[int] = []     # round trips of the commands that came in time
+        self.frame_rtt_ns: list[int] = []   # per frame, -1 where no command came in time
         self.late_arrivals = 0          # commands that came after their deadline
         self.seq_drops = {"stale": 0, "duplicate": 0, "future": 0}
         self._answered = -1
@@ -105,7 +110,23 @@ class LinkPort:
             return NozzleCommand(frame.seq, frame.t_ns, 0.0, 0.0)
         return None                     # hold: the loop keeps the last command
 
+    def frame_stats(self, stats: dict) -> None:
+        """The last frame's round trip (us, NaN if no command came in time) and the frames
+        dropped so far, into the frame loop's ``stats`` (rt_sim/executive.py)."""
+        rtt = self.frame_rtt_ns[-1] if self.frame_rtt_ns else -1
+        stats["round_trip_us"] = rtt * 1e-3 if rtt >= 0 else math.nan
+        stats["dropped"] = self.dropped_total()
+
+    def dropped_total(self) -> int:
+        return sum(self.link.dropped.values()) + sum(self.seq_drops.values())
+
     def exchange(self, frame, k: int):
+        cmd = self._exchange(frame, k)
+        self.frame_rtt_ns.append(self._rtt_this_frame)
+        return cmd
+
+    def _exchange(self, frame, k: int):
+        self._rtt_this_frame = -1
         if self.drill is not None:
             self.drill(k)
         if self.fault is not None:
@@ -115,8 +136,8 @@ class LinkPort:
             self._declare_lost(k, "flight software lost (liveliness)")
             return self._policy_command(frame)
         link = self.link
+        t_pub = time.monotonic_ns()          # before the put: an answer can beat its return
         link.publish_sensor(frame)
-        t_pub = time.monotonic_ns()
         if self.lockstep:
             deadline = t_pub + self.lockstep_timeout_ns
         else:
@@ -135,7 +156,8 @@ class LinkPort:
             if got.seq == k:
                 cmd = got
                 self._answered = k
-                self.rtt_ns.append(time.monotonic_ns() - t_pub)
+                self._rtt_this_frame = time.monotonic_ns() - t_pub
+                self.rtt_ns.append(self._rtt_this_frame)
                 break
             if got.seq > k:
                 self.seq_drops["future"] += 1     # no flight software answers a frame not sent
@@ -148,6 +170,10 @@ class LinkPort:
             self._late_run += 1
             if self.lost_event.is_set():
                 self._declare_lost(k, "flight software lost (liveliness)")
+                return self._policy_command(frame)
+            if self.lockstep:
+                self._declare_lost(k, "flight software unresponsive (no command within "
+                                      f"{self.lockstep_timeout_ns * 1e-9:g} s, lockstep)")
                 return self._policy_command(frame)
             if self._late_run >= self.max_late:
                 self._declare_lost(k, f"flight software unresponsive ({self._late_run} late "
@@ -174,7 +200,7 @@ def _fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording
         return None
     if spec == "builtin":
         argv = [sys.executable, "-m", "flight_sw", "--run-id", run_id, "--connect", endpoint,
-                "--recording-id", recording_id]
+                "--recording-id", recording_id, "--hello-timeout", f"{FSW_START_TIMEOUT_S:g}"]
         for key, value in sorted(scn.fsw_options().items()):
             argv += ["--set", format_assignment(key, value)]
         if scn_mode_realtime:
@@ -197,7 +223,15 @@ def _percentiles_us(values_ns) -> dict:
 
 
 def fly_linked(scn: Scenario, args):
-    """Fly ``scn`` with the flight software in another process; returns a FlightRecord."""
+    """Fly ``scn`` with the flight software in another process; returns a FlightRecord.
+
+    Start-up, in this order, so that nothing compiles or warms up once the handshake is done
+    and the flight software's silence timer can only start with frame 0: the viewer and the
+    plant's recorder; the link, listening but not yet answering hellos; the flight-software
+    process (it compiles its kernels and opens its recorder, then says hello); the plant's own
+    kernels (compiling meanwhile on the other core); then the plant answers the hello, and the
+    clock starts as soon as it is accepted.
+    """
     mode = args.mode
     run_id = args.run_id or f"r{uuid.uuid4().hex[:10]}"
     recording_id = str(uuid.uuid4())
@@ -207,9 +241,6 @@ def fly_linked(scn: Scenario, args):
     check_endpoints(connect, "--connect", allow_remote=args.allow_remote)
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    # compile (or load) the plant kernel before anything is timed
-    x0 = model.initial_state()
-    model.frame(x0, 0, np.zeros(2), np.zeros(2))
     conf = make_config("plant", listen=[endpoint], connect=connect or None,
                        user_config_path=args.zenoh_config, allow_remote=args.allow_remote)
     lost = threading.Event()
@@ -218,26 +249,33 @@ def fly_linked(scn: Scenario, args):
         from rt_sim.recording import open_live
         pr, viewer = open_live(run_id, recording_id, scn, mode, getattr(args, "record", None),
                                getattr(args, "viewer", None))
-    link = PlantLink(run_id, config=conf, recording_id=recording_id, software="rtsim-plant 0.1.0",
-                     on_fsw_lost=lost.set)
-    # The plant judges a command's seq against the frame it waits for (LinkPort), rather than
-    # against the last one accepted: a forged or corrupt "future" seq must not make the real
-    # answers look stale.
-    link.decoder = Decoder(seq_check=False)
+        if viewer is not None:
+            print(f"rtsim: {viewer.describe()}", flush=True)      # live from frame 0
+    link = None
     proc = None
+    rec = None
     try:
+        link = PlantLink(run_id, config=conf, recording_id=recording_id,
+                         software="rtsim-plant 0.1.0", on_fsw_lost=lost.set,
+                         answer_hellos=False)
+        # The plant judges a command's seq against the frame it waits for (LinkPort), rather
+        # than against the last one accepted: a forged or corrupt "future" seq must not make
+        # the real answers look stale.
+        link.decoder = Decoder(seq_check=False)
         argv = _fsw_command(args.fsw, scn, run_id, endpoint, recording_id, mode == "realtime",
                             pr.fsw_recorder_args() if pr is not None else None)
-        if argv is None:
-            print(f"rtsim: waiting for a flight software: run id {run_id}, endpoint {endpoint}",
-                  flush=True)
-        else:
+        if argv is not None:
             env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint,
                        RTSIM_RECORDING_ID=recording_id, RTSIM_MODE=mode)
             try:
                 proc = subprocess.Popen(argv, env=env, start_new_session=True)
             except OSError as exc:
                 raise ValueError(f"--fsw {args.fsw!r}: cannot start ({exc.strerror})") from None
+        warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
+        link.answer_hellos()
+        if argv is None:
+            print(f"rtsim: waiting for a flight software: run id {run_id}, endpoint {endpoint}",
+                  flush=True)
         _wait_for_fsw(link, proc, args.fsw)
         startup_s = time.perf_counter() - wall0
         scheduling = realtime.elevate() if mode == "realtime" else "normal"
@@ -266,11 +304,15 @@ def fly_linked(scn: Scenario, args):
             pass
         rec = finish_record(scn, model, res, [], loop_s, mode=mode)
     finally:
-        _stop(proc)
-        dropped = dict(link.dropped)
-        link.close()
-        if pr is not None and "rec" not in locals():
-            pr.close()                       # a failed start still leaves a loadable file
+        fsw_status = _stop(proc)
+        dropped = dict(link.dropped) if link is not None else {}
+        if link is not None:
+            link.close()
+        if rec is None:
+            if pr is not None:
+                pr.close()                       # a failed start still leaves a loadable file
+            if viewer is not None:
+                viewer.stop()
     s = rec.summary
     s["run_id"] = run_id
     if args.fsw != "builtin":
@@ -285,10 +327,18 @@ def fly_linked(scn: Scenario, args):
     s["late_arrivals"] = port.late_arrivals
     s["frame_lateness_us"] = _percentiles_us(res.lateness_ns if mode == "realtime" else [])
     s["rtt_us"] = _percentiles_us(port.rtt_ns)
+    if fsw_status is not None:
+        s["fsw_exit_status"] = fsw_status
     fault = port.fault or res.fault
+    if fault is None and fsw_status not in (None, 0) and not res.interrupted:
+        fault = {"reason": f"flight software exited with status {fsw_status}",
+                 "frame": res.frames_flown, "t_s": res.frames_flown * 0.01, "policy": "none"}
     if fault is not None:
         s["fault"] = fault
-    rec.timing["rtt_ns"] = np.asarray(port.rtt_ns)
+    set_outcome(s, scn["run.max_late_commands"] if mode == "realtime" else 0)
+    rtt = np.asarray(port.frame_rtt_ns[:res.frames_flown], dtype=np.float64)
+    rtt[rtt < 0] = math.nan
+    rec.timing["round_trip_ns"] = rtt
     if pr is not None:
         # the file now; the viewer is served by the caller after it has shown the summary
         try:
@@ -334,10 +384,11 @@ def _wait_for_fsw(link: PlantLink, proc, spec: str) -> None:
     raise ValueError(f"no flight software hello within {FSW_START_TIMEOUT_S:.0f} s")
 
 
-def _stop(proc, grace_s: float = 5.0) -> None:
-    """End the flight software we started (and only it): wait, then TERM, then KILL."""
+def _stop(proc, grace_s: float = 5.0) -> int | None:
+    """End the flight software we started (and only it): wait, then TERM, then KILL. Returns
+    its exit status (negative: the signal that ended it), None if we started none."""
     if proc is None:
-        return
+        return None
     if proc.poll() is None:
         try:
             os.kill(proc.pid, signal.SIGCONT)      # a stopped process cannot act on TERM
@@ -352,3 +403,4 @@ def _stop(proc, grace_s: float = 5.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+    return proc.returncode

@@ -355,8 +355,6 @@ class PlantRecorder:
         self._npath = 0
         self._arrows: list[tuple[float, tuple, tuple]] = []
         self._frames_seen = 0
-        self._late_count = 0
-        self._hook_stats: dict[str, float] = {}
         self._last_pose: tuple | None = None
         self.closed = False
         log_qalpha_limits(self.rec, 0.0, 0.0)
@@ -399,16 +397,11 @@ class PlantRecorder:
             self._queue_space()
         self.queue.pump(1, backlog=self.flush_rows)
 
-    def on_frame(self, k: int, t_s: float, truth_row: np.ndarray, cmd, lateness_ns: int,
-                 compute_ns: int, late: bool) -> None:
-        """``run_frames``'s ``on_frame`` hook (rt_sim/executive.py): the same as ``add_frame``
-        with the executive's own per-frame numbers; late commands are counted here."""
-        self._late_count += bool(late)
-        st = self._hook_stats
-        st["lateness_us"] = lateness_ns * 1e-3
-        st["compute_us"] = compute_ns * 1e-3
-        st["late"] = self._late_count
-        self.add_frame(k, t_s, truth_row, cmd, st)
+    def on_frame(self, k: int, t_s: float, truth_row: np.ndarray, cmd, stats) -> None:
+        """``run_frames``'s ``on_frame`` hook (rt_sim/executive.py): ``add_frame`` with the
+        loop's per-frame numbers (lateness, compute, round trip, cumulative late and dropped
+        counts)."""
+        self.add_frame(k, t_s, truth_row, cmd, stats)
 
     def _queue_space(self) -> None:
         """Queue the 3D path so far, the arrows since the last time and the extended limit

@@ -53,7 +53,13 @@ PLANT_SCHEMA: dict[str, Option] = {
                                   "started at this sim time (0: never)", check=at_least(0.0)),
     "fault.stop_fsw_at_s": Option(float, 0.0, "fault drill: SIGSTOP it (a hang) at this sim "
                                   "time (0: never)", check=at_least(0.0)),
-    "run.lockstep_timeout_s": Option(float, 0.5, "lockstep: longest wait for one command, s",
+    "run.max_late_commands": Option(int, 10, "realtime: late commands a flight may have and "
+                                    "still be ok (more: outcome late, exit 4); lockstep allows "
+                                    "none (a command missing run.lockstep_timeout_s is a fault)",
+                                    check=at_least(0)),
+    "run.lockstep_timeout_s": Option(float, 10.0, "lockstep: longest wait for one command, s; "
+                                     "a miss is a fault (a dead flight software is seen at "
+                                     "once by liveliness, a hung one within the 1 s lease)",
                                      check=between(0.001, 60.0)),
     "run.stop_s": Option(float, 0.0, "stop the flight here (0: at burnout + run.extra_s)",
                          check=between(0.0, 600.0)),

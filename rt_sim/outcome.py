@@ -1,0 +1,52 @@
+"""A flight's outcome and the exit status it gives ``rtsim fly``: one table, used by the CLI,
+the summaries and the README.
+
+A flight is ``ok`` only when it flew every frame it was asked to, with the flight software
+answering in time. Worst first (the first that applies names the outcome):
+
+| outcome | exit | when |
+|---|---|---|
+| interrupted | 130 | Ctrl-C or SIGTERM ended the flight early |
+| aborted | 5 | the fault policy ``abort`` ended the flight at a fault |
+| fault | 3 | the flight software was lost, unresponsive or exited with an error; the plant's state became non-finite |
+| late | 4 | more late commands than ``run.max_late_commands`` (realtime) |
+| ok | 0 | none of the above |
+
+Exit status 2 is bad input (a one-line error, no flight), 1 an internal error.
+"""
+from __future__ import annotations
+
+from enum import Enum
+
+
+class Outcome(str, Enum):
+    OK = "ok"
+    LATE = "late"
+    FAULT = "fault"
+    ABORTED = "aborted"
+    INTERRUPTED = "interrupted"
+
+
+EXIT_OK = 0
+EXIT_INTERNAL = 1
+EXIT_USAGE = 2
+EXIT_STATUS = {Outcome.OK: EXIT_OK, Outcome.FAULT: 3, Outcome.LATE: 4, Outcome.ABORTED: 5,
+               Outcome.INTERRUPTED: 130}
+
+
+def flight_outcome(*, interrupted: bool, aborted: bool, fault: bool, late_commands: int,
+                   max_late_commands: int | None) -> Outcome:
+    """The outcome of a flight (worst first); ``max_late_commands`` None: no late budget."""
+    if interrupted:
+        return Outcome.INTERRUPTED
+    if aborted:
+        return Outcome.ABORTED
+    if fault:
+        return Outcome.FAULT
+    if max_late_commands is not None and late_commands > max_late_commands:
+        return Outcome.LATE
+    return Outcome.OK
+
+
+def exit_status(outcome: str | Outcome) -> int:
+    return EXIT_STATUS[Outcome(outcome)]
