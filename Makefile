@@ -1,4 +1,5 @@
-# The two-command quick start: `make run` and `make test` set up .venv themselves.
+# The two-command quick start: `make run` and `make test` set up .venv themselves, and the
+# setup compiles every numba kernel (`rtsim compile`), so a first flight starts at once.
 PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -10,6 +11,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	$(VENV)/bin/rtsim compile
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -141,6 +141,14 @@ def _check_drills(scn, args) -> None:
                              "not --fsw external")
 
 
+def cmd_compile(args) -> int:
+    from rt_sim.executive import compile_kernels
+    secs = compile_kernels()
+    print(f"rtsim: kernels compiled or loaded in {secs:.1f} s "
+          f"(cache {os.environ.get('NUMBA_CACHE_DIR', 'numba default')})")
+    return 0
+
+
 def cmd_view(args) -> int:
     from rt_sim.viewer import view
     return view(args.recording, args.web)
@@ -195,6 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "(default: spawn from a terminal, none otherwise)")
     fly.add_argument("--montecarlo", metavar="S:INDEX", help="re-fly Monte Carlo run S:INDEX[:PATH]")
     fly.set_defaults(func=cmd_fly)
+
+    comp = sub.add_parser("compile", help="compile every numba kernel into the cache (make "
+                                          "setup does it; a first flight then starts at once)")
+    comp.set_defaults(func=cmd_compile)
 
     lst = sub.add_parser("scenarios", help="list the built-in scenarios")
     lst.set_defaults(func=cmd_scenarios)

@@ -277,3 +277,20 @@ def set_outcome(summ: dict, max_late_commands: int | None) -> str:
                          max_late_commands=max_late_commands)
     summ["outcome"] = out.value
     return out.value
+
+
+def compile_kernels() -> float:
+    """Compile (or load) every numba kernel any flight uses, into the cache; returns seconds.
+
+    ``make setup`` runs it (``rtsim compile``), so the first ``make run`` starts flying within
+    seconds: the plant's frame-loop kernels, the flight software's under each steering law
+    (its own warm-up), and the fused batch loop (a short noisy flight past the first
+    predictive update)."""
+    from rt_sim.scenario import load_scenario
+    t0 = time.perf_counter()
+    scn = load_scenario("nominal", ["sensors.noise=realistic", "run.stop_s=12.5"])
+    warm_up_kernels(scn, build_truth_model(scn))
+    for steering in ("predictive", "logarithmic", "exponential"):
+        FlightSoftware(FswConfig.from_options({"fsw.steering": steering})).warm_up()
+    fly_batch(scn)
+    return time.perf_counter() - t0

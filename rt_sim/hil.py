@@ -185,12 +185,15 @@ class LinkPort:
 
     def _drain_telemetry(self, timeout_s: float = 0.0) -> None:
         for tel in self.link.drain_telemetry(timeout_s):
-            self.telemetry[tel.seq] = tel.values
+            self.telemetry[tel.seq] = (tel.t_ns * 1e-9, *tel.values)
 
     def telemetry_rows(self, n: int) -> list[dict]:
+        """One dict per frame 0..n-1 of the flight software's telemetry, by the names of its
+        telemetry row (``t_s`` and the wire's TELEMETRY_NAMES); NaN where none came."""
         self._drain_telemetry(0.2 if len(self.telemetry) < n else 0.0)
-        nan_row = (math.nan,) * len(TELEMETRY_NAMES)
-        return [dict(zip(TELEMETRY_NAMES, self.telemetry.get(k, nan_row))) for k in range(n)]
+        names = ("t_s", *TELEMETRY_NAMES)
+        nan_row = (math.nan,) * len(names)
+        return [dict(zip(names, self.telemetry.get(k, nan_row))) for k in range(n)]
 
 
 def _fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,

@@ -248,6 +248,14 @@ def log_path_batch(rec: rr.RecordingStream, t_s: np.ndarray, truth: np.ndarray) 
         log_path(rec, float(t_s[i]), np.vstack([pts[sub[sub < i]], pts[i]]))
     every = 10                                                  # the arrow each 0.1 s
     log_vehicle(rec, t_s[::every], pts[::every], axes[::every])
+    log_ghost_axes(rec, t_s, truth)
+
+
+def log_ghost_axes(rec: rr.RecordingStream, t_s: np.ndarray, truth: np.ndarray) -> None:
+    """The body axis every GHOST_EVERY_S along the whole path (static: needs the flight)."""
+    if len(t_s) == 0:
+        return
+    pts, axes = positions(truth), body_axes(truth)
     ghost = np.unique(np.searchsorted(t_s, np.arange(0.0, t_s[-1] + 1e-9, GHOST_EVERY_S)))
     ghost = ghost[ghost < len(t_s)]
     rec.log(f"{SPACE}/axes_every_5s", rr.Arrows3D(origins=pts[ghost], vectors=axes[ghost] * ARROW_FT,
@@ -440,6 +448,7 @@ class PlantRecorder:
         self.flush()
         if record is not None:
             log_estimate_errors(self.rec, record)
+            log_ghost_axes(self.rec, record.truth_t_s, record.truth)
             log_summary(self.rec, record.summary)
         self.rec.flush()
         self.rec.disconnect()

@@ -44,24 +44,40 @@ def test_fsw_killed_is_seen_within_three_frames_and_the_policy_applies(mode):
     assert "liveliness" in fault["reason"] and fault["policy"] == "center"
     assert rec.summary["frames"] == 400                      # kept flying to the stop time
     assert np.all(rec.nozzle_cmd[fault["frame"]:] == 0.0)    # centered
+    assert rec.summary["outcome"] == "fault"
 
 
 def test_fsw_killed_with_abort_policy_ends_the_run():
     sets = ["fault.kill_fsw_at_s=2.0", "fault.fsw_loss=abort"]
     rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
     s = rec.summary
-    assert s["aborted"] and s["fault"]["policy"] == "abort"
+    assert s["aborted"] and s["fault"]["policy"] == "abort" and s["outcome"] == "aborted"
     assert 200 <= s["frames"] <= 203 and s["t_reached_s"] == pytest.approx(s["frames"] * 0.01)
     assert "q_err_psf" not in s                              # never reached burnout
 
 
-@pytest.mark.parametrize("mode,max_late", [("lockstep", 5), ("realtime", 20)])
-def test_fsw_hung_counts_late_commands_then_applies_the_policy(mode, max_late):
+def test_fsw_hung_in_lockstep_is_a_fault_at_the_first_missed_command():
+    """SIGSTOP at 2.0 s: frame 200 gets no command within the timeout, and that one miss is
+    the fault (lockstep flies the batch trajectory or says it did not); the policy holds."""
+    sets = ["fault.stop_fsw_at_s=2.0", "fault.max_consecutive_late=50", "fault.fsw_loss=hold",
+            "run.lockstep_timeout_s=0.05", "run.stop_s=3.0"]
+    rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
+    s = rec.summary
+    assert "unresponsive" in s["fault"]["reason"] and "lockstep" in s["fault"]["reason"]
+    assert s["fault"]["frame"] == 200 and s["fault"]["policy"] == "hold"
+    assert not rec.timing["late"][:200].any() and rec.timing["late"][200:].all()
+    assert s["outcome"] == "fault" and s["frames"] == 300
+    held = rec.nozzle_cmd[200:]
+    assert np.all(held == held[0])
+
+
+def test_fsw_hung_paced_counts_late_commands_then_applies_the_policy():
     """SIGSTOP at 2.0 s: frames from 200 on are late; the max_late-th in a row trips the fault.
     (Paced, 20 frames = 200 ms: a shared VM's own stalls must not trip it first.)"""
+    max_late = 20
     sets = ["fault.stop_fsw_at_s=2.0", f"fault.max_consecutive_late={max_late}",
-            "fault.fsw_loss=hold", "run.lockstep_timeout_s=0.05", "run.stop_s=3.0"]
-    rec = fly_linked(load_scenario("nominal", sets), _args(mode))
+            "fault.fsw_loss=hold", "run.stop_s=3.0"]
+    rec = fly_linked(load_scenario("nominal", sets), _args("realtime"))
     fault = rec.summary["fault"]
     assert "unresponsive" in fault["reason"] and fault["policy"] == "hold"
     # every frame from the stop on is late, and the fault trips once max_late are late in a
@@ -72,6 +88,7 @@ def test_fsw_hung_counts_late_commands_then_applies_the_policy(mode, max_late):
     assert rec.timing["late"][200:k + 1].all()
     assert rec.timing["late"][k - max_late + 1:k + 1].all()
     assert rec.summary["late_commands"] >= 100 - max_late
+    assert rec.summary["outcome"] == "fault"
     held = rec.nozzle_cmd[fault["frame"]:]
     assert np.all(held == held[0])
 

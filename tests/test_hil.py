@@ -20,7 +20,7 @@ from rt_sim.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 LINK_ONLY = {"wall_s", "realtime_factor", "mode", "run_id", "recording_id", "startup_s",
              "dropped_frames", "late_arrivals", "frame_lateness_us", "rtt_us", "fsw", "steering",
-             "scheduling"}
+             "scheduling", "fsw_exit_status"}
 
 
 def _args(mode, fsw="builtin"):
