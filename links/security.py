@@ -37,7 +37,6 @@ from __future__ import annotations
 import ipaddress
 import json
 import os
-import re
 import secrets
 import shutil
 import subprocess
@@ -46,6 +45,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
 
+import json5
 import zenoh
 
 from links.transport import check_run_id
@@ -364,29 +364,12 @@ def file_tree(role, run_id: str, endpoint: str, certs_dir: str | os.PathLike,
     return tree
 
 
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-
-
-def _dump(value, indent: int) -> str:
-    pad, inner = "  " * indent, "  " * (indent + 1)
-    if isinstance(value, dict):
-        if not value:
-            return "{}"
-        items = [f"{inner}{k if _IDENT.match(k) else json.dumps(k)}: {_dump(v, indent + 1)},"
-                 for k, v in value.items()]
-        return "{\n" + "\n".join(items) + f"\n{pad}}}"
-    if isinstance(value, list):
-        if all(not isinstance(v, (dict, list)) for v in value):
-            return "[" + ", ".join(json.dumps(v) for v in value) + "]"
-        return "[\n" + "\n".join(f"{inner}{_dump(v, indent + 1)}," for v in value) + f"\n{pad}]"
-    return json.dumps(value)
-
-
 def render_json5(tree: dict, header: str = "") -> str:
-    """A JSON5 file: ``//`` header lines, then ``tree`` with unquoted keys, trailing commas and
-    lists of scalars on one line."""
+    """A JSON5 file: ``//`` header lines, then ``tree`` with unquoted keys and trailing commas
+    (the ``json5`` package writes it)."""
     lines = [f"// {line}".rstrip() for line in header.splitlines()]
-    return "\n".join(lines + [_dump(tree, 0), ""])
+    body = json5.dumps(tree, indent=2, quote_keys=False, trailing_commas=True)
+    return "\n".join(lines + [body, ""])
 
 
 def write_config_files(out_dir: str | os.PathLike, run_id: str, plant_endpoint: str,

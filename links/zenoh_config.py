@@ -27,7 +27,7 @@ from typing import Iterable, Sequence
 
 import zenoh
 
-from links import _json5
+import json5
 
 LOOPBACK_HOST = "127.0.0.1"
 DEFAULT_PORT = 7447
@@ -142,6 +142,17 @@ def _role_name(role) -> str:
     return name
 
 
+def _has_path(tree, path: str) -> bool:
+    """True if ``tree`` (nested dicts) has the slash-separated ``path``, e.g.
+    ``"scouting/multicast/enabled"``: the user's file decided that key."""
+    node = tree
+    for part in path.split("/"):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
 def make_config(
     role,
     listen: str | Sequence[str] | None = None,
@@ -172,7 +183,7 @@ def make_config(
         except Exception as exc:  # zenoh.ZError
             raise ValueError(f"zenoh config {path!r} does not load: {exc}") from None
         try:
-            explicit_tree = _json5.loads(text)
+            explicit_tree = json5.loads(text)
         except ValueError as exc:
             raise ValueError(f"zenoh config {path!r}: {exc}") from None
         if not isinstance(explicit_tree, dict):
@@ -181,7 +192,7 @@ def make_config(
         conf = zenoh.Config()
 
     def set_default(key: str, value) -> None:
-        if not _json5.has_path(explicit_tree, key):
+        if not _has_path(explicit_tree, key):
             conf.insert_json5(key, json.dumps(value))
 
     defaults = dict(BASE_DEFAULTS)

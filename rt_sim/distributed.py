@@ -27,6 +27,8 @@ import os
 import sys
 from typing import Any, Callable, Sequence
 
+from tqdm import tqdm
+
 LOOPBACK = "127.0.0.1"
 INPROCESS = "inprocess"
 
@@ -66,42 +68,19 @@ def check_scheduler_address(address: str) -> str:
 
 
 class _Progress:
-    """tqdm on stderr when it is installed, else a one-line counter on stderr."""
+    """tqdm on stderr (a dependency: the bar every user gets), or nothing when disabled."""
 
     def __init__(self, total: int, desc: str, enabled: bool):
-        self.total, self.desc, self.enabled, self.n = total, desc, enabled, 0
-        self._bar = None
-        if enabled:
-            try:
-                from tqdm import tqdm
-                self._bar = tqdm(total=total, desc=desc, unit="flight", file=sys.stderr,
-                                 dynamic_ncols=True, leave=True)
-            except ImportError:
-                self._draw()
-
-    def _draw(self) -> None:
-        width = 30
-        done = int(width * self.n / max(self.total, 1))
-        sys.stderr.write(f"\r{self.desc} [{'#' * done}{'.' * (width - done)}] "
-                         f"{self.n}/{self.total}")
-        sys.stderr.flush()
+        self._bar = tqdm(total=total, desc=desc, unit="flight", file=sys.stderr,
+                         dynamic_ncols=True, leave=True) if enabled else None
 
     def update(self, n: int = 1) -> None:
-        self.n += n
-        if not self.enabled:
-            return
         if self._bar is not None:
             self._bar.update(n)
-        else:
-            self._draw()
 
     def close(self) -> None:
-        if not self.enabled:
-            return
         if self._bar is not None:
             self._bar.close()
-        else:
-            sys.stderr.write("\n")
 
 
 class Engine:

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from links import _json5
+import json5
 from links import security as sec
 from links.transport import FswLink, PlantLink
 from links.zenoh_config import describe, free_loopback_port, make_config
@@ -359,7 +359,7 @@ def test_make_certs_script_files_round_trip(tmp_path):
 def test_example_files_match_the_helpers(role):
     """examples/remote/*.json5 (annotated, for reading) say what the helpers generate."""
     path = EXAMPLES / f"{role}.json5"
-    tree = _json5.loads(path.read_text(encoding="utf-8"))
+    tree = json5.loads(path.read_text(encoding="utf-8"))
     want = sec.file_tree(role, "bench1", "tls/192.0.2.10:7447", "certs",
                          password="CHANGE-ME" if role == "fsw" else None, check_files=False)
     assert tree == want
