@@ -484,21 +484,15 @@ def estimator_errors(rec) -> dict:
     """Table 4-2 numbers and the error histories, compared at the estimator's update
     instants as ``rt_sim.summary`` does (thrust: the cycle's mean, vs truth half a cycle
     earlier; mass: its end value)."""
-    from rt_sim import plant
+    from rt_sim.summary import estimate_errors
     t = rec.fsw_t_s
     f_est = rec.fsw.get("thrust_est_lbf")
     m_est = rec.fsw.get("mass_est_slug")
     out: dict[str, Any] = {}
     if f_est is None or m_est is None or t.size == 0:
         return out
-    t_tailoff = float(rec.model.thrust_tab[-2, 0])
-    update = (np.round(t * 100.0).astype(np.int64) % 10) == 0
-    hist = update & (t > HISTORY_T_START_S) & (t < t_tailoff)
-    tw = t[hist]
-    f_true = np.interp(tw - 0.05, rec.truth_t_s, rec.truth[:, plant.T_FVAC])
-    m_true = np.interp(tw, rec.truth_t_s, rec.truth[:, plant.T_MASS])
-    ef = 100.0 * (f_est[hist] - f_true) / f_true
-    em = 100.0 * (m_est[hist] - m_true) / m_true
+    tw, ef, em = estimate_errors(t, f_est, m_est, rec.truth_t_s, rec.truth,
+                                 float(rec.model.thrust_tab[-2, 0]), HISTORY_T_START_S)
     win = tw > EST_T_START_S
     if win.any():
         i = int(np.argmax(np.abs(ef[win])))

@@ -10,7 +10,10 @@ import math
 
 import numpy as np
 
+from links.messages import FRAME_PERIOD_NS, STEERING_DIVIDER
 from rt_sim import plant
+
+FRAME_S = FRAME_PERIOD_NS * 1e-9
 
 EST_WINDOW_START_S = 16.0
 
@@ -45,14 +48,27 @@ def flight_summary(times_s: np.ndarray, truth: np.ndarray, fsw_t_s: np.ndarray,
         "downrange_burnout_ft": interp_at(times_s, truth[:, plant.T_DOWNRANGE], t_burnout_s),
         "max_qbar_psf": float(np.max(truth[flown, plant.T_QBAR])),
     }
-    # Estimates are updated every steering cycle (every 10th frame) and describe the cycle just
-    # ended: the thrust is its mean (compare with truth half a cycle earlier), the mass its end
-    # value. Between updates they are held, so only the update instants are compared.
-    update = (np.round(fsw_t_s * 100.0).astype(np.int64) % 10) == 0
-    win = update & (fsw_t_s > EST_WINDOW_START_S) & (fsw_t_s < t_tailoff_s)
-    t_w = fsw_t_s[win]
-    f_true = np.interp(t_w - 0.05, times_s, truth[:, plant.T_FVAC])
-    m_true = np.interp(t_w, times_s, truth[:, plant.T_MASS])
-    out["thrust_est_max_err_pct"] = signed_max(100.0 * (thrust_est[win] - f_true) / f_true)
-    out["mass_est_max_err_pct"] = signed_max(100.0 * (mass_est[win] - m_true) / m_true)
+    _t, ef, em = estimate_errors(fsw_t_s, thrust_est, mass_est, times_s, truth, t_tailoff_s,
+                                 EST_WINDOW_START_S)
+    out["thrust_est_max_err_pct"] = signed_max(ef)
+    out["mass_est_max_err_pct"] = signed_max(em)
     return out
+
+
+def estimate_errors(fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.ndarray,
+                    truth_t_s: np.ndarray, truth: np.ndarray, t_tailoff_s: float,
+                    t_start_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """THE thrust and mass estimate error metric, %: (t, thrust, mass) at each update in
+    (``t_start_s``, ``t_tailoff_s``). The summary, the campaign's Table 4-2 and the recording's
+    error plot use it with their own start.
+
+    Estimates are updated every steering cycle and describe the cycle just ended: the thrust
+    is its mean (compared with truth half a cycle earlier), the mass its end value. Between
+    updates they are held, so only the update instants are compared."""
+    frame = np.round(fsw_t_s / FRAME_S).astype(np.int64)
+    win = (frame % STEERING_DIVIDER == 0) & (fsw_t_s > t_start_s) & (fsw_t_s < t_tailoff_s)
+    t_w = fsw_t_s[win]
+    f_true = np.interp(t_w - 0.5 * STEERING_DIVIDER * FRAME_S, truth_t_s, truth[:, plant.T_FVAC])
+    m_true = np.interp(t_w, truth_t_s, truth[:, plant.T_MASS])
+    return (t_w, 100.0 * (thrust_est[win] - f_true) / f_true,
+            100.0 * (mass_est[win] - m_true) / m_true)
