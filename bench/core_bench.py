@@ -14,12 +14,12 @@ from numba import njit
 from flight_sw import vehicle_model as vm
 from flight_sw.core import FlightSoftware
 from flight_sw.predictor import RK4, predictive_update
-from rt_sim import plant
+from rt_sim.plant import kernel as plant
 from links.messages import N_SENSOR_VECTOR, unflatten_sensor
-from rt_sim.executive import fly_batch, fly_batch_stepwise
-from rt_sim.model import build_truth_model
+from rt_sim.run.executive import fly_batch, fly_batch_stepwise
+from rt_sim.plant.model import build_truth_model
 from rt_sim.scenario import load_scenario
-from rt_sim.sensors import make_sensor_model
+from rt_sim.plant.sensors import make_sensor_model
 
 
 def _best(fn, repeat=5):
@@ -124,7 +124,7 @@ def fsw_benchmarks(results: list) -> None:
                     "unit": "x real time",
                     "baseline": {"name": "fixed_nozzle_plant_alone", "value": plant_alone,
                                  "unit": "x real time"}})
-    # the fused loop (rt_sim/batch.py) against the same flight a frame at a time through Python
+    # the fused loop (rt_sim/run/fused.py) against the same flight a frame at a time through Python
     results.append({"name": "batch_fused_speedup_vs_stepwise", "value": wall_step / wall,
                     "unit": "x",
                     "baseline": {"name": "stepwise_flight_realtime_factor",

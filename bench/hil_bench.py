@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rt_sim.hil import SPIN_NS, fly_linked
+from rt_sim.run.linked import SPIN_NS, fly_linked
 from rt_sim.scenario import load_scenario
 
 

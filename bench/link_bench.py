@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:
 
 from links import wire  # noqa: E402
 from links.messages import ImuFrame, NavFrame, NozzleCommand, SensorFrame  # noqa: E402
-from rt_sim import strict_json  # noqa: E402
+from rt_sim import strict_json
 
 SENSOR_BYTES = wire.FRAME_SIZES[wire.MsgType.SENSOR]
 COMMAND_BYTES = wire.FRAME_SIZES[wire.MsgType.COMMAND]

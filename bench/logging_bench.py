@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from rt_sim import strict_json  # noqa: E402
+from rt_sim import strict_json
 
 FRAME_US = 10_000.0
 NAIVE_FRAMES = 300
@@ -55,7 +55,7 @@ def _paced(fn, n: int) -> np.ndarray:
 
 def paced_cost(rec, tmp: Path) -> tuple[dict, dict]:
     """PlantRecorder.add_frame at the real pace, beside a null frame (the row copy alone)."""
-    from rt_sim.recording import PlantRecorder
+    from rt_sim.record.recording import PlantRecorder
     buf = np.empty((50, rec.truth.shape[1]))
 
     def null(k):
@@ -75,7 +75,7 @@ def _stats_us(ns: np.ndarray) -> dict[str, float]:
 
 
 def plant_cost(rec, tmp: Path) -> tuple[dict, float]:
-    from rt_sim.recording import PlantRecorder
+    from rt_sim.record.recording import PlantRecorder
     pr = PlantRecorder("bench", None, tmp / "plant.rrd", scenario=rec.scenario, mode="bench")
     n = rec.truth.shape[0]
     stats = {"lateness_us": 3.0, "compute_us": 30.0, "round_trip_us": 110.0, "late": 0, "dropped": 0}
@@ -113,7 +113,7 @@ def fsw_cost(rec, tmp: Path) -> tuple[dict, float]:
 def naive_cost(rec, tmp: Path) -> dict:
     """One rr.log per truth signal per frame, with the two set_time calls: the baseline."""
     import rerun as rr
-    from rt_sim.plant import TRUTH_NAMES
+    from rt_sim.plant.kernel import TRUTH_NAMES
     s = rr.RecordingStream("rtsim-bench", recording_id="naive")
     s.set_sinks(rr.FileSink(str(tmp / "naive.rrd")))
     ns = np.empty(NAIVE_FRAMES, dtype=np.int64)
@@ -131,8 +131,8 @@ def naive_cost(rec, tmp: Path) -> dict:
 
 
 def batch_cost(tmp: Path) -> tuple[float, float, float]:
-    from rt_sim.executive import fly_batch
-    from rt_sim.recording import record_flight
+    from rt_sim.run.executive import fly_batch
+    from rt_sim.record.recording import record_flight
     from rt_sim.scenario import load_scenario
     scn = load_scenario("nominal", ["run.extra_s=1.8"])          # 43.2 s burn + 1.8 s = 45 s
     fly_batch(scn)                                              # numba and rerun warm
@@ -147,7 +147,7 @@ def batch_cost(tmp: Path) -> tuple[float, float, float]:
 
 def run(results: list) -> list:
     """Measure and append ``{name, value, unit, baseline}`` dicts to ``results``."""
-    from rt_sim.executive import fly_batch
+    from rt_sim.run.executive import fly_batch
     from rt_sim.scenario import load_scenario
     rec = fly_batch(load_scenario("nominal"))
     frame = {"name": "frame_period", "value": FRAME_US, "unit": "us"}

@@ -19,8 +19,8 @@ SEED = 2026
 
 
 def run(results: list) -> None:
-    from rt_sim import montecarlo as mc
-    from rt_sim.distributed import INPROCESS, Engine
+    from rt_sim.studies import montecarlo as mc
+    from rt_sim.studies.distributed import INPROCESS, Engine
 
     runs = int(os.environ.get("RTSIM_MC_BENCH_RUNS", "1000"))
     dset = mc.load_dispersions()

@@ -1,7 +1,7 @@
 """The flight software core: one 10 ms control cycle per ``step(imu, nav)``.
 
 Pure: no clocks, no I/O, no knowledge of the plant. The same code runs in-process (the fused
-batch loop of campaigns, rt_sim/batch.py, calls the kernels below directly) and behind the zenoh
+batch loop of campaigns, rt_sim/run/fused.py, calls the kernels below directly) and behind the zenoh
 link (flight_sw/__main__.py). Per call, in data-flow order:
 
   sensors -> navigation angles -> vehicle estimate -> rate and alpha estimators -> wind

@@ -7,7 +7,7 @@ modes produce the same entities. Knows nothing of the plant: it imports only ``l
 Two processes, one recording: the plant chooses the recording id and passes it here with the
 path of this process's part file (and, with a live viewer, the viewer's gRPC URL). Both
 processes write their own ``.rrd`` with the same recording id; the plant merges the parts at
-the end (``rt_sim.recording.merge_recordings``). Streaming live, both also send to the one
+the end (``rt_sim.record.recording.merge_recordings``). Streaming live, both also send to the one
 viewer server, which shows them as one recording because the ids match.
 """
 from __future__ import annotations

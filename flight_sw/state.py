@@ -3,7 +3,7 @@
 The 100 Hz control cycle (navigation angles, vehicle estimate, rate, alpha and wind
 estimators, flare-in, control) is numba kernels that read and write these vectors in place, so
 a cycle costs a few microseconds and the same kernels serve the flight-software process and the
-fused batch loop of fast campaigns (rt_sim/batch.py). The 10 Hz steering cycle stays Python
+fused batch loop of fast campaigns (rt_sim/run/fused.py). The 10 Hz steering cycle stays Python
 and talks to the kernels through the same slots. Each block below belongs to one module, named
 beside it; flags are 0.0 / 1.0.
 """

@@ -2,7 +2,7 @@
 
 The flight software never reads the plant's truth. What it knows of the vehicle is stored here
 as a handful of numbers, shaped as in the thesis and fitted once to a nominal, no-wind
-reference run of the truth model (Sec. 4.2.2); ``rt_sim/fsw_fit.py`` re-derives them and a
+reference run of the truth model (Sec. 4.2.2); ``rt_sim/tools/fsw_fit.py`` re-derives them and a
 test keeps the two in step. What these fits get wrong off-nominal (the Mach-vs-velocity
 relation in a wind, the exponential density away from its fit, thrust off the nominal table)
 is part of what the estimators must live with, as in the thesis.
@@ -45,9 +45,9 @@ NOMINAL_THRUST_TABLE = _nominal_table()
 M0_SLUG = float(NOMINAL_THRUST_TABLE[0, 2])
 MF_SLUG = float(NOMINAL_THRUST_TABLE[-1, 2])
 
-# ---- functionalizations, fitted to the nominal reference run (rt_sim/fsw_fit.py) ----------
+# ---- functionalizations, fitted to the nominal reference run (rt_sim/tools/fsw_fit.py) ----------
 # CA vs sensed (earth-relative) velocity, piecewise linear (Fig. 4-1's construction; six
-# segments because RV-1's CA has one break more than the thesis's vehicle): rt_sim/fsw_fit.py
+# segments because RV-1's CA has one break more than the thesis's vehicle): rt_sim/tools/fsw_fit.py
 CA_VS_VEL = np.array([
     [0.0, 0.2707],
     [663.7, 0.2695],

@@ -5,7 +5,7 @@ import pytest
 
 fluids = pytest.importorskip("fluids")
 
-from rt_sim.atmosphere import FT_M, PSF_PA, SLUG_FT3_KGM3, atmosphere
+from rt_sim.plant.atmosphere import FT_M, PSF_PA, SLUG_FT3_KGM3, atmosphere
 
 ALTS_FT = np.linspace(0.0, 160000.0, 201)
 

@@ -1,11 +1,11 @@
-"""The fused batch loop (rt_sim/batch.py) against the executive's frame-at-a-time loop with an
+"""The fused batch loop (rt_sim/run/fused.py) against the executive's frame-at-a-time loop with an
 in-process flight software: the same kernels in the same order must give the same flight, to
 the bit, whatever the scenario exercises (noise, truth aiding, wind, steering law)."""
 import numpy as np
 import pytest
 
 from links.messages import N_SENSOR_VECTOR, SV_AID_MASS
-from rt_sim.executive import fly_batch, fly_batch_stepwise
+from rt_sim.run.executive import fly_batch, fly_batch_stepwise
 from rt_sim.scenario import load_scenario
 
 CASES = {

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from links.rr_log import FSW_COLORS, LINK_COLORS, TRUTH_COLORS
-from rt_sim.recording import PATH_COLOR, record_flight
-from rt_sim.viewer import HOST, start_viewer
+from rt_sim.record.recording import PATH_COLOR, record_flight
+from rt_sim.record.viewer import HOST, start_viewer
 
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"

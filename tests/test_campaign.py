@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from rt_sim import campaign
-from rt_sim.distributed import Engine
+from rt_sim.studies import campaign
+from rt_sim.studies.distributed import Engine
 
 # SPEC section 7's rows (its 62 / 118 deg wind rows split per wind)
 SPEC_CASES = [
@@ -145,7 +145,7 @@ def test_row_commands_fly_the_row_scenario(tables):
     """The command written beside each row resolves to the scenario the row was flown with."""
     import shlex
 
-    from rt_sim.cli import _scenario_from_args, build_parser
+    from rt_sim.cli.main import _scenario_from_args, build_parser
     ap = build_parser()
     for tid in ("7-3", "7-12", "7-13", "8-wind"):
         for row in tables[tid].rows:

@@ -1,7 +1,7 @@
 """Bad input: one line naming the key, exit status 2, no traceback (issues 2 and 8)."""
 import pytest
 
-from rt_sim.cli import main
+from rt_sim.cli.main import main
 
 BAD = [
     (["fly", "nosuch", "--mode", "batch"], "unknown; built-ins are"),

@@ -36,7 +36,7 @@ def test_estimator_errors_nominal_predictive(flight):
 
 
 def test_same_scenario_twice_is_bit_identical():
-    from rt_sim.executive import fly_batch
+    from rt_sim.run.executive import fly_batch
     from rt_sim.scenario import load_scenario
     a = fly_batch(load_scenario("headwind", ["sensors.noise=realistic", "seed=7"]))
     b = fly_batch(load_scenario("headwind", ["sensors.noise=realistic", "seed=7"]))
@@ -100,7 +100,7 @@ def test_wind_aware_estimator_beats_the_thesis_estimator(flight, name):
 
 def test_wind_estimate_tracks_the_head_wind(flight):
     import numpy as np
-    from rt_sim import plant
+    from rt_sim.plant import kernel as plant
     rec = flight("headwind", "fsw.estimator_mode=wind")
     k = [int(t * 100) for t in (20.0, 25.0, 30.0)]
     est = -rec.fsw["wind_x_est_fps"][k]           # a head wind blows toward -x

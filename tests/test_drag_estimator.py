@@ -38,7 +38,7 @@ def test_filter_separates_drag_from_thrust_level_and_gradient():
 
 
 def _fly(**sets):
-    from rt_sim.executive import fly_batch
+    from rt_sim.run.executive import fly_batch
     from rt_sim.scenario import load_scenario
     return fly_batch(load_scenario("nominal", sets))
 
@@ -58,7 +58,7 @@ def test_pressure_table_is_us76_at_every_breakpoint():
     """The flight software's fine back-pressure table against the plant's USSA-76 (the flight
     software never imports the plant; the test holds the two in step)."""
     from flight_sw.drag_estimator import PRESS_SCALE_HEIGHT_VS_ALT
-    from rt_sim.atmosphere import atmosphere
+    from rt_sim.plant.atmosphere import atmosphere
     for h in PRESS_SCALE_HEIGHT_VS_ALT[:, 0]:
         assert pressure_fine(h, 1.0) == pytest.approx(atmosphere(h)[1], rel=2e-4), h
     # and between breakpoints it stays far closer than Eq. 4.5's single scale height

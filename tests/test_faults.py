@@ -20,12 +20,12 @@ import zenoh
 from links import wire
 from links.messages import NozzleCommand
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
-from rt_sim.executive import fly_batch
-from rt_sim.hil import fly_linked
+from rt_sim.run.executive import fly_batch
+from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-RTSIM = [sys.executable, "-m", "rt_sim.cli"]
+RTSIM = [sys.executable, "-m", "rt_sim.cli.main"]
 
 
 def _args(mode, **kw):
@@ -159,7 +159,7 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     assert s["interrupted"] is True and 0.5 < s["t_reached_s"] < 40.0
     assert "INTERRUPTED at" in proc.stdout.read()
     # the recording was flushed and loads, both processes' parts in it
-    from rt_sim.recording import entity_paths, recording_ids, verify_recording
+    from rt_sim.record.recording import entity_paths, recording_ids, verify_recording
     ok, msg = verify_recording(rrd)
     assert ok, msg
     assert len(recording_ids(rrd)) == 1
@@ -319,7 +319,7 @@ def test_a_hello_of_another_protocol_version_is_refused_with_one_line(tmp_path):
 
 
 def test_non_loopback_endpoint_needs_allow_remote(capsys):
-    from rt_sim.cli import main
+    from rt_sim.cli.main import main
     assert main(["fly", "nominal", "--mode", "lockstep", "--listen", "tcp/10.1.2.3:7447"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "10.1.2.3" in err

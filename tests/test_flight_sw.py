@@ -67,7 +67,7 @@ def test_stability_margins_at_the_four_design_points(steering):
 
 
 def test_density_functionalization_close_to_us76():
-    from rt_sim.atmosphere import atmosphere   # test only: the fsw itself never sees truth
+    from rt_sim.plant.atmosphere import atmosphere   # test only: the fsw itself never sees truth
     for h in range(0, 100_001, 2_500):
         assert vm.density_est(float(h), 1.0) == pytest.approx(atmosphere(float(h))[0], rel=0.005)
 
@@ -87,5 +87,5 @@ def test_numba_cache_key_covers_the_layouts_kernels_freeze():
     from flight_sw import _numba_cache as nc
     names = {str(p.relative_to(nc._ROOT)) for p in nc.kernel_sources()}
     assert {"flight_sw/state.py", "links/messages.py", "flight_sw/core.py",
-            "rt_sim/plant.py", "rt_sim/batch.py"} <= names
-    assert "rt_sim/cli.py" not in names and "links/transport.py" not in names
+            "rt_sim/plant/kernel.py", "rt_sim/run/fused.py"} <= names
+    assert "rt_sim/cli/main.py" not in names and "links/transport.py" not in names

@@ -13,8 +13,8 @@ import numpy as np
 import psutil
 import pytest
 
-from rt_sim.executive import fly_batch
-from rt_sim.hil import fly_linked
+from rt_sim.run.executive import fly_batch
+from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,7 +61,7 @@ class _LateReplica:
 
     def __init__(self, late_frames):
         from flight_sw.config import FswConfig
-        from rt_sim.executive import InProcessPort
+        from rt_sim.run.executive import InProcessPort
         self.inner = InProcessPort(FswConfig())
         self.late = set(int(k) for k in late_frames)
 
@@ -78,8 +78,8 @@ def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nomi
     one is replaced by the previous command, so the realtime trajectory is exactly the one an
     unpaced run gives with the same frames late: with none late (a quiet machine), the lockstep
     trajectory itself. (A shared VM can stall ~100 ms at a time: that is what the policy is for.)"""
-    from rt_sim.executive import NoClock, run_frames
-    from rt_sim.model import build_truth_model
+    from rt_sim.run.executive import NoClock, run_frames
+    from rt_sim.plant.model import build_truth_model
     scn = load_scenario("nominal", ["run.stop_s=10.0"])
     rt = fly_linked(scn, _args("realtime"))
     assert rt.truth.shape[0] == 1000
@@ -110,7 +110,7 @@ def test_the_example_flight_software_flies_a_full_run():
 
 def test_default_run_listens_on_loopback_only(tmp_path):
     out = tmp_path / "s.json"
-    proc = subprocess.Popen([sys.executable, "-m", "rt_sim.cli", "fly", "nominal", "--mode",
+    proc = subprocess.Popen([sys.executable, "-m", "rt_sim.cli.main", "fly", "nominal", "--mode",
                              "lockstep", "--summary", str(out), "--viewer", "none",
                              "--record", str(tmp_path / "run.rrd")], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -149,8 +149,8 @@ def test_default_run_listens_on_loopback_only(tmp_path):
 def test_a_lockstep_recording_holds_both_processes_and_the_summary_numbers(tmp_path):
     """Issue 5: one recording id, /plant and /fsw from the two processes, values read back with
     rerun's own reader equal to the summary's; passes `rerun rrd verify`."""
-    from rt_sim.recording import entity_paths, read_scalars, recording_ids, verify_recording
-    from rt_sim.cli import main
+    from rt_sim.record.recording import entity_paths, read_scalars, recording_ids, verify_recording
+    from rt_sim.cli.main import main
     rrd, summ = tmp_path / "run.rrd", tmp_path / "s.json"
     assert main(["fly", "nominal", "--mode", "lockstep", "--viewer", "none", "--record", str(rrd),
                  "--summary", str(summ)]) == 0

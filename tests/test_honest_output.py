@@ -12,7 +12,7 @@ import pytest
 
 from flight_sw.options import to_toml
 from rt_sim import strict_json
-from rt_sim.cli import format_summary, main
+from rt_sim.cli.main import format_summary, main
 from rt_sim.scenario import SCHEMA, builtin_names, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +48,7 @@ def test_the_encoder_itself_refuses_nan():
 def nan_estimator_record(flight):
     """A nominal flight as the lockstep path would finish it had its flight software sent no
     telemetry (killed early): every estimator column NaN."""
-    from rt_sim.executive import LoopResult, finish_record
+    from rt_sim.run.executive import LoopResult, finish_record
     rec = flight("nominal")
     n = rec.truth.shape[0]
     res = LoopResult(rec.truth, rec.nozzle_cmd, {"thrust_est_lbf": np.full(n, np.nan),
@@ -64,7 +64,7 @@ def nan_estimator_record(flight):
 def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_record,
                                                                    tmp_path, monkeypatch,
                                                                    capsys):
-    import rt_sim.executive as ex
+    import rt_sim.run.executive as ex
     monkeypatch.setattr(ex, "fly_batch", lambda scn: nan_estimator_record)
     path = tmp_path / "s.json"
     assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--summary",
@@ -81,8 +81,8 @@ def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_
 
 
 def test_montecarlo_stats_json_is_strict_when_nothing_flew(tmp_path, monkeypatch):
-    import rt_sim.executive as ex
-    from rt_sim import montecarlo as mc
+    import rt_sim.run.executive as ex
+    from rt_sim.studies import montecarlo as mc
 
     real = ex.fly_batch
 
@@ -335,8 +335,8 @@ def test_show_output_flies_again_as_it_is(tmp_path):
 
 # ------------------------------------------------------------------ what must keep resolving
 def test_builtins_campaign_and_montecarlo_resolve_without_refusal():
-    from rt_sim import campaign
-    from rt_sim import montecarlo as mc
+    from rt_sim.studies import campaign
+    from rt_sim.studies import montecarlo as mc
     for name in builtin_names():
         for steering in ("predictive", "logarithmic", "exponential"):
             load_scenario(name, [f"fsw.steering={steering}"])
@@ -375,7 +375,7 @@ def test_montecarlo_refuses_a_dispersion_without_effect(tmp_path, capsys):
 
 
 def test_montecarlo_noise_seed_only_where_there_is_noise():
-    from rt_sim import montecarlo as mc
+    from rt_sim.studies import montecarlo as mc
     quiet = mc.parse_dispersions({"launch": {"angle_deg": {"dist": "uniform", "min": 80.0,
                                                            "max": 100.0}}})
     scn = mc.mc_scenario("nominal", 4, 2, quiet)
@@ -389,7 +389,7 @@ def test_fsw_process_options_are_not_refused():
     under logarithmic steering too); that side does not refuse them."""
     from flight_sw.config import FswConfig
     from flight_sw.options import parse_assignment
-    from rt_sim.hil import _fsw_command
+    from rt_sim.run.linked import _fsw_command
     scn = load_scenario("nominal", ["fsw.steering=logarithmic"])
     argv = _fsw_command("builtin", scn, "r1", "tcp/127.0.0.1:1", "id")
     sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]

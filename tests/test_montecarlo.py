@@ -12,8 +12,8 @@ import psutil
 import pytest
 
 from flight_sw.options import OptionError
-from rt_sim import montecarlo as mc
-from rt_sim.distributed import INPROCESS, Engine, EngineError
+from rt_sim.studies import montecarlo as mc
+from rt_sim.studies.distributed import INPROCESS, Engine, EngineError
 
 SEED = 11
 RUNS = 20
@@ -99,9 +99,9 @@ def test_twenty_runs_identical_run_twice(campaign_twice):
 
 
 def test_reflying_one_index_gives_its_summary_exactly(campaign_twice):
-    from rt_sim.cli import build_parser
-    from rt_sim.cli_campaign import montecarlo_scenario
-    from rt_sim.executive import fly_batch
+    from rt_sim.cli.main import build_parser
+    from rt_sim.cli.campaign import montecarlo_scenario
+    from rt_sim.run.executive import fly_batch
     a, _ = campaign_twice
     rec = a.records[7]
     cmd = mc.reflight_command(a.base, a.steering, a.seed, rec["index"], a.dset)
@@ -220,7 +220,7 @@ def test_embedded_cluster_is_loopback_only():
 
 # ------------------------------------------------------------------ failures and output
 def test_failures_are_counted_and_exceptions_kept(dset, monkeypatch):
-    import rt_sim.executive as ex
+    import rt_sim.run.executive as ex
     real = ex.fly_batch
 
     def flaky(scn):
@@ -251,7 +251,7 @@ def test_outputs_and_worst_case_commands(campaign_twice, tmp_path):
 
 
 def test_cli_montecarlo_and_fly_errors(tmp_path, capsys):
-    from rt_sim.cli import main
+    from rt_sim.cli.main import main
     out = tmp_path / "mc"
     assert main(["montecarlo", "--runs", "2", "--seed", "3", "--scheduler", INPROCESS,
                  "--no-progress", "--out", str(out)]) == 0
@@ -275,8 +275,8 @@ def test_set_applies_to_every_run_and_to_the_reflight():
     outputs say so, and each re-fly command carries it, so re-flying gives that run."""
     import shlex
 
-    from rt_sim.cli import build_parser
-    from rt_sim.cli_campaign import montecarlo_scenario
+    from rt_sim.cli.main import build_parser
+    from rt_sim.cli.campaign import montecarlo_scenario
     dset = mc.load_dispersions()
     sets = ("fsw.drag_model=fixed", "fsw.mass_flow=thesis")
     res = mc.run_campaign(2, SEED, dset=dset, sets=sets)
@@ -289,6 +289,6 @@ def test_set_applies_to_every_run_and_to_the_reflight():
     args = build_parser().parse_args(shlex.split(cmd)[1:])
     scn = montecarlo_scenario(args)
     assert scn["fsw.drag_model"] == "fixed" and scn["fsw.mass_flow"] == "thesis"
-    from rt_sim.executive import fly_batch
+    from rt_sim.run.executive import fly_batch
     again = mc.deterministic_summary(fly_batch(scn).summary)
     assert again == res.records[1]["summary"]

@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from rt_sim import plant
-from rt_sim.model import build_truth_model
+from rt_sim.plant import kernel as plant
+from rt_sim.plant.model import build_truth_model
 from rt_sim.scenario import load_scenario
-from rt_sim.thrust import G_FPS2, ISP_S, thrust_mass_at
-from rt_sim.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS, ACT_WN_RPS, ACT_ZETA, X_IMU_FT
+from rt_sim.plant.thrust import G_FPS2, ISP_S, thrust_mass_at
+from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS, ACT_WN_RPS, ACT_ZETA, X_IMU_FT
 
 ZERO = np.zeros(2)
 
@@ -45,7 +45,7 @@ def _actuator_response(step_rad, n_frames=30):
     x = model.initial_state()
     cmd = np.array([step_rad, 0.0])
     out = []
-    from rt_sim.plant import _rk4_step
+    from rt_sim.plant.kernel import _rk4_step
     k = [np.empty(plant.N_STATE) for _ in range(5)]
     for i in range(n_frames * 10):
         _rk4_step(i * 1e-3, x, 1e-3, cmd[0], cmd[1], model.params, model.thrust_tab,

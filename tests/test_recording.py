@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from flight_sw.recorder import FSW_GROUPS, PHASE_NAMES, FswRecorder, logged_tlm_keys
-from rt_sim import plant
-from rt_sim.blueprint import view_entities
-from rt_sim.recording import (PLANT_GROUPS, PlantRecorder, entity_paths, merge_recordings,
+from rt_sim.plant import kernel as plant
+from rt_sim.record.blueprint import view_entities
+from rt_sim.record.recording import (PLANT_GROUPS, PlantRecorder, entity_paths, merge_recordings,
                               read_scalars, record_flight, recording_ids, verify_recording)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -111,7 +111,7 @@ FSW_PROCESS = textwrap.dedent("""
     # and its part path from the plant, as flight_sw/__main__.py would.
     import json, sys
     from flight_sw.recorder import FswRecorder
-    from rt_sim.executive import fly_batch          # only to replay a flight's telemetry
+    from rt_sim.run.executive import fly_batch          # only to replay a flight's telemetry
     from rt_sim.scenario import load_scenario
     args = json.loads(sys.argv[1])
     rec = fly_batch(load_scenario("nominal"))
@@ -170,7 +170,7 @@ def test_fsw_recorder_without_update_list_logs_applied_updates(tmp_path, flight)
 KILLED = textwrap.dedent("""
     import sys, time
     import numpy as np
-    from rt_sim.recording import PlantRecorder
+    from rt_sim.record.recording import PlantRecorder
     pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
     row = np.zeros(25)
     for k in range(100000):
@@ -205,7 +205,7 @@ def test_killed_run_leaves_a_loadable_file(tmp_path):
 
 
 def test_cli_batch_fly_records_and_prints_the_path(tmp_path, capsys):
-    from rt_sim.cli import main
+    from rt_sim.cli.main import main
     out = tmp_path / "cli.rrd"
     assert main(["fly", "nominal", "--mode", "batch", "--record", str(out), "--viewer", "none"]) == 0
     assert f"recording: {out}" in capsys.readouterr().out
@@ -216,7 +216,7 @@ def test_cli_batch_fly_records_and_prints_the_path(tmp_path, capsys):
 def test_default_record_path_is_timestamped_under_recordings():
     import datetime as dt
 
-    from rt_sim.recording import default_record_path
+    from rt_sim.record.recording import default_record_path
     p = default_record_path("nominal", "predictive", dt.datetime(2026, 12, 12, 5, 30, 0))
     assert p == Path("recordings/20261212-053000-nominal-predictive.rrd")
 

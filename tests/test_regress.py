@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from rt_sim import regress
-from rt_sim.cli import main
+from rt_sim.studies import regress
+from rt_sim.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "recordings" / "golden"

@@ -1,4 +1,4 @@
-"""The closed door: TLS / mutual TLS + user/password + access control (links/security.py).
+"""The closed door: TLS / mutual TLS + user/password + access control (rt_sim/tools/security.py).
 
 Loopback only (tls/127.0.0.1:PORT on fresh free ports), certificates generated into tmp dirs at
 test time with the openssl command line tool, every wait bounded, every session closed.
@@ -17,7 +17,7 @@ import pytest
 import zenoh
 
 import json5
-from links import security as sec
+from rt_sim.tools import security as sec
 from links.transport import FswLink, PlantLink
 from links.zenoh_config import describe, free_loopback_port, make_config
 from links.messages import ImuFrame, NavFrame, NozzleCommand, SensorFrame

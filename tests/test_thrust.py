@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rt_sim.thrust import (
+from rt_sim.plant.thrust import (
     G_FPS2,
     ISP_S,
     M0_SLUG,

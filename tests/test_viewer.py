@@ -14,8 +14,8 @@ from pathlib import Path
 import psutil
 import pytest
 
-from rt_sim.recording import record_flight, recording_ids
-from rt_sim.viewer import HOST, resolve_mode, start_viewer
+from rt_sim.record.recording import record_flight, recording_ids
+from rt_sim.record.viewer import HOST, resolve_mode, start_viewer
 
 ROOT = Path(__file__).resolve().parent.parent
 GRPC_READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"
@@ -150,7 +150,7 @@ def _stop(p: subprocess.Popen) -> int:
 def test_cli_fly_viewer_web_serves_loopback_only(tmp_path):
     out = tmp_path / "fly.rrd"
     p, url, web_port, lines = _run_until_url(
-        [sys.executable, "-m", "rt_sim.cli", "fly", "nominal", "--mode", "batch",
+        [sys.executable, "-m", "rt_sim.cli.main", "fly", "nominal", "--mode", "batch",
          "--viewer", "web", "--record", str(out)])
     try:
         assert any(f"recording: {out}" in line for line in lines)
@@ -172,7 +172,7 @@ def test_cli_fly_viewer_web_serves_loopback_only(tmp_path):
 
 def test_cli_view_web_opens_a_recording(nominal_rrd):
     p, url, web_port, _lines = _run_until_url(
-        [sys.executable, "-m", "rt_sim.cli", "view", str(nominal_rrd), "--web"])
+        [sys.executable, "-m", "rt_sim.cli.main", "view", str(nominal_rrd), "--web"])
     try:
         pids = tree(p.pid)
         assert_loopback_only(listening(pids))

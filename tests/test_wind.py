@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rt_sim.wind import THESIS99_TABLE, make_wind_table, wind_direction_unit, wind_speed_fps
+from rt_sim.plant.wind import THESIS99_TABLE, make_wind_table, wind_direction_unit, wind_speed_fps
 
 SPEC_BREAKPOINTS = (
     "0:15 2:30 5:50 10:90 15:130 20:170 25:210 27:235 28:235 29:242.5 29.5:257.5 30:265 "

@@ -26,10 +26,10 @@ import sys
 from pathlib import Path
 
 try:
-    from links import security
+    from rt_sim.tools import security
 except ImportError:  # run from a checkout without rtsim installed
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-    from links import security
+    from rt_sim.tools import security
 
 
 def main(argv=None) -> int:

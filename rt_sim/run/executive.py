@@ -3,8 +3,8 @@
 One loop serves every mode; what differs is behind two small interfaces:
 
 * a **flight-software port**: ``InProcessPort`` calls ``FlightSoftware.step`` directly;
-  ``rt_sim.hil.LinkPort`` publishes the frame over zenoh and waits for the answer,
-* a **clock**: ``NoClock`` (batch, lockstep: as fast as the port allows); ``rt_sim.hil``'s
+  ``rt_sim.run.linked.LinkPort`` publishes the frame over zenoh and waits for the answer,
+* a **clock**: ``NoClock`` (batch, lockstep: as fast as the port allows); ``rt_sim.run.linked``'s
   wall clock paces frames to absolute monotonic deadlines.
 
 Each frame k:
@@ -17,7 +17,7 @@ Each frame k:
 
 The command's effect time is fixed by the frame schedule, never by when it arrived, so a run
 without late commands is the same trajectory in every mode. Batch flights (``fly_batch``) run
-the same steps with the same kernels fused into one numba loop (rt_sim/batch.py); a test holds
+the same steps with the same kernels fused into one numba loop (rt_sim/run/fused.py); a test holds
 it bit-identical to this loop with an ``InProcessPort``.
 """
 from __future__ import annotations
@@ -32,12 +32,12 @@ from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
 from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, SV_AID_MASS, SV_AID_THRUST,
                             NozzleCommand, SensorFrame, unflatten_sensor)
-from rt_sim import plant
-from rt_sim.model import TruthModel, build_truth_model
-from rt_sim.outcome import flight_outcome
+from rt_sim.plant import kernel as plant
+from rt_sim.plant.model import TruthModel, build_truth_model
+from rt_sim.run.outcome import flight_outcome
 from rt_sim.scenario import Scenario
-from rt_sim.sensors import make_sensor_model
-from rt_sim.summary import flight_summary
+from rt_sim.plant.sensors import make_sensor_model
+from rt_sim.run.summary import flight_summary
 
 
 @dataclass
@@ -213,7 +213,7 @@ def run_frames(scn: Scenario, model: TruthModel, port, clock, on_frame=None) -> 
 
 def fly_batch(scn: Scenario) -> FlightRecord:
     """Plant and flight software in one process, no link, no clock: the fused loop."""
-    from rt_sim.batch import fly_fused
+    from rt_sim.run.fused import fly_fused
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
     fsw = FlightSoftware(FswConfig.from_options(scn.values))
@@ -270,7 +270,7 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
 
 
 def set_outcome(summ: dict, max_late_commands: int | None) -> str:
-    """``summ["outcome"]`` from the summary's own fields (rt_sim/outcome.py); returns it."""
+    """``summ["outcome"]`` from the summary's own fields (rt_sim/run/outcome.py); returns it."""
     out = flight_outcome(interrupted=bool(summ.get("interrupted")),
                          aborted=bool(summ.get("aborted")), fault="fault" in summ,
                          late_commands=int(summ.get("late_commands", 0)),

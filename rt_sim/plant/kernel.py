@@ -23,10 +23,10 @@ import math
 import numpy as np
 from numba import njit
 
-from rt_sim.actuator import actuator_accel, clamp_actuator
-from rt_sim.atmosphere import atmosphere
-from rt_sim.thrust import thrust_mass_at
-from rt_sim.wind import wind_speed_fps
+from rt_sim.plant.actuator import actuator_accel, clamp_actuator
+from rt_sim.plant.atmosphere import atmosphere
+from rt_sim.plant.thrust import thrust_mass_at
+from rt_sim.plant.wind import wind_speed_fps
 
 # ---- state vector layout -------------------------------------------------------------
 S_POS = 0          # earth-frame position, ft (3)
@@ -452,7 +452,7 @@ def sensor_outputs(x):
 def fly_fixed_nozzle(state0, n_frames, cmd, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
     """Open-loop flight with a constant nozzle command; returns the truth history.
 
-    Used by the benchmark and tests; the closed loop lives in rt_sim/executive.py.
+    Used by the benchmark and tests; the closed loop lives in rt_sim/run/executive.py.
     """
     hist = np.empty((n_frames, N_TRUTH))
     x = state0.copy()

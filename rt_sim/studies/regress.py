@@ -29,9 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rt_sim import plant, strict_json
+from rt_sim import strict_json
+from rt_sim.plant import kernel as plant
 
-GOLDEN_DIR = Path(__file__).resolve().parents[1] / "recordings" / "golden"
+GOLDEN_DIR = Path(__file__).resolve().parents[2] / "recordings" / "golden"
 COMPARE_EVERY = 10
 
 # (name, scenario, overrides): the chosen set of lockstep runs
@@ -160,7 +161,7 @@ def write_golden(rec, out_dir: Path) -> Path:
 
 def read_golden(gdir: Path) -> dict:
     """{'compare': (t, m), 'sensor': (t, m), 'command': (t, m), 'scenario_toml': str}."""
-    from rt_sim.recording import read_scalars
+    from rt_sim.record.recording import read_scalars
     path = gdir / "run.rrd"
     if not path.exists():
         raise GoldenError(f"golden {gdir.name}: {path} not found (re-bless with --update)")
@@ -228,8 +229,8 @@ def compare(name: str, t_g: np.ndarray, golden: np.ndarray, t_f: np.ndarray, flo
 def _fly(scenario_toml: str, overrides: list[str], mode: str):
     from types import SimpleNamespace
 
-    from rt_sim.executive import fly_batch
-    from rt_sim.hil import fly_linked
+    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.linked import fly_linked
     from rt_sim.scenario import Scenario, SCHEMA
     from flight_sw.options import flatten, parse_assignment, validate
     values = flatten(tomllib.loads(scenario_toml))
@@ -280,7 +281,7 @@ def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) ->
 def _git_commit() -> str:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parents[1], timeout=10)
+                             cwd=Path(__file__).resolve().parents[2], timeout=10)
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.TimeoutExpired):
         return "unknown"
@@ -299,7 +300,7 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     from links.wire import Decoder
     from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
     from links.messages import unflatten_sensor
-    from rt_sim.hil import _fsw_command, _stop, _wait_for_fsw
+    from rt_sim.run.linked import _fsw_command, _stop, _wait_for_fsw
     from rt_sim.scenario import SCHEMA, Scenario
     from flight_sw.options import flatten, validate
 

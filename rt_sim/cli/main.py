@@ -13,8 +13,10 @@ import sys
 from pathlib import Path
 
 from flight_sw.options import OptionError
-from rt_sim import cli_campaign, cli_regress, strict_json
-from rt_sim.outcome import EXIT_INTERNAL, EXIT_USAGE, exit_status
+from rt_sim import strict_json
+from rt_sim.cli import campaign as cli_campaign
+from rt_sim.cli import regress as cli_regress
+from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_USAGE, exit_status
 
 SUMMARY_ROWS = (
     ("q at burnout", "q_burnout_psf", "psf", "{:.2f}"),
@@ -98,7 +100,7 @@ def _scenario_from_args(args):
 def cmd_fly(args) -> int:
     scn = _scenario_from_args(args)
     if args.montecarlo:
-        from rt_sim.cli_campaign import montecarlo_scenario
+        from rt_sim.cli.campaign import montecarlo_scenario
         scn = montecarlo_scenario(args)
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
@@ -108,20 +110,20 @@ def cmd_fly(args) -> int:
                          "no viewer)")
     _check_drills(scn, args)
     if args.mode == "batch":
-        from rt_sim.executive import fly_batch
+        from rt_sim.run.executive import fly_batch
         rec = fly_batch(scn)
     else:
-        from rt_sim.hil import fly_linked
+        from rt_sim.run.linked import fly_linked
         rec = fly_linked(scn, args)
     print(format_summary(rec.summary))
     if args.summary:
         strict_json.write(args.summary, rec.summary, sort_keys=True)
     if args.mode == "batch":
         if not args.no_record:
-            from rt_sim.recording import record_and_show
+            from rt_sim.record.recording import record_and_show
             record_and_show(rec, args.record, args.viewer)
     elif rec.viewer is not None:
-        from rt_sim.recording import serve_viewer
+        from rt_sim.record.recording import serve_viewer
         serve_viewer(rec.viewer)         # after the summary: a web viewer serves until Ctrl-C
     return exit_status(rec.summary["outcome"])
 
@@ -142,7 +144,7 @@ def _check_drills(scn, args) -> None:
 
 
 def cmd_compile(args) -> int:
-    from rt_sim.executive import compile_kernels
+    from rt_sim.run.executive import compile_kernels
     secs = compile_kernels()
     print(f"rtsim: kernels compiled or loaded in {secs:.1f} s "
           f"(cache {os.environ.get('NUMBA_CACHE_DIR', 'numba default')})")
@@ -150,7 +152,7 @@ def cmd_compile(args) -> int:
 
 
 def cmd_view(args) -> int:
-    from rt_sim.viewer import view
+    from rt_sim.record.viewer import view
     return view(args.recording, args.web)
 
 

@@ -35,9 +35,9 @@ from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, TELEMETRY_NAMES, 
 from links.transport import PlantLink
 from links.wire import Decoder
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
-from rt_sim.executive import (AbortFlight, NoClock, finish_record, run_frames, set_outcome,
+from rt_sim.run.executive import (AbortFlight, NoClock, finish_record, run_frames, set_outcome,
                               warm_up_kernels)
-from rt_sim.model import build_truth_model
+from rt_sim.plant.model import build_truth_model
 from rt_sim.scenario import Scenario
 
 SPIN_NS = 300_000                 # spin the last 0.3 ms before a deadline
@@ -112,7 +112,7 @@ class LinkPort:
 
     def frame_stats(self, stats: dict) -> None:
         """The last frame's round trip (us, NaN if no command came in time) and the frames
-        dropped so far, into the frame loop's ``stats`` (rt_sim/executive.py)."""
+        dropped so far, into the frame loop's ``stats`` (rt_sim/run/executive.py)."""
         rtt = self.frame_rtt_ns[-1] if self.frame_rtt_ns else -1
         stats["round_trip_us"] = rtt * 1e-3 if rtt >= 0 else math.nan
         stats["dropped"] = self.dropped_total()
@@ -249,7 +249,7 @@ def fly_linked(scn: Scenario, args):
     lost = threading.Event()
     pr = viewer = None
     if not getattr(args, "no_record", False):
-        from rt_sim.recording import open_live
+        from rt_sim.record.recording import open_live
         pr, viewer = open_live(run_id, recording_id, scn, mode, getattr(args, "record", None),
                                getattr(args, "viewer", None))
         if viewer is not None:

@@ -2,7 +2,7 @@
 
 Dispersions (thrust KBURN2 and gradient, launch angle, wind profile scale and direction, the
 flight software's CA and density functionalization errors, sensor noise) are read from a TOML
-file; the package's ``rt_sim/dispersions.toml`` documents the format and is the default.
+file; the package's ``rt_sim/studies/dispersions.toml`` documents the format and is the default.
 
 Run ``index`` of a campaign with seed ``seed`` draws every dispersed key from its own stream,
 ``numpy.random.SeedSequence([seed, index], spawn_key=(crc32(key),))``; the sensor-noise seed
@@ -53,7 +53,7 @@ TRUNC_MAX_TRIES = 10_000
 
 
 def default_dispersions_path() -> Path:
-    return Path(str(resources.files("rt_sim").joinpath("dispersions.toml")))
+    return Path(str(resources.files("rt_sim.studies").joinpath("dispersions.toml")))
 
 
 # --------------------------------------------------------------------------- dispersions
@@ -378,7 +378,7 @@ def reflight_command(base: str, steering: str | None, seed: int, index: int,
 def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet,
             sets: Sequence[str] = ()) -> dict:
     """Fly run (seed, index); never raises: a failed flight is a record with ``error``."""
-    from rt_sim.executive import fly_batch
+    from rt_sim.run.executive import fly_batch
     rec: dict[str, Any] = {"index": index, "seed": seed}
     try:
         scn = mc_scenario(base, seed, index, dset, list(sets), steering=steering)
@@ -429,10 +429,10 @@ class MonteCarloResult:
 def run_campaign(runs: int, seed: int, steering: str = "predictive", base: str = "nominal",
                  dset: DispersionSet | None = None, engine=None,
                  sets: Sequence[str] = ()) -> MonteCarloResult:
-    """Fly runs 0..runs-1 of campaign ``seed`` on ``engine`` (a started rt_sim.distributed
+    """Fly runs 0..runs-1 of campaign ``seed`` on ``engine`` (a started rt_sim.studies.distributed
     Engine; None: in this process); ``sets`` (``KEY=VALUE``) apply to every run before its
     draws, as ``rtsim fly --set`` does."""
-    from rt_sim.distributed import INPROCESS, Engine
+    from rt_sim.studies.distributed import INPROCESS, Engine
     if runs < 1:
         raise OptionError(f"--runs {runs}: must be at least 1")
     if seed < 0:

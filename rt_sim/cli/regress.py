@@ -1,11 +1,11 @@
-"""``rtsim regress`` and ``rtsim replay`` (recorded-run regression, rt_sim/regress.py)."""
+"""``rtsim regress`` and ``rtsim replay`` (recorded-run regression, rt_sim/studies/regress.py)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 
 def cmd_regress(args) -> int:
-    from rt_sim import regress
+    from rt_sim.studies import regress
     if args.update:
         if not args.reason:
             raise regress.GoldenError("--update needs --reason TEXT (it is kept beside the goldens)")
@@ -23,7 +23,7 @@ def cmd_regress(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from rt_sim import regress
+    from rt_sim.studies import regress
     rep = regress.replay(Path(args.recording), fsw=args.fsw)
     print(rep.line())
     return 0 if rep.passed else 1

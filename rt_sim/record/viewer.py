@@ -292,7 +292,7 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     the rtsim blueprint from a temporary ``.rbl`` loaded after it. Serves until Ctrl-C (the
     native viewer: until its window is closed).
     """
-    from rt_sim.blueprint import save_blueprint
+    from rt_sim.record.blueprint import save_blueprint
     path = Path(recording_path)
     if not path.is_file():
         raise ValueError(f"recording {path}: not found")

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from links.messages import FRAME_PERIOD_NS, STEERING_DIVIDER
-from rt_sim import plant
+from rt_sim.plant import kernel as plant
 
 FRAME_S = FRAME_PERIOD_NS * 1e-9
 

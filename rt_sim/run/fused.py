@@ -20,11 +20,11 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw.core import FlightSoftware, control_cycle, estimate_cycle, steering_due
 from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
-from rt_sim import plant
-from rt_sim.executive import LoopResult, LoopStart
-from rt_sim.model import TruthModel
+from rt_sim.plant import kernel as plant
+from rt_sim.run.executive import LoopResult, LoopStart
+from rt_sim.plant.model import TruthModel
 from rt_sim.scenario import Scenario
-from rt_sim.sensors import sensor_vector
+from rt_sim.plant.sensors import sensor_vector
 
 
 @njit(cache=True)

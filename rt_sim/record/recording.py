@@ -37,10 +37,10 @@ from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LIMITS_DEG
                           RowRecorder, SendQueue, colored, declare_series, frames_of, group,
                           log_qalpha_limits, log_text_events, ns_of, send_rows, time_columns,
                           warm_up)
-from rt_sim import plant as P
-from rt_sim.blueprint import build_blueprint
+from rt_sim.plant import kernel as P
+from rt_sim.record.blueprint import build_blueprint
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 RECORDINGS_DIR = Path("recordings")
 
 D = RAD2DEG
@@ -167,7 +167,7 @@ def open_recording(run_id: str, recording_id: str, path: str | Path | None, view
                    scenario=None, mode: str = "", linked: bool = True) -> rr.RecordingStream:
     """A stream of app ``rtsim`` and ``recording_id`` to ``path`` and, if given, a viewer.
 
-    ``viewer``: an ``rt_sim.viewer.Viewer``, a gRPC URL, or None. Sends the blueprint and the
+    ``viewer``: an ``rt_sim.record.viewer.Viewer``, a gRPC URL, or None. Sends the blueprint and the
     static metadata. The FSW process joins the same recording with the same id
     (flight_sw.recorder.FswRecorder).
     """
@@ -183,7 +183,7 @@ def open_recording(run_id: str, recording_id: str, path: str | Path | None, view
 # ---- derived signals -------------------------------------------------------------------------
 
 def estimate_errors(record) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t, thrust %, mass %) at each steering update, as rt_sim.summary compares them."""
+    """(t, thrust %, mass %) at each steering update, as rt_sim.run.summary compares them."""
     fsw_t = np.asarray(record.fsw_t_s)
     if "thrust_est_lbf" not in record.fsw:
         return np.empty(0), np.empty(0), np.empty(0)
@@ -269,13 +269,13 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
                   recording_id: str | None = None) -> Path:
     """Record a batch FlightRecord: every truth and telemetry signal, updates, 3D path.
 
-    ``viewer``: a running ``rt_sim.viewer.Viewer`` (or gRPC URL) to stream to as well, or None.
+    ``viewer``: a running ``rt_sim.record.viewer.Viewer`` (or gRPC URL) to stream to as well, or None.
     Returns the path written.
     """
     scn = record.scenario
     if isinstance(viewer, str) and not viewer.startswith("rerun"):
         if viewer != "none":
-            raise TypeError("record_flight: pass a started rt_sim.viewer.Viewer, not a mode name")
+            raise TypeError("record_flight: pass a started rt_sim.record.viewer.Viewer, not a mode name")
         viewer = None
     path = Path(path) if path is not None else default_record_path(scn.name, scn["fsw.steering"])
     run_id = run_id or f"{_dt.datetime.now():%Y%m%d-%H%M%S}-{scn.name}"
@@ -406,7 +406,7 @@ class PlantRecorder:
         self.queue.pump(1, backlog=self.flush_rows)
 
     def on_frame(self, k: int, t_s: float, truth_row: np.ndarray, cmd, stats) -> None:
-        """``run_frames``'s ``on_frame`` hook (rt_sim/executive.py): ``add_frame`` with the
+        """``run_frames``'s ``on_frame`` hook (rt_sim/run/executive.py): ``add_frame`` with the
         loop's per-frame numbers (lateness, compute, round trip, cumulative late and dropped
         counts)."""
         self.add_frame(k, t_s, truth_row, cmd, stats)
@@ -471,7 +471,7 @@ class PlantRecorder:
 # ---- files ----------------------------------------------------------------------------------
 
 def _rerun(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
-    from rt_sim.viewer import child_env, rerun_binary
+    from rt_sim.record.viewer import child_env, rerun_binary
     return subprocess.run([rerun_binary(), *args], capture_output=True, text=True,
                           timeout=timeout_s, env=child_env())
 
@@ -511,7 +511,7 @@ def record_and_show(record, path: str | Path | None, viewer_mode: str | None,
                     announce=print, serve_s: float | None = None) -> Path:
     """After a batch flight: start the viewer, record (streaming to it), print the path; with
     the web viewer, keep serving until Ctrl-C (or ``serve_s`` seconds)."""
-    from rt_sim.viewer import start_viewer
+    from rt_sim.record.viewer import start_viewer
     viewer = start_viewer(viewer_mode or default_viewer_mode())
     try:
         out = record_flight(record, path, viewer)
@@ -577,7 +577,7 @@ def entity_paths(path: str | Path) -> set[str]:
         return {ch.entity_path for ch in rc.RrdReader(str(path)).stream().to_chunks()}
 
 
-# ---- the CLI's linked-mode path (for rt_sim/hil.py) ------------------------------------------
+# ---- the CLI's linked-mode path (for rt_sim/run/linked.py) ------------------------------------------
 
 def _announce_and_serve(out: Path, viewer, announce, serve_s: float | None) -> None:
     """Print where the recording is and, with the web viewer, serve it until Ctrl-C."""
@@ -601,9 +601,9 @@ def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=N
     Returns ``(plant_recorder, viewer)``. Hand ``plant_recorder.fsw_recorder_args()``
     (recording id, part path, live URL) to the flight-software process; give
     ``plant_recorder.on_frame`` to ``run_frames``; after the flight software has exited,
-    ``plant_recorder.close(record=...)`` merges its part (rt_sim/hil.py).
+    ``plant_recorder.close(record=...)`` merges its part (rt_sim/run/linked.py).
     """
-    from rt_sim.viewer import start_viewer
+    from rt_sim.record.viewer import start_viewer
     viewer = start_viewer(viewer_mode or default_viewer_mode())
     try:
         pr = PlantRecorder(run_id, recording_id, record_path, viewer, scenario=scenario, mode=mode)

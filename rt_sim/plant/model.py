@@ -1,7 +1,7 @@
 """The truth model of one scenario: parameter vector, tables and initial state for the kernel.
 
 Plain Python, built once before the clock starts. ``TruthModel.frame`` is the thin call into the
-pure kernel ``rt_sim.plant.plant_frame``.
+pure kernel ``rt_sim.plant.kernel.plant_frame``.
 """
 from __future__ import annotations
 
@@ -10,10 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rt_sim import plant, vehicle
+from rt_sim.plant import kernel as plant
+from rt_sim.plant import vehicle
 from rt_sim.scenario import Scenario
-from rt_sim.thrust import burnout_time, make_profile
-from rt_sim.wind import make_wind_table, wind_direction_unit
+from rt_sim.plant.thrust import burnout_time, make_profile
+from rt_sim.plant.wind import make_wind_table, wind_direction_unit
 
 
 @dataclass

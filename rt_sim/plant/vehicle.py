@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from rt_sim.thrust import G_FPS2, ISP_S, M0_SLUG, MF_SLUG
+from rt_sim.plant.thrust import G_FPS2, ISP_S, M0_SLUG, MF_SLUG
 
 REF_AREA_FT2 = 16.9          # S, reference area (4.64 ft diameter)
 NOZZLE_EXIT_AREA_FT2 = 4.8   # A in F' = F - p A (Eq. B.5)

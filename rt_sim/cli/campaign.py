@@ -6,7 +6,7 @@
                      [--scheduler tcp://HOST:PORT] [--workers N] [--dispersions PATH]
     rtsim fly nominal --mode batch --montecarlo S:INDEX[:PATH]
 
-Both campaigns run on rt_sim.distributed: an embedded loopback cluster by default, an existing
+Both campaigns run on rt_sim.studies.distributed: an embedded loopback cluster by default, an existing
 Dask cluster with ``--scheduler``. User errors end with one line and exit status 2 (the main
 CLI's handler: OptionError / ValueError).
 """
@@ -29,7 +29,7 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
 
 
 def _engine(args):
-    from rt_sim.distributed import Engine
+    from rt_sim.studies.distributed import Engine
     return Engine(args.scheduler, n_workers=args.workers, progress=not args.no_progress)
 
 
@@ -45,7 +45,7 @@ def _out_dir(text: str, flag: str = "--out") -> Path:
 
 
 def cmd_campaign_thesis(args) -> int:
-    from rt_sim import campaign
+    from rt_sim.studies import campaign
     out = _out_dir(args.out)
     with _engine(args) as engine:
         print(f"thesis campaign on {engine.description}", file=sys.stderr)
@@ -61,7 +61,7 @@ def cmd_campaign_thesis(args) -> int:
 
 
 def cmd_montecarlo(args) -> int:
-    from rt_sim import montecarlo as mc
+    from rt_sim.studies import montecarlo as mc
     from rt_sim.scenario import load_scenario
     if args.runs < 1:
         raise ValueError(f"--runs {args.runs}: must be at least 1")
@@ -104,7 +104,7 @@ def register(subparsers) -> None:
                      help="scenario key for every run, before the draws (repeatable), e.g. "
                           "--set fsw.drag_model=fixed; a dispersed key wins")
     mcp.add_argument("--dispersions", metavar="PATH",
-                     help="dispersion TOML (default: the package's rt_sim/dispersions.toml)")
+                     help="dispersion TOML (default: the package's rt_sim/studies/dispersions.toml)")
     mcp.add_argument("--out", metavar="DIR",
                      help="output directory (default results/montecarlo-s<S>-<steering>)")
     _add_engine_args(mcp)
@@ -115,7 +115,7 @@ def montecarlo_scenario(args):
     """The scenario of ``rtsim fly SCENARIO --montecarlo S:INDEX[:PATH]``: exactly the one
     run INDEX of ``rtsim montecarlo --seed S --scenario SCENARIO`` flew (``--set`` is applied
     before the draws; a dispersed key wins)."""
-    from rt_sim import montecarlo as mc
+    from rt_sim.studies import montecarlo as mc
     seed, index, path = mc.parse_run_ref(args.montecarlo)
     dset = mc.load_dispersions(path)
     return mc.mc_scenario(args.scenario, seed, index, dset, list(args.set or []),

@@ -482,9 +482,9 @@ def all_tables() -> list[Table]:
 # --------------------------------------------------------------------------- flying
 def estimator_errors(rec) -> dict:
     """Table 4-2 numbers and the error histories, compared at the estimator's update
-    instants as ``rt_sim.summary`` does (thrust: the cycle's mean, vs truth half a cycle
+    instants as ``rt_sim.run.summary`` does (thrust: the cycle's mean, vs truth half a cycle
     earlier; mass: its end value)."""
-    from rt_sim.summary import estimate_errors
+    from rt_sim.run.summary import estimate_errors
     t = rec.fsw_t_s
     f_est = rec.fsw.get("thrust_est_lbf")
     m_est = rec.fsw.get("mass_est_slug")
@@ -512,7 +512,7 @@ def estimator_errors(rec) -> dict:
 def fly_case(scenario: str, overrides: dict) -> dict:
     """One campaign flight (runs on a worker): summary without timings, estimator numbers
     and error histories."""
-    from rt_sim.executive import fly_batch
+    from rt_sim.run.executive import fly_batch
     from rt_sim.scenario import load_scenario
     rec = fly_batch(load_scenario(scenario, overrides))
     out = {k: v for k, v in rec.summary.items() if k not in ("wall_s", "realtime_factor")}
@@ -570,8 +570,8 @@ def distinct_flights(tables: list[Table]) -> tuple[dict, dict]:
 
 def run_thesis(engine=None, tables: list[Table] | None = None) -> CampaignResult:
     """Fly every distinct flight of ``tables`` (default: all) on ``engine`` (a started
-    rt_sim.distributed Engine; None: in this process) and fill in the tables."""
-    from rt_sim.distributed import INPROCESS, Engine
+    rt_sim.studies.distributed Engine; None: in this process) and fill in the tables."""
+    from rt_sim.studies.distributed import INPROCESS, Engine
     tables = tables if tables is not None else all_tables()
     by_key, case_key = distinct_flights(tables)
     keys = list(by_key)

@@ -9,16 +9,16 @@ by dynamic pressure (drag matters to the thrust estimate in proportion to q).
 RV-1's truth CA has one break more than the thesis's vehicle (M 1.5), so the fit has six
 segments where Fig. 4-1 has four; with four, the supersonic thrust estimate was 2 % off.
 
-    python -m rt_sim.fsw_fit      # prints the table to store in flight_sw/vehicle_model.py
+    python -m rt_sim.tools.fsw_fit      # prints the table to store in flight_sw/vehicle_model.py
 """
 from __future__ import annotations
 
 import numpy as np
 
-from rt_sim import plant
-from rt_sim.executive import fly_batch
+from rt_sim.plant import kernel as plant
+from rt_sim.run.executive import fly_batch
 from rt_sim.scenario import load_scenario
-from rt_sim.vehicle import CA_TABLE
+from rt_sim.plant.vehicle import CA_TABLE
 
 
 def fit_ca_vs_velocity(rec=None) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""The ``rtsim`` command line (``main``) and its campaign and regression commands."""

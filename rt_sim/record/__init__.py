@@ -1,0 +1,1 @@
+"""Rerun: recording both processes' signals, the layout (blueprint), and the viewers."""
