@@ -16,7 +16,7 @@ from flight_sw.core import FlightSoftware
 from flight_sw.predictor import RK4, predictive_update
 from rt_sim.plant import kernel as plant
 from links.messages import N_SENSOR_VECTOR, unflatten_sensor
-from rt_sim.run.executive import fly_batch, fly_batch_stepwise
+from rt_sim.run.flight import fly_batch, fly_batch_stepwise
 from rt_sim.plant.model import build_truth_model
 from rt_sim.scenario import load_scenario
 from rt_sim.plant.sensors import make_sensor_model

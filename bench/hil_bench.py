@@ -7,17 +7,17 @@ the floor this machine allows at that moment (a shared VM can stall for ~100 ms)
 from __future__ import annotations
 
 import time
-from types import SimpleNamespace
 
 import numpy as np
 
-from rt_sim.run.linked import SPIN_NS, fly_linked
+from rt_sim.run.clock import SPIN_NS
+from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
+from rt_sim.run.options import FlyOptions
 
 
 def _args(mode):
-    return SimpleNamespace(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
-                           allow_remote=False, fsw="builtin", no_record=True)
+    return FlyOptions(mode=mode, no_record=True)
 
 
 def bare_loop_lateness_us(frames: int) -> np.ndarray:

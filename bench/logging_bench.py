@@ -131,7 +131,7 @@ def naive_cost(rec, tmp: Path) -> dict:
 
 
 def batch_cost(tmp: Path) -> tuple[float, float, float]:
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.record.recording import record_flight
     from rt_sim.scenario import load_scenario
     scn = load_scenario("nominal", ["run.extra_s=1.8"])          # 43.2 s burn + 1.8 s = 45 s
@@ -147,7 +147,7 @@ def batch_cost(tmp: Path) -> tuple[float, float, float]:
 
 def run(results: list) -> list:
     """Measure and append ``{name, value, unit, baseline}`` dicts to ``results``."""
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario
     rec = fly_batch(load_scenario("nominal"))
     frame = {"name": "frame_period", "value": FRAME_US, "unit": "us"}

@@ -223,6 +223,11 @@ class FlightSoftware:
                            (0.0, c, 0.0, s_))
             spare.step(imu, nav, k)
 
+    def kernel_state(self) -> tuple:
+        """What the 100 Hz kernels take, in one tuple: (fs, cv, kick_t_s, kick_gamma, kc_log),
+        the state vectors updated in place (a fused loop calls the kernels with it)."""
+        return (self.fs, self.cv, self.kick_t_s, self.kick_gamma, self.kc_log)
+
     # ---- the control cycle ---------------------------------------------------------------
     def step(self, imu: ImuFrame, nav: NavFrame, seq: int = -1) -> NozzleCommand:
         self._sens[:] = flatten_sensor(imu, nav)

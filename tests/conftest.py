@@ -3,7 +3,7 @@ import functools
 
 import pytest
 
-from rt_sim.run.executive import fly_batch
+from rt_sim.run.flight import fly_batch
 from rt_sim.scenario import load_scenario
 
 

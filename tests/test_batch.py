@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from links.messages import N_SENSOR_VECTOR, SV_AID_MASS
-from rt_sim.run.executive import fly_batch, fly_batch_stepwise
+from rt_sim.run.flight import fly_batch, fly_batch_stepwise
 from rt_sim.scenario import load_scenario
 
 CASES = {

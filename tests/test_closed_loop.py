@@ -36,7 +36,7 @@ def test_estimator_errors_nominal_predictive(flight):
 
 
 def test_same_scenario_twice_is_bit_identical():
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario
     a = fly_batch(load_scenario("headwind", ["sensors.noise=realistic", "seed=7"]))
     b = fly_batch(load_scenario("headwind", ["sensors.noise=realistic", "seed=7"]))

@@ -38,7 +38,7 @@ def test_filter_separates_drag_from_thrust_level_and_gradient():
 
 
 def _fly(**sets):
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario
     return fly_batch(load_scenario("nominal", sets))
 

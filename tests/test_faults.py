@@ -10,7 +10,6 @@ import threading
 import time
 import zlib
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import psutil
@@ -20,19 +19,20 @@ import zenoh
 from links import wire
 from links.messages import NozzleCommand
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
-from rt_sim.run.executive import fly_batch
+from rt_sim.run.flight import fly_batch
 from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
+from rt_sim.run.options import FlyOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 RTSIM = [sys.executable, "-m", "rt_sim.cli.main"]
 
 
 def _args(mode, **kw):
-    base = dict(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
-                allow_remote=False, fsw="builtin", connect=None, no_record=True)
-    base.update(kw)
-    return SimpleNamespace(**base)
+    kw.setdefault("no_record", True)
+    if kw.get("connect"):
+        kw["connect"] = tuple(kw["connect"])
+    return FlyOptions(mode=mode, **kw)
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

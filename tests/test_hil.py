@@ -7,15 +7,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import psutil
 import pytest
 
-from rt_sim.run.executive import fly_batch
+from rt_sim.run.flight import fly_batch
 from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
+from rt_sim.run.options import FlyOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 LINK_ONLY = {"wall_s", "realtime_factor", "mode", "run_id", "recording_id", "startup_s",
@@ -24,8 +24,7 @@ LINK_ONLY = {"wall_s", "realtime_factor", "mode", "run_id", "recording_id", "sta
 
 
 def _args(mode, fsw="builtin"):
-    return SimpleNamespace(mode=mode, run_id=None, port=0, listen=None, zenoh_config=None,
-                           allow_remote=False, fsw=fsw, no_record=True)
+    return FlyOptions(mode=mode, fsw=fsw, no_record=True)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +60,7 @@ class _LateReplica:
 
     def __init__(self, late_frames):
         from flight_sw.config import FswConfig
-        from rt_sim.run.executive import InProcessPort
+        from rt_sim.run.ports import InProcessPort
         self.inner = InProcessPort(FswConfig())
         self.late = set(int(k) for k in late_frames)
 
@@ -78,7 +77,8 @@ def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nomi
     one is replaced by the previous command, so the realtime trajectory is exactly the one an
     unpaced run gives with the same frames late: with none late (a quiet machine), the lockstep
     trajectory itself. (A shared VM can stall ~100 ms at a time: that is what the policy is for.)"""
-    from rt_sim.run.executive import NoClock, run_frames
+    from rt_sim.run.clock import NoClock
+    from rt_sim.run.loop import TruthSource, frames_to_fly, run_frames
     from rt_sim.plant.model import build_truth_model
     scn = load_scenario("nominal", ["run.stop_s=10.0"])
     rt = fly_linked(scn, _args("realtime"))
@@ -87,7 +87,9 @@ def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nomi
     assert rt.summary["late_commands"] == late.size
     if late.size == 0:
         assert np.array_equal(rt.truth, lockstep_nominal.truth[:1000])
-    replica = run_frames(scn, build_truth_model(scn), _LateReplica(late), NoClock())
+    model = build_truth_model(scn)
+    replica = run_frames(TruthSource(scn, model, frames_to_fly(scn, model)), _LateReplica(late),
+                         NoClock())
     assert np.array_equal(rt.truth, replica.truth)
     assert np.array_equal(rt.nozzle_cmd, replica.cmds)
     first = late[0] if late.size else 1000

@@ -48,7 +48,8 @@ def test_the_encoder_itself_refuses_nan():
 def nan_estimator_record(flight):
     """A nominal flight as the lockstep path would finish it had its flight software sent no
     telemetry (killed early): every estimator column NaN."""
-    from rt_sim.run.executive import LoopResult, finish_record
+    from rt_sim.run.flight import finish_record
+    from rt_sim.run.loop import LoopResult
     rec = flight("nominal")
     n = rec.truth.shape[0]
     res = LoopResult(rec.truth, rec.nozzle_cmd, {"thrust_est_lbf": np.full(n, np.nan),
@@ -64,7 +65,7 @@ def nan_estimator_record(flight):
 def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_record,
                                                                    tmp_path, monkeypatch,
                                                                    capsys):
-    import rt_sim.run.executive as ex
+    import rt_sim.cli.main as ex             # the CLI flies what it imported
     monkeypatch.setattr(ex, "fly_batch", lambda scn: nan_estimator_record)
     path = tmp_path / "s.json"
     assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--summary",
@@ -81,7 +82,7 @@ def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_
 
 
 def test_montecarlo_stats_json_is_strict_when_nothing_flew(tmp_path, monkeypatch):
-    import rt_sim.run.executive as ex
+    import rt_sim.run.flight as ex
     from rt_sim.studies import montecarlo as mc
 
     real = ex.fly_batch
@@ -389,7 +390,7 @@ def test_fsw_process_options_are_not_refused():
     under logarithmic steering too); that side does not refuse them."""
     from flight_sw.config import FswConfig
     from flight_sw.options import parse_assignment
-    from rt_sim.run.linked import _fsw_command
+    from rt_sim.run.fsw_process import fsw_command as _fsw_command
     scn = load_scenario("nominal", ["fsw.steering=logarithmic"])
     argv = _fsw_command("builtin", scn, "r1", "tcp/127.0.0.1:1", "id")
     sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]

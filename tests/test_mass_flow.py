@@ -35,7 +35,7 @@ def test_midpoint_mass_flow_is_thrust_over_isp_g():
 
 
 def _fly(**sets):
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario
     return fly_batch(load_scenario("nominal", sets))
 

@@ -101,7 +101,7 @@ def test_twenty_runs_identical_run_twice(campaign_twice):
 def test_reflying_one_index_gives_its_summary_exactly(campaign_twice):
     from rt_sim.cli.main import build_parser
     from rt_sim.cli.campaign import montecarlo_scenario
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     a, _ = campaign_twice
     rec = a.records[7]
     cmd = mc.reflight_command(a.base, a.steering, a.seed, rec["index"], a.dset)
@@ -220,7 +220,7 @@ def test_embedded_cluster_is_loopback_only():
 
 # ------------------------------------------------------------------ failures and output
 def test_failures_are_counted_and_exceptions_kept(dset, monkeypatch):
-    import rt_sim.run.executive as ex
+    import rt_sim.run.flight as ex
     real = ex.fly_batch
 
     def flaky(scn):
@@ -289,6 +289,6 @@ def test_set_applies_to_every_run_and_to_the_reflight():
     args = build_parser().parse_args(shlex.split(cmd)[1:])
     scn = montecarlo_scenario(args)
     assert scn["fsw.drag_model"] == "fixed" and scn["fsw.mass_flow"] == "thesis"
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     again = mc.deterministic_summary(fly_batch(scn).summary)
     assert again == res.records[1]["summary"]

@@ -111,7 +111,7 @@ FSW_PROCESS = textwrap.dedent("""
     # and its part path from the plant, as flight_sw/__main__.py would.
     import json, sys
     from flight_sw.recorder import FswRecorder
-    from rt_sim.run.executive import fly_batch          # only to replay a flight's telemetry
+    from rt_sim.run.flight import fly_batch          # only to replay a flight's telemetry
     from rt_sim.scenario import load_scenario
     args = json.loads(sys.argv[1])
     rec = fly_batch(load_scenario("nominal"))

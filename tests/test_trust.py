@@ -9,7 +9,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,9 +17,10 @@ from links.messages import ImuFrame, NavFrame, SensorFrame
 from links.transport import FswLink, HandshakeError, PlantLink
 from links.zenoh_config import free_loopback_port, tcp_endpoint
 from rt_sim.plant import kernel as P
-from rt_sim.run.executive import fly_batch
+from rt_sim.run.flight import fly_batch
 from rt_sim.run.outcome import EXIT_STATUS, Outcome, exit_status
 from rt_sim.scenario import load_scenario
+from rt_sim.run.options import FlyOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 RTSIM = [sys.executable, "-m", "rt_sim.cli.main"]
@@ -157,11 +157,7 @@ def test_a_fault_drill_where_it_cannot_happen_is_refused(tmp_path):
 
 
 def _linked_args(**kw):
-    base = dict(mode="lockstep", run_id=None, port=0, listen=None, zenoh_config=None,
-                allow_remote=False, fsw="builtin", connect=None, no_record=False,
-                viewer="none")
-    base.update(kw)
-    return SimpleNamespace(**base)
+    return FlyOptions(**{"mode": "lockstep", "viewer": "none", **kw})
 
 
 def test_lockstep_and_batch_recordings_hold_the_same_signals(tmp_path):

@@ -16,6 +16,9 @@ from flight_sw.options import OptionError
 from rt_sim import strict_json
 from rt_sim.cli import campaign as cli_campaign
 from rt_sim.cli import regress as cli_regress
+from rt_sim.run.flight import compile_kernels, fly_batch
+from rt_sim.run.linked import fly_linked
+from rt_sim.run.options import FlyOptions
 from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_USAGE, exit_status
 
 SUMMARY_ROWS = (
@@ -104,24 +107,23 @@ def cmd_fly(args) -> int:
         scn = montecarlo_scenario(args)
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
-    if args.no_record and (args.record or args.viewer not in (None, "none")):
-        flag = f"--record {args.record}" if args.record else f"--viewer {args.viewer}"
+    opts = FlyOptions.from_namespace(args)            # typed from here on
+    if opts.no_record and (opts.record or opts.viewer not in (None, "none")):
+        flag = f"--record {opts.record}" if opts.record else f"--viewer {opts.viewer}"
         raise UsageError(f"{flag} and --no-record: choose one (--no-record: no recording, "
                          "no viewer)")
-    _check_drills(scn, args)
-    if args.mode == "batch":
-        from rt_sim.run.executive import fly_batch
+    _check_drills(scn, opts)
+    if opts.mode == "batch":
         rec = fly_batch(scn)
     else:
-        from rt_sim.run.linked import fly_linked
-        rec = fly_linked(scn, args)
+        rec = fly_linked(scn, opts)
     print(format_summary(rec.summary))
     if args.summary:
         strict_json.write(args.summary, rec.summary, sort_keys=True)
-    if args.mode == "batch":
-        if not args.no_record:
-            from rt_sim.record.recording import record_and_show
-            record_and_show(rec, args.record, args.viewer)
+    if opts.mode == "batch":
+        if not opts.no_record:
+            from rt_sim.record.recording import record_and_show   # rerun: only when recording
+            record_and_show(rec, opts.record, opts.viewer)
     elif rec.viewer is not None:
         from rt_sim.record.recording import serve_viewer
         serve_viewer(rec.viewer)         # after the summary: a web viewer serves until Ctrl-C
@@ -131,20 +133,19 @@ def cmd_fly(args) -> int:
 DRILL_KEYS = ("fault.kill_fsw_at_s", "fault.stop_fsw_at_s")
 
 
-def _check_drills(scn, args) -> None:
+def _check_drills(scn, opts: FlyOptions) -> None:
     """A fault drill needs a flight-software process that rtsim started: refuse it where it
     would silently not happen."""
     for key in DRILL_KEYS:
-        if scn[key] > 0.0 and args.mode == "batch":
+        if scn[key] > 0.0 and opts.mode == "batch":
             raise UsageError(f"{key}: a fault drill needs a flight-software process "
                              "(--mode lockstep or realtime), not --mode batch")
-        if scn[key] > 0.0 and args.fsw == "external":
+        if scn[key] > 0.0 and opts.fsw == "external":
             raise UsageError(f"{key}: a fault drill needs a flight software rtsim starts, "
                              "not --fsw external")
 
 
 def cmd_compile(args) -> int:
-    from rt_sim.run.executive import compile_kernels
     secs = compile_kernels()
     print(f"rtsim: kernels compiled or loaded in {secs:.1f} s "
           f"(cache {os.environ.get('NUMBA_CACHE_DIR', 'numba default')})")

@@ -452,7 +452,7 @@ def sensor_outputs(x):
 def fly_fixed_nozzle(state0, n_frames, cmd, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
     """Open-loop flight with a constant nozzle command; returns the truth history.
 
-    Used by the benchmark and tests; the closed loop lives in rt_sim/run/executive.py.
+    Used by the benchmark and tests; the closed loop lives in rt_sim/run/loop.py.
     """
     hist = np.empty((n_frames, N_TRUTH))
     x = state0.copy()

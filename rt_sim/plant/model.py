@@ -33,6 +33,11 @@ class TruthModel:
         x[plant.S_QUAT:plant.S_QUAT + 4] = plant.initial_quaternion(self.launch_angle_rad)
         return x
 
+    def kernel_tables(self) -> tuple:
+        """The kernel's parameter vector and tables, in its argument order."""
+        return (self.params, self.thrust_tab, self.wind_tab, self.ca_tab, self.cn_tab,
+                self.xcp_tab)
+
     def frame(self, state: np.ndarray, k: int, cmd_prev: np.ndarray, cmd_new: np.ndarray):
         """(state at t_k, commands) -> (state, sensor_out, truth_out) at t_{k+1}."""
         return plant.plant_frame(state, k, cmd_prev, cmd_new, self.params, self.thrust_tab,

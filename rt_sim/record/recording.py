@@ -406,7 +406,7 @@ class PlantRecorder:
         self.queue.pump(1, backlog=self.flush_rows)
 
     def on_frame(self, k: int, t_s: float, truth_row: np.ndarray, cmd, stats) -> None:
-        """``run_frames``'s ``on_frame`` hook (rt_sim/run/executive.py): ``add_frame`` with the
+        """``run_frames``'s ``on_frame`` hook (rt_sim/run/loop.py): ``add_frame`` with the
         loop's per-frame numbers (lateness, compute, round trip, cumulative late and dropped
         counts)."""
         self.add_frame(k, t_s, truth_row, cmd, stats)

@@ -4,7 +4,7 @@ Campaigns and Monte Carlo fly thousands of batch flights, and a frame at a time 
 costs several times the physics. Here one kernel call flies frames until the flight software
 wants its 10 Hz steering cycle (Python: the thrust-mass estimator, predictive steering, the
 alpha command), which runs between the two halves of that frame's control cycle; then the
-kernel resumes. Per frame the kernel does exactly what ``executive.run_frames`` does with an
+kernel resumes. Per frame the kernel does exactly what ``loop.run_frames`` does with an
 ``InProcessPort``, calling the same kernels in the same order:
 
   sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [steering cycle, Python]
@@ -21,20 +21,28 @@ from flight_sw import state as S
 from flight_sw.core import FlightSoftware, control_cycle, estimate_cycle, steering_due
 from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
 from rt_sim.plant import kernel as plant
-from rt_sim.run.executive import LoopResult, LoopStart
 from rt_sim.plant.model import TruthModel
-from rt_sim.scenario import Scenario
 from rt_sim.plant.sensors import sensor_vector
+from rt_sim.run.loop import LoopResult, LoopStart
+from rt_sim.scenario import Scenario
 
 
 @njit(cache=True)
-def fly_until_steering(k0, n, resume, x, ideal, cmd_prev, truth_prev, noise, err, mstate,
-                       aided, fs, cv, kick_t_s, kick_gamma, kc_log, P, thrust_tab, wind_tab,
-                       ca_tab, cn_tab, xcp_tab, truth, cmds, sent, tlm):
+def fly_until_steering(k0, n, resume, loop, sensor_model, aided, fsw, plant_tabs, out):
     """Fly frames k0.. until n, or until a frame whose steering cycle is due: return that
     frame's index with its estimates done (call again with ``resume`` after the steering
-    cycle), or n. ``x``, ``ideal``, ``cmd_prev``, ``truth_prev``, ``mstate``, ``fs`` and ``cv``
-    carry the loop's state between calls and are updated in place."""
+    cycle), or n.
+
+    ``loop`` = (x, ideal, cmd_prev, truth_prev): the loop's state, carried between calls and
+    updated in place; ``sensor_model`` = (noise, err, mstate) (rt_sim/plant/sensors.py);
+    ``fsw`` = ``FlightSoftware.kernel_state()`` (its own state vectors and tables, updated in
+    place); ``plant_tabs`` = ``TruthModel.kernel_tables()``; ``out`` = (truth, cmds, sent,
+    tlm), filled by frame."""
+    x, ideal, cmd_prev, truth_prev = loop
+    noise, err, mstate = sensor_model
+    fs, cv, kick_t_s, kick_gamma, kc_log = fsw
+    P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab = plant_tabs
+    truth, cmds, sent, tlm = out
     cmd_new = np.empty(2)
     for k in range(k0, n):
         if not (resume and k == k0):
@@ -63,17 +71,16 @@ def fly_until_steering(k0, n, resume, x, ideal, cmd_prev, truth_prev, noise, err
 def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> LoopResult:
     """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
     st = LoopStart.of(scn, model, n)
-    sensors, truth, cmds, sent = st.sensors, st.truth, st.cmds, st.sent
     tlm = np.empty((n, S.N_TLM))
+    loop = (st.x, st.ideal, st.cmd_prev, st.truth_prev)
+    sensor_model = (st.sensors.noise, st.sensors.err, st.sensors.state)
+    out = (st.truth, st.cmds, st.sent, tlm)
+    fsw_state, tabs = fsw.kernel_state(), model.kernel_tables()
     aided = bool(scn["fsw.true_thrust_mass"])
     k, resume, interrupted = 0, False, False
     try:
         while k < n:
-            k = fly_until_steering(k, n, resume, st.x, st.ideal, st.cmd_prev, st.truth_prev,
-                                   sensors.noise, sensors.err, sensors.state, aided, fsw.fs,
-                                   fsw.cv, fsw.kick_t_s, fsw.kick_gamma, fsw.kc_log,
-                                   model.params, model.thrust_tab, model.wind_tab, model.ca_tab,
-                                   model.cn_tab, model.xcp_tab, truth, cmds, sent, tlm)
+            k = fly_until_steering(k, n, resume, loop, sensor_model, aided, fsw_state, tabs, out)
             if k < n:
                 fsw.steering_cycle()
                 resume = True
@@ -81,5 +88,5 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
         interrupted = True
     columns = {name: tlm[:k, S.TLM_NAMES.index(name)].copy() for name in fsw.tlm_names}
     zeros = np.zeros(k, dtype=np.int64)
-    return LoopResult(truth[:k], cmds[:k], columns, np.zeros(k, dtype=bool), zeros, zeros.copy(),
-                      k, interrupted, None, sent[:k])
+    return LoopResult(st.truth[:k], st.cmds[:k], columns, np.zeros(k, dtype=bool), zeros,
+                      zeros.copy(), k, interrupted, None, st.sent[:k])

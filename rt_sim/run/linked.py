@@ -1,223 +1,43 @@
 """Hardware-in-the-loop modes: the flight software as another process, over zenoh.
 
-* ``lockstep``: as fast as the link allows; the plant waits (bounded) for each command.
-* ``realtime``: frames paced to absolute deadlines on the monotonic clock (sleep, then spin
-  the last fraction, never drifting); a command is due 5 ms after its frame's deadline.
+* ``lockstep``: as fast as the link allows; the plant waits for each command, at most
+  ``run.lockstep_timeout_s``: a miss is a fault, so lockstep flies the batch trajectory bit
+  for bit, or says why not.
+* ``realtime``: frames paced to absolute deadlines on the monotonic clock; a command is due
+  5 ms after its frame's deadline, else it is *late*: counted, and the last command held; too
+  many in a row is a fault, more than ``run.max_late_commands`` in all makes the outcome
+  ``late``.
 
-Paced, a missing command is *late*: counted, and the last command held; too many in a row is
-a fault, more than ``run.max_late_commands`` in all makes the outcome ``late``. In lockstep a
-command that misses ``run.lockstep_timeout_s`` is a fault at once: lockstep flies the batch
-trajectory bit for bit, or says why not. The flight software is ``python -m flight_sw`` by default, any command (``--fsw CMD``) speaking the
-protocol in links/PROTOCOL.md, or ``--fsw external`` (one already running). It is told the
-run id, endpoint and recording id as environment variables ``RTSIM_RUN_ID``,
-``RTSIM_ENDPOINT``, ``RTSIM_RECORDING_ID``, and ``{run_id}``, ``{endpoint}``,
-``{recording_id}`` in CMD are replaced by them.
+The frame loop is rt_sim/run/loop.py's, with a ``LinkPort`` (rt_sim/run/ports.py) and, paced,
+a ``WallClock`` (rt_sim/run/clock.py); the flight-software process is rt_sim/run/fsw_process.py.
 """
 from __future__ import annotations
 
 import gc
 import math
-import os
-import shlex
-import signal
-import subprocess
-import sys
 import threading
 import time
 import uuid
 
 import numpy as np
 
-from flight_sw.options import format_assignment
 from links import realtime
-from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, TELEMETRY_NAMES, EndReason,
-                            NozzleCommand)
+from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
 from links.transport import PlantLink
 from links.wire import Decoder
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
-from rt_sim.run.executive import (AbortFlight, NoClock, finish_record, run_frames, set_outcome,
-                              warm_up_kernels)
 from rt_sim.plant.model import build_truth_model
+from rt_sim.run.clock import NoClock, WallClock
+from rt_sim.run.flight import FlightRecord, finish_record, set_outcome
+from rt_sim.run.fsw_process import fault_drill, fsw_command, start_fsw, stop_fsw, wait_for_fsw
+from rt_sim.run.loop import TruthSource, frames_to_fly, run_frames, warm_up_kernels
+from rt_sim.run.options import FlyOptions
+from rt_sim.run.ports import LinkPort
 from rt_sim.scenario import Scenario
 
-SPIN_NS = 300_000                 # spin the last 0.3 ms before a deadline
-WAIT_SLICE_S = 0.02               # re-check the flight software's liveliness this often
-FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for a while
-START_LEAD_NS = 100_000_000       # first deadline this long after the loop starts
 
-
-class WallClock:
-    """Absolute 10 ms deadlines on the monotonic clock; never drifts (no accumulated sleep)."""
-
-    def __init__(self, period_ns: int = FRAME_PERIOD_NS):
-        self.period_ns = period_ns
-        self.t0_ns = 0
-
-    def start(self) -> None:
-        self.t0_ns = time.monotonic_ns() + START_LEAD_NS
-
-    def deadline_ns(self, k: int) -> int:
-        return self.t0_ns + k * self.period_ns
-
-    def wait_frame(self, k: int) -> int:
-        """Wait for frame k's deadline; returns the lateness, ns (>= 0 means on or after it)."""
-        deadline = self.deadline_ns(k)
-        now = time.monotonic_ns()
-        if deadline - now > SPIN_NS:
-            time.sleep((deadline - now - SPIN_NS) * 1e-9)
-        while time.monotonic_ns() < deadline:
-            pass
-        return time.monotonic_ns() - deadline
-
-
-class LinkPort:
-    """The flight software behind the link: publish frame k, wait for command k.
-
-    Losing the flight software (its liveliness token gone; in lockstep, one command missing
-    ``lockstep_timeout_s``; paced, ``max_late`` late commands in a row: a hung process keeps
-    its token until the lease runs out) is a fault: it is recorded once, and from then on
-    every frame gets the policy's command without waiting: ``hold`` the last one, ``center``
-    the nozzle, or ``abort`` the run.
-    """
-
-    def __init__(self, link: PlantLink, clock, lockstep: bool, lost_event: threading.Event,
-                 policy: str = "hold", max_late: int = 20, lockstep_timeout_s: float = 0.5):
-        self.link = link
-        self.clock = clock
-        self.lockstep = lockstep
-        self.lost_event = lost_event
-        self.policy = policy
-        self.max_late = max_late
-        self.lockstep_timeout_ns = int(lockstep_timeout_s * 1e9)
-        self.rtt_ns: list[int] = []     # round trips of the commands that came in time
-        self.frame_rtt_ns: list[int] = []   # per frame, -1 where no command came in time
-        self.late_arrivals = 0          # commands that came after their deadline
-        self.seq_drops = {"stale": 0, "duplicate": 0, "future": 0}
-        self._answered = -1
-        self.telemetry: dict[int, tuple] = {}
-        self.fault: dict | None = None
-        self._late_run = 0
-        self.drill = None               # fault drill hook: called with k before each frame
-
-    def _declare_lost(self, k: int, reason: str):
-        if self.fault is None:
-            self.fault = {"reason": reason, "frame": k, "t_s": k * 0.01, "policy": self.policy}
-        if self.policy == "abort":
-            raise AbortFlight(reason)
-
-    def _policy_command(self, frame):
-        if self.policy == "center":
-            return NozzleCommand(frame.seq, frame.t_ns, 0.0, 0.0)
-        return None                     # hold: the loop keeps the last command
-
-    def frame_stats(self, stats: dict) -> None:
-        """The last frame's round trip (us, NaN if no command came in time) and the frames
-        dropped so far, into the frame loop's ``stats`` (rt_sim/run/executive.py)."""
-        rtt = self.frame_rtt_ns[-1] if self.frame_rtt_ns else -1
-        stats["round_trip_us"] = rtt * 1e-3 if rtt >= 0 else math.nan
-        stats["dropped"] = self.dropped_total()
-
-    def dropped_total(self) -> int:
-        return sum(self.link.dropped.values()) + sum(self.seq_drops.values())
-
-    def exchange(self, frame, k: int):
-        cmd = self._exchange(frame, k)
-        self.frame_rtt_ns.append(self._rtt_this_frame)
-        return cmd
-
-    def _exchange(self, frame, k: int):
-        self._rtt_this_frame = -1
-        if self.drill is not None:
-            self.drill(k)
-        if self.fault is not None:
-            self._declare_lost(k, self.fault["reason"])
-            return self._policy_command(frame)
-        if self.lost_event.is_set():
-            self._declare_lost(k, "flight software lost (liveliness)")
-            return self._policy_command(frame)
-        link = self.link
-        t_pub = time.monotonic_ns()          # before the put: an answer can beat its return
-        link.publish_sensor(frame)
-        if self.lockstep:
-            deadline = t_pub + self.lockstep_timeout_ns
-        else:
-            # 5 ms from the frame's deadline, or from when it actually went out if the plant
-            # itself overran (a stalled machine): a plant overrun is recorded as frame
-            # lateness, not blamed on the flight software
-            deadline = max(self.clock.deadline_ns(k), t_pub) + COMMAND_DELAY_NS
-        cmd = None
-        while True:
-            left = (deadline - time.monotonic_ns()) * 1e-9
-            if left <= 0 or self.lost_event.is_set():
-                break
-            got = link.recv_command(timeout_s=min(left, WAIT_SLICE_S))
-            if got is None:
-                continue
-            if got.seq == k:
-                cmd = got
-                self._answered = k
-                self._rtt_this_frame = time.monotonic_ns() - t_pub
-                self.rtt_ns.append(self._rtt_this_frame)
-                break
-            if got.seq > k:
-                self.seq_drops["future"] += 1     # no flight software answers a frame not sent
-            elif got.seq <= self._answered:
-                self.seq_drops["duplicate" if got.seq == self._answered else "stale"] += 1
-            else:
-                self.late_arrivals += 1           # the answer to an earlier frame, too late
-        self._drain_telemetry()
-        if cmd is None:
-            self._late_run += 1
-            if self.lost_event.is_set():
-                self._declare_lost(k, "flight software lost (liveliness)")
-                return self._policy_command(frame)
-            if self.lockstep:
-                self._declare_lost(k, "flight software unresponsive (no command within "
-                                      f"{self.lockstep_timeout_ns * 1e-9:g} s, lockstep)")
-                return self._policy_command(frame)
-            if self._late_run >= self.max_late:
-                self._declare_lost(k, f"flight software unresponsive ({self._late_run} late "
-                                      "commands in a row)")
-                return self._policy_command(frame)
-        else:
-            self._late_run = 0
-        return cmd
-
-    def _drain_telemetry(self, timeout_s: float = 0.0) -> None:
-        for tel in self.link.drain_telemetry(timeout_s):
-            self.telemetry[tel.seq] = (tel.t_ns * 1e-9, *tel.values)
-
-    def telemetry_rows(self, n: int) -> list[dict]:
-        """One dict per frame 0..n-1 of the flight software's telemetry, by the names of its
-        telemetry row (``t_s`` and the wire's TELEMETRY_NAMES); NaN where none came."""
-        self._drain_telemetry(0.2 if len(self.telemetry) < n else 0.0)
-        names = ("t_s", *TELEMETRY_NAMES)
-        nan_row = (math.nan,) * len(names)
-        return [dict(zip(names, self.telemetry.get(k, nan_row))) for k in range(n)]
-
-
-def _fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,
-                 scn_mode_realtime: bool = False, record: dict | None = None):
-    """argv of the flight software to start, or None for ``external``."""
-    if spec == "external":
-        return None
-    if spec == "builtin":
-        argv = [sys.executable, "-m", "flight_sw", "--run-id", run_id, "--connect", endpoint,
-                "--recording-id", recording_id, "--hello-timeout", f"{FSW_START_TIMEOUT_S:g}"]
-        for key, value in sorted(scn.fsw_options().items()):
-            argv += ["--set", format_assignment(key, value)]
-        if scn_mode_realtime:
-            argv.append("--realtime")
-        if record and record.get("path"):
-            argv += ["--record", str(record["path"])]
-        if record and record.get("live_url"):
-            argv += ["--live-url", record["live_url"]]
-        return argv
-    subst = {"run_id": run_id, "endpoint": endpoint, "recording_id": recording_id}
-    return [part.format(**subst) for part in shlex.split(spec)]
-
-
-def _percentiles_us(values_ns) -> dict:
+def percentiles_us(values_ns) -> dict:
+    """{p50, p99, max} in microseconds (NaN for none)."""
     if len(values_ns) == 0:
         return {"p50": math.nan, "p99": math.nan, "max": math.nan}
     a = np.asarray(values_ns, dtype=float) / 1000.0
@@ -225,7 +45,79 @@ def _percentiles_us(values_ns) -> dict:
             "max": float(a.max())}
 
 
-def fly_linked(scn: Scenario, args):
+class _Run:
+    """One linked flight's resources, opened in the start-up order and closed in reverse."""
+
+    def __init__(self, scn: Scenario, opts: FlyOptions):
+        self.scn, self.opts, self.mode = scn, opts, opts.mode
+        self.run_id = opts.run_id or f"r{uuid.uuid4().hex[:10]}"
+        self.recording_id = str(uuid.uuid4())
+        self.endpoint = opts.listen or tcp_endpoint(opts.port or free_loopback_port())
+        check_endpoints([self.endpoint], "--listen", allow_remote=opts.allow_remote)
+        check_endpoints(list(opts.connect), "--connect", allow_remote=opts.allow_remote)
+        self.conf = make_config("plant", listen=[self.endpoint],
+                                connect=list(opts.connect) or None,
+                                user_config_path=opts.zenoh_config,
+                                allow_remote=opts.allow_remote)
+        self.lost = threading.Event()
+        self.recorder = self.viewer = self.link = self.proc = None
+
+    def open_recorder(self) -> None:
+        if self.opts.no_record:
+            return
+        from rt_sim.record.recording import open_live   # rerun: not on the no-record path
+        self.recorder, self.viewer = open_live(self.run_id, self.recording_id, self.scn,
+                                               self.mode, self.opts.record, self.opts.viewer)
+        if self.viewer is not None:
+            print(f"rtsim: {self.viewer.describe()}", flush=True)      # live from frame 0
+
+    def open_link_and_fsw(self) -> None:
+        """Listen (answering no hello yet) and start the flight software, which compiles its
+        kernels and opens its recorder before it says hello."""
+        self.link = PlantLink(self.run_id, config=self.conf, recording_id=self.recording_id,
+                              software="rtsim-plant 0.1.0", on_fsw_lost=self.lost.set,
+                              answer_hellos=False)
+        # The plant judges a command's seq against the frame it waits for (LinkPort), rather
+        # than against the last one accepted: a forged or corrupt "future" seq must not make
+        # the real answers look stale.
+        self.link.decoder = Decoder(seq_check=False)
+        rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
+        self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
+                                self.recording_id, self.mode == "realtime", rec_args)
+        self.proc = start_fsw(self.argv, self.opts.fsw, self.run_id, self.endpoint,
+                              self.recording_id, self.mode)
+
+    def handshake(self) -> None:
+        self.link.answer_hellos()
+        if self.argv is None:
+            print(f"rtsim: waiting for a flight software: run id {self.run_id}, endpoint "
+                  f"{self.endpoint}", flush=True)
+        wait_for_fsw(self.link, self.proc, self.opts.fsw)
+
+    def end_of_run(self, frames: int, interrupted: bool) -> None:
+        reason = EndReason.INTERRUPTED if interrupted else EndReason.BURNOUT
+        try:
+            self.link.send_end_of_run(reason, t_ns=frames * FRAME_PERIOD_NS,
+                                      last_seq=max(0, frames - 1))
+        except Exception:
+            pass                                  # the link is closing: nothing to tell
+
+    def close(self, failed: bool) -> tuple[int | None, dict]:
+        """End the flight software and the link; on a failed start also the recorder (a
+        loadable file) and the viewer. Returns (fsw exit status, frames dropped by reason)."""
+        status = stop_fsw(self.proc)
+        dropped = dict(self.link.dropped) if self.link is not None else {}
+        if self.link is not None:
+            self.link.close()
+        if failed:
+            if self.recorder is not None:
+                self.recorder.close()
+            if self.viewer is not None:
+                self.viewer.stop()
+        return status, dropped
+
+
+def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     """Fly ``scn`` with the flight software in another process; returns a FlightRecord.
 
     Start-up, in this order, so that nothing compiles or warms up once the handshake is done
@@ -235,175 +127,88 @@ def fly_linked(scn: Scenario, args):
     kernels (compiling meanwhile on the other core); then the plant answers the hello, and the
     clock starts as soon as it is accepted.
     """
-    mode = args.mode
-    run_id = args.run_id or f"r{uuid.uuid4().hex[:10]}"
-    recording_id = str(uuid.uuid4())
-    endpoint = args.listen or tcp_endpoint(args.port or free_loopback_port())
-    check_endpoints([endpoint], "--listen", allow_remote=args.allow_remote)
-    connect = list(getattr(args, "connect", None) or [])
-    check_endpoints(connect, "--connect", allow_remote=args.allow_remote)
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    conf = make_config("plant", listen=[endpoint], connect=connect or None,
-                       user_config_path=args.zenoh_config, allow_remote=args.allow_remote)
-    lost = threading.Event()
-    pr = viewer = None
-    if not getattr(args, "no_record", False):
-        from rt_sim.record.recording import open_live
-        pr, viewer = open_live(run_id, recording_id, scn, mode, getattr(args, "record", None),
-                               getattr(args, "viewer", None))
-        if viewer is not None:
-            print(f"rtsim: {viewer.describe()}", flush=True)      # live from frame 0
-    link = None
-    proc = None
+    run = _Run(scn, opts)
+    run.open_recorder()
     rec = None
     try:
-        link = PlantLink(run_id, config=conf, recording_id=recording_id,
-                         software="rtsim-plant 0.1.0", on_fsw_lost=lost.set,
-                         answer_hellos=False)
-        # The plant judges a command's seq against the frame it waits for (LinkPort), rather
-        # than against the last one accepted: a forged or corrupt "future" seq must not make
-        # the real answers look stale.
-        link.decoder = Decoder(seq_check=False)
-        argv = _fsw_command(args.fsw, scn, run_id, endpoint, recording_id, mode == "realtime",
-                            pr.fsw_recorder_args() if pr is not None else None)
-        if argv is not None:
-            env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint,
-                       RTSIM_RECORDING_ID=recording_id, RTSIM_MODE=mode)
-            try:
-                proc = subprocess.Popen(argv, env=env, start_new_session=True)
-            except OSError as exc:
-                raise ValueError(f"--fsw {args.fsw!r}: cannot start ({exc.strerror})") from None
+        run.open_link_and_fsw()
         warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
-        link.answer_hellos()
-        if argv is None:
-            print(f"rtsim: waiting for a flight software: run id {run_id}, endpoint {endpoint}",
-                  flush=True)
-        _wait_for_fsw(link, proc, args.fsw)
+        run.handshake()
         startup_s = time.perf_counter() - wall0
-        scheduling = realtime.elevate() if mode == "realtime" else "normal"
-        clock = WallClock() if mode == "realtime" else NoClock()
-        port = LinkPort(link, clock, lockstep=(mode == "lockstep"), lost_event=lost,
-                        policy=scn["fault.fsw_loss"], max_late=scn["fault.max_consecutive_late"],
+        scheduling = realtime.elevate() if opts.mode == "realtime" else "normal"
+        clock = WallClock() if opts.mode == "realtime" else NoClock()
+        port = LinkPort(run.link, clock, lockstep=(opts.mode == "lockstep"),
+                        lost_event=run.lost, policy=scn["fault.fsw_loss"],
+                        max_late=scn["fault.max_consecutive_late"],
                         lockstep_timeout_s=scn["run.lockstep_timeout_s"])
-        port.drill = _fault_drill(scn, proc)
-        print(f"rtsim: {mode} flight started: run id {run_id}, endpoint {endpoint}", flush=True)
+        port.drill = fault_drill(scn, run.proc)
+        print(f"rtsim: {opts.mode} flight started: run id {run.run_id}, endpoint "
+              f"{run.endpoint}", flush=True)
         loop0 = time.perf_counter()
-        gc.collect()
-        gc.freeze()          # a full collection mid-flight can cost a frame deadline
-        gc.disable()
-        try:
-            res = run_frames(scn, model, port, clock,
-                             on_frame=pr.on_frame if pr is not None else None)
-        finally:
-            gc.enable()
-            gc.unfreeze()
-        loop_s = time.perf_counter() - loop0
-        reason = EndReason.INTERRUPTED if res.interrupted else EndReason.BURNOUT
-        try:
-            link.send_end_of_run(reason, t_ns=res.frames_flown * FRAME_PERIOD_NS,
-                                 last_seq=max(0, res.frames_flown - 1))
-        except Exception:
-            pass
-        rec = finish_record(scn, model, res, [], loop_s, mode=mode)
+        res = _fly_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, clock,
+                          run.recorder)
+        run.end_of_run(res.frames_flown, res.interrupted)
+        rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=opts.mode)
     finally:
-        fsw_status = _stop(proc)
-        dropped = dict(link.dropped) if link is not None else {}
-        if link is not None:
-            link.close()
-        if rec is None:
-            if pr is not None:
-                pr.close()                       # a failed start still leaves a loadable file
-            if viewer is not None:
-                viewer.stop()
+        fsw_status, dropped = run.close(failed=rec is None)
+    _link_summary(rec, run, port, res, fsw_status, dropped, startup_s, scheduling)
+    if run.recorder is not None:
+        # the file now; the viewer is served by the caller after it has shown the summary
+        try:
+            out = run.recorder.close(record=rec)
+        except BaseException:
+            if run.viewer is not None:
+                run.viewer.stop()
+            raise
+        print(f"recording: {out}", flush=True)
+        rec.summary["recording"] = str(out)
+        rec.viewer = run.viewer
+    return rec
+
+
+def _fly_frames(source, port, clock, recorder):
+    """The frame loop with the garbage collector frozen (a full collection mid-flight can
+    cost a frame deadline)."""
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        return run_frames(source, port, clock,
+                          on_frame=recorder.on_frame if recorder is not None else None)
+    finally:
+        gc.enable()
+        gc.unfreeze()
+
+
+def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status, dropped,
+                  startup_s: float, scheduling: str) -> None:
+    """The linked mode's part of the summary and timing: link counters, the fault (the
+    port's, the loop's, or a flight software that exited with an error) and the outcome."""
     s = rec.summary
-    s["run_id"] = run_id
-    if args.fsw != "builtin":
+    s["run_id"] = run.run_id
+    if run.opts.fsw != "builtin":
         s["steering"] = "external"
-        s["fsw"] = args.fsw
+        s["fsw"] = run.opts.fsw
     s["startup_s"] = startup_s
     s["scheduling"] = scheduling
-    s["recording_id"] = recording_id
+    s["recording_id"] = run.recording_id
     for reason, count in port.seq_drops.items():
         dropped[reason] = dropped.get(reason, 0) + count
     s["dropped_frames"] = {k: v for k, v in dropped.items() if v}
     s["late_arrivals"] = port.late_arrivals
-    s["frame_lateness_us"] = _percentiles_us(res.lateness_ns if mode == "realtime" else [])
-    s["rtt_us"] = _percentiles_us(port.rtt_ns)
+    s["frame_lateness_us"] = percentiles_us(res.lateness_ns if run.mode == "realtime" else [])
+    s["rtt_us"] = percentiles_us(port.rtt_ns)
     if fsw_status is not None:
         s["fsw_exit_status"] = fsw_status
     fault = port.fault or res.fault
     if fault is None and fsw_status not in (None, 0) and not res.interrupted:
         fault = {"reason": f"flight software exited with status {fsw_status}",
-                 "frame": res.frames_flown, "t_s": res.frames_flown * 0.01, "policy": "none"}
+                 "frame": res.frames_flown, "t_s": res.frames_flown * FRAME_S, "policy": "none"}
     if fault is not None:
         s["fault"] = fault
-    set_outcome(s, scn["run.max_late_commands"] if mode == "realtime" else 0)
+    set_outcome(s, run.scn["run.max_late_commands"] if run.mode == "realtime" else 0)
     rtt = np.asarray(port.frame_rtt_ns[:res.frames_flown], dtype=np.float64)
     rtt[rtt < 0] = math.nan
     rec.timing["round_trip_ns"] = rtt
-    if pr is not None:
-        # the file now; the viewer is served by the caller after it has shown the summary
-        try:
-            out = pr.close(record=rec)
-        except BaseException:
-            if viewer is not None:
-                viewer.stop()
-            raise
-        print(f"recording: {out}", flush=True)
-        s["recording"] = str(out)
-        rec.viewer = viewer
-    return rec
-
-
-def _fault_drill(scn: Scenario, proc):
-    """The scenario's fault drill (kill or stop the flight software at a sim time), or None."""
-    if proc is None:
-        return None
-    plan = [(int(round(scn[key] / 0.01)), sig) for key, sig in
-            (("fault.kill_fsw_at_s", signal.SIGKILL), ("fault.stop_fsw_at_s", signal.SIGSTOP))
-            if scn[key] > 0.0]
-    if not plan:
-        return None
-
-    def drill(k: int) -> None:
-        for frame, sig in plan:
-            if k == frame and proc.poll() is None:
-                os.kill(proc.pid, sig)
-    return drill
-
-
-def _wait_for_fsw(link: PlantLink, proc, spec: str) -> None:
-    deadline = time.monotonic() + FSW_START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if link.wait_for_fsw(0.2) is not None:
-            return
-        if proc is not None and proc.poll() is not None:
-            raise ValueError(f"--fsw {spec}: the flight software exited with status "
-                             f"{proc.returncode} before its hello")
-        if link.refused_hellos:
-            raise ValueError("flight software refused: protocol version or run mismatch "
-                             f"({link.refused_hellos} hello(s) refused)")
-    raise ValueError(f"no flight software hello within {FSW_START_TIMEOUT_S:.0f} s")
-
-
-def _stop(proc, grace_s: float = 5.0) -> int | None:
-    """End the flight software we started (and only it): wait, then TERM, then KILL. Returns
-    its exit status (negative: the signal that ended it), None if we started none."""
-    if proc is None:
-        return None
-    if proc.poll() is None:
-        try:
-            os.kill(proc.pid, signal.SIGCONT)      # a stopped process cannot act on TERM
-        except OSError:
-            pass
-    try:
-        proc.wait(timeout=grace_s)
-    except subprocess.TimeoutExpired:
-        proc.terminate()
-        try:
-            proc.wait(timeout=3.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode

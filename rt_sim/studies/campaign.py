@@ -512,7 +512,7 @@ def estimator_errors(rec) -> dict:
 def fly_case(scenario: str, overrides: dict) -> dict:
     """One campaign flight (runs on a worker): summary without timings, estimator numbers
     and error histories."""
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario
     rec = fly_batch(load_scenario(scenario, overrides))
     out = {k: v for k, v in rec.summary.items() if k not in ("wall_s", "realtime_factor")}

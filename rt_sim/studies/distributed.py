@@ -50,7 +50,7 @@ def run_chunk(fn: Callable, arg_tuples: Sequence[tuple]) -> list[Any]:
 
 def warm_worker() -> int:
     """Compile or load every numba kernel a batch flight uses; returns the worker's pid."""
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario
     for steering in ("predictive", "logarithmic", "exponential"):
         stop = 0.0 if steering == "predictive" else 13.0

@@ -378,7 +378,7 @@ def reflight_command(base: str, steering: str | None, seed: int, index: int,
 def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet,
             sets: Sequence[str] = ()) -> dict:
     """Fly run (seed, index); never raises: a failed flight is a record with ``error``."""
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     rec: dict[str, Any] = {"index": index, "seed": seed}
     try:
         scn = mc_scenario(base, seed, index, dset, list(sets), steering=steering)

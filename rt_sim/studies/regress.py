@@ -227,10 +227,9 @@ def compare(name: str, t_g: np.ndarray, golden: np.ndarray, t_f: np.ndarray, flo
 
 
 def _fly(scenario_toml: str, overrides: list[str], mode: str):
-    from types import SimpleNamespace
-
-    from rt_sim.run.executive import fly_batch
+    from rt_sim.run.flight import fly_batch
     from rt_sim.run.linked import fly_linked
+    from rt_sim.run.options import FlyOptions
     from rt_sim.scenario import Scenario, SCHEMA
     from flight_sw.options import flatten, parse_assignment, validate
     values = flatten(tomllib.loads(scenario_toml))
@@ -240,9 +239,7 @@ def _fly(scenario_toml: str, overrides: list[str], mode: str):
     scn = Scenario(values.get("name", "golden"), validate(SCHEMA, values), "golden")
     if mode == "batch":
         return fly_batch(scn)
-    return fly_linked(scn, SimpleNamespace(mode=mode, run_id=None, port=0, listen=None,
-                                           zenoh_config=None, allow_remote=False,
-                                           fsw="builtin", connect=None, no_record=True))
+    return fly_linked(scn, FlyOptions(mode=mode, no_record=True))
 
 
 def regress(overrides: list[str] | None = None, mode: str = "lockstep",
@@ -292,15 +289,21 @@ def _git_commit() -> str:
 def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None = None,
            timeout_s: float = 2.0) -> Report:
     """Feed a golden's recorded sensor frames, open loop and as fast as the link allows, into a
-    flight software process and compare its commands with the recorded ones."""
-    import os
+    flight software process and compare its commands with the recorded ones.
+
+    The frame loop is the one every mode flies (rt_sim/run/loop.py), with the recording as its
+    source and the flight software behind a lockstep ``LinkPort``: a command missing
+    ``timeout_s`` is a fault, and a faulted replay fails."""
     import threading
 
     from links.transport import PlantLink
     from links.wire import Decoder
     from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
-    from links.messages import unflatten_sensor
-    from rt_sim.run.linked import _fsw_command, _stop, _wait_for_fsw
+    from links.messages import EndReason
+    from rt_sim.run.clock import NoClock
+    from rt_sim.run.fsw_process import fsw_command, start_fsw, stop_fsw, wait_for_fsw
+    from rt_sim.run.loop import ReplaySource, run_frames
+    from rt_sim.run.ports import LinkPort
     from rt_sim.scenario import SCHEMA, Scenario
     from flight_sw.options import flatten, validate
 
@@ -317,30 +320,23 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     link.decoder = Decoder(seq_check=False)
     proc = None
     t_s, sensors = gold["sensor"]
-    cmds = np.full((t_s.size, 2), np.nan)
     try:
-        argv = _fsw_command(fsw, scn, run_id, endpoint, "")
-        env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint, RTSIM_MODE="replay")
-        proc = subprocess.Popen(argv, env=env, start_new_session=True) if argv else None
-        _wait_for_fsw(link, proc, fsw)
-        for k in range(t_s.size):
-            link.publish_sensor(unflatten_sensor(k, k * 10_000_000, sensors[k]))
-            deadline = time.monotonic() + timeout_s
-            while time.monotonic() < deadline and not lost.is_set():
-                got = link.recv_command(min(0.02, deadline - time.monotonic()))
-                if got is not None and got.seq == k:
-                    cmds[k] = (got.pitch_rad * DEG, got.yaw_rad * DEG)
-                    break
-            if lost.is_set():
-                break
+        proc = start_fsw(fsw_command(fsw, scn, run_id, endpoint, ""), fsw, run_id, endpoint, "",
+                         "replay")
+        wait_for_fsw(link, proc, fsw)
+        port = LinkPort(link, NoClock(), lockstep=True, lost_event=lost, policy="hold",
+                        lockstep_timeout_s=timeout_s)
+        res = run_frames(ReplaySource(sensors), port, NoClock())
         try:
-            from links.messages import EndReason
-            link.send_end_of_run(EndReason.COMPLETED, last_seq=max(0, t_s.size - 1))
+            link.send_end_of_run(EndReason.COMPLETED, last_seq=max(0, res.frames_flown - 1))
         except Exception:
-            pass
+            pass                                   # the link is closing: nothing to tell
     finally:
-        _stop(proc, grace_s=3.0)
+        stop_fsw(proc, grace_s=3.0)
         link.close()
+    cmds = np.full((t_s.size, 2), np.nan)
+    k_end = port.fault["frame"] if port.fault is not None else res.frames_flown
+    cmds[:k_end] = res.cmds[:k_end] * DEG
     t_c, recorded = gold["command"]
     tol_cmd = {f"nozzle_cmd_{ax}_deg": tol[f"nozzle_cmd_{ax}_deg"] for ax in ("pitch", "yaw")}
     return compare(f"replay {gdir.name} -> {fsw}", t_c, recorded, t_c, cmds,

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from rt_sim.plant import kernel as plant
-from rt_sim.run.executive import fly_batch
+from rt_sim.run.flight import fly_batch
 from rt_sim.scenario import load_scenario
 from rt_sim.plant.vehicle import CA_TABLE
 

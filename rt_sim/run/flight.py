@@ -1,0 +1,128 @@
+"""A whole flight and what it produced: ``FlightRecord``, and the batch ways to fly one.
+
+``fly_batch`` flies the frame loop's fast path (rt_sim/run/fused.py); ``fly_batch_stepwise``
+the same flight a frame at a time through rt_sim/run/loop.py with the flight software in this
+process, as its own process runs it (the fused loop's check); linked flights are
+rt_sim/run/linked.py. ``finish_record`` turns a loop's result into the record and its summary
+(rt_sim/run/summary.py) with the flight's outcome (rt_sim/run/outcome.py).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flight_sw.config import FswConfig
+from flight_sw.core import FlightSoftware
+from links.messages import FRAME_S
+from rt_sim.plant.model import TruthModel, build_truth_model
+from rt_sim.run.clock import NoClock
+from rt_sim.run.fused import fly_fused
+from rt_sim.run.loop import LoopResult, TruthSource, frames_to_fly, run_frames, warm_up_kernels
+from rt_sim.run.outcome import flight_outcome
+from rt_sim.run.ports import InProcessPort
+from rt_sim.run.summary import flight_summary
+from rt_sim.scenario import Scenario, load_scenario
+
+
+@dataclass
+class FlightRecord:
+    """Everything a flight produced, by frame."""
+
+    scenario: Scenario
+    model: TruthModel
+    truth_t_s: np.ndarray                  # stamp of each truth row (t_{k+1})
+    truth: np.ndarray                      # (frames, N_TRUTH)
+    fsw_t_s: np.ndarray                    # stamp of each sensor frame (t_k)
+    fsw: dict[str, np.ndarray]             # flight-software telemetry by name
+    nozzle_cmd: np.ndarray                 # (frames, 2) commands as applied
+    summary: dict = field(default_factory=dict)
+    predictive_updates: list = field(default_factory=list)
+    timing: dict[str, np.ndarray] = field(default_factory=dict)   # per-frame link/clock data
+    sensors: np.ndarray | None = None      # (frames, N_SENSOR_VECTOR): the frames sent
+    viewer: object = None                  # a live viewer still running (linked modes)
+
+
+def fly_batch(scn: Scenario) -> FlightRecord:
+    """Plant and flight software in one process, no link, no clock: the fused loop."""
+    wall0 = time.perf_counter()
+    model = build_truth_model(scn)
+    fsw = FlightSoftware(FswConfig.from_options(scn.values))
+    res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
+    wall = time.perf_counter() - wall0
+    return finish_record(scn, model, res, list(getattr(fsw.steering, "updates", [])), wall,
+                         mode="batch")
+
+
+def fly_batch_stepwise(scn: Scenario) -> FlightRecord:
+    """``fly_batch`` through ``run_frames`` and an ``InProcessPort``: a frame at a time, the
+    flight software called as the flight-software process calls it (the fused loop's check)."""
+    wall0 = time.perf_counter()
+    model = build_truth_model(scn)
+    port = InProcessPort(FswConfig.from_options(scn.values))
+    res = run_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, NoClock())
+    wall = time.perf_counter() - wall0
+    return finish_record(scn, model, res, port.predictive_updates(), wall, mode="batch")
+
+
+def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightRecord:
+    n = res.frames_flown
+    truth_t = (np.arange(n) + 1) * FRAME_S
+    fsw_t = np.arange(n) * FRAME_S
+    tlm = res.tlm
+    t_bo = model.t_burnout_s
+    t_tailoff = float(model.thrust_tab[-2, 0])
+    summ = {"scenario": scn.name, "steering": scn["fsw.steering"], "mode": mode}
+    if n and truth_t[-1] >= t_bo - 1e-9:
+        nan = np.full(n, math.nan)
+        summ.update(flight_summary(truth_t, res.truth, fsw_t, tlm.get("thrust_est_lbf", nan),
+                                   tlm.get("mass_est_slug", nan), t_bo, t_tailoff,
+                                   scn["fsw.q_desired_psf"]))
+    summ["wall_s"] = wall_s
+    summ["realtime_factor"] = (n * FRAME_S) / wall_s if wall_s > 0 else math.inf
+    summ["frames"] = n
+    summ["late_commands"] = int(res.late.sum())
+    if res.interrupted:
+        summ["interrupted"] = True
+    if res.fault is not None:
+        summ["aborted"] = True
+        summ["fault"] = res.fault
+    if n * FRAME_S < t_bo - 1e-9:
+        summ["t_reached_s"] = n * FRAME_S
+    bad = ~np.isfinite(res.truth).all(axis=1)
+    if bad.any() and res.fault is None:
+        k_bad = int(np.argmax(bad))
+        summ["fault"] = {"reason": "plant state not finite", "frame": k_bad,
+                         "t_s": (k_bad + 1) * FRAME_S, "policy": "none"}
+    set_outcome(summ, None)
+    timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
+    return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,
+                        timing, res.sensors)
+
+
+def set_outcome(summ: dict, max_late_commands: int | None) -> str:
+    """``summ["outcome"]`` from the summary's own fields (rt_sim/run/outcome.py); returns it."""
+    out = flight_outcome(interrupted=bool(summ.get("interrupted")),
+                         aborted=bool(summ.get("aborted")), fault="fault" in summ,
+                         late_commands=int(summ.get("late_commands", 0)),
+                         max_late_commands=max_late_commands)
+    summ["outcome"] = out.value
+    return out.value
+
+
+def compile_kernels() -> float:
+    """Compile (or load) every numba kernel any flight uses, into the cache; returns seconds.
+
+    ``make setup`` runs it (``rtsim compile``), so the first ``make run`` starts flying within
+    seconds: the plant's frame-loop kernels, the flight software's under each steering law
+    (its own warm-up), and the fused batch loop (a short noisy flight past the first
+    predictive update)."""
+    t0 = time.perf_counter()
+    scn = load_scenario("nominal", ["sensors.noise=realistic", "run.stop_s=12.5"])
+    warm_up_kernels(scn, build_truth_model(scn))
+    for steering in ("predictive", "logarithmic", "exponential"):
+        FlightSoftware(FswConfig.from_options({"fsw.steering": steering})).warm_up()
+    fly_batch(scn)
+    return time.perf_counter() - t0

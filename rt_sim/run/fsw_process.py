@@ -1,0 +1,114 @@
+"""The flight-software process rtsim starts (and only that one): its command line, its start,
+the wait for its hello, its end, and the fault drills that kill or stop it.
+
+The flight software is ``python -m flight_sw`` by default, any command (``--fsw CMD``)
+speaking the protocol in links/PROTOCOL.md, or ``--fsw external`` (one already running). It
+is told the run id, endpoint and recording id as environment variables ``RTSIM_RUN_ID``,
+``RTSIM_ENDPOINT``, ``RTSIM_RECORDING_ID``, and ``{run_id}``, ``{endpoint}``,
+``{recording_id}`` in CMD are replaced by them.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+from flight_sw.options import format_assignment
+from links.messages import FRAME_S
+from links.transport import PlantLink
+from rt_sim.scenario import Scenario
+
+FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for a while
+
+
+def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,
+                realtime: bool = False, record: dict | None = None) -> list[str] | None:
+    """argv of the flight software to start, or None for ``external``."""
+    if spec == "external":
+        return None
+    if spec == "builtin":
+        argv = [sys.executable, "-m", "flight_sw", "--run-id", run_id, "--connect", endpoint,
+                "--recording-id", recording_id, "--hello-timeout", f"{FSW_START_TIMEOUT_S:g}"]
+        for key, value in sorted(scn.fsw_options().items()):
+            argv += ["--set", format_assignment(key, value)]
+        if realtime:
+            argv.append("--realtime")
+        if record and record.get("path"):
+            argv += ["--record", str(record["path"])]
+        if record and record.get("live_url"):
+            argv += ["--live-url", record["live_url"]]
+        return argv
+    subst = {"run_id": run_id, "endpoint": endpoint, "recording_id": recording_id}
+    return [part.format(**subst) for part in shlex.split(spec)]
+
+
+def start_fsw(argv: list[str] | None, spec: str, run_id: str, endpoint: str,
+              recording_id: str, mode: str) -> subprocess.Popen | None:
+    """Start ``argv`` in its own session (None: an external one, nothing to start)."""
+    if argv is None:
+        return None
+    env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint,
+               RTSIM_RECORDING_ID=recording_id, RTSIM_MODE=mode)
+    try:
+        return subprocess.Popen(argv, env=env, start_new_session=True)
+    except OSError as exc:
+        raise ValueError(f"--fsw {spec!r}: cannot start ({exc.strerror})") from None
+
+
+def wait_for_fsw(link: PlantLink, proc, spec: str, timeout_s: float = FSW_START_TIMEOUT_S) -> None:
+    """Until a flight software's hello is accepted and its token seen; one-line ValueError if
+    it exits first, is refused, or does not come."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if link.wait_for_fsw(0.2) is not None:
+            return
+        if proc is not None and proc.poll() is not None:
+            raise ValueError(f"--fsw {spec}: the flight software exited with status "
+                             f"{proc.returncode} before its hello")
+        if link.refused_hellos:
+            raise ValueError("flight software refused: protocol version or run mismatch "
+                             f"({link.refused_hellos} hello(s) refused)")
+    raise ValueError(f"no flight software hello within {timeout_s:.0f} s")
+
+
+def stop_fsw(proc, grace_s: float = 5.0) -> int | None:
+    """End the flight software we started (and only it): wait, then TERM, then KILL. Returns
+    its exit status (negative: the signal that ended it), None if we started none."""
+    if proc is None:
+        return None
+    if proc.poll() is None:
+        try:
+            os.kill(proc.pid, signal.SIGCONT)      # a stopped process cannot act on TERM
+        except OSError:
+            pass
+    try:
+        proc.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        proc.terminate()
+        try:
+            proc.wait(timeout=3.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def fault_drill(scn: Scenario, proc):
+    """The scenario's fault drill (kill or stop the flight software at a sim time) as a hook
+    called with k before each frame, or None."""
+    if proc is None:
+        return None
+    plan = [(int(round(scn[key] / FRAME_S)), sig) for key, sig in
+            (("fault.kill_fsw_at_s", signal.SIGKILL), ("fault.stop_fsw_at_s", signal.SIGSTOP))
+            if scn[key] > 0.0]
+    if not plan:
+        return None
+
+    def drill(k: int) -> None:
+        for frame, sig in plan:
+            if k == frame and proc.poll() is None:
+                os.kill(proc.pid, sig)
+    return drill

@@ -1,0 +1,36 @@
+"""Typed options of one ``rtsim fly`` (built once at the CLI edge, rt_sim/cli/main.py)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+MODES = ("realtime", "lockstep", "batch")
+
+
+@dataclass(frozen=True)
+class FlyOptions:
+    """How to fly a scenario (the scenario itself is a ``Scenario``)."""
+
+    mode: str = "realtime"               # realtime | lockstep | batch
+    fsw: str = "builtin"                 # builtin | external | a command
+    run_id: str | None = None            # None: generated
+    port: int = 0                        # zenoh listen port (0: a free one)
+    listen: str | None = None            # zenoh listen endpoint (wins over port)
+    connect: tuple[str, ...] = ()        # further zenoh endpoints to connect to
+    zenoh_config: str | None = None      # the user's zenoh JSON5 file
+    allow_remote: bool = False           # non-loopback endpoints allowed
+    record: str | None = None            # recording path (None: recordings/<time>-...)
+    no_record: bool = False              # no recording and no viewer
+    viewer: str | None = None            # spawn | web | none (None: by terminal)
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"--mode {self.mode}: expected one of {', '.join(MODES)}")
+
+    @classmethod
+    def from_namespace(cls, ns) -> "FlyOptions":
+        """From argparse's namespace: the fields it has, the defaults for the rest."""
+        kw = {f.name: getattr(ns, f.name) for f in fields(cls) if hasattr(ns, f.name)}
+        kw["connect"] = tuple(kw.get("connect") or ())
+        if kw.get("port") is None:
+            kw["port"] = 0
+        return cls(**kw)
