@@ -36,12 +36,12 @@ from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
 from flight_sw.wind_estimator import air_speed, wind_update
-from links.messages import (FRAME_PERIOD_NS, N_SENSOR_VECTOR, STEERING_DIVIDER,
+from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEERING_DIVIDER,
                             SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
                             ImuFrame, NavFrame, NozzleCommand, flatten_sensor)
 
-T_CONTROL_S = 0.01
-T_STEER_S = 0.1
+T_CONTROL_S = FRAME_S                       # the control cycle is the link's frame
+T_STEER_S = STEERING_DIVIDER * FRAME_S       # 10 control cycles
 FLARE_CYCLES = 10           # a steering command change is parcelled over 10 control cycles
 
 PHASE_NAMES = S.PHASE_NAMES

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 FRAME_PERIOD_NS = 10_000_000      # control cycle T = 10 ms (SPEC Sec. 1)
 COMMAND_DELAY_NS = 5_000_000      # computational delay: command effective at t_k + 5 ms (Sec. 6.1)
 STEERING_DIVIDER = 10             # steering cycle Ts = 10 T = 100 ms
-FRAME_S = FRAME_PERIOD_NS * 1e-9  # the frame period in seconds, for sim-time arithmetic
+FRAME_S = FRAME_PERIOD_NS / 1e9   # the frame period in seconds, for sim-time arithmetic
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

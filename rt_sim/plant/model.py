@@ -10,11 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant import vehicle
-from rt_sim.scenario import Scenario
 from rt_sim.plant.thrust import burnout_time, make_profile
 from rt_sim.plant.wind import make_wind_table, wind_direction_unit
+from rt_sim.scenario import Scenario
 
 
 @dataclass
@@ -51,7 +52,7 @@ class TruthModel:
 
     def frames_to_burnout(self, extra_s: float = 0.0) -> int:
         """Number of frames whose end reaches burnout (plus ``extra_s``)."""
-        return int(math.ceil(round((self.t_burnout_s + extra_s) / 0.01, 9)))
+        return int(math.ceil(round((self.t_burnout_s + extra_s) / FRAME_S, 9)))
 
 
 def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = False,

@@ -17,11 +17,10 @@ import numpy as np
 
 from numba import njit
 
-from links.messages import (SV_AID_MASS, SV_AID_THRUST, SV_ALT, SV_DTH, SV_DV, SV_NOZ_P,
+from links.messages import (FRAME_S, SV_AID_MASS, SV_AID_THRUST, SV_ALT, SV_DTH, SV_DV, SV_NOZ_P,
                             SV_NOZ_Y, SV_POS, SV_QUAT, SV_VEL)
 from rt_sim.plant import kernel as plant
 
-FRAME_S = 0.01
 
 
 @dataclass(frozen=True)

@@ -34,8 +34,11 @@ from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, SV_AID_MA
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel
 from rt_sim.plant.sensors import make_sensor_model
-from rt_sim.run.ports import AbortFlight
 from rt_sim.scenario import Scenario
+
+
+class AbortFlight(Exception):
+    """Raised by a port to end the flight (fault policy ``abort``)."""
 
 
 @dataclass

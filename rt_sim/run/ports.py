@@ -18,12 +18,9 @@ from flight_sw.core import FlightSoftware
 from flight_sw.state import TLM_NAMES
 from links.messages import COMMAND_DELAY_NS, FRAME_S, NozzleCommand, SensorFrame
 from links.transport import PlantLink
+from rt_sim.run.loop import AbortFlight
 
 WAIT_SLICE_S = 0.02               # re-check the flight software's liveliness this often
-
-
-class AbortFlight(Exception):
-    """Raised by a port to end the flight (fault policy ``abort``)."""
 
 
 class InProcessPort:

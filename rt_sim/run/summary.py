@@ -10,10 +10,9 @@ import math
 
 import numpy as np
 
-from links.messages import FRAME_PERIOD_NS, STEERING_DIVIDER
+from links.messages import FRAME_S, STEERING_DIVIDER
 from rt_sim.plant import kernel as plant
 
-FRAME_S = FRAME_PERIOD_NS * 1e-9
 
 EST_WINDOW_START_S = 16.0
 

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from links.messages import FRAME_PERIOD_NS, FRAME_S
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
 
@@ -146,10 +147,10 @@ def write_golden(rec, out_dir: Path) -> Path:
     stream = rr.RecordingStream("rtsim-golden", recording_id=str(uuid.uuid4()))
     stream.save(str(path))
     t, m = compare_matrix(rec)
-    frames = np.round(t / 0.01).astype(np.int64)
+    frames = np.round(t / FRAME_S).astype(np.int64)
     send_rows(stream, "/golden/compare", frames, np.round(t * 1e9).astype(np.int64), m)
     k = np.arange(rec.sensors.shape[0])
-    t_ns = k * 10_000_000
+    t_ns = k * FRAME_PERIOD_NS
     send_rows(stream, "/golden/sensor", k, t_ns, rec.sensors)
     send_rows(stream, "/golden/command", k, t_ns, rec.nozzle_cmd * DEG)
     stream.flush()
