@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from links.messages import ImuFrame, NavFrame, SensorFrame
-from links.transport import FswLink, HandshakeError, PlantLink
+from links.transport import PlantLink
 from links.zenoh_config import free_loopback_port, tcp_endpoint
 from rt_sim.plant import kernel as P
 from rt_sim.run.flight import fly_batch
@@ -56,18 +56,6 @@ def test_first_flight_with_an_empty_numba_cache_flies_as_batch(tmp_path):
     assert np.array_equal(got, batch.truth[:, P.T_QBAR])
 
 
-def test_the_plant_answers_no_hello_until_it_is_ready():
-    endpoint = tcp_endpoint(free_loopback_port())
-    with PlantLink("ready", listen=endpoint, answer_hellos=False) as plant, \
-            FswLink("ready", connect=endpoint) as fsw:
-        with pytest.raises(HandshakeError, match="no hello answer"):
-            fsw.hello(timeout_s=0.6)
-        assert plant.unanswered_hellos >= 2 and plant.fsw_hello is None
-        plant.answer_hellos()
-        assert fsw.hello(timeout_s=5.0).status == 1
-        assert plant.wait_for_fsw(5.0) is not None
-
-
 def _pad_frame(k: int) -> SensorFrame:
     t = k * 10_000_000
     return SensorFrame(k, ImuFrame(t, (0.32174, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0),
@@ -76,8 +64,8 @@ def _pad_frame(k: int) -> SensorFrame:
 
 
 def test_flight_software_silence_timer_starts_at_the_first_frame():
-    """A paced flight software gives up after 0.5 s of silence, but only once frames flow:
-    a plant that takes 2 s between the handshake and frame 0 still gets every answer."""
+    """A paced flight software gives up after 2 s of silence, but only once frames flow: a
+    plant that takes 3 s between the handshake and frame 0 still gets every answer."""
     endpoint = tcp_endpoint(free_loopback_port())
     with PlantLink("silence", listen=endpoint) as plant:
         fsw = subprocess.Popen([sys.executable, "-m", "flight_sw", "--run-id", "silence",
@@ -85,7 +73,7 @@ def test_flight_software_silence_timer_starts_at_the_first_frame():
                                cwd=ROOT, stderr=subprocess.PIPE, text=True)
         try:
             assert plant.wait_for_fsw(120.0) is not None
-            time.sleep(2.0)
+            time.sleep(3.0)
             answered = 0
             for k in range(30):
                 plant.publish_sensor(_pad_frame(k))

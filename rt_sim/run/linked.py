@@ -71,24 +71,26 @@ class _Run:
         if self.viewer is not None:
             print(f"rtsim: {self.viewer.describe()}", flush=True)      # live from frame 0
 
-    def open_link_and_fsw(self) -> None:
-        """Listen (answering no hello yet) and start the flight software, which compiles its
-        kernels and opens its recorder before it says hello."""
-        self.link = PlantLink(self.run_id, config=self.conf, recording_id=self.recording_id,
-                              software="rtsim-plant 0.1.0", on_fsw_lost=self.lost.set,
-                              answer_hellos=False)
-        # The plant judges a command's seq against the frame it waits for (LinkPort), rather
-        # than against the last one accepted: a forged or corrupt "future" seq must not make
-        # the real answers look stale.
-        self.link.decoder = Decoder(seq_check=False)
+    def start_fsw(self) -> None:
+        """Start the flight software: it compiles its kernels and opens its recorder before it
+        connects, so no zenoh session of either side is open while a compile hogs the CPU
+        (a starved session can miss its 1 s lease)."""
         rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
         self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
                                 self.recording_id, self.mode == "realtime", rec_args)
         self.proc = start_fsw(self.argv, self.opts.fsw, self.run_id, self.endpoint,
                               self.recording_id, self.mode)
 
+    def open_link(self) -> None:
+        """Listen, once the plant is ready: its hello answers mean "frame 0 follows"."""
+        self.link = PlantLink(self.run_id, config=self.conf, recording_id=self.recording_id,
+                              software="rtsim-plant 0.1.0", on_fsw_lost=self.lost.set)
+        # The plant judges a command's seq against the frame it waits for (LinkPort), rather
+        # than against the last one accepted: a forged or corrupt "future" seq must not make
+        # the real answers look stale.
+        self.link.decoder = Decoder(seq_check=False)
+
     def handshake(self) -> None:
-        self.link.answer_hellos()
         if self.argv is None:
             print(f"rtsim: waiting for a flight software: run id {self.run_id}, endpoint "
                   f"{self.endpoint}", flush=True)
@@ -122,10 +124,10 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
 
     Start-up, in this order, so that nothing compiles or warms up once the handshake is done
     and the flight software's silence timer can only start with frame 0: the viewer and the
-    plant's recorder; the link, listening but not yet answering hellos; the flight-software
-    process (it compiles its kernels and opens its recorder, then says hello); the plant's own
-    kernels (compiling meanwhile on the other core); then the plant answers the hello, and the
-    clock starts as soon as it is accepted.
+    plant's recorder; the flight-software process (it compiles its kernels and opens its
+    recorder, then connects and says hello); the plant's own kernels, compiling meanwhile on
+    the other core; then the plant listens and answers the hello (the flight software's
+    connection attempts retry until it does), and the clock starts as soon as it is accepted.
     """
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
@@ -133,8 +135,9 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     run.open_recorder()
     rec = None
     try:
-        run.open_link_and_fsw()
+        run.start_fsw()
         warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
+        run.open_link()
         run.handshake()
         startup_s = time.perf_counter() - wall0
         scheduling = realtime.elevate() if opts.mode == "realtime" else "normal"
