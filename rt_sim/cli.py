@@ -85,7 +85,9 @@ def cmd_fly(args) -> int:
         record_and_show(rec, args.record, args.viewer)
     elif rec.viewer is not None:
         from rt_sim.recording import serve_viewer
-        serve_viewer(rec.viewer)         # after the summary: a web viewer serves until Ctrl-C
+        # after the summary: a web viewer serves until Ctrl-C, unless the flight itself was
+        # interrupted (one Ctrl-C ends everything)
+        serve_viewer(rec.viewer, serve=not rec.summary.get("interrupted"))
     if rec.summary.get("interrupted"):
         return 130
     return 1 if rec.summary.get("aborted") else 0

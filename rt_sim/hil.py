@@ -271,6 +271,8 @@ def fly_linked(scn: Scenario, args):
         link.close()
         if pr is not None and "rec" not in locals():
             pr.close()                       # a failed start still leaves a loadable file
+            if viewer is not None:
+                viewer.stop()                # its own session: nobody else would end it
     s = rec.summary
     s["run_id"] = run_id
     if args.fsw != "builtin":

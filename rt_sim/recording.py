@@ -6,8 +6,9 @@ metadata under ``/meta/...``; timelines ``frame`` and ``sim_time`` (links/rr_log
 
 One recording from two processes: the plant picks the recording id and writes its own file
 at the final path; the flight-software process writes ``<path stem>.fsw.rrd`` with the same
-id; ``PlantRecorder.close`` merges the part into the final file (``rerun rrd merge``). With a
-live viewer, both processes also stream to the viewer's gRPC server on 127.0.0.1.
+id; ``PlantRecorder.close`` merges the part into the final file and compacts its chunks
+(``rerun rrd optimize``). With a live viewer, both processes also stream to the viewer's
+gRPC server on 127.0.0.1.
 
 Interrupted runs: the file sink writes chunks as they are sent (every ``FLUSH_ROWS``
 frames), so a killed run leaves a loadable file without the footer (``rerun rrd verify
@@ -453,10 +454,11 @@ class PlantRecorder:
         self.closed = True
         parts = [Path(p) for p in (parts if parts is not None else [self.fsw_part])]
         parts = [p for p in parts if p.is_file() and p.stat().st_size > 0]
-        if parts:
-            merge_recordings([self.path, *parts], self.path)
-            for p in parts:
-                p.unlink()
+        # compacted as it is merged: the flight went out in chunks of FLUSH_ROWS rows per
+        # entity (about 3,400 for a nominal flight), and a viewer pays per chunk
+        merge_recordings([self.path, *parts], self.path, compact=True)
+        for p in parts:
+            p.unlink()
         return self.path
 
     def __enter__(self) -> "PlantRecorder":
@@ -468,26 +470,46 @@ class PlantRecorder:
 
 # ---- files ----------------------------------------------------------------------------------
 
+def _say(line: str) -> None:
+    print(line, flush=True)              # stdout may be a pipe: a line must not wait in a buffer
+
+
 def _rerun(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
     from rt_sim.viewer import child_env, rerun_binary
     return subprocess.run([rerun_binary(), *args], capture_output=True, text=True,
                           timeout=timeout_s, env=child_env())
 
 
-def merge_recordings(parts: Sequence[str | Path], out: str | Path) -> Path:
+def merge_recordings(parts: Sequence[str | Path], out: str | Path, compact: bool = False) -> Path:
     """Merge .rrd files (same recording id: one recording) into ``out`` (may be a part).
 
-    ``--continue-on-error``: a part cut short by a killed process still contributes what it
-    holds. Written to a temporary file and renamed, so ``out`` is never half-written.
+    ``compact``: also merge the many small chunks a linked flight streams (one per entity
+    every ``FLUSH_ROWS`` frames) into a few large ones (``rerun rrd optimize``, about 0.2 s
+    for a nominal flight): the web viewer ingests a bounded number of chunks per frame, and
+    a 3,372-chunk flight took it over 40 s to load where the compacted file (under 300
+    chunks) loads at once. ``--continue-on-error``: a part cut short by a killed process
+    still contributes what it holds. Written to a temporary file and renamed, so ``out`` is
+    never half-written.
     """
     out = Path(out)
     tmp = out.with_name(out.name + ".merging")
-    res = _rerun("rrd", "merge", "--continue-on-error", *[str(p) for p in parts], "-o", str(tmp))
+    how = ("optimize", "--profile", "live") if compact else ("merge",)
+    res = _rerun("rrd", *how, "--continue-on-error", *[str(p) for p in parts], "-o", str(tmp))
     if res.returncode != 0 or not tmp.is_file():
         tmp.unlink(missing_ok=True)
-        raise RuntimeError(f"rerun rrd merge failed: {res.stderr.strip()[-500:]}")
+        raise RuntimeError(f"rerun rrd {how[0]} failed: {res.stderr.strip()[-500:]}")
     os.replace(tmp, out)
     return out
+
+
+def chunk_count(path: str | Path) -> int:
+    """Chunks in the recording's data store (what a viewer ingests one by one)."""
+    import warnings
+
+    import rerun.chunk as rc
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return len(rc.RrdReader(str(path)).stream().to_chunks())
 
 
 def verify_recording(path: str | Path, check_footers: bool = True) -> tuple[bool, str]:
@@ -506,7 +528,7 @@ def default_viewer_mode() -> str:
 
 
 def record_and_show(record, path: str | Path | None, viewer_mode: str | None,
-                    announce=print, serve_s: float | None = None) -> Path:
+                    announce=_say, serve_s: float | None = None) -> Path:
     """After a batch flight: start the viewer, record (streaming to it), print the path; with
     the web viewer, keep serving until Ctrl-C (or ``serve_s`` seconds)."""
     from rt_sim.viewer import start_viewer
@@ -584,18 +606,26 @@ def _announce_and_serve(out: Path, viewer, announce, serve_s: float | None) -> N
         serve_viewer(viewer, announce, serve_s)
 
 
-def serve_viewer(viewer, announce=print, serve_s: float | None = None) -> None:
-    """Say where the viewer is; a web viewer keeps serving until Ctrl-C (or ``serve_s``)."""
+def serve_viewer(viewer, announce=_say, serve_s: float | None = None, serve: bool = True) -> None:
+    """Say where the viewer is; a web viewer keeps serving until Ctrl-C or SIGTERM (or
+    ``serve_s``), then stops with one line, ``rtsim: viewer stopped``. The interrupt ends
+    the serving only: the caller's exit status stays that of the flight. ``serve=False``
+    (an interrupted flight): stop the web viewer now, with the same line."""
     web = viewer.mode == "web"
+    if web and not serve:
+        viewer.wait_until_interrupted(0.0)
+        return
     announce(viewer.describe() + ("  (Ctrl-C to stop)" if web else ""))
     if web:
         viewer.wait_until_interrupted(serve_s)
 
 
 def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=None,
-              viewer_mode: str | None = None):
+              viewer_mode: str | None = None, announce=_say):
     """Start the viewer (if any) and the plant's recorder for a realtime/lockstep flight.
 
+    The viewer's URL is announced as soon as it answers, before the flight software starts
+    and the clock runs, so a browser can be opened on the flight from its first second.
     Returns ``(plant_recorder, viewer)``. Hand ``plant_recorder.fsw_recorder_args()``
     (recording id, part path, live URL) to the flight-software process; give
     ``plant_recorder.on_frame`` to ``run_frames``; after the flight software has exited,
@@ -603,6 +633,8 @@ def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=N
     """
     from rt_sim.viewer import start_viewer
     viewer = start_viewer(viewer_mode or default_viewer_mode())
+    if viewer is not None:
+        announce(viewer.describe())
     try:
         pr = PlantRecorder(run_id, recording_id, record_path, viewer, scenario=scenario, mode=mode)
     except BaseException:

@@ -191,16 +191,30 @@ class Viewer:
             return f"web viewer: {self.web_url}"
         return f"native viewer (data at {self.grpc_url})"
 
-    def wait_until_interrupted(self, duration_s: float | None = None) -> None:
-        """Keep serving until Ctrl-C (or ``duration_s``, for tests), then stop."""
+    def wait_until_interrupted(self, duration_s: float | None = None, announce=None) -> bool:
+        """Keep serving until Ctrl-C or SIGTERM (rt_sim.cli maps it to KeyboardInterrupt), or
+        ``duration_s`` (tests), then stop the server and say so in one line (stderr).
+
+        Returns True if interrupted. The interrupt is consumed here: it ends the serving, not
+        the run, so a caller keeps the exit status of what it served (a good flight stays 0).
+        A second signal while the server is being stopped is ignored, so the stop completes
+        and leaves no viewer process behind.
+        """
         t_end = None if duration_s is None else time.monotonic() + duration_s
+        interrupted = False
         try:
             while self.alive() and (t_end is None or time.monotonic() < t_end):
                 time.sleep(0.2)
         except KeyboardInterrupt:
-            pass
+            interrupted = True
         finally:
-            self.stop()
+            exited = self.proc.poll()
+            with _signals_ignored():
+                self.stop()
+        say = announce or (lambda line: print(line, file=sys.stderr, flush=True))
+        say("rtsim: viewer stopped" if exited is None else
+            f"rtsim: viewer exited by itself (status {exited})")
+        return interrupted
 
     def stop(self, timeout_s: float = 5.0) -> None:
         """End the viewer's whole process group: SIGTERM, then SIGKILL after ``timeout_s``."""
@@ -226,6 +240,21 @@ class Viewer:
         for f in self.temp_files:
             Path(f).unlink(missing_ok=True)
         self.temp_files.clear()
+
+
+class _signals_ignored:
+    """SIGINT and SIGTERM ignored inside the block (main thread only; elsewhere a no-op)."""
+
+    def __enter__(self):
+        self.saved = []
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.saved.append((sig, signal.signal(sig, signal.SIG_IGN)))
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self.saved:
+            signal.signal(sig, handler)
 
 
 def resolve_mode(mode: str, *, quiet: bool = False) -> str:
@@ -284,8 +313,12 @@ def start_viewer(mode: str, files: tuple = (), *, grpc_port: int = 0, web_port: 
     raise RuntimeError(f"rerun viewer did not start ({' '.join(cmd)}): {last_err}")
 
 
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
 def view(recording_path: str | Path, web: bool, *, duration_s: float | None = None,
-         announce=print) -> int:
+         announce=_say) -> int:
     """``rtsim view RECORDING [--web]``: open a recording with the rtsim blueprint.
 
     rtsim recordings carry their blueprint; one without (another tool's, or a part file) gets

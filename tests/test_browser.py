@@ -25,7 +25,7 @@ from rt_sim.recording import PATH_COLOR, record_flight
 from rt_sim.viewer import HOST, start_viewer
 
 ROOT = Path(__file__).resolve().parent.parent
-CHROMIUM = "/usr/bin/chromium"
+CHROMIUM = os.environ.get("RTSIM_CHROMIUM", "/usr/bin/chromium")
 SCREENSHOT = ROOT / "docs" / "screenshot-nominal.png"
 VIEWPORT = {"width": 1600, "height": 1000}
 WAIT_S = 90.0
@@ -33,10 +33,20 @@ FLAGS = ["--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--no-first-run", "--disable-quic"]
 
-playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed "
-                                 "(pip install playwright; no `playwright install` needed)")
-if not Path(CHROMIUM).exists():
-    pytest.skip(f"{CHROMIUM} missing (apt-get install -y chromium)", allow_module_level=True)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def playwright(require):
+    """The browser driver; without it or the browser skip, under CI=true fail (conftest)."""
+    try:
+        import playwright.sync_api as pw
+    except ImportError:
+        pw = None
+    require(pw is not None, "playwright not installed (pip install playwright; no "
+            "`playwright install` needed)")
+    require(Path(CHROMIUM).is_file(), f"{CHROMIUM} missing (apt-get install -y chromium, "
+            "or RTSIM_CHROMIUM=/path/to/chromium)")
+    return pw
 
 
 def colour_cells(png: bytes, rows: int = 3, cols: int = 4) -> np.ndarray:
@@ -61,7 +71,7 @@ def colour_cells(png: bytes, rows: int = 3, cols: int = 4) -> np.ndarray:
     return counts
 
 
-def test_web_viewer_renders_the_nominal_flight(flight, tmp_path):
+def test_web_viewer_renders_the_nominal_flight(flight, tmp_path, playwright):
     rrd = record_flight(flight("nominal"), tmp_path / "nominal.rrd")
     viewer = start_viewer("web", (rrd,))
     outside: list[str] = []

@@ -22,7 +22,12 @@ from links.transport import FswLink, PlantLink
 from links.zenoh_config import describe, free_loopback_port, make_config
 from links.messages import ImuFrame, NavFrame, NozzleCommand, SensorFrame
 
-pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl")
+
+@pytest.fixture(scope="module", autouse=True)
+def _openssl(require):
+    """Before any certificate is made: without openssl skip here, fail under CI=true."""
+    require(shutil.which("openssl") is not None, "needs the openssl command line tool (not on PATH)")
+
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "remote"

@@ -187,3 +187,147 @@ def test_cli_view_web_opens_a_recording(nominal_rrd):
 def test_spawn_is_native_with_a_display(monkeypatch):
     monkeypatch.setenv("DISPLAY", ":0")
     assert resolve_mode("spawn") == "spawn"
+
+
+# ---- a linked flight's viewer: announced before the clock, stopped by SIGTERM afterwards -------
+
+class Lines:
+    """A child's merged stdout/stderr, read by a thread: every line with its arrival time."""
+
+    def __init__(self, p: subprocess.Popen):
+        import threading
+        self.p = p
+        self.lines: list[tuple[float, str]] = []
+        self._cond = threading.Condition()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            with self._cond:
+                self.lines.append((time.monotonic(), line.rstrip("\n")))
+                self._cond.notify_all()
+        with self._cond:
+            self.lines.append((time.monotonic(), None))
+            self._cond.notify_all()
+
+    def wait_for(self, pattern: str, timeout_s: float) -> re.Match:
+        """The first line matching ``pattern``, waiting at most ``timeout_s``."""
+        t_end = time.monotonic() + timeout_s
+        i = 0
+        with self._cond:
+            while True:
+                while i < len(self.lines):
+                    text = self.lines[i][1]
+                    if text is None:
+                        raise AssertionError(f"exited before {pattern!r}:\n{self.text()}")
+                    m = re.search(pattern, text)
+                    if m:
+                        return m
+                    i += 1
+                left = t_end - time.monotonic()
+                if left <= 0:
+                    raise AssertionError(f"no {pattern!r} within {timeout_s} s:\n{self.text()}")
+                self._cond.wait(left)
+
+    def text(self) -> str:
+        return "\n".join(t for _, t in self.lines if t is not None)
+
+
+def _fly(args: list[str]) -> tuple[subprocess.Popen, Lines]:
+    env = dict(os.environ)
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    p = subprocess.Popen([sys.executable, "-m", "rt_sim.cli", "fly", "nominal", *args], cwd=ROOT,
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         start_new_session=True)
+    return p, Lines(p)
+
+
+def _end(p: subprocess.Popen, pids: list[int]) -> None:
+    """Teardown: whatever of ours is still running, by pid (rtsim's group, the viewer's)."""
+    for pid in [p.pid, *pids]:
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    try:
+        p.wait(timeout=10)
+    finally:
+        p.stdout.close()
+
+
+def _alive(pids) -> list[int]:
+    return [q for q in pids if psutil.pid_exists(q) and psutil.Process(q).status() != "zombie"]
+
+
+def _rerun_pids(pid: int) -> list[int]:
+    """The rerun binary among ``pid``'s children, and its own children."""
+    out = []
+    for c in psutil.Process(pid).children(recursive=True):
+        try:
+            if os.path.basename(c.exe()) == "rerun" or any(
+                    os.path.basename(a.exe()) == "rerun" for a in c.parents()):
+                out.append(c.pid)
+        except psutil.Error:
+            pass
+    return out
+
+
+URL_LINE = r"web viewer: (http://127\.0\.0\.1:(\d+)/\?url=\S+)"
+
+
+def test_linked_flight_serves_the_viewer_before_the_clock_starts(tmp_path):
+    """With ``--fsw external`` the plant waits for a flight software that never comes: the
+    clock has not started, yet the URL is out and both the page and the data endpoint
+    answer. SIGTERM then ends rtsim and its viewer."""
+    p, out = _fly(["--mode", "realtime", "--viewer", "web", "--fsw", "external",
+                   "--record", str(tmp_path / "never.rrd")])
+    pids: list[int] = []
+    try:
+        m = out.wait_for(URL_LINE, 120)
+        out.wait_for(r"waiting for a flight software", 30)
+        pids = _rerun_pids(p.pid)
+        assert pids, "no rerun viewer process under rtsim"
+        url, web_port = m.group(1), int(m.group(2))
+        status, _h, body = get_page(web_port)
+        assert status == 200 and b"re_viewer" in body
+        grpc_port = int(re.search(r"127\.0\.0\.1%3A(\d+)%2Fproxy", url).group(1))
+        status, ctype, _data = read_data(grpc_port, web_port)
+        assert status == 200 and ctype.startswith("application/grpc-web")
+        assert "flight started" not in out.text()
+        os.kill(p.pid, signal.SIGTERM)
+        rc = p.wait(timeout=30)
+        assert rc == 130, out.text()
+        time.sleep(0.5)
+        assert not _alive(pids), f"viewer processes left: {_alive(pids)}"
+    finally:
+        _end(p, pids)
+
+
+def test_sigterm_after_the_flight_stops_the_viewer_and_keeps_the_status(tmp_path):
+    """After the summary a web viewer serves until Ctrl-C/SIGTERM; the signal ends the
+    serving (one line, ``rtsim: viewer stopped``), the rerun processes go with it, and the
+    exit status is the flight's (0), not 130."""
+    rrd = tmp_path / "served.rrd"
+    p, out = _fly(["--mode", "lockstep", "--viewer", "web", "--set", "run.stop_s=2",
+                   "--record", str(rrd)])
+    pids: list[int] = []
+    try:
+        first = out.wait_for(URL_LINE, 120)
+        out.wait_for(r"flight started", 120)
+        pids = _rerun_pids(p.pid)
+        out.wait_for(r"^frames\s+200$", 120)                  # the summary's last line
+        out.wait_for(re.escape(first.group(1)) + r"\s+\(Ctrl-C to stop\)", 60)
+        assert _alive(pids), "the viewer should still serve after the flight"
+        assert get_page(int(first.group(2)))[0] == 200
+        os.kill(p.pid, signal.SIGTERM)
+        rc = p.wait(timeout=30)
+        time.sleep(0.5)
+        text = out.text()
+        assert rc == 0, text
+        assert text.count("rtsim: viewer stopped") == 1, text
+        assert "rtsim: interrupted" not in text
+        assert not _alive(pids), f"viewer processes left: {_alive(pids)}"
+        assert rrd.is_file()
+    finally:
+        _end(p, pids)
