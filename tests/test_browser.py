@@ -12,7 +12,11 @@ path's blue), which the welcome screen or an empty view never has. The page may 
 from __future__ import annotations
 
 import os
+import re
 import shutil
+import signal
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -116,3 +120,247 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path, playwright):
     plots = counts.ravel()[:11]
     assert np.all(plots > 150), f"views without data (series-colour pixels per cell):\n{counts}"
     assert not outside, f"the page tried to leave the machine: {outside}"
+
+
+# ---- the live viewer during a realtime flight, and a finished recording in `rtsim view` -------
+#
+# The viewer's own state, read from the page: the served index.html keeps its WebHandle as
+# ``window._handle``, whose ``viewer_state()`` returns the Viewer Control API's GetStateResponse
+# (protobuf). Field numbers as rerun 0.41 writes them: response.3 = recording, recording.2 =
+# timeline, timeline.1 = name (a message holding the string), timeline.3 = {1: start, 2: end}
+# (ns on a duration timeline). A change of those shows up as "never reported a sim_time range".
+
+LIVE_STOP_S = 25.0                  # a realtime flight of at least 20 s
+LIVE_VIEWPORT = {"width": 1024, "height": 640}
+START_LEAD_S = 0.1                  # rt_sim.hil.START_LEAD_NS: frame 0 this long after the line
+STATE_JS = "() => window._handle ? Array.from(window._handle.viewer_state()) : null"
+
+
+def _varint(b: bytes, i: int) -> tuple[int, int]:
+    x = shift = 0
+    while True:
+        c = b[i]
+        i += 1
+        x |= (c & 0x7F) << shift
+        shift += 7
+        if c < 0x80:
+            return x, i
+
+
+def _fields(b: bytes) -> list[tuple[int, object]]:
+    """One protobuf message's (field number, value): ints for varints, bytes otherwise."""
+    out, i = [], 0
+    while i < len(b):
+        key, i = _varint(b, i)
+        num, wire = key >> 3, key & 7
+        if wire == 0:
+            v, i = _varint(b, i)
+        elif wire == 2:
+            n, i = _varint(b, i)
+            v, i = b[i:i + n], i + n
+        elif wire in (1, 5):
+            n = 8 if wire == 1 else 4
+            v, i = b[i:i + n], i + n
+        else:
+            raise ValueError(f"protobuf wire type {wire}")
+        out.append((num, v))
+    return out
+
+
+def sim_time_range(state: bytes) -> tuple[float, float] | None:
+    """(start, end) s of the ``sim_time`` timeline the viewer holds, None before any data."""
+    for num, rec in _fields(state):
+        if num != 3:
+            continue
+        for n2, tl in _fields(rec):
+            if n2 != 2:
+                continue
+            d = dict(_fields(tl))
+            if b"sim_time" in d.get(1, b"") and 3 in d:
+                r = dict(_fields(d[3]))
+                return r.get(1, 0) * 1e-9, r.get(2, 0) * 1e-9
+    return None
+
+
+class Browser:
+    """Headless Chromium on one page, refusing (and counting) anything beyond 127.0.0.1."""
+
+    def __init__(self, pw, viewport=VIEWPORT):
+        self.profile = tempfile.mkdtemp(prefix="rtsim-chromium-")
+        self.outside: list[str] = []
+        self._pw = pw.sync_playwright().start()
+        self.ctx = self._pw.chromium.launch_persistent_context(
+            self.profile, executable_path=CHROMIUM, headless=True, args=FLAGS, viewport=viewport)
+        self.ctx.route("**/*", self._guard)
+        self.page = self.ctx.new_page()
+
+    def _guard(self, route):
+        url = route.request.url
+        if url.startswith(f"http://{HOST}:") or url.startswith(("data:", "blob:")):
+            route.continue_()
+        else:
+            self.outside.append(url)
+            route.abort()
+
+    def open(self, url: str) -> None:
+        self.page.goto(url, wait_until="load", timeout=60_000)
+        self.page.wait_for_function("() => !!window._handle", timeout=90_000)
+
+    def sim_range(self):
+        raw = self.page.evaluate(STATE_JS)
+        return None if raw is None else sim_time_range(bytes(raw))
+
+    def close(self) -> None:
+        try:
+            self.ctx.close()
+        finally:
+            self._pw.stop()
+            shutil.rmtree(self.profile, ignore_errors=True)
+
+
+def _end_by_pid(p: subprocess.Popen, sig=signal.SIGTERM, timeout_s: float = 30.0) -> int:
+    """rtsim ends its viewer on SIGTERM; if it does not, its group and itself by pid."""
+    import psutil
+    try:
+        kids = [c.pid for c in psutil.Process(p.pid).children(recursive=True)]
+    except psutil.Error:
+        kids = []
+    try:
+        os.kill(p.pid, sig)
+        rc = p.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        rc = p.wait(timeout=10)
+    except ProcessLookupError:
+        rc = p.wait(timeout=10)
+    for pid in kids:                        # the rerun binary runs in its own session
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    return rc
+
+
+def _rtsim(args: list[str]):
+    import threading
+    env = dict(os.environ)
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    p = subprocess.Popen([sys.executable, "-m", "rt_sim.cli", *args], cwd=ROOT, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         start_new_session=True)
+    lines: list[tuple[float, str]] = []
+
+    def read():
+        for line in p.stdout:
+            lines.append((time.monotonic(), line.rstrip("\n")))
+    threading.Thread(target=read, daemon=True).start()
+    return p, lines
+
+
+def _wait_line(p, lines, pattern: str, timeout_s: float):
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        for t, text in list(lines):
+            m = re.search(pattern, text)
+            if m:
+                return t, m
+        if p.poll() is not None and not any(re.search(pattern, x) for _t, x in lines):
+            break
+        time.sleep(0.05)
+    raise AssertionError(f"no {pattern!r} within {timeout_s} s:\n" + "\n".join(x for _t, x in lines))
+
+
+@pytest.fixture(scope="module")
+def live_flight(playwright, tmp_path_factory):
+    """A realtime nominal flight of LIVE_STOP_S with the web viewer, the page opened in
+    Chromium as soon as the flight has started. Samples (plant sim time, viewer's latest
+    sim_time) every 0.5 s until the flight ends; the plant's sim time is the wall clock since
+    its "flight started" line less START_LEAD_S (late frames would make it smaller, so the
+    lag measured is, if anything, too large)."""
+    rrd = tmp_path_factory.mktemp("live") / "live.rrd"
+    p, lines = _rtsim(["fly", "nominal", "--mode", "realtime", "--viewer", "web",
+                       "--record", str(rrd), "--set", f"run.stop_s={LIVE_STOP_S}"])
+    browser = None
+    samples: list[tuple[float, float]] = []
+    try:
+        t_url, m = _wait_line(p, lines, r"web viewer: (http://127\.0\.0\.1:\d+/\?url=\S+)", 180)
+        t_start, _ = _wait_line(p, lines, r"flight started", 180)
+        assert t_url < t_start, "the URL must be printed before the flight starts"
+        browser = Browser(playwright, LIVE_VIEWPORT)
+        browser.open(m.group(1))
+        t_open = time.monotonic() - t_start - START_LEAD_S
+        while not any(x.startswith("recording: ") for _t, x in lines):
+            now = time.monotonic()
+            plant_t = now - t_start - START_LEAD_S
+            if plant_t > LIVE_STOP_S + 60:
+                raise AssertionError("the flight did not end")
+            r = browser.sim_range()
+            plant_t = 0.5 * (plant_t + time.monotonic() - t_start - START_LEAD_S)
+            if r is not None and plant_t < LIVE_STOP_S - 0.05:
+                samples.append((plant_t, r[1]))
+            time.sleep(0.5)
+        outside = list(browser.outside)
+    finally:
+        if browser is not None:
+            browser.close()
+        rc = _end_by_pid(p)
+    text = "\n".join(x for _t, x in lines)
+    return {"rrd": rrd, "samples": samples, "t_open": t_open, "rc": rc, "text": text,
+            "outside": outside}
+
+
+def test_live_viewer_trails_the_plant_by_at_most_1_s(live_flight):
+    """The viewer's latest sim time, sampled in the last 10 s of a 25 s realtime flight
+    (after the page has started and caught up), trails the plant's by at most 1 s (median of
+    the samples, robust to a stalled sample on a loaded 2-core machine)."""
+    s = np.array(live_flight["samples"]).reshape(-1, 2)
+    assert len(s), f"the viewer never reported a sim_time range\n{live_flight['text']}"
+    lag = s[:, 0] - s[:, 1]
+    window = s[:, 0] >= LIVE_STOP_S - 10.0
+    report = (f"page opened at plant t={live_flight['t_open']:.1f} s; first data at "
+              f"t={s[0, 0]:.1f} s; lag median {np.median(lag[window]) if window.any() else np.nan:.2f} s, "
+              f"max {lag[window].max() if window.any() else np.nan:.2f} s over {int(window.sum())} "
+              f"samples of the last 10 s; all: {np.round(lag, 2).tolist()}")
+    print(report)
+    assert window.sum() >= 8, report
+    assert np.median(lag[window]) <= 1.0, report
+    assert live_flight["rc"] == 0, live_flight["text"]
+    assert "rtsim: viewer stopped" in live_flight["text"]
+    assert not live_flight["outside"], f"the page tried to leave the machine: {live_flight['outside']}"
+
+
+def test_finished_realtime_recording_loads_whole_in_rtsim_view(live_flight, playwright):
+    """`rtsim view --web` of the realtime flight's recording: its whole sim_time range is in
+    the viewer within 5 s of the page's first data (a compacted file; 3,372 chunks took the
+    page over 40 s)."""
+    from rt_sim.recording import chunk_count, read_scalars
+    rrd = live_flight["rrd"]
+    end = max(float(t[-1]) for t, _v in read_scalars(rrd).values())
+    assert end >= LIVE_STOP_S - 0.02
+    n_chunks = chunk_count(rrd)
+    p, lines = _rtsim(["view", str(rrd), "--web"])
+    browser = None
+    try:
+        _t, m = _wait_line(p, lines, r"web viewer: (http://127\.0\.0\.1:\d+/\?url=\S+)", 60)
+        browser = Browser(playwright, VIEWPORT)
+        browser.open(m.group(1))
+        t_end = time.monotonic() + 120
+        t_first = r = None
+        while time.monotonic() < t_end:
+            r = browser.sim_range()
+            now = time.monotonic()
+            if r is not None and t_first is None:
+                t_first = now
+            if r is not None and r[1] >= end - 1e-6 or t_first and now - t_first > 30:
+                break
+            time.sleep(0.2)
+        assert t_first is not None, "the viewer never reported a sim_time range"
+        took = now - t_first
+        print(f"rtsim view: {n_chunks} chunks; whole range (0-{end:.2f} s) {took:.1f} s after "
+              f"the first data; range then {r}")
+        assert r[1] >= end - 1e-6 and took <= 5.0, (took, r, end, n_chunks)
+    finally:
+        if browser is not None:
+            browser.close()
+        _end_by_pid(p)
