@@ -66,10 +66,9 @@ class _Run:
         if self.opts.no_record:
             return
         from rt_sim.record.recording import open_live   # rerun: not on the no-record path
+        # its URL is printed as soon as it answers: live from frame 0
         self.recorder, self.viewer = open_live(self.run_id, self.recording_id, self.scn,
                                                self.mode, self.opts.record, self.opts.viewer)
-        if self.viewer is not None:
-            print(f"rtsim: {self.viewer.describe()}", flush=True)      # live from frame 0
 
     def start_fsw(self) -> None:
         """Start the flight software: it compiles its kernels and opens its recorder before it
