@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 FRAME_PERIOD_NS = 10_000_000      # control cycle T = 10 ms (SPEC Sec. 1)
 COMMAND_DELAY_NS = 5_000_000      # computational delay: command effective at t_k + 5 ms (Sec. 6.1)
@@ -97,13 +98,28 @@ NEUTRAL_COMMAND = NozzleCommand(seq=-1, t_ns=0, pitch_rad=0.0, yaw_rad=0.0)
 
 # The sensor frame flattened to one float64 vector, in the order of the wire layout
 # (links/PROTOCOL.md, SENSOR): what numba kernels on either side take instead of the objects.
-SENSOR_FIELDS: tuple[str, ...] = (
-    "dv_x_fps", "dv_y_fps", "dv_z_fps", "dtheta_x_rad", "dtheta_y_rad", "dtheta_z_rad",
-    "nozzle_pitch_rad", "nozzle_yaw_rad", "pos_x_ft", "pos_y_ft", "pos_z_ft", "vel_x_fps",
-    "vel_y_fps", "vel_z_fps", "alt_ft", "quat_w", "quat_x", "quat_y", "quat_z",
-    "aid_thrust_lbf", "aid_mass_slug")
-SV_DV, SV_DTH, SV_NOZ_P, SV_NOZ_Y, SV_POS, SV_VEL, SV_ALT, SV_QUAT = 0, 3, 6, 7, 8, 11, 14, 15
-SV_AID_THRUST, SV_AID_MASS = 19, 20
+# THE sensor layout, defined once: per field of the SENSOR payload (its name on the wire,
+# links/layouts.py derives the wire layout from this), the names of its float64 slots here.
+SENSOR_LAYOUT: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("dv_body_fps", ("dv_x_fps", "dv_y_fps", "dv_z_fps")),
+    ("dtheta_body_rad", ("dtheta_x_rad", "dtheta_y_rad", "dtheta_z_rad")),
+    ("nozzle_pitch_rad", ("nozzle_pitch_rad",)),
+    ("nozzle_yaw_rad", ("nozzle_yaw_rad",)),
+    ("pos_ft", ("pos_x_ft", "pos_y_ft", "pos_z_ft")),
+    ("vel_fps", ("vel_x_fps", "vel_y_fps", "vel_z_fps")),
+    ("alt_ft", ("alt_ft",)),
+    ("quat_be", ("quat_w", "quat_x", "quat_y", "quat_z")),
+    ("aid_thrust_lbf", ("aid_thrust_lbf",)),
+    ("aid_mass_slug", ("aid_mass_slug",)),
+)
+# The flat names of the vector's slots, and the slot where each field starts.
+SENSOR_FIELDS: tuple[str, ...] = tuple(slot for _, slots in SENSOR_LAYOUT for slot in slots)
+_SLOT = {name: SENSOR_FIELDS.index(slots[0]) for name, slots in SENSOR_LAYOUT}
+SV_DV, SV_DTH = _SLOT["dv_body_fps"], _SLOT["dtheta_body_rad"]                      # 0, 3
+SV_NOZ_P, SV_NOZ_Y = _SLOT["nozzle_pitch_rad"], _SLOT["nozzle_yaw_rad"]             # 6, 7
+SV_POS, SV_VEL, SV_ALT = _SLOT["pos_ft"], _SLOT["vel_fps"], _SLOT["alt_ft"]         # 8, 11, 14
+SV_QUAT = _SLOT["quat_be"]                                                          # 15
+SV_AID_THRUST, SV_AID_MASS = _SLOT["aid_thrust_lbf"], _SLOT["aid_mass_slug"]        # 19, 20
 N_SENSOR_VECTOR = len(SENSOR_FIELDS)
 
 
@@ -127,8 +143,6 @@ def unflatten_sensor(seq: int, t_ns: int, v) -> SensorFrame:
 # Link-control messages (appended with links/wire.py; byte layouts in links/PROTOCOL.md).
 # The integer codes below are wire values: never renumber them, only add.
 # --------------------------------------------------------------------------------------------
-
-from enum import IntEnum  # noqa: E402  (kept beside the types that use it)
 
 
 class Role(IntEnum):
