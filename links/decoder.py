@@ -63,7 +63,8 @@ assert (SV_AID_THRUST, SV_AID_MASS) == (PAYLOAD_SIZES[MsgType.SENSOR] // 8 - 2,
                                         PAYLOAD_SIZES[MsgType.SENSOR] // 8 - 1)
 _CORE = slice(0, SV_AID_THRUST)
 _DV, _DTH = slice(SV_DV, SV_DV + 3), slice(SV_DTH, SV_DTH + 3)
-_POS, _VEL, _QUAT = slice(SV_POS, SV_POS + 3), slice(SV_VEL, SV_VEL + 3), slice(SV_QUAT, SV_QUAT + 4)
+_POS, _VEL = slice(SV_POS, SV_POS + 3), slice(SV_VEL, SV_VEL + 3)
+_QUAT = slice(SV_QUAT, SV_QUAT + 4)
 _AID_ABS = HEADER_SIZE + 8 * SV_AID_THRUST         # both aid fields: 16 bytes from here
 _TLM_ABS = tuple(HEADER_SIZE + 8 * i for i in range(len(TELEMETRY_NAMES)))
 

@@ -19,7 +19,7 @@ time, so both processes agree) and ``sim_time`` (duration, ns).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from collections import deque
 from typing import Callable, Iterable, Mapping, Sequence
 
@@ -76,7 +76,6 @@ LINK_COLORS = ((148, 103, 189), (188, 189, 34), (23, 190, 207))
 
 def colored(groups: Iterable[Group], palette: Sequence) -> tuple[Group, ...]:
     """The groups with series colours from ``palette`` (where none were given)."""
-    from dataclasses import replace
     return tuple(g if g.colors else replace(g, colors=tuple(tuple(c) for c in palette[:len(g.series)]))
                  for g in groups)
 

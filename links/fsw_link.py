@@ -1,0 +1,139 @@
+"""The flight software's end of the link, :class:`FswLink`, and its :class:`HandshakeError`
+(import them through :mod:`links.transport`)."""
+from __future__ import annotations
+
+import collections
+import time
+from typing import Callable
+
+import zenoh
+
+from links import wire
+from links.link import DEFAULT_POLL_INTERVAL_S, _Link
+from links.messages import FswTelemetry, Hello, HelloStatus, NozzleCommand, Role, SensorFrame
+from links.wire import MsgType
+from links.zenoh_config import make_config
+
+
+class HandshakeError(RuntimeError):
+    """The plant refused the hello, or did not answer in time. ``reply`` is the plant's
+    answer (None on a timeout)."""
+
+    def __init__(self, message: str, reply: Hello | None = None):
+        super().__init__(message)
+        self.reply = reply
+
+
+class FswLink(_Link):
+    """The flight software's end: connects, receives sensor frames, publishes commands.
+
+    ``connect``: the plant's endpoint(s) (default ``tcp/127.0.0.1:7447``).
+    ``expect_frame_period_ns`` / ``expect_command_delay_ns``: sent in the hello (0 = accept
+    whatever the plant runs). ``on_plant_lost()`` / ``on_plant_alive()`` run on zenoh's thread.
+    ``rx``, ``sensor_capacity``, ``poll_interval_s``, ``spin_s``: how sensor frames are
+    received (links/transport.py's docstring).
+    """
+
+    ROLE = Role.FSW
+    PEER = Role.PLANT
+    DATA_IN = "sensors"
+    DATA_TYPE = MsgType.SENSOR
+
+    def __init__(self, run_id: str, connect=None, *, config: zenoh.Config | None = None,
+                 user_config_path=None, allow_remote: bool = False,
+                 software: str = "rtsim-fsw", recording_id: str = "",
+                 expect_frame_period_ns: int = 0, expect_command_delay_ns: int = 0,
+                 on_plant_lost: Callable[[], None] | None = None,
+                 on_plant_alive: Callable[[], None] | None = None,
+                 sensor_capacity: int = 256,
+                 rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
+                 spin_s: float = 0.0):
+        if config is None:
+            config = make_config("fsw", connect=connect, user_config_path=user_config_path,
+                                 allow_remote=allow_remote)
+        self.expect_frame_period_ns = expect_frame_period_ns
+        self.expect_command_delay_ns = expect_command_delay_ns
+        self.plant_hello: Hello | None = None
+        self._hello_replies: collections.deque = collections.deque(maxlen=64)
+        super().__init__(run_id, config=config, software=software, recording_id=recording_id,
+                         data_capacity=sensor_capacity, on_peer_lost=on_plant_lost,
+                         on_peer_alive=on_plant_alive, poll_interval_s=poll_interval_s,
+                         spin_s=spin_s, rx=rx)
+        try:
+            self._data_pub = self._publisher(self.keys.command)
+            self._telemetry_pub = self._publisher(self.keys.telemetry)
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def plant_alive(self) -> bool:
+        return self.peer_alive
+
+    def wait_plant_alive(self, timeout_s: float) -> bool:
+        return self.wait_peer_alive(timeout_s)
+
+    def _on_hello(self, h: Hello) -> None:
+        if h.role == Role.PLANT and h.status != HelloStatus.REQUEST:
+            self._hello_replies.append(h)
+
+    def _on_bad_control(self, raw: bytes) -> None:
+        last = self.control_decoder.last_drop
+        if last and last[0] == "bad_version" and last[1] == MsgType.HELLO:
+            self._hello_replies.append(("bad_version", last[2]))
+
+    def hello(self, timeout_s: float = 5.0, resend_s: float = 0.1) -> Hello:
+        """Handshake: wait for the plant's liveliness, send HELLO every ``resend_s`` until the
+        plant answers. Returns the plant's accepting answer; raises HandshakeError if it refuses
+        or nothing comes within ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        if not self.wait_plant_alive(max(0.0, deadline - time.monotonic())):
+            raise HandshakeError(
+                f"no plant alive on {self.keys.alive_plant} within {timeout_s:g} s")
+        self._hello_replies.clear()
+        while True:
+            seq = self._next_seq(MsgType.HELLO)
+            req = Hello(
+                role=Role.FSW, software=self.software, run_id=self.run_id,
+                recording_id=self.recording_id, status=HelloStatus.REQUEST,
+                proto_version=wire.PROTOCOL_VERSION,
+                frame_period_ns=self.expect_frame_period_ns,
+                command_delay_ns=self.expect_command_delay_ns, seq=seq,
+            )
+            self._control_pub.put(wire.encode_hello(req))
+            resend_at = min(deadline, time.monotonic() + resend_s)
+            with self._cond:
+                while not self._hello_replies and time.monotonic() < resend_at:
+                    self._cond.wait(max(0.0, resend_at - time.monotonic()))
+            while self._hello_replies:
+                r = self._hello_replies.popleft()
+                if isinstance(r, tuple):
+                    raise HandshakeError(
+                        f"plant speaks protocol version {r[1]}, we speak "
+                        f"{wire.PROTOCOL_VERSION}")
+                if r.status == HelloStatus.ACCEPTED:
+                    self.plant_hello = r
+                    return r
+                reason = getattr(r.reason, "name", r.reason)
+                raise HandshakeError(f"plant refused the hello: {reason}", r)
+            if time.monotonic() >= deadline:
+                raise HandshakeError(f"no hello answer from the plant within {timeout_s:g} s")
+
+    def poll_sensor(self) -> SensorFrame | None:
+        """Next valid sensor frame (FIFO order), or None at once."""
+        return self._poll_data()
+
+    def recv_sensor(self, timeout_s: float | None) -> SensorFrame | None:
+        """Next valid sensor frame, waiting at most ``timeout_s`` (None: until one comes or the
+        link closes). Malformed, stale and duplicate frames are dropped and counted."""
+        return self._recv_data(timeout_s)
+
+    def send_command(self, cmd: NozzleCommand, status: int = 0) -> None:
+        """Encode and publish one command (ValueError for non-finite deflections)."""
+        self._data_pub.put(wire.encode_command(cmd, status=status))
+
+    def send_telemetry(self, tel: FswTelemetry) -> None:
+        """Encode and publish one TELEMETRY frame (optional; ``tel.seq`` / ``tel.t_ns``: those
+        of the sensor frame it belongs to). ValueError for a wrong number of values or an
+        infinite one (NaN, "not available", is fine)."""
+        self._telemetry_pub.put(wire.encode_telemetry(tel))

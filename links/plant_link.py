@@ -1,0 +1,240 @@
+"""The plant's end of the link, :class:`PlantLink` (import it through :mod:`links.transport`)."""
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from typing import Callable
+
+import zenoh
+
+from links import wire
+from links.link import _CLOSED, DEFAULT_POLL_INTERVAL_S, _Link, put_bounded
+from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, FswTelemetry, Hello, HelloStatus,
+                            NozzleCommand, RefuseReason, Role, SensorFrame)
+from links.wire import Decoder, MsgType
+from links.zenoh_config import make_config
+
+
+class PlantLink(_Link):
+    """The plant's end: listens, publishes sensor frames, receives commands, answers hellos.
+
+    ``listen``: endpoint(s) to listen on (default ``tcp/127.0.0.1:7447``). ``config``: a
+    ready ``zenoh.Config`` (from :func:`links.zenoh_config.make_config`) instead of
+    ``listen``/``user_config_path``/``allow_remote``. ``frame_period_ns``/``command_delay_ns``
+    are announced in the hello answer, and a flight software expecting other values is refused.
+    ``on_fsw_lost()`` / ``on_fsw_alive()`` run on zenoh's thread when the fsw's liveliness
+    token goes / comes. ``rx``, ``command_capacity``, ``poll_interval_s``, ``spin_s``: how
+    commands are received (links/transport.py's docstring). ``telemetry_capacity``: how many
+    undrained TELEMETRY frames are kept (the oldest beyond it are dropped, counted in
+    ``telemetry_overflow``).
+    """
+
+    ROLE = Role.PLANT
+    PEER = Role.FSW
+    DATA_IN = "command"
+    DATA_TYPE = MsgType.COMMAND
+
+    def __init__(self, run_id: str, listen=None, *, config: zenoh.Config | None = None,
+                 user_config_path=None, allow_remote: bool = False,
+                 software: str = "rtsim-plant", recording_id: str = "",
+                 frame_period_ns: int = FRAME_PERIOD_NS,
+                 command_delay_ns: int = COMMAND_DELAY_NS,
+                 on_fsw_lost: Callable[[], None] | None = None,
+                 on_fsw_alive: Callable[[], None] | None = None,
+                 command_capacity: int = 256, telemetry_capacity: int = 1024,
+                 rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
+                 spin_s: float = 0.0, answer_hellos: bool = True):
+        if config is None:
+            config = make_config("plant", listen=listen, user_config_path=user_config_path,
+                                 allow_remote=allow_remote)
+        # Until answer_hellos() the plant is listening but not ready (its kernels compile while
+        # the flight software compiles its own): hellos go unanswered, and the flight software
+        # keeps resending them (PROTOCOL.md section 6).
+        self._answering = threading.Event()
+        if answer_hellos:
+            self._answering.set()
+        self.unanswered_hellos = 0
+        self.frame_period_ns = frame_period_ns
+        self.command_delay_ns = command_delay_ns
+        self.fsw_hello: Hello | None = None
+        self.refused_hellos = 0
+        self._hello_event = threading.Event()
+        # Telemetry path: zenoh's callback -> own bounded FIFO -> decoded on the caller's thread.
+        self.telemetry_capacity = int(telemetry_capacity)
+        self.telemetry_overflow = 0
+        self.telemetry_ignored = 0   # valid frames of another type found on the telemetry key
+        self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY})
+        self._tlm_q: queue.SimpleQueue = queue.SimpleQueue()
+        super().__init__(run_id, config=config, software=software, recording_id=recording_id,
+                         data_capacity=command_capacity, on_peer_lost=on_fsw_lost,
+                         on_peer_alive=on_fsw_alive, poll_interval_s=poll_interval_s,
+                         spin_s=spin_s, rx=rx)
+        try:
+            self._data_pub = self._publisher(self.keys.sensors)
+        except BaseException:
+            self.close()
+            raise
+
+    def _declare_inputs(self) -> None:
+        self._telemetry_sub = self.session.declare_subscriber(
+            self.keys.telemetry, self._on_telemetry)
+
+    def _decoders(self) -> tuple[Decoder, ...]:
+        return (self.decoder, self.control_decoder, self.telemetry_decoder)
+
+    def _on_closed(self) -> None:
+        self._tlm_q.put(_CLOSED)
+
+    # liveliness, under the plant's names
+    @property
+    def fsw_alive(self) -> bool:
+        return self.peer_alive
+
+    def wait_fsw_alive(self, timeout_s: float) -> bool:
+        return self.wait_peer_alive(timeout_s)
+
+    def publish_sensor(self, frame: SensorFrame) -> None:
+        """Encode and publish one sensor frame (ValueError if it cannot be encoded)."""
+        self._data_pub.put(wire.encode_sensor(frame))
+
+    def poll_command(self) -> NozzleCommand | None:
+        """Next valid command (FIFO order), or None at once if there is none."""
+        return self._poll_data()
+
+    def recv_command(self, timeout_s: float | None) -> NozzleCommand | None:
+        """Next valid command, waiting at most ``timeout_s`` (None: until one comes or the link
+        closes). Malformed, stale, duplicate and non-finite commands are dropped and counted in
+        ``self.decoder.dropped``."""
+        return self._recv_data(timeout_s)
+
+    # ---- telemetry (optional, fsw -> plant) -------------------------------------------------
+    def _on_telemetry(self, sample: zenoh.Sample) -> None:  # zenoh's thread
+        if put_bounded(self._tlm_q, sample.payload.to_bytes(), self.telemetry_capacity):
+            self.telemetry_overflow += 1
+
+    def _tlm_raw(self, timeout_s: float | None = 0.0):
+        """Next raw telemetry payload: at once (``timeout_s`` 0), within ``timeout_s``, or
+        (None) until one comes or the link closes; None if there is none."""
+        try:
+            if timeout_s is not None and timeout_s <= 0.0:
+                raw = self._tlm_q.get_nowait()
+            else:
+                raw = self._tlm_q.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+        if raw is _CLOSED:
+            self._tlm_q.put(_CLOSED)  # stays at the end: wakes every later reader
+            return None
+        return raw
+
+    def _tlm_decode(self, raw) -> FswTelemetry | None:
+        msg = self.telemetry_decoder.decode(raw)
+        if msg is None or type(msg) is FswTelemetry:
+            return msg
+        self.telemetry_ignored += 1
+        return None
+
+    def poll_telemetry(self) -> FswTelemetry | None:
+        """Next valid telemetry frame (FIFO order), or None at once if there is none.
+        Malformed, stale, duplicate and infinite-valued frames are dropped and counted in
+        ``self.telemetry_decoder.dropped`` (and in ``dropped``)."""
+        while (raw := self._tlm_raw()) is not None:
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                return msg
+        return None
+
+    def drain_telemetry(self, timeout_s: float | None = 0.0) -> list[FswTelemetry]:
+        """Every valid telemetry frame queued now, oldest first. If there is none, wait up to
+        ``timeout_s`` (None: until one comes or the link closes) for at least one, then take
+        whatever else has queued behind it. Returns [] on a timeout."""
+        out: list[FswTelemetry] = []
+        while (raw := self._tlm_raw()) is not None:
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                out.append(msg)
+        if out or self._closed or (timeout_s is not None and timeout_s <= 0.0):
+            return out
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while not out:
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0.0:
+                return out
+            raw = self._tlm_raw(left)
+            if raw is None:  # timed out, or closed
+                return out
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                out.append(msg)
+        while (raw := self._tlm_raw()) is not None:
+            msg = self._tlm_decode(raw)
+            if msg is not None:
+                out.append(msg)
+        return out
+
+    @property
+    def last_command_status(self) -> int:
+        """The status/flags u32 of the last accepted command (0 in protocol version 1)."""
+        return self.decoder.last_status
+
+    def wait_for_fsw(self, timeout_s: float) -> Hello | None:
+        """Wait until a flight software's hello has been accepted AND its liveliness token is
+        seen (the two travel separately and may arrive in either order); returns the accepted
+        hello, or None if that did not happen within ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        if not self._hello_event.wait(timeout_s):
+            return None
+        if not self._peer_alive.wait(max(0.0, deadline - time.monotonic())):
+            return None
+        return self.fsw_hello
+
+    def _answer(self, status: HelloStatus, reason: RefuseReason, to_seq: int) -> None:
+        reply = Hello(
+            role=Role.PLANT, software=self.software, run_id=self.run_id,
+            recording_id=self.recording_id, status=status, reason=reason,
+            proto_version=wire.PROTOCOL_VERSION, capabilities=0,
+            frame_period_ns=self.frame_period_ns, command_delay_ns=self.command_delay_ns,
+            seq=to_seq, t_ns=0,
+        )
+        try:
+            self._control_pub.put(wire.encode_hello(reply))
+        except Exception:
+            pass  # closing
+
+    def answer_hellos(self) -> None:
+        """The plant is ready: answer hellos from now on (the next resend gets its answer)."""
+        self._answering.set()
+
+    def _on_hello(self, h: Hello) -> None:
+        if h.status != HelloStatus.REQUEST:
+            return
+        if not self._answering.is_set():
+            self.unanswered_hellos += 1
+            return
+        reason = RefuseReason.NONE
+        if h.role != Role.FSW:
+            reason = RefuseReason.ROLE
+        elif h.proto_version != wire.PROTOCOL_VERSION:
+            reason = RefuseReason.VERSION
+        elif h.run_id != self.run_id:
+            reason = RefuseReason.RUN_ID
+        elif ((h.frame_period_ns and h.frame_period_ns != self.frame_period_ns)
+              or (h.command_delay_ns and h.command_delay_ns != self.command_delay_ns)):
+            reason = RefuseReason.TIMING
+        if reason is RefuseReason.NONE:
+            self.fsw_hello = h
+            self._answer(HelloStatus.ACCEPTED, reason, h.seq)
+            self._hello_event.set()
+        else:
+            self.refused_hellos += 1
+            self._answer(HelloStatus.REFUSED, reason, h.seq)
+
+    def _on_bad_control(self, raw: bytes) -> None:
+        # A hello of another protocol version: answer with ours, refused, so that side can
+        # read our version at offset 4 of the answer (the first 8 bytes never change layout).
+        last = self.control_decoder.last_drop
+        if last and last[0] == "bad_version" and last[1] == MsgType.HELLO:
+            self.refused_hellos += 1
+            hdr = wire.peek_header(raw)
+            self._answer(HelloStatus.REFUSED, RefuseReason.VERSION, hdr[3] if hdr else 0)
