@@ -344,7 +344,7 @@ def test_finished_realtime_recording_loads_whole_in_rtsim_view(live_flight, play
     """`rtsim view --web` of the realtime flight's recording: its whole sim_time range is in
     the viewer within 5 s of the page's first data (a compacted file; 3,372 chunks took the
     page over 40 s)."""
-    from rt_sim.recording import chunk_count, read_scalars
+    from rt_sim.record.recording import chunk_count, read_scalars
     rrd = live_flight["rrd"]
     end = max(float(t[-1]) for t, _v in read_scalars(rrd).values())
     assert end >= LIVE_STOP_S - 0.02

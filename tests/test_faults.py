@@ -1,7 +1,6 @@
 """Faults (issue 8): a dying or hung flight software, a dying plant, garbage on the link,
 two runs side by side, Ctrl-C, a hello of the wrong protocol version."""
 import json
-import os
 import random
 import signal
 import subprocess

@@ -2,7 +2,6 @@
 software, loopback-only sockets."""
 import json
 import math
-import os
 import subprocess
 import sys
 import time

@@ -3,8 +3,6 @@ the link's numbers, --no-record in batch mode, and keys without effect refused."
 import json
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np

@@ -145,7 +145,7 @@ def test_two_processes_end_in_one_recording(tmp_path, flight):
     assert not (view_entities(True) - paths)
     # compacted as merged: a few chunks per entity, not one per entity every FLUSH_ROWS frames
     # (about 3,400 for this flight), which a viewer would ingest one by one
-    from rt_sim.recording import chunk_count
+    from rt_sim.record.recording import chunk_count
     assert chunk_count(path) <= 3 * len(paths), chunk_count(path)
     _assert_matches_summary(path, rec.summary)
     d = read_scalars(path, "/fsw")

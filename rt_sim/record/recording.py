@@ -18,7 +18,6 @@ frames), so a killed run leaves a loadable file without the footer (``rerun rrd 
 from __future__ import annotations
 
 import datetime as _dt
-import importlib.metadata
 import math
 import os
 import platform
@@ -39,9 +38,9 @@ from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LIMITS_DEG
                           log_qalpha_limits, log_text_events, ns_of, send_rows, time_columns,
                           warm_up)
 from rt_sim.plant import kernel as P
+from rt_sim.provenance import git_commit, versions
 from rt_sim.record.blueprint import build_blueprint
 
-ROOT = Path(__file__).resolve().parents[2]
 RECORDINGS_DIR = Path("recordings")
 
 D = RAD2DEG
@@ -106,27 +105,6 @@ def fsw_part_path(path: str | Path) -> Path:
     """Where the flight-software process writes its part of the recording."""
     p = Path(path)
     return p.with_name(p.stem + ".fsw.rrd")
-
-
-def git_commit() -> str:
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True, timeout=5).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return (head or "unknown") + (" (modified)" if dirty else "")
-
-
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for dist in ("rtsim", "numpy", "numba", "rerun-sdk", "eclipse-zenoh"):
-        try:
-            out[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
 
 
 def fsw_params_text(scenario) -> str:

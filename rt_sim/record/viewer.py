@@ -35,6 +35,8 @@ import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from links.zenoh_config import free_loopback_port
+
 HOST = "127.0.0.1"
 MODES = ("spawn", "web", "none")
 START_TIMEOUT_S = 20.0
@@ -68,12 +70,6 @@ def child_env() -> dict[str, str]:
 
 def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
 
 
 def _listening(port: int) -> bool:
@@ -281,8 +277,8 @@ def start_viewer(mode: str, files: tuple = (), *, grpc_port: int = 0, web_port: 
         return None
     last_err = ""
     for _attempt in range(3):          # a picked free port can be taken before rerun binds it
-        gp = grpc_port or free_port()
-        wp = free_port() if mode == "web" else None     # rerun's page server, proxied
+        gp = grpc_port or free_loopback_port()
+        wp = free_loopback_port() if mode == "web" else None     # rerun's page server, proxied
         cmd = [rerun_binary(), "--bind", HOST, "--port", str(gp)]
         if mode == "web":
             cmd += ["--serve-web", "--web-viewer-port", str(wp)]
