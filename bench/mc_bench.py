@@ -20,10 +20,11 @@ SEED = 2026
 
 def run(results: list) -> None:
     from rt_sim.studies import montecarlo as mc
+    from rt_sim.studies.dispersions import load_dispersions
     from rt_sim.studies.distributed import INPROCESS, Engine
 
     runs = int(os.environ.get("RTSIM_MC_BENCH_RUNS", "1000"))
-    dset = mc.load_dispersions()
+    dset = load_dispersions()
 
     # baseline: the same dispersed flights, one process, a plain loop (warmed)
     with Engine(INPROCESS, progress=False):

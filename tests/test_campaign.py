@@ -8,7 +8,9 @@ import math
 import pytest
 
 from rt_sim.studies import campaign
+from rt_sim.studies.campaign_report import write_campaign
 from rt_sim.studies.distributed import Engine
+from rt_sim.studies.thesis_tables import all_tables
 
 # SPEC section 7's rows (its 62 / 118 deg wind rows split per wind)
 SPEC_CASES = [
@@ -43,7 +45,7 @@ def tables(thesis):
 
 def _bound_rows():
     out = []
-    for tab in campaign.all_tables():
+    for tab in all_tables():
         if tab.id not in BOUND_TABLES:
             continue
         for i, row in enumerate(tab.rows):
@@ -59,7 +61,7 @@ def _bound_rows():
 
 def _log_rows():
     out = []
-    for tab in campaign.all_tables():
+    for tab in all_tables():
         for i, row in enumerate(tab.rows):
             if tab.id in BOUND_TABLES and row.cases[""].steering == "logarithmic" \
                     and abs(row.thesis["q_err"]) > campaign.LOG_MISS_PSF:
@@ -127,7 +129,7 @@ def test_integrator_ordering(tables):
 
 
 def test_outputs_markdown_csv_readme_and_plots(thesis, tmp_path):
-    paths = campaign.write_campaign(thesis, tmp_path)
+    paths = write_campaign(thesis, tmp_path)
     names = {p.name for p in paths}
     for tab in thesis.tables:
         assert f"{tab.slug}.md" in names and f"{tab.slug}.csv" in names

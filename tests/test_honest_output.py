@@ -335,21 +335,22 @@ def test_show_output_flies_again_as_it_is(tmp_path):
 
 # ------------------------------------------------------------------ what must keep resolving
 def test_builtins_campaign_and_montecarlo_resolve_without_refusal():
-    from rt_sim.studies import campaign
-    from rt_sim.studies import montecarlo as mc
+    from rt_sim.studies.dispersions import load_dispersions
+    from rt_sim.studies.draws import mc_scenario
+    from rt_sim.studies.thesis_tables import all_tables
     for name in builtin_names():
         for steering in ("predictive", "logarithmic", "exponential"):
             load_scenario(name, [f"fsw.steering={steering}"])
-    cases = [c for tab in campaign.all_tables() for row in tab.rows for c in row.cases.values()]
+    cases = [c for tab in all_tables() for row in tab.rows for c in row.cases.values()]
     assert len(cases) > 100
     for case in cases:
         case.scenario_obj()
-    dset = mc.load_dispersions()
+    dset = load_dispersions()
     profiles = set()
     for base in ("nominal", "headwind", "thrust110", "gradient10"):
         for steering in ("predictive", "logarithmic"):
             for index in range(25):
-                scn = mc.mc_scenario(base, 3, index, dset, steering=steering)
+                scn = mc_scenario(base, 3, index, dset, steering=steering)
                 profiles.add((scn["propulsion.profile"], scn["wind.profile"]))
     # the draws reach every profile pairing, including no wind on a windy base
     assert profiles == {(p, w) for p in ("scaled", "gradient") for w in ("none", "thesis99")}
@@ -375,13 +376,14 @@ def test_montecarlo_refuses_a_dispersion_without_effect(tmp_path, capsys):
 
 
 def test_montecarlo_noise_seed_only_where_there_is_noise():
-    from rt_sim.studies import montecarlo as mc
-    quiet = mc.parse_dispersions({"launch": {"angle_deg": {"dist": "uniform", "min": 80.0,
+    from rt_sim.studies.dispersions import parse_dispersions
+    from rt_sim.studies.draws import mc_scenario, noise_seed
+    quiet = parse_dispersions({"launch": {"angle_deg": {"dist": "uniform", "min": 80.0,
                                                            "max": 100.0}}})
-    scn = mc.mc_scenario("nominal", 4, 2, quiet)
+    scn = mc_scenario("nominal", 4, 2, quiet)
     assert scn["seed"] == 0 and "seed" not in scn.explicit
-    noisy = mc.mc_scenario("nominal", 4, 2, quiet, ["sensors.noise=realistic"])
-    assert noisy["seed"] == mc.noise_seed(4, 2)
+    noisy = mc_scenario("nominal", 4, 2, quiet, ["sensors.noise=realistic"])
+    assert noisy["seed"] == noise_seed(4, 2)
 
 
 def test_fsw_process_options_are_not_refused():

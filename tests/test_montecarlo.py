@@ -13,7 +13,9 @@ import pytest
 
 from flight_sw.options import OptionError
 from rt_sim.studies import montecarlo as mc
+from rt_sim.studies.dispersions import load_dispersions, parse_dispersions
 from rt_sim.studies.distributed import INPROCESS, Engine, EngineError
+from rt_sim.studies.draws import draw, noise_seed, reflight_command
 
 SEED = 11
 RUNS = 20
@@ -21,7 +23,7 @@ RUNS = 20
 
 @pytest.fixture(scope="module")
 def dset():
-    return mc.load_dispersions()
+    return load_dispersions()
 
 
 @pytest.fixture(scope="module")
@@ -48,13 +50,13 @@ def test_default_dispersions_cover_the_issue(dset):
 
 
 def test_draws_are_a_pure_function_of_seed_and_index(dset):
-    a = mc.draw(dset, SEED, 3)
-    assert a == mc.draw(dset, SEED, 3)
-    assert a != mc.draw(dset, SEED, 4) and a != mc.draw(dset, SEED + 1, 3)
-    assert a["seed"] == mc.noise_seed(SEED, 3)
+    a = draw(dset, SEED, 3)
+    assert a == draw(dset, SEED, 3)
+    assert a != draw(dset, SEED, 4) and a != draw(dset, SEED + 1, 3)
+    assert a["seed"] == noise_seed(SEED, 3)
     # KBURN2 applies to the scaled profile only, the gradient to the gradient profile only
     for i in range(30):
-        d = mc.draw(dset, SEED, i)
+        d = draw(dset, SEED, i)
         assert ("propulsion.kburn2" in d) == (d["propulsion.profile"] == "scaled")
         assert ("propulsion.gradient_pct" in d) == (d["propulsion.profile"] == "gradient")
         assert 62.0 <= d["launch.angle_deg"] <= 118.0
@@ -65,11 +67,11 @@ def test_each_key_has_its_own_stream(dset):
     """Removing one dispersion leaves every other key's draws unchanged."""
     table = {"launch": {"angle_deg": {"dist": "uniform", "min": 80.0, "max": 100.0}},
              "fsw": {"ca_scale": {"dist": "normal", "mean": 1.0, "std": 0.01}}}
-    both = mc.parse_dispersions(table)
+    both = parse_dispersions(table)
     del table["fsw"]
-    one = mc.parse_dispersions(table)
+    one = parse_dispersions(table)
     for i in range(5):
-        assert mc.draw(both, 3, i)["launch.angle_deg"] == mc.draw(one, 3, i)["launch.angle_deg"]
+        assert draw(both, 3, i)["launch.angle_deg"] == draw(one, 3, i)["launch.angle_deg"]
 
 
 @pytest.mark.parametrize("table,msg", [
@@ -85,7 +87,7 @@ def test_each_key_has_its_own_stream(dset):
 ])
 def test_bad_dispersions_refused_with_one_line(table, msg):
     with pytest.raises(OptionError) as exc:
-        mc.parse_dispersions(table)
+        parse_dispersions(table)
     assert msg in str(exc.value) and "\n" not in str(exc.value)
 
 
@@ -94,7 +96,7 @@ def test_twenty_runs_identical_run_twice(campaign_twice):
     a, b = campaign_twice
     assert len(a.records) == RUNS
     assert mc.runs_csv(a) == mc.runs_csv(b)
-    assert [r["summary"] for r in a.records] == [r["summary"] for r in b.records]
+    assert [r.summary for r in a.records] == [r.summary for r in b.records]
     assert a.stats == b.stats
 
 
@@ -104,17 +106,17 @@ def test_reflying_one_index_gives_its_summary_exactly(campaign_twice):
     from rt_sim.run.executive import fly_batch
     a, _ = campaign_twice
     rec = a.records[7]
-    cmd = mc.reflight_command(a.base, a.steering, a.seed, rec["index"], a.dset)
+    cmd = reflight_command(a.base, a.steering, a.seed, rec.index, a.dset)
     assert cmd == f"rtsim fly nominal --mode batch --montecarlo {SEED}:7"
     args = build_parser().parse_args(cmd.split()[1:])
     flight = fly_batch(montecarlo_scenario(args))
-    assert mc.deterministic_summary(flight.summary) == rec["summary"]
+    assert mc.deterministic_summary(flight.summary) == rec.summary
 
 
 def test_serial_in_process_matches_the_cluster(campaign_twice, dset):
     a, _ = campaign_twice
     serial = mc.run_campaign(4, SEED, dset=dset)
-    assert [r["summary"] for r in serial.records] == [r["summary"] for r in a.records[:4]]
+    assert [r.summary for r in serial.records] == [r.summary for r in a.records[:4]]
 
 
 def _free_port() -> int:
@@ -229,10 +231,10 @@ def test_failures_are_counted_and_exceptions_kept(dset, monkeypatch):
         return real(scn)
     monkeypatch.setattr(ex, "fly_batch", flaky)
     res = mc.run_campaign(3, SEED, dset=dset)
-    assert res.records[1]["failure"] == "exception" and "boom" in res.records[1]["error"]
+    assert res.records[1].failure == "exception" and "boom" in res.records[1].error
     assert res.stats["exceptions"] == 1 and res.stats["flown"] == 2
     assert res.stats["failures"] >= 1 and 1 in res.stats["failure_indices"]
-    fake = {"error": "", "summary": {"q_err_psf": 60.0, "max_qalpha_deg_psf": 12_500.0}}
+    fake = mc.RunRecord(0, SEED, summary={"q_err_psf": 60.0, "max_qalpha_deg_psf": 12_500.0})
     assert mc.failure_reason(fake) == "|Q_err| > 50 psf; max q-alpha > 12,000 deg psf"
 
 
@@ -277,18 +279,18 @@ def test_set_applies_to_every_run_and_to_the_reflight():
 
     from rt_sim.cli.main import build_parser
     from rt_sim.cli.campaign import montecarlo_scenario
-    dset = mc.load_dispersions()
+    dset = load_dispersions()
     sets = ("fsw.drag_model=fixed", "fsw.mass_flow=thesis")
     res = mc.run_campaign(2, SEED, dset=dset, sets=sets)
     plain = mc.run_campaign(2, SEED, dset=dset)
-    assert all(r["summary"]["q_err_psf"] != p["summary"]["q_err_psf"]
+    assert all(r.summary["q_err_psf"] != p.summary["q_err_psf"]
                for r, p in zip(res.records, plain.records))
     assert mc.stats_json(res)["sets"] == list(sets)
     assert "`fsw.drag_model=fixed`" in mc.stats_markdown(res)
-    cmd = mc.reflight_command(res.base, res.steering, SEED, 1, dset, res.sets)
+    cmd = reflight_command(res.base, res.steering, SEED, 1, dset, res.sets)
     args = build_parser().parse_args(shlex.split(cmd)[1:])
     scn = montecarlo_scenario(args)
     assert scn["fsw.drag_model"] == "fixed" and scn["fsw.mass_flow"] == "thesis"
     from rt_sim.run.executive import fly_batch
     again = mc.deterministic_summary(fly_batch(scn).summary)
-    assert again == res.records[1]["summary"]
+    assert again == res.records[1].summary

@@ -16,6 +16,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from rt_sim.scenario import load_scenario
+from rt_sim.studies.dispersions import check_applies, load_dispersions
+from rt_sim.studies.draws import mc_scenario, parse_run_ref
+
 STEERING = ("predictive", "logarithmic", "exponential")
 
 
@@ -29,6 +33,8 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
 
 
 def _engine(args):
+    # the studies' engine, campaign and Monte Carlo modules load numba and the plant (~1 s):
+    # imported by the commands that fly, not at every rtsim start-up (rtsim --help: 0.2 s)
     from rt_sim.studies.distributed import Engine
     return Engine(args.scheduler, n_workers=args.workers, progress=not args.no_progress)
 
@@ -45,32 +51,33 @@ def _out_dir(text: str, flag: str = "--out") -> Path:
 
 
 def cmd_campaign_thesis(args) -> int:
-    from rt_sim.studies import campaign
+    # numba and the plant: not at every rtsim start-up (see _engine)
+    from rt_sim.studies.campaign import acceptance, run_thesis
+    from rt_sim.studies.campaign_report import table_markdown, write_campaign
     out = _out_dir(args.out)
     with _engine(args) as engine:
         print(f"thesis campaign on {engine.description}", file=sys.stderr)
-        result = campaign.run_thesis(engine)
-    paths = campaign.write_campaign(result, out)
+        result = run_thesis(engine)
+    paths = write_campaign(result, out)
     for tab in result.tables:
-        print(campaign.table_markdown(tab))
+        print(table_markdown(tab))
     print(f"{len(result.flights)} distinct flights in {result.wall_s:.1f} s on {result.engine}")
-    for name, ok, detail in campaign.acceptance(result):
+    for name, ok, detail in acceptance(result):
         print(f"{'PASS' if ok else 'MISS'}: {name} ({detail})")
     print(f"wrote {len(paths)} files to {out} (README table: {out / 'README_table.md'})")
     return 0
 
 
 def cmd_montecarlo(args) -> int:
-    from rt_sim.studies import montecarlo as mc
-    from rt_sim.scenario import load_scenario
+    from rt_sim.studies import montecarlo as mc      # numba and the plant (see _engine)
     if args.runs < 1:
         raise ValueError(f"--runs {args.runs}: must be at least 1")
     if args.seed < 0:
         raise ValueError(f"--seed {args.seed}: must be >= 0")
-    dset = mc.load_dispersions(args.dispersions)
+    dset = load_dispersions(args.dispersions)
     sets = list(args.set or [])
     # a bad base or --set, or a dispersion without effect on it: refused before any engine
-    mc.check_applies(dset, load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"]))
+    check_applies(dset, load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"]))
     out = _out_dir(args.out or f"results/montecarlo-s{args.seed}-{args.steering}")
     with _engine(args) as engine:
         print(f"montecarlo: {args.runs} runs, seed {args.seed}, {args.steering}, on "
@@ -115,8 +122,7 @@ def montecarlo_scenario(args):
     """The scenario of ``rtsim fly SCENARIO --montecarlo S:INDEX[:PATH]``: exactly the one
     run INDEX of ``rtsim montecarlo --seed S --scenario SCENARIO`` flew (``--set`` is applied
     before the draws; a dispersed key wins)."""
-    from rt_sim.studies import montecarlo as mc
-    seed, index, path = mc.parse_run_ref(args.montecarlo)
-    dset = mc.load_dispersions(path)
-    return mc.mc_scenario(args.scenario, seed, index, dset, list(args.set or []),
-                          getattr(args, "steering", None))
+    seed, index, path = parse_run_ref(args.montecarlo)
+    dset = load_dispersions(path)
+    return mc_scenario(args.scenario, seed, index, dset, list(args.set or []),
+                       getattr(args, "steering", None))

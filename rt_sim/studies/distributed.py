@@ -25,9 +25,13 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Any, Callable, Sequence
 
 from tqdm import tqdm
+
+from rt_sim.run.executive import fly_batch
+from rt_sim.scenario import load_scenario
 
 LOOPBACK = "127.0.0.1"
 INPROCESS = "inprocess"
@@ -50,8 +54,6 @@ def run_chunk(fn: Callable, arg_tuples: Sequence[tuple]) -> list[Any]:
 
 def warm_worker() -> int:
     """Compile or load every numba kernel a batch flight uses; returns the worker's pid."""
-    from rt_sim.run.executive import fly_batch
-    from rt_sim.scenario import load_scenario
     for steering in ("predictive", "logarithmic", "exponential"):
         stop = 0.0 if steering == "predictive" else 13.0
         fly_batch(load_scenario("nominal", {"fsw.steering": steering, "run.stop_s": stop}))
@@ -187,3 +189,19 @@ class Engine:
             return result
         finally:
             bar.close()
+
+
+def timed_map(engine: Engine | None, fn: Callable, arg_tuples: Sequence[tuple],
+              desc: str) -> tuple[list[Any], float, str]:
+    """``engine.map`` (a started Engine; None: an in-process one, started and closed here),
+    timed: (results, wall seconds of the map, the engine's description)."""
+    own = engine is None
+    if own:
+        engine = Engine(INPROCESS, progress=False).start()
+    try:
+        t0 = time.perf_counter()
+        results = engine.map(fn, arg_tuples, desc=desc)
+        return results, time.perf_counter() - t0, engine.description
+    finally:
+        if own:
+            engine.close()

@@ -1,0 +1,293 @@
+"""The Monte Carlo dispersion file: parsing and validating it.
+
+A TOML file, one table per dispersed scenario key (nested by its dots), each with ``dist``
+and its parameters, optionally ``when = { "other.key" = value }``; the package's
+``rt_sim/studies/dispersions.toml`` documents the format and is the default. Every error is
+an OptionError of one line that names the key. Drawing from a parsed set is
+rt_sim.studies.draws.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flight_sw.options import OptionError, condition_text, toml_literal
+from rt_sim.scenario import SCHEMA, Scenario
+
+NOT_DISPERSIBLE = ("seed", "name", "description")
+DISTS = {"constant": ("value",), "uniform": ("min", "max"), "normal": ("mean", "std"),
+         "truncnormal": ("mean", "std", "min", "max"), "choice": ("values",)}
+
+
+def default_dispersions_path() -> Path:
+    return Path(str(resources.files("rt_sim.studies").joinpath("dispersions.toml")))
+
+
+# --------------------------------------------------------------------------- the model
+@dataclass(frozen=True)
+class Dispersion:
+    """One dispersed scenario key."""
+
+    key: str
+    dist: str
+    params: tuple                         # sorted (name, value) pairs
+    when: tuple = ()                      # ((other_key, value), ...)
+
+    def p(self, name: str, default: Any = None) -> Any:
+        return dict(self.params).get(name, default)
+
+    def describe(self) -> str:
+        p = dict(self.params)
+        if self.dist == "constant":
+            text = f"{p['value']!r}"
+        elif self.dist == "uniform":
+            text = f"uniform [{p['min']:g}, {p['max']:g})"
+        elif self.dist == "normal":
+            text = f"normal mean {p['mean']:g}, std {p['std']:g}"
+        elif self.dist == "truncnormal":
+            text = (f"normal mean {p['mean']:g}, std {p['std']:g}, truncated to "
+                    f"[{p['min']:g}, {p['max']:g}]")
+        else:
+            w = p.get("weights") or [1.0] * len(p["values"])
+            tot = float(sum(w))
+            text = ", ".join(f"{v} {wi / tot:.0%}" for v, wi in zip(p["values"], w))
+        if self.when:
+            text += " when " + ", ".join(f"{k} = {v!r}" for k, v in self.when)
+        return text
+
+
+@dataclass(frozen=True)
+class DispersionSet:
+    """The parsed file: its dispersions, where it came from and a hash of its text."""
+
+    dispersions: tuple
+    source: str
+    sha256: str
+    is_default: bool = True
+
+    def keys(self) -> list[str]:
+        return [d.key for d in self.dispersions]
+
+
+def typed_value(key: str, value: Any) -> Any:
+    """``value`` (a draw or a file's value) as the type scenario key ``key`` holds."""
+    kind = SCHEMA[key].kind
+    if kind is int and isinstance(value, float):
+        return int(round(value))
+    if kind is float and isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+# --------------------------------------------------------------------------- parsing
+def _num(key: str, name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise OptionError(f"dispersion {key}: {name} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _leaves(table: dict, prefix: str = "") -> dict[str, dict]:
+    """Nested tables down to the ones that have ``dist``: {dotted key: table}."""
+    out: dict[str, dict] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if not isinstance(v, dict):
+            raise OptionError(f"dispersion {key}: expected a table with dist = ..., got {v!r}")
+        if "dist" in v:
+            out[key] = v
+        else:
+            out.update(_leaves(v, key + "."))
+    return out
+
+
+def _check_key(key: str) -> None:
+    """A scenario key that may be dispersed."""
+    if key in NOT_DISPERSIBLE:
+        raise OptionError(f"dispersion {key}: cannot be dispersed (the noise seed is "
+                          "derived from the run's seed and index)")
+    if key not in SCHEMA:
+        raise OptionError(f"dispersion {key}: unknown scenario key")
+
+
+def _check_fields(key: str, spec: dict) -> str:
+    """A known ``dist`` with exactly its parameters (and ``when``); returns the dist."""
+    dist = spec["dist"]
+    if dist not in DISTS:
+        raise OptionError(f"dispersion {key}: dist must be one of {', '.join(DISTS)}, "
+                          f"got {dist!r}")
+    allowed = set(DISTS[dist]) | {"dist", "when"} | ({"weights"} if dist == "choice" else set())
+    extra = sorted(set(spec) - allowed)
+    if extra:
+        raise OptionError(f"dispersion {key}: unexpected {', '.join(extra)} for {dist}")
+    missing = [n for n in DISTS[dist] if n not in spec]
+    if missing:
+        raise OptionError(f"dispersion {key}: {dist} needs {', '.join(missing)}")
+    return dist
+
+
+def _constant_params(key: str, dist: str, spec: dict) -> dict[str, Any]:
+    return {"value": spec["value"]}
+
+
+def _choice_weights(key: str, weights: Any, n_values: int) -> tuple | None:
+    if weights is None:
+        return None
+    if not isinstance(weights, list) or len(weights) != n_values:
+        raise OptionError(f"dispersion {key}: weights must be a list as long as values")
+    weights = [_num(key, "weights", w) for w in weights]
+    if min(weights) < 0.0 or sum(weights) <= 0.0:
+        raise OptionError(f"dispersion {key}: weights must be >= 0, not all 0")
+    return tuple(weights)
+
+
+def _choice_params(key: str, dist: str, spec: dict) -> dict[str, Any]:
+    values = spec["values"]
+    if not isinstance(values, list) or not values:
+        raise OptionError(f"dispersion {key}: values must be a non-empty list")
+    return {"values": tuple(values),
+            "weights": _choice_weights(key, spec.get("weights"), len(values))}
+
+
+def _numeric_params(key: str, dist: str, spec: dict) -> dict[str, Any]:
+    """uniform, normal, truncnormal: finite numbers, std > 0, min < max, and a truncated
+    normal's mean within 6 std of its range."""
+    params = {n: _num(key, n, spec[n]) for n in DISTS[dist]}
+    if "std" in params and params["std"] <= 0.0:
+        raise OptionError(f"dispersion {key}: std must be > 0")
+    if "min" in params and not params["min"] < params["max"]:
+        raise OptionError(f"dispersion {key}: min must be < max")
+    if dist == "truncnormal" and not (params["min"] - 6 * params["std"] < params["mean"]
+                                      < params["max"] + 6 * params["std"]):
+        raise OptionError(f"dispersion {key}: mean too far outside [min, max]")
+    return params
+
+
+_PARAMS = {"constant": _constant_params, "choice": _choice_params,
+           "uniform": _numeric_params, "normal": _numeric_params,
+           "truncnormal": _numeric_params}
+
+
+def _when(key: str, spec: dict) -> dict:
+    when = spec.get("when", {})
+    if not isinstance(when, dict):
+        raise OptionError(f"dispersion {key}: when must be a table, e.g. "
+                          "when = { \"wind.profile\" = \"thesis99\" }")
+    return when
+
+
+def _parse_one(key: str, spec: dict) -> Dispersion:
+    """One leaf table of the file, checked on its own."""
+    _check_key(key)
+    dist = _check_fields(key, spec)
+    params = _PARAMS[dist](key, dist, spec)
+    return Dispersion(key, dist, tuple(sorted(params.items())),
+                      tuple(sorted(_when(key, spec).items())))
+
+
+def _check_when_keys(dispersions: tuple) -> None:
+    """Every ``when`` names another dispersed key."""
+    keys = {d.key for d in dispersions}
+    for d in dispersions:
+        for other, _v in d.when:
+            if other not in keys or other == d.key:
+                raise OptionError(f"dispersion {d.key}: when names {other}, which is not "
+                                  "another dispersed key")
+
+
+def _extremes(d: Dispersion) -> list:
+    p = dict(d.params)
+    if d.dist == "constant":
+        return [p["value"]]
+    if d.dist == "choice":
+        return list(p["values"])
+    if d.dist in ("uniform", "truncnormal"):
+        return [p["min"], p["max"]]
+    return [p["mean"]]
+
+
+def _check_bounds(d: Dispersion) -> None:
+    """Every value a draw can produce must be one the scenario accepts: check the bounds."""
+    for v in _extremes(d):
+        try:
+            SCHEMA[d.key].coerce(d.key, typed_value(d.key, v))
+        except OptionError as exc:
+            raise OptionError(f"dispersion {d.key}: {exc}") from None
+
+
+def parse_dispersions(table: dict, source: str = "<table>", sha256: str = "",
+                      is_default: bool = False) -> DispersionSet:
+    """Validate a dispersion table (``tomllib`` output); raises OptionError with one line."""
+    dispersions = tuple(_parse_one(key, spec) for key, spec in _leaves(table).items())
+    _check_when_keys(dispersions)
+    for d in dispersions:
+        _check_bounds(d)
+    return DispersionSet(dispersions, source, sha256, is_default)
+
+
+def load_dispersions(path: str | Path | None = None) -> DispersionSet:
+    """The default file, or ``path``; raises OptionError with one line."""
+    is_default = path is None
+    p = default_dispersions_path() if path is None else Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise OptionError(f"--dispersions {p}: cannot read ({exc.__class__.__name__})") from None
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise OptionError(f"--dispersions {p}: malformed TOML ({exc})") from None
+    sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return parse_dispersions(table, str(p), sha, is_default)
+
+
+# --------------------------------------------------------------------------- on a base scenario
+def _possible(d: Dispersion | None, base: Scenario, key: str) -> set | None:
+    """The values ``key`` can take in a run on ``base`` (d: its dispersion, if any); None when
+    it is drawn from a continuous distribution."""
+    if d is None:
+        return {base[key]}
+    p = dict(d.params)
+    if d.dist == "constant":
+        vals = {typed_value(key, p["value"])}
+    elif d.dist == "choice":
+        w = p["weights"] or [1.0] * len(p["values"])
+        vals = {typed_value(key, v) for v, wi in zip(p["values"], w) if wi > 0.0}
+    else:
+        return None
+    return vals | {base[key]} if d.when else vals
+
+
+def check_applies(dset: DispersionSet, base: Scenario) -> None:
+    """Refuse (one line) a dispersion that can draw its key in a run where the key has no
+    effect (rt_sim.scenario's applies_when): its condition is neither held by every run on
+    ``base`` nor required by the dispersion's ``when``."""
+    by_key = {d.key: d for d in dset.dispersions}
+    for d in dset.dispersions:
+        cond = SCHEMA[d.key].applies_when
+        if cond is None:
+            continue
+        other, allowed = cond
+        when = dict(d.when)
+        need = f"has no effect unless {condition_text(SCHEMA[d.key])}"
+        if other in when:
+            if when[other] in allowed:
+                continue
+            raise OptionError(f"dispersion {d.key}: {need}, but its when asks for "
+                              f"{other} = {toml_literal(when[other])}")
+        can = _possible(by_key.get(other), base, other)
+        if can is not None and can <= set(allowed):
+            continue
+        if other in by_key:
+            raise OptionError(f"dispersion {d.key}: {need}, which the draws of {other} can "
+                              f"miss: add when = {{ \"{other}\" = {toml_literal(allowed[0])} }}")
+        raise OptionError(f"dispersion {d.key}: {need} (the base scenario has "
+                          f"{toml_literal(base[other])})")
