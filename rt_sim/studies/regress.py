@@ -20,17 +20,28 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
+import threading
 import time
 import tomllib
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
+from flight_sw.options import flatten, parse_assignment, validate
+from links.messages import EndReason, unflatten_sensor
+from links.transport import PlantLink
+from links.wire import Decoder
+from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
+from rt_sim.run.executive import fly_batch
+from rt_sim.run.linked import _fsw_command, _stop, _wait_for_fsw, fly_linked
+from rt_sim.scenario import SCHEMA, Scenario, load_scenario
 
 GOLDEN_DIR = Path(__file__).resolve().parents[2] / "recordings" / "golden"
 COMPARE_EVERY = 10
@@ -139,6 +150,7 @@ def compare_matrix(rec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_golden(rec, out_dir: Path) -> Path:
+    # rerun (with pyarrow) is heavy: loaded to write or read a golden, not to import this module
     import rerun as rr
     from links.rr_log import send_rows
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -161,7 +173,7 @@ def write_golden(rec, out_dir: Path) -> Path:
 
 def read_golden(gdir: Path) -> dict:
     """{'compare': (t, m), 'sensor': (t, m), 'command': (t, m), 'scenario_toml': str}."""
-    from rt_sim.record.recording import read_scalars
+    from rt_sim.record.recording import read_scalars     # rerun: see write_golden
     path = gdir / "run.rrd"
     if not path.exists():
         raise GoldenError(f"golden {gdir.name}: {path} not found (re-bless with --update)")
@@ -227,12 +239,6 @@ def compare(name: str, t_g: np.ndarray, golden: np.ndarray, t_f: np.ndarray, flo
 
 
 def _fly(scenario_toml: str, overrides: list[str], mode: str):
-    from types import SimpleNamespace
-
-    from rt_sim.run.executive import fly_batch
-    from rt_sim.run.linked import fly_linked
-    from rt_sim.scenario import Scenario, SCHEMA
-    from flight_sw.options import flatten, parse_assignment, validate
     values = flatten(tomllib.loads(scenario_toml))
     for item in overrides:
         k, v = parse_assignment(item)
@@ -263,7 +269,6 @@ def regress(overrides: list[str] | None = None, mode: str = "lockstep",
 
 def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) -> list[Path]:
     """Re-fly every golden scenario and overwrite its recording; record why and at which commit."""
-    from rt_sim.scenario import load_scenario
     paths = []
     for name, scn_name, sets in GOLDEN_RUNS:
         scn = load_scenario(scn_name, list(sets))
@@ -293,17 +298,6 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
            timeout_s: float = 2.0) -> Report:
     """Feed a golden's recorded sensor frames, open loop and as fast as the link allows, into a
     flight software process and compare its commands with the recorded ones."""
-    import os
-    import threading
-
-    from links.transport import PlantLink
-    from links.wire import Decoder
-    from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
-    from links.messages import unflatten_sensor
-    from rt_sim.run.linked import _fsw_command, _stop, _wait_for_fsw
-    from rt_sim.scenario import SCHEMA, Scenario
-    from flight_sw.options import flatten, validate
-
     gdir = recording.parent if recording.is_file() else recording
     gold = read_golden(gdir)
     tol = load_tolerances(tolerances_path or GOLDEN_DIR / "tolerances.toml")
@@ -334,7 +328,6 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
             if lost.is_set():
                 break
         try:
-            from links.messages import EndReason
             link.send_end_of_run(EndReason.COMPLETED, last_seq=max(0, t_s.size - 1))
         except Exception:
             pass
