@@ -1,4 +1,4 @@
-"""The fused batch loop (rt_sim/run/fused.py) against the executive's frame-at-a-time loop with an
+"""The fused batch loop (rt_sim/run/fused.py) against the frame-at-a-time loop (rt_sim/run/loop.py) with an
 in-process flight software: the same kernels in the same order must give the same flight, to
 the bit, whatever the scenario exercises (noise, truth aiding, wind, steering law)."""
 import numpy as np

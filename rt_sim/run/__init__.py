@@ -1,7 +1,8 @@
 """Running a flight: the one frame loop and what plugs into it.
 
-``executive`` (the loop, its ports and the flight record), ``fused`` (the loop as one numba
-kernel: the batch fast path), ``linked`` (the flight software as another process over
-zenoh: realtime and lockstep), ``summary`` (the thesis's numbers of a flight), ``outcome``
-(a flight's outcome and exit status).
+``loop`` (the frame loop and its sources), ``ports`` (the flight software in this process or
+behind the link), ``clock``, ``fused`` (the loop as one numba kernel: the batch fast path),
+``flight`` (``FlightRecord``, ``fly_batch``), ``linked`` (realtime and lockstep),
+``fsw_process`` (the flight-software process rtsim starts), ``options`` (``FlyOptions``),
+``summary`` (the thesis's numbers of a flight), ``outcome`` (outcome and exit status).
 """

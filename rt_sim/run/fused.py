@@ -1,4 +1,4 @@
-"""Batch flights at compiled speed: the executive's frame loop fused into one numba kernel.
+"""Batch flights at compiled speed: the frame loop (rt_sim/run/loop.py) fused into one numba kernel.
 
 Campaigns and Monte Carlo fly thousands of batch flights, and a frame at a time through Python
 costs several times the physics. Here one kernel call flies frames until the flight software

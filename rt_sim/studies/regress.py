@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
+import threading
 import time
 import tomllib
 import uuid
@@ -29,9 +31,22 @@ from pathlib import Path
 
 import numpy as np
 
-from links.messages import FRAME_PERIOD_NS, FRAME_S
+from flight_sw.options import flatten, parse_assignment, validate
+from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
+from links.transport import PlantLink
+from links.wire import Decoder
+from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
+from rt_sim.provenance import git_commit
+from rt_sim.run.clock import NoClock
+from rt_sim.run.flight import fly_batch
+from rt_sim.run.fsw_process import fsw_command, start_fsw, stop_fsw, wait_for_fsw
+from rt_sim.run.linked import fly_linked
+from rt_sim.run.loop import ReplaySource, run_frames
+from rt_sim.run.options import FlyOptions
+from rt_sim.run.ports import LinkPort
+from rt_sim.scenario import SCHEMA, Scenario, load_scenario
 
 GOLDEN_DIR = Path(__file__).resolve().parents[2] / "recordings" / "golden"
 COMPARE_EVERY = 10
@@ -140,6 +155,7 @@ def compare_matrix(rec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_golden(rec, out_dir: Path) -> Path:
+    # rerun (with pyarrow) is heavy: loaded to write or read a golden, not to import this module
     import rerun as rr
     from links.rr_log import send_rows
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -162,7 +178,7 @@ def write_golden(rec, out_dir: Path) -> Path:
 
 def read_golden(gdir: Path) -> dict:
     """{'compare': (t, m), 'sensor': (t, m), 'command': (t, m), 'scenario_toml': str}."""
-    from rt_sim.record.recording import read_scalars
+    from rt_sim.record.recording import read_scalars     # rerun: see write_golden
     path = gdir / "run.rrd"
     if not path.exists():
         raise GoldenError(f"golden {gdir.name}: {path} not found (re-bless with --update)")
@@ -228,11 +244,6 @@ def compare(name: str, t_g: np.ndarray, golden: np.ndarray, t_f: np.ndarray, flo
 
 
 def _fly(scenario_toml: str, overrides: list[str], mode: str):
-    from rt_sim.run.flight import fly_batch
-    from rt_sim.run.linked import fly_linked
-    from rt_sim.run.options import FlyOptions
-    from rt_sim.scenario import Scenario, SCHEMA
-    from flight_sw.options import flatten, parse_assignment, validate
     values = flatten(tomllib.loads(scenario_toml))
     for item in overrides:
         k, v = parse_assignment(item)
@@ -261,7 +272,6 @@ def regress(overrides: list[str] | None = None, mode: str = "lockstep",
 
 def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) -> list[Path]:
     """Re-fly every golden scenario and overwrite its recording; record why and at which commit."""
-    from rt_sim.scenario import load_scenario
     paths = []
     for name, scn_name, sets in GOLDEN_RUNS:
         scn = load_scenario(scn_name, list(sets))
@@ -270,19 +280,10 @@ def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) ->
     log = golden_dir / "BLESSINGS.json"
     history = json.loads(log.read_text()) if log.exists() else []
     history.append({"when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                    "reason": reason, "commit": _git_commit(), "mode": mode,
+                    "reason": reason, "commit": git_commit(), "mode": mode,
                     "runs": [n for n, *_ in GOLDEN_RUNS]})
     strict_json.write(log, history)
     return paths
-
-
-def _git_commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parents[2], timeout=10)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.TimeoutExpired):
-        return "unknown"
 
 
 # ---- replay --------------------------------------------------------------------------------------
@@ -295,19 +296,6 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     The frame loop is the one every mode flies (rt_sim/run/loop.py), with the recording as its
     source and the flight software behind a lockstep ``LinkPort``: a command missing
     ``timeout_s`` is a fault, and a faulted replay fails."""
-    import threading
-
-    from links.transport import PlantLink
-    from links.wire import Decoder
-    from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
-    from links.messages import EndReason
-    from rt_sim.run.clock import NoClock
-    from rt_sim.run.fsw_process import fsw_command, start_fsw, stop_fsw, wait_for_fsw
-    from rt_sim.run.loop import ReplaySource, run_frames
-    from rt_sim.run.ports import LinkPort
-    from rt_sim.scenario import SCHEMA, Scenario
-    from flight_sw.options import flatten, validate
-
     gdir = recording.parent if recording.is_file() else recording
     gold = read_golden(gdir)
     tol = load_tolerances(tolerances_path or GOLDEN_DIR / "tolerances.toml")
