@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
 import threading
 import time
 import tomllib
