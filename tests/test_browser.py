@@ -299,6 +299,8 @@ def live_flight(playwright, tmp_path_factory):
             plant_t = 0.5 * (plant_t + time.monotonic() - t_start - START_LEAD_S)
             if r is not None and plant_t < LIVE_STOP_S - 0.05:
                 samples.append((plant_t, r[1]))
+                if len(samples) == 30:                 # mid-flight: what the user sees live
+                    browser.page.screenshot(path=str(rrd.parent / "live.png"))
             time.sleep(0.5)
         outside = list(browser.outside)
     finally:
@@ -320,9 +322,6 @@ def test_a_live_flight_with_the_web_viewer_open_flies_and_stays_on_loopback(live
     assert not live_flight["outside"], f"the page tried to leave the machine: {live_flight['outside']}"
 
 
-@pytest.mark.xfail(strict=False, reason="issue 12 item 4 open: the live page ingests 30-140 "
-                   "chunks/s in headless Chromium here, the recording sends ~72/s (36 entities, "
-                   "2 flushes a second); measured lag 5-20 s. Fix: fewer, wider entities")
 def test_live_viewer_trails_the_plant_by_at_most_1_s(live_flight):
     """The viewer's latest sim time, sampled in the last 10 s of a 25 s realtime flight
     (after the page has started and caught up), trails the plant's by at most 1 s (median of
