@@ -15,10 +15,19 @@ handshake failed (refused, or no answer within --hello-timeout); 130 interrupted
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import threading
 import time
+
+from flight_sw.config import FswConfig
+from flight_sw.core import FlightSoftware
+from flight_sw.options import OptionError, parse_assignment
+from links import realtime
+from links.messages import FswTelemetry
+from links.transport import FswLink, HandshakeError
+from links.zenoh_config import make_config
 
 EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE = 0, 2, 3, 4
 # No sensor frame for this long once the run has begun, plant alive or not: give up. Paced,
@@ -56,8 +65,6 @@ def parse_args(argv):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    from flight_sw.config import FswConfig
-    from flight_sw.options import OptionError, parse_assignment
     try:
         if not args.run_id or not args.connect:
             raise OptionError("--run-id and --connect (or RTSIM_RUN_ID, RTSIM_ENDPOINT) are needed")
@@ -72,9 +79,6 @@ def main(argv=None) -> int:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
 
-    from flight_sw.core import FlightSoftware
-    from links.transport import FswLink, HandshakeError
-    from links.zenoh_config import make_config
 
     fsw = FlightSoftware(cfg)
     fsw.warm_up()
@@ -90,11 +94,9 @@ def main(argv=None) -> int:
     recorder = None
     try:
         if args.record or args.live_url:       # before the hello: rerun warms up here
-            from flight_sw.recorder import FswRecorder
+            from flight_sw.recorder import FswRecorder   # rerun: only when recording
             recorder = FswRecorder(args.recording_id, args.record, args.live_url)
         if args.realtime:
-            import gc
-            from links import realtime
             realtime.elevate()
             gc.collect()
             gc.freeze()
@@ -125,7 +127,6 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
     goes, or it falls silent: for ``silence_s`` once sensor frames flow, or for
     ``start_timeout_s`` before the first (the silence timer starts at the first frame).
     """
-    from links.messages import FswTelemetry
     state = {"why": None, "rx": time.monotonic(), "seq": -1}
 
     def watchdog() -> None:

@@ -20,6 +20,7 @@ from rt_sim.run.flight import compile_kernels, fly_batch
 from rt_sim.run.linked import fly_linked
 from rt_sim.run.options import FlyOptions
 from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_USAGE, exit_status
+from rt_sim.scenario import builtin_names, load_scenario
 
 SUMMARY_ROWS = (
     ("q at burnout", "q_burnout_psf", "psf", "{:.2f}"),
@@ -93,7 +94,6 @@ def format_summary(summary: dict) -> str:
 
 
 def _scenario_from_args(args):
-    from rt_sim.scenario import load_scenario
     sets = list(args.set or [])
     if getattr(args, "steering", None):
         sets.append(f"fsw.steering={args.steering}")
@@ -103,8 +103,7 @@ def _scenario_from_args(args):
 def cmd_fly(args) -> int:
     scn = _scenario_from_args(args)
     if args.montecarlo:
-        from rt_sim.cli.campaign import montecarlo_scenario
-        scn = montecarlo_scenario(args)
+        scn = cli_campaign.montecarlo_scenario(args)
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
     opts = FlyOptions.from_namespace(args)            # typed from here on
@@ -125,7 +124,7 @@ def cmd_fly(args) -> int:
             from rt_sim.record.recording import record_and_show   # rerun: only when recording
             record_and_show(rec, opts.record, opts.viewer)
     elif rec.viewer is not None:
-        from rt_sim.record.recording import serve_viewer
+        from rt_sim.record.recording import serve_viewer      # rerun: only with a viewer
         # after the summary: a web viewer serves until Ctrl-C, unless the flight itself was
         # interrupted (one Ctrl-C ends everything)
         serve_viewer(rec.viewer, serve=not rec.summary.get("interrupted"))
@@ -155,12 +154,11 @@ def cmd_compile(args) -> int:
 
 
 def cmd_view(args) -> int:
-    from rt_sim.record.viewer import view
+    from rt_sim.record.viewer import view                 # rerun: only to view
     return view(args.recording, args.web)
 
 
 def cmd_scenarios(args) -> int:
-    from rt_sim.scenario import builtin_names, load_scenario
     for name in builtin_names():
         print(f"{name:<12} {load_scenario(name)['description']}")
     return 0

@@ -5,7 +5,7 @@ from pathlib import Path
 
 
 def cmd_regress(args) -> int:
-    from rt_sim.studies import regress
+    from rt_sim.studies import regress      # numba and the plant load here, not for --help
     if args.update:
         if not args.reason:
             raise regress.GoldenError("--update needs --reason TEXT (it is kept beside the goldens)")
@@ -23,7 +23,7 @@ def cmd_regress(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from rt_sim.studies import regress
+    from rt_sim.studies import regress      # numba and the plant load here, not for --help
     rep = regress.replay(Path(args.recording), fsw=args.fsw)
     print(rep.line())
     return 0 if rep.passed else 1

@@ -19,13 +19,11 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import os
 import platform
-import subprocess
 import uuid
 from dataclasses import asdict
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Iterable, Mapping
 
 import numpy as np
 import rerun as rr
@@ -39,6 +37,10 @@ from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LIMITS_DEG
                           warm_up)
 from rt_sim.plant import kernel as P
 from rt_sim.provenance import git_commit, versions
+# the file tools live in files.py; recording.py uses merge_recordings, and names the readers
+# here too because tests and tools have always found them here
+from rt_sim.record.files import (chunk_count, entity_paths, merge_recordings,  # noqa: F401
+                                 read_scalars, recording_ids, verify_recording)
 from rt_sim.record.blueprint import build_blueprint
 
 RECORDINGS_DIR = Path("recordings")
@@ -448,54 +450,8 @@ class PlantRecorder:
         self.close()
 
 
-# ---- files ----------------------------------------------------------------------------------
-
 def _say(line: str) -> None:
     print(line, flush=True)              # stdout may be a pipe: a line must not wait in a buffer
-
-
-def _rerun(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
-    from rt_sim.record.viewer import child_env, rerun_binary
-    return subprocess.run([rerun_binary(), *args], capture_output=True, text=True,
-                          timeout=timeout_s, env=child_env())
-
-
-def merge_recordings(parts: Sequence[str | Path], out: str | Path, compact: bool = False) -> Path:
-    """Merge .rrd files (same recording id: one recording) into ``out`` (may be a part).
-
-    ``compact``: also merge the many small chunks a linked flight streams (one per entity
-    every ``FLUSH_ROWS`` frames) into a few large ones (``rerun rrd optimize``, about 0.2 s
-    for a nominal flight): the web viewer ingests a bounded number of chunks per frame, and
-    a 3,372-chunk flight took it over 40 s to load where the compacted file (under 300
-    chunks) loads at once. ``--continue-on-error``: a part cut short by a killed process
-    still contributes what it holds. Written to a temporary file and renamed, so ``out`` is
-    never half-written.
-    """
-    out = Path(out)
-    tmp = out.with_name(out.name + ".merging")
-    how = ("optimize", "--profile", "live") if compact else ("merge",)
-    res = _rerun("rrd", *how, "--continue-on-error", *[str(p) for p in parts], "-o", str(tmp))
-    if res.returncode != 0 or not tmp.is_file():
-        tmp.unlink(missing_ok=True)
-        raise RuntimeError(f"rerun rrd {how[0]} failed: {res.stderr.strip()[-500:]}")
-    os.replace(tmp, out)
-    return out
-
-
-def chunk_count(path: str | Path) -> int:
-    """Chunks in the recording's data store (what a viewer ingests one by one)."""
-    import warnings
-
-    import rerun.chunk as rc
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return len(rc.RrdReader(str(path)).stream().to_chunks())
-
-
-def verify_recording(path: str | Path, check_footers: bool = True) -> tuple[bool, str]:
-    """``rerun rrd verify``: (passed, its output)."""
-    res = _rerun("rrd", "verify", "--check-footers", "true" if check_footers else "false", str(path))
-    return res.returncode == 0, (res.stdout + res.stderr).strip()
 
 
 # ---- the CLI's batch path ---------------------------------------------------------------------
@@ -521,60 +477,6 @@ def record_and_show(record, path: str | Path | None, viewer_mode: str | None,
             viewer.stop()
         raise
     return out
-
-
-# ---- reading back (tests, tools) ---------------------------------------------------------------
-
-def read_scalars(path: str | Path, prefix: str = "/") -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``{entity: (sim_time s, values rows x series)}`` of every scalar entity under ``prefix``,
-    read with rerun's own reader (no extra packages), sorted by time."""
-    import warnings
-
-    import pyarrow as pa
-    import rerun.chunk as rc
-    parts: dict[str, list] = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")           # footer-less files: a whole-file scan, fine
-        reader = rc.RrdReader(str(path))
-        chunks = reader.stream().to_chunks()
-    for ch in chunks:
-        ent = ch.entity_path
-        if ch.is_static or not ent.startswith(prefix):
-            continue
-        rb = ch.to_record_batch()
-        names = rb.schema.names
-        col = next((n for n in names if n.endswith("Scalars:scalars")), None)
-        if col is None or "sim_time" not in names:
-            continue
-        t = rb.column("sim_time").cast(pa.int64()).to_numpy(zero_copy_only=False) * 1e-9
-        vals = rb.column(col).to_pylist()
-        parts.setdefault(ent, []).append((t, np.array(vals, dtype=np.float64)))
-    out = {}
-    for ent, lst in parts.items():
-        t = np.concatenate([a for a, _ in lst])
-        v = np.concatenate([b for _, b in lst])
-        order = np.argsort(t, kind="stable")
-        out[ent] = (t[order], v[order])
-    return out
-
-
-def recording_ids(path: str | Path) -> list[str]:
-    """The recording ids (data stores, blueprints excluded) in an .rrd file."""
-    import warnings
-
-    import rerun.chunk as rc
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return [s.recording_id for s in rc.RrdReader(str(path)).recordings()]
-
-
-def entity_paths(path: str | Path) -> set[str]:
-    import warnings
-
-    import rerun.chunk as rc
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return {ch.entity_path for ch in rc.RrdReader(str(path)).stream().to_chunks()}
 
 
 # ---- the CLI's linked-mode path (for rt_sim/run/linked.py) ------------------------------------------
