@@ -31,11 +31,13 @@ DROP_REASONS: tuple[str, ...] = (
     "bad_version",   # header version != PROTOCOL_VERSION
     "bad_crc",       # CRC32 mismatch
     "unknown_type",  # CRC-valid frame of a message type this decoder does not know
+    "wrong_type",    # CRC-valid frame of a known type that its key does not carry
     "bad_length",    # CRC-valid frame whose payload_len is not its type's fixed payload size
     "bad_field",     # a field out of its domain (role, status, string not UTF-8, ...)
     "non_finite",    # an infinite float, or a NaN where NaN is not allowed
     "stale",         # sequence older than the last accepted one of that type
     "duplicate",     # same sequence as the last accepted one of that type
+    "future",        # (the plant's frame loop) a COMMAND for a frame not yet sent
     "internal",      # a bug in the decoder (caught so decode() still never raises)
 )
 
@@ -215,6 +217,8 @@ _U32_UNPACK_FROM = TRAILER.unpack_from             # "<I"
 class Decoder:
     """Validates and decodes frames; never raises.
 
+    ``accept``: the message types of the key this decoder reads (None: all); a CRC-valid frame
+    of another known type is ``wrong_type``.
     ``seq_check``: ``True`` applies the stale/duplicate checks to every message type, ``False``
     to none, or a collection of :class:`MsgType` to apply them to those types only (the flight
     software checks ``{MsgType.SENSOR}``, the plant ``{MsgType.COMMAND}``). Tracking is per
@@ -234,10 +238,14 @@ class Decoder:
     """
 
     __slots__ = ("seq_check", "accepted", "accepted_by_type", "dropped", "gaps",
-                 "last_seq", "last_drop", "last_status", "_check")
+                 "last_seq", "last_drop", "last_status", "_check", "_accept")
 
-    def __init__(self, seq_check: bool | Iterable[int] = True):
+    def __init__(self, seq_check: bool | Iterable[int] = True,
+                 accept: Iterable[int] | None = None):
         self.seq_check = seq_check
+        # the types the key it reads carries (None: every known type); a CRC-valid frame of
+        # another is dropped as wrong_type, never decoded as what it is not
+        self._accept = frozenset(int(t) for t in (MsgType if accept is None else accept))
         if seq_check is True:
             self._check = frozenset(int(t) for t in MsgType)
         elif seq_check is False or seq_check is None:
@@ -276,8 +284,10 @@ class Decoder:
                 return None
             _magic, version, mtype, seq, t_ns, plen, _flags = head
             size, decode_payload = _PAYLOAD_OF(mtype, _UNKNOWN_TYPE)
+            if mtype not in self._accept:
+                return self._drop("wrong_type" if size >= 0 else "unknown_type", mtype, version)
             if plen != size:
-                return self._drop("bad_length" if size >= 0 else "unknown_type", mtype, version)
+                return self._drop("bad_length", mtype, version)
             msg = decode_payload(buf, seq, t_ns)
             if msg.__class__ is str:
                 return self._drop(msg, mtype, version)

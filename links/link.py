@@ -18,6 +18,9 @@ from links.keys import Keys
 from links.messages import EndOfRun, EndReason, Heartbeat, Hello, LinkState, Role
 from links.wire import Decoder, MsgType
 
+# what the control keys carry (each data key carries its one type: DATA_TYPE, TELEMETRY)
+CONTROL_TYPES = (MsgType.HELLO, MsgType.HEARTBEAT, MsgType.END_OF_RUN)
+
 DEFAULT_POLL_INTERVAL_S = 50e-6
 RX_MODES = ("queue", "channel")
 _CLOSED = object()  # put in the data queue by close() to wake a blocked reader
@@ -62,8 +65,8 @@ class _Link:
         self.on_peer_lost = on_peer_lost
         self.on_peer_alive = on_peer_alive
         # Data path: decoded on the caller's thread. Control path: on zenoh's callback thread.
-        self.decoder = Decoder(seq_check={self.DATA_TYPE})
-        self.control_decoder = Decoder(seq_check=False)
+        self.decoder = Decoder(seq_check={self.DATA_TYPE}, accept={self.DATA_TYPE})
+        self.control_decoder = Decoder(seq_check=False, accept=CONTROL_TYPES)
         self.peer_lost_count = 0
         self.peer_end_of_run: EndOfRun | None = None
         self.peer_heartbeat: Heartbeat | None = None

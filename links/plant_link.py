@@ -63,8 +63,7 @@ class PlantLink(_Link):
         # Telemetry path: zenoh's callback -> own bounded FIFO -> decoded on the caller's thread.
         self.telemetry_capacity = int(telemetry_capacity)
         self.telemetry_overflow = 0
-        self.telemetry_ignored = 0   # valid frames of another type found on the telemetry key
-        self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY})
+        self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY}, accept={MsgType.TELEMETRY})
         self._tlm_q: queue.SimpleQueue = queue.SimpleQueue()
         super().__init__(run_id, config=config, software=software, recording_id=recording_id,
                          data_capacity=command_capacity, on_peer_lost=on_fsw_lost,
@@ -129,11 +128,7 @@ class PlantLink(_Link):
         return raw
 
     def _tlm_decode(self, raw) -> FswTelemetry | None:
-        msg = self.telemetry_decoder.decode(raw)
-        if msg is None or type(msg) is FswTelemetry:
-            return msg
-        self.telemetry_ignored += 1
-        return None
+        return self.telemetry_decoder.decode(raw)     # TELEMETRY only: others are wrong_type
 
     def poll_telemetry(self) -> FswTelemetry | None:
         """Next valid telemetry frame (FIFO order), or None at once if there is none.

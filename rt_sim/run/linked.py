@@ -24,7 +24,7 @@ import numpy as np
 from links import realtime
 from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
 from links.transport import PlantLink
-from links.wire import Decoder
+from links.wire import Decoder, MsgType
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
@@ -87,7 +87,7 @@ class _Run:
         # The plant judges a command's seq against the frame it waits for (LinkPort), rather
         # than against the last one accepted: a forged or corrupt "future" seq must not make
         # the real answers look stale.
-        self.link.decoder = Decoder(seq_check=False)
+        self.link.decoder = Decoder(seq_check=False, accept={MsgType.COMMAND})
 
     def handshake(self) -> None:
         if self.argv is None:

@@ -32,7 +32,7 @@ import numpy as np
 from flight_sw.options import flatten, parse_assignment, validate
 from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
 from links.transport import PlantLink
-from links.wire import Decoder
+from links.wire import Decoder, MsgType
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
@@ -304,7 +304,7 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     lost = threading.Event()
     link = PlantLink(run_id, config=make_config("plant", listen=[endpoint]),
                      software="rtsim-replay 0.1.0", on_fsw_lost=lost.set)
-    link.decoder = Decoder(seq_check=False)
+    link.decoder = Decoder(seq_check=False, accept={MsgType.COMMAND})
     proc = None
     t_s, sensors = gold["sensor"]
     try:

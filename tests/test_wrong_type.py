@@ -1,0 +1,111 @@
+"""Frames typed by key (issue 17, in part): a CRC-valid frame of another message type on a key
+is dropped and counted as ``wrong_type``, never decoded as what it is not. A hostile third
+peer on 127.0.0.1 that sends every other type on the command, telemetry and control keys, with
+the seq the plant waits for, changes nothing in a lockstep flight."""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import zenoh
+
+from links import wire
+from links.messages import (EndOfRun, FswTelemetry, Heartbeat, Hello, ImuFrame, NavFrame,
+                            NozzleCommand, Role, SensorFrame, TELEMETRY_NAMES)
+from links.wire import Decoder, MsgType
+from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
+from rt_sim.run.flight import fly_batch
+from rt_sim.run.linked import fly_linked
+from rt_sim.run.options import FlyOptions
+from rt_sim.scenario import load_scenario
+
+
+def _frames(seq: int) -> dict[MsgType, bytes]:
+    """One CRC-valid frame of every type, stamped ``seq``."""
+    t = seq * 10_000_000
+    sensor = SensorFrame(seq, ImuFrame(t, (0.3, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0),
+                         NavFrame(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, (1.0, 0.0, 0.0, 0.0)))
+    return {
+        MsgType.SENSOR: wire.encode_sensor(sensor),
+        MsgType.COMMAND: wire.encode_command(NozzleCommand(seq, t, 0.05, -0.05)),
+        MsgType.HELLO: wire.encode_hello(Hello(role=Role.FSW, software="x", run_id="x",
+                                               seq=seq)),
+        MsgType.HEARTBEAT: wire.encode_heartbeat(Heartbeat(seq, t, Role.FSW)),
+        MsgType.END_OF_RUN: wire.encode_end_of_run(EndOfRun(seq, t, Role.FSW, 1, seq)),
+        MsgType.TELEMETRY: wire.encode_telemetry(
+            FswTelemetry(seq, t, tuple(0.0 for _ in TELEMETRY_NAMES))),
+    }
+
+
+def test_a_decoder_takes_only_its_keys_types():
+    frames = _frames(7)
+    for accepted in MsgType:
+        d = Decoder(seq_check=False, accept={accepted})
+        for t, raw in frames.items():
+            got = d.decode(raw)
+            assert (got is not None) == (t == accepted), (accepted, t)
+        assert d.dropped["wrong_type"] == len(MsgType) - 1
+        assert d.last_drop[0] == "wrong_type" or d.accepted == 1
+
+
+# key -> the types that do not belong there (the plant's inputs)
+HOSTILE = {"command": [t for t in MsgType if t != MsgType.COMMAND],
+           "telemetry": [t for t in MsgType if t != MsgType.TELEMETRY],
+           "control/fsw": [MsgType.SENSOR, MsgType.COMMAND, MsgType.TELEMETRY]}
+
+
+def _hostile_peer(run_id: str, endpoint: str, stop: threading.Event, sent: list) -> None:
+    """Follow the plant's sensor seq and send, whenever it moved on, every wrong type on every
+    key of the plant's with the seq it waits for next: bounded (at most 200 rounds, 60 s)."""
+    s = zenoh.open(make_config("fsw", connect=[endpoint]))
+    seen = {"seq": None}
+
+    def on_sensor(sample):
+        h = wire.peek_header(sample.payload.to_bytes())
+        if h is not None:
+            seen["seq"] = h[3]
+    sub = s.declare_subscriber(f"rtsim/{run_id}/sensors", on_sensor)
+    pubs = {k: s.declare_publisher(f"rtsim/{run_id}/{k}") for k in HOSTILE}
+    deadline = time.monotonic() + 60.0
+    rounds, last = 0, None
+    try:
+        while not stop.is_set() and time.monotonic() < deadline and rounds < 200:
+            seq = seen["seq"]
+            if seq is None or seq == last:
+                time.sleep(0.001)
+                continue
+            last = seq
+            frames = _frames(seq + 1)            # the seq the plant will wait for next
+            for key, types in HOSTILE.items():
+                for t in types:
+                    pubs[key].put(frames[t])
+                    sent.append((key, t))
+            rounds += 1
+    finally:
+        sub.undeclare()
+        s.close()
+
+
+def test_a_hostile_peer_sending_other_types_on_the_plants_keys_changes_nothing():
+    scn = load_scenario("nominal", ["run.stop_s=20.0"])
+    clean = fly_batch(scn)
+    port = free_loopback_port()
+    run_id = "wrongtype"
+    stop = threading.Event()
+    sent: list = []
+    peer = threading.Thread(target=_hostile_peer,
+                            args=(run_id, tcp_endpoint(port), stop, sent), daemon=True)
+    peer.start()
+    try:
+        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
+                                         no_record=True))
+    finally:
+        stop.set()
+        peer.join(70)
+    s = rec.summary
+    assert len(sent) >= 10 * sum(len(v) for v in HOSTILE.values()), len(sent)
+    assert s["outcome"] == "ok" and "fault" not in s, s
+    assert np.array_equal(rec.truth, clean.truth)
+    assert np.array_equal(rec.nozzle_cmd, clean.nozzle_cmd)
+    assert s["dropped_frames"].get("wrong_type", 0) > 0, s["dropped_frames"]
