@@ -72,7 +72,10 @@ def test_flight_software_silence_timer_starts_at_the_first_frame():
                                 "--connect", endpoint, "--realtime", "--hello-timeout", "120"],
                                cwd=ROOT, stderr=subprocess.PIPE, text=True)
         try:
-            assert plant.wait_for_fsw(120.0) is not None
+            deadline = time.monotonic() + 120.0
+            while plant.wait_for_fsw(0.2) is None:      # fails fast if the child dies
+                assert fsw.poll() is None, fsw.stderr.read()
+                assert time.monotonic() < deadline, "no hello within 120 s"
             time.sleep(3.0)
             answered = 0
             for k in range(30):
