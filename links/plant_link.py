@@ -44,17 +44,14 @@ class PlantLink(_Link):
                  on_fsw_alive: Callable[[], None] | None = None,
                  command_capacity: int = 256, telemetry_capacity: int = 1024,
                  rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
-                 spin_s: float = 0.0, answer_hellos: bool = True):
+                 spin_s: float = 0.0):
         if config is None:
             config = make_config("plant", listen=listen, user_config_path=user_config_path,
                                  allow_remote=allow_remote)
-        # Until answer_hellos() the plant is listening but not ready (its kernels compile while
-        # the flight software compiles its own): hellos go unanswered, and the flight software
-        # keeps resending them (PROTOCOL.md section 6).
-        self._answering = threading.Event()
-        if answer_hellos:
-            self._answering.set()
-        self.unanswered_hellos = 0
+        # One flight software per run: once the run has started (start_run), every hello is
+        # refused BUSY, so no other peer is taken for the flight software mid-flight.
+        self._running = False
+        self.busy_hellos = 0
         self.frame_period_ns = frame_period_ns
         self.command_delay_ns = command_delay_ns
         self.fsw_hello: Hello | None = None
@@ -197,18 +194,19 @@ class PlantLink(_Link):
         except Exception:
             pass  # closing
 
-    def answer_hellos(self) -> None:
-        """The plant is ready: answer hellos from now on (the next resend gets its answer)."""
-        self._answering.set()
+    def start_run(self) -> None:
+        """The flight software is accepted and frames are about to flow: from now on every
+        hello is refused BUSY (PROTOCOL.md section 6)."""
+        self._running = True
 
     def _on_hello(self, h: Hello) -> None:
         if h.status != HelloStatus.REQUEST:
             return
-        if not self._answering.is_set():
-            self.unanswered_hellos += 1
-            return
         reason = RefuseReason.NONE
-        if h.role != Role.FSW:
+        if self._running:
+            reason = RefuseReason.BUSY
+            self.busy_hellos += 1
+        elif h.role != Role.FSW:
             reason = RefuseReason.ROLE
         elif h.proto_version != wire.PROTOCOL_VERSION:
             reason = RefuseReason.VERSION

@@ -109,3 +109,51 @@ def test_a_hostile_peer_sending_other_types_on_the_plants_keys_changes_nothing()
     assert np.array_equal(rec.truth, clean.truth)
     assert np.array_equal(rec.nozzle_cmd, clean.nozzle_cmd)
     assert s["dropped_frames"].get("wrong_type", 0) > 0, s["dropped_frames"]
+
+
+def _mid_flight_hello(run_id: str, endpoint: str, stop: threading.Event, answers: list) -> None:
+    """Once sensor frames flow, say hello as a second flight software (bounded: 20 hellos,
+    60 s) and collect the plant's answers to it."""
+    s = zenoh.open(make_config("fsw", connect=[endpoint]))
+    flowing = threading.Event()
+    dec = Decoder(seq_check=False, accept={MsgType.HELLO})
+
+    def on_answer(sample):
+        msg = dec.decode(sample.payload.to_bytes())
+        if msg is not None and msg.seq >= 1000:          # answers to our hellos only
+            answers.append(msg)
+    subs = [s.declare_subscriber(f"rtsim/{run_id}/sensors", lambda _s: flowing.set()),
+            s.declare_subscriber(f"rtsim/{run_id}/control/plant", on_answer)]
+    try:
+        if flowing.wait(60.0):
+            for i in range(20):
+                if stop.is_set() or answers:
+                    break
+                s.put(f"rtsim/{run_id}/control/fsw", wire.encode_hello(
+                    Hello(role=Role.FSW, software="intruder", run_id=run_id, seq=1000 + i)))
+                time.sleep(0.05)
+    finally:
+        for sub in subs:
+            sub.undeclare()
+        s.close()
+
+
+def test_a_second_hello_mid_flight_is_refused_busy_and_changes_nothing():
+    from links.messages import HelloStatus, RefuseReason
+    scn = load_scenario("nominal", ["run.stop_s=30.0"])
+    clean = fly_batch(scn)
+    port, run_id = free_loopback_port(), "busyrun"
+    stop, answers = threading.Event(), []
+    peer = threading.Thread(target=_mid_flight_hello,
+                            args=(run_id, tcp_endpoint(port), stop, answers), daemon=True)
+    peer.start()
+    try:
+        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
+                                         no_record=True))
+    finally:
+        stop.set()
+        peer.join(70)
+    assert answers, "the plant did not answer the second hello"
+    assert all(a.status == HelloStatus.REFUSED and a.reason == RefuseReason.BUSY for a in answers)
+    assert rec.summary["outcome"] == "ok"
+    assert np.array_equal(rec.truth, clean.truth)

@@ -94,6 +94,7 @@ class _Run:
             print(f"rtsim: waiting for a flight software: run id {self.run_id}, endpoint "
                   f"{self.endpoint}", flush=True)
         wait_for_fsw(self.link, self.proc, self.opts.fsw)
+        self.link.start_run()                 # one flight software per run: others are BUSY
 
     def end_of_run(self, frames: int, interrupted: bool) -> None:
         reason = EndReason.INTERRUPTED if interrupted else EndReason.BURNOUT
