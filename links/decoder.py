@@ -37,7 +37,8 @@ DROP_REASONS: tuple[str, ...] = (
     "non_finite",    # an infinite float, or a NaN where NaN is not allowed
     "stale",         # sequence older than the last accepted one of that type
     "duplicate",     # same sequence as the last accepted one of that type
-    "future",        # (the plant's frame loop) a COMMAND for a frame not yet sent
+    "future",        # a seq too far ahead: more than max_jump past the last accepted one
+                     # (and, at rtsim's plant, a COMMAND for a frame not yet sent)
     "internal",      # a bug in the decoder (caught so decode() still never raises)
 )
 
@@ -238,11 +239,14 @@ class Decoder:
     """
 
     __slots__ = ("seq_check", "accepted", "accepted_by_type", "dropped", "gaps",
-                 "last_seq", "last_drop", "last_status", "_check", "_accept")
+                 "last_seq", "last_drop", "last_status", "_check", "_accept", "max_jump")
 
     def __init__(self, seq_check: bool | Iterable[int] = True,
-                 accept: Iterable[int] | None = None):
+                 accept: Iterable[int] | None = None, max_jump: int | None = None):
         self.seq_check = seq_check
+        # with max_jump, a seq-checked frame more than max_jump past the last accepted one
+        # (the first: past -1) is `future`: a forged seq 2^64-1 cannot lock the real ones out
+        self.max_jump = max_jump
         # the types the key it reads carries (None: every known type); a CRC-valid frame of
         # another is dropped as wrong_type, never decoded as what it is not
         self._accept = frozenset(int(t) for t in (MsgType if accept is None else accept))
@@ -293,6 +297,8 @@ class Decoder:
                 return self._drop(msg, mtype, version)
             if mtype in self._check:  # check 8, inline: it runs on every data frame
                 last = self.last_seq.get(mtype)
+                if self.max_jump is not None and seq > (-1 if last is None else last) + self.max_jump:
+                    return self._drop("future", mtype, version)
                 if last is not None:
                     if seq <= last:
                         return self._drop("stale" if seq < last else "duplicate", mtype, version)

@@ -18,6 +18,9 @@ from links.keys import Keys
 from links.messages import EndOfRun, EndReason, Heartbeat, Hello, LinkState, Role
 from links.wire import Decoder, MsgType
 
+# how far a data frame's seq may jump past the last accepted one (the first: past -1): the
+# plant sends every frame, so a real gap is a few lost frames; 100 frames is 1 s
+MAX_SEQ_JUMP = 100
 # what the control keys carry (each data key carries its one type: DATA_TYPE, TELEMETRY)
 CONTROL_TYPES = (MsgType.HELLO, MsgType.HEARTBEAT, MsgType.END_OF_RUN)
 
@@ -65,7 +68,8 @@ class _Link:
         self.on_peer_lost = on_peer_lost
         self.on_peer_alive = on_peer_alive
         # Data path: decoded on the caller's thread. Control path: on zenoh's callback thread.
-        self.decoder = Decoder(seq_check={self.DATA_TYPE}, accept={self.DATA_TYPE})
+        self.decoder = Decoder(seq_check={self.DATA_TYPE}, accept={self.DATA_TYPE},
+                               max_jump=MAX_SEQ_JUMP)
         self.control_decoder = Decoder(seq_check=False, accept=CONTROL_TYPES)
         self.peer_lost_count = 0
         self.peer_end_of_run: EndOfRun | None = None

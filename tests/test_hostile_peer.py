@@ -1,7 +1,13 @@
-"""Frames typed by key (issue 17, in part): a CRC-valid frame of another message type on a key
-is dropped and counted as ``wrong_type``, never decoded as what it is not. A hostile third
-peer on 127.0.0.1 that sends every other type on the command, telemetry and control keys, with
-the seq the plant waits for, changes nothing in a lockstep flight."""
+"""A hostile third peer on 127.0.0.1 (issue 17, in part; every peer bounded in count and time).
+
+* Frames typed by key: a CRC-valid frame of another message type on a key is dropped and
+  counted as ``wrong_type``, never decoded as what it is not; every other type sent on the
+  command, telemetry and control keys, with the seq the plant waits for, changes nothing in a
+  lockstep flight.
+* Sequence rules a peer cannot poison: a forged SENSOR seq far ahead is ``future`` at the
+  flight software, and the real frames still get through.
+* One flight software per run: a hello in mid-flight is refused BUSY.
+"""
 from __future__ import annotations
 
 import threading
@@ -22,8 +28,8 @@ from rt_sim.scenario import load_scenario
 
 
 def _frames(seq: int) -> dict[MsgType, bytes]:
-    """One CRC-valid frame of every type, stamped ``seq``."""
-    t = seq * 10_000_000
+    """One CRC-valid frame of every type, stamped ``seq`` (and its frame time, within i64)."""
+    t = min(seq, 2**30) * 10_000_000
     sensor = SensorFrame(seq, ImuFrame(t, (0.3, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0),
                          NavFrame(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, (1.0, 0.0, 0.0, 0.0)))
     return {
@@ -157,3 +163,28 @@ def test_a_second_hello_mid_flight_is_refused_busy_and_changes_nothing():
     assert all(a.status == HelloStatus.REFUSED and a.reason == RefuseReason.BUSY for a in answers)
     assert rec.summary["outcome"] == "ok"
     assert np.array_equal(rec.truth, clean.truth)
+
+
+def test_a_forged_sensor_seq_far_ahead_does_not_lock_the_real_frames_out():
+    """A peer publishing SENSOR seq 2^64-1 on the run's sensors key before and between the
+    plant's frames: the flight software's link drops it as ``future`` and accepts 0..n."""
+    from links.transport import FswLink, PlantLink
+    endpoint = tcp_endpoint(free_loopback_port())
+    with PlantLink("forged", listen=endpoint) as plant, \
+            FswLink("forged", connect=endpoint) as fsw:
+        fsw.hello(timeout_s=10.0)
+        assert plant.wait_for_fsw(10.0) is not None
+        forged = _frames(2**64 - 1)[MsgType.SENSOR]
+        got = []
+        for k in range(20):
+            plant.session.put(plant.keys.sensors, forged)
+            plant.publish_sensor(SensorFrame(k, ImuFrame(k * 10_000_000, (0.3, 0.0, 0.0),
+                                                         (0.0, 0.0, 0.0), 0.0, 0.0),
+                                             NavFrame(k * 10_000_000, (0.0, 0.0, 0.0),
+                                                      (0.0, 0.0, 0.0), 0.0, (1.0, 0.0, 0.0, 0.0))))
+            frame = fsw.recv_sensor(5.0)
+            while frame is not None and frame.seq != k:
+                frame = fsw.recv_sensor(5.0)
+            got.append(None if frame is None else frame.seq)
+        assert got == list(range(20))
+        assert fsw.decoder.dropped["future"] >= 19 and fsw.decoder.dropped["stale"] == 0
