@@ -11,7 +11,9 @@ explicitly; zenoh's own defaults are never relied upon):
 * ``transport/unicast/lowlatency: true`` with ``transport/unicast/qos/enabled: false`` (both
   sides must agree, which is why only this module builds configs);
 * ``transport/link/tx/lease: 1000`` ms, so a hung peer is noticed in about a second (10 s by
-  default).
+  default);
+* the flight software retries its connection every 0.1-0.5 s (``connect/retry``; zenoh's
+  own backoff of 1-4 s cost seconds at every start, the flight software being ready first).
 
 Precedence for every key: an explicit argument of :func:`make_config` > the user file > the
 defaults above. Every endpoint in the final config (listen and connect, from arguments or the
@@ -34,6 +36,8 @@ DEFAULT_PORT = 7447
 DEFAULT_ENDPOINT = f"tcp/{LOOPBACK_HOST}:{DEFAULT_PORT}"
 DEFAULT_LEASE_MS = 1000
 ROLES = ("plant", "fsw")
+
+CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}
 
 # Keys this module always decides (unless a user file sets them explicitly).
 BASE_DEFAULTS: dict[str, object] = {
@@ -208,6 +212,9 @@ def make_config(
         default_listen, default_connect = [DEFAULT_ENDPOINT], []
     else:
         default_listen, default_connect = [], [DEFAULT_ENDPOINT]
+        # The flight software may be ready before the plant listens (rtsim's plant compiles
+        # its kernels after starting it): retry every 0.1-0.5 s, not zenoh's 1-4 s backoff.
+        set_default("connect/retry", CONNECT_RETRY)
     for key, arg, default in (
         ("listen/endpoints", listen, default_listen),
         ("connect/endpoints", connect, default_connect),
