@@ -33,7 +33,7 @@ EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE = 0, 2, 3, 4
 # No sensor frame for this long once the run has begun, plant alive or not: give up. Paced,
 # the plant sends one every 10 ms; in lockstep it waits only for us, but a loaded machine can
 # stall it, and the plant's own lockstep timeout (run.lockstep_timeout_s) is 10 s by default.
-SILENCE_REALTIME_S = 2.0  # a hung plant is seen by the 1 s lease; this is a live one gone quiet
+SILENCE_REALTIME_S = 2.0  # a hung plant is seen by the lease (3 s); this is a live one gone quiet
 SILENCE_LOCKSTEP_S = 10.0
 START_TIMEOUT_S = 60.0   # from the accepted hello to sensor frame 0 (the plant is warm by then)
 

@@ -30,6 +30,11 @@ COMMAND_DELAY_NS = 5_000_000      # computational delay: command effective at t_
 STEERING_DIVIDER = 10             # steering cycle Ts = 10 T = 100 ms
 FRAME_S = FRAME_PERIOD_NS / 1e9   # the frame period in seconds, for sim-time arithmetic
 
+
+def frame_time_s(k: int) -> float:
+    """t_k in seconds, from integer nanoseconds (1.9, not 1.9000000000000001, for k = 190)."""
+    return k * FRAME_PERIOD_NS / 1e9
+
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 

@@ -10,7 +10,7 @@ explicitly; zenoh's own defaults are never relied upon):
 * explicit connect endpoints (the flight software ``[tcp/127.0.0.1:7447]`` by default);
 * ``transport/unicast/lowlatency: true`` with ``transport/unicast/qos/enabled: false`` (both
   sides must agree, which is why only this module builds configs);
-* ``transport/link/tx/lease: 1000`` ms, so a hung peer is noticed in about a second (10 s by
+* ``transport/link/tx/lease: 3000`` ms, so a hung peer is noticed within 3 s (10 s by
   default);
 * the flight software retries its connection every 0.1-0.5 s (``connect/retry``; zenoh's
   own backoff of 1-4 s cost seconds at every start, the flight software being ready first).
@@ -34,7 +34,7 @@ import json5
 LOOPBACK_HOST = "127.0.0.1"
 DEFAULT_PORT = 7447
 DEFAULT_ENDPOINT = f"tcp/{LOOPBACK_HOST}:{DEFAULT_PORT}"
-DEFAULT_LEASE_MS = 1000
+DEFAULT_LEASE_MS = 3000           # a hung peer seen within 3 s; a 1 s lease dropped starved sessions under load
 ROLES = ("plant", "fsw")
 
 CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}

@@ -59,7 +59,7 @@ PLANT_SCHEMA: dict[str, Option] = {
                                     check=at_least(0)),
     "run.lockstep_timeout_s": Option(float, 10.0, "lockstep: longest wait for one command, s; "
                                      "a miss is a fault (a dead flight software is seen at "
-                                     "once by liveliness, a hung one within the 1 s lease)",
+                                     "once by liveliness, a hung one within the 3 s lease)",
                                      check=between(0.001, 60.0)),
     "run.stop_s": Option(float, 0.0, "stop the flight here (0: at burnout + run.extra_s)",
                          check=between(0.0, 600.0)),

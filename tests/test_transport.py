@@ -30,6 +30,7 @@ from links.messages import (
 )
 from links.transport import FswLink, HandshakeError, Keys, PlantLink, check_run_id
 from links.zenoh_config import (
+    DEFAULT_LEASE_MS,
     check_endpoints,
     describe,
     free_loopback_port,
@@ -107,7 +108,7 @@ def test_make_config_defaults():
         assert d["scouting/gossip/enabled"] is False
         assert d["transport/unicast/lowlatency"] is True
         assert d["transport/unicast/qos/enabled"] is False
-        assert d["transport/link/tx/lease"] == 1000
+        assert d["transport/link/tx/lease"] == DEFAULT_LEASE_MS == 3000
     assert p["listen/endpoints"] == [ep] and p["connect/endpoints"] == []
     assert f["listen/endpoints"] == [] and f["connect/endpoints"] == [ep]
     assert describe(make_config("plant"))["listen/endpoints"] == ["tcp/127.0.0.1:7447"]

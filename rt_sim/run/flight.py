@@ -16,7 +16,7 @@ import numpy as np
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
-from links.messages import FRAME_S
+from links.messages import FRAME_S, frame_time_s
 from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
 from rt_sim.run.fused import fly_fused
@@ -95,7 +95,7 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
     if bad.any() and res.fault is None:
         k_bad = int(np.argmax(bad))
         summ["fault"] = {"reason": "plant state not finite", "frame": k_bad,
-                         "t_s": (k_bad + 1) * FRAME_S, "policy": "none"}
+                         "t_s": frame_time_s(k_bad + 1), "policy": "none"}
     set_outcome(summ, None)
     timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
     return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,

@@ -22,7 +22,7 @@ import uuid
 import numpy as np
 
 from links import realtime
-from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
+from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
@@ -73,7 +73,7 @@ class _Run:
     def start_fsw(self) -> None:
         """Start the flight software: it compiles its kernels and opens its recorder before it
         connects, so no zenoh session of either side is open while a compile hogs the CPU
-        (a starved session can miss its 1 s lease)."""
+        (a starved session can miss its lease)."""
         rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
         self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
                                 self.recording_id, self.mode == "realtime", rec_args)
@@ -208,7 +208,7 @@ def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status,
     fault = port.fault or res.fault
     if fault is None and fsw_status not in (None, 0) and not res.interrupted:
         fault = {"reason": f"flight software exited with status {fsw_status}",
-                 "frame": res.frames_flown, "t_s": res.frames_flown * FRAME_S, "policy": "none"}
+                 "frame": res.frames_flown, "t_s": frame_time_s(res.frames_flown), "policy": "none"}
     if fault is not None:
         s["fault"] = fault
     set_outcome(s, run.scn["run.max_late_commands"] if run.mode == "realtime" else 0)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, SV_AID_MASS,
-                            SV_AID_THRUST, unflatten_sensor)
+                            SV_AID_THRUST, frame_time_s, unflatten_sensor)
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel
 from rt_sim.plant.sensors import make_sensor_model
@@ -192,7 +192,7 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
     except KeyboardInterrupt:
         interrupted = True
     except AbortFlight as exc:
-        fault = {"reason": str(exc), "frame": k, "t_s": k * FRAME_S, "policy": "abort"}
+        fault = {"reason": str(exc), "frame": k, "t_s": frame_time_s(k), "policy": "abort"}
     flown = k
     return LoopResult(truth[:flown], cmds[:flown], rows_to_columns(port.telemetry_rows(flown)),
                       late[:flown], lateness[:flown], compute[:flown], flown, interrupted,

@@ -16,7 +16,7 @@ import time
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
 from flight_sw.state import TLM_NAMES
-from links.messages import COMMAND_DELAY_NS, FRAME_S, NozzleCommand, SensorFrame
+from links.messages import COMMAND_DELAY_NS, NozzleCommand, SensorFrame, frame_time_s
 from links.transport import PlantLink
 from rt_sim.run.loop import AbortFlight
 
@@ -75,7 +75,7 @@ class LinkPort:
 
     def _declare_lost(self, k: int, reason: str):
         if self.fault is None:
-            self.fault = {"reason": reason, "frame": k, "t_s": k * FRAME_S, "policy": self.policy}
+            self.fault = {"reason": reason, "frame": k, "t_s": frame_time_s(k), "policy": self.policy}
         if self.policy == "abort":
             raise AbortFlight(reason)
 

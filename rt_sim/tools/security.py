@@ -19,7 +19,7 @@ zenoh 1.10 features set from the configuration (no router, no plugin):
    wider subscription declared by a side that carries the ACL receives nothing from remote.
 
 Everything is built on :func:`links.zenoh_config.make_config` (so multicast scouting and gossip
-stay off, listen/connect endpoints are explicit, low latency and the 1 s lease are the same as
+stay off, listen/connect endpoints are explicit, low latency and the 3 s lease are the same as
 on loopback, and a non-loopback endpoint needs ``allow_remote=True``). The same keys, written
 to JSON5 files by :func:`write_config_files` (or ``examples/remote/make_certs.py``), are what
 ``rtsim ... --zenoh-config plant.json5`` and ``python -m flight_sw ... --zenoh-config fsw.json5``
