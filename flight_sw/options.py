@@ -11,6 +11,7 @@ refuses such a key that was set explicitly while the condition is false:
 """
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass
@@ -97,7 +98,8 @@ def validate(schema: dict[str, Option], values: dict[str, Any]) -> dict[str, Any
     for key, value in values.items():
         opt = schema.get(key)
         if opt is None:
-            raise OptionError(f"{key}: unknown key")
+            near = difflib.get_close_matches(key, schema, n=1, cutoff=0.75)
+            raise OptionError(f"{key}: unknown key" + (f"; did you mean {near[0]}?" if near else ""))
         out[key] = opt.coerce(key, value)
     return out
 

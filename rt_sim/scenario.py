@@ -11,6 +11,7 @@ condition is false under the resolved scenario is refused with one line naming b
 """
 from __future__ import annotations
 
+import difflib
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -125,7 +126,9 @@ def _read_text(ref: str) -> tuple[str, str]:
             raise OptionError(f"scenario file {ref}: cannot read ({exc.__class__.__name__})")
     names = builtin_names()
     if ref not in names:
-        raise OptionError(f"scenario {ref!r}: unknown; built-ins are {', '.join(names)}")
+        near = difflib.get_close_matches(ref, names, n=1, cutoff=0.6)
+        hint = f"did you mean {near[0]}? " if near else ""
+        raise OptionError(f"scenario {ref!r}: unknown; {hint}built-ins are {', '.join(names)}")
     return resources.files(BUILTIN_PACKAGE).joinpath(f"{ref}.toml").read_text("utf-8"), "built-in"
 
 

@@ -19,7 +19,7 @@ from rt_sim.cli import regress as cli_regress
 from rt_sim.run.flight import compile_kernels, fly_batch
 from rt_sim.run.linked import fly_linked
 from rt_sim.run.options import FlyOptions
-from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_USAGE, exit_status
+from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
 from rt_sim.scenario import builtin_names, load_scenario
 
 SUMMARY_ROWS = (
@@ -251,6 +251,10 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print("rtsim: interrupted", file=sys.stderr)
         return exit_status("interrupted")
+    except BrokenPipeError:              # `rtsim ... | head`: the reader left, nothing is wrong
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())         # no second error when Python flushes
+        return EXIT_OK
     except Exception as exc:             # one line, not a traceback, for anything unforeseen
         if os.environ.get("RTSIM_DEBUG"):
             raise
