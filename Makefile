@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench setup browser clean
+.PHONY: run test test-fast bench mutants setup browser clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,15 @@ browser:
 
 test: $(STAMP) browser
 	$(PY) -m pytest -q
+
+# The quick part, for a developer between edits: no slow or browser tests (~2 min).
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow and not browser"
+
+# Hand-made mutants of the safety-critical paths, each tried against its tests on a copy of
+# the tree (bench/mutants.py); too slow for `make test`.
+mutants: $(STAMP)
+	$(PY) -m bench.mutants
 
 bench: $(STAMP)
 	$(PY) -m bench.run

@@ -10,7 +10,7 @@ the encoder beyond the explicit ``reserved`` fields (every field is naturally al
 
 Layouts are declared once, as ``(name, struct-format)`` field lists in :data:`LAYOUTS`; the
 ``struct.Struct`` objects are built from them (here), the encoders (links/encoders.py) and the
-decoder (links/decoder.py) use those, and ``tests/test_protocol_doc.py`` checks the tables of
+decoder (links/decoder.py) use those, and ``tests/links/test_protocol_doc.py`` checks the tables of
 PROTOCOL.md against the same lists. Import them through :mod:`links.wire`.
 """
 from __future__ import annotations

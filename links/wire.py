@@ -4,7 +4,7 @@ Every frame is ``header | payload | crc32``, little-endian, fixed layout (links/
 This module is the one to import: it gathers what three files define, each once:
 
 * links/layouts.py: ``MAGIC``, ``PROTOCOL_VERSION``, ``MsgType``, the field lists in
-  :data:`LAYOUTS` (``tests/test_protocol_doc.py`` checks PROTOCOL.md's tables against them)
+  :data:`LAYOUTS` (``tests/links/test_protocol_doc.py`` checks PROTOCOL.md's tables against them)
   and the structs and sizes built from them;
 * links/encoders.py: ``encode_sensor`` ... ``encode(msg)``; they raise ValueError on values
   that cannot be represented (the sequence number is a u64: never negative, never wraps);

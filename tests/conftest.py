@@ -1,23 +1,49 @@
-"""Shared fixtures: batch flights are cached per test session (each costs ~0.3 s); the
-prerequisite check that skips a test locally but fails it in CI."""
+"""Shared fixtures: batch flights are cached per test session (each costs ~0.3 s), handed
+out read-only so no test can change what the next one reads; the prerequisite check that skips
+a test locally but fails it in CI."""
+import copy
+import dataclasses
 import functools
 import os
 
+import numpy as np
 import pytest
 
 from rt_sim.run.flight import fly_batch
 from rt_sim.scenario import load_scenario
 
 
+def _freeze(obj) -> None:
+    """Every numpy array reachable from ``obj``'s attributes and dicts made read-only."""
+    items = vars(obj).values() if hasattr(obj, "__dict__") else obj.values()
+    for v in items:
+        if isinstance(v, np.ndarray):
+            v.flags.writeable = False
+        elif isinstance(v, dict):
+            _freeze(v)
+
+
 @functools.lru_cache(maxsize=None)
 def _flight(name: str, sets: tuple[str, ...]):
-    return fly_batch(load_scenario(name, list(sets)))
+    rec = fly_batch(load_scenario(name, list(sets)))
+    _freeze(rec)
+    _freeze(rec.model)
+    return rec
+
+
+def shared_flight(name: str, *sets: str):
+    """The session's flight: its arrays read-only (a write raises), its containers copies
+    (a test may add to its summary or telemetry dict without the next test seeing it)."""
+    rec = _flight(name, tuple(sets))
+    return dataclasses.replace(rec, summary=copy.deepcopy(rec.summary), fsw=dict(rec.fsw),
+                               timing=dict(rec.timing),
+                               predictive_updates=copy.deepcopy(rec.predictive_updates))
 
 
 @pytest.fixture(scope="session")
 def flight():
-    """flight(name, *sets) -> FlightRecord, flown once per session."""
-    return lambda name, *sets: _flight(name, tuple(sets))
+    """flight(name, *sets) -> FlightRecord, flown once per session, handed out read-only."""
+    return shared_flight
 
 
 def in_ci() -> bool:

@@ -22,9 +22,9 @@ def _pytest(target: str, env_changes: dict) -> subprocess.CompletedProcess:
 
 CASES = {
     # openssl hidden: an empty PATH (the child is started by absolute path)
-    "openssl": ("tests/test_security.py::test_certificates",
+    "openssl": ("tests/tools/test_security.py::test_certificates",
                 {"PATH": ""}, "openssl"),
-    "chromium": ("tests/test_browser.py::test_web_viewer_renders_the_nominal_flight",
+    "chromium": ("tests/record/test_browser.py::test_web_viewer_renders_the_nominal_flight",
                  {"RTSIM_CHROMIUM": "/nonexistent/chromium"}, "chromium"),
 }
 

@@ -10,7 +10,7 @@ kernel resumes. Per frame the kernel does exactly what ``loop.run_frames`` does 
   sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [steering cycle, Python]
   -> flight_sw.core.control_cycle -> plant.plant_frame
 
-so a fused flight is bit-identical to a stepwise one (tests/test_batch.py), and to lockstep.
+so a fused flight is bit-identical to a stepwise one (tests/run/test_batch.py), and to lockstep.
 """
 from __future__ import annotations
 

@@ -22,7 +22,7 @@ from rt_sim.run.outcome import EXIT_STATUS, Outcome, exit_status
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RTSIM = [sys.executable, "-m", "rt_sim.cli.main"]
 SLOW_FSW = f"{sys.executable} {ROOT / 'tests' / 'slow_fsw.py'}"
 
@@ -35,6 +35,8 @@ def _rtsim(args, tmp_path, env=None, timeout=600):
     return proc, s
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(1000)               # its child compiles every kernel: up to 900 s
 def test_first_flight_with_an_empty_numba_cache_flies_as_batch(tmp_path):
     """A machine that never compiled: both processes compile before the handshake, so the
     lockstep flight has no fault and no late command, and its trajectory is the batch one."""

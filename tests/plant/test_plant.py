@@ -105,8 +105,15 @@ def test_imu_off_the_cg_reads_the_centripetal_term():
     assert sens[plant.O_DTH + 1] == pytest.approx(w * 0.01, rel=1e-12)
 
 
-# Table 6-2: nominal predictive trajectory, (time s, velocity ft/s)
-TABLE_6_2 = [(22.1, 1836.7), (32.1, 3091.3), (37.1, 3888.9), (39.6, 4348.6)]
+# Table 6-2: nominal predictive trajectory, (time s, velocity ft/s, flight path angle deg)
+TABLE_6_2 = [(22.1, 1836.7, 62.57), (32.1, 3091.3, 58.74), (37.1, 3888.9, 57.33),
+             (39.6, 4348.6, 56.69)]
+# RV-1 (rt_sim/plant/vehicle.py) was fitted to it: the velocity within 3 % during the
+# transonic rise to 22.1 s and 1 % after, the flight path angle within 0.8 deg. Tighter than
+# the fit's own residuals (2.85 %, then under 0.9 %; 0.73 deg) by a margin only, so a change
+# of the plant's physics shows.
+V_TOL = {22.1: 0.03, 32.1: 0.01, 37.1: 0.01, 39.6: 0.01}
+GAMMA_TOL_DEG = 0.8
 
 
 def test_reference_trajectory_matches_table_6_2():
@@ -120,15 +127,20 @@ def test_reference_trajectory_matches_table_6_2():
     x[plant.S_VEL + 2] = 936.6 * math.sin(gam)
     x[plant.S_POS + 2] = 4900.0
     x[plant.S_QUAT:plant.S_QUAT + 4] = plant.initial_quaternion(gam)
-    at = {round(t * 100): v for t, v in TABLE_6_2}
+    at = {round(t * 100): (t, v, g) for t, v, g in TABLE_6_2}
     seen = {}
-    k = 1210
     for k in range(1210, model.frames_to_burnout()):
         x, _s, truth = model.frame(x, k, ZERO, ZERO)
         if k + 1 in at:
-            seen[k + 1] = truth[plant.T_VEL]
+            seen[k + 1] = (truth[plant.T_VEL], math.degrees(truth[plant.T_GAMMA]))
         assert abs(truth[plant.T_ALPHA]) < 1e-6
-    for key, v_ref in at.items():
-        assert seen[key] == pytest.approx(v_ref, rel=0.03), f"t={key / 100}"
-    print(f"burnout q {truth[plant.T_QBAR]:.1f} psf, altitude {truth[plant.T_ALT]:.0f} ft")
-    assert 1000.0 < truth[plant.T_QBAR] < 1500.0
+    assert k + 1 == model.frames_to_burnout()
+    for key, (t, v_ref, g_ref) in at.items():
+        v, g = seen[key]
+        assert v == pytest.approx(v_ref, rel=V_TOL[t]), f"t={t}"
+        assert g == pytest.approx(g_ref, abs=GAMMA_TOL_DEG), f"t={t}"
+    # burnout dynamic pressure is 1/2 rho V^2 with fluids' independent US 1976 density
+    fluids = pytest.importorskip("fluids")
+    ft_m, slug_kg = 0.3048, 14.5939029
+    rho = fluids.ATMOSPHERE_1976(truth[plant.T_ALT] * ft_m).rho * ft_m ** 3 / slug_kg
+    assert truth[plant.T_QBAR] == pytest.approx(0.5 * rho * truth[plant.T_VAIR] ** 2, rel=1e-6)

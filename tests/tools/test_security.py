@@ -29,7 +29,7 @@ def _openssl(require):
     require(shutil.which("openssl") is not None, "needs the openssl command line tool (not on PATH)")
 
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples" / "remote"
 RUN = "sec-run"
 OTHER = "other-run"
@@ -169,7 +169,6 @@ def test_secure_configs_keep_the_defaults(pki, endpoint):
 # ---- who gets in ------------------------------------------------------------------------------
 
 def test_peer_with_credentials_joins_and_round_trips(pki, endpoint):
-    t0 = time.monotonic()
     with PlantLink(RUN, config=sec.secure_config("plant", RUN, endpoint, pki.dir)) as plant, \
             FswLink(RUN, config=sec.secure_config("fsw", RUN, endpoint, pki.dir,
                                                   connect_timeout_s=WAIT)) as fsw:
@@ -181,7 +180,6 @@ def test_peer_with_credentials_joins_and_round_trips(pki, endpoint):
         fsw.send_command(NozzleCommand(1, got.imu.t_ns, 0.01, -0.02))
         cmd = plant.recv_command(WAIT)
         assert cmd is not None and cmd.seq == 1 and cmd.pitch_rad == 0.01
-    assert time.monotonic() - t0 < 2 * WAIT
 
 
 def _drop_password(t):
@@ -228,10 +226,8 @@ def test_peer_without_credentials_cannot_join(case, pki, rogue, endpoint, sessio
     mutate, certs = OUTSIDERS[case](rogue), pki
     plant = sessions(sec.secure_config("plant", RUN, endpoint, pki.dir))
     # With a connect timeout, opening fails outright ...
-    t0 = time.monotonic()
     with pytest.raises(zenoh.ZError, match="Unable to connect"):
         zenoh.open(fsw_conf(certs, endpoint, mutate, timeout_s=JOIN_TIMEOUT_S))
-    assert time.monotonic() - t0 < JOIN_TIMEOUT_S + WAIT
     # ... and with zenoh's default (a peer opens anyway) it is alone and hears nothing.
     outsider = sessions(fsw_conf(certs, endpoint, mutate))
     got = counter(outsider, f"rtsim/{RUN}/sensors")

@@ -21,7 +21,7 @@ from rt_sim.record.blueprint import view_entities
 from rt_sim.record.recording import (PLANT_GROUPS, PlantRecorder, entity_paths, merge_recordings,
                               read_scalars, record_flight, recording_ids, verify_recording)
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 REL = 1e-6
 
 
@@ -181,7 +181,8 @@ KILLED = textwrap.dedent("""
         row[0] = k
         pr.add_frame(k, (k + 1) * 0.01, row, (0.0, 0.0), {})
         if k == 200:
-            print("flushing", flush=True)
+            pr.flush()                # frames 0..200 written to the file: then we are killed
+            print("flushed", flush=True)
         time.sleep(0.002)
 """)
 
@@ -191,8 +192,7 @@ def test_killed_run_leaves_a_loadable_file(tmp_path):
     p = subprocess.Popen([sys.executable, "-c", KILLED, str(path)], cwd=ROOT,
                          stdout=subprocess.PIPE, text=True)
     try:
-        assert p.stdout.readline().strip() == "flushing"
-        time.sleep(1.0)                     # the batcher writes what was sent
+        assert p.stdout.readline().strip() == "flushed"      # an explicit flush, no sleep
     finally:
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=10)
@@ -200,7 +200,8 @@ def test_killed_run_leaves_a_loadable_file(tmp_path):
     ok, msg = verify_recording(path, check_footers=False)
     assert ok, msg
     t, alt = read_scalars(path, "/plant/trajectory")["/plant/trajectory"]
-    assert alt.shape[0] >= 150 and np.all(np.diff(alt[:, 0]) == 1.0)
+    assert alt.shape[0] >= 201 and np.all(np.diff(alt[:, 0]) == 1.0)   # all it flushed
+    assert alt[0, 0] == 0.0
     # a merge (what close() would have done) rewrites it with its footer
     merge_recordings([path], path)
     ok, msg = verify_recording(path)

@@ -1,5 +1,6 @@
 """Issue 7: Monte Carlo dispersions, reproducibility from (seed, index), the distributed
 engine (embedded loopback cluster and a separately started local Dask scheduler)."""
+import hashlib
 import math
 import os
 import signal
@@ -7,13 +8,15 @@ import socket
 import subprocess
 import sys
 import time
+import tomllib
 
 import psutil
 import pytest
 
 from flight_sw.options import OptionError
 from rt_sim.studies import montecarlo as mc
-from rt_sim.studies.dispersions import load_dispersions, parse_dispersions
+from rt_sim.studies.dispersions import (default_dispersions_path, load_dispersions,
+                                        parse_dispersions)
 from rt_sim.studies.distributed import INPROCESS, Engine, EngineError
 from rt_sim.studies.draws import draw, noise_seed, reflight_command
 
@@ -45,8 +48,42 @@ def test_default_dispersions_cover_the_issue(dset):
     assert {"propulsion.kburn2", "propulsion.gradient_pct", "launch.angle_deg", "wind.scale",
             "wind.direction", "fsw.ca_scale", "fsw.pressure_scale", "sensors.noise"} <= keys
     assert dset.is_default and len(dset.sha256) == 64
+    text = default_dispersions_path().read_text(encoding="utf-8")
+    assert dset.sha256 == hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def test_describe_states_each_file_entry(dset):
+    """Each dispersion's one-line description carries the file's own numbers and condition."""
+    raw = tomllib.loads(default_dispersions_path().read_text(encoding="utf-8"))
     for d in dset.dispersions:
-        assert d.describe()
+        entry = raw
+        for part in d.key.split("."):
+            entry = entry[part]
+        text = d.describe()
+        if entry["dist"] in ("uniform", "truncnormal"):
+            assert f"[{entry['min']:g}, {entry['max']:g}" in text, (d.key, text)
+        if entry["dist"] in ("normal", "truncnormal"):
+            assert f"mean {entry['mean']:g}, std {entry['std']:g}" in text, (d.key, text)
+        if entry["dist"] == "choice":
+            w = entry.get("weights") or [1.0] * len(entry["values"])
+            assert text.split(" when ")[0] == ", ".join(
+                f"{v} {wi / sum(w):.0%}" for v, wi in zip(entry["values"], w)), (d.key, text)
+        when = entry.get("when", {})
+        assert (" when " in text) == bool(when), (d.key, text)
+        for k, v in when.items():
+            assert f"{k} = {v!r}" in text, (d.key, text)
+
+
+@pytest.mark.parametrize("spec,text", [
+    ({"dist": "constant", "value": 3.5}, "3.5"),
+    ({"dist": "uniform", "min": 80.0, "max": 100.0}, "uniform [80, 100)"),
+    ({"dist": "normal", "mean": 90.0, "std": 1.5}, "normal mean 90, std 1.5"),
+    ({"dist": "truncnormal", "mean": 90.0, "std": 2.0, "min": 85.0, "max": 95.0},
+     "normal mean 90, std 2, truncated to [85, 95]"),
+])
+def test_describe_of_each_distribution(spec, text):
+    (d,) = parse_dispersions({"launch": {"angle_deg": spec}}).dispersions
+    assert d.describe() == text
 
 
 def test_draws_are_a_pure_function_of_seed_and_index(dset):
@@ -161,6 +198,7 @@ def _stop(procs) -> None:
             pass
 
 
+@pytest.mark.slow
 def test_identical_on_a_separately_started_local_scheduler(campaign_twice, dset, tmp_path):
     a, _ = campaign_twice
     port = _free_port()

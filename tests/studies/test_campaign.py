@@ -22,13 +22,10 @@ SPEC_CASES = [
 ]
 BOUND_TABLES = ("7-9", "7-10", "7-11", "7-12", "7-13")
 
-# Rows where our predictive steering misses the issue's 20 psf bound today (batch, noise off;
-# the thesis's own numbers are in brackets). The bound is not relaxed: each is a strict xfail,
-# so a fix shows up as XPASS and fails until its entry is removed here. None today: with the
-# thesis's estimator (tables 8-wind, 8-drag) the CA x 1.05 row misses, -21.7 [-21.4], and the
-# tail and head winds, -28.3 [-14.5] and +23.7 [-3.7]; the defaults (wind-aware, adaptive
-# drag) bring them within the bound.
-KNOWN_MISSES: dict = {}
+# Every predictive row of these tables must hold the issue's 20 psf bound: no row is excused
+# (with the thesis's estimator, tables 8-wind and 8-drag, the CA x 1.05 row misses, -21.7
+# [-21.4], and the tail and head winds, -28.3 [-14.5] and +23.7 [-3.7]; the defaults,
+# wind-aware and adaptive drag, bring them within it). A row that starts to miss fails.
 
 
 @pytest.fixture(scope="session")
@@ -51,11 +48,7 @@ def _bound_rows():
         for i, row in enumerate(tab.rows):
             if row.cases[""].steering != "predictive":
                 continue
-            miss = KNOWN_MISSES.get((tab.id, row.cond))
-            marks = ([pytest.mark.xfail(strict=True, reason=f"misses 20 psf today: {miss}")]
-                     if miss else [])
-            out.append(pytest.param(tab.id, i, id=f"{tab.id}:{'/'.join(row.cond)}",
-                                    marks=marks))
+            out.append(pytest.param(tab.id, i, id=f"{tab.id}:{'/'.join(row.cond)}"))
     return out
 
 
@@ -79,13 +72,26 @@ def test_rows_exist_for_every_spec_case(tables):
                 v = val[0] if isinstance(val, tuple) else val
                 assert math.isfinite(v), (row.cond, m.id)
             assert (row.thesis[m.id] is None) == (m.case not in row.cases)
-    expected = {"7-9": 4, "7-10": 4, "7-11": 6, "7-12": 24, "7-13": 3, "5-1": 2, "4-2": 11,
-                "7-1": 4, "7-2": 4, "7-3": 15, "7-5": 6, "7-6": 6, "7-8": 6}
-    for tid, n in expected.items():
-        assert len(tables[tid].rows) == n, tid
+    # every row of the thesis's tables was flown, in its order, and has each of our numbers
+    thesis_rows = {t.id: [r.cond for r in t.rows] for t in all_tables()}
+    assert set(tables) == set(thesis_rows)
+    for tid, conds in thesis_rows.items():
+        assert [r.cond for r in tables[tid].rows] == conds, tid
         for row in tables[tid].rows:
             for m in tables[tid].metrics:
                 assert row.ours.get(m.id) is not None, (tid, row.cond, m.id)
+
+
+def test_the_factorial_tables_are_whole_grids(tables):
+    """Tables 7-9 to 7-12 cross their columns (steering law x thrust, gradient, launch angle,
+    wind): each holds every combination once, so the row count is the product of the
+    columns' values, not a number copied from the code."""
+    for tid in ("7-9", "7-10", "7-11", "7-12"):
+        conds = [r.cond for r in tables[tid].rows]
+        columns = [sorted({c[j] for c in conds}) for j in range(len(conds[0]))]
+        assert len(set(conds)) == len(conds) == math.prod(len(c) for c in columns), tid
+    assert {c[0] for c in (r.cond for r in tables["7-12"].rows)} == {"predictive", "logarithmic"}
+    assert len(tables["7-12"].rows) == 2 * 3 * 4     # 2 laws x 62/90/118 deg x none/tail/head/cross
 
 
 @pytest.mark.parametrize("tid,i", _bound_rows())

@@ -1,6 +1,8 @@
 """Recorded-run regression and replay (issue 6)."""
 import json
+import re
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -9,10 +11,11 @@ import pytest
 from rt_sim.studies import regress
 from rt_sim.cli.main import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "recordings" / "golden"
 
 
+@pytest.mark.slow
 def test_regress_passes_on_a_clean_checkout(capsys):
     before = {p: p.stat().st_mtime_ns for p in GOLDEN.rglob("*") if p.is_file()}
     assert main(["regress"]) == 0
@@ -77,9 +80,24 @@ def test_update_reblesses_and_records_the_reason(tmp_path, monkeypatch):
     paths = regress.bless("a test blessing", mode="batch", golden_dir=gdir)
     assert paths and paths[0].exists()
     log = json.loads((gdir / "BLESSINGS.json").read_text())
-    assert log[-1]["reason"] == "a test blessing" and len(log[-1]["commit"]) >= 7
+    assert log[-1]["reason"] == "a test blessing"
+    # the checkout's own HEAD (asked of git here, independently), not "unknown"
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                          text=True, check=True).stdout.strip()
+    assert re.fullmatch(r"[0-9a-f]{40}( \(modified\))?", log[-1]["commit"]), log[-1]
+    assert log[-1]["commit"].split()[0] == head
     (rep,) = regress.regress(mode="batch", golden_dir=gdir)
     assert rep.passed
+
+
+def test_git_commit_says_unknown_without_git_and_modified_when_dirty(monkeypatch, tmp_path):
+    from rt_sim import provenance
+    monkeypatch.setenv("PATH", str(tmp_path))                # no git on it
+    assert provenance.git_commit() == "unknown"
+    monkeypatch.undo()
+    monkeypatch.setattr(provenance, "ROOT", tmp_path)        # not a checkout
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))
+    assert provenance.git_commit() == "unknown"
 
 
 def test_update_needs_a_reason(capsys):

@@ -43,6 +43,7 @@ def _fly(**sets):
     return fly_batch(load_scenario("nominal", sets))
 
 
+@pytest.mark.slow
 def test_adaptive_drag_recovers_the_ca_error_row_and_is_deterministic():
     fixed = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "fixed"}).summary["q_err_psf"]
     a = _fly(**{"fsw.ca_scale": 1.05, "fsw.drag_model": "adaptive"})

@@ -10,7 +10,7 @@ from flight_sw.core import reference_for
 from flight_sw.predictor import EULER, MODIFIED_EULER, RK4, predict_burnout, scaled_table
 from flight_sw.stability import schedule_margins
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_flight_software_never_imports_the_plant():

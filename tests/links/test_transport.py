@@ -38,7 +38,8 @@ from links.zenoh_config import (
     tcp_endpoint,
 )
 
-WAIT = 3.0  # generous bound for any single wait on a loaded 2-core machine
+WAIT = 15.0  # bound on any wait for an event: a passing wait returns at the event, so only a
+#              failing one costs it; generous, for a loaded 2-core machine
 
 
 def frame(k: int) -> SensorFrame:
@@ -218,7 +219,6 @@ def test_200_frames_round_trip(links):
     plant, fsw = links
     fsw.hello(timeout_s=WAIT)
     assert plant.wait_for_fsw(WAIT)
-    t0 = time.perf_counter()
     for k in range(200):
         f = frame(k)
         plant.publish_sensor(f)
@@ -227,22 +227,20 @@ def test_200_frames_round_trip(links):
         fsw.send_command(NozzleCommand(s.seq, s.t_ns, 0.001 * k, -0.0005 * k))
         c = plant.recv_command(timeout_s=WAIT)
         assert c == NozzleCommand(k, k * 10_000_000, 0.001 * k, -0.0005 * k)
-    elapsed = time.perf_counter() - t0
     assert plant.poll_command() is None and fsw.poll_sensor() is None
     assert fsw.decoder.accepted == 200 and plant.decoder.accepted == 200
     assert sum(plant.dropped.values()) == 0 and sum(fsw.dropped.values()) == 0
-    assert elapsed < 8.0
 
 
 def test_recv_timeout_is_bounded_and_close_unblocks(links):
     plant, fsw = links
+    # nothing sent: each wait returns None (that it returns at all is the bound; a wait that
+    # hung would trip the test's timeout), and it waited its timeout, not less
     t0 = time.perf_counter()
     assert plant.recv_command(timeout_s=0.05) is None
+    assert time.perf_counter() - t0 >= 0.04     # waited (about) its timeout
     assert fsw.recv_sensor(timeout_s=0.05) is None
-    assert time.perf_counter() - t0 < 1.0
-    t0 = time.perf_counter()
     assert plant.recv_command(timeout_s=0.0) is None and plant.poll_command() is None
-    assert time.perf_counter() - t0 < 0.5
     out = []
     th = threading.Thread(target=lambda: out.append(fsw.recv_sensor(timeout_s=None)))
     th.start()
@@ -278,11 +276,9 @@ def test_liveliness_loss_detected(endpoint):
     try:
         fsw = FswLink("live", connect=endpoint)
         assert plant.wait_fsw_alive(WAIT) and fsw.wait_plant_alive(WAIT)
-        t0 = time.perf_counter()
         fsw.close()
-        assert lost.wait(WAIT)
+        assert lost.wait(WAIT)                     # the event, once (how fast: make bench)
         assert not plant.fsw_alive and plant.peer_lost_count == 1
-        assert time.perf_counter() - t0 < 2.0
         # A new flight software comes back: seen alive again.
         fsw = FswLink("live", connect=endpoint)
         assert plant.wait_fsw_alive(WAIT)
@@ -414,7 +410,7 @@ def test_telemetry_poll_drops_and_bounded_waits(links):
     assert plant.wait_for_fsw(WAIT)
     t0 = time.perf_counter()
     assert plant.drain_telemetry(timeout_s=0.05) == []
-    assert time.perf_counter() - t0 < 1.0
+    assert time.perf_counter() - t0 >= 0.04     # waited (about) its timeout
     key = plant.keys.telemetry
     good = wire.encode_telemetry(tlm(3))
     bad_crc = bytearray(good)

@@ -16,14 +16,14 @@ import pytest
 import zenoh
 
 from links import wire
-from links.messages import NozzleCommand
+from links.messages import FRAME_S, NozzleCommand
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim.run.flight import fly_batch
 from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RTSIM = [sys.executable, "-m", "rt_sim.cli.main"]
 
 
@@ -34,15 +34,42 @@ def _args(mode, **kw):
     return FlyOptions(mode=mode, **kw)
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_fsw_killed_is_seen_within_three_frames_and_the_policy_applies(mode):
-    sets = ["fault.kill_fsw_at_s=3.0", "fault.fsw_loss=center", "run.stop_s=4.0"]
-    rec = fly_linked(load_scenario("nominal", sets), _args(mode))
+KILL_AT_S = 3.0
+KILL_FRAME = round(KILL_AT_S / FRAME_S)      # the drill kills it before this frame goes out
+
+
+def test_fsw_killed_in_lockstep_is_the_fault_at_the_kill_frame_and_the_policy_applies():
+    """Lockstep waits for every command: the first frame the dead process cannot answer is the
+    fault's, whatever the machine's load."""
+    sets = [f"fault.kill_fsw_at_s={KILL_AT_S}", "fault.fsw_loss=center", "run.stop_s=4.0"]
+    rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
     fault = rec.summary["fault"]
-    assert 300 <= fault["frame"] <= 303, fault
+    assert fault["frame"] == KILL_FRAME, fault
     assert "liveliness" in fault["reason"] and fault["policy"] == "center"
-    assert rec.summary["frames"] == 400                      # kept flying to the stop time
-    assert np.all(rec.nozzle_cmd[fault["frame"]:] == 0.0)    # centered
+    assert rec.summary["frames"] == round(4.0 / FRAME_S)     # kept flying to the stop time
+    assert not rec.timing["late"][:KILL_FRAME].any()         # every earlier command came
+    assert np.any(rec.nozzle_cmd[:KILL_FRAME] != 0.0)        # it was steering before ...
+    assert np.all(rec.nozzle_cmd[KILL_FRAME:] == 0.0)        # ... and centered from the kill
+    assert rec.summary["outcome"] == "fault"
+
+
+def test_fsw_killed_in_realtime_is_a_fault_by_the_count_rule_at_the_latest():
+    """Paced: from the kill on no command comes, so every frame is late; the fault is declared
+    on the liveliness token's loss, and at the latest by the late-count rule (max_late in a
+    row), however slow the machine is to notice. Counts and order, no clock."""
+    max_late = 20
+    sets = [f"fault.kill_fsw_at_s={KILL_AT_S}", "fault.fsw_loss=center", "run.stop_s=4.0",
+            f"fault.max_consecutive_late={max_late}"]
+    rec = fly_linked(load_scenario("nominal", sets), _args("realtime"))
+    fault = rec.summary["fault"]
+    k = fault["frame"]
+    assert KILL_FRAME <= k <= KILL_FRAME + max_late - 1, fault
+    assert fault["policy"] == "center"
+    assert "liveliness" in fault["reason"] or (
+        "unresponsive" in fault["reason"] and k == KILL_FRAME + max_late - 1), fault
+    assert rec.timing["late"][KILL_FRAME:].all()             # nothing came after the kill
+    assert rec.summary["frames"] == round(4.0 / FRAME_S)
+    assert np.all(rec.nozzle_cmd[k:] == 0.0)                 # centered from the fault on
     assert rec.summary["outcome"] == "fault"
 
 
@@ -51,7 +78,9 @@ def test_fsw_killed_with_abort_policy_ends_the_run():
     rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
     s = rec.summary
     assert s["aborted"] and s["fault"]["policy"] == "abort" and s["outcome"] == "aborted"
-    assert 200 <= s["frames"] <= 203 and s["t_reached_s"] == pytest.approx(s["frames"] * 0.01)
+    assert s["fault"]["frame"] == round(2.0 / FRAME_S)       # lockstep: the kill's frame
+    assert s["frames"] == s["fault"]["frame"] and s["t_reached_s"] == pytest.approx(
+        s["frames"] * FRAME_S)
     assert "q_err_psf" not in s                              # never reached burnout
 
 
@@ -92,6 +121,34 @@ def test_fsw_hung_paced_counts_late_commands_then_applies_the_policy():
     assert np.all(held == held[0])
 
 
+EXIT_WAIT_S = 30.0     # bound on waiting for a process that must exit (it fails past this)
+
+
+def _wait_gone(p: psutil.Process, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            if p.status() == psutil.STATUS_ZOMBIE:
+                return True
+        except psutil.NoSuchProcess:
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def _end(proc, fsw=None) -> None:
+    """End what this test started, by pid: the rtsim process, its flight-software child."""
+    kids = _children(proc.pid) if proc.poll() is None else []
+    for p in ([fsw] if fsw is not None else []) + kids:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            pass
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait(timeout=30)
+
+
 def _children(pid):
     try:
         return psutil.Process(pid).children(recursive=True)
@@ -109,29 +166,21 @@ def _started(proc) -> psutil.Process:
     return kids[0]
 
 
-def test_plant_killed_makes_the_flight_software_exit_within_a_second(tmp_path):
+def test_plant_killed_makes_the_flight_software_exit(tmp_path):
+    """The orphaned flight software notices its plant is gone and exits by itself (how fast:
+    make bench, hil_bench's plant-loss figure). A bounded wait on the event, no clock."""
     proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--no-record"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    fsw = None
     try:
         fsw = _started(proc)
         time.sleep(2.0)                                       # mid-flight
         proc.kill()
-        t0 = time.monotonic()
-        # the orphaned flight software is reaped by init, not by us: "exited" is zombie or gone
-        while time.monotonic() - t0 < 5.0:
-            try:
-                if fsw.status() == psutil.STATUS_ZOMBIE:
-                    break
-            except psutil.NoSuchProcess:
-                break
-            time.sleep(0.01)
-        assert time.monotonic() - t0 < 1.0
+        proc.wait(timeout=30)
+        # the orphan is reaped by init, not by us: "exited" is zombie or gone
+        assert _wait_gone(fsw, EXIT_WAIT_S), "the flight software outlived its plant"
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        for p in _children(proc.pid):
-            p.kill()
-        proc.wait()
+        _end(proc, fsw)
     err = proc.stderr.read().strip().splitlines()
     # its one line says what happened (its exit status goes to init: the line is the evidence)
     assert any(line.startswith("flight_sw: plant lost after frame") for line in err), err
@@ -143,15 +192,15 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--summary", str(out),
                                      "--viewer", "none", "--record", str(rrd)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    fsw = _started(proc)
-    time.sleep(3.0)
-    proc.send_signal(signal.SIGINT)
+    fsw = None
     try:
-        proc.wait(timeout=20)
-        fsw.wait(timeout=10)                   # it was told the run ended, and went
+        fsw = _started(proc)
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+        fsw.wait(timeout=EXIT_WAIT_S)          # it was told the run ended, and went
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        _end(proc, fsw)
     assert proc.returncode == 130
     assert "plant lost" not in proc.stderr.read()     # an orderly end, not a lost plant
     s = json.loads(out.read_text())
@@ -166,18 +215,23 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     assert any(p.startswith("/plant") for p in paths) and any(p.startswith("/fsw") for p in paths)
 
 
+def _wait_listening(port: int, timeout_s: float) -> bool:
+    import socket
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", port), 0.2).close()
+            return True
+        except OSError:
+            time.sleep(0.05)
+    return False
+
+
 def _garbage(run_id: str, endpoint: str, count: int, stop: threading.Event, sent: dict):
     """Publish ``count`` bad frames on the run's own keys: random, truncated, oversized, wrong
     version or type, bad CRC, replayed, out of order."""
     rng = random.Random(1234)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:          # the plant is listening
-        try:
-            import socket
-            socket.create_connection(("127.0.0.1", int(endpoint.rsplit(":", 1)[1])), 0.2).close()
-            break
-        except OSError:
-            time.sleep(0.1)
+    _wait_listening(int(endpoint.rsplit(":", 1)[1]), 120)      # the plant is listening
     s = zenoh.open(make_config("fsw", connect=[endpoint]))
     flying = threading.Event()
     seen = {"sensor": None, "command": None}
@@ -257,6 +311,7 @@ def test_garbage_on_the_link_changes_nothing():
     t.join(timeout=200)
     f.join(timeout=300)
     stop.set()
+    assert not f.is_alive() and not t.is_alive(), "the flight or the garbage thread hung"
     r = rec["r"]
     assert sum(sent.values()) >= 10_000
     keep = {"q_burnout_psf", "q_err_psf", "max_qalpha_deg_psf", "t_max_qalpha_s",
@@ -280,12 +335,13 @@ def test_two_runs_on_one_network_do_not_see_each_other():
                                _args("lockstep", **kw))
     a = threading.Thread(target=fly, args=("a",), kwargs=dict(port=port_a, run_id="runA"))
     a.start()
-    time.sleep(1.0)
+    assert _wait_listening(port_a, 120), "run A's plant never listened"   # then B connects
     b = threading.Thread(target=fly, args=("b",),
                          kwargs=dict(run_id="runB", connect=[tcp_endpoint(port_a)]))
     b.start()
     a.join(300)
     b.join(300)
+    assert not a.is_alive() and not b.is_alive(), "a run hung"
     for name in "ab":
         s = out[name].summary
         assert s["late_commands"] == 0 and s["dropped_frames"] == {}, (name, s)
@@ -332,13 +388,16 @@ from links.zenoh_config import make_config
 link = PlantLink(sys.argv[1], config=make_config('plant', listen=[sys.argv[2]]))
 assert link.wait_for_fsw(60) is not None
 print('flying', flush=True)
-k = 0
+k = answered = 0
 while True:                                   # pad frames at 100 Hz until killed
     t = k * 10_000_000
     link.publish_sensor(SensorFrame(k, ImuFrame(t, (0.32174, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0),
                                     NavFrame(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
                                              (0.0, 0.7071067811865476, 0.0, 0.7071067811865476))))
-    link.recv_command(0.01)
+    if link.recv_command(0.01) is not None:
+        answered += 1
+        if answered == 10:
+            print('answered', flush=True)     # the flight software is flying it
     k += 1
     time.sleep(0.01)
 """
@@ -355,17 +414,16 @@ def test_flight_software_exit_status_when_its_plant_dies(tmp_path):
                             "--connect", endpoint], cwd=ROOT, stderr=subprocess.PIPE, text=True)
     try:
         assert plant.stdout.readline().strip() == "flying"
-        time.sleep(1.0)
+        assert plant.stdout.readline().strip() == "answered"    # 10 commands came back
         assert fsw.poll() is None
         plant.kill()
-        t0 = time.monotonic()
-        code = fsw.wait(timeout=5.0)
-        assert time.monotonic() - t0 < 1.0
+        plant.wait(timeout=30)
+        code = fsw.wait(timeout=EXIT_WAIT_S)       # it exits by itself (how fast: make bench)
     finally:
         for p in (plant, fsw):
             if p.poll() is None:
                 p.kill()
-            p.wait()
+            p.wait(timeout=30)
     assert code == 3
     err = fsw.stderr.read().strip().splitlines()
     assert len(err) == 1 and err[0].startswith("flight_sw: plant lost after frame"), err

@@ -17,7 +17,7 @@ import pytest
 from rt_sim.record.recording import record_flight, recording_ids
 from rt_sim.record.viewer import HOST, resolve_mode, start_viewer
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GRPC_READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"
 
 

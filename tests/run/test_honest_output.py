@@ -13,7 +13,7 @@ from rt_sim import strict_json
 from rt_sim.cli.main import format_summary, main
 from rt_sim.scenario import SCHEMA, builtin_names, load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _strict_loads(text: str):
