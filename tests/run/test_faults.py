@@ -67,7 +67,9 @@ def test_fsw_killed_in_realtime_is_a_fault_by_the_count_rule_at_the_latest():
     assert fault["policy"] == "center"
     assert "liveliness" in fault["reason"] or (
         "unresponsive" in fault["reason"] and k == KILL_FRAME + max_late - 1), fault
-    assert rec.timing["late"][KILL_FRAME:].all()             # nothing came after the kill
+    late = rec.timing["late"]
+    assert late[KILL_FRAME:k].all()              # nothing came between the kill and the fault
+    assert not late[k + 1:].any()                # then the policy's command, without waiting
     assert rec.summary["frames"] == round(4.0 / FRAME_S)
     assert np.all(rec.nozzle_cmd[k:] == 0.0)                 # centered from the fault on
     assert rec.summary["outcome"] == "fault"

@@ -79,7 +79,8 @@ def test_rows_exist_for_every_spec_case(tables):
         assert [r.cond for r in tables[tid].rows] == conds, tid
         for row in tables[tid].rows:
             for m in tables[tid].metrics:
-                assert row.ours.get(m.id) is not None, (tid, row.cond, m.id)
+                if getattr(m, "case", "") in row.cases:      # a metric of a case it flies
+                    assert row.ours.get(m.id) is not None, (tid, row.cond, m.id)
 
 
 def test_the_factorial_tables_are_whole_grids(tables):
