@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,8 @@ import numpy as np
 
 
 def finite_or_null(obj: Any) -> Any:
-    """``obj`` with every non-finite float replaced by None (dicts, lists and tuples walked;
+    """``obj`` with every non-finite float replaced by None (dicts and other mappings, such as
+    a ``FlightSummary``, lists and tuples walked, a mapping written as a dict of its items;
     numpy scalars and arrays turned into Python values)."""
     if isinstance(obj, bool) or obj is None or isinstance(obj, (str, int)):
         return obj
@@ -28,7 +30,7 @@ def finite_or_null(obj: Any) -> Any:
         return finite_or_null(obj.tolist())
     if isinstance(obj, np.generic):
         return finite_or_null(obj.item())
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):
         return {k: finite_or_null(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [finite_or_null(v) for v in obj]

@@ -10,6 +10,7 @@ import math
 import os
 import signal
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 from flight_sw.options import OptionError
@@ -54,7 +55,8 @@ LINK_PERCENTILE_ROWS = (("frame lateness, us", "frame_lateness_us"),
                         ("round trip, us", "rtt_us"))
 
 
-def format_summary(summary: dict) -> str:
+def format_summary(summary: Mapping) -> str:
+    """The printed summary of a ``FlightSummary`` (or a dict of its keys)."""
     head = f"{summary['scenario']} / {summary['steering']} / {summary['mode']}"
     lines = [head, "-" * len(head)]
     for label, key, unit, fmt in SUMMARY_ROWS:
@@ -127,8 +129,8 @@ def cmd_fly(args) -> int:
         from rt_sim.record.recording import serve_viewer      # rerun: only with a viewer
         # after the summary: a web viewer serves until Ctrl-C, unless the flight itself was
         # interrupted (one Ctrl-C ends everything)
-        serve_viewer(rec.viewer, serve=not rec.summary.get("interrupted"))
-    return exit_status(rec.summary["outcome"])
+        serve_viewer(rec.viewer, serve=not rec.summary.interrupted)
+    return exit_status(rec.summary.outcome)
 
 
 DRILL_KEYS = ("fault.kill_fsw_at_s", "fault.stop_fsw_at_s")

@@ -4,7 +4,8 @@
 the same flight a frame at a time through rt_sim/run/loop.py with the flight software in this
 process, as its own process runs it (the fused loop's check); linked flights are
 rt_sim/run/linked.py. ``finish_record`` turns a loop's result into the record and its summary
-(rt_sim/run/summary.py) with the flight's outcome (rt_sim/run/outcome.py).
+(a ``FlightSummary``, rt_sim/run/summary.py) with the flight's outcome
+(rt_sim/run/outcome.py).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from rt_sim.run.fused import fly_fused
 from rt_sim.run.loop import LoopResult, TruthSource, frames_to_fly, run_frames, warm_up_kernels
 from rt_sim.run.outcome import flight_outcome
 from rt_sim.run.ports import InProcessPort
-from rt_sim.run.summary import flight_summary
+from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
 from rt_sim.scenario import Scenario, load_scenario
 
 
@@ -38,7 +39,7 @@ class FlightRecord:
     fsw_t_s: np.ndarray                    # stamp of each sensor frame (t_k)
     fsw: dict[str, np.ndarray]             # flight-software telemetry by name
     nozzle_cmd: np.ndarray                 # (frames, 2) commands as applied
-    summary: dict = field(default_factory=dict)
+    summary: FlightSummary                 # rt_sim/run/summary.py
     predictive_updates: list = field(default_factory=list)
     timing: dict[str, np.ndarray] = field(default_factory=dict)   # per-frame link/clock data
     sensors: np.ndarray | None = None      # (frames, N_SENSOR_VECTOR): the frames sent
@@ -74,42 +75,31 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
     tlm = res.tlm
     t_bo = model.t_burnout_s
     t_tailoff = float(model.thrust_tab[-2, 0])
-    summ = {"scenario": scn.name, "steering": scn["fsw.steering"], "mode": mode}
+    summ = FlightSummary(scenario=scn.name, steering=scn["fsw.steering"], mode=mode)
     if n and truth_t[-1] >= t_bo - 1e-9:
         nan = np.full(n, math.nan)
-        summ.update(flight_summary(truth_t, res.truth, fsw_t, tlm.get("thrust_est_lbf", nan),
-                                   tlm.get("mass_est_slug", nan), t_bo, t_tailoff,
-                                   scn["fsw.q_desired_psf"]))
-    summ["wall_s"] = wall_s
-    summ["realtime_factor"] = (n * FRAME_S) / wall_s if wall_s > 0 else math.inf
-    summ["frames"] = n
-    summ["late_commands"] = int(res.late.sum())
+        add_burnout_numbers(summ, truth_t, res.truth, fsw_t, tlm.get("thrust_est_lbf", nan),
+                            tlm.get("mass_est_slug", nan), t_bo, t_tailoff,
+                            scn["fsw.q_desired_psf"])
+    summ.wall_s = wall_s
+    summ.realtime_factor = (n * FRAME_S) / wall_s if wall_s > 0 else math.inf
+    summ.frames = n
+    summ.late_commands = int(res.late.sum())
     if res.interrupted:
-        summ["interrupted"] = True
+        summ.interrupted = True
     if res.fault is not None:
-        summ["aborted"] = True
-        summ["fault"] = res.fault
+        summ.aborted = True
+        summ.fault = Fault.of(res.fault)
     if n * FRAME_S < t_bo - 1e-9:
-        summ["t_reached_s"] = n * FRAME_S
+        summ.t_reached_s = n * FRAME_S
     bad = ~np.isfinite(res.truth).all(axis=1)
     if bad.any() and res.fault is None:
         k_bad = int(np.argmax(bad))
-        summ["fault"] = {"reason": "plant state not finite", "frame": k_bad,
-                         "t_s": (k_bad + 1) * FRAME_S, "policy": "none"}
-    set_outcome(summ, None)
+        summ.fault = Fault("plant state not finite", k_bad, (k_bad + 1) * FRAME_S, "none")
+    summ.decide_outcome(None)
     timing = {"late": res.late, "lateness_ns": res.lateness_ns, "compute_ns": res.compute_ns}
     return FlightRecord(scn, model, truth_t, res.truth, fsw_t, tlm, res.cmds, summ, updates,
                         timing, res.sensors)
-
-
-def set_outcome(summ: dict, max_late_commands: int | None) -> str:
-    """``summ["outcome"]`` from the summary's own fields (rt_sim/run/outcome.py); returns it."""
-    out = flight_outcome(interrupted=bool(summ.get("interrupted")),
-                         aborted=bool(summ.get("aborted")), fault="fault" in summ,
-                         late_commands=int(summ.get("late_commands", 0)),
-                         max_late_commands=max_late_commands)
-    summ["outcome"] = out.value
-    return out.value
 
 
 def compile_kernels() -> float:

@@ -28,11 +28,12 @@ from links.wire import Decoder
 from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
-from rt_sim.run.flight import FlightRecord, finish_record, set_outcome
+from rt_sim.run.flight import FlightRecord, finish_record
 from rt_sim.run.fsw_process import fault_drill, fsw_command, start_fsw, stop_fsw, wait_for_fsw
 from rt_sim.run.loop import TruthSource, frames_to_fly, run_frames, warm_up_kernels
 from rt_sim.run.options import FlyOptions
 from rt_sim.run.ports import LinkPort
+from rt_sim.run.summary import Fault
 from rt_sim.scenario import Scenario
 
 
@@ -165,7 +166,7 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
                 run.viewer.stop()
             raise
         print(f"recording: {out}", flush=True)
-        rec.summary["recording"] = str(out)
+        rec.summary.recording = str(out)
         rec.viewer = run.viewer
     return rec
 
@@ -189,28 +190,27 @@ def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status,
     """The linked mode's part of the summary and timing: link counters, the fault (the
     port's, the loop's, or a flight software that exited with an error) and the outcome."""
     s = rec.summary
-    s["run_id"] = run.run_id
+    s.run_id = run.run_id
     if run.opts.fsw != "builtin":
-        s["steering"] = "external"
-        s["fsw"] = run.opts.fsw
-    s["startup_s"] = startup_s
-    s["scheduling"] = scheduling
-    s["recording_id"] = run.recording_id
+        s.steering = "external"
+        s.fsw = run.opts.fsw
+    s.startup_s = startup_s
+    s.scheduling = scheduling
+    s.recording_id = run.recording_id
     for reason, count in port.seq_drops.items():
         dropped[reason] = dropped.get(reason, 0) + count
-    s["dropped_frames"] = {k: v for k, v in dropped.items() if v}
-    s["late_arrivals"] = port.late_arrivals
-    s["frame_lateness_us"] = percentiles_us(res.lateness_ns if run.mode == "realtime" else [])
-    s["rtt_us"] = percentiles_us(port.rtt_ns)
-    if fsw_status is not None:
-        s["fsw_exit_status"] = fsw_status
+    s.dropped_frames = {k: v for k, v in dropped.items() if v}
+    s.late_arrivals = port.late_arrivals
+    s.frame_lateness_us = percentiles_us(res.lateness_ns if run.mode == "realtime" else [])
+    s.rtt_us = percentiles_us(port.rtt_ns)
+    s.fsw_exit_status = fsw_status
     fault = port.fault or res.fault
     if fault is None and fsw_status not in (None, 0) and not res.interrupted:
-        fault = {"reason": f"flight software exited with status {fsw_status}",
-                 "frame": res.frames_flown, "t_s": res.frames_flown * FRAME_S, "policy": "none"}
+        fault = Fault(f"flight software exited with status {fsw_status}", res.frames_flown,
+                      res.frames_flown * FRAME_S, "none")
     if fault is not None:
-        s["fault"] = fault
-    set_outcome(s, run.scn["run.max_late_commands"] if run.mode == "realtime" else 0)
+        s.fault = Fault.of(fault)
+    s.decide_outcome(run.scn["run.max_late_commands"] if run.mode == "realtime" else 0)
     rtt = np.asarray(port.frame_rtt_ns[:res.frames_flown], dtype=np.float64)
     rtt[rtt < 0] = math.nan
     rec.timing["round_trip_ns"] = rtt

@@ -1,20 +1,139 @@
-"""Flight summaries: the numbers the thesis tabulates, from the recorded histories.
+"""Flight summaries: the numbers the thesis tabulates, from the recorded histories, and the
+typed summary of a flight that holds them (``FlightSummary``).
 
 Q_err = q at burnout - Q_desired; max q-alpha and its time; burnout state; thrust and mass
 estimation errors for t > 16 s (Table 4-2), up to the start of tailoff, where a percentage of
 a vanishing thrust stops meaning anything.
+
+``FlightSummary`` is built once per flight: ``rt_sim.run.flight.finish_record`` fills the
+flight's own fields (and, past burnout, the thesis's numbers, ``add_burnout_numbers``), the
+linked modes (rt_sim/run/linked.py) their link fields. It reads as a read-only mapping over
+its present fields (a field that is None is absent), as the dict it replaced did, and
+``as_dict()`` is the JSON ``rtsim fly --summary`` writes (rt_sim/strict_json.py).
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
 from links.messages import FRAME_S, STEERING_DIVIDER
 from rt_sim.plant import kernel as plant
+from rt_sim.run.outcome import flight_outcome
 
 
 EST_WINDOW_START_S = 16.0
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Why a flight stopped being trustworthy: the first fault declared."""
+
+    reason: str         # e.g. "flight software lost (liveliness)", "plant state not finite"
+    frame: int          # the frame it was declared at
+    t_s: float          # that frame's time, s
+    policy: str         # fault.fsw_loss policy applied: "hold", "center", "abort"; or "none"
+
+    @classmethod
+    def of(cls, fault: Fault | Mapping) -> Fault:
+        """A ``Fault`` from itself or from the {reason, frame, t_s, policy} dict the frame loop
+        and the link port declare (rt_sim/run/loop.py, rt_sim/run/ports.py)."""
+        if isinstance(fault, Fault):
+            return fault
+        return cls(fault["reason"], fault["frame"], fault["t_s"], fault["policy"])
+
+    def as_dict(self) -> dict:
+        return {"reason": self.reason, "frame": self.frame, "t_s": self.t_s,
+                "policy": self.policy}
+
+
+@dataclass(eq=False)
+class FlightSummary(Mapping):
+    """One flight's summary. Fields that are None are absent from the mapping and the JSON.
+
+    The mapping is read-only (``s["key"] = v`` raises TypeError); the producers set
+    attributes. ``s["fault"]`` is the fault as a dict, as in the JSON. Equality is the
+    mapping's: a summary equals a dict with the same present keys and values."""
+
+    # -- the flight
+    scenario: str                                   # scenario name
+    steering: str                                   # fsw.steering; "external" for --fsw CMD
+    mode: str                                       # "batch", "lockstep" or "realtime"
+    # -- the thesis's numbers: present only when the flight reached burnout
+    q_burnout_psf: float | None = None              # dynamic pressure at burnout
+    q_err_psf: float | None = None                  # q at burnout - fsw.q_desired_psf
+    max_qalpha_deg_psf: float | None = None         # max q-alpha up to burnout
+    t_max_qalpha_s: float | None = None             # its time
+    t_burnout_s: float | None = None                # burnout time
+    alt_burnout_ft: float | None = None             # altitude at burnout
+    v_burnout_fps: float | None = None              # velocity at burnout
+    gamma_burnout_deg: float | None = None          # flight-path angle at burnout
+    downrange_burnout_ft: float | None = None       # downrange at burnout
+    max_qbar_psf: float | None = None               # max dynamic pressure up to burnout
+    thrust_est_max_err_pct: float | None = None     # signed max thrust estimate error, t>16 s
+    mass_est_max_err_pct: float | None = None       # signed max mass estimate error, t>16 s
+    # -- how it flew (every flight)
+    wall_s: float = math.nan                        # wall time of the frame loop
+    realtime_factor: float = math.nan               # flown time / wall_s (inf for wall_s 0)
+    frames: int = 0                                 # frames flown
+    late_commands: int = 0                          # frames whose command came too late
+    # -- how it ended: present only when it applies
+    interrupted: bool | None = None                 # True: Ctrl-C or SIGTERM ended it early
+    aborted: bool | None = None                     # True: the abort policy ended it at a fault
+    fault: Fault | None = None                      # the fault, if any
+    t_reached_s: float | None = None                # flown time, when it ended before burnout
+    outcome: str = ""                               # rt_sim/run/outcome.py, from the above
+    # -- linked modes only (rt_sim/run/linked.py)
+    run_id: str | None = None                       # the run id both processes log under
+    fsw: str | None = None                          # --fsw command, when not the built-in
+    startup_s: float | None = None                  # start to the clock's start
+    scheduling: str | None = None                   # realtime.elevate(): what was granted
+    recording_id: str | None = None                 # the Rerun recording id
+    dropped_frames: dict[str, int] | None = None    # frames dropped by reason (nonzero only)
+    late_arrivals: int | None = None                # commands that came after their deadline
+    frame_lateness_us: dict[str, float] | None = None   # {p50, p99, max} (NaN unpaced)
+    rtt_us: dict[str, float] | None = None          # round trip {p50, p99, max}
+    fsw_exit_status: int | None = None              # the flight-software process's exit status
+    recording: str | None = None                    # the .rrd written (recorded linked flights)
+
+    # ---- the read-only mapping over the present fields
+    def __getitem__(self, key: str) -> Any:
+        if key not in _FIELD_NAMES:
+            raise KeyError(key)
+        value = getattr(self, key)
+        if value is None:
+            raise KeyError(key)
+        return value.as_dict() if isinstance(value, Fault) else value
+
+    def __iter__(self) -> Iterator[str]:
+        return (name for name in _FIELD_NAMES if getattr(self, name) is not None)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+    def __repr__(self) -> str:
+        present = ", ".join(f"{k}={getattr(self, k)!r}" for k in self)
+        return f"FlightSummary({present})"
+
+    def as_dict(self) -> dict:
+        """The summary as the JSON-shaped dict: present fields only, the fault and the
+        dict-valued fields as (copied) dicts."""
+        return {k: dict(v) if isinstance(v, dict) else v for k, v in self.items()}
+
+    def decide_outcome(self, max_late_commands: int | None) -> str:
+        """``outcome`` from this summary's own fields (rt_sim/run/outcome.py); returns it.
+        ``max_late_commands`` None: no late budget (batch)."""
+        self.outcome = flight_outcome(interrupted=bool(self.interrupted),
+                                      aborted=bool(self.aborted), fault=self.fault is not None,
+                                      late_commands=self.late_commands,
+                                      max_late_commands=max_late_commands).value
+        return self.outcome
+
+
+_FIELD_NAMES = tuple(f.name for f in fields(FlightSummary))
 
 
 def interp_at(times: np.ndarray, values: np.ndarray, t: float) -> float:
@@ -27,31 +146,31 @@ def signed_max(err: np.ndarray) -> float:
     return float(err[int(np.argmax(np.abs(err)))])
 
 
-def flight_summary(times_s: np.ndarray, truth: np.ndarray, fsw_t_s: np.ndarray,
-                   thrust_est: np.ndarray, mass_est: np.ndarray, t_burnout_s: float,
-                   t_tailoff_s: float, q_desired_psf: float) -> dict:
-    """``truth`` rows are stamped ``times_s``; estimator columns are stamped ``fsw_t_s``."""
+def add_burnout_numbers(summ: FlightSummary, times_s: np.ndarray, truth: np.ndarray,
+                        fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.ndarray,
+                        t_burnout_s: float, t_tailoff_s: float, q_desired_psf: float) -> None:
+    """The thesis's numbers of a flight that reached burnout, into ``summ``.
+
+    ``truth`` rows are stamped ``times_s``; estimator columns are stamped ``fsw_t_s``."""
     flown = times_s <= t_burnout_s + 1e-9
     qa = truth[flown, plant.T_QALPHA]
     i_max = int(np.argmax(qa))
     q_bo = interp_at(times_s, truth[:, plant.T_QBAR], t_burnout_s)
-    out = {
-        "q_burnout_psf": q_bo,
-        "q_err_psf": q_bo - q_desired_psf,
-        "max_qalpha_deg_psf": float(qa[i_max]),
-        "t_max_qalpha_s": float(times_s[flown][i_max]),
-        "t_burnout_s": float(t_burnout_s),
-        "alt_burnout_ft": interp_at(times_s, truth[:, plant.T_ALT], t_burnout_s),
-        "v_burnout_fps": interp_at(times_s, truth[:, plant.T_VEL], t_burnout_s),
-        "gamma_burnout_deg": math.degrees(interp_at(times_s, truth[:, plant.T_GAMMA], t_burnout_s)),
-        "downrange_burnout_ft": interp_at(times_s, truth[:, plant.T_DOWNRANGE], t_burnout_s),
-        "max_qbar_psf": float(np.max(truth[flown, plant.T_QBAR])),
-    }
+    summ.q_burnout_psf = q_bo
+    summ.q_err_psf = q_bo - q_desired_psf
+    summ.max_qalpha_deg_psf = float(qa[i_max])
+    summ.t_max_qalpha_s = float(times_s[flown][i_max])
+    summ.t_burnout_s = float(t_burnout_s)
+    summ.alt_burnout_ft = interp_at(times_s, truth[:, plant.T_ALT], t_burnout_s)
+    summ.v_burnout_fps = interp_at(times_s, truth[:, plant.T_VEL], t_burnout_s)
+    summ.gamma_burnout_deg = math.degrees(interp_at(times_s, truth[:, plant.T_GAMMA],
+                                                    t_burnout_s))
+    summ.downrange_burnout_ft = interp_at(times_s, truth[:, plant.T_DOWNRANGE], t_burnout_s)
+    summ.max_qbar_psf = float(np.max(truth[flown, plant.T_QBAR]))
     _t, ef, em = estimate_errors(fsw_t_s, thrust_est, mass_est, times_s, truth, t_tailoff_s,
                                  EST_WINDOW_START_S)
-    out["thrust_est_max_err_pct"] = signed_max(ef)
-    out["mass_est_max_err_pct"] = signed_max(em)
-    return out
+    summ.thrust_est_max_err_pct = signed_max(ef)
+    summ.mass_est_max_err_pct = signed_max(em)
 
 
 def estimate_errors(fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.ndarray,

@@ -81,7 +81,7 @@ def fly_case(scenario: str, overrides: dict) -> dict:
     rec = fly_batch(load_scenario(scenario, overrides))
     out = {k: v for k, v in rec.summary.items() if k not in ("wall_s", "realtime_factor")}
     out.update(estimator_errors(rec))
-    out["wall_s"] = rec.summary.get("wall_s", math.nan)
+    out["wall_s"] = rec.summary.wall_s
     return out
 
 

@@ -25,6 +25,7 @@ import io
 import math
 import sys
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -70,7 +71,7 @@ class RunRecord:
     failure: str = ""                                 # failure_reason; "" for none
 
 
-def deterministic_summary(summary: dict) -> dict:
+def deterministic_summary(summary: Mapping) -> dict:
     """The summary without the entries that time the machine."""
     return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
 
@@ -91,7 +92,7 @@ def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet
         # run_flight.fly_batch looked up at call time: a test may replace it
         flight = run_flight.fly_batch(scn)
         rec.summary = deterministic_summary(flight.summary)
-        rec.wall_s = flight.summary.get("wall_s", math.nan)
+        rec.wall_s = flight.summary.wall_s
     except Exception as exc:                    # noqa: BLE001 - a failed run is data
         rec.summary = {}
         rec.wall_s = math.nan
