@@ -22,7 +22,6 @@ from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
 from rt_sim.run.fused import fly_fused
 from rt_sim.run.loop import LoopResult, TruthSource, frames_to_fly, run_frames, warm_up_kernels
-from rt_sim.run.outcome import flight_outcome
 from rt_sim.run.ports import InProcessPort
 from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
 from rt_sim.scenario import Scenario, load_scenario
