@@ -22,7 +22,9 @@ def test_the_shared_flight_cannot_be_changed_by_a_test(flight):
         a.nozzle_cmd[:] = 0.0
     with pytest.raises(ValueError, match="read-only"):
         next(iter(a.fsw.values()))[0] = 0.0
-    a.summary["q_err_psf"] = 1e9                # a test's own copy ...
+    with pytest.raises(TypeError):
+        a.summary["q_err_psf"] = 1e9            # the summary is read-only (FlightSummary)
+    a.summary.q_err_psf = 1e9                   # a test's own copy ...
     a.fsw.clear()
     b = flight("nominal")                       # ... the next one does not see
     assert b.summary["q_err_psf"] != 1e9 and b.fsw
