@@ -12,6 +12,7 @@ outcome and exit status (rt_sim/run/outcome.py), and the refusal of a key withou
 """
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -102,28 +103,39 @@ MUTANTS = [
 ]
 
 
-def run_mutant(m: Mutant, python: str) -> tuple[bool, float, str]:
-    """(killed, seconds, last line of pytest's output) for one mutant on a copy of the tree."""
-    with tempfile.TemporaryDirectory(prefix="rtsim-mutant-") as tmp:
-        tree = Path(tmp) / "tree"
-        shutil.copytree(ROOT, tree, ignore=IGNORE)       # copy2: mtimes kept, numba caches hit
-        if (ROOT / "recordings").exists():
-            (tree / "recordings").symlink_to(ROOT / "recordings")
-        f = tree / m.path
-        text = f.read_text()
-        assert text.count(m.old) == 1, f"{m.name}: the text to mutate is not in {m.path} once"
+def make_tree(tmp: Path) -> Path:
+    """One copy of the tree for the whole run (mutants are applied to it and undone), with a
+    numba cache of its own pinned for every run: kernels compile once, not once a mutant."""
+    tree = tmp / "tree"
+    shutil.copytree(ROOT, tree, ignore=IGNORE)
+    if (ROOT / "recordings").exists():
+        (tree / "recordings").symlink_to(ROOT / "recordings")
+    return tree
+
+
+def run_mutant(m: Mutant, python: str, tree: Path, env: dict) -> tuple[bool, float, str]:
+    """(killed, seconds, last line of pytest's output) for one mutant, applied to ``tree``
+    for the run and undone after it."""
+    f = tree / m.path
+    text = f.read_text()
+    assert text.count(m.old) == 1, f"{m.name}: the text to mutate is not in {m.path} once"
+    try:
         if m.old != m.new:
             f.write_text(text.replace(m.old, m.new))
         t0 = time.monotonic()
         # cwd first on sys.path: the copy's packages, not the editable install's, are imported
         res = subprocess.run([python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
                               "-o", "addopts=", "-m", "not slow", *TESTS[m.area]], cwd=tree,
-                             capture_output=True, text=True, timeout=1800)
+                             capture_output=True, text=True, timeout=1800, env=env)
         took = time.monotonic() - t0
-        tail = (res.stdout.strip().splitlines() or [""])[-1]
-        if res.returncode not in (0, 1):                 # 2-5: pytest itself could not run
-            raise RuntimeError(f"{m.name}: pytest exit {res.returncode}\n{res.stdout[-2000:]}")
-        return res.returncode == 1, took, tail
+    finally:
+        f.write_text(text)
+    tail = (res.stdout.strip().splitlines() or [""])[-1]
+    if res.returncode not in (0, 1):                 # 2-5: pytest itself could not run
+        raise RuntimeError(f"{m.name}: pytest exit {res.returncode}\n{res.stdout[-2000:]}")
+    if m.old == m.new and res.returncode:            # a failing control: say why
+        print(res.stdout[-3000:], flush=True)
+    return res.returncode == 1, took, tail
 
 
 def main(argv: list[str]) -> int:
@@ -131,10 +143,13 @@ def main(argv: list[str]) -> int:
     python = sys.executable
     tally: dict[str, list[int]] = {}
     survivors = []
+    tmp = tempfile.TemporaryDirectory(prefix="rtsim-mutants-")
+    tree = make_tree(Path(tmp.name))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp.name) / "numba"))
     for area in sorted(areas):                    # the control: unmutated, its tests pass
         first = next(m for m in MUTANTS if m.area == area)
         killed, took, tail = run_mutant(Mutant(area, "control", first.path, first.old,
-                                               first.old), python)
+                                               first.old), python, tree, env)
         print(f"control  {area:<13} {'FAILS: ' if killed else 'passes'} {took:6.1f} s  {tail}",
               flush=True)
         if killed:
@@ -142,7 +157,7 @@ def main(argv: list[str]) -> int:
     for m in MUTANTS:
         if m.area not in areas:
             continue
-        killed, took, tail = run_mutant(m, python)
+        killed, took, tail = run_mutant(m, python, tree, env)
         k = tally.setdefault(m.area, [0, 0])
         k[0] += killed
         k[1] += 1
