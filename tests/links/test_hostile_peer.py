@@ -93,22 +93,27 @@ def _hostile_peer(run_id: str, endpoint: str, stop: threading.Event, sent: list)
         s.close()
 
 
-def test_a_hostile_peer_sending_other_types_on_the_plants_keys_changes_nothing():
-    scn = load_scenario("nominal", ["run.stop_s=20.0"])
-    clean = fly_batch(scn)
+def _fly_beside(scn, run_id: str, peer_fn, out: list):
+    """A lockstep flight with ``peer_fn(run_id, endpoint, stop, out)`` running beside it as a
+    third peer on the plant's endpoint; the peer is stopped and joined after the flight."""
     port = free_loopback_port()
-    run_id = "wrongtype"
     stop = threading.Event()
-    sent: list = []
-    peer = threading.Thread(target=_hostile_peer,
-                            args=(run_id, tcp_endpoint(port), stop, sent), daemon=True)
+    peer = threading.Thread(target=peer_fn, args=(run_id, tcp_endpoint(port), stop, out),
+                            daemon=True)
     peer.start()
     try:
-        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
-                                         no_record=True))
+        return fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
+                                          no_record=True))
     finally:
         stop.set()
         peer.join(70)
+
+
+def test_a_hostile_peer_sending_other_types_on_the_plants_keys_changes_nothing():
+    scn = load_scenario("nominal", ["run.stop_s=20.0"])
+    clean = fly_batch(scn)
+    sent: list = []
+    rec = _fly_beside(scn, "wrongtype", _hostile_peer, sent)
     s = rec.summary
     assert len(sent) >= 10 * sum(len(v) for v in HOSTILE.values()), len(sent)
     assert s["outcome"] == "ok" and "fault" not in s, s
@@ -148,17 +153,8 @@ def test_a_second_hello_mid_flight_is_refused_busy_and_changes_nothing():
     from links.messages import HelloStatus, RefuseReason
     scn = load_scenario("nominal", ["run.stop_s=30.0"])
     clean = fly_batch(scn)
-    port, run_id = free_loopback_port(), "busyrun"
-    stop, answers = threading.Event(), []
-    peer = threading.Thread(target=_mid_flight_hello,
-                            args=(run_id, tcp_endpoint(port), stop, answers), daemon=True)
-    peer.start()
-    try:
-        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
-                                         no_record=True))
-    finally:
-        stop.set()
-        peer.join(70)
+    answers: list = []
+    rec = _fly_beside(scn, "busyrun", _mid_flight_hello, answers)
     assert answers, "the plant did not answer the second hello"
     assert all(a.status == HelloStatus.REFUSED and a.reason == RefuseReason.BUSY for a in answers)
     assert rec.summary["outcome"] == "ok"
