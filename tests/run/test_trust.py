@@ -119,16 +119,17 @@ def test_a_fault_drill_is_never_exit_0(tmp_path, sets, outcome):
 
 
 def test_late_commands_past_the_budget_make_the_outcome_late(tmp_path):
-    """Frames 20-29 answered 8 ms late (the deadline is 5 ms): 10 late commands, not in a
-    row enough to be a fault; over a budget of 5 the flight is late (exit 4), within a budget
-    of 50 it is ok."""
-    base = ["fly", "nominal", "--mode", "realtime", "--no-record", "--fsw", f"{SLOW_FSW} 20 30 8 0",
-            "--set", "run.stop_s=0.6"]
-    proc, s = _rtsim(base + ["--set", "run.max_late_commands=5"], tmp_path)
-    assert s["late_commands"] >= 10 and "fault" not in s, s
+    """Frames 20-25 answered 8 ms late (the deadline is 5 ms): at least 6 late commands (the
+    queue behind them can add a few). A run of late commands is not what this test is about,
+    so fault.max_consecutive_late is set out of reach; over a budget of 3 the flight is late
+    (exit 4), within a budget of 300 (more than its 60 frames) it is ok."""
+    base = ["fly", "nominal", "--mode", "realtime", "--no-record", "--fsw", f"{SLOW_FSW} 20 26 8 0",
+            "--set", "run.stop_s=0.6", "--set", "fault.max_consecutive_late=1000"]
+    proc, s = _rtsim(base + ["--set", "run.max_late_commands=3"], tmp_path)
+    assert s["late_commands"] >= 6 and "fault" not in s, s
     assert s["outcome"] == "late" and proc.returncode == 4
     assert "more than run.max_late_commands" in proc.stdout
-    proc, s = _rtsim(base + ["--set", "run.max_late_commands=50"], tmp_path)
+    proc, s = _rtsim(base + ["--set", "run.max_late_commands=300"], tmp_path)
     assert s["outcome"] == "ok" and proc.returncode == 0, s
 
 
