@@ -190,11 +190,12 @@ def test_drop_bad_magic():
     only_drop(d, "bad_magic")
 
 
-def test_drop_bad_version():
+@pytest.mark.parametrize("other", [wire.PROTOCOL_VERSION + 1, wire.PROTOCOL_VERSION - 1, 0])
+def test_drop_bad_version(other):
+    """A newer and an older version alike (version 1's TELEMETRY is another size)."""
     d = Decoder()
     good = wire.encode_command(command())
     body = bytearray(good[:-4])
-    other = wire.PROTOCOL_VERSION + 1
     struct.pack_into("<H", body, 4, other)
     assert d.decode(reframe(bytes(body))) is None
     only_drop(d, "bad_version")
@@ -215,7 +216,10 @@ def test_drop_bad_length():
     assert d.decode(reframe(header(mtype=1, plen=152) + bytes(152))) is None
     assert d.decode(reframe(header(mtype=6, plen=184) + bytes(184))) is None
     assert d.decode(reframe(header(mtype=6, plen=192) + bytes(192))) is None   # version 1's
-    only_drop(d, "bad_length", 4)
+    # and 8 bytes long: a payload longer than its type's is no more acceptable
+    assert d.decode(reframe(header(mtype=2, plen=32) + bytes(32))) is None
+    assert d.decode(reframe(header(mtype=1, plen=176) + bytes(176))) is None
+    only_drop(d, "bad_length", 6)
 
 
 def test_drop_bad_crc_every_byte():
