@@ -36,12 +36,13 @@ class Mutant:
 
 
 DECODER_TESTS = ["tests/links/test_wire.py", "tests/links/test_transport.py"]
-PORT_TESTS = ["tests/run/test_faults.py::test_fsw_killed_in_lockstep_is_the_fault_at_the_kill_frame_and_the_policy_applies",
+PORT_TESTS = ["tests/run/test_port_policy.py",
+              "tests/run/test_faults.py::test_fsw_killed_in_lockstep_is_the_fault_at_the_kill_frame_and_the_policy_applies",
               "tests/run/test_faults.py::test_fsw_killed_with_abort_policy_ends_the_run",
               "tests/run/test_faults.py::test_fsw_hung_in_lockstep_is_a_fault_at_the_first_missed_command",
               "tests/run/test_faults.py::test_fsw_hung_paced_counts_late_commands_then_applies_the_policy",
               "tests/run/test_trust.py", "tests/run/test_hil.py::test_lockstep_over_zenoh_is_bit_identical_to_batch"]
-OUTCOME_TESTS = ["tests/run/test_trust.py", "tests/run/test_faults.py::test_fsw_killed_with_abort_policy_ends_the_run"]
+OUTCOME_TESTS = ["tests/run/test_port_policy.py", "tests/run/test_trust.py", "tests/run/test_faults.py::test_fsw_killed_with_abort_policy_ends_the_run"]
 APPLIES_TESTS = ["tests/run/test_honest_output.py", "tests/cli/test_cli_input.py",
                  "tests/studies/test_montecarlo.py::test_bad_dispersions_refused_with_one_line"]
 TESTS = {"decoder": DECODER_TESTS, "ports": PORT_TESTS, "outcome": OUTCOME_TESTS,
