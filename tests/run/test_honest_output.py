@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flight_sw.options import to_toml
+from flight_sw.options import OptionError, to_toml
 from rt_sim import strict_json
 from rt_sim.cli.main import format_summary, main
 from rt_sim.scenario import SCHEMA, builtin_names, load_scenario
@@ -410,3 +410,13 @@ def test_golden_scenarios_fly_as_user_files():
     for f in files:
         text = f.read_text()
         assert load_scenario(str(f)).values == validate(SCHEMA, flatten(tomllib.loads(text)))
+
+
+def test_an_override_without_effect_is_refused_by_with_overrides_too():
+    """Campaigns and Monte Carlo add their keys with Scenario.with_overrides: the same rule."""
+    base = load_scenario("nominal")
+    with pytest.raises(OptionError, match=r"propulsion.kburn2: has no effect unless "
+                                          r"propulsion.profile = \"scaled\""):
+        base.with_overrides({"propulsion.kburn2": 0.9})
+    scaled = base.with_overrides({"propulsion.profile": "scaled", "propulsion.kburn2": 0.9})
+    assert scaled["propulsion.kburn2"] == 0.9

@@ -90,3 +90,13 @@ def test_the_late_budget_allows_exactly_max_late_commands():
     assert flight_outcome(late_commands=11, max_late_commands=10, **kw) == Outcome.LATE
     assert flight_outcome(late_commands=0, max_late_commands=0, **kw) == Outcome.OK
     assert flight_outcome(late_commands=10**6, max_late_commands=None, **kw) == Outcome.OK
+
+
+def test_the_outcome_is_the_worst_that_applies():
+    every = dict(interrupted=True, aborted=True, fault=True, late_commands=99,
+                 max_late_commands=0)
+    assert flight_outcome(**every) == Outcome.INTERRUPTED
+    assert flight_outcome(**{**every, "interrupted": False}) == Outcome.ABORTED
+    assert flight_outcome(**{**every, "interrupted": False, "aborted": False}) == Outcome.FAULT
+    assert flight_outcome(**{**every, "interrupted": False, "aborted": False,
+                             "fault": False}) == Outcome.LATE
