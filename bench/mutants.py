@@ -50,8 +50,9 @@ TESTS = {"decoder": DECODER_TESTS, "ports": PORT_TESTS, "outcome": OUTCOME_TESTS
 
 D, P, O = "links/decoder.py", "rt_sim/run/ports.py", "rt_sim/run/outcome.py"
 MUTANTS = [
-    Mutant("decoder", "short frame accepted one byte early", D,
-           "if n < MIN_FRAME_SIZE:", "if n < MIN_FRAME_SIZE - 1:"),
+    # (n < MIN_FRAME_SIZE - 1 would be an equivalent mutant: check 4 then says "short" too)
+    Mutant("decoder", "a frame shorter than a header reaches the unpack", D,
+           "if n < MIN_FRAME_SIZE:", "if n < 8:"),
     Mutant("decoder", "bad magic counted as bad version", D,
            'return self._drop("bad_magic")', 'return self._drop("bad_version")'),
     Mutant("decoder", "an older protocol version accepted", D,
