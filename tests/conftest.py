@@ -67,3 +67,12 @@ def require_tool(ok: bool, what: str) -> None:
 def require():
     """``require(ok, what)``: see ``require_tool``."""
     return require_tool
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` for a child a test sends SIGINT (Ctrl-C) to: SIGINT at its default, as a
+    terminal's foreground job has it. A background job of a non-interactive shell (a CI
+    script, ``make test &``) starts with SIGINT ignored, and a child inherits that: the
+    test's Ctrl-C would not reach it."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -16,6 +16,7 @@ import pytest
 
 from rt_sim.record.recording import record_flight, recording_ids
 from rt_sim.record.viewer import HOST, resolve_mode, start_viewer
+from conftest import default_sigint
 
 ROOT = Path(__file__).resolve().parents[2]
 GRPC_READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"
@@ -116,7 +117,7 @@ def _run_until_url(cmd: list[str], timeout_s: float = 120.0):
     env.pop("DISPLAY", None)
     env.pop("WAYLAND_DISPLAY", None)
     p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, start_new_session=True)
+                         text=True, start_new_session=True, preexec_fn=default_sigint)
     t_end = time.monotonic() + timeout_s
     lines = []
     while time.monotonic() < t_end:

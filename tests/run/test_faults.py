@@ -22,6 +22,7 @@ from rt_sim.run.flight import fly_batch
 from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
+from conftest import default_sigint
 
 ROOT = Path(__file__).resolve().parents[2]
 RTSIM = [sys.executable, "-m", "rt_sim.cli.main"]
@@ -193,7 +194,8 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     rrd = tmp_path / "run.rrd"
     proc = subprocess.Popen(RTSIM + ["fly", "nominal", "--mode", "realtime", "--summary", str(out),
                                      "--viewer", "none", "--record", str(rrd)],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
     fsw = None
     try:
         fsw = _started(proc)
