@@ -21,6 +21,7 @@ from links.transport import PlantLink
 from rt_sim.run.loop import AbortFlight
 
 WAIT_SLICE_S = 0.02               # re-check the flight software's liveliness this often
+TELEMETRY_TAIL_S = 5.0            # the longest wait for the last frame's telemetry
 
 
 class InProcessPort:
@@ -163,7 +164,16 @@ class LinkPort:
 
     def telemetry_rows(self, n: int) -> list[dict]:
         """One dict per frame 0..n-1 of the flight software's telemetry, by the names of its
-        telemetry row (``t_s`` and the wire's TELEMETRY_NAMES); NaN where none came."""
-        self._drain_telemetry(0.2 if len(self.telemetry) < n else 0.0)
+        telemetry row (``t_s`` and the wire's TELEMETRY_NAMES); NaN where none came.
+
+        Telemetry follows each command and may lag it (a loaded machine kept it ~0.4 s behind
+        a lockstep flight): a flight software that sends it gets up to TELEMETRY_TAIL_S for
+        the telemetry of the last frame it answered, rather than a tail of NaN."""
+        self._drain_telemetry(0.0)
+        deadline = time.monotonic() + TELEMETRY_TAIL_S
+        last = min(self._answered, n - 1)
+        while (self.telemetry and last >= 0 and last not in self.telemetry
+               and time.monotonic() < deadline):
+            self._drain_telemetry(0.05)
         nan_row = (math.nan,) * len(TLM_NAMES)
         return [dict(zip(TLM_NAMES, self.telemetry.get(k, nan_row))) for k in range(n)]
