@@ -87,7 +87,8 @@ def main(argv=None) -> int:
         conf = make_config("fsw", connect=[args.connect], user_config_path=args.zenoh_config,
                            allow_remote=args.allow_remote)
         link = FswLink(args.run_id, config=conf, software="rtsim-fsw 0.1.0",
-                       recording_id=args.recording_id, on_plant_lost=lost.set, rx="channel")
+                       recording_id=args.recording_id, on_plant_lost=lost.set, rx="channel",
+                       telemetry_block=not args.realtime)
     except ValueError as exc:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -47,7 +47,7 @@ class FswLink(_Link):
                  on_plant_alive: Callable[[], None] | None = None,
                  sensor_capacity: int = 256,
                  rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
-                 spin_s: float = 0.0):
+                 spin_s: float = 0.0, telemetry_block: bool = False):
         if config is None:
             config = make_config("fsw", connect=connect, user_config_path=user_config_path,
                                  allow_remote=allow_remote)
@@ -61,7 +61,9 @@ class FswLink(_Link):
                          spin_s=spin_s, rx=rx)
         try:
             self._data_pub = self._publisher(self.keys.command)
-            self._telemetry_pub = self._publisher(self.keys.telemetry)
+            # DROP when paced (it must never delay the next command); BLOCK in lockstep, where
+            # the plant waits anyway and a recording or regression needs every frame's signals
+            self._telemetry_pub = self._publisher(self.keys.telemetry, block=telemetry_block)
         except BaseException:
             self.close()
             raise

@@ -106,10 +106,11 @@ class _Link:
             self._safe_close_session()
             raise
 
-    def _publisher(self, key: str):
-        """A data publisher: express, and congestion control DROP (PROTOCOL.md section 2)."""
-        return self.session.declare_publisher(
-            key, express=True, congestion_control=zenoh.CongestionControl.DROP)
+    def _publisher(self, key: str, block: bool = False):
+        """A data publisher: express, and congestion control DROP (PROTOCOL.md section 2), or
+        BLOCK where every frame must arrive and waiting costs no deadline."""
+        cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        return self.session.declare_publisher(key, express=True, congestion_control=cc)
 
     def _declare_inputs(self) -> None:  # overridden by the plant (telemetry)
         pass

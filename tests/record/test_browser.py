@@ -281,8 +281,11 @@ def live_flight(playwright, tmp_path_factory):
     its "flight started" line less START_LEAD_S (late frames would make it smaller, so the
     lag measured is, if anything, too large)."""
     rrd = tmp_path_factory.mktemp("live") / "live.rrd"
+    # the viewer is under test here, not the realtime budget: Chromium on the same 2 cores
+    # can make a few commands late, and that must not fail the viewer's test
     p, lines = _rtsim(["fly", "nominal", "--mode", "realtime", "--viewer", "web",
-                       "--record", str(rrd), "--set", f"run.stop_s={LIVE_STOP_S}"])
+                       "--record", str(rrd), "--set", f"run.stop_s={LIVE_STOP_S}",
+                       "--set", "run.max_late_commands=100000"])
     browser = None
     samples: list[tuple[float, float]] = []
     try:
