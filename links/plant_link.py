@@ -9,7 +9,7 @@ from typing import Callable
 import zenoh
 
 from links import wire
-from links.link import _CLOSED, DEFAULT_POLL_INTERVAL_S, MAX_SEQ_JUMP, _Link, put_bounded
+from links.link import _CLOSED, DEFAULT_POLL_INTERVAL_S, _Link, put_bounded
 from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, FswTelemetry, Hello, HelloStatus,
                             NozzleCommand, RefuseReason, Role, SensorFrame)
 from links.wire import Decoder, MsgType
@@ -60,8 +60,9 @@ class PlantLink(_Link):
         # Telemetry path: zenoh's callback -> own bounded FIFO -> decoded on the caller's thread.
         self.telemetry_capacity = int(telemetry_capacity)
         self.telemetry_overflow = 0
-        self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY}, accept={MsgType.TELEMETRY},
-                                         max_jump=MAX_SEQ_JUMP)
+        # no max_jump here: telemetry is optional and informs no command, and a flight whose
+        # first 100 TELEMETRY frames were lost must not lose the rest as `future`
+        self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY}, accept={MsgType.TELEMETRY})
         self._tlm_q: queue.SimpleQueue = queue.SimpleQueue()
         super().__init__(run_id, config=config, software=software, recording_id=recording_id,
                          data_capacity=command_capacity, on_peer_lost=on_fsw_lost,
