@@ -1,4 +1,4 @@
-"""The flight software's own functionalizations of the vehicle (SPEC Sec. 6).
+"""The flight software's own functionalizations of the vehicle (thesis Sec. 4.2.2; docs/REFERENCE.md).
 
 The flight software never reads the plant's truth. What it knows of the vehicle is stored here
 as a handful of numbers, shaped as in the thesis and fitted once to a nominal, no-wind

@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-FRAME_PERIOD_NS = 10_000_000      # control cycle T = 10 ms (SPEC Sec. 1)
+FRAME_PERIOD_NS = 10_000_000      # control cycle T = 10 ms: one frame (docs/ARCHITECTURE.md)
 COMMAND_DELAY_NS = 5_000_000      # computational delay: command effective at t_k + 5 ms (Sec. 6.1)
 STEERING_DIVIDER = 10             # steering cycle Ts = 10 T = 100 ms
 FRAME_S = FRAME_PERIOD_NS / 1e9   # the frame period in seconds, for sim-time arithmetic

@@ -93,7 +93,7 @@ def register(subparsers) -> None:
     """Add ``campaign`` and ``montecarlo`` to the ``rtsim`` sub-commands."""
     camp = subparsers.add_parser("campaign", help="fly a campaign of batch flights")
     csub = camp.add_subparsers(dest="campaign", required=True)
-    th = csub.add_parser("thesis", help="every Chapter 7 case of SPEC section 7, ours beside "
+    th = csub.add_parser("thesis", help="every case of the thesis's Chapter 7, ours beside "
                                         "the thesis's: Markdown, CSV and PNG per table")
     th.add_argument("--out", default="results/thesis", metavar="DIR",
                     help="output directory (default results/thesis)")

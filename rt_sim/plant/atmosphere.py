@@ -1,4 +1,4 @@
-"""US Standard Atmosphere 1976 for the truth plant (SPEC Sec. 3, thesis Sec. 2.4).
+"""US Standard Atmosphere 1976 for the truth plant (thesis Sec. 2.4; docs/REFERENCE.md).
 
 The thesis used curve fits to the standard tables; the plant uses the standard itself, the
 layered model of USSA-76 below 86 km geometric altitude (equation numbers of NOAA-S/T 76-1562):

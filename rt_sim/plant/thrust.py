@@ -1,4 +1,4 @@
-"""Vacuum thrust profiles, tabulated as in the thesis's Appendix A (SPEC Sec. 4).
+"""Vacuum thrust profiles, tabulated as in the thesis's Appendix A (docs/REFERENCE.md).
 
 A profile is a float64 array of shape (n, 3), rows (t_s, F_vac_lbf, mass_slug), thrust linear
 in time between rows and masses consistent with it by Eq. A.5,

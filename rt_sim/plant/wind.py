@@ -1,6 +1,6 @@
-"""Horizontal wind profiles for the truth plant (SPEC Sec. 3, thesis Sec. 2.4, Fig. 2-6).
+"""Horizontal wind profiles for the truth plant (thesis Sec. 2.4, Fig. 2-6; docs/REFERENCE.md).
 
-The thesis's Fig. 2-6 is lost; "thesis99" is the SPEC's synthetic 99th-percentile-style
+The thesis's Fig. 2-6 is lost; "thesis99" is our synthetic 99th-percentile-style
 profile: an envelope with an embedded gust peaking at 265 ft/s at 30 kft, linear between
 breakpoints, zero above 100 kft. A profile is a table of (alt_ft, speed_fps) rows with
 strictly increasing altitude; the direction is a separate unit vector in the earth frame E.
@@ -9,7 +9,7 @@ strictly increasing altitude; the direction is a separate unit vector in the ear
 import numpy as np
 from numba import njit
 
-# SPEC Sec. 3, altitude kft : speed ft/s.
+# docs/REFERENCE.md, altitude kft : speed ft/s.
 _THESIS99_KFT_FPS = (
     (0.0, 15.0), (2.0, 30.0), (5.0, 50.0), (10.0, 90.0), (15.0, 130.0), (20.0, 170.0),
     (25.0, 210.0), (27.0, 235.0), (28.0, 235.0), (29.0, 242.5), (29.5, 257.5), (30.0, 265.0),
@@ -32,7 +32,7 @@ _DIRECTIONS = {
 
 @njit(cache=True, inline='always')
 def wind_speed_fps(table, alt_ft):
-    """Wind speed (ft/s) at alt_ft, linear in altitude between the table's rows (SPEC Sec. 3).
+    """Wind speed (ft/s) at alt_ft, linear in altitude between the table's rows (docs/REFERENCE.md).
 
     Below the first row the first speed holds (the ground wind); above the last row the
     profile ends and the speed is zero.

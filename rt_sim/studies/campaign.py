@@ -1,9 +1,9 @@
-"""The thesis campaign: every Chapter 7 case of SPEC section 7, our numbers beside the thesis's.
+"""The thesis campaign: every case of the thesis's Chapter 7 (docs/REFERENCE.md), our numbers beside the thesis's.
 
 ``rtsim campaign thesis`` flies, in batch mode on the distributed engine, the cases of
 
 * Tables 7-9 to 7-13 (predictive vs logarithmic: off-nominal thrust, thrust gradients, launch
-  angles, winds, CA and pressure functionalization errors) and the SPEC's summary of them,
+  angles, winds, CA and pressure functionalization errors) and the main table that sums them up,
 * Table 5-1 (exponential vs logarithmic), Table 4-2 (thrust-mass estimator, 11 runs),
 * Tables 7-3, 7-5, 7-6 and 7-8 (Nsteer, COUNTdelay, update option, altitude compensation) on
   the flight conditions the thesis names for each,

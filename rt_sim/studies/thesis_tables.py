@@ -1,9 +1,9 @@
-"""The thesis campaign's tables: every Chapter 7 case of SPEC section 7 and the thesis's numbers.
+"""The thesis campaign's tables: every case of the thesis's Chapter 7 and the thesis's numbers.
 
 What each table flies (a ``Case``: built-in scenario, steering law, ``--set`` overrides), what
 it reports (``Metric``) and the thesis's value of each (from the OCR text of the thesis,
 seed/000_a64e70de97fbc583.txt): Tables 7-9 to 7-13, 5-1, 4-2, 7-1 and 7-2 (no flight), 7-3,
-7-5, 7-6, 7-8, the SPEC's summary ("main") and the reproductions 8-wind and 8-drag.
+7-5, 7-6, 7-8, the main table ("main", Tables 7-9 to 7-13 in one) and the reproductions 8-wind and 8-drag.
 Flying them is rt_sim.studies.campaign, writing them rt_sim.studies.campaign_report.
 """
 from __future__ import annotations
@@ -181,7 +181,7 @@ def table_7_12() -> Table:
                                qa, t, qe))
     return Table("7-12", "Predictive vs logarithmic responses to wind and launch conditions",
                  ("steering", "launch", "wind"), FLIGHT_METRICS, rows,
-                 ("Winds: our synthetic 99th-percentile-style profile (SPEC Sec. 3); the "
+                 ("Winds: our synthetic 99th-percentile-style profile (docs/REFERENCE.md); the "
                   "thesis's Fig. 2-6 is lost.",))
 
 
@@ -351,7 +351,7 @@ def table_7_2() -> Table:
     return _integrator_table("7-2", 32.0, T7_2)
 
 
-# The SPEC section 7 summary: case -> (predictive case, logarithmic case or None, thesis
+# The main table (Tables 7-9 to 7-13 in one): case -> (predictive case, logarithmic case or None, thesis
 # predictive (qa, t, Q_err), thesis logarithmic (qa, t, Q_err) or None)
 def main_cases() -> list:
     out = [("90 deg launch, nominal, no wind", Case.of("nominal"),
@@ -396,7 +396,7 @@ def table_main() -> Table:
             cases["log"] = Case(pred.scenario, "logarithmic", pred.sets)
             thesis.update(log_max_qalpha=tl[:2], log_q_err=tl[2])
         rows.append(Row((label,), cases, thesis))
-    return Table("main", "Chapter 7 results (SPEC section 7)", ("case",), MAIN_METRICS, rows,
+    return Table("main", "Chapter 7 results (Tables 7-9 to 7-13)", ("case",), MAIN_METRICS, rows,
                  ("Q_err = q at burnout - 1200 psf; max q-alpha in deg psf (time, s). "
                   "Predictive: estimated thrust and mass, Nsteer 25, COUNTdelay 2, option 2.",))
 

@@ -1,4 +1,4 @@
-"""USSA-76 kernel against fluids' independent implementation (SPEC Sec. 3)."""
+"""USSA-76 kernel against fluids' independent implementation (thesis Sec. 2.4; docs/REFERENCE.md)."""
 
 import numpy as np
 import pytest

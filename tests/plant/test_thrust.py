@@ -1,4 +1,4 @@
-"""Thrust profile tables and the plant's thrust/mass kernel (SPEC Sec. 4, Appendix A)."""
+"""Thrust profile tables and the plant's thrust/mass kernel (thesis Sec. 2.2, Appendix A; docs/REFERENCE.md)."""
 
 import numpy as np
 import pytest

@@ -1,11 +1,11 @@
-"""Synthetic thesis99 wind profile and directions (SPEC Sec. 3)."""
+"""Synthetic thesis99 wind profile and directions (thesis Sec. 2.4, Fig. 2-6 lost: our stand-in, docs/REFERENCE.md)."""
 
 import numpy as np
 import pytest
 
 from rt_sim.plant.wind import THESIS99_TABLE, make_wind_table, wind_direction_unit, wind_speed_fps
 
-SPEC_BREAKPOINTS = (
+REFERENCE_BREAKPOINTS = (
     "0:15 2:30 5:50 10:90 15:130 20:170 25:210 27:235 28:235 29:242.5 29.5:257.5 30:265 "
     "30.5:257.5 31:242.5 32:235 33:235 35:225 40:195 45:160 50:125 55:90 60:65 65:50 70:45 "
     "80:50 90:60 100:70"
@@ -13,7 +13,7 @@ SPEC_BREAKPOINTS = (
 
 
 def _spec_points():
-    return [tuple(float(v) for v in p.split(":")) for p in SPEC_BREAKPOINTS.split()]
+    return [tuple(float(v) for v in p.split(":")) for p in REFERENCE_BREAKPOINTS.split()]
 
 
 def test_table_shape_and_order():

@@ -19,7 +19,7 @@ from rt_sim.run.options import FlyOptions
 
 ROOT = Path(__file__).resolve().parents[2]
 # The nominal motor burns out at 43.2 s (thesis Appendix A, Fig. 2-2): a flight to burnout is
-# that many 10 ms frames (SPEC Sec. 1's control cycle).
+# that many 10 ms frames (the 10 ms control cycle, links.messages.FRAME_PERIOD_NS).
 NOMINAL_BURNOUT_S = 43.2
 NOMINAL_FRAMES = round(NOMINAL_BURNOUT_S / 0.010)
 LINK_ONLY = {"wall_s", "realtime_factor", "mode", "run_id", "recording_id", "startup_s",

@@ -1,4 +1,4 @@
-"""Issue 7: the thesis campaign (every SPEC section 7 case, ours beside the thesis's).
+"""Issue 7: the thesis campaign (every case of the thesis's Chapter 7, ours beside the thesis's; docs/REFERENCE.md).
 
 The whole campaign (~70 batch flights) runs once per session on the embedded two-worker
 loopback cluster (about 15-20 s); every test reads its tables.
@@ -12,8 +12,8 @@ from rt_sim.studies.campaign_report import write_campaign
 from rt_sim.studies.distributed import Engine
 from rt_sim.studies.thesis_tables import all_tables
 
-# SPEC section 7's rows (its 62 / 118 deg wind rows split per wind)
-SPEC_CASES = [
+# the main table's rows (thesis Tables 7-9 to 7-13; its 62 / 118 deg wind rows split per wind)
+THESIS_ROWS = [
     "90 deg launch, nominal, no wind", "thrust 90 %", "thrust 110 %", "gradient 5 %",
     "gradient 10 %", "launch 62 deg", "launch 118 deg", "90 deg, tail wind",
     "90 deg, head wind", "90 deg, cross wind", "62 deg, tail wind", "62 deg, head wind",
@@ -64,7 +64,7 @@ def _log_rows():
 
 def test_rows_exist_for_every_spec_case(tables):
     main = tables["main"]
-    assert [r.cond[0] for r in main.rows] == SPEC_CASES
+    assert [r.cond[0] for r in main.rows] == THESIS_ROWS
     for row in main.rows:
         for m in main.metrics:
             if m.case in row.cases:
@@ -143,7 +143,7 @@ def test_outputs_markdown_csv_readme_and_plots(thesis, tmp_path):
         csv_text = (tmp_path / f"{tab.slug}.csv").read_text()
         assert len(csv_text.strip().splitlines()) == len(tab.rows) + 1
     readme = (tmp_path / "README_table.md").read_text()
-    for case in SPEC_CASES:
+    for case in THESIS_ROWS:
         assert f"| {case} |" in readme
     assert "[-272.09]" in readme                     # thesis values in brackets
     for png in ("pred_vs_log.png", "estimator_errors.png", "nsteer.png"):
