@@ -295,6 +295,11 @@ class _Link:
         decs = self._decoders()
         return {k: sum(d.dropped[k] for d in decs) for k in self.decoder.dropped}
 
+    @property
+    def total_dropped(self) -> int:
+        """Frames dropped so far, every reason and receive path (cheap: once a frame)."""
+        return sum(d.total_dropped for d in self._decoders())
+
     def _safe_close_session(self) -> None:
         try:
             self.session.close()

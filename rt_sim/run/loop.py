@@ -137,9 +137,9 @@ class ReplaySource:
 def warm_up_kernels(scn: Scenario, model: TruthModel) -> None:
     """Call every plant-side kernel of the frame loop once, so numba compiles (or loads) them
     now, before any handshake or clock: the sensor model, the plant frame, truth at t."""
-    src = TruthSource(scn, model, 2)
+    src = TruthSource(scn, model, 2)          # a throwaway: its own state is stepped
     unflatten_sensor(0, 0, src.sense(0))
-    model.frame(src.st.x.copy(), 0, src.st.cmd_prev, np.zeros(2))
+    src.advance(0, src.st.cmd_prev, np.zeros(2))
 
 
 def run_frames(source, port, clock, on_frame=None) -> LoopResult:

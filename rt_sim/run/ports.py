@@ -93,7 +93,7 @@ class LinkPort:
         stats["dropped"] = self.dropped_total()
 
     def dropped_total(self) -> int:
-        return sum(self.link.dropped.values()) + sum(self.seq_drops.values())
+        return self.link.total_dropped + sum(self.seq_drops.values())
 
     def exchange(self, frame, k: int):
         cmd = self._exchange(frame, k)
