@@ -46,8 +46,10 @@ def theta_command(t, theta0, gamma):
 
 def main() -> int:
     run_id, endpoint = os.environ["RTSIM_RUN_ID"], os.environ["RTSIM_ENDPOINT"]
-    link = FswLink(run_id, config=make_config("fsw", connect=[endpoint]),
-                   software="gravity-turn 1.0")
+    # the run's credential: rtsim hands its path over (links/auth.py, PROTOCOL.md section 2)
+    conf = make_config("fsw", connect=[endpoint],
+                       credential_file=os.environ.get("RTSIM_CREDENTIAL_FILE"))
+    link = FswLink(run_id, config=conf, software="gravity-turn 1.0")
     try:
         link.hello(timeout_s=30.0)
     except HandshakeError as exc:

@@ -6,8 +6,9 @@ Compiles its kernels and opens its recorder, then says hello (the plant checks p
 versions, and answers once it is ready itself), then answers every sensor frame with a nozzle
 command (and a TELEMETRY frame of its internal signals) until the plant ends the run. If the
 plant disappears (liveliness), or falls silent once the run has begun, it says so in one line
-and exits non-zero. Run id and endpoint can also come from the environment (RTSIM_RUN_ID,
-RTSIM_ENDPOINT), as rtsim passes them to any flight software it starts.
+and exits non-zero. Run id, endpoint and the run's credential file can also come from the
+environment (RTSIM_RUN_ID, RTSIM_ENDPOINT, RTSIM_CREDENTIAL_FILE), as rtsim passes them to any
+flight software it starts.
 
 Exit statuses: 0 the plant ended the run; 2 bad arguments; 3 the plant was lost; 4 the
 handshake failed (refused, or no answer within --hello-timeout); 130 interrupted.
@@ -26,6 +27,7 @@ from flight_sw.core import FlightSoftware
 from flight_sw.options import OptionError, parse_assignment
 from links import realtime
 from links.messages import FswTelemetry
+from links.auth import CREDENTIAL_ENV
 from links.transport import FswLink, HandshakeError
 from links.zenoh_config import make_config
 
@@ -47,6 +49,9 @@ def parse_args(argv):
     ap.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
     ap.add_argument("--set", action="append", default=[], metavar="fsw.KEY=VALUE")
     ap.add_argument("--zenoh-config", default=os.environ.get("RTSIM_ZENOH_CONFIG"))
+    ap.add_argument("--credential-file", default=os.environ.get(CREDENTIAL_ENV),
+                    metavar="PATH", help="the run's credential (a 0600 'user:password' file; "
+                    f"rtsim hands its path over as {CREDENTIAL_ENV})")
     ap.add_argument("--allow-remote", action="store_true")
     ap.add_argument("--hello-timeout", type=float, default=30.0,
                     help="how long to keep resending HELLO until the plant answers, s")
@@ -75,17 +80,19 @@ def main(argv=None) -> int:
             if not key.startswith("fsw."):
                 raise OptionError(f"{key}: not a flight-software option (fsw.*)")
         cfg = FswConfig.from_options(opts)
+        # the config (and the credential file) are checked before the compile; the session
+        # opens after it (no zenoh session is open while a compile hogs the CPU)
+        conf = make_config("fsw", connect=[args.connect], user_config_path=args.zenoh_config,
+                           allow_remote=args.allow_remote,
+                           credential_file=args.credential_file or None)
     except (OptionError, ValueError) as exc:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-
 
     fsw = FlightSoftware(cfg)
     fsw.warm_up()
     lost = threading.Event()
     try:
-        conf = make_config("fsw", connect=[args.connect], user_config_path=args.zenoh_config,
-                           allow_remote=args.allow_remote)
         link = FswLink(args.run_id, config=conf, software="rtsim-fsw 0.1.0",
                        recording_id=args.recording_id, on_plant_lost=lost.set, rx="channel",
                        telemetry_block=not args.realtime)

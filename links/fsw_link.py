@@ -31,7 +31,9 @@ class FswLink(_Link):
     ``expect_frame_period_ns`` / ``expect_command_delay_ns``: sent in the hello (0 = accept
     whatever the plant runs). ``on_plant_lost()`` / ``on_plant_alive()`` run on zenoh's thread.
     ``rx``, ``sensor_capacity``, ``poll_interval_s``, ``spin_s``: how sensor frames are
-    received (links/transport.py's docstring).
+    received (links/transport.py's docstring). ``credential_file``: the run's credential
+    (rtsim hands its path to the flight software it starts as ``RTSIM_CREDENTIAL_FILE``;
+    links/auth.py).
     """
 
     ROLE = Role.FSW
@@ -47,10 +49,11 @@ class FswLink(_Link):
                  on_plant_alive: Callable[[], None] | None = None,
                  sensor_capacity: int = 256,
                  rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
-                 spin_s: float = 0.0, telemetry_block: bool = False):
+                 spin_s: float = 0.0, telemetry_block: bool = False,
+                 credential_file=None):
         if config is None:
             config = make_config("fsw", connect=connect, user_config_path=user_config_path,
-                                 allow_remote=allow_remote)
+                                 allow_remote=allow_remote, credential_file=credential_file)
         self.expect_frame_period_ns = expect_frame_period_ns
         self.expect_command_delay_ns = expect_command_delay_ns
         self.plant_hello: Hello | None = None

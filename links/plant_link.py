@@ -27,7 +27,8 @@ class PlantLink(_Link):
     token goes / comes. ``rx``, ``command_capacity``, ``poll_interval_s``, ``spin_s``: how
     commands are received (links/transport.py's docstring). ``telemetry_capacity``: how many
     undrained TELEMETRY frames are kept (the oldest beyond it are dropped, counted in
-    ``telemetry_overflow``).
+    ``telemetry_overflow``). ``credential_file``: only a peer presenting it may connect, and
+    only on the run's keys (links/auth.py).
     """
 
     ROLE = Role.PLANT
@@ -44,10 +45,11 @@ class PlantLink(_Link):
                  on_fsw_alive: Callable[[], None] | None = None,
                  command_capacity: int = 256, telemetry_capacity: int = 1024,
                  rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
-                 spin_s: float = 0.0):
+                 spin_s: float = 0.0, credential_file=None):
         if config is None:
             config = make_config("plant", listen=listen, user_config_path=user_config_path,
-                                 allow_remote=allow_remote)
+                                 allow_remote=allow_remote, credential_file=credential_file,
+                                 run_id=run_id)
         # One flight software per run: once the run has started (start_run), every hello is
         # refused BUSY, so no other peer is taken for the flight software mid-flight.
         self._running = False

@@ -13,7 +13,10 @@ explicitly; zenoh's own defaults are never relied upon):
 * ``transport/link/tx/lease: 3000`` ms, so a hung peer is noticed within 3 s (10 s by
   default);
 * the flight software retries its connection every 0.1-0.5 s (``connect/retry``; zenoh's
-  own backoff of 1-4 s cost seconds at every start, the flight software being ready first).
+  own backoff of 1-4 s cost seconds at every start, the flight software being ready first);
+* with a run's credential file (links/auth.py): the plant's user/password dictionary and the
+  ACL confining that user to the run's keys, the flight software's user and password; with
+  ``max_sessions``, the number of remote sessions the plant accepts.
 
 Precedence for every key: an explicit argument of :func:`make_config` > the user file > the
 defaults above. Every endpoint in the final config (listen and connect, from arguments or the
@@ -30,6 +33,8 @@ from typing import Iterable, Sequence
 import zenoh
 
 import json5
+
+from links.auth import fsw_auth_tree, plant_auth_tree, read_credential
 
 LOOPBACK_HOST = "127.0.0.1"
 DEFAULT_PORT = 7447
@@ -166,6 +171,9 @@ def make_config(
     allow_remote: bool = False,
     lease_ms: int | None = DEFAULT_LEASE_MS,
     low_latency: bool = True,
+    credential_file: str | os.PathLike | None = None,
+    run_id: str | None = None,
+    max_sessions: int | None = None,
 ) -> zenoh.Config:
     """Build the zenoh config of one side of the link.
 
@@ -173,8 +181,10 @@ def make_config(
     ``"fsw"`` (connects; default ``listen=[]``, ``connect=[tcp/127.0.0.1:7447]``).
     ``user_config_path``: a zenoh JSON5 file (``zenoh.Config.from_file``); keys it sets win over
     the defaults, explicit ``listen``/``connect`` arguments win over it. ``lease_ms=None`` keeps
-    zenoh's lease (or the file's). Raises ValueError for a non-loopback endpoint unless
-    ``allow_remote``, and for a file that does not parse.
+    zenoh's lease (or the file's). ``credential_file`` (links/auth.py; the plant also needs
+    ``run_id`` for its ACL): authenticate with it. ``max_sessions``: the most remote sessions
+    this side accepts. Raises ValueError for a non-loopback endpoint unless ``allow_remote``,
+    for a file that does not parse, and for a credential file that cannot be used.
     """
     name = _role_name(role)
     explicit_tree: dict = {}
@@ -205,6 +215,16 @@ def make_config(
         defaults["transport/unicast/qos/enabled"] = True
     if lease_ms is not None:
         defaults["transport/link/tx/lease"] = int(lease_ms)
+    if credential_file is not None:
+        if name == "plant":
+            if run_id is None:
+                raise ValueError("a plant's credential needs the run id (its ACL names the run)")
+            user, _ = read_credential(credential_file)
+            defaults.update(plant_auth_tree(run_id, os.path.abspath(credential_file), user))
+        else:
+            defaults.update(fsw_auth_tree(credential_file))
+    if max_sessions is not None:
+        defaults["transport/unicast/max_sessions"] = int(max_sessions)
     for key, value in defaults.items():
         set_default(key, value)
 
@@ -229,16 +249,30 @@ def make_config(
     return conf
 
 
+def file_sets(user_config_path: str | os.PathLike | None, key: str) -> bool:
+    """True if the user's zenoh JSON5 file sets ``key`` (slash-separated), e.g. its own
+    ``transport/auth/usrpwd`` for a remote flight computer."""
+    if user_config_path is None:
+        return False
+    try:
+        with open(os.fspath(user_config_path), encoding="utf-8") as fh:
+            tree = json5.loads(fh.read())
+    except (OSError, ValueError):
+        return False                     # make_config says what is wrong with it
+    return _has_path(tree, key)
+
+
 def describe(conf: zenoh.Config) -> dict:
     """The keys this module cares about, as a dict (for logs and tests)."""
     keys = ("mode", "scouting/multicast/enabled", "scouting/gossip/enabled",
             "listen/endpoints", "connect/endpoints", "transport/unicast/lowlatency",
-            "transport/unicast/qos/enabled", "transport/link/tx/lease")
+            "transport/unicast/qos/enabled", "transport/link/tx/lease",
+            "transport/unicast/max_sessions")
     return {k: json.loads(conf.get_json(k)) for k in keys}
 
 
 __all__ = [
     "LOOPBACK_HOST", "DEFAULT_PORT", "DEFAULT_ENDPOINT", "DEFAULT_LEASE_MS", "BASE_DEFAULTS",
     "make_config", "is_loopback_endpoint", "check_endpoints", "free_loopback_port",
-    "tcp_endpoint", "describe",
+    "tcp_endpoint", "describe", "file_sets",
 ]

@@ -76,3 +76,14 @@ def default_sigint() -> None:
     test's Ctrl-C would not reach it."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def open_door(tmp_path) -> dict:
+    """FlyOptions keywords that hold a flight's door open (PROTOCOL.md section 2, "Who may
+    join a run"): no per-run credential (``--no-auth``) and a zenoh file that lets more than
+    one session in. For the tests of what stands behind the door (a peer that got in), and
+    of two runs sharing one zenoh network."""
+    path = tmp_path / "open-door.json5"
+    path.write_text("{transport: {unicast: {max_sessions: 4}}}\n")
+    return {"auth": False, "zenoh_config": str(path)}

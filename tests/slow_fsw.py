@@ -14,7 +14,8 @@ from links.transport import FswLink
 
 def main() -> int:
     first, last, delay_ms, status = (int(a) for a in sys.argv[1:5])
-    link = FswLink(os.environ["RTSIM_RUN_ID"], connect=os.environ["RTSIM_ENDPOINT"])
+    link = FswLink(os.environ["RTSIM_RUN_ID"], connect=os.environ["RTSIM_ENDPOINT"],
+                   credential_file=os.environ.get("RTSIM_CREDENTIAL_FILE"))
     link.hello(timeout_s=120.0)
     while link.peer_end_of_run is None and link.plant_alive:
         frame = link.recv_sensor(0.2)

@@ -195,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--zenoh-config", metavar="PATH", help="your own zenoh JSON5 configuration")
     fly.add_argument("--allow-remote", action="store_true",
                      help="allow non-loopback endpoints (a remote flight computer)")
+    fly.add_argument("--no-auth", dest="auth", action="store_false",
+                     help="no per-run credential: any process on this machine may join the "
+                          "run (for a flight software that cannot authenticate)")
     fly.add_argument("--listen", metavar="ENDPOINT", help="zenoh listen endpoint")
     fly.add_argument("--connect", action="append", metavar="ENDPOINT",
                      help="also connect to this zenoh endpoint (another bench, a router)")

@@ -3,9 +3,11 @@ the wait for its hello, its end, and the fault drills that kill or stop it.
 
 The flight software is ``python -m flight_sw`` by default, any command (``--fsw CMD``)
 speaking the protocol in links/PROTOCOL.md, or ``--fsw external`` (one already running). It
-is told the run id, endpoint and recording id as environment variables ``RTSIM_RUN_ID``,
-``RTSIM_ENDPOINT``, ``RTSIM_RECORDING_ID``, and ``{run_id}``, ``{endpoint}``,
-``{recording_id}`` in CMD are replaced by them.
+is told the run id, endpoint, recording id and the path of the run's credential file as
+environment variables ``RTSIM_RUN_ID``, ``RTSIM_ENDPOINT``, ``RTSIM_RECORDING_ID``,
+``RTSIM_CREDENTIAL_FILE``, and ``{run_id}``, ``{endpoint}``, ``{recording_id}``,
+``{credential_file}`` in CMD are replaced by them (the secret itself is only in the file,
+mode 0600: never on a command line).
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import sys
 import time
 
 from flight_sw.options import format_assignment
+from links.auth import CREDENTIAL_ENV
 from links.messages import FRAME_S
 from links.transport import PlantLink
 from rt_sim.scenario import Scenario
@@ -25,7 +28,8 @@ FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for
 
 
 def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,
-                realtime: bool = False, record: dict | None = None) -> list[str] | None:
+                realtime: bool = False, record: dict | None = None,
+                credential_file: str | None = None) -> list[str] | None:
     """argv of the flight software to start, or None for ``external``."""
     if spec == "external":
         return None
@@ -41,17 +45,22 @@ def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_
         if record and record.get("live_url"):
             argv += ["--live-url", record["live_url"]]
         return argv
-    subst = {"run_id": run_id, "endpoint": endpoint, "recording_id": recording_id}
+    subst = {"run_id": run_id, "endpoint": endpoint, "recording_id": recording_id,
+             "credential_file": credential_file or ""}
     return [part.format(**subst) for part in shlex.split(spec)]
 
 
 def start_fsw(argv: list[str] | None, spec: str, run_id: str, endpoint: str,
-              recording_id: str, mode: str) -> subprocess.Popen | None:
+              recording_id: str, mode: str,
+              credential_file: str | None = None) -> subprocess.Popen | None:
     """Start ``argv`` in its own session (None: an external one, nothing to start)."""
     if argv is None:
         return None
     env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint,
                RTSIM_RECORDING_ID=recording_id, RTSIM_MODE=mode)
+    env.pop(CREDENTIAL_ENV, None)           # never another run's
+    if credential_file is not None:
+        env[CREDENTIAL_ENV] = credential_file
     try:
         return subprocess.Popen(argv, env=env, start_new_session=True)
     except OSError as exc:

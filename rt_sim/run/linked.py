@@ -22,10 +22,12 @@ import uuid
 import numpy as np
 
 from links import realtime
+from links.auth import CREDENTIAL_ENV, RunCredential
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
-from links.zenoh_config import check_endpoints, free_loopback_port, make_config, tcp_endpoint
+from links.zenoh_config import (check_endpoints, file_sets, free_loopback_port, make_config,
+                                tcp_endpoint)
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
 from rt_sim.run.flight import FlightRecord, finish_record
@@ -56,12 +58,32 @@ class _Run:
         self.endpoint = opts.listen or tcp_endpoint(opts.port or free_loopback_port())
         check_endpoints([self.endpoint], "--listen", allow_remote=opts.allow_remote)
         check_endpoints(list(opts.connect), "--connect", allow_remote=opts.allow_remote)
-        self.conf = make_config("plant", listen=[self.endpoint],
-                                connect=list(opts.connect) or None,
-                                user_config_path=opts.zenoh_config,
-                                allow_remote=opts.allow_remote)
+        # The closed door (links/auth.py): a per-run credential, unless turned off or the
+        # user's zenoh file brings its own (a remote flight computer's); and one remote
+        # session (one more per --connect endpoint) whatever the credential.
+        self.credential = None
+        if opts.auth and not file_sets(opts.zenoh_config, "transport/auth/usrpwd"):
+            self.credential = RunCredential.create(self.run_id)
+        try:
+            self.conf = make_config("plant", listen=[self.endpoint],
+                                    connect=list(opts.connect) or None,
+                                    user_config_path=opts.zenoh_config,
+                                    allow_remote=opts.allow_remote,
+                                    credential_file=self.credential_path, run_id=self.run_id,
+                                    max_sessions=1 + len(opts.connect))
+        except BaseException:
+            self.remove_credential()
+            raise
         self.lost = threading.Event()
         self.recorder = self.viewer = self.link = self.proc = None
+
+    @property
+    def credential_path(self) -> str | None:
+        return str(self.credential.path) if self.credential is not None else None
+
+    def remove_credential(self) -> None:
+        if self.credential is not None:
+            self.credential.remove()
 
     def open_recorder(self) -> None:
         if self.opts.no_record:
@@ -77,9 +99,10 @@ class _Run:
         (a starved session can miss its lease)."""
         rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
         self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
-                                self.recording_id, self.mode == "realtime", rec_args)
+                                self.recording_id, self.mode == "realtime", rec_args,
+                                self.credential_path)
         self.proc = start_fsw(self.argv, self.opts.fsw, self.run_id, self.endpoint,
-                              self.recording_id, self.mode)
+                              self.recording_id, self.mode, self.credential_path)
 
     def open_link(self) -> None:
         """Listen, once the plant is ready: its hello answers mean "frame 0 follows"."""
@@ -94,6 +117,14 @@ class _Run:
         if self.argv is None:
             print(f"rtsim: waiting for a flight software: run id {self.run_id}, endpoint "
                   f"{self.endpoint}", flush=True)
+            if self.credential is not None:
+                print(f"rtsim: the run's credential is {self.credential_path} (mode 0600, "
+                      f"removed after the run); start the flight software with "
+                      f"{CREDENTIAL_ENV}={self.credential_path} python -m flight_sw "
+                      f"--run-id {self.run_id} --connect {self.endpoint}", flush=True)
+            elif not self.opts.auth:
+                print("rtsim: --no-auth: any process on this machine may join the run",
+                      flush=True)
         wait_for_fsw(self.link, self.proc, self.opts.fsw)
         self.link.start_run()                 # one flight software per run: others are BUSY
 
@@ -112,6 +143,7 @@ class _Run:
         dropped = dict(self.link.dropped) if self.link is not None else {}
         if self.link is not None:
             self.link.close()
+        self.remove_credential()
         if failed:
             if self.recorder is not None:
                 self.recorder.close()
@@ -133,9 +165,9 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
     run = _Run(scn, opts)
-    run.open_recorder()
     rec = None
     try:
+        run.open_recorder()
         run.start_fsw()
         warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
         run.open_link()

@@ -18,6 +18,7 @@ class FlyOptions:
     connect: tuple[str, ...] = ()        # further zenoh endpoints to connect to
     zenoh_config: str | None = None      # the user's zenoh JSON5 file
     allow_remote: bool = False           # non-loopback endpoints allowed
+    auth: bool = True                    # a per-run credential closes the link (links/auth.py)
     record: str | None = None            # recording path (None: recordings/<time>-...)
     no_record: bool = False              # no recording and no viewer
     viewer: str | None = None            # spawn | web | none (None: by terminal)

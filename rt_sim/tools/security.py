@@ -48,6 +48,8 @@ from typing import Iterable, Sequence
 import json5
 import zenoh
 
+from links.auth import (ACL_MESSAGES, DEFAULT_USER, acl_tree, check_user as _check_user,
+                        read_password, run_keys, write_credentials)
 from links.transport import check_run_id
 from links.zenoh_config import (
     BASE_DEFAULTS,
@@ -59,16 +61,9 @@ from links.zenoh_config import (
     make_config,
 )
 
-DEFAULT_USER = "fsw"
 PLANT_CN = "rtsim-plant"
 FSW_CN = "rtsim-fsw"
 CA_CN = "rtsim-run-ca"
-
-#: Every message type zenoh 1.10's ACL knows (an unknown name is a config error).
-ACL_MESSAGES = (
-    "put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
-    "liveliness_token", "declare_liveliness_subscriber", "liveliness_query",
-)
 
 
 @dataclass(frozen=True)
@@ -158,70 +153,7 @@ def make_certificates(out_dir: str | os.PathLike, *, plant_hosts: Iterable[str] 
     return paths
 
 
-def write_credentials(path: str | os.PathLike, user: str = DEFAULT_USER,
-                      password: str | None = None) -> str:
-    """Write one ``user:password`` line (zenoh's usrpwd dictionary format), mode 0600, and
-    return the password (a random 32-character one unless given)."""
-    _check_user(user)
-    if password is None:
-        password = secrets.token_urlsafe(24)
-    if not password or any(c in password for c in "\r\n"):
-        raise ValueError("password must be non-empty and on one line")
-    path = Path(path)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(f"{user}:{password}\n")
-    return password
-
-
-def read_password(password_file: str | os.PathLike, user: str) -> str:
-    """``user``'s password from a ``user:password`` file (ValueError, one line, if absent)."""
-    path = Path(password_file)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise ValueError(f"cannot read password file {str(path)!r}: {exc.strerror}") from None
-    for line in lines:
-        name, sep, pwd = line.partition(":")
-        if sep and name == user and pwd:
-            return pwd
-    raise ValueError(f"password file {str(path)!r} has no 'user:password' line for {user!r}")
-
-
-def _check_user(user: str) -> str:
-    if not isinstance(user, str) or not user or any(c in user for c in ":\r\n"):
-        raise ValueError(f"user must be a non-empty name without ':' or newlines, not {user!r}")
-    return user
-
-
 # ---- configuration trees -----------------------------------------------------------------------
-
-def run_keys(run_id: str) -> str:
-    """``rtsim/{run_id}/**``: everything a run's two processes say to each other."""
-    return f"rtsim/{check_run_id(run_id)}/**"
-
-
-def acl_tree(run_id: str, subject: dict | None = None) -> dict:
-    """The ``access_control`` section: deny by default; allow every message type, both ways,
-    on :func:`run_keys` for remotes matching ``subject`` (``{}``: every remote; keys
-    ``interfaces``, ``cert_common_names``, ``usernames``, ``link_protocols``, ``zids``, each a
-    list; several keys must all match)."""
-    subject = dict(subject or {})
-    return {
-        "enabled": True,
-        "default_permission": "deny",
-        "rules": [{
-            "id": "run-keys",
-            "messages": list(ACL_MESSAGES),
-            "flows": ["ingress", "egress"],
-            "permission": "allow",
-            "key_exprs": [run_keys(run_id)],
-        }],
-        "subjects": [{"id": "run-peer", **subject}],
-        "policies": [{"id": "run-peer-on-run-keys", "rules": ["run-keys"],
-                      "subjects": ["run-peer"]}],
-    }
-
 
 def _check_tls_endpoint(endpoint: str) -> str:
     parts = _split_endpoint(endpoint)

@@ -1,4 +1,6 @@
-"""A hostile third peer on 127.0.0.1 (issue 17, in part; every peer bounded in count and time).
+"""What stands behind the closed door (tests/links/test_closed_door.py): a hostile third peer
+that got in, on 127.0.0.1, the door held open for it (``--no-auth``, more than one session;
+every peer bounded in count and time).
 
 * Frames typed by key: a CRC-valid frame of another message type on a key is dropped and
   counted as ``wrong_type``, never decoded as what it is not; every other type sent on the
@@ -93,9 +95,10 @@ def _hostile_peer(run_id: str, endpoint: str, stop: threading.Event, sent: list)
         s.close()
 
 
-def _fly_beside(scn, run_id: str, peer_fn, out: list):
-    """A lockstep flight with ``peer_fn(run_id, endpoint, stop, out)`` running beside it as a
-    third peer on the plant's endpoint; the peer is stopped and joined after the flight."""
+def _fly_beside(scn, run_id: str, peer_fn, out: list, open_door: dict):
+    """A lockstep flight, door held open, with ``peer_fn(run_id, endpoint, stop, out)``
+    running beside it as a third peer on the plant's endpoint; the peer is stopped and joined
+    after the flight."""
     port = free_loopback_port()
     stop = threading.Event()
     peer = threading.Thread(target=peer_fn, args=(run_id, tcp_endpoint(port), stop, out),
@@ -103,17 +106,17 @@ def _fly_beside(scn, run_id: str, peer_fn, out: list):
     peer.start()
     try:
         return fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
-                                          no_record=True))
+                                          no_record=True, **open_door))
     finally:
         stop.set()
         peer.join(70)
 
 
-def test_a_hostile_peer_sending_other_types_on_the_plants_keys_changes_nothing():
+def test_a_hostile_peer_sending_other_types_on_the_plants_keys_changes_nothing(open_door):
     scn = load_scenario("nominal", ["run.stop_s=20.0"])
     clean = fly_batch(scn)
     sent: list = []
-    rec = _fly_beside(scn, "wrongtype", _hostile_peer, sent)
+    rec = _fly_beside(scn, "wrongtype", _hostile_peer, sent, open_door)
     s = rec.summary
     assert len(sent) >= 10 * sum(len(v) for v in HOSTILE.values()), len(sent)
     assert s["outcome"] == "ok" and "fault" not in s, s
@@ -149,12 +152,12 @@ def _mid_flight_hello(run_id: str, endpoint: str, stop: threading.Event, answers
         s.close()
 
 
-def test_a_second_hello_mid_flight_is_refused_busy_and_changes_nothing():
+def test_a_second_hello_mid_flight_is_refused_busy_and_changes_nothing(open_door):
     from links.messages import HelloStatus, RefuseReason
     scn = load_scenario("nominal", ["run.stop_s=30.0"])
     clean = fly_batch(scn)
     answers: list = []
-    rec = _fly_beside(scn, "busyrun", _mid_flight_hello, answers)
+    rec = _fly_beside(scn, "busyrun", _mid_flight_hello, answers, open_door)
     assert answers, "the plant did not answer the second hello"
     assert all(a.status == HelloStatus.REFUSED and a.reason == RefuseReason.BUSY for a in answers)
     assert rec.summary["outcome"] == "ok"

@@ -296,8 +296,9 @@ def _garbage(run_id: str, endpoint: str, count: int, stop: threading.Event, sent
         s.close()
 
 
-def test_garbage_on_the_link_changes_nothing():
-    """Bit-identical summary with 10,000+ bad frames on the run's keys."""
+def test_garbage_on_the_link_changes_nothing(open_door):
+    """Bit-identical summary with 10,000+ bad frames on the run's keys, from a peer that got
+    in (the door held open: tests/links/test_closed_door.py keeps it out)."""
     clean = fly_batch(load_scenario("nominal"))
     port = free_loopback_port()
     run_id = "garbagerun"
@@ -308,7 +309,7 @@ def test_garbage_on_the_link_changes_nothing():
 
     def fly():
         rec["r"] = fly_linked(load_scenario("nominal", ["run.lockstep_timeout_s=2.0"]),
-                              _args("lockstep", port=port, run_id=run_id))
+                              _args("lockstep", port=port, run_id=run_id, **open_door))
     f = threading.Thread(target=fly)
     t.start()
     f.start()
@@ -329,15 +330,18 @@ def test_garbage_on_the_link_changes_nothing():
         assert dropped.get(reason, 0) > 0, (reason, dropped)
 
 
-def test_two_runs_on_one_network_do_not_see_each_other():
-    """Run B's plant is connected to run A's: their keys differ only by run id."""
+def test_two_runs_on_one_network_do_not_see_each_other(open_door):
+    """Run B's plant is connected to run A's: their keys differ only by run id. (Run A holds
+    its door open for B's session; B's own is closed, and its outgoing connection needs no
+    credential.)"""
     port_a = free_loopback_port()
     out = {}
 
     def fly(name, **kw):
         out[name] = fly_linked(load_scenario("nominal", ["run.stop_s=8.0"]),
                                _args("lockstep", **kw))
-    a = threading.Thread(target=fly, args=("a",), kwargs=dict(port=port_a, run_id="runA"))
+    a = threading.Thread(target=fly, args=("a",),
+                         kwargs=dict(port=port_a, run_id="runA", **open_door))
     a.start()
     assert _wait_listening(port_a, 120), "run A's plant never listened"   # then B connects
     b = threading.Thread(target=fly, args=("b",),
@@ -359,7 +363,8 @@ def test_a_hello_of_another_protocol_version_is_refused_with_one_line(tmp_path):
         "from links import wire\n"
         "from links.messages import Hello, HelloStatus, Role\n"
         "from links.zenoh_config import make_config\n"
-        "s = zenoh.open(make_config('fsw', connect=[os.environ['RTSIM_ENDPOINT']]))\n"
+        "s = zenoh.open(make_config('fsw', connect=[os.environ['RTSIM_ENDPOINT']],\n"
+        "                           credential_file=os.environ['RTSIM_CREDENTIAL_FILE']))\n"
         "run = os.environ['RTSIM_RUN_ID']\n"
         "h = Hello(role=Role.FSW, software='old', run_id=run, recording_id='',\n"
         "          status=HelloStatus.REQUEST, proto_version=1)\n"
