@@ -199,7 +199,12 @@ class _Link:
                         last_seq: int = 0, detail: str = "") -> None:
         e = EndOfRun(self._next_seq(MsgType.END_OF_RUN), t_ns, self.ROLE, reason,
                      max(0, last_seq), detail)
-        self._control_pub.put(wire.encode_end_of_run(e))
+        # BLOCK, not the control publisher's DROP: sent once, and the peer that misses it
+        # takes the end for a lost peer (seen beside a second suite: a fsw that exited
+        # "plant lost" after a complete flight)
+        self.session.put(getattr(self.keys, f"control_{self.ROLE.name.lower()}"),
+                         wire.encode_end_of_run(e), express=True,
+                         congestion_control=zenoh.CongestionControl.BLOCK)
 
     # ---- data path -------------------------------------------------------------------------
     def _on_data(self, sample: zenoh.Sample) -> None:  # rx="queue": zenoh's thread

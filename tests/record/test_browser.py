@@ -256,7 +256,8 @@ def _rtsim(args: list[str]):
     def read():
         for line in p.stdout:
             lines.append((time.monotonic(), line.rstrip("\n")))
-    threading.Thread(target=read, daemon=True).start()
+    p.reader = threading.Thread(target=read, daemon=True)      # joined once p has ended
+    p.reader.start()
     return p, lines
 
 
@@ -312,6 +313,7 @@ def live_flight(playwright, tmp_path_factory):
         if browser is not None:
             browser.close()
         rc = _end_by_pid(p)
+        p.reader.join(30)            # its last lines ("viewer stopped") may still be in the pipe
     text = "\n".join(x for _t, x in lines)
     return {"rrd": rrd, "samples": samples, "t_open": t_open, "rc": rc, "text": text,
             "outside": outside}

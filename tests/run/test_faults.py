@@ -104,8 +104,9 @@ def test_fsw_hung_in_lockstep_is_a_fault_at_the_first_missed_command():
 
 def test_fsw_hung_paced_counts_late_commands_then_applies_the_policy():
     """SIGSTOP at 2.0 s: frames from 200 on are late; the max_late-th in a row trips the fault.
-    (Paced, 20 frames = 200 ms: a shared VM's own stalls must not trip it first.)"""
-    max_late = 20
+    (Paced, 50 frames = 500 ms: a shared VM's own stalls, 200 ms beside two suites, must not
+    trip it first.)"""
+    max_late = 50
     sets = ["fault.stop_fsw_at_s=2.0", f"fault.max_consecutive_late={max_late}",
             "fault.fsw_loss=hold", "run.stop_s=3.0"]
     rec = fly_linked(load_scenario("nominal", sets), _args("realtime"))
@@ -308,7 +309,7 @@ def test_garbage_on_the_link_changes_nothing(open_door):
     rec = {}
 
     def fly():
-        rec["r"] = fly_linked(load_scenario("nominal", ["run.lockstep_timeout_s=2.0"]),
+        rec["r"] = fly_linked(load_scenario("nominal"),
                               _args("lockstep", port=port, run_id=run_id, **open_door))
     f = threading.Thread(target=fly)
     t.start()
