@@ -8,6 +8,10 @@ An option that only means something under another option's value says so beside 
 declaration, ``applies_when=("propulsion.profile", ("scaled",))``; ``check_applicable``
 refuses such a key that was set explicitly while the condition is false:
 ``propulsion.kburn2: has no effect unless propulsion.profile = "scaled" (it is "nominal")``.
+
+Each ``Option`` is also the key's documentation: its type, default, allowed values (``choices``,
+or the ``Range`` that checks it, which says itself), ``unit``, one-line meaning (``doc``) and
+condition are what ``rtsim keys`` lists, so the listing cannot drift from what is checked.
 """
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ import difflib
 import math
 import tomllib
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 
 class OptionError(ValueError):
@@ -23,14 +27,57 @@ class OptionError(ValueError):
 
 
 @dataclass(frozen=True)
+class Range:
+    """The numeric range an option's value must lie in: ``lo`` and ``hi`` (None: unbounded
+    above), both ends excluded when ``exclusive``. Called with a value, it returns the error
+    text or None; ``text`` is the range as ``rtsim keys`` shows it."""
+
+    lo: float
+    hi: float | None = None
+    exclusive: bool = False
+
+    def __call__(self, v: Any) -> str | None:
+        lo, hi = self.lo, self.hi
+        if hi is None:
+            if self.exclusive:
+                return None if v > lo else f"must be > {lo:g}"
+            return None if v >= lo else f"must be >= {lo:g}"
+        if self.exclusive:
+            return None if lo < v < hi else f"must be between {lo:g} and {hi:g} (exclusive)"
+        return None if lo <= v <= hi else f"must be between {lo:g} and {hi:g}"
+
+    @property
+    def text(self) -> str:
+        """``> 0``, ``>= 0``, ``[1, 1000]`` (ends included) or ``(0, 180)`` (excluded)."""
+        if self.hi is None:
+            return f"{'>' if self.exclusive else '>='} {self.lo:g}"
+        left, right = ("(", ")") if self.exclusive else ("[", "]")
+        return f"{left}{self.lo:g}, {self.hi:g}{right}"
+
+
+@dataclass(frozen=True)
 class Option:
     kind: type                                  # bool, int, float or str
     default: Any
-    doc: str
+    doc: str                                    # one line: what the key means
     choices: tuple | None = None
-    check: Callable[[Any], str | None] | None = None   # returns an error text or None
+    check: Range | None = None                  # the range a number must lie in
     # (other key, its values under which this option has an effect); None: always has one
     applies_when: tuple[str, tuple] | None = None
+    unit: str = ""                              # of the value: "s", "deg", "psf"; "" none
+
+    @property
+    def type_name(self) -> str:
+        return self.kind.__name__
+
+    @property
+    def allowed(self) -> str:
+        """The values this option accepts, as ``rtsim keys`` shows them."""
+        if self.choices is not None:
+            return "|".join(str(c) for c in self.choices)
+        if self.check is not None:
+            return self.check.text
+        return {bool: "true|false", str: "text"}.get(self.kind, "any")
 
     def coerce(self, key: str, value: Any) -> Any:
         if self.kind is bool:
@@ -59,18 +106,22 @@ class Option:
         return value
 
 
-def greater(lo: float) -> Callable[[Any], str | None]:
-    return lambda v: None if v > lo else f"must be > {lo:g}"
+def greater(lo: float) -> Range:
+    return Range(lo, exclusive=True)
 
 
-def at_least(lo: float) -> Callable[[Any], str | None]:
-    return lambda v: None if v >= lo else f"must be >= {lo:g}"
+def at_least(lo: float) -> Range:
+    return Range(lo)
 
 
-def between(lo: float, hi: float, open_ends: bool = False) -> Callable[[Any], str | None]:
-    if open_ends:
-        return lambda v: None if lo < v < hi else f"must be between {lo:g} and {hi:g} (exclusive)"
-    return lambda v: None if lo <= v <= hi else f"must be between {lo:g} and {hi:g}"
+def between(lo: float, hi: float, open_ends: bool = False) -> Range:
+    return Range(lo, hi, exclusive=open_ends)
+
+
+def closest(word: str, candidates, cutoff: float = 0.75) -> str | None:
+    """The candidate nearest to a misspelled ``word``, or None when none is near."""
+    near = difflib.get_close_matches(word, list(candidates), n=1, cutoff=cutoff)
+    return near[0] if near else None
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:
@@ -98,8 +149,8 @@ def validate(schema: dict[str, Option], values: dict[str, Any]) -> dict[str, Any
     for key, value in values.items():
         opt = schema.get(key)
         if opt is None:
-            near = difflib.get_close_matches(key, schema, n=1, cutoff=0.75)
-            raise OptionError(f"{key}: unknown key" + (f"; did you mean {near[0]}?" if near else ""))
+            near = closest(key, schema)
+            raise OptionError(f"{key}: unknown key" + (f"; did you mean {near}?" if near else ""))
         out[key] = opt.coerce(key, value)
     return out
 

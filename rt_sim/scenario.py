@@ -11,7 +11,6 @@ condition is false under the resolved scenario is refused with one line naming b
 """
 from __future__ import annotations
 
-import difflib
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -20,7 +19,7 @@ from typing import Any
 
 from flight_sw.config import FSW_SCHEMA
 from flight_sw.options import (Option, OptionError, applies, at_least, between,
-                               check_applicable, check_conditions, flatten, greater,
+                               check_applicable, check_conditions, closest, flatten, greater,
                                inapplicable_reason, parse_assignment, to_toml, validate)
 
 PLANT_SCHEMA: dict[str, Option] = {
@@ -28,42 +27,48 @@ PLANT_SCHEMA: dict[str, Option] = {
     "description": Option(str, "", "one line on what the scenario is for"),
     "seed": Option(int, 0, "seed of every random draw (sensor noise)", check=at_least(0),
                    applies_when=("sensors.noise", ("realistic",))),
-    "launch.angle_deg": Option(float, 90.0, "launch angle in the pitch plane, deg",
-                               check=between(0.0, 180.0, open_ends=True)),
-    "propulsion.profile": Option(str, "nominal", "thrust profile (Appendix A)",
+    "launch.angle_deg": Option(float, 90.0, "launch angle in the pitch plane above downrange "
+                               "(90: vertical; Sec. 2.3)",
+                               check=between(0.0, 180.0, open_ends=True), unit="deg"),
+    "propulsion.profile": Option(str, "nominal", "vacuum thrust profile (Sec. 2.2, Appendix A)",
                                  choices=("nominal", "scaled", "gradient", "sawtooth")),
-    "propulsion.kburn2": Option(float, 1.0, "thrust scale of the 'scaled' profile (KBURN2)",
-                                check=greater(0.0),
+    "propulsion.kburn2": Option(float, 1.0, "thrust scale of the 'scaled' profile (KBURN2, "
+                                "Eq. A.6)", check=greater(0.0),
                                 applies_when=("propulsion.profile", ("scaled",))),
-    "propulsion.gradient_pct": Option(float, 0.0, "thrust rise at burnout of 'gradient' (DELK)",
-                                      check=between(-30.0, 30.0),
-                                      applies_when=("propulsion.profile", ("gradient",))),
-    "wind.profile": Option(str, "none", "wind profile", choices=("none", "thesis99")),
-    "wind.direction": Option(str, "head", "wind direction", choices=("head", "tail", "cross"),
+    "propulsion.gradient_pct": Option(float, 0.0, "thrust rise at burnout of 'gradient' "
+                                      "(100 DELK, Eq. A.8)", check=between(-30.0, 30.0),
+                                      applies_when=("propulsion.profile", ("gradient",)),
+                                      unit="%"),
+    "wind.profile": Option(str, "none", "wind profile (thesis99: the Fig. 2-6 stand-in, "
+                           "docs/REFERENCE.md)", choices=("none", "thesis99")),
+    "wind.direction": Option(str, "head", "wind direction: along the pitch plane (head, tail) "
+                             "or across it (cross)", choices=("head", "tail", "cross"),
                              applies_when=("wind.profile", ("thesis99",))),
     "wind.scale": Option(float, 1.0, "factor on the wind profile's speed", check=between(0, 5),
                          applies_when=("wind.profile", ("thesis99",))),
     "sensors.noise": Option(str, "off", "IMU and navigation errors", choices=("off", "realistic")),
-    "run.extra_s": Option(float, 0.0, "seconds flown past burnout", check=between(0.0, 60.0)),
+    "run.extra_s": Option(float, 0.0, "time flown past burnout", check=between(0.0, 60.0),
+                          unit="s"),
     "fault.fsw_loss": Option(str, "hold", "when the flight software is lost: hold the last "
                              "command, center the nozzle, or abort the run",
                              choices=("hold", "center", "abort")),
     "fault.max_consecutive_late": Option(int, 20, "late commands in a row that count as losing "
                                          "the flight software", check=between(1, 100_000)),
     "fault.kill_fsw_at_s": Option(float, 0.0, "fault drill: SIGKILL the flight software rtsim "
-                                  "started at this sim time (0: never)", check=at_least(0.0)),
+                                  "started at this sim time (0: never)", check=at_least(0.0),
+                                  unit="s"),
     "fault.stop_fsw_at_s": Option(float, 0.0, "fault drill: SIGSTOP it (a hang) at this sim "
-                                  "time (0: never)", check=at_least(0.0)),
+                                  "time (0: never)", check=at_least(0.0), unit="s"),
     "run.max_late_commands": Option(int, 10, "realtime: late commands a flight may have and "
                                     "still be ok (more: outcome late, exit 4); lockstep allows "
                                     "none (a command missing run.lockstep_timeout_s is a fault)",
                                     check=at_least(0)),
-    "run.lockstep_timeout_s": Option(float, 10.0, "lockstep: longest wait for one command, s; "
+    "run.lockstep_timeout_s": Option(float, 10.0, "lockstep: longest wait for one command; "
                                      "a miss is a fault (a dead flight software is seen at "
                                      "once by liveliness, a hung one within the 3 s lease)",
-                                     check=between(0.001, 60.0)),
+                                     check=between(0.001, 60.0), unit="s"),
     "run.stop_s": Option(float, 0.0, "stop the flight here (0: at burnout + run.extra_s)",
-                         check=between(0.0, 600.0)),
+                         check=between(0.0, 600.0), unit="s"),
 }
 
 SCHEMA: dict[str, Option] = {**PLANT_SCHEMA, **FSW_SCHEMA}
@@ -126,8 +131,8 @@ def _read_text(ref: str) -> tuple[str, str]:
             raise OptionError(f"scenario file {ref}: cannot read ({exc.__class__.__name__})")
     names = builtin_names()
     if ref not in names:
-        near = difflib.get_close_matches(ref, names, n=1, cutoff=0.6)
-        hint = f"did you mean {near[0]}? " if near else ""
+        near = closest(ref, names, cutoff=0.6)
+        hint = f"did you mean {near}? " if near else ""
         raise OptionError(f"scenario {ref!r}: unknown; {hint}built-ins are {', '.join(names)}")
     return resources.files(BUILTIN_PACKAGE).joinpath(f"{ref}.toml").read_text("utf-8"), "built-in"
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from flight_sw.options import OptionError
 from rt_sim import strict_json
 from rt_sim.cli import campaign as cli_campaign
+from rt_sim.cli import keys as cli_keys
 from rt_sim.cli import regress as cli_regress
 from rt_sim.run.flight import compile_kernels, fly_batch
 from rt_sim.run.linked import fly_linked
@@ -221,6 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--set", action="append", metavar="KEY=VALUE")
     show.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
     show.set_defaults(func=cmd_show)
+
+    cli_keys.register(sub)
 
     view = sub.add_parser("view", help="open a Rerun recording with the rtsim layout")
     view.add_argument("recording", help="an .rrd file written by rtsim fly")
