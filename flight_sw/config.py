@@ -27,9 +27,20 @@ from flight_sw.options import (Option, OptionError, between, check_conditions, g
 # read by flight_sw/predictive.py (PredictiveSteering and its predictor) only
 PREDICTIVE = ("fsw.steering", ("predictive",))
 
+# the steering laws, each with what it does (fsw.steering's choices; rtsim fly --help)
+STEERING_LAWS: dict[str, str] = {
+    "predictive": "every Nsteer cycles, predict q at burnout along the zero-alpha trajectory "
+                  "and correct the commanded flight path angle to meet fsw.q_desired_psf "
+                  "(Chapter 3)",
+    "logarithmic": "gamma_c = gamma_kick - M ln(t / t_kick) (Eq. 5.14, Sec. 5.3), M fitted "
+                   "before launch on the nominal zero-alpha reference",
+    "exponential": "gamma_c = gamma_cmdf + (gamma_kick - gamma_cmdf) exp(-k_s (t - t_kick)) "
+                   "(Eq. 5.1, Sec. 5.2), fitted before launch on the nominal reference",
+}
+
 FSW_SCHEMA: dict[str, Option] = {
     "fsw.steering": Option(str, "predictive", "steering law from the end of the launch "
-                           "maneuver (12 s) to burnout", choices=("predictive", "logarithmic", "exponential")),
+                           "maneuver (12 s) to burnout", choices=tuple(STEERING_LAWS)),
     "fsw.nsteer": Option(int, 25, "steering cycles between predictive updates (Nsteer)",
                          check=between(1, 1000), applies_when=PREDICTIVE, unit="cycles"),
     "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
@@ -105,4 +116,4 @@ assert {f"fsw.{f.name}" for f in fields(FswConfig)} == set(FSW_SCHEMA), "FSW sch
 assert all(getattr(FswConfig, k.removeprefix("fsw.")) == o.default for k, o in FSW_SCHEMA.items())
 check_conditions(FSW_SCHEMA)
 
-__all__ = ["FSW_SCHEMA", "FswConfig", "OptionError"]
+__all__ = ["FSW_SCHEMA", "FswConfig", "OptionError", "STEERING_LAWS"]

@@ -13,6 +13,7 @@ import sys
 from collections.abc import Mapping
 from pathlib import Path
 
+from flight_sw.config import FSW_SCHEMA, STEERING_LAWS
 from flight_sw.options import OptionError
 from rt_sim import strict_json
 from rt_sim.cli import campaign as cli_campaign
@@ -20,7 +21,7 @@ from rt_sim.cli import keys as cli_keys
 from rt_sim.cli import regress as cli_regress
 from rt_sim.run.flight import compile_kernels, fly_batch
 from rt_sim.run.linked import fly_linked
-from rt_sim.run.options import FlyOptions
+from rt_sim.run.options import MODES, FlyOptions
 from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
 from rt_sim.scenario import builtin_names, load_scenario
 
@@ -178,14 +179,40 @@ def _check_writable(path: Path, flag: str) -> None:
         raise UsageError(f"{flag} {path}: directory {parent} does not exist")
 
 
+def _choices_help(described: Mapping[str, str], default: str) -> str:
+    """An option's --help: one line a choice, ``a: what a does``, then the default."""
+    return "\n".join(f"{k}: {v}" for k, v in described.items()) + f"\n(default: {default})"
+
+
+class _LinesFormatter(argparse.HelpFormatter):
+    """Help texts keep their line breaks (one line a choice); each line is wrapped, its
+    continuation indented."""
+
+    def _split_lines(self, text, width):
+        out = []
+        for line in text.splitlines():
+            first, *rest = super()._split_lines(line, width)
+            out.append(first)
+            if rest:
+                out += ["  " + r for r in super()._split_lines(" ".join(rest), width - 2)]
+        return out
+
+
+STEERING_CHOICES = FSW_SCHEMA["fsw.steering"].choices
+STEERING_HELP = _choices_help(
+    STEERING_LAWS, f"the scenario's fsw.steering, {FSW_SCHEMA['fsw.steering'].default} unless "
+                   "it sets one; --steering LAW is --set fsw.steering=LAW")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rtsim", description="Real-time boost-phase simulator")
     sub = ap.add_subparsers(dest="command", required=True)
 
-    fly = sub.add_parser("fly", help="fly one scenario")
+    fly = sub.add_parser("fly", help="fly one scenario", formatter_class=_LinesFormatter)
     fly.add_argument("scenario", help="built-in scenario name or path to a .toml file")
-    fly.add_argument("--mode", choices=("realtime", "lockstep", "batch"), default="realtime")
-    fly.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
+    fly.add_argument("--mode", choices=tuple(MODES), default=FlyOptions.mode,
+                     help=_choices_help(MODES, FlyOptions.mode))
+    fly.add_argument("--steering", choices=STEERING_CHOICES, help=STEERING_HELP)
     fly.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a scenario key (repeatable), e.g. launch.angle_deg=118")
     fly.add_argument("--summary", metavar="PATH", help="write the summary as JSON")
@@ -217,10 +244,11 @@ def build_parser() -> argparse.ArgumentParser:
     lst = sub.add_parser("scenarios", help="list the built-in scenarios")
     lst.set_defaults(func=cmd_scenarios)
 
-    show = sub.add_parser("show", help="print a scenario, resolved, as TOML")
+    show = sub.add_parser("show", help="print a scenario, resolved, as TOML",
+                          formatter_class=_LinesFormatter)
     show.add_argument("scenario")
     show.add_argument("--set", action="append", metavar="KEY=VALUE")
-    show.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
+    show.add_argument("--steering", choices=STEERING_CHOICES, help=STEERING_HELP)
     show.set_defaults(func=cmd_show)
 
     cli_keys.register(sub)

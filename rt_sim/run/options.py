@@ -3,7 +3,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-MODES = ("realtime", "lockstep", "batch")
+# the modes of `rtsim fly --mode`, each with what it does (its --help)
+MODES: dict[str, str] = {
+    "realtime": "the flight software in its own process over zenoh, paced to the wall clock "
+                "(absolute 10 ms frame deadlines); a command due 5 ms after its frame that "
+                "comes later is late: counted, and the last command held",
+    "lockstep": "the flight software in its own process over zenoh, unpaced: the plant waits "
+                "for each command (at most run.lockstep_timeout_s, a miss is a fault), so the "
+                "flight is the batch trajectory bit for bit",
+    "batch": "the flight software in-process, the fused numba loop, no pacing: the fastest "
+             "(campaigns, Monte Carlo)",
+}
 
 
 @dataclass(frozen=True)
