@@ -20,8 +20,15 @@ The open loop is broken at the actuator input. K_c is set at each design point (
 24.0, 31.1, 42.5 s) for a 6 dB high-frequency gain margin; the objectives are a gain margin of
 at least 6 dB at both -180 deg crossings and 30 deg of phase margin, with and without steering.
 
-    python -m flight_sw.stability             # margins with the stored schedule
-    python -m flight_sw.stability --design    # design K_c, print the schedule to store
+    rtsim stability             # margins with the stored schedule
+    rtsim stability --design    # design K_c, print the schedule to store
+
+(``python -m flight_sw.stability [--design]`` is the same, with the project's .venv python:
+the flight software's model needs numba.)
+
+Columns: t, the design time (s); K_c (rad/rad); GM lo, GM hi, the gain margins at the low- and
+high-frequency -180 deg crossings (dB); PM, the smallest phase margin (deg); w_gc, the gain
+crossover (rad/s); then GM lo, GM hi and PM again with the steering loop closed.
 """
 from __future__ import annotations
 
@@ -170,19 +177,33 @@ def schedule_margins(schedule: np.ndarray = KC_SCHEDULE) -> list[tuple[Margins, 
     return rows
 
 
+# the table's columns: (name, unit) of each, as they are printed
+COLUMNS = (("t", "s"), ("K_c", ""), ("GM lo", "dB"), ("GM hi", "dB"), ("PM", "deg"),
+           ("w_gc", "rad/s"), ("with steering: GM lo", "dB"), ("GM hi", "dB"), ("PM", "deg"))
+
+
+def table_header() -> str:
+    """Two lines: the column names, then their units, aligned with the rows."""
+    widths = (6, 6, 6, 6, 6, 6, 20, 6, 6)
+    lines = []
+    for part in (0, 1):
+        cells = [f"{c[part]:>{w}}" for c, w in zip(COLUMNS, widths)]
+        lines.append(" ".join(cells[:2]) + " | " + " ".join(cells[2:6]) + " | "
+                     + " ".join(cells[6:]))
+    return "\n".join(lines)
+
+
 def print_table(rows) -> None:
-    print(f"{'t s':>6} {'K_c':>6} | {'GM lo':>6} {'GM hi':>6} {'PM':>6} {'w_gc':>6} | "
-          f"{'with steering: GM lo':>20} {'GM hi':>6} {'PM':>6}")
+    print(table_header())
     for a, b in rows:
         print(f"{a.t_s:6.1f} {a.kc:6.3f} | {a.gm_low_db:6.2f} {a.gm_high_db:6.2f} {a.pm_deg:6.1f} "
               f"{a.w_gc:6.2f} | {b.gm_low_db:20.2f} {b.gm_high_db:6.2f} {b.pm_deg:6.1f}")
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m flight_sw.stability", description=__doc__.split("\n")[0])
-    ap.add_argument("--design", action="store_true", help="design K_c at the four points")
-    args = ap.parse_args(argv)
-    if args.design:
+def run(design: bool = False) -> None:
+    """Print the margins with the stored schedule, or (``design``) design K_c at the four
+    points, print the schedule to store and its margins (``rtsim stability [--design]``)."""
+    if design:
         pts = [(_nominal_mass(t), design_kc(t)) for t in DESIGN_TIMES_S]
         sched = np.array(sorted(pts))
         print("KC_SCHEDULE = np.array([")
@@ -192,6 +213,12 @@ def main(argv=None) -> None:
         print_table(schedule_margins(sched))
     else:
         print_table(schedule_margins())
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m flight_sw.stability", description=__doc__.split("\n")[0])
+    ap.add_argument("--design", action="store_true", help="design K_c at the four points")
+    run(ap.parse_args(argv).design)
 
 
 if __name__ == "__main__":

@@ -173,6 +173,12 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_stability(args) -> int:
+    from flight_sw import stability         # numba and the reference flight: only here
+    stability.run(design=args.design)
+    return 0
+
+
 def _check_writable(path: Path, flag: str) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -252,6 +258,12 @@ def build_parser() -> argparse.ArgumentParser:
     show.set_defaults(func=cmd_show)
 
     cli_keys.register(sub)
+
+    stab = sub.add_parser("stability", help="margins of the pitch control loop at the design "
+                                            "points (thesis Sec. 6.1-6.4)")
+    stab.add_argument("--design", action="store_true",
+                      help="design K_c at the four points and print the schedule to store")
+    stab.set_defaults(func=cmd_stability)
 
     view = sub.add_parser("view", help="open a Rerun recording with the rtsim layout")
     view.add_argument("recording", help="an .rrd file written by rtsim fly")
