@@ -2,7 +2,8 @@
 
 Pure numba functions of (state, commands, time, parameters, tables). No clocks, no I/O.
 
-Model (SPEC Sec. 1-5): flat, non-rotating earth, constant g. Forces in body axes (FRD, see
+Model (docs/REFERENCE.md, "The truth plant's equations of motion", with the thesis's Eqs. 2.1,
+B.5, B.7-B.12, D.6, D.8): flat, non-rotating earth, constant g. Forces in body axes (FRD, see
 links/messages.py): delivered thrust F' = F - p A (Eq. B.5) along the deflected nozzle at the
 hinge (station 0); axial force q S CA(M); normal force q S CN_alpha(M) alpha_t at the centre of
 pressure, opposing the air-relative cross-flow; gravity. Roll is held by an ideal roll

@@ -1,8 +1,10 @@
 """Sensor models: the plant's ideal sensor outputs turned into the frame the flight software sees
 (the sensor vector of links.messages.SENSOR_FIELDS; the linked modes send it as a SensorFrame).
 
-SPEC Sec. 5. The IMU increments come out of the kernel ideal; this module adds the scenario's
-errors (``sensors.noise = "realistic"``): accelerometer and gyro bias, white noise and
+docs/REFERENCE.md, "Sensors and navigation", says what each signal is and which of the
+thesis's sections it serves (Sec. 4.2.1, Eq. 4.6 and Appendix C, Sec. 6.1). The IMU increments
+come out of the kernel ideal; this module adds the scenario's errors (``sensors.noise =
+"realistic"``; the thesis models none): accelerometer and gyro bias, white noise and
 quantization (pulse quantization with the residual carried to the next frame, as a real pulse
 counter does), and small navigation errors. All draws come from one generator seeded by the
 scenario, drawn in a fixed order every frame, so a run is reproducible. Off by default.

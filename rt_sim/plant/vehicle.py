@@ -1,9 +1,12 @@
 """Reference vehicle RV-1: the plant's truth mass properties, geometry and aerodynamics.
 
-SPEC Sec. 2. The thesis gives thrust, actuator and aero-coefficient shapes but no geometry;
-RV-1 was fitted so that a vertical launch with a 12 s kick reproduces Table 6-2. Values the
-SPEC marks as engineering estimates (length, CG, IMU station, CN_alpha, CP, CA, inertia) are
-used as given. These are *truth* models: the flight software has its own, separate
+docs/REFERENCE.md, "Reference vehicle RV-1", has every value with where it comes from. The
+thesis (Sec. 2.1.1) gives the actuator, a constant Isp, the thrust profiles (Appendix A) and
+the flight software's drag model (Fig. 4-1), but no masses or geometry: the liftoff weight,
+Isp, reference and nozzle exit areas were fitted so that the zero-alpha flight reproduces the
+thesis's Table 6-2; the values marked * there (length, CG, IMU station, CN_alpha, CP, CA,
+inertia, launch rail) are engineering estimates, which a zero-alpha trajectory cannot
+constrain. These are *truth* models: the flight software has its own, separate
 functionalizations (flight_sw/vehicle_model.py) and never imports this module.
 """
 from __future__ import annotations
