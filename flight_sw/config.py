@@ -27,23 +27,34 @@ from flight_sw.options import (Option, OptionError, between, check_conditions, g
 # read by flight_sw/predictive.py (PredictiveSteering and its predictor) only
 PREDICTIVE = ("fsw.steering", ("predictive",))
 
+# the steering laws, each with what it does (fsw.steering's choices; rtsim fly --help)
+STEERING_LAWS: dict[str, str] = {
+    "predictive": "every Nsteer cycles, predict q at burnout along the zero-alpha trajectory "
+                  "and correct the commanded flight path angle to meet fsw.q_desired_psf "
+                  "(Chapter 3)",
+    "logarithmic": "gamma_c = gamma_kick - M ln(t / t_kick) (Eq. 5.14, Sec. 5.3), M fitted "
+                   "before launch on the nominal zero-alpha reference",
+    "exponential": "gamma_c = gamma_cmdf + (gamma_kick - gamma_cmdf) exp(-k_s (t - t_kick)) "
+                   "(Eq. 5.1, Sec. 5.2), fitted before launch on the nominal reference",
+}
+
 FSW_SCHEMA: dict[str, Option] = {
-    "fsw.steering": Option(str, "predictive", "steering law",
-                           choices=("predictive", "logarithmic", "exponential")),
+    "fsw.steering": Option(str, "predictive", "steering law from the end of the launch "
+                           "maneuver (12 s) to burnout", choices=tuple(STEERING_LAWS)),
     "fsw.nsteer": Option(int, 25, "steering cycles between predictive updates (Nsteer)",
-                         check=between(1, 1000), applies_when=PREDICTIVE),
+                         check=between(1, 1000), applies_when=PREDICTIVE, unit="cycles"),
     "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
-                              check=between(0, 100), applies_when=PREDICTIVE),
+                              check=between(0, 100), applies_when=PREDICTIVE, unit="cycles"),
     "fsw.update_option": Option(int, 2, "1: step gamma_p at B; 2: parcel over Nsteer cycles",
                                 choices=(1, 2), applies_when=PREDICTIVE),
     "fsw.altitude_compensation": Option(bool, False, "gamma_c = gamma_p - K_H (H - H_p)",
                                         applies_when=PREDICTIVE),
     "fsw.integrator": Option(str, "rk4", "predictor integrator",
                              choices=("rk4", "modified_euler", "euler"), applies_when=PREDICTIVE),
-    "fsw.step_s": Option(float, 0.1, "predictor step, s", check=between(0.001, 5.0),
-                         applies_when=PREDICTIVE),
-    "fsw.q_desired_psf": Option(float, 1200.0, "targeted dynamic pressure at burnout, psf",
-                                check=greater(0.0)),
+    "fsw.step_s": Option(float, 0.1, "predictor step", check=between(0.001, 5.0),
+                         applies_when=PREDICTIVE, unit="s"),
+    "fsw.q_desired_psf": Option(float, 1200.0, "targeted dynamic pressure at burnout",
+                                check=greater(0.0), unit="psf"),
     "fsw.ca_scale": Option(float, 1.0, "error factor on the stored CA functionalization",
                            check=greater(0.0)),
     "fsw.pressure_scale": Option(float, 1.0, "error factor on stored density and pressure",
@@ -51,8 +62,8 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.true_thrust_mass": Option(bool, False, "feed truth thrust and mass (Sec. 7.6)"),
     "fsw.kst_scale": Option(float, 1.0, "factor on the steering gain K_st (sensitivity studies)",
                             check=greater(0.0)),
-    "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit, deg psf",
-                                       check=greater(0.0)),
+    "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit",
+                                       check=greater(0.0), unit="deg psf"),
     "fsw.estimator_mode": Option(str, "wind",
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
@@ -105,4 +116,4 @@ assert {f"fsw.{f.name}" for f in fields(FswConfig)} == set(FSW_SCHEMA), "FSW sch
 assert all(getattr(FswConfig, k.removeprefix("fsw.")) == o.default for k, o in FSW_SCHEMA.items())
 check_conditions(FSW_SCHEMA)
 
-__all__ = ["FSW_SCHEMA", "FswConfig", "OptionError"]
+__all__ = ["FSW_SCHEMA", "FswConfig", "OptionError", "STEERING_LAWS"]
