@@ -26,6 +26,22 @@ errors of CA vs velocity, nozzle deflection, wind-estimate errors); sigma_z is i
 Observability is limited and the filter says so: while q rises, drag looks much like a thrust
 ramp, so KD moves off its prior mostly once q has peaked and falls. That is why the mass is
 re-evaluated with the newest KD over the whole flight (thrust_mass.py), not only from now on.
+
+The model must also fit the flight, and the filter checks that it does. Its innovation
+nu = z - h' theta has variance s = h' P h + R when it does, so the normalized innovation
+nu^2 / s is about 1 (and well below it here: sigma_z is generous). A thrust history of another
+shape than level + gradient (the sawtooth of Fig. 2-5) gives nu^2 / s of 10-200 for seconds
+on end, and a filter that took those measurements put the whole misfit into KD (sawtooth:
+KD 0.41, thrust estimate -8.6 %, Q at burnout +318 psf). So:
+
+* a measurement with nu^2 / s > GATE_NIS (3 sigma) is not used (gated);
+* more than MAX_GATED of the last GATE_WINDOW measurements gated means the model does not
+  fit this flight: the filter stops for good, and KD falls back to 1, the stored drag (the
+  thesis's estimator, fsw.drag_model = "fixed"); ``fallback_t_s`` says when.
+
+No flight the model fits gates a measurement before tailoff (where thrust_mass.py stops
+updating anyway): nominal, gradients, winds, launch angles and CA off by +-10 % keep every
+measurement, and with it the filter's results of before.
 """
 from __future__ import annotations
 
@@ -59,6 +75,9 @@ SIGMA_KG = 0.0333
 SIGMA_KD = 0.03
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
+GATE_NIS = 9.0               # a normalized innovation beyond 3 sigma is not used
+GATE_WINDOW = 20             # steering cycles (2 s) ...
+MAX_GATED = 5                # ... of which more gated than this: the model does not fit
 
 
 class DragScaleEstimator:
@@ -71,27 +90,41 @@ class DragScaleEstimator:
                   [0.0, 0.0, sigma_kd ** 2]]
         self.r = sigma_z_lbf ** 2
         self.n_updates = 0
+        self.n_gated = 0                          # measurements not used (nu^2 / s > GATE_NIS)
+        self._recent: list[bool] = []             # gated or not, the last GATE_WINDOW
+        self.fallback_t_s: float | None = None    # when the model was found not to fit
 
     @property
     def kd(self) -> float:
-        return self.theta[2]
+        return 1.0 if self.fallback_t_s is not None else self.theta[2]
 
     @property
     def kd_sigma(self) -> float:
         return math.sqrt(self.P[2][2])
 
-    def update(self, z_lbf: float, mass_slug: float, drag_lbf: float) -> float:
-        """One measurement (one steering cycle); returns the new KD."""
+    def update(self, z_lbf: float, mass_slug: float, drag_lbf: float,
+               t_s: float = math.nan) -> float:
+        """One measurement (one steering cycle at ``t_s``); returns the new KD."""
+        if self.fallback_t_s is not None:
+            return self.kd
         f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
         burned = (vm.M0_SLUG - mass_slug) / (vm.M0_SLUG - vm.MF_SLUG)
         h = (f_nom, f_nom * burned, -drag_lbf)
         P, th = self.P, self.theta
         ph = [sum(P[i][j] * h[j] for j in range(3)) for i in range(3)]       # P h
         s = sum(h[i] * ph[i] for i in range(3)) + self.r                       # h' P h + R
-        k = [ph[i] / s for i in range(3)]                                      # gain
         innov = z_lbf - sum(h[i] * th[i] for i in range(3))
+        gated = innov * innov > GATE_NIS * s
+        self._recent = (self._recent + [gated])[-GATE_WINDOW:]
+        if sum(self._recent) > MAX_GATED:
+            self.fallback_t_s = t_s
+            return self.kd
+        if gated:
+            self.n_gated += 1
+            return self.kd
+        k = [ph[i] / s for i in range(3)]                                      # gain
         self.theta = [th[i] + k[i] * innov for i in range(3)]
         # P - K h' P, kept symmetric (P h = ph)
         self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
         self.n_updates += 1
-        return self.theta[2]
+        return self.kd

@@ -118,7 +118,7 @@ class ThrustMassEstimator:
         least trustworthy, and steering is over anyway (alpha_c = 0, Sec. 2.5.1)."""
         if t_s < T_START_S or m_prev < vm.NOMINAL_THRUST_TABLE[-2, 2]:
             return m_prev
-        kd_new = self.drag_est.update(m_prev * a_net_fps2, m_prev, drag_lbf)
+        kd_new = self.drag_est.update(m_prev * a_net_fps2, m_prev, drag_lbf, t_s)
         m_prev *= math.exp(-(kd_new - self.kd) * self._j_drag)
         self.kd = kd_new
         return m_prev

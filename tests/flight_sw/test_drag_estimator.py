@@ -37,6 +37,40 @@ def test_filter_separates_drag_from_thrust_level_and_gradient():
     assert est.theta[0] == pytest.approx(1.04, abs=0.003)
 
 
+def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_flown():
+    """Synthetic: the sawtooth's +-4 % thrust triangle (period 20.6 s), which level + gradient
+    cannot follow. The misfit is gated, and once it persists the filter stops with KD = 1
+    (the stored drag) instead of reading the thrust's shape as drag."""
+    est = DragScaleEstimator()
+    m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
+    kd = []
+    for k in range(400):
+        t = 2.0 + 0.1 * k
+        phase = ((t - 1.0) % 20.6) / 20.6
+        tri = 4.0 * phase - 1.0 if phase < 0.5 else 3.0 - 4.0 * phase      # -1 .. 1 .. -1
+        f = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, m) * (1.0 + 0.04 * tri)
+        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
+        kd.append(est.update(f - drag, m, drag, t))
+        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+    assert est.fallback_t_s is not None and est.n_gated > 0
+    assert est.kd == 1.0 and kd[-1] == 1.0
+    assert 2.0 < est.fallback_t_s < 30.0, est.fallback_t_s
+
+
+@pytest.mark.slow
+def test_the_sawtooth_flies_with_the_thesis_estimator_accuracy():
+    """The thesis's own variable-thrust profile (Table 4-2 run 9: -0.40 % thrust, 0.034 %
+    mass): without the gate the filter read its shape as drag (KD 0.41, thrust -8.6 %, Q at
+    burnout +318 psf). With it the flight falls back to the stored drag, and estimates as the
+    thesis's estimator does."""
+    rec = _fly(**{"propulsion.profile": "sawtooth"})
+    kd = rec.fsw["drag_scale_est"]
+    assert kd[-1] == 1.0 and np.any(kd != 1.0)          # it estimated, then fell back
+    assert abs(rec.summary["thrust_est_max_err_pct"]) < 0.6, rec.summary
+    assert abs(rec.summary["mass_est_max_err_pct"]) < 0.1, rec.summary
+    assert abs(rec.summary["q_err_psf"]) < 40.0, rec.summary     # the predictor's part: issue 14
+
+
 def _fly(**sets):
     from rt_sim.run.flight import fly_batch
     from rt_sim.scenario import load_scenario

@@ -282,7 +282,12 @@ def _garbage(run_id: str, endpoint: str, count: int, stop: threading.Event, sent
                 sent[kind] = sent.get(kind, 0) + 1
                 continue
             else:                                                              # out of order
-                hdr = wire.peek_header(seen["command"] or good)
+                if seen["command"] is None:
+                    # before the first real command a seq-0 command would be a forgery the
+                    # plant waits for (a race it may win behind an open door: the closed
+                    # door's tests keep such a peer out), not an out-of-order frame
+                    continue
+                hdr = wire.peek_header(seen["command"])
                 cmd = NozzleCommand(max(0, hdr[3] - rng.randint(1, 50)), 0, 0.002, 0.0)
                 pubs[0].put(wire.encode_command(cmd))
                 sent[kind] = sent.get(kind, 0) + 1
