@@ -34,14 +34,17 @@ shape than level + gradient (the sawtooth of Fig. 2-5) gives nu^2 / s of 10-200 
 on end, and a filter that took those measurements put the whole misfit into KD (sawtooth:
 KD 0.41, thrust estimate -8.6 %, Q at burnout +318 psf). So:
 
-* a measurement with nu^2 / s > GATE_NIS (3 sigma) is not used (gated);
-* more than MAX_GATED of the last GATE_WINDOW measurements gated means the model does not
+* a measurement with nu^2 / s > GATE_NIS (5 sigma) is a misfit (counted in ``n_misfits``);
+* more than MAX_MISFITS misfits in the last GATE_WINDOW measurements mean the model does not
   fit this flight: the filter stops for good, and KD falls back to 1, the stored drag (the
-  thesis's estimator, fsw.drag_model = "fixed"); ``fallback_t_s`` says when.
+  thesis's estimator, fsw.drag_model = "fixed"; the mass is re-evaluated with it over the
+  whole flight); ``fallback_t_s`` says when.
 
-No flight the model fits gates a measurement before tailoff (where thrust_mass.py stops
-updating anyway): nominal, gradients, winds, launch angles and CA off by +-10 % keep every
-measurement, and with it the filter's results of before.
+A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
+280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor
+(3 sigma of the prior) has nu^2 / s = 9. In the flights the model fits (nominal, thrust level
++-10 %, gradients, winds, launch angles, CA off by +-10 %) no window ever holds more than one
+misfit, so they fly as before; the sawtooth falls back at 13.6 s.
 """
 from __future__ import annotations
 
@@ -75,9 +78,9 @@ SIGMA_KG = 0.0333
 SIGMA_KD = 0.03
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
-GATE_NIS = 9.0               # a normalized innovation beyond 3 sigma is not used
+GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit
 GATE_WINDOW = 20             # steering cycles (2 s) ...
-MAX_GATED = 5                # ... of which more gated than this: the model does not fit
+MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 
 
 class DragScaleEstimator:
@@ -90,8 +93,8 @@ class DragScaleEstimator:
                   [0.0, 0.0, sigma_kd ** 2]]
         self.r = sigma_z_lbf ** 2
         self.n_updates = 0
-        self.n_gated = 0                          # measurements not used (nu^2 / s > GATE_NIS)
-        self._recent: list[bool] = []             # gated or not, the last GATE_WINDOW
+        self.n_misfits = 0                        # measurements with nu^2 / s > GATE_NIS
+        self._recent: list[bool] = []             # misfit or not, the last GATE_WINDOW
         self.fallback_t_s: float | None = None    # when the model was found not to fit
 
     @property
@@ -114,13 +117,11 @@ class DragScaleEstimator:
         ph = [sum(P[i][j] * h[j] for j in range(3)) for i in range(3)]       # P h
         s = sum(h[i] * ph[i] for i in range(3)) + self.r                       # h' P h + R
         innov = z_lbf - sum(h[i] * th[i] for i in range(3))
-        gated = innov * innov > GATE_NIS * s
-        self._recent = (self._recent + [gated])[-GATE_WINDOW:]
-        if sum(self._recent) > MAX_GATED:
+        misfit = innov * innov > GATE_NIS * s
+        self.n_misfits += misfit
+        self._recent = (self._recent + [misfit])[-GATE_WINDOW:]
+        if sum(self._recent) > MAX_MISFITS:
             self.fallback_t_s = t_s
-            return self.kd
-        if gated:
-            self.n_gated += 1
             return self.kd
         k = [ph[i] / s for i in range(3)]                                      # gain
         self.theta = [th[i] + k[i] * innov for i in range(3)]

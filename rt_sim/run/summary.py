@@ -22,6 +22,7 @@ import numpy as np
 
 from links.messages import FRAME_S, STEERING_DIVIDER
 from rt_sim.plant import kernel as plant
+from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS
 from rt_sim.run.outcome import flight_outcome
 
 
@@ -73,6 +74,7 @@ class FlightSummary(Mapping):
     gamma_burnout_deg: float | None = None          # flight-path angle at burnout
     downrange_burnout_ft: float | None = None       # downrange at burnout
     max_qbar_psf: float | None = None               # max dynamic pressure up to burnout
+    nozzle_at_limit_frames: int | None = None       # frames 12 s-burnout at a nozzle limit
     thrust_est_max_err_pct: float | None = None     # signed max thrust estimate error, t>16 s
     mass_est_max_err_pct: float | None = None       # signed max mass estimate error, t>16 s
     # -- how it flew (every flight)
@@ -146,6 +148,21 @@ def signed_max(err: np.ndarray) -> float:
     return float(err[int(np.argmax(np.abs(err)))])
 
 
+NOZZLE_LIMIT_FROM_S = 12.0        # the end of the launch maneuver (t_kick, thesis Sec. 2.5.1)
+
+
+def nozzle_at_limit(truth: np.ndarray) -> np.ndarray:
+    """Per frame (row of ``truth``), True where the nozzle ended it at its position stop, or
+    moved at its rate limit for the whole frame (within 0.5 %), on either axis."""
+    out = np.zeros(truth.shape[0], dtype=bool)
+    step = 0.995 * ACT_RATE_LIMIT_RPS * FRAME_S
+    for col in (plant.T_NOZ_P, plant.T_NOZ_Y):
+        d = truth[:, col]
+        out |= np.abs(d) >= ACT_POS_LIMIT_RAD * (1.0 - 1e-9)
+        out[1:] |= np.abs(np.diff(d)) >= step
+    return out
+
+
 def add_burnout_numbers(summ: FlightSummary, times_s: np.ndarray, truth: np.ndarray,
                         fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.ndarray,
                         t_burnout_s: float, t_tailoff_s: float, q_desired_psf: float) -> None:
@@ -167,6 +184,8 @@ def add_burnout_numbers(summ: FlightSummary, times_s: np.ndarray, truth: np.ndar
                                                     t_burnout_s))
     summ.downrange_burnout_ft = interp_at(times_s, truth[:, plant.T_DOWNRANGE], t_burnout_s)
     summ.max_qbar_psf = float(np.max(truth[flown, plant.T_QBAR]))
+    steered = flown & (times_s > NOZZLE_LIMIT_FROM_S + 1e-9)
+    summ.nozzle_at_limit_frames = int(np.count_nonzero(nozzle_at_limit(truth)[steered]))
     _t, ef, em = estimate_errors(fsw_t_s, thrust_est, mass_est, times_s, truth, t_tailoff_s,
                                  EST_WINDOW_START_S)
     summ.thrust_est_max_err_pct = signed_max(ef)

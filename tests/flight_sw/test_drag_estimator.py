@@ -35,12 +35,14 @@ def test_filter_separates_drag_from_thrust_level_and_gradient():
         m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
     assert est.kd == pytest.approx(0.95, abs=0.003)
     assert est.theta[0] == pytest.approx(1.04, abs=0.003)
+    assert est.n_misfits == 0 and est.fallback_t_s is None
 
 
 def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_flown():
     """Synthetic: the sawtooth's +-4 % thrust triangle (period 20.6 s), which level + gradient
-    cannot follow. The misfit is gated, and once it persists the filter stops with KD = 1
-    (the stored drag) instead of reading the thrust's shape as drag."""
+    cannot follow. Once the misfit persists the filter stops with KD = 1 (the stored drag)
+    instead of reading the thrust's shape as drag; a level + gradient thrust, 3 sigma off the
+    prior, is no misfit at all."""
     est = DragScaleEstimator()
     m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
     kd = []
@@ -52,7 +54,7 @@ def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_fl
         drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
         kd.append(est.update(f - drag, m, drag, t))
         m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
-    assert est.fallback_t_s is not None and est.n_gated > 0
+    assert est.fallback_t_s is not None and est.n_misfits > 5
     assert est.kd == 1.0 and kd[-1] == 1.0
     assert 2.0 < est.fallback_t_s < 30.0, est.fallback_t_s
 

@@ -154,3 +154,36 @@ def test_the_mapping_is_read_only():
         del s["frames"]
     assert not hasattr(s, "update") and not hasattr(s, "pop")
     assert s["frames"] == 500
+
+
+def test_nozzle_at_limit_counts_stops_and_full_rate_frames_on_either_axis():
+    """A frame counts when the nozzle ends it on its 6 deg stop, or moved 40 deg/s for all of
+    it (0.4 deg in 10 ms), pitch or yaw; 0.39 deg in a frame and 5.9 deg do not."""
+    import math
+
+    import numpy as np
+
+    from rt_sim.plant import kernel as plant
+    from rt_sim.run.summary import nozzle_at_limit
+    truth = np.zeros((6, plant.N_TRUTH))
+    deg = math.radians
+    truth[:, plant.T_NOZ_P] = [deg(5.5), deg(5.89), deg(5.9), deg(6.0), deg(6.0), -deg(6.0)]
+    truth[:, plant.T_NOZ_Y] = [0.0, deg(0.4), deg(0.4), deg(0.4), deg(0.4), deg(0.4)]
+    # frame 1: pitch 0.39 deg (no), yaw 0.4 deg (rate); 2: 5.9 deg, still (no); 3-5: stops
+    assert nozzle_at_limit(truth).tolist() == [False, True, False, True, True, True]
+
+
+def test_the_summary_counts_nozzle_limit_frames_after_the_launch_maneuver(flight):
+    """Nominal flies clear of the nozzle's limits after 12 s; the head wind does not (issue
+    14's limit cycles). The count is of the truth's own frames, 12 s to burnout."""
+    import numpy as np
+
+    from rt_sim.run.summary import NOZZLE_LIMIT_FROM_S, nozzle_at_limit
+    counts = {}
+    for name in ("nominal", "headwind"):
+        rec = flight(name)
+        t = rec.truth_t_s
+        steered = (t > NOZZLE_LIMIT_FROM_S + 1e-9) & (t <= rec.summary["t_burnout_s"] + 1e-9)
+        counts[name] = rec.summary["nozzle_at_limit_frames"]
+        assert counts[name] == int(np.count_nonzero(nozzle_at_limit(rec.truth)[steered]))
+    assert counts["nominal"] == 0 < counts["headwind"], counts
