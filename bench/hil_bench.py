@@ -1,4 +1,5 @@
-"""HIL benchmarks (issue 4): lockstep speed, realtime frame lateness beside a bare loop.
+"""HIL benchmarks (issue 4): lockstep speed, realtime frame lateness beside a bare loop, and
+how soon an orphaned flight software exits once its plant is killed.
 
 Targets: lockstep >= 50x real time; realtime p99 lateness <= 200 us and no late commands over
 a full flight on 2 cores. The bare sleep-and-spin loop at 100 Hz, measured in the same run, is
@@ -35,6 +36,40 @@ def bare_loop_lateness_us(frames: int) -> np.ndarray:
     return out
 
 
+def plant_loss_to_fsw_exit_s(trials: int = 3) -> list[float]:
+    """SIGKILL a realtime plant 1 s into its flight; seconds until the flight software it
+    started has exited (it sees the plant's liveliness token go)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import psutil
+    out = []
+    for _ in range(trials):
+        p = subprocess.Popen([sys.executable, "-m", "rt_sim.cli", "fly", "nominal", "--mode",
+                              "realtime", "--no-record"], stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True)
+        try:
+            for line in p.stdout:
+                if "flight started" in line:
+                    break
+            kids = psutil.Process(p.pid).children()
+            time.sleep(1.0)
+            t0 = time.monotonic()
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait(10)
+            _gone, alive = psutil.wait_procs(kids, timeout=30)
+            out.append(time.monotonic() - t0 if not alive else float("nan"))
+            for k in alive:
+                k.kill()
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    return out
+
+
 def run(results: list) -> None:
     lock = fly_linked(load_scenario("nominal"), _args("lockstep")).summary
     results.append({"name": "lockstep_nominal_realtime_factor", "value": lock["realtime_factor"],
@@ -57,6 +92,10 @@ def run(results: list) -> None:
                                  "value": float((bare > 5000).sum()), "unit": "frames"}})
     results.append({"name": "realtime_rtt_p99", "value": rt["rtt_us"]["p99"], "unit": "us",
                     "baseline": {"name": "command_deadline", "value": 5000.0, "unit": "us"}})
+    loss = plant_loss_to_fsw_exit_s()
+    results.append({"name": "plant_killed_to_fsw_exit_max", "value": float(np.nanmax(loss)),
+                    "unit": f"s (worst of {len(loss)})",
+                    "baseline": {"name": "fsw_silence_limit_paced", "value": 2.0, "unit": "s"}})
 
 
 if __name__ == "__main__":

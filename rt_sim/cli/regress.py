@@ -11,12 +11,16 @@ def cmd_regress(args) -> int:
             raise regress.GoldenError("--update needs --reason TEXT (it is kept beside the goldens)")
         if args.set:
             raise regress.GoldenError("--update re-blesses the goldens as they are: no --set")
-        for path in regress.bless(args.reason, mode=args.mode):
+        paths = regress.bless(args.reason, mode=args.mode)
+        for path in paths:
             print(f"blessed {path}")
+        print(f"{len(paths)} golden(s) rewritten, {len(regress.GOLDEN_RUNS) - len(paths)} "
+              "unchanged")
         return 0
     reports = regress.regress(args.set or [], mode=args.mode, only=args.run or None)
     for r in reports:
-        print(r.line())
+        for line in r.table():
+            print(line)
     failed = sum(not r.passed for r in reports)
     print(f"{len(reports) - failed} passed, {failed} failed")
     return 1 if failed else 0

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from flight_sw.options import flatten, parse_assignment, validate
+from links.auth import RunCredential
 from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
@@ -96,13 +97,29 @@ class Divergence:
     also: tuple[str, ...] = ()                 # other signals out at the same sample
 
 
+# what a GNC engineer asks first of a changed flight: the thesis's two numbers
+HEADLINE = (("q_err_psf", "Q_err", "psf"), ("max_qalpha_deg_psf", "max q-alpha", "deg psf"))
+
+
+def unit_of(signal: str) -> str:
+    """The unit a compared signal's name ends in (``qalpha_deg_psf`` -> ``deg psf``)."""
+    for suffix, unit in (("_deg_psf", "deg psf"), ("_deg", "deg"), ("_ft", "ft"),
+                         ("_fps", "ft/s"), ("_psf", "psf"), ("_slug", "slug"),
+                         ("_lbf", "lbf")):
+        if signal.endswith(suffix):
+            return unit
+    return ""
+
+
 @dataclass
 class Report:
     name: str
     passed: bool
     first: Divergence | None              # the first (time, signal) out of tolerance
-    worst: tuple[str, float, float] | None  # (signal, time, |deviation| / tolerance)
+    worst: Divergence | None              # the largest |deviation| / tolerance
     n_signals: int
+    # (label, unit, golden, flown) of HEADLINE, when both summaries have them
+    headline: tuple[tuple[str, str, float, float], ...] = ()
 
     def line(self) -> str:
         if self.passed:
@@ -110,9 +127,30 @@ class Report:
         f = self.first
         w = self.worst
         also = f" (also {', '.join(f.also)})" if f.also else ""
+        uf, uw = unit_of(f.signal), unit_of(w.signal)
         return (f"FAIL {self.name}: first divergence at t = {f.t_s:.2f} s in {f.signal} "
-                f"(golden {f.golden:.10g}, flown {f.flown:.10g}){also}; worst {w[0]} at "
-                f"t = {w[1]:.2f} s, {w[2]:.3g} x its tolerance")
+                f"(golden {f.golden:.10g}, flown {f.flown:.10g} {uf}){also}; worst {w.signal} "
+                f"at t = {w.t_s:.2f} s, off by {abs(w.flown - w.golden):.4g} {uw} "
+                f"({w.ratio:.3g} x its tolerance)")
+
+    def table(self) -> list[str]:
+        """The report as the lines a GNC engineer reads: the headline numbers' change, the
+        first signal out of tolerance and the worst deviation, each in its unit."""
+        lines = [f"{'PASS' if self.passed else 'FAIL'} {self.name}"]
+        for label, unit, g, f in self.headline:
+            lines.append(f"    {label:<26} {g:>12,.2f} -> {f:>12,.2f} {unit:<8} "
+                         f"({f - g:+,.2f})")
+        if self.passed:
+            lines.append(f"    {self.n_signals} signals within tolerance")
+            return lines
+        for what, d in (("first out of tolerance", self.first), ("worst", self.worst)):
+            u = unit_of(d.signal)
+            lines.append(f"    {what:<26} {d.signal} at t = {d.t_s:.2f} s: {d.flown:.6g} {u} "
+                         f"(golden {d.golden:.6g}, off by {abs(d.flown - d.golden):.3g} {u}, "
+                         f"{d.ratio:.3g} x its tolerance)")
+        if self.first.also:
+            lines.append(f"    {'also out then':<26} {', '.join(self.first.also)}")
+        return lines
 
 
 # ---- tolerances -------------------------------------------------------------------------------
@@ -230,8 +268,9 @@ def compare(name: str, t_g: np.ndarray, golden: np.ndarray, t_f: np.ndarray, flo
             firsts.append(Divergence(sig, float(t_g[i]), float(g[i]), float(f[i]),
                                      float(ratio[i])))
         i_w = int(np.argmax(ratio)) if ratio.size else 0
-        if ratio.size and (worst is None or ratio[i_w] > worst[2]):
-            worst = (sig, float(t_g[i_w]), float(ratio[i_w]))
+        if ratio.size and (worst is None or ratio[i_w] > worst.ratio):
+            worst = Divergence(sig, float(t_g[i_w]), float(g[i_w]), float(f[i_w]),
+                               float(ratio[i_w]))
     first = None
     if firsts:
         t0 = min(d.t_s for d in firsts)
@@ -252,35 +291,66 @@ def _fly(scenario_toml: str, overrides: list[str], mode: str):
     return fly_linked(scn, FlyOptions(mode=mode, no_record=True))
 
 
+def _report(name: str, gdir: Path, gold: dict, rec, tol) -> Report:
+    """A flown record against its golden: signals, and the headline numbers of both
+    summaries (the golden's summary.json)."""
+    t_f, m_f = compare_matrix(rec)
+    t_g, m_g = gold["compare"]
+    rep = compare(name, t_g, m_g, t_f, m_f, [c[0] for c in COMPARE_SIGNALS], tol)
+    try:
+        g_sum = json.loads((gdir / "summary.json").read_text())
+    except (OSError, ValueError):
+        g_sum = {}
+    rep.headline = tuple((label, unit, float(g_sum[key]), float(rec.summary[key]))
+                         for key, label, unit in HEADLINE
+                         if g_sum.get(key) is not None and key in rec.summary)
+    return rep
+
+
 def regress(overrides: list[str] | None = None, mode: str = "lockstep",
             golden_dir: Path = GOLDEN_DIR, only: list[str] | None = None) -> list[Report]:
     tol = load_tolerances(golden_dir / "tolerances.toml")
     reports = []
-    names = [c[0] for c in COMPARE_SIGNALS]
     for name, _scn, _sets in GOLDEN_RUNS:
         if only and name not in only:
             continue
         gold = read_golden(golden_dir / name)
         rec = _fly(gold["scenario_toml"], list(overrides or []), mode)
-        t_f, m_f = compare_matrix(rec)
-        t_g, m_g = gold["compare"]
-        reports.append(compare(name, t_g, m_g, t_f, m_f, names, tol))
+        reports.append(_report(name, golden_dir / name, gold, rec, tol))
     return reports
 
 
-def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR) -> list[Path]:
-    """Re-fly every golden scenario and overwrite its recording; record why and at which commit."""
-    paths = []
+def bless(reason: str, mode: str = "lockstep", golden_dir: Path = GOLDEN_DIR,
+          say=print) -> list[Path]:
+    """Re-fly every golden scenario, show each against its golden (``say``, a line at a time),
+    and rewrite only the goldens that changed (or are missing or unreadable); record why and
+    at which commit in BLESSINGS.json when any was rewritten. Returns the paths written."""
+    tol = load_tolerances(golden_dir / "tolerances.toml")
+    paths, names = [], []
     for name, scn_name, sets in GOLDEN_RUNS:
         scn = load_scenario(scn_name, list(sets))
         rec = _fly(scn.to_toml(), [], mode)
-        paths.append(write_golden(rec, golden_dir / name))
-    log = golden_dir / "BLESSINGS.json"
-    history = json.loads(log.read_text()) if log.exists() else []
-    history.append({"when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                    "reason": reason, "commit": git_commit(), "mode": mode,
-                    "runs": [n for n, *_ in GOLDEN_RUNS]})
-    strict_json.write(log, history)
+        gdir = golden_dir / name
+        try:
+            rep = _report(name, gdir, read_golden(gdir), rec, tol)
+        except GoldenError as exc:
+            say(f"NEW  {name}: {exc}")
+            rep = None
+        if rep is not None:
+            for line in rep.table():
+                say(line)
+            if rep.passed:
+                say(f"    unchanged: {gdir} left as it is")
+                continue
+        paths.append(write_golden(rec, gdir))
+        names.append(name)
+    if names:
+        log = golden_dir / "BLESSINGS.json"
+        history = json.loads(log.read_text()) if log.exists() else []
+        history.append({"when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                        "reason": reason, "commit": git_commit(), "mode": mode,
+                        "runs": names})
+        strict_json.write(log, history)
     return paths
 
 
@@ -302,14 +372,22 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     run_id = f"replay{uuid.uuid4().hex[:8]}"
     endpoint = tcp_endpoint(free_loopback_port())
     lost = threading.Event()
-    link = PlantLink(run_id, config=make_config("plant", listen=[endpoint]),
-                     software="rtsim-replay 0.1.0", on_fsw_lost=lost.set)
+    # the door of every linked flight (links/auth.py): the run's credential, one session
+    cred = RunCredential.create(run_id)
+    try:
+        link = PlantLink(run_id, config=make_config(
+            "plant", listen=[endpoint], credential_file=cred.path, run_id=run_id,
+            max_sessions=1), software="rtsim-replay 0.1.0", on_fsw_lost=lost.set)
+    except BaseException:
+        cred.remove()
+        raise
     link.decoder = Decoder(seq_check=False, accept={MsgType.COMMAND})
     proc = None
     t_s, sensors = gold["sensor"]
     try:
-        proc = start_fsw(fsw_command(fsw, scn, run_id, endpoint, ""), fsw, run_id, endpoint, "",
-                         "replay")
+        proc = start_fsw(fsw_command(fsw, scn, run_id, endpoint, "",
+                                     credential_file=str(cred.path)),
+                         fsw, run_id, endpoint, "", "replay", str(cred.path))
         wait_for_fsw(link, proc, fsw)
         port = LinkPort(link, NoClock(), lockstep=True, lost_event=lost, policy="hold",
                         lockstep_timeout_s=timeout_s)
@@ -321,6 +399,7 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     finally:
         stop_fsw(proc, grace_s=3.0)
         link.close()
+        cred.remove()
     cmds = np.full((t_s.size, 2), np.nan)
     k_end = port.fault["frame"] if port.fault is not None else res.frames_flown
     cmds[:k_end] = res.cmds[:k_end] * DEG

@@ -102,3 +102,36 @@ def test_git_commit_says_unknown_without_git_and_modified_when_dirty(monkeypatch
 
 def test_update_needs_a_reason(capsys):
     assert "--reason" in _one_line_error(["regress", "--update"], capsys)
+
+
+def test_a_failure_reads_in_physical_terms(capsys):
+    """What a GNC engineer asks first: how Q_err and max q-alpha moved, in psf and deg psf,
+    and the first and worst signals out of tolerance in their units."""
+    assert main(["regress", "--mode", "batch", "--run", "nominal-predictive",
+                 "--set", "fsw.nsteer=12"]) == 1
+    out = capsys.readouterr().out
+    golden = json.loads((GOLDEN / "nominal-predictive" / "summary.json").read_text())
+    q = re.search(r"Q_err\s+(-?[\d,.]+) ->\s+(-?[\d,.]+) psf\s+\(([+-][\d,.]+)\)", out)
+    assert q, out
+    g, f, d = (float(x.replace(",", "")) for x in q.groups())
+    assert g == pytest.approx(golden["q_err_psf"], abs=0.006) and d == pytest.approx(f - g, abs=0.011)
+    assert re.search(r"max q-alpha\s+[\d,.]+ ->\s+[\d,.]+ deg psf", out), out
+    assert re.search(r"first out of tolerance\s+\w+_deg at t = 12\.\d\d s: \S+ deg \(golden", out), out
+    assert re.search(r"worst\s+\w+ at t = [\d.]+ s: \S+ (\S+ )?\(golden .*off by", out), out
+
+
+def test_update_leaves_an_unchanged_golden_untouched(tmp_path):
+    gdir = tmp_path / "golden"
+    gdir.mkdir()
+    shutil.copy(GOLDEN / "tolerances.toml", gdir)
+    runs = regress.GOLDEN_RUNS[:1]
+    lines: list = []
+    import unittest.mock as mock
+    with mock.patch.object(regress, "GOLDEN_RUNS", runs):
+        assert len(regress.bless("first", mode="batch", golden_dir=gdir, say=lines.append)) == 1
+        before = {p: p.stat().st_mtime_ns for p in gdir.rglob("*") if p.is_file()}
+        lines.clear()
+        assert regress.bless("again", mode="batch", golden_dir=gdir, say=lines.append) == []
+    assert {p: p.stat().st_mtime_ns for p in gdir.rglob("*") if p.is_file()} == before
+    assert any("unchanged" in line for line in lines) and lines[0].startswith("PASS")
+    assert [e["reason"] for e in json.loads((gdir / "BLESSINGS.json").read_text())] == ["first"]
