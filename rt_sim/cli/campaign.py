@@ -59,13 +59,20 @@ def cmd_campaign_thesis(args) -> int:
         print(f"thesis campaign on {engine.description}", file=sys.stderr)
         result = run_thesis(engine)
     paths = write_campaign(result, out)
-    for tab in result.tables:
-        print(table_markdown(tab))
-    print(f"{len(result.flights)} distinct flights in {result.wall_s:.1f} s on {result.engine}")
-    for name, ok, detail in acceptance(result):
+    if args.tables:
+        for tab in result.tables:
+            print(table_markdown(tab))
+    rows = sum(len(tab.rows) for tab in result.tables)
+    print(f"{len(result.tables)} tables, {rows} rows: {len(result.flights)} distinct flights in "
+          f"{result.wall_s:.1f} s on {result.engine}")
+    checks = acceptance(result)
+    for name, ok, detail in checks:
         print(f"{'PASS' if ok else 'MISS'}: {name} ({detail})")
-    print(f"wrote {len(paths)} files to {out} (README table: {out / 'README_table.md'})")
-    return 0
+    missed = sum(not ok for _n, ok, _d in checks)
+    print(f"verdict: {len(checks) - missed} of {len(checks)} checks pass")
+    print(f"wrote {len(paths)} files to {out} (every table: {out}/table_*.md; README table: "
+          f"{out / 'README_table.md'}; --tables prints them)")
+    return 1 if missed else 0
 
 
 def cmd_montecarlo(args) -> int:
@@ -97,6 +104,8 @@ def register(subparsers) -> None:
                                         "the thesis's: Markdown, CSV and PNG per table")
     th.add_argument("--out", default="results/thesis", metavar="DIR",
                     help="output directory (default results/thesis)")
+    th.add_argument("--tables", action="store_true",
+                    help="also print every table as Markdown (they are written to --out)")
     _add_engine_args(th)
     th.set_defaults(func=cmd_campaign_thesis)
 

@@ -180,3 +180,26 @@ def test_adaptive_drag_beats_the_reproduced_drag_model_miss(tables):
         return row.ours["q_err" if tid == "8-drag" else "pred_q_err"]
     assert q_err("8-drag") < -campaign.PREDICTIVE_Q_ERR_BOUND_PSF
     assert abs(q_err("main")) < 0.5 * campaign.PREDICTIVE_Q_ERR_BOUND_PSF
+
+
+def test_the_cli_prints_a_verdict_not_every_table(thesis, tmp_path, monkeypatch, capsys):
+    """``rtsim campaign thesis``: the rows flown, each check and the verdict, and where the
+    tables went (``--tables`` prints them too); a missed check exits 1."""
+    from rt_sim.cli.main import main
+    monkeypatch.setattr(campaign, "run_thesis", lambda engine: thesis)
+    argv = ["campaign", "thesis", "--out", str(tmp_path), "--scheduler", "inprocess",
+            "--no-progress"]
+    checks = campaign.acceptance(thesis)
+    status = main(argv)
+    out = capsys.readouterr().out
+    rows = sum(len(t.rows) for t in thesis.tables)
+    assert f"{len(thesis.tables)} tables, {rows} rows" in out
+    assert f"verdict: {sum(ok for _n, ok, _d in checks)} of {len(checks)} checks pass" in out
+    assert status == (0 if all(ok for _n, ok, _d in checks) else 1)
+    md = [line for line in out.splitlines() if line.startswith("|")]
+    assert not md and len(out.splitlines()) <= len(checks) + 4              # no Markdown
+    assert main(argv + ["--tables"]) == status
+    md = [line for line in capsys.readouterr().out.splitlines() if line.startswith("|")]
+    assert len(md) > rows                       # every row, with the header lines
+    monkeypatch.setattr(campaign, "acceptance", lambda result: [("a check", False, "missed")])
+    assert main(argv) == 1 and "MISS: a check (missed)" in capsys.readouterr().out
