@@ -337,19 +337,41 @@ def warm_up() -> None:
     _warm = True
 
 
-def log_qalpha_limits(rec: rr.RecordingStream, t_start_s: float, t_end_s: float) -> None:
-    """The 10,000 / 12,000 deg psf q-alpha lines as a two-point constant series.
+@dataclass(frozen=True)
+class ReferenceLines:
+    """Constant lines an engineer checks a signal against (a limit, a target, a deadline),
+    drawn in the signal's view: ``names[i]`` at ``values[i]``."""
+
+    entity: str
+    names: tuple[str, ...]
+    values: tuple[float, ...]
+    colors: tuple[tuple[int, int, int], ...]
+
+
+QALPHA_LINES = ReferenceLines(
+    QALPHA_LIMITS_ENTITY, tuple(f"limit_{int(v)}_deg_psf" for v in QALPHA_LIMITS_DEG_PSF),
+    QALPHA_LIMITS_DEG_PSF, ((230, 160, 0), (220, 40, 40)))
+
+
+def log_reference_lines(rec: rr.RecordingStream, lines: ReferenceLines, t_start_s: float,
+                        t_end_s: float, declare: bool = True) -> None:
+    """``lines`` as a two-point constant series from ``t_start_s`` to ``t_end_s``.
 
     Static scalars are not drawn by a time-series view, so the lines are logged at the start
-    and at the end of the flight (call again with a later end to extend them live).
-    """
-    rec.log(QALPHA_LIMITS_ENTITY,
-            rr.SeriesLines(names=[f"limit_{int(v)}_deg_psf" for v in QALPHA_LIMITS_DEG_PSF],
-                           colors=[[230, 160, 0], [220, 40, 40]], widths=[1.5, 1.5]),
-            static=True)
-    t = np.array([t_start_s, t_end_s])
-    send_rows(rec, QALPHA_LIMITS_ENTITY, frames_of(t), ns_of(t),
-              np.tile(np.array(QALPHA_LIMITS_DEG_PSF), (2, 1)))
+    and at the end of the flight (call again, ``declare=False``, with a later end to extend
+    them live)."""
+    if declare:
+        rec.log(lines.entity, rr.SeriesLines(names=list(lines.names),
+                                             colors=[list(c) for c in lines.colors],
+                                             widths=[1.5] * len(lines.names)), static=True)
+    t = np.array([t_start_s, t_end_s] if t_end_s > t_start_s else [t_start_s])
+    send_rows(rec, lines.entity, frames_of(t), ns_of(t),
+              np.tile(np.array(lines.values), (t.size, 1)))
+
+
+def log_qalpha_limits(rec: rr.RecordingStream, t_start_s: float, t_end_s: float) -> None:
+    """The 10,000 / 12,000 deg psf q-alpha lines (:func:`log_reference_lines`)."""
+    log_reference_lines(rec, QALPHA_LINES, t_start_s, t_end_s)
 
 
 def log_text_events(rec: rr.RecordingStream, entity: str, t_s: Iterable[float],

@@ -38,19 +38,23 @@ def _path3d() -> rrb.Spatial3DView:
 
 
 def flight_tab(linked: bool) -> rrb.Grid:
-    last = (_ts("Frame timing (us)", "/link/timing") if linked
+    last = (_ts("Frame timing vs the 5 ms command deadline (us)", "/link/timing",
+                "/link/deadline") if linked
             else _ts("Mach and wind", "/plant/mach", "/plant/wind", "/fsw/estimate/wind"))
     return rrb.Grid(
         _ts("Altitude and downrange (ft)", "/plant/trajectory"),
         _path3d(),
         _ts("Gamma vs command (deg)", "/plant/gamma", "/fsw/steering"),
         _ts("Alpha vs command (deg)", "/plant/aero/alpha", "/fsw/alpha"),
-        _ts("Dynamic pressure q (psf)", "/plant/aero/q", "/fsw/estimate/qbar"),
+        _ts("Dynamic pressure q vs its burnout target (psf)", "/plant/aero/q",
+            "/fsw/estimate/qbar", "/plant/aero/q_target"),
+        _ts("q-alpha (deg psf)", "/plant/aero/qalpha"),
         _ts("q-alpha vs limits (deg psf)", "/plant/aero/qalpha", "/plant/aero/qalpha_limits"),
-        _ts("Nozzle commanded vs actual (deg)", "/plant/nozzle", "/fsw/nozzle_cmd"),
+        _ts("Nozzle commanded vs actual, stops at +-6 deg (deg)", "/plant/nozzle",
+            "/fsw/nozzle_cmd", "/plant/nozzle_limits"),
         _ts("Thrust estimate vs truth (lbf)", "/plant/propulsion/thrust", "/fsw/estimate/thrust"),
         _ts("Mass estimate vs truth (slug)", "/plant/propulsion/mass", "/fsw/estimate/mass"),
-        _ts("Estimate errors (%)", "/fsw/estimate/error_pct"),
+        _ts("Estimate errors, after the flight (%)", "/fsw/estimate/error_pct"),
         last,
         rrb.TextLogView(name="Steering phase", origin="/fsw/phase_log"),
         grid_columns=4, name="Flight",

@@ -30,11 +30,12 @@ import rerun as rr
 
 from flight_sw.recorder import (APP_ID, FSW_GROUPS, PHASE_LOG_ENTITY, declare_predictive,
                                 log_predictive_updates, make_stream, phase_changes)
-from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LIMITS_DEG_PSF,
-                          QALPHA_LIMITS_ENTITY, RAD2DEG, TRUTH_COLORS, DictRowRecorder,
-                          RowRecorder, SendQueue, colored, declare_series, frames_of, group,
-                          log_qalpha_limits, log_text_events, ns_of, send_rows, time_columns,
-                          warm_up)
+from links.messages import COMMAND_DELAY_NS
+from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LINES, RAD2DEG,
+                          TRUTH_COLORS, DictRowRecorder, ReferenceLines, RowRecorder, SendQueue,
+                          colored, declare_series, frames_of, group, log_reference_lines,
+                          log_text_events, ns_of, send_rows, time_columns, warm_up)
+from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD
 from rt_sim.plant import kernel as P
 from rt_sim.provenance import git_commit, versions
 # the file tools live in files.py; recording.py uses merge_recordings, and names the readers
@@ -80,6 +81,28 @@ LINK_GROUPS = colored((
 ), LINK_COLORS)
 ERROR_GROUP = group("/fsw/estimate/error_pct", ("thrust_err_pct", 0), ("mass_err_pct", 1),
                     colors=FSW_COLORS)
+
+Q_TARGET_ENTITY = "/plant/aero/q_target"
+NOZZLE_LIMITS_ENTITY = "/plant/nozzle_limits"
+DEADLINE_ENTITY = "/link/deadline"
+
+
+def reference_lines(scenario, linked: bool) -> tuple[ReferenceLines, ...]:
+    """The lines each view is checked against: q-alpha's limits, the targeted q at burnout
+    (the scenario's fsw.q_desired_psf), the nozzle's stops and, linked, the command deadline."""
+    stop = math.degrees(ACT_POS_LIMIT_RAD)
+    red = (220, 40, 40)
+    lines = [QALPHA_LINES,
+             ReferenceLines(NOZZLE_LIMITS_ENTITY, (f"stop_+{stop:g}_deg", f"stop_-{stop:g}_deg"),
+                            (stop, -stop), (red, red))]
+    if scenario is not None:
+        lines.append(ReferenceLines(Q_TARGET_ENTITY, ("q_desired_psf",),
+                                    (float(scenario["fsw.q_desired_psf"]),), ((150, 150, 150),)))
+    if linked:
+        lines.append(ReferenceLines(DEADLINE_ENTITY, ("command_deadline_us",),
+                                    (COMMAND_DELAY_NS / 1000.0,), (red,)))
+    return tuple(lines)
+
 
 SPACE = "/plant/space"
 ARROW_FT = 6000.0                 # body-axis arrow length: visible at the path's 80 kft scale
@@ -275,7 +298,8 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
             log_text_events(rec, PHASE_LOG_ENTITY, *phase_changes(record.fsw_t_s, record.fsw["phase"]))
         if len(record.truth_t_s) == 0:
             return path                       # interrupted before frame 0: metadata only
-        log_qalpha_limits(rec, 0.0, float(record.truth_t_s[-1]))
+        for lines in reference_lines(scn, bool(timing)):
+            log_reference_lines(rec, lines, 0.0, float(record.truth_t_s[-1]))
         if timing:
             log_timing_batch(rec, record)
         log_estimate_errors(rec, record)
@@ -346,7 +370,9 @@ class PlantRecorder:
         self._frames_seen = 0
         self._last_pose: tuple | None = None
         self.closed = False
-        log_qalpha_limits(self.rec, 0.0, 0.0)
+        self.lines = reference_lines(scenario, linked=True)
+        for lines in self.lines:
+            log_reference_lines(self.rec, lines, 0.0, 0.0)
         declare_series(self.rec, ERROR_GROUP)
         self.rec.flush()
 
@@ -406,9 +432,8 @@ class PlantRecorder:
             o = np.array([a[1] for a in arrows])
             v = np.array([a[2] for a in arrows])
             self.queue.put(lambda: log_vehicle(self.rec, t, o, v))
-        self.queue.put(lambda: send_rows(
-            self.rec, QALPHA_LIMITS_ENTITY, frames_of([t_end]), ns_of([t_end]),
-            np.array([QALPHA_LIMITS_DEG_PSF])))
+        self.queue.put(lambda: [log_reference_lines(self.rec, lines, t_end, t_end, declare=False)
+                                for lines in self.lines])
 
     def flush(self) -> None:
         self.truth.flush()

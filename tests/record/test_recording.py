@@ -50,6 +50,26 @@ def test_batch_recording_equals_summary(batch_file):
     assert len(recording_ids(path)) == 1
 
 
+def test_the_views_reference_lines_are_the_limits_the_code_flies(batch_file):
+    """q-alpha's 10,000 / 12,000 deg psf, the scenario's targeted q, the nozzle's stops and
+    the command deadline: drawn from the values the plant and the flight software use, over
+    the whole flight."""
+    import math
+
+    from links.messages import COMMAND_DELAY_NS
+    from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD
+    rec, path = batch_file
+    d = read_scalars(path)
+    stop = math.degrees(ACT_POS_LIMIT_RAD)
+    for entity, values in (("/plant/aero/qalpha_limits", [10_000.0, 12_000.0]),
+                           ("/plant/aero/q_target", [rec.scenario["fsw.q_desired_psf"]]),
+                           ("/plant/nozzle_limits", [stop, -stop]),
+                           ("/link/deadline", [COMMAND_DELAY_NS / 1000.0])):
+        t, v = d[entity]
+        assert v.tolist() == [values, values], entity
+        assert t[0] == 0.0 and t[-1] == pytest.approx(rec.truth_t_s[-1]), entity
+
+
 def test_batch_recording_has_every_signal_and_the_blueprint_entities(batch_file):
     rec, path = batch_file
     # every truth column and every telemetry key has a home (a new one must be mapped)
