@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from rt_sim.studies.plotting import pyplot, save
-from rt_sim.studies.thesis_tables import EST_T_START_S, Row, Table, split_value
+from rt_sim.studies.thesis_tables import EST_T_START_S, Row, Table, flown_with, split_value
 
-QALPHA_DESIGN_LIMIT_DEG_PSF = 12_000
+QALPHA_LIMITS_DEG_PSF = ((10_000, "tab:orange", "q-alpha limit of the steering, 10,000"),
+                         (12_000, "red", "design limit, 12,000"))
 
 
 def plot_all(result, out: Path) -> list[Path]:
@@ -27,34 +28,48 @@ def _first(rows: list[Row], src: str, mid: str) -> list:
     return [split_value(getattr(r, src)[mid])[0] for r in rows]
 
 
-def _pred_vs_log_axis(ax, rows: list[Row], x, metric: str, ylabel: str,
-                      limit: float | None) -> None:
-    """Bars of ours and marks of the thesis's, for ``pred_<metric>`` and ``log_<metric>``."""
-    mp, ml = f"pred_{metric}", f"log_{metric}"
-    ax.bar(x - 0.2, _first(rows, "ours", mp), 0.4, label="predictive (ours)", color="tab:blue")
-    ax.bar(x + 0.2, _first(rows, "ours", ml), 0.4, label="logarithmic (ours)",
-           color="tab:orange")
-    ax.plot(x - 0.2, _first(rows, "thesis", mp), "k_", ms=14, mew=2, label="predictive (thesis)")
-    ax.plot(x + 0.2, _first(rows, "thesis", ml), "kx", ms=7, mew=1.5,
-            label="logarithmic (thesis)")
+def qalpha_limit_lines(ax) -> None:
+    """The two q-alpha limits as labelled lines (in the legend and at the line's right end)."""
+    for value, color, label in QALPHA_LIMITS_DEG_PSF:
+        ax.axhline(value, color=color, ls="--", lw=1, label=label)
+        ax.annotate(f"{value:,}", (1.0, value), xycoords=("axes fraction", "data"),
+                    xytext=(-4, 2), textcoords="offset points", ha="right", fontsize=7,
+                    color=color)
+
+
+def _laws_axis(ax, rows: list[Row], x, metric: str, laws, ylabel: str) -> None:
+    """Bars of ours and marks of the thesis's, for each ``(prefix, label, color, mark)``."""
+    w = 0.8 / len(laws)
+    for i, (prefix, label, color, mark) in enumerate(laws):
+        dx = (i - (len(laws) - 1) / 2) * w
+        mid = f"{prefix}_{metric}"
+        ax.bar(x + dx, _first(rows, "ours", mid), w, label=f"{label} (ours)", color=color)
+        ax.plot(x + dx, _first(rows, "thesis", mid), mark, color="k", ms=10, mew=1.5,
+                label=f"{label} (thesis)")
     ax.set_ylabel(ylabel)
     ax.grid(axis="y", alpha=0.3)
-    if limit is not None:
-        ax.axhline(limit, color="red", ls="--", lw=1, label="design limit")
-    else:
-        ax.axhline(0, color="k", lw=0.6)
-    ax.legend(fontsize=8, ncol=3)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.legend(fontsize=8, ncol=4)
+
+
+PRED = ("pred", "predictive", "tab:blue", "_")
+LOG = ("log", "logarithmic", "tab:orange", "x")
 
 
 def plot_pred_vs_log(main: Table, path: Path) -> Path:
+    """Predictive Q_err on an axis of its own (a few psf, invisible beside the logarithmic
+    law's hundreds), logarithmic Q_err, and both laws' max q-alpha against the limits."""
     rows = [r for r in main.rows if "log" in r.cases]
     x = np.arange(len(rows))
-    fig, axes = pyplot().subplots(2, 1, figsize=(13, 8.5), sharex=True)
-    _pred_vs_log_axis(axes[0], rows, x, "q_err", "Q_err, psf", None)
-    _pred_vs_log_axis(axes[1], rows, x, "max_qalpha", "max q-alpha, deg psf",
-                      QALPHA_DESIGN_LIMIT_DEG_PSF)
-    axes[1].set_xticks(x, [r.cond[0] for r in rows], rotation=35, ha="right", fontsize=8)
-    return save(fig, "Predictive vs logarithmic steering (Tables 7-9 to 7-12)", path)
+    fig, axes = pyplot().subplots(3, 1, figsize=(13, 11), sharex=True)
+    _laws_axis(axes[0], rows, x, "q_err", [PRED], "predictive Q_err, psf")
+    _laws_axis(axes[1], rows, x, "q_err", [LOG], "logarithmic Q_err, psf")
+    _laws_axis(axes[2], rows, x, "max_qalpha", [PRED, LOG], "max q-alpha, deg psf")
+    qalpha_limit_lines(axes[2])
+    axes[2].legend(fontsize=8, ncol=3)
+    axes[2].set_xticks(x, [r.cond[0] for r in rows], rotation=35, ha="right", fontsize=8)
+    return save(fig, "Predictive vs logarithmic steering (Tables 7-9 to 7-12)\n"
+                     f"{flown_with(rows)}", path)
 
 
 # --------------------------------------------------------------------------- Table 4-2
@@ -66,12 +81,25 @@ def _estimator_history(axes, row: Row, history: dict) -> None:
     axes[1].plot(history["t_s"], history["mass_err_pct"], ls, lw=0.9, label=lab)
 
 
+def _thesis_marks(axes, row: Row, color) -> None:
+    """The thesis's numbers for the run, in its line's color: the maximum error after 16 s
+    at its time (a square) and the error at 39 s (a circle)."""
+    for ax, mid, k39 in ((axes[0], "thrust_max_err", "thrust_err_39"),
+                         (axes[1], "mass_max_err", "mass_err_39")):
+        v, t = row.thesis[mid]
+        ax.plot([t], [v], "s", color=color, mfc="none", ms=7, mew=1.3)
+        ax.plot([39.0], [row.thesis[k39]], "o", color=color, mfc="none", ms=6, mew=1.3)
+
+
 def plot_estimator_errors(t4_2: Table, case_results: dict, path: Path) -> Path:
     fig, axes = pyplot().subplots(2, 1, figsize=(11, 8), sharex=True)
     for row in t4_2.rows:
         history = case_results[row.cases[""]].get("history")
         if history:
             _estimator_history(axes, row, history)
+            _thesis_marks(axes, row, axes[0].lines[-1].get_color())
+    axes[0].plot([], [], "ks", mfc="none", label="thesis: max error after 16 s (at its time)")
+    axes[0].plot([], [], "ko", mfc="none", label="thesis: error at 39 s")
     for ax, yl in zip(axes, ("vacuum thrust error, %", "mass error, %")):
         ax.axvline(EST_T_START_S, color="grey", ls=":", lw=1)
         ax.set_ylabel(yl)
@@ -79,7 +107,8 @@ def plot_estimator_errors(t4_2: Table, case_results: dict, path: Path) -> Path:
     axes[0].set_ylim(-2.0, 2.0)
     axes[1].set_xlabel("time, s")
     axes[0].legend(fontsize=7, ncol=2)
-    return save(fig, "Thrust-mass estimator errors, Table 4-2 runs (estimate - truth)", path)
+    return save(fig, "Thrust-mass estimator errors, Table 4-2 runs (estimate - truth)\n"
+                     f"{flown_with(t4_2.rows)}", path)
 
 
 # --------------------------------------------------------------------------- Table 7-3
@@ -99,9 +128,10 @@ def plot_nsteer(t7_3: Table, path: Path) -> Path:
         _nsteer_condition(axes, t7_3.rows[ci::3], color)
     axes[0].set_ylabel("Q_err, psf")
     axes[1].set_ylabel("max q-alpha, deg psf")
+    qalpha_limit_lines(axes[1])
     for ax in axes:
         ax.set_xlabel("Nsteer")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     return save(fig, "Nsteer studies (Table 7-3): A 90 deg no wind, B 118 deg head wind, "
-                     "C 10 % gradient head wind", path)
+                     f"C 10 % gradient head wind\n{flown_with(t7_3.rows)}", path)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from rt_sim.studies.campaign import CampaignResult, acceptance
 from rt_sim.studies.campaign_plots import plot_all
-from rt_sim.studies.thesis_tables import Metric, Row, Table, split_value
+from rt_sim.studies.thesis_tables import Metric, Row, Table, flown_with, split_value
 
 
 def _cell(m: Metric, v) -> str:
@@ -35,6 +35,8 @@ def table_markdown(tab: Table, title: bool = True) -> str:
     if title:
         lines += [f"### {tab.title}" if tab.id in ("main", "8-wind")
                   else f"### Table {tab.id}: {tab.title}", ""]
+        if tab.kind == "flight":
+            lines += [f"Flown with {flown_with(tab.rows)}.", ""]
     lines += ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
     for row in tab.rows:
         cells = list(row.cond)

@@ -69,6 +69,19 @@ class Case:
         return tuple(sorted((k, v) for k, v in vals.items() if k not in ("name", "description")))
 
 
+def flown_with(rows) -> str:
+    """Which flight-software options flew ``rows``: the ``fsw.*`` settings every case of
+    every row shares (the steering law aside), or the defaults."""
+    shared = None
+    for row in rows:
+        for case in row.cases.values():
+            fsw = {(k, v) for k, v in case.sets if k.startswith("fsw.") and k != "fsw.steering"}
+            shared = fsw if shared is None else shared & fsw
+    if not shared:
+        return "flight software: default options (rtsim keys fsw.)"
+    return "flight software: " + ", ".join(f"{k}={v}" for k, v in sorted(shared))
+
+
 @dataclass(frozen=True)
 class Metric:
     id: str                   # CSV column stem

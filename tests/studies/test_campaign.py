@@ -203,3 +203,14 @@ def test_the_cli_prints_a_verdict_not_every_table(thesis, tmp_path, monkeypatch,
     assert len(md) > rows                       # every row, with the header lines
     monkeypatch.setattr(campaign, "acceptance", lambda result: [("a check", False, "missed")])
     assert main(argv) == 1 and "MISS: a check (missed)" in capsys.readouterr().out
+
+
+def test_every_flight_table_says_which_flight_software_options_flew_it(tables):
+    """Table 4-2 is flown with the thesis's estimator, and says so; the main table with the
+    defaults."""
+    from rt_sim.studies.campaign_report import table_markdown
+    from rt_sim.studies.thesis_tables import THESIS_ESTIMATOR
+    md = table_markdown(tables["4-2"])
+    for key, value in THESIS_ESTIMATOR.items():
+        assert f"{key}={value}" in md.split("|")[0], md[:400]
+    assert "default options" in table_markdown(tables["main"]).split("|")[0]
