@@ -137,6 +137,21 @@ def _read_text(ref: str) -> tuple[str, str]:
     return resources.files(BUILTIN_PACKAGE).joinpath(f"{ref}.toml").read_text("utf-8"), "built-in"
 
 
+def key_line(text: str, key: str) -> int | None:
+    """The line (1-based) of a TOML text that sets the dotted ``key``: ``leaf = ...`` under
+    its ``[section]``, or the dotted key written out; None if not found."""
+    section = ""
+    for n, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("#", 1)[0].strip()
+        if line.startswith("[") and line.endswith("]"):
+            section = line.strip("[]").strip()
+            continue
+        name = line.split("=", 1)[0].strip().strip('"') if "=" in line else None
+        if name and (f"{section}.{name}" if section else name) == key:
+            return n
+    return None
+
+
 def load_scenario(ref: str, overrides: list[str] | dict[str, Any] | None = None) -> Scenario:
     """Load, overlay ``--set`` overrides, and validate; raises OptionError with one line."""
     text, source = _read_text(ref)
@@ -146,6 +161,14 @@ def load_scenario(ref: str, overrides: list[str] | dict[str, Any] | None = None)
         raise OptionError(f"scenario {ref}: malformed TOML ({exc})") from None
     values = flatten(table)
     explicit = set(values)
+    if source != "built-in":             # a user's file: its errors name the file and line
+        try:
+            validate(SCHEMA, values)
+        except OptionError as exc:
+            key = str(exc).split(":", 1)[0]
+            line = key_line(text, key)
+            raise OptionError(f"{source}:{line}: {exc}" if line else f"{source}: {exc}") \
+                from None
     values.setdefault("name", Path(ref).stem if source != "built-in" else ref)
     if isinstance(overrides, dict):
         values.update(overrides)

@@ -15,6 +15,19 @@ def test_a_misspelled_key_gets_did_you_mean(capsys):
         "rtsim: error: fsw.nstear: unknown key; did you mean fsw.nsteer?"
 
 
+def test_a_bad_key_in_a_scenario_file_names_the_file_and_the_line(tmp_path, capsys):
+    f = tmp_path / "mine.toml"
+    f.write_text('name = "mine"\n# a comment\n[launch]\nangle_deg = 80.0\n\n[fsw]\n'
+                 'nstear = 3\n')
+    assert main(["show", str(f)]) == 2
+    assert capsys.readouterr().err.strip() == \
+        f"rtsim: error: {f}:7: fsw.nstear: unknown key; did you mean fsw.nsteer?"
+    f.write_text('name = "mine"\nlaunch.angle_deg = "high"\n')       # a dotted key, wrong type
+    assert main(["show", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"rtsim: error: {f}:2: launch.angle_deg:") and len(err.splitlines()) == 1
+
+
 def test_a_misspelled_scenario_gets_did_you_mean(capsys):
     assert main(["show", "nominl"]) == 2
     assert "did you mean nominal?" in capsys.readouterr().err
