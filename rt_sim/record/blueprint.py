@@ -106,10 +106,12 @@ def link_tab() -> rrb.Grid:
 def meta_tab() -> rrb.Grid:
     return rrb.Grid(
         rrb.TextDocumentView(name="Run", origin="/meta/run"),
+        rrb.TextDocumentView(name="Flight summary (at the end of the flight)",
+                             origin="/meta/summary"),
         rrb.TextDocumentView(name="Scenario (resolved)", origin="/meta/scenario"),
         rrb.TextDocumentView(name="Flight-software parameters", origin="/meta/fsw_params"),
         rrb.TextDocumentView(name="Versions", origin="/meta/versions"),
-        grid_columns=2, name="Run",
+        grid_columns=3, name="Run",
     )
 
 

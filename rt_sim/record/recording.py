@@ -36,6 +36,7 @@ from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LINES, RAD
                           colored, declare_series, frames_of, group, log_reference_lines,
                           log_text_events, ns_of, send_rows, time_columns, warm_up)
 from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD
+from rt_sim.run.summary import format_summary
 from rt_sim.plant import kernel as P
 from rt_sim.provenance import git_commit, versions
 # the file tools live in files.py; recording.py uses merge_recordings, and names the readers
@@ -163,7 +164,9 @@ def log_meta(rec: rr.RecordingStream, run_id: str, scenario=None, mode: str = ""
 
 
 def log_summary(rec: rr.RecordingStream, summary: Mapping) -> None:
-    text = "\n".join(f"{k} = {v!r}" for k, v in sorted(summary.items()))
+    """The flight summary as ``rtsim fly`` prints it, then every key of its JSON."""
+    text = (format_summary(summary) + "\n\n" +
+            "\n".join(f"{k} = {v!r}" for k, v in sorted(summary.items())))
     rec.log("/meta/summary", rr.TextDocument(text, media_type=rr.MediaType.TEXT), static=True)
 
 
@@ -181,7 +184,20 @@ def open_recording(run_id: str, recording_id: str, path: str | Path | None, view
     rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
     declare_space(rec)
     log_meta(rec, run_id, scenario, mode)
+    log_scale_axes(rec)
     return rec
+
+
+SCALE_FT = 20_000.0
+
+
+def log_scale_axes(rec: rr.RecordingStream) -> None:
+    """The 3-D view's scale: 20,000 ft arrows downrange, crossrange and up from the pad."""
+    rec.log(f"{SPACE}/scale", rr.Arrows3D(
+        origins=np.zeros((3, 3)), vectors=np.eye(3) * SCALE_FT,
+        labels=[f"downrange {SCALE_FT:,.0f} ft", f"crossrange {SCALE_FT:,.0f} ft",
+                f"up {SCALE_FT:,.0f} ft"],
+        colors=[[200, 60, 60], [60, 160, 60], [60, 90, 220]]), static=True)
 
 
 # ---- derived signals -------------------------------------------------------------------------

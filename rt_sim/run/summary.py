@@ -23,7 +23,7 @@ import numpy as np
 from links.messages import FRAME_S, STEERING_DIVIDER
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS
-from rt_sim.run.outcome import flight_outcome
+from rt_sim.run.outcome import exit_status, flight_outcome
 
 
 EST_WINDOW_START_S = 16.0
@@ -209,3 +209,74 @@ def estimate_errors(fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.nd
     m_true = np.interp(t_w, truth_t_s, truth[:, plant.T_MASS])
     return (t_w, 100.0 * (thrust_est[win] - f_true) / f_true,
             100.0 * (mass_est[win] - m_true) / m_true)
+
+
+# ---- the summary as printed (rtsim fly) and shown in the viewer's Run tab ---------------------
+
+SUMMARY_ROWS = (
+    ("q at burnout", "q_burnout_psf", "psf", "{:.2f}"),
+    ("Q_err", "q_err_psf", "psf", "{:+.2f}"),
+    ("max q-alpha", "max_qalpha_deg_psf", "deg psf", "{:.0f}"),
+    ("  at", "t_max_qalpha_s", "s", "{:.2f}"),
+    ("burnout", "t_burnout_s", "s", "{:.2f}"),
+    ("altitude at burnout", "alt_burnout_ft", "ft", "{:.0f}"),
+    ("velocity at burnout", "v_burnout_fps", "ft/s", "{:.1f}"),
+    ("gamma at burnout", "gamma_burnout_deg", "deg", "{:.2f}"),
+    ("thrust est. max err (t>16 s)", "thrust_est_max_err_pct", "%", "{:+.3f}"),
+    ("mass est. max err (t>16 s)", "mass_est_max_err_pct", "%", "{:+.3f}"),
+    ("nozzle at a limit, 12 s-burnout", "nozzle_at_limit_frames", "frames", "{}"),
+    ("wall time", "wall_s", "s", "{:.2f}"),
+    ("real-time factor", "realtime_factor", "x", "{:.1f}"),
+)
+
+
+def _cell(fmt: str, value) -> str:
+    """``value`` formatted, or ``n/a`` when there is none (None, NaN, +-inf)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    return fmt.format(value)
+
+
+# linked modes: {p50, p99, max} in microseconds
+LINK_PERCENTILE_ROWS = (("frame lateness, us", "frame_lateness_us"),
+                        ("round trip, us", "rtt_us"))
+
+
+def format_summary(summary: Mapping) -> str:
+    """The printed summary of a ``FlightSummary`` (or a dict of its keys)."""
+    head = f"{summary['scenario']} / {summary['steering']} / {summary['mode']}"
+    lines = [head, "-" * len(head)]
+    for label, key, unit, fmt in SUMMARY_ROWS:
+        if key in summary:
+            lines.append(f"{label:<30} {_cell(fmt, summary[key]):>12} {unit}")
+    pct = [(label, summary[key]) for label, key in LINK_PERCENTILE_ROWS if key in summary]
+    if pct:
+        lines.append(f"{'':<30} {'p50':>12} {'p99':>9} {'max':>9}")
+        for label, p in pct:
+            p = p or {}
+            lines.append(f"{label:<30} {_cell('{:.0f}', p.get('p50')):>12} "
+                         f"{_cell('{:.0f}', p.get('p99')):>9} {_cell('{:.0f}', p.get('max')):>9}")
+    if "dropped_frames" in summary:
+        by_reason = {k: v for k, v in sorted((summary["dropped_frames"] or {}).items()) if v}
+        detail = " (" + ", ".join(f"{k} {v}" for k, v in by_reason.items()) + ")" \
+            if by_reason else ""
+        lines.append(f"{'dropped frames':<30} {sum(by_reason.values()):>12}{detail}")
+    for key in ("late_arrivals", "late_commands", "frames"):
+        if key in summary:
+            lines.append(f"{key.replace('_', ' '):<30} {_cell('{}', summary[key]):>12}")
+    if "fault" in summary:
+        f = summary["fault"]
+        lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "
+                     f"policy {f['policy']}")
+    if summary.get("interrupted") or "t_reached_s" in summary:
+        lines.append(f"{'INTERRUPTED' if summary.get('interrupted') else 'ENDED'} at "
+                     f"{summary.get('t_reached_s', 0.0):.2f} s")
+    if "outcome" in summary:
+        outcome = summary["outcome"]
+        why = ""
+        if outcome == "late":
+            why = (f" ({summary.get('late_commands')} late commands, more than "
+                   f"run.max_late_commands)")
+        lines.append(f"{'outcome':<30} {outcome.upper() if outcome != 'ok' else 'ok':>12}"
+                     f"{why}  (exit {exit_status(outcome)})")
+    return "\n".join(lines)
