@@ -56,8 +56,7 @@ def flight_tab(linked: bool) -> rrb.Grid:
         _ts("Mass estimate vs truth (slug)", "/plant/propulsion/mass", "/fsw/estimate/mass"),
         _ts("Estimate errors, after the flight (%)", "/fsw/estimate/error_pct"),
         last,
-        rrb.TextLogView(name="Steering phase", origin="/fsw/phase_log"),
-        grid_columns=4, name="Flight",
+        grid_columns=4, name="Flight",        # 12 views; the phase log is the Steering tab's
     )
 
 

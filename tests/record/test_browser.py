@@ -103,8 +103,8 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path, playwright):
                     time.sleep(3.0)
                     png = page.screenshot()
                     counts = colour_cells(png)
-                    # every view of the grid but the text log (cell 11) shows lines
-                    plots = counts.ravel()[:11]
+                    # every view of the grid shows lines
+                    plots = counts.ravel()
                     if np.all(plots > 150):
                         break
                 # the README's picture is refreshed on request only: a test run leaves the
@@ -119,7 +119,7 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path, playwright):
         viewer.stop()
         shutil.rmtree(profile, ignore_errors=True)
     assert counts is not None
-    plots = counts.ravel()[:11]
+    plots = counts.ravel()
     assert np.all(plots > 150), f"views without data (series-colour pixels per cell):\n{counts}"
     assert not outside, f"the page tried to leave the machine: {outside}"
 
