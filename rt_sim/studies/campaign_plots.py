@@ -69,7 +69,7 @@ def plot_pred_vs_log(main: Table, path: Path) -> Path:
     axes[2].legend(fontsize=8, ncol=3)
     axes[2].set_xticks(x, [r.cond[0] for r in rows], rotation=35, ha="right", fontsize=8)
     return save(fig, "Predictive vs logarithmic steering (Tables 7-9 to 7-12)\n"
-                     f"{flown_with(rows)}", path)
+                     f"flown with {flown_with(rows)}", path)
 
 
 # --------------------------------------------------------------------------- Table 4-2
@@ -108,7 +108,7 @@ def plot_estimator_errors(t4_2: Table, case_results: dict, path: Path) -> Path:
     axes[1].set_xlabel("time, s")
     axes[0].legend(fontsize=7, ncol=2)
     return save(fig, "Thrust-mass estimator errors, Table 4-2 runs (estimate - truth)\n"
-                     f"{flown_with(t4_2.rows)}", path)
+                     f"flown with {flown_with(t4_2.rows)}", path)
 
 
 # --------------------------------------------------------------------------- Table 7-3
@@ -134,4 +134,4 @@ def plot_nsteer(t7_3: Table, path: Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     return save(fig, "Nsteer studies (Table 7-3): A 90 deg no wind, B 118 deg head wind, "
-                     f"C 10 % gradient head wind\n{flown_with(t7_3.rows)}", path)
+                     f"C 10 % gradient head wind\nflown with {flown_with(t7_3.rows)}", path)

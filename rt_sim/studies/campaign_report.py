@@ -33,7 +33,7 @@ def table_markdown(tab: Table, title: bool = True) -> str:
         heads += [f"{m.label} ours", "thesis"]
     lines = []
     if title:
-        lines += [f"### {tab.title}" if tab.id in ("main", "8-wind")
+        lines += [f"### {tab.title}" if tab.id in ("main", "8-wind", "beyond")
                   else f"### Table {tab.id}: {tab.title}", ""]
         if tab.kind == "flight":
             lines += [f"Flown with {flown_with(tab.rows)}.", ""]

@@ -78,8 +78,8 @@ def flown_with(rows) -> str:
             fsw = {(k, v) for k, v in case.sets if k.startswith("fsw.") and k != "fsw.steering"}
             shared = fsw if shared is None else shared & fsw
     if not shared:
-        return "flight software: default options (rtsim keys fsw.)"
-    return "flight software: " + ", ".join(f"{k}={v}" for k, v in sorted(shared))
+        return "default flight-software options (rtsim keys fsw.)"
+    return "flight-software options " + ", ".join(f"{k}={v}" for k, v in sorted(shared))
 
 
 @dataclass(frozen=True)
@@ -459,10 +459,38 @@ def table_8_drag() -> Table:
                   "on (the CA x 1.05 row above all).",))
 
 
+NOZZLE_LIMIT = Metric("nozzle_limit", "nozzle at a limit, frames", "nozzle_at_limit_frames",
+                      fmt="{:,.0f}")
+
+
+def table_beyond() -> Table:
+    """Off the thesis's matrix, where the thesis's algorithms are weakest: its own variable-
+    thrust profile flown with steering (no table of the thesis does), and the worst corners of
+    a sweep over thrust profile x launch angle x wind. No thesis values: the goals are issue
+    14's (|Q_err| <= 3 psf, max q-alpha under the limits, no frame at a nozzle limit)."""
+    rows = []
+    for wind in ("none", "head", "tail", "cross"):
+        rows.append(Row(("sawtooth", "90 deg", wind), {"": Case.of("sawtooth", **WINDS[wind])},
+                        {"max_qalpha": None, "q_err": None, "nozzle_limit": None}))
+    at118 = {**HEAD, "launch.angle_deg": 118.0}
+    for cond, case in ((("thrust 110 %", "118 deg", "head"), Case.of("thrust110", **at118)),
+                       (("10 % gradient", "118 deg", "head"), Case.of("gradient10", **at118)),
+                       (("nominal", "90 deg", "cross"), Case.of("crosswind"))):
+        rows.append(Row(cond, {"": case},
+                        {"max_qalpha": None, "q_err": None, "nozzle_limit": None}))
+    return Table("beyond", "Beyond the thesis's matrix (predictive steering, default options)",
+                 ("thrust", "launch", "wind"), (QA, QERR, NOZZLE_LIMIT), rows,
+                 ("The thesis flies the sawtooth profile (Fig. 2-5) in Table 4-2 only, for its "
+                  "estimator; here it is flown with steering. The other rows are the worst "
+                  "corners of a sweep of thrust profile x launch angle x wind. Goals (issue "
+                  "14): |Q_err| <= 3 psf, max q-alpha under 12,000 deg psf, no frame at a "
+                  "nozzle limit after 12 s.",))
+
+
 def all_tables() -> list[Table]:
     return [table_main(), table_7_9(), table_7_10(), table_7_11(), table_7_12(), table_7_13(),
             table_5_1(), table_4_2(), table_7_1(), table_7_2(), table_7_3(), table_7_5(),
-            table_7_6(), table_7_8(), table_8_wind(), table_8_drag()]
+            table_7_6(), table_7_8(), table_8_wind(), table_8_drag(), table_beyond()]
 
 
 

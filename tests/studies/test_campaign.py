@@ -213,4 +213,4 @@ def test_every_flight_table_says_which_flight_software_options_flew_it(tables):
     md = table_markdown(tables["4-2"])
     for key, value in THESIS_ESTIMATOR.items():
         assert f"{key}={value}" in md.split("|")[0], md[:400]
-    assert "default options" in table_markdown(tables["main"]).split("|")[0]
+    assert "default flight-software options" in table_markdown(tables["main"]).split("|")[0]
