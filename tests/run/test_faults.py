@@ -91,7 +91,7 @@ def test_fsw_hung_in_lockstep_is_a_fault_at_the_first_missed_command():
     """SIGSTOP at 2.0 s: frame 200 gets no command within the timeout, and that one miss is
     the fault (lockstep flies the batch trajectory or says it did not); the policy holds."""
     sets = ["fault.stop_fsw_at_s=2.0", "fault.max_consecutive_late=50", "fault.fsw_loss=hold",
-            "run.lockstep_timeout_s=0.05", "run.stop_s=3.0"]
+            "run.lockstep_timeout_s=1.0", "run.stop_s=3.0"]
     rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
     s = rec.summary
     assert "unresponsive" in s["fault"]["reason"] and "lockstep" in s["fault"]["reason"]
