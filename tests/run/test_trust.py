@@ -45,7 +45,7 @@ def test_first_flight_with_an_empty_numba_cache_flies_as_batch(tmp_path):
     rrd = tmp_path / "cold.rrd"
     proc, s = _rtsim(["fly", "nominal", "--mode", "lockstep", "--record", str(rrd),
                       "--viewer", "none"], tmp_path, env=env, timeout=900)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr      # the fault's own line
     assert list((tmp_path / "cache" / "rtsim" / "numba").iterdir()), "nothing was compiled"
     assert "plant lost" not in proc.stderr
     assert s["outcome"] == "ok" and s["late_commands"] == 0 and "fault" not in s
