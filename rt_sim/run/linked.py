@@ -119,7 +119,7 @@ class _Run:
                   f"{self.endpoint}", flush=True)
             if self.credential is not None:
                 print(f"rtsim: the run's credential is {self.credential_path} (mode 0600, "
-                      f"removed once a flight software is accepted); start it with "
+                      f"removed after the run); start the flight software with "
                       f"{CREDENTIAL_ENV}={self.credential_path} python -m flight_sw "
                       f"--run-id {self.run_id} --connect {self.endpoint}", flush=True)
             elif not self.opts.auth:
@@ -127,10 +127,10 @@ class _Run:
                       flush=True)
         wait_for_fsw(self.link, self.proc, self.opts.fsw)
         self.link.start_run()                 # one flight software per run: others are BUSY
-        # the flight software has the secret: the file goes now, so no process that starts
-        # later can read it (should the flight software's session end, no credential is left
-        # to take its place with)
-        self.remove_credential()
+        # The credential file stays until the run ends: removed at the handshake, zenoh
+        # dropped the accepted session in about 1 flight of 150 beside a second suite (the
+        # flight software's connection retry meeting a dictionary file that was gone, by the
+        # look of it), and either side then saw the other's liveliness go before frame 0.
 
     def end_of_run(self, frames: int, interrupted: bool) -> None:
         reason = EndReason.INTERRUPTED if interrupted else EndReason.BURNOUT

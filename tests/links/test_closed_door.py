@@ -75,16 +75,15 @@ def _intruder(run_id: str, endpoint: str, credential: tuple[str, str] | None,
 
 @pytest.fixture
 def run_hooks(monkeypatch):
-    """The run's credential as the plant creates it (and its secret, read then: the file is
-    gone once the flight software is accepted), and an event ``flying`` set from the
-    handshake's end to the frame loop's end."""
+    """The run's credential as the plant creates it (and its secret), and an event ``flying``
+    set from the handshake's end to the frame loop's end."""
     got: dict = {"started": threading.Event(), "flying": threading.Event()}
     create, start_run = auth.RunCredential.create.__func__, PlantLink.start_run
     end_of_run = linked._Run.end_of_run
 
     def spy_create(cls, run_id, user=auth.DEFAULT_USER):
         got["credential"] = cred = create(cls, run_id, user)
-        got["secret"] = auth.read_credential(cred.path)      # read while the file exists
+        got["secret"] = auth.read_credential(cred.path)
         return cred
 
     def spy_start(self):
@@ -215,7 +214,7 @@ def test_fsw_external_says_how_to_hand_over_the_credential_and_that_flies():
             line = plant.stdout.readline()
             assert line, "rtsim ended before it printed the credential"
         assert "credential" in line, line
-        cmd = line.split("start it with ", 1)[1].split()
+        cmd = line.split("flight software with ", 1)[1].split()
         env_kv, argv = cmd[0], cmd[1:]
         key, _, path = env_kv.partition("=")
         assert key == "RTSIM_CREDENTIAL_FILE" and stat.S_IMODE(os.stat(path).st_mode) == 0o600
@@ -227,7 +226,7 @@ def test_fsw_external_says_how_to_hand_over_the_credential_and_that_flies():
         assert plant.returncode == 0, rest
         assert fsw.returncode == 0, fsw.stderr
         assert "outcome                                  ok" in rest
-        assert not os.path.exists(path)          # gone once the flight software was accepted
+        assert not os.path.exists(path)          # gone with the run
     finally:
         if plant.poll() is None:
             plant.kill()
@@ -283,7 +282,7 @@ def test_a_second_token_neither_masks_the_flight_softwares_death(with_credential
     assert fault["frame"] == kill_frame and "liveliness" in fault["reason"], fault
     assert rec.summary["outcome"] == "fault"
     # once the flight software is dead its session's place is free, and a peer holding the
-    # secret (read before it was removed) may take it: it is too late to matter, the fault's
-    # policy flies every later frame without waiting for a command
+    # secret may take it: it is too late to matter, the fault's policy flies every later
+    # frame without waiting for a command
     assert seen["peers"] == 0 or with_credential, seen
     assert np.all(rec.nozzle_cmd[kill_frame:] == 0.0)
