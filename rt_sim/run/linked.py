@@ -26,8 +26,8 @@ from links.auth import CREDENTIAL_ENV, RunCredential
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
-from links.zenoh_config import (check_endpoints, file_sets, free_loopback_port, make_config,
-                                tcp_endpoint)
+from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, file_sets,
+                                free_loopback_port, make_config, tcp_endpoint)
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
 from rt_sim.run.flight import FlightRecord, finish_record
@@ -55,27 +55,35 @@ class _Run:
         self.scn, self.opts, self.mode = scn, opts, opts.mode
         self.run_id = opts.run_id or f"r{uuid.uuid4().hex[:10]}"
         self.recording_id = str(uuid.uuid4())
-        self.endpoint = opts.listen or tcp_endpoint(opts.port or free_loopback_port())
-        check_endpoints([self.endpoint], "--listen", allow_remote=opts.allow_remote)
+        # a free port is picked once the viewer has bound its own (choose_endpoint): picked
+        # first, the viewer's gRPC server once took the same one while the plant compiled
+        self.endpoint = opts.listen or (tcp_endpoint(opts.port) if opts.port else None)
+        if self.endpoint is not None:
+            check_endpoints([self.endpoint], "--listen", allow_remote=opts.allow_remote)
         check_endpoints(list(opts.connect), "--connect", allow_remote=opts.allow_remote)
-        # The closed door (links/auth.py): a per-run credential, unless turned off or the
-        # user's zenoh file brings its own (a remote flight computer's); and one remote
-        # session (one more per --connect endpoint) whatever the credential.
+        self._config(self.endpoint or DEFAULT_ENDPOINT, None)    # a bad zenoh file: now
         self.credential = None
-        if opts.auth and not file_sets(opts.zenoh_config, "transport/auth/usrpwd"):
-            self.credential = RunCredential.create(self.run_id)
-        try:
-            self.conf = make_config("plant", listen=[self.endpoint],
-                                    connect=list(opts.connect) or None,
-                                    user_config_path=opts.zenoh_config,
-                                    allow_remote=opts.allow_remote,
-                                    credential_file=self.credential_path, run_id=self.run_id,
-                                    max_sessions=1 + len(opts.connect))
-        except BaseException:
-            self.remove_credential()
-            raise
         self.lost = threading.Event()
         self.recorder = self.viewer = self.link = self.proc = None
+
+    def _config(self, endpoint: str, credential_path: str | None):
+        opts = self.opts
+        return make_config("plant", listen=[endpoint], connect=list(opts.connect) or None,
+                           user_config_path=opts.zenoh_config, allow_remote=opts.allow_remote,
+                           credential_file=credential_path, run_id=self.run_id,
+                           max_sessions=1 + len(opts.connect))
+
+    def choose_endpoint(self) -> None:
+        """The listen endpoint and the plant's zenoh config. The closed door (links/auth.py):
+        a per-run credential, unless turned off or the user's zenoh file brings its own (a
+        remote flight computer's); and one remote session (one more per --connect endpoint)
+        whatever the credential."""
+        opts = self.opts
+        if self.endpoint is None:
+            self.endpoint = tcp_endpoint(free_loopback_port())
+        if opts.auth and not file_sets(opts.zenoh_config, "transport/auth/usrpwd"):
+            self.credential = RunCredential.create(self.run_id)
+        self.conf = self._config(self.endpoint, self.credential_path)
 
     @property
     def credential_path(self) -> str | None:
@@ -172,6 +180,7 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     rec = None
     try:
         run.open_recorder()
+        run.choose_endpoint()
         run.start_fsw()
         warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
         run.open_link()
