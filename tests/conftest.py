@@ -5,6 +5,7 @@ import copy
 import dataclasses
 import functools
 import os
+import time
 
 import numpy as np
 import pytest
@@ -87,3 +88,26 @@ def open_door(tmp_path) -> dict:
     path = tmp_path / "open-door.json5"
     path.write_text("{transport: {unicast: {max_sessions: 4}}}\n")
     return {"auth": False, "zenoh_config": str(path)}
+
+
+def poll_until(pred, timeout: float) -> bool:
+    """Poll ``pred`` every 5 ms until it holds or ``timeout`` s pass; its last value."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.005)
+    return pred()
+
+
+def listening(pids) -> list[tuple[str, int, int]]:
+    """(ip, port, pid) of every listening TCP socket of ``pids`` (gone processes skipped)."""
+    import psutil
+    out = []
+    for pid in pids:
+        try:
+            conns = psutil.Process(pid).net_connections(kind="inet")
+        except psutil.NoSuchProcess:
+            continue
+        out += [(c.laddr.ip, c.laddr.port, pid) for c in conns if c.status == psutil.CONN_LISTEN]
+    return out

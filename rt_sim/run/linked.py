@@ -135,10 +135,9 @@ class _Run:
                       flush=True)
         wait_for_fsw(self.link, self.proc, self.opts.fsw)
         self.link.start_run()                 # one flight software per run: others are BUSY
-        # The credential file stays until the run ends: removed at the handshake, zenoh
-        # dropped the accepted session in about 1 flight of 150 beside a second suite (the
-        # flight software's connection retry meeting a dictionary file that was gone, by the
-        # look of it), and either side then saw the other's liveliness go before frame 0.
+        # The credential file stays until the run ends (close): while it was removed here,
+        # the link dropped at frame 0 more often beside a second suite (a drop whose cause is
+        # still open: it also happens without the removal).
 
     def end_of_run(self, frames: int, interrupted: bool) -> None:
         reason = EndReason.INTERRUPTED if interrupted else EndReason.BURNOUT

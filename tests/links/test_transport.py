@@ -4,6 +4,7 @@ Every test opens its sessions on a fresh free loopback port, waits only with bou
 timeouts, and closes everything it opened (fixtures close in ``finally``)."""
 from __future__ import annotations
 
+import functools
 import json
 import os
 import math
@@ -13,6 +14,8 @@ import time
 import zlib
 
 import pytest
+
+from conftest import poll_until
 
 from links import wire
 from links.messages import (
@@ -54,13 +57,7 @@ def frame(k: int) -> SensorFrame:
     )
 
 
-def wait_until(pred, timeout: float = WAIT) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.005)
-    return pred()
+wait_until = functools.partial(poll_until, timeout=WAIT)
 
 
 @pytest.fixture

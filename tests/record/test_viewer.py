@@ -16,7 +16,7 @@ import pytest
 
 from rt_sim.record.recording import record_flight, recording_ids
 from rt_sim.record.viewer import HOST, resolve_mode, start_viewer
-from conftest import default_sigint
+from conftest import default_sigint, listening
 
 ROOT = Path(__file__).resolve().parents[2]
 GRPC_READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"
@@ -25,18 +25,6 @@ GRPC_READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"
 @pytest.fixture(scope="module")
 def nominal_rrd(tmp_path_factory, flight):
     return record_flight(flight("nominal"), tmp_path_factory.mktemp("view") / "nominal.rrd")
-
-
-def listening(pids) -> list[tuple[str, int, int]]:
-    """(ip, port, pid) of every listening TCP socket of ``pids``."""
-    out = []
-    for pid in pids:
-        try:
-            conns = psutil.Process(pid).net_connections(kind="inet")
-        except psutil.NoSuchProcess:
-            continue
-        out += [(c.laddr.ip, c.laddr.port, pid) for c in conns if c.status == psutil.CONN_LISTEN]
-    return out
 
 
 def tree(pid: int) -> list[int]:

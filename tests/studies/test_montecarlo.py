@@ -13,6 +13,8 @@ import tomllib
 import psutil
 import pytest
 
+from conftest import listening
+
 from flight_sw.options import OptionError
 from rt_sim.studies import montecarlo as mc
 from rt_sim.studies.dispersions import (default_dispersions_path, load_dispersions,
@@ -162,17 +164,6 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _listening(pids) -> list:
-    out = []
-    for pid in pids:
-        try:
-            conns = psutil.Process(pid).net_connections(kind="inet")
-        except psutil.NoSuchProcess:
-            continue
-        out += [c.laddr for c in conns if c.status == psutil.CONN_LISTEN]
-    return out
-
-
 def _stop(procs) -> None:
     """Terminate the scheduler and worker processes we started, and their children, by pid."""
     pids = []
@@ -229,8 +220,8 @@ def test_identical_on_a_separately_started_local_scheduler(campaign_twice, dset,
             tree = [p.pid for p in procs]
             for p in procs:
                 tree += [c.pid for c in psutil.Process(p.pid).children(recursive=True)]
-            for laddr in _listening(tree):
-                assert laddr.ip == "127.0.0.1", laddr
+            for sock in listening(tree):
+                assert sock[0] == "127.0.0.1", sock
         assert mc.runs_csv(b) == mc.runs_csv(a)
         assert b.engine == f"cluster {addr}, 2 workers"
     finally:
@@ -242,7 +233,7 @@ def test_embedded_cluster_is_loopback_only():
     """Every socket the embedded cluster opens (scheduler, its HTTP endpoint and the nannies
     in this process; the worker processes) listens on 127.0.0.1."""
     me = psutil.Process()
-    before = set(_listening([me.pid]))
+    before = set(listening([me.pid]))
     with Engine(None, n_workers=2, progress=False) as engine:
         cluster = engine.cluster
         addrs = [cluster.scheduler_address] + [w.address for w in cluster.workers.values()]
@@ -250,12 +241,12 @@ def test_embedded_cluster_is_loopback_only():
         assert len(addrs) == 1 + 2 + 2
         for a in addrs:
             assert a.startswith("tcp://127.0.0.1:"), a
-        new = set(_listening([me.pid])) - before
+        new = set(listening([me.pid])) - before
         assert new, "the scheduler listens in this process"
         children = [c.pid for c in me.children(recursive=True)]
         assert set(engine.worker_pids) <= set(children) and len(engine.worker_pids) == 2
-        for laddr in list(new) + _listening(engine.worker_pids):
-            assert laddr.ip == "127.0.0.1", laddr
+        for sock in list(new) + listening(engine.worker_pids):
+            assert sock[0] == "127.0.0.1", sock
 
 
 # ------------------------------------------------------------------ failures and output

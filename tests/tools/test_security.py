@@ -5,6 +5,7 @@ test time with the openssl command line tool, every wait bounded, every session 
 """
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 import stat
@@ -14,6 +15,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from conftest import poll_until
 import zenoh
 
 import json5
@@ -86,13 +89,7 @@ def frame(k: int) -> SensorFrame:
                                 (1.0, 0.0, 0.0, 0.0)))
 
 
-def wait_until(pred, timeout: float = WAIT) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.005)
-    return pred()
+wait_until = functools.partial(poll_until, timeout=WAIT)
 
 
 def fsw_conf(certs, endpoint, mutate=None, *, mtls=True, timeout_s=None):
