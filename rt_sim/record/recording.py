@@ -448,8 +448,12 @@ class PlantRecorder:
             o = np.array([a[1] for a in arrows])
             v = np.array([a[2] for a in arrows])
             self.queue.put(lambda: log_vehicle(self.rec, t, o, v))
-        self.queue.put(lambda: [log_reference_lines(self.rec, lines, t_end, t_end, declare=False)
-                                for lines in self.lines])
+        self.queue.put(lambda: self._extend_lines(t_end))
+
+    def _extend_lines(self, t_end: float) -> None:
+        """Carry every reference line on to ``t_end`` (the sender's thread)."""
+        for lines in self.lines:
+            log_reference_lines(self.rec, lines, t_end, t_end, declare=False)
 
     def flush(self) -> None:
         self.truth.flush()
