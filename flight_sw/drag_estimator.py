@@ -48,6 +48,7 @@ misfit, so they fly as before; the sawtooth falls back at 13.6 s.
 """
 from __future__ import annotations
 
+import collections
 import math
 
 import numpy as np
@@ -94,7 +95,7 @@ class DragScaleEstimator:
         self.r = sigma_z_lbf ** 2
         self.n_updates = 0
         self.n_misfits = 0                        # measurements with nu^2 / s > GATE_NIS
-        self._recent: list[bool] = []             # misfit or not, the last GATE_WINDOW
+        self._recent = collections.deque(maxlen=GATE_WINDOW)   # misfit or not, the latest
         self.fallback_t_s: float | None = None    # when the model was found not to fit
 
     @property
@@ -119,7 +120,7 @@ class DragScaleEstimator:
         innov = z_lbf - sum(h[i] * th[i] for i in range(3))
         misfit = innov * innov > GATE_NIS * s
         self.n_misfits += misfit
-        self._recent = (self._recent + [misfit])[-GATE_WINDOW:]
+        self._recent.append(misfit)
         if sum(self._recent) > MAX_MISFITS:
             self.fallback_t_s = t_s
             return self.kd
