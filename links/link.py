@@ -6,6 +6,7 @@ docstring describes the keys and receive modes.
 from __future__ import annotations
 
 import collections
+import os
 import queue
 import threading
 import time
@@ -27,6 +28,19 @@ CONTROL_TYPES = (MsgType.HELLO, MsgType.HEARTBEAT, MsgType.END_OF_RUN)
 DEFAULT_POLL_INTERVAL_S = 50e-6
 RX_MODES = ("queue", "channel")
 _CLOSED = object()  # put in the data queue by close() to wake a blocked reader
+
+
+_zenoh_log_on = False
+
+
+def zenoh_log_from_env() -> None:
+    """Turn zenoh's own log on (to stderr) when ``RUST_LOG`` is set, e.g.
+    ``RUST_LOG=zenoh_transport=debug``; once per process, before the first session. Off by
+    default: a user sees rtsim's one-line messages, not zenoh's."""
+    global _zenoh_log_on
+    if not _zenoh_log_on and os.environ.get("RUST_LOG"):
+        zenoh.init_log_from_env_or("warn")
+        _zenoh_log_on = True
 
 
 def put_bounded(q: queue.SimpleQueue, raw, capacity: int) -> bool:
@@ -84,6 +98,7 @@ class _Link:
 
         me, peer = self.ROLE.name.lower(), self.PEER.name.lower()
         data_key_in = getattr(self.keys, self.DATA_IN)
+        zenoh_log_from_env()
         self.session = zenoh.open(config)
         try:
             k = self.keys
