@@ -15,12 +15,17 @@ A third: the thrust-mass estimator's mass flow is the Eq. 4.12 thrust over Isp g
 
 ``fsw.estimator_mode = "thesis"`` with ``fsw.drag_model = "fixed"`` and ``fsw.mass_flow =
 "thesis"`` is Sec. 4's estimator exactly (earth-relative q, the stored CA as is, Eq. 4.9).
+
+A fourth: the launch maneuver is targeted for the measured launch angle, with an earlier
+pitchover (``fsw.launch_maneuver = "targeted"``, flight_sw/launch.py); ``"vertical"`` is the
+reproduction's kick, targeted for a 90 deg launch whatever the launch.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from typing import Any
 
+from flight_sw.launch import PROGRAMS
 from flight_sw.options import (Option, OptionError, between, check_conditions, greater,
                                validate)
 
@@ -73,6 +78,9 @@ FSW_SCHEMA: dict[str, Option] = {
                              "estimated in flight beside thrust level and gradient, used by "
                              "the thrust-mass estimator and the predictor",
                              choices=("fixed", "adaptive")),
+    "fsw.launch_maneuver": Option(str, "targeted",
+                                  "; ".join(f"{p.name}: {p.what}" for p in PROGRAMS.values()),
+                                  choices=tuple(PROGRAMS)),
     "fsw.mass_flow": Option(str, "midpoint",
                             "thesis: dM = M_{k-1} A_thrust Ts / (Isp g) (Eq. 4.9); midpoint: "
                             "dM = F_est Ts / (Isp g) with F_est of Eq. 4.12, mass flow "
@@ -99,6 +107,7 @@ class FswConfig:
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"
+    launch_maneuver: str = "targeted"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

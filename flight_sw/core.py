@@ -27,11 +27,12 @@ from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
 from flight_sw.fixed_steering import ExponentialSteering, LogarithmicSteering
-from flight_sw.launch import T_KICK_S, kick_attitude_cmd
+from flight_sw.launch import (KT_GAMMA_KICKF, KT_THETA_0, PROGRAMS, T_KICK_S,
+                              kick_attitude_cmd, kick_row, kick_value)
 from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveSteering
 from flight_sw.predictor import scaled_table
-from flight_sw.prelaunch import build_reference
+from flight_sw.prelaunch import build_reference, kick_table, kick_times_s
 from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
@@ -46,15 +47,24 @@ FLARE_CYCLES = 10           # a steering command change is parcelled over 10 con
 
 PHASE_NAMES = S.PHASE_NAMES
 
-_REFERENCES: dict[float, object] = {}
+_PRELAUNCH: dict[tuple[float, str], tuple] = {}
 
 
-def reference_for(q_desired_psf: float):
-    """Prelaunch reference for a Q_desired, computed once per process."""
-    ref = _REFERENCES.get(q_desired_psf)
-    if ref is None:
-        ref = _REFERENCES[q_desired_psf] = build_reference(q_desired_psf)
-    return ref
+def prelaunch_for(q_desired_psf: float, launch_maneuver: str) -> tuple:
+    """(reference, kick table) for a Q_desired and launch program, computed once per process
+    (the targeted program's table: ~0.2 s)."""
+    key = (q_desired_psf, launch_maneuver)
+    out = _PRELAUNCH.get(key)
+    if out is None:
+        prog = PROGRAMS[launch_maneuver]
+        out = _PRELAUNCH[key] = (build_reference(q_desired_psf, prog),
+                                 kick_table(q_desired_psf, prog))
+    return out
+
+
+def reference_for(q_desired_psf: float, launch_maneuver: str = "targeted"):
+    """The prelaunch reference alone (prelaunch_for)."""
+    return prelaunch_for(q_desired_psf, launch_maneuver)[0]
 
 
 # ---- the 100 Hz kernels --------------------------------------------------------------------
@@ -115,7 +125,7 @@ def flared_alpha_cmd(fs):
 
 
 @njit(cache=True)
-def control_cycle(fs, cv, kick_t_s, kick_gamma, kc_log, tlm):
+def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
     """Flare-in and control -> nozzle command (cv[C_CMD]), and the cycle's telemetry row."""
     fs[S.CYCLE] += 1.0
     t = cv[S.C_T]
@@ -123,8 +133,13 @@ def control_cycle(fs, cv, kick_t_s, kick_gamma, kc_log, tlm):
     rate_p, rate_y = cv[S.C_RATE], cv[S.C_RATE + 1]
     if t < T_KICK_S:
         fs[S.PHASE] = S.PHASE_KICK if fs[S.LIFTED_OFF] != 0.0 else S.PHASE_PAD
-        theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], fs[S.THETA_0],
-                                    fs[S.GAMMA_KICKF], kick_t_s, kick_gamma)
+        if math.isnan(fs[S.KICK_ROW]):              # the kick targeted for the measured launch
+            row = kick_row(kick_tab, fs[S.KICK_THETA_LAUNCH])
+            fs[S.KICK_ROW] = row
+            fs[S.THETA_0] = kick_value(kick_tab, row, KT_THETA_0)
+            fs[S.GAMMA_KICKF] = kick_value(kick_tab, row, KT_GAMMA_KICKF)
+        theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], kick_t_s,
+                                    kick_tab, fs[S.KICK_ROW])
         err_p = wrap_pi(theta_c - cv[S.C_THETA])
         err_y = wrap_pi(0.0 - cv[S.C_PSI])
         fs[S.E_BIAS0] = err_p
@@ -161,7 +176,8 @@ class FlightSoftware:
 
     def __init__(self, cfg: FswConfig | None = None):
         self.cfg = cfg = cfg or FswConfig()
-        self.ref = ref = reference_for(cfg.q_desired_psf)
+        self.ref, kick_tab = prelaunch_for(cfg.q_desired_psf, cfg.launch_maneuver)
+        ref = self.ref
         self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale,
                                           adaptive_drag=cfg.drag_model == "adaptive",
                                           midpoint_mass_flow=cfg.mass_flow == "midpoint")
@@ -176,8 +192,8 @@ class FlightSoftware:
             self.steering = ExponentialSteering(ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks)
         self.predictive = isinstance(self.steering, PredictiveSteering)
         self.wind_mode = cfg.estimator_mode == "wind"
-        self.kick_t_s = np.ascontiguousarray(ref.kick_t_s, dtype=np.float64)
-        self.kick_gamma = np.ascontiguousarray(ref.kick_gamma, dtype=np.float64)
+        self.kick_t_s = kick_times_s()
+        self.kick_tab = kick_tab
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
         fs[S.MASS_EST] = vm.M0_SLUG
@@ -192,8 +208,8 @@ class FlightSoftware:
         fs[S.P_SCALE] = cfg.pressure_scale
         fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
         fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
-        fs[S.THETA_0] = ref.theta_0
-        fs[S.GAMMA_KICKF] = ref.gamma_kickf
+        fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set on the first cycle (KICK_ROW)
+        fs[S.KICK_ROW] = math.nan
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
         self.tlm_names = tuple(n for n in S.TLM_NAMES
@@ -224,9 +240,9 @@ class FlightSoftware:
             spare.step(imu, nav, k)
 
     def kernel_state(self) -> tuple:
-        """What the 100 Hz kernels take, in one tuple: (fs, cv, kick_t_s, kick_gamma, kc_log),
+        """What the 100 Hz kernels take, in one tuple: (fs, cv, kick_t_s, kick_tab, kc_log),
         the state vectors updated in place (a fused loop calls the kernels with it)."""
-        return (self.fs, self.cv, self.kick_t_s, self.kick_gamma, self.kc_log)
+        return (self.fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log)
 
     # ---- the control cycle ---------------------------------------------------------------
     def step(self, imu: ImuFrame, nav: NavFrame, seq: int = -1) -> NozzleCommand:
@@ -240,7 +256,7 @@ class FlightSoftware:
         estimate_cycle(self.fs, sens, self.cv, t_s)
         if steering_due(self.fs):
             self.steering_cycle()
-        control_cycle(self.fs, self.cv, self.kick_t_s, self.kick_gamma, self.kc_log,
+        control_cycle(self.fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log,
                       self.tlm_row)
         return float(self.cv[S.C_CMD]), float(self.cv[S.C_CMD + 1])
 

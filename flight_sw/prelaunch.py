@@ -8,7 +8,9 @@ zero-alpha trajectory to burnout with the predictor. It iterates
 * gamma_kickf so that the zero-alpha continuation reaches Q_desired at burnout (Sec. 5.2.1),
 
 and from that reference trajectory fits the logarithmic slope M (Eq. 5.15) and the exponential
-k_s and gamma_cmdf (Eq. 5.12-5.13, at max q and just before tailoff).
+k_s and gamma_cmdf (Eq. 5.12-5.13, at max q and just before tailoff). The kick table
+(:func:`kick_table`, flight_sw/launch.py) repeats the kick's targeting for each launch angle of
+the launch maneuver's program (~3 ms each).
 """
 from __future__ import annotations
 
@@ -19,7 +21,8 @@ import numpy as np
 from numba import njit
 
 from flight_sw import vehicle_model as vm
-from flight_sw.launch import T_KICK_S, kick_theta_cmd
+from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_LAUNCH, KT_T_HOLD, KT_T_PITCH,
+                              KT_THETA_0, PROGRAMS, T_KICK_S, KickProgram, kick_theta_cmd)
 from flight_sw.predictor import RK4, integrate, predict_burnout, scaled_table
 
 RAIL_LENGTH_FT = 30.0         # the launcher, known to the flight software
@@ -27,14 +30,14 @@ KICK_STEP_S = 0.01
 
 
 @njit(cache=True)
-def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
+def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t_pitch_s):
     """Point-mass model of the kick, attitude = program: (V, gamma, H, m) at t_end."""
-    out = kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end)
+    out = kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t_pitch_s)
     return out[0], out[1], out[2], out[3]
 
 
 @njit(cache=True)
-def kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
+def kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t_pitch_s):
     """As kick_flight, plus gamma every 0.1 s: (V, gamma, H, m, times, gammas)."""
     h = KICK_STEP_S
     t = 0.0
@@ -62,7 +65,7 @@ def kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end):
         fp = f - vm.pressure_est(alt, 1.0) * vm.NOZZLE_AREA_FT2
         if fp < 0.0:
             fp = 0.0
-        theta = kick_theta_cmd(t, theta_launch, theta_0, gamma_kickf)
+        theta = kick_theta_cmd(t, theta_launch, theta_0, gamma_kickf, t_hold_s, t_pitch_s)
         if dist < RAIL_LENGTH_FT:
             acc = fp / m - g * math.sin(theta_launch)
             if acc > 0.0 or v > 0.0:
@@ -93,8 +96,6 @@ class Reference:
 
     theta_0: float
     gamma_kickf: float
-    kick_t_s: np.ndarray          # the kick's velocity direction, every 0.1 s
-    kick_gamma: np.ndarray
     v_kick_fps: float
     alt_kick_ft: float
     mass_kick_slug: float
@@ -126,28 +127,59 @@ def _secant(fun, x0, x1, tol, iters=30):
     return x1
 
 
-def target_kick(q_desired_psf: float, theta_launch: float = math.pi / 2) -> tuple[float, float]:
-    """(theta_0, gamma_kickf) for alpha(12 s) = 0 and Q(burnout) = Q_desired, nominal flight."""
+def target_kick(q_desired_psf: float, theta_launch: float = math.pi / 2,
+                t_hold_s: float = PROGRAMS["targeted"].t_hold_s,
+                t_pitch_s: float = PROGRAMS["targeted"].t_pitchover_end_s) -> tuple[float, float]:
+    """(theta_0, gamma_kickf) for alpha(12 s) = 0 and Q(burnout) = Q_desired, nominal thrust,
+    no wind, launched at ``theta_launch``, pitching over from ``t_hold_s`` to ``t_pitch_s``."""
     tab = vm.NOMINAL_THRUST_TABLE
+    th, tp = t_hold_s, t_pitch_s
 
     def theta0_for(gk):
         # velocity meets attitude at the end of the kick
-        return _secant(lambda th0: kick_flight(theta_launch, th0, gk, tab, T_KICK_S)[1] - gk,
-                       gk + math.radians(8.0), gk + math.radians(10.0), 1e-7)
+        return _secant(lambda th0: kick_flight(theta_launch, th0, gk, tab, T_KICK_S, th, tp)[1]
+                       - gk, gk + math.radians(8.0), gk + math.radians(10.0), 1e-7)
 
     def q_miss(gk):
         th0 = theta0_for(gk)
-        v, gam, alt, m = kick_flight(theta_launch, th0, gk, tab, T_KICK_S)
+        v, gam, alt, m = kick_flight(theta_launch, th0, gk, tab, T_KICK_S, th, tp)
         return _zero_alpha_q(v, gam, alt, m, tab) - q_desired_psf
 
     gk = _secant(q_miss, math.radians(66.0), math.radians(68.0), 0.01)
     return theta0_for(gk), gk
 
 
-def build_reference(q_desired_psf: float) -> Reference:
+def kick_table(q_desired_psf: float, program: KickProgram) -> np.ndarray:
+    """The launch maneuver's kick table (flight_sw/launch.py ``KT_*`` columns): a row per
+    launch angle of ``program``, each the kick targeted for that launch."""
+    rows = []
+    for angle_deg in program.launch_grid_deg:
+        la = math.radians(angle_deg)
+        th, tp = program.t_hold_s, program.t_pitchover_end_s
+        th0, gk = target_kick(q_desired_psf, la, th, tp)
+        hist = kick_history(la, th0, gk, vm.NOMINAL_THRUST_TABLE, T_KICK_S, th, tp)
+        row = np.empty(KT_GAMMA + hist[5].size)
+        row[KT_LAUNCH], row[KT_THETA_0], row[KT_GAMMA_KICKF] = la, th0, gk
+        row[KT_T_HOLD], row[KT_T_PITCH] = th, tp
+        row[KT_GAMMA:] = hist[5]
+        rows.append(row)
+    return np.ascontiguousarray(np.array(rows))
+
+
+def kick_times_s() -> np.ndarray:
+    """The times of the kick table's reference columns (every 0.1 s of the kick)."""
+    n = int(round(T_KICK_S / KICK_STEP_S))
+    return np.arange(n // 10 + 1) * (10 * KICK_STEP_S)
+
+
+def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targeted"]
+                    ) -> Reference:
+    """The reference of the nominal flight (90 deg launch, ``program``'s pitchover), whose
+    zero-alpha continuation the fixed steering laws are fitted to."""
     tab = vm.NOMINAL_THRUST_TABLE
-    th0, gk = target_kick(q_desired_psf)
-    v, gam, alt, m, kick_t, kick_g = kick_history(math.pi / 2, th0, gk, tab, T_KICK_S)
+    th, tp = program.t_hold_s, program.t_pitchover_end_s
+    th0, gk = target_kick(q_desired_psf, math.pi / 2, th, tp)
+    v, gam, alt, m = kick_flight(math.pi / 2, th0, gk, tab, T_KICK_S, th, tp)
     stab = scaled_table(tab, m, 1.0)
     tau_bo = float(stab[-1, 0])
     n = int(math.floor(tau_bo / 0.1))
@@ -176,8 +208,7 @@ def build_reference(q_desired_psf: float) -> Reference:
     t1, t2 = times[i1], times[i2]
     ks = math.log(vels[i2] * math.cos(gams[i1]) / (vels[i1] * math.cos(gams[i2]))) / (t2 - t1)
     g_cmdf = gk - vm.G_FPS2 * math.cos(gams[i1]) * math.exp(ks * (t1 - T_KICK_S)) / (vels[i1] * ks)
-    return Reference(theta_0=th0, gamma_kickf=gk, kick_t_s=kick_t, kick_gamma=kick_g,
-                     v_kick_fps=v, alt_kick_ft=alt, mass_kick_slug=m,
+    return Reference(theta_0=th0, gamma_kickf=gk, v_kick_fps=v, alt_kick_ft=alt, mass_kick_slug=m,
                      q_burnout_psf=float(qs[-1]), t_burnout_s=t_bo, times_s=times,
                      gamma_rad=gams, vel_fps=vels, alt_ft=alts, qbar_psf=qs, log_slope=log_slope, exp_ks=ks,
                      exp_gamma_cmdf=g_cmdf, t_maxq_s=float(t1))

@@ -54,7 +54,8 @@ AID_CFG = 45             # fsw.true_thrust_mass
 THETA_0 = 46             # launch: prelaunch targets
 GAMMA_KICKF = 47
 KD_EST = 48              # drag_estimator: the factor on the stored drag (1: fixed model)
-N_FS = 49
+KICK_ROW = 49            # launch: the kick table's fractional row for the measured launch
+N_FS = 50
 
 PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")

@@ -40,7 +40,7 @@ def fly_until_steering(k0, n, resume, loop, sensor_model, aided, fsw, plant_tabs
     tlm), filled by frame."""
     x, ideal, cmd_prev, truth_prev = loop
     noise, err, mstate = sensor_model
-    fs, cv, kick_t_s, kick_gamma, kc_log = fsw
+    fs, cv, kick_t_s, kick_tab, kc_log = fsw
     P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab = plant_tabs
     truth, cmds, sent, tlm = out
     cmd_new = np.empty(2)
@@ -54,7 +54,7 @@ def fly_until_steering(k0, n, resume, loop, sensor_model, aided, fsw, plant_tabs
             estimate_cycle(fs, s, cv, (k * FRAME_PERIOD_NS) * 1e-9)
             if steering_due(fs):
                 return k
-        control_cycle(fs, cv, kick_t_s, kick_gamma, kc_log, tlm[k])
+        control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm[k])
         cmd_new[0] = cv[S.C_CMD]
         cmd_new[1] = cv[S.C_CMD + 1]
         x_new, ideal_new, truth_new = plant.plant_frame(x, k, cmd_prev, cmd_new, P, thrust_tab,

@@ -43,6 +43,11 @@ from rt_sim.studies.thesis_tables import (EST_T_CHECK_S, EST_T_START_S, INTEGRAT
 HISTORY_T_START_S = 5.0
 PREDICTIVE_Q_ERR_BOUND_PSF = 20.0
 LOG_MISS_PSF = 80.0
+# where the logarithmic law must miss as the thesis's does. The thesis's misses in Tables
+# 7-11/7-12 are all at 118 deg, and they belong to the kick targeted for a vertical launch:
+# they are checked in that kick's reproduction, 8-kick (the default kick, targeted for the
+# launch flown, brings them down to 37-78 psf).
+LOG_MISS_TABLES = ("7-9", "7-10", "8-kick")
 QALPHA_LIMIT_DEG_PSF = 12_000.0
 
 
@@ -181,11 +186,17 @@ def _predictive_misses(tabs: dict) -> list[str]:
             if not abs(row.ours["q_err"]) <= PREDICTIVE_Q_ERR_BOUND_PSF]
 
 
+def log_miss_expected(tid: str, row) -> bool:
+    """Must the logarithmic law miss in this row as the thesis's does (> LOG_MISS_PSF)?"""
+    return (tid in LOG_MISS_TABLES and row.cases[""].steering == "logarithmic"
+            and abs(row.thesis["q_err"]) > LOG_MISS_PSF)
+
+
 def _logarithmic_misses(tabs: dict) -> list[str]:
     return [f"Table {tid} {' / '.join(row.cond)}: {row.ours['q_err']:+.2f} "
             f"(thesis {row.thesis['q_err']:+.2f})"
-            for tid, row in _rows_of(tabs, ("7-9", "7-10", "7-11", "7-12"), "logarithmic")
-            if abs(row.thesis["q_err"]) > LOG_MISS_PSF
+            for tid, row in _rows_of(tabs, LOG_MISS_TABLES, "logarithmic")
+            if log_miss_expected(tid, row)
             and not abs(row.ours["q_err"]) > LOG_MISS_PSF]
 
 

@@ -3,7 +3,8 @@
 What each table flies (a ``Case``: built-in scenario, steering law, ``--set`` overrides), what
 it reports (``Metric``) and the thesis's value of each (from the OCR text of the thesis,
 seed/000_a64e70de97fbc583.txt): Tables 7-9 to 7-13, 5-1, 4-2, 7-1 and 7-2 (no flight), 7-3,
-7-5, 7-6, 7-8, the main table ("main", Tables 7-9 to 7-13 in one) and the reproductions 8-wind and 8-drag.
+7-5, 7-6, 7-8, the main table ("main", Tables 7-9 to 7-13 in one) and the reproductions
+8-wind, 8-drag and 8-kick.
 Flying them is rt_sim.studies.campaign, writing them rt_sim.studies.campaign_report.
 """
 from __future__ import annotations
@@ -25,6 +26,8 @@ THESIS_ESTIMATOR = {"fsw.estimator_mode": "thesis", "fsw.drag_model": "fixed",
                     "fsw.mass_flow": "thesis"}
 # its drag and mass flow alone (wind-aware q kept): what table 8-drag isolates
 THESIS_DRAG = {"fsw.drag_model": "fixed", "fsw.mass_flow": "thesis"}
+# the reproduction's launch maneuver, targeted for a 90 deg launch whatever the launch
+THESIS_KICK = {"fsw.launch_maneuver": "vertical"}
 EST_T_START_S = 16.0              # Table 4-2: maximum errors for t > 16 s
 EST_T_CHECK_S = 39.0              # and the errors at 39 s
 
@@ -459,6 +462,35 @@ def table_8_drag() -> Table:
                   "on (the CA x 1.05 row above all).",))
 
 
+def table_8_kick() -> Table:
+    """Reproduction beside improvement: Table 7-12's tilted launches with the reproduction's
+    launch maneuver.
+
+    The default kick is targeted for the measured launch angle (``fsw.launch_maneuver =
+    targeted``, flight_sw/launch.py); this table flies the 62 and 118 deg rows of Table 7-12
+    with ``fsw.launch_maneuver = vertical``, the kick targeted for a 90 deg launch that the
+    thesis's tables were reproduced with. The logarithmic law's misses at 118 deg (82-99 psf in
+    the thesis) are a property of that kick: with the targeted one they shrink."""
+    rows = []
+    for steer in ("predictive", "logarithmic"):
+        for launch in (62, 118):
+            for wind in ("none", "tail", "head", "cross"):
+                v = T7_12[launch][wind]
+                qa, t, qe = v[:3] if steer == "predictive" else v[3:]
+                rows.append(_r((steer, f"{launch} deg", wind),
+                               wind_case(launch, wind, steer).with_sets(**THESIS_KICK),
+                               qa, t, qe))
+    return Table("8-kick", "Tilted launches with the kick targeted for a vertical launch "
+                 "(fsw.launch_maneuver = vertical)", ("steering", "launch", "wind"),
+                 FLIGHT_METRICS, rows,
+                 ("Table 7-12's 62 and 118 deg rows with the launch maneuver the thesis's "
+                  "tables were first reproduced with: targeted for a 90 deg launch, pitchover "
+                  "at 2-5 s, its correction pulling every launch toward the vertical launch's "
+                  "gamma history. The default (fsw.launch_maneuver = targeted) is targeted for "
+                  "the measured launch angle, pitchover at 1.5-3 s; this is the reproduction "
+                  "it improves on.",))
+
+
 NOZZLE_LIMIT = Metric("nozzle_limit", "nozzle at a limit, frames", "nozzle_at_limit_frames",
                       fmt="{:,.0f}")
 
@@ -490,7 +522,8 @@ def table_beyond() -> Table:
 def all_tables() -> list[Table]:
     return [table_main(), table_7_9(), table_7_10(), table_7_11(), table_7_12(), table_7_13(),
             table_5_1(), table_4_2(), table_7_1(), table_7_2(), table_7_3(), table_7_5(),
-            table_7_6(), table_7_8(), table_8_wind(), table_8_drag(), table_beyond()]
+            table_7_6(), table_7_8(), table_8_wind(), table_8_drag(), table_8_kick(),
+            table_beyond()]
 
 
 

@@ -56,8 +56,7 @@ def _log_rows():
     out = []
     for tab in all_tables():
         for i, row in enumerate(tab.rows):
-            if tab.id in BOUND_TABLES and row.cases[""].steering == "logarithmic" \
-                    and abs(row.thesis["q_err"]) > campaign.LOG_MISS_PSF:
+            if campaign.log_miss_expected(tab.id, row):
                 out.append(pytest.param(tab.id, i, id=f"{tab.id}:{'/'.join(row.cond)}"))
     return out
 

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from flight_sw.config import FswConfig
+from flight_sw.launch import PROGRAMS
 from rt_sim.studies import regress
 from rt_sim.cli.main import main
 
@@ -46,7 +48,9 @@ def test_replay_into_the_example_flight_software_reports_the_difference():
     example = f"{sys.executable} {ROOT / 'examples' / 'gravity_turn_fsw.py'}"
     rep = regress.replay(GOLDEN / "nominal-predictive", fsw=example)
     assert not rep.passed
-    assert rep.first.signal.startswith("nozzle_cmd_") and rep.first.t_s >= 2.0   # kick starts
+    # the two agree on the pad and part where the golden's pitchover starts
+    assert rep.first.signal.startswith("nozzle_cmd_")
+    assert rep.first.t_s > PROGRAMS[FswConfig().launch_maneuver].t_hold_s
     assert "first divergence" in rep.line()
 
 
