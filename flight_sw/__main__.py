@@ -16,6 +16,7 @@ handshake failed (refused, or no answer within --hello-timeout); 130 interrupted
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import gc
 import os
 import sys
@@ -153,8 +154,12 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
             _close_quickly(link)         # unblocks the receive below
 
     threading.Thread(target=watchdog, name="fsw-watchdog", daemon=True).start()
+    # RTSIM_STALL_DUMP_S=S (diagnosis): every thread's stack on stderr once no frame came for S s
+    stall_s = float(os.environ.get("RTSIM_STALL_DUMP_S") or 0.0)
     try:
         while True:
+            if stall_s > 0:
+                faulthandler.dump_traceback_later(stall_s, repeat=False)
             frame = link.recv_sensor(None)
             if frame is None:
                 break
@@ -172,6 +177,8 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
     except Exception:                    # the watchdog closed the link under a send
         if state["why"] is None:
             raise
+    finally:
+        faulthandler.cancel_dump_traceback_later()
     while state["why"] is None and not link.closed:
         time.sleep(0.01)
     why = state["why"] or "link closed"

@@ -95,6 +95,7 @@ class _Link:
         self._seq = {t: 0 for t in (MsgType.HELLO, MsgType.HEARTBEAT, MsgType.END_OF_RUN)}
         self._closed = False
         self._close_lock = threading.Lock()
+        self._dropped_at_loss: dict[str, int] | None = None
 
         me, peer = self.ROLE.name.lower(), self.PEER.name.lower()
         data_key_in = getattr(self.keys, self.DATA_IN)
@@ -141,6 +142,8 @@ class _Link:
             if not was:
                 return
             self.peer_lost_count += 1
+            if self._dropped_at_loss is None:
+                self._dropped_at_loss = self.dropped
             cb = self.on_peer_lost
         with self._cond:
             self._cond.notify_all()
@@ -314,6 +317,13 @@ class _Link:
         """Frames dropped by reason, all receive paths (data, control, telemetry) together."""
         decs = self._decoders()
         return {k: sum(d.dropped[k] for d in decs) for k in self.decoder.dropped}
+
+    def dropped_while_peer_connected(self) -> dict[str, int]:
+        """``dropped`` as it was when the peer's liveliness first went (now, if it has not):
+        a run's counters end with its flight software's session, whatever comes after it (a
+        peer holding the credential may take the freed session while the plant closes)."""
+        snap = self._dropped_at_loss
+        return dict(snap) if snap is not None else self.dropped
 
     @property
     def total_dropped(self) -> int:

@@ -151,7 +151,7 @@ class _Run:
         """End the flight software and the link; on a failed start also the recorder (a
         loadable file) and the viewer. Returns (fsw exit status, frames dropped by reason)."""
         status = stop_fsw(self.proc)
-        dropped = dict(self.link.dropped) if self.link is not None else {}
+        dropped = self.link.dropped_while_peer_connected() if self.link is not None else {}
         if self.link is not None:
             self.link.close()
         self.remove_credential()

@@ -94,7 +94,8 @@ class FlightSummary(Mapping):
     startup_s: float | None = None                  # start to the clock's start
     scheduling: str | None = None                   # realtime.elevate(): what was granted
     recording_id: str | None = None                 # the Rerun recording id
-    dropped_frames: dict[str, int] | None = None    # frames dropped by reason (nonzero only)
+    # frames dropped by reason (nonzero only), while the flight software was connected
+    dropped_frames: dict[str, int] | None = None
     late_arrivals: int | None = None                # commands that came after their deadline
     frame_lateness_us: dict[str, float] | None = None   # {p50, p99, max} (NaN unpaced)
     rtt_us: dict[str, float] | None = None          # round trip {p50, p99, max}
