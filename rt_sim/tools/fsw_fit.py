@@ -6,6 +6,11 @@ velocities at which the reference passes the truth table's Mach breakpoints, so 
 spans one segment of the truth's CA(Mach); the knot values are the least-squares fit, weighted
 by dynamic pressure (drag matters to the thrust estimate in proportion to q).
 
+The reference run is the nominal flight with logarithmic steering and the launch maneuver the
+table was first fitted with (``fsw.launch_maneuver=vertical``): the table is design data fixed
+before flight, and the targeted kick's nominal trajectory, a little different in the kick,
+would move it by 1.2e-4 in CA and every flight with it.
+
 RV-1's truth CA has one break more than the thesis's vehicle (M 1.5), so the fit has six
 segments where Fig. 4-1 has four; with four, the supersonic thrust estimate was 2 % off.
 
@@ -20,9 +25,11 @@ from rt_sim.run.flight import fly_batch
 from rt_sim.scenario import load_scenario
 from rt_sim.plant.vehicle import CA_TABLE
 
+REFERENCE_SETS = ("fsw.steering=logarithmic", "fsw.launch_maneuver=vertical")
+
 
 def fit_ca_vs_velocity(rec=None) -> np.ndarray:
-    rec = rec or fly_batch(load_scenario("nominal", ["fsw.steering=logarithmic"]))
+    rec = rec or fly_batch(load_scenario("nominal", list(REFERENCE_SETS)))
     tr = rec.truth
     t_tail = float(rec.model.thrust_tab[-2, 0])
     keep = (rec.truth_t_s > 1.0) & (rec.truth_t_s < t_tail)

@@ -290,6 +290,31 @@ def test_liveliness_loss_detected(endpoint):
             fsw.close()
 
 
+def test_a_runs_drop_counters_end_with_its_flight_software(endpoint):
+    """What a peer sends after the flight software's session ended (a holder of the credential
+    taking the freed session) is counted by the link but not as the run's."""
+    plant = PlantLink("cnt", listen=endpoint)
+    fsw = later = None
+    try:
+        fsw = FswLink("cnt", connect=endpoint)
+        assert plant.wait_fsw_alive(WAIT)
+        fsw.session.put(plant.keys.control_fsw, b"junk")       # decoded on arrival
+        assert wait_until(lambda: plant.total_dropped == 1)
+        assert plant.dropped_while_peer_connected()["short"] == 1      # live while connected
+        fsw.close()
+        assert wait_until(lambda: not plant.fsw_alive)
+        later = FswLink("cnt", connect=endpoint)
+        assert plant.wait_fsw_alive(WAIT)
+        later.session.put(plant.keys.control_fsw, b"more junk")
+        assert wait_until(lambda: plant.total_dropped == 2)
+        assert plant.dropped["short"] == 2
+        assert plant.dropped_while_peer_connected()["short"] == 1
+    finally:
+        for link in (later, fsw, plant):
+            if link is not None:
+                link.close()
+
+
 def test_malformed_frames_counted_not_raised(links):
     plant, fsw = links
     fsw.hello(timeout_s=WAIT)
