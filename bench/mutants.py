@@ -5,7 +5,8 @@ is never edited), and the tests that guard that path run there with ``-x -q``; a
 suite fails on is killed, one it passes survives. The areas: the decoder's drop reasons
 (links/decoder.py), LinkPort's late-command and fault policy (rt_sim/run/ports.py), the
 outcome and exit status (rt_sim/run/outcome.py), and the refusal of a key without effect
-(flight_sw/options.py, rt_sim/scenario.py).
+(flight_sw/options.py, rt_sim/scenario.py), and two of the link's (links/realtime.py: which
+threads a paced run raises; links/link.py: a run's drop counters end with its flight software).
 
     python -m bench.mutants            # all; prints one line per mutant and the tally
     python -m bench.mutants ports      # one area
@@ -45,8 +46,10 @@ PORT_TESTS = ["tests/run/test_port_policy.py",
 OUTCOME_TESTS = ["tests/run/test_port_policy.py", "tests/run/test_trust.py", "tests/run/test_faults.py::test_fsw_killed_with_abort_policy_ends_the_run"]
 APPLIES_TESTS = ["tests/run/test_honest_output.py", "tests/cli/test_cli_input.py",
                  "tests/studies/test_montecarlo.py::test_bad_dispersions_refused_with_one_line"]
+LINK_TESTS = ["tests/links/test_realtime.py",
+              "tests/links/test_transport.py::test_a_runs_drop_counters_end_with_its_flight_software"]
 TESTS = {"decoder": DECODER_TESTS, "ports": PORT_TESTS, "outcome": OUTCOME_TESTS,
-         "applies_when": APPLIES_TESTS}
+         "applies_when": APPLIES_TESTS, "link": LINK_TESTS}
 
 D, P, O = "links/decoder.py", "rt_sim/run/ports.py", "rt_sim/run/outcome.py"
 MUTANTS = [
@@ -102,6 +105,10 @@ MUTANTS = [
            "        check_applicable(SCHEMA, checked, overrides)\n", ""),
     Mutant("applies_when", "a file's keys not checked", "rt_sim/scenario.py",
            "    check_applicable(SCHEMA, checked, explicit)\n", ""),
+    Mutant("link", "every thread raised to SCHED_FIFO", "links/realtime.py",
+           "if tid == me or name.startswith(ZENOH_THREADS)]", "]"),
+    Mutant("link", "drops after the flight software's session counted", "links/link.py",
+           "return dict(snap) if snap is not None else self.dropped", "return self.dropped"),
 ]
 
 
