@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from links.realtime import ZENOH_THREADS
+
 ROOT = Path(__file__).resolve().parents[2]
 
 # In a child process: elevating the test process itself would change the suite's scheduling.
@@ -40,12 +42,14 @@ def test_only_the_frame_loop_and_zenoh_are_raised():
     by_policy = {}
     for name, policy in res["threads"]:
         by_policy.setdefault(name, set()).add(policy)
-    zenoh = {p for name, ps in by_policy.items() if name.startswith(("rx-", "tx-", "net-", "app-",
-                                                                     "acc-")) for p in ps}
+    zenoh = {name for name in by_policy if name.startswith(ZENOH_THREADS)}
     assert zenoh, by_policy                          # zenoh's threads were found by name
     assert by_policy["ChunkBatcher::c"] == {os.SCHED_OTHER}    # never raised
+    raised = {name for name, ps in by_policy.items() if os.SCHED_FIFO in ps}
     if res["got"] == "fifo":                         # root or CAP_SYS_NICE
         assert res["main"] == os.SCHED_FIFO
-        assert zenoh == {os.SCHED_FIFO}, by_policy
+        # zenoh's threads (one it starts later from an ordinary thread may stay ordinary)
+        assert raised & zenoh, by_policy
+        assert raised <= zenoh | {"python"}, by_policy   # and nothing but them and the loop
     else:                                            # refused: nothing is FIFO
-        assert res["main"] == os.SCHED_OTHER and zenoh == {os.SCHED_OTHER}
+        assert res["main"] == os.SCHED_OTHER and not raised
