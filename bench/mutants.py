@@ -5,8 +5,8 @@ is never edited), and the tests that guard that path run there with ``-x -q``; a
 suite fails on is killed, one it passes survives. The areas: the decoder's drop reasons
 (links/decoder.py), LinkPort's late-command and fault policy (rt_sim/run/ports.py), the
 outcome and exit status (rt_sim/run/outcome.py), and the refusal of a key without effect
-(flight_sw/options.py, rt_sim/scenario.py), and two of the link's (links/realtime.py: which
-threads a paced run raises; links/link.py: a run's drop counters end with its flight software).
+(flight_sw/options.py, rt_sim/scenario.py), and two of the link's (links/realtime.py: a paced
+run's threads put back to ordinary scheduling after its frames; links/link.py: a run's drop counters end with its flight software).
 
     python -m bench.mutants            # all; prints one line per mutant and the tally
     python -m bench.mutants ports      # one area
@@ -105,8 +105,8 @@ MUTANTS = [
            "        check_applicable(SCHEMA, checked, overrides)\n", ""),
     Mutant("applies_when", "a file's keys not checked", "rt_sim/scenario.py",
            "    check_applicable(SCHEMA, checked, explicit)\n", ""),
-    Mutant("link", "every thread raised to SCHED_FIFO", "links/realtime.py",
-           "if tid == me or name.startswith(ZENOH_THREADS)]", "]"),
+    Mutant("link", "threads left at SCHED_FIFO after the paced frames", "links/realtime.py",
+           "        _set_all(os.SCHED_OTHER, 0)\n", "        pass\n"),
     Mutant("link", "drops after the flight software's session counted", "links/link.py",
            "return dict(snap) if snap is not None else self.dropped", "return self.dropped"),
 ]

@@ -101,12 +101,13 @@ def main(argv=None) -> int:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     recorder = None
+    scheduling = "normal"
     try:
         if args.record or args.live_url:       # before the hello: rerun warms up here
             from flight_sw.recorder import FswRecorder   # rerun: only when recording
             recorder = FswRecorder(args.recording_id, args.record, args.live_url)
         if args.realtime:
-            realtime.elevate()
+            scheduling = realtime.elevate()
             gc.collect()
             gc.freeze()
             gc.disable()     # the loop allocates little; a full collection could miss a deadline
@@ -122,6 +123,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         return 130
     finally:
+        realtime.ordinary(scheduling)          # the paced part is over: closing is not
         if recorder is not None:
             recorder.close()
         _close_quickly(link)

@@ -195,8 +195,11 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
         print(f"rtsim: {opts.mode} flight started: run id {run.run_id}, endpoint "
               f"{run.endpoint}", flush=True)
         loop0 = time.perf_counter()
-        res = _fly_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, clock,
-                          run.recorder)
+        try:
+            res = _fly_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, clock,
+                              run.recorder)
+        finally:
+            realtime.ordinary(scheduling)     # the summary and the recording are not paced
         run.end_of_run(res.frames_flown, res.interrupted)
         rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=opts.mode)
     finally:
