@@ -32,7 +32,7 @@ from flight_sw.launch import (KT_GAMMA_KICKF, KT_THETA_0, PROGRAMS, T_KICK_S,
 from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveSteering
 from flight_sw.predictor import scaled_table
-from flight_sw.prelaunch import build_reference, kick_table, kick_times_s
+from flight_sw.prelaunch import build_reference, kick_table
 from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
@@ -51,8 +51,8 @@ _PRELAUNCH: dict[tuple[float, str], tuple] = {}
 
 
 def prelaunch_for(q_desired_psf: float, launch_maneuver: str) -> tuple:
-    """(reference, kick table) for a Q_desired and launch program, computed once per process
-    (the targeted program's table: ~0.2 s)."""
+    """(reference, (kick table's reference times, kick table)) for a Q_desired and launch
+    program, computed once per process (the targeted program's table: ~0.2 s)."""
     key = (q_desired_psf, launch_maneuver)
     out = _PRELAUNCH.get(key)
     if out is None:
@@ -138,8 +138,8 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
             fs[S.KICK_ROW] = row
             fs[S.THETA_0] = kick_value(kick_tab, row, KT_THETA_0)
             fs[S.GAMMA_KICKF] = kick_value(kick_tab, row, KT_GAMMA_KICKF)
-        theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], kick_t_s,
-                                    kick_tab, fs[S.KICK_ROW])
+        theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], fs[S.THETA_0],
+                                    fs[S.GAMMA_KICKF], kick_t_s, kick_tab, fs[S.KICK_ROW])
         err_p = wrap_pi(theta_c - cv[S.C_THETA])
         err_y = wrap_pi(0.0 - cv[S.C_PSI])
         fs[S.E_BIAS0] = err_p
@@ -176,7 +176,8 @@ class FlightSoftware:
 
     def __init__(self, cfg: FswConfig | None = None):
         self.cfg = cfg = cfg or FswConfig()
-        self.ref, kick_tab = prelaunch_for(cfg.q_desired_psf, cfg.launch_maneuver)
+        self.ref, (self.kick_t_s, self.kick_tab) = prelaunch_for(cfg.q_desired_psf,
+                                                                 cfg.launch_maneuver)
         ref = self.ref
         self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale,
                                           adaptive_drag=cfg.drag_model == "adaptive",
@@ -192,8 +193,6 @@ class FlightSoftware:
             self.steering = ExponentialSteering(ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks)
         self.predictive = isinstance(self.steering, PredictiveSteering)
         self.wind_mode = cfg.estimator_mode == "wind"
-        self.kick_t_s = kick_times_s()
-        self.kick_tab = kick_tab
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
         fs[S.MASS_EST] = vm.M0_SLUG

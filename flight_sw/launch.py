@@ -48,9 +48,9 @@ MAX_CORRECTION_RAD = math.radians(15.0)
 KT_LAUNCH = 0           # the row's launch angle, rad
 KT_THETA_0 = 1          # end of the pitchover, rad
 KT_GAMMA_KICKF = 2      # attitude at the end of the kick, rad
-KT_T_HOLD = 3           # pitchover start, s
-KT_T_PITCH = 4          # pitchover end, s
-KT_GAMMA = 5            # then the reference velocity direction at prelaunch.KICK_T_S
+KT_T_HOLD = 3           # pitchover start, s (the program's: the same in every row)
+KT_T_PITCH = 4          # pitchover end, s (likewise)
+KT_GAMMA = 5            # then the reference velocity direction, every 0.1 s of the kick
 
 
 @dataclass(frozen=True)
@@ -113,14 +113,14 @@ def kick_value(kick_tab, row_f, col):
 
 
 @njit(cache=True)
-def kick_attitude_cmd(t_s, gamma, theta_launch, kick_t_s, kick_tab, row_f):
-    """The program plus the velocity-departure correction, at fractional row ``row_f`` of the
-    kick table (``kick_t_s``: the times of its reference columns)."""
-    theta_0 = kick_value(kick_tab, row_f, KT_THETA_0)
-    gamma_kickf = kick_value(kick_tab, row_f, KT_GAMMA_KICKF)
-    t_hold = kick_value(kick_tab, row_f, KT_T_HOLD)
-    t_pitch = kick_value(kick_tab, row_f, KT_T_PITCH)
-    base = kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, t_hold, t_pitch)
+def kick_attitude_cmd(t_s, gamma, theta_launch, theta_0, gamma_kickf, kick_t_s, kick_tab,
+                      row_f):
+    """The program (to the targets ``theta_0``, ``gamma_kickf`` of fractional row ``row_f``)
+    plus the velocity-departure correction toward that row's reference (``kick_t_s``: the
+    times of the kick table's reference columns)."""
+    t_pitch = kick_tab[0, KT_T_PITCH]
+    base = kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, kick_tab[0, KT_T_HOLD],
+                          t_pitch)
     if t_s <= t_pitch:
         return base
     blend = min((t_s - t_pitch) / BLEND_S, 1.0)

@@ -52,7 +52,7 @@ def kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t
     gammas = np.empty(n // 10 + 1)
     for k in range(n):
         if k % 10 == 0:
-            times[k // 10] = k * h
+            times[k // 10] = (k // 10) * (10 * h)
             gammas[k // 10] = gam
         t = k * h
         f = 0.0
@@ -127,13 +127,12 @@ def _secant(fun, x0, x1, tol, iters=30):
     return x1
 
 
-def target_kick(q_desired_psf: float, theta_launch: float = math.pi / 2,
-                t_hold_s: float = PROGRAMS["targeted"].t_hold_s,
-                t_pitch_s: float = PROGRAMS["targeted"].t_pitchover_end_s) -> tuple[float, float]:
+def target_kick(q_desired_psf: float, theta_launch: float, program: KickProgram
+                ) -> tuple[float, float]:
     """(theta_0, gamma_kickf) for alpha(12 s) = 0 and Q(burnout) = Q_desired, nominal thrust,
-    no wind, launched at ``theta_launch``, pitching over from ``t_hold_s`` to ``t_pitch_s``."""
+    no wind, launched at ``theta_launch`` with ``program``'s pitchover."""
     tab = vm.NOMINAL_THRUST_TABLE
-    th, tp = t_hold_s, t_pitch_s
+    th, tp = program.t_hold_s, program.t_pitchover_end_s
 
     def theta0_for(gk):
         # velocity meets attitude at the end of the kick
@@ -149,27 +148,23 @@ def target_kick(q_desired_psf: float, theta_launch: float = math.pi / 2,
     return theta0_for(gk), gk
 
 
-def kick_table(q_desired_psf: float, program: KickProgram) -> np.ndarray:
-    """The launch maneuver's kick table (flight_sw/launch.py ``KT_*`` columns): a row per
-    launch angle of ``program``, each the kick targeted for that launch."""
+def kick_table(q_desired_psf: float, program: KickProgram) -> tuple[np.ndarray, np.ndarray]:
+    """The launch maneuver's kick table (flight_sw/launch.py ``KT_*`` columns), a row per
+    launch angle of ``program``, each the kick targeted for that launch; with the times of
+    its reference columns: (times, table)."""
+    th, tp = program.t_hold_s, program.t_pitchover_end_s
     rows = []
     for angle_deg in program.launch_grid_deg:
         la = math.radians(angle_deg)
-        th, tp = program.t_hold_s, program.t_pitchover_end_s
-        th0, gk = target_kick(q_desired_psf, la, th, tp)
-        hist = kick_history(la, th0, gk, vm.NOMINAL_THRUST_TABLE, T_KICK_S, th, tp)
-        row = np.empty(KT_GAMMA + hist[5].size)
+        th0, gk = target_kick(q_desired_psf, la, program)
+        _v, _g, _h, _m, times, gammas = kick_history(la, th0, gk, vm.NOMINAL_THRUST_TABLE,
+                                                     T_KICK_S, th, tp)
+        row = np.empty(KT_GAMMA + gammas.size)
         row[KT_LAUNCH], row[KT_THETA_0], row[KT_GAMMA_KICKF] = la, th0, gk
         row[KT_T_HOLD], row[KT_T_PITCH] = th, tp
-        row[KT_GAMMA:] = hist[5]
+        row[KT_GAMMA:] = gammas
         rows.append(row)
-    return np.ascontiguousarray(np.array(rows))
-
-
-def kick_times_s() -> np.ndarray:
-    """The times of the kick table's reference columns (every 0.1 s of the kick)."""
-    n = int(round(T_KICK_S / KICK_STEP_S))
-    return np.arange(n // 10 + 1) * (10 * KICK_STEP_S)
+    return times, np.ascontiguousarray(np.array(rows))
 
 
 def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targeted"]
@@ -177,9 +172,9 @@ def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targe
     """The reference of the nominal flight (90 deg launch, ``program``'s pitchover), whose
     zero-alpha continuation the fixed steering laws are fitted to."""
     tab = vm.NOMINAL_THRUST_TABLE
-    th, tp = program.t_hold_s, program.t_pitchover_end_s
-    th0, gk = target_kick(q_desired_psf, math.pi / 2, th, tp)
-    v, gam, alt, m = kick_flight(math.pi / 2, th0, gk, tab, T_KICK_S, th, tp)
+    th0, gk = target_kick(q_desired_psf, math.pi / 2, program)
+    v, gam, alt, m = kick_flight(math.pi / 2, th0, gk, tab, T_KICK_S, program.t_hold_s,
+                                 program.t_pitchover_end_s)
     stab = scaled_table(tab, m, 1.0)
     tau_bo = float(stab[-1, 0])
     n = int(math.floor(tau_bo / 0.1))

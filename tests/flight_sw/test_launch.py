@@ -16,7 +16,7 @@ Q_DESIRED = 1200.0
 
 @pytest.fixture(scope="module")
 def targeted_table():
-    return kick_table(Q_DESIRED, PROGRAMS["targeted"])
+    return kick_table(Q_DESIRED, PROGRAMS["targeted"])[1]
 
 
 @pytest.mark.parametrize("launch_deg", [20.0, 62.0, 90.0, 118.0, 160.0])
