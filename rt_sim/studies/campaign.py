@@ -195,9 +195,8 @@ def log_miss_expected(tid: str, row) -> bool:
 def _logarithmic_misses(tabs: dict) -> list[str]:
     return [f"Table {tid} {' / '.join(row.cond)}: {row.ours['q_err']:+.2f} "
             f"(thesis {row.thesis['q_err']:+.2f})"
-            for tid, row in _rows_of(tabs, LOG_MISS_TABLES, "logarithmic")
-            if log_miss_expected(tid, row)
-            and not abs(row.ours["q_err"]) > LOG_MISS_PSF]
+            for tid, tab in tabs.items() for row in tab.rows
+            if log_miss_expected(tid, row) and not abs(row.ours["q_err"]) > LOG_MISS_PSF]
 
 
 def acceptance(result: CampaignResult) -> list[tuple[str, bool, str]]:

@@ -6,11 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
+from links.rr_log import QALPHA_LIMITS_DEG_PSF
 from rt_sim.studies.plotting import pyplot, save
 from rt_sim.studies.thesis_tables import EST_T_START_S, Row, Table, flown_with, split_value
 
-QALPHA_LIMITS_DEG_PSF = ((10_000, "tab:orange", "q-alpha limit of the steering, 10,000"),
-                         (12_000, "red", "design limit, 12,000"))
+# the limits the recordings draw (links.rr_log), each with its color and its meaning
+QALPHA_LIMITS = tuple(zip(QALPHA_LIMITS_DEG_PSF, ("tab:orange", "red"),
+                          ("q-alpha limit of the steering", "design limit")))
 
 
 def plot_all(result, out: Path) -> list[Path]:
@@ -30,9 +32,9 @@ def _first(rows: list[Row], src: str, mid: str) -> list:
 
 def qalpha_limit_lines(ax) -> None:
     """The two q-alpha limits as labelled lines (in the legend and at the line's right end)."""
-    for value, color, label in QALPHA_LIMITS_DEG_PSF:
-        ax.axhline(value, color=color, ls="--", lw=1, label=label)
-        ax.annotate(f"{value:,}", (1.0, value), xycoords=("axes fraction", "data"),
+    for value, color, meaning in QALPHA_LIMITS:
+        ax.axhline(value, color=color, ls="--", lw=1, label=f"{meaning}, {value:,.0f}")
+        ax.annotate(f"{value:,.0f}", (1.0, value), xycoords=("axes fraction", "data"),
                     xytext=(-4, 2), textcoords="offset points", ha="right", fontsize=7,
                     color=color)
 

@@ -186,15 +186,21 @@ def wind_case(launch: int, wind: str, steering: str) -> Case:
     return Case.of(LAUNCH[launch], steering, **WINDS[wind])
 
 
-def table_7_12() -> Table:
+def _t7_12_rows(launches: tuple, **sets) -> list[Row]:
+    """Table 7-12's rows for ``launches`` (both laws, every wind), flown with ``sets``."""
     rows = []
     for steer in ("predictive", "logarithmic"):
-        for launch in (90, 62, 118):
+        for launch in launches:
             for wind in ("none", "tail", "head", "cross"):
                 v = T7_12[launch][wind]
                 qa, t, qe = v[:3] if steer == "predictive" else v[3:]
-                rows.append(_r((steer, f"{launch} deg", wind), wind_case(launch, wind, steer),
-                               qa, t, qe))
+                rows.append(_r((steer, f"{launch} deg", wind),
+                               wind_case(launch, wind, steer).with_sets(**sets), qa, t, qe))
+    return rows
+
+
+def table_7_12() -> Table:
+    rows = _t7_12_rows((90, 62, 118))
     return Table("7-12", "Predictive vs logarithmic responses to wind and launch conditions",
                  ("steering", "launch", "wind"), FLIGHT_METRICS, rows,
                  ("Winds: our synthetic 99th-percentile-style profile (docs/REFERENCE.md); the "
@@ -471,15 +477,7 @@ def table_8_kick() -> Table:
     with ``fsw.launch_maneuver = vertical``, the kick targeted for a 90 deg launch that the
     thesis's tables were reproduced with. The logarithmic law's misses at 118 deg (82-99 psf in
     the thesis) are a property of that kick: with the targeted one they shrink."""
-    rows = []
-    for steer in ("predictive", "logarithmic"):
-        for launch in (62, 118):
-            for wind in ("none", "tail", "head", "cross"):
-                v = T7_12[launch][wind]
-                qa, t, qe = v[:3] if steer == "predictive" else v[3:]
-                rows.append(_r((steer, f"{launch} deg", wind),
-                               wind_case(launch, wind, steer).with_sets(**THESIS_KICK),
-                               qa, t, qe))
+    rows = _t7_12_rows((62, 118), **THESIS_KICK)
     return Table("8-kick", "Tilted launches with the kick targeted for a vertical launch "
                  "(fsw.launch_maneuver = vertical)", ("steering", "launch", "wind"),
                  FLIGHT_METRICS, rows,
