@@ -8,17 +8,19 @@ of one table (an adaptive drag default once missed the sawtooth by 318 psf, unno
 
 prints one line per flight (Q_err, max q-alpha and its time, frames at a nozzle limit after
 12 s, the estimator errors after 16 s), then the worst of each over the sweep per thrust
-profile, and exits 1 if a flight's outcome is not ok. Goals are issue 14's: |Q_err| <= 3 psf,
-no frame at a nozzle limit.
+profile, and exits 1 if a flight's outcome is not ok (2, with one line, for a bad ``--set``,
+typed as ``rtsim fly --set`` types it). Goals are issue 14's: |Q_err| <= 3 psf, no frame at a
+nozzle limit.
 """
 from __future__ import annotations
 
 import argparse
 import itertools
-import math
 import sys
 from dataclasses import dataclass
 
+from flight_sw.options import OptionError, parse_assignment
+from rt_sim.scenario import load_scenario
 from rt_sim.studies.campaign import fly_case
 from rt_sim.studies.distributed import Engine
 from rt_sim.studies.thesis_tables import WINDS
@@ -56,13 +58,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="an override for every flight (repeatable)")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
-    sets = {}
-    for a in args.set:
-        key, sep, value = a.partition("=")
-        if not sep:
-            ap.error(f"--set {a!r}: expected KEY=VALUE")
-        sets[key] = value
     flights = sweep_flights()
+    try:
+        sets = dict(parse_assignment(a) for a in args.set)
+        load_scenario(flights[0].thrust, flights[0].overrides(sets))   # a bad key: now
+    except OptionError as exc:
+        print(f"sweep: error: {exc}", file=sys.stderr)
+        return 2
     with Engine(n_workers=args.workers) as engine:
         results = engine.map(fly_case, [(f.thrust, f.overrides(sets)) for f in flights],
                              desc="sweep")
