@@ -34,9 +34,9 @@ _zenoh_log_on = False
 
 
 def zenoh_log_from_env() -> None:
-    """Turn zenoh's own log on (to stderr) when ``RUST_LOG`` is set, e.g.
-    ``RUST_LOG=zenoh_transport=debug``; once per process, before the first session. Off by
-    default: a user sees rtsim's one-line messages, not zenoh's."""
+    """Turn zenoh's own log on (to standard output: zenoh-python's choice) when ``RUST_LOG``
+    is set, e.g. ``RUST_LOG=zenoh_transport=debug``; once per process, before the first
+    session. Off by default: a user sees rtsim's one-line messages, not zenoh's."""
     global _zenoh_log_on
     if not _zenoh_log_on and os.environ.get("RUST_LOG"):
         zenoh.init_log_from_env_or("warn")

@@ -136,8 +136,8 @@ class _Run:
         wait_for_fsw(self.link, self.proc, self.opts.fsw)
         self.link.start_run()                 # one flight software per run: others are BUSY
         # The credential file stays until the run ends (close): while it was removed here,
-        # the link dropped at frame 0 more often beside a second suite (a drop whose cause is
-        # still open: it also happens without the removal).
+        # the link dropped at frame 0 more often beside a second suite (a starved flight
+        # software missing its lease; links/realtime.py has the likely cause).
 
     def end_of_run(self, frames: int, interrupted: bool) -> None:
         reason = EndReason.INTERRUPTED if interrupted else EndReason.BURNOUT
