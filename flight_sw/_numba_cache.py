@@ -73,11 +73,21 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+SOURCE_HASH = _source_hash()
+
+
 def configure() -> None:
     if "NUMBA_CACHE_DIR" in os.environ:
         return
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "rtsim" / "numba"
-    os.environ["NUMBA_CACHE_DIR"] = str(base / _source_hash())
+    os.environ["NUMBA_CACHE_DIR"] = str(base / SOURCE_HASH)
+
+
+def cache_file(name: str) -> Path:
+    """A file beside the kernels for a table computed from them (the kick table), named with
+    the sources' hash: an edit to kernel code, or a user's own NUMBA_CACHE_DIR shared across
+    versions, never hands back a stale one."""
+    return Path(os.environ["NUMBA_CACHE_DIR"]) / f"{name}-{SOURCE_HASH}.npz"
 
 
 configure()

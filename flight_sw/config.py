@@ -81,6 +81,11 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.launch_maneuver": Option(str, "targeted",
                                   "; ".join(f"{p.name}: {p.what}" for p in PROGRAMS.values()),
                                   choices=tuple(PROGRAMS)),
+    "fsw.thrust_trend": Option(str, "hold",
+                               "hold: the predictor holds the current thrust ratio to burnout "
+                               "(Eq. 3.17-3.18); estimated: it flies the gradient KG the drag "
+                               "filter estimates (Eq. A.8; flight_sw/drag_estimator.py)",
+                               choices=("hold", "estimated"), applies_when=PREDICTIVE),
     "fsw.mass_flow": Option(str, "midpoint",
                             "thesis: dM = M_{k-1} A_thrust Ts / (Isp g) (Eq. 4.9); midpoint: "
                             "dM = F_est Ts / (Isp g) with F_est of Eq. 4.12, mass flow "
@@ -108,6 +113,7 @@ class FswConfig:
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"
     launch_maneuver: str = "targeted"
+    thrust_trend: str = "hold"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

@@ -27,12 +27,12 @@ from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
 from flight_sw.fixed_steering import ExponentialSteering, LogarithmicSteering
-from flight_sw.launch import (KT_GAMMA_KICKF, KT_THETA_0, PROGRAMS, T_KICK_S,
-                              kick_attitude_cmd, kick_row, kick_value)
+from flight_sw.launch import (KT_GAMMA_KICKF, KT_T_HOLD, KT_THETA_0, PROGRAMS, T_KICK_S,
+                              kb_row, kick_attitude_cmd, kick_row, kick_value)
 from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveSteering
 from flight_sw.predictor import scaled_table
-from flight_sw.prelaunch import build_reference, kick_table
+from flight_sw.prelaunch import build_reference, stored_kick_table
 from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
@@ -52,13 +52,13 @@ _PRELAUNCH: dict[tuple[float, str], tuple] = {}
 
 def prelaunch_for(q_desired_psf: float, launch_maneuver: str) -> tuple:
     """(reference, (kick table's reference times, kick table)) for a Q_desired and launch
-    program, computed once per process (the targeted program's table: ~0.2 s)."""
+    program, once per process (the kick table once per machine: stored_kick_table)."""
     key = (q_desired_psf, launch_maneuver)
     out = _PRELAUNCH.get(key)
     if out is None:
         prog = PROGRAMS[launch_maneuver]
         out = _PRELAUNCH[key] = (build_reference(q_desired_psf, prog),
-                                 kick_table(q_desired_psf, prog))
+                                 stored_kick_table(q_desired_psf, prog))
     return out
 
 
@@ -134,12 +134,19 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
     if t < T_KICK_S:
         fs[S.PHASE] = S.PHASE_KICK if fs[S.LIFTED_OFF] != 0.0 else S.PHASE_PAD
         if math.isnan(fs[S.KICK_ROW]):              # the kick targeted for the measured launch
-            row = kick_row(kick_tab, fs[S.KICK_THETA_LAUNCH])
-            fs[S.KICK_ROW] = row
-            fs[S.THETA_0] = kick_value(kick_tab, row, KT_THETA_0)
-            fs[S.GAMMA_KICKF] = kick_value(kick_tab, row, KT_GAMMA_KICKF)
+            fs[S.KICK_ROW] = kick_row(kick_tab, fs[S.KICK_THETA_LAUNCH])
+        if math.isnan(fs[S.KICK_KB_ROW]) and t >= kick_tab[0, 0, KT_T_HOLD]:
+            # ... and for the thrust level estimated as the pitchover starts (Eq. 3.17)
+            f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, cv[S.C_MASS])
+            kb = cv[S.C_THRUST] / f_nom if f_nom > 1.0 else 1.0
+            fs[S.KICK_KB] = kb
+            fs[S.KICK_KB_ROW] = kb_row(kick_tab, kb)
+            fs[S.THETA_0] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_THETA_0)
+            fs[S.GAMMA_KICKF] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW],
+                                           KT_GAMMA_KICKF)
         theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], fs[S.THETA_0],
-                                    fs[S.GAMMA_KICKF], kick_t_s, kick_tab, fs[S.KICK_ROW])
+                                    fs[S.GAMMA_KICKF], kick_t_s, kick_tab, fs[S.KICK_KB_ROW],
+                                    fs[S.KICK_ROW])
         err_p = wrap_pi(theta_c - cv[S.C_THETA])
         err_y = wrap_pi(0.0 - cv[S.C_PSI])
         fs[S.E_BIAS0] = err_p
@@ -207,8 +214,8 @@ class FlightSoftware:
         fs[S.P_SCALE] = cfg.pressure_scale
         fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
         fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
-        fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set on the first cycle (KICK_ROW)
-        fs[S.KICK_ROW] = math.nan
+        fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set at the pitchover (KICK_KB_ROW)
+        fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = fs[S.KICK_KB] = math.nan
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
         self.tlm_names = tuple(n for n in S.TLM_NAMES
@@ -284,14 +291,18 @@ class FlightSoftware:
         # time to go and tailoff from the estimates (the nominal table scaled by KB)
         f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass)
         kb = thrust / f_nom if f_nom > 1.0 else 1.0
+        # the thrust ratio's trend per unit fraction burned, flown by the predictor
+        slope = est.kg if self.cfg.thrust_trend == "estimated" and not aided else 0.0
+        fs[S.KG_EST] = slope
         in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
         if not in_tailoff and kb > 0.2:
-            fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb)[-1, 0])
+            fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb,
+                                                         slope)[-1, 0])
         t_go = float(fs[S.T_BURNOUT_EST]) - t
         if t >= T_KICK_S - 1e-9:
             if self.predictive:
                 gamma_c = self.steering.step(t, gamma_elev, alt, speed, float(fs[S.SPEED_PREV]),
-                                             mass, thrust, est.kd)
+                                             mass, thrust, est.kd, slope)
                 self._mirror_predictive()
             else:
                 gamma_c = self.steering.step(t)

@@ -103,6 +103,12 @@ class DragScaleEstimator:
         return 1.0 if self.fallback_t_s is not None else self.theta[2]
 
     @property
+    def kg(self) -> float:
+        """The thrust gradient (Eq. A.8) of the level + gradient model; 0 once the model was
+        found not to fit, or before the first measurement."""
+        return 0.0 if self.fallback_t_s is not None or self.n_updates == 0 else self.theta[1]
+
+    @property
     def kd_sigma(self) -> float:
         return math.sqrt(self.P[2][2])
 

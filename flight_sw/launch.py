@@ -13,10 +13,11 @@ pitchover the command is corrected by the velocity's departure from the prelaunc
 theta_c = theta_prog + K_GAMMA (gamma_ref - gamma), so that an off-nominal thrust still brings
 the velocity to gamma_kickf with little alpha at 12 s.
 
-Two programs (``fsw.launch_maneuver``), each a *kick table* built before launch
-(prelaunch.kick_table): one row per launch angle, columns ``KT_*`` below (the row's launch
-angle, theta_0, gamma_kickf, the pitchover's start and end, then the reference velocity
-direction every 0.1 s of the kick).
+Three programs (``fsw.launch_maneuver``), each a *kick table* built before launch
+(prelaunch.kick_table, kept on disk by prelaunch.stored_kick_table): indexed [thrust level,
+launch angle], each row with columns ``KT_*`` below (the row's launch angle, theta_0,
+gamma_kickf, the pitchover's start and end, the thrust level KB it is targeted for, then the
+reference velocity direction every 0.1 s of the kick).
 
 * ``targeted`` (the default): rows every 2 deg of launch angle, each targeted for its own
   launch, and a pitchover at 1.5-3 s, as the vehicle leaves its 30 ft rail (1.54-1.76 s from
@@ -26,9 +27,21 @@ direction every 0.1 s of the kick).
   293 psf), for 35 deg at 41 psf in the fast one.
   On the first cycle the measured launch attitude picks the two rows about it (linear in
   between): the correction pulls toward the reference of the launch actually flown.
-* ``vertical``: one row, targeted for a 90 deg launch, pitchover at 2-5 s: every launch is
-  pulled toward the vertical launch's gamma history (the reproduction's kick; launch 62: it
-  asks 36.7 deg of correction at 5 s, clipped to 15, and alpha reaches 23 deg).
+  Each launch row is targeted for six thrust levels, KB 0.85-1.10 (the motor's 3 sigma is
+  10 %; KB_GRID says why not above): the nominal table scaled, its times by Eq. A.7, as the predictor scales it. As the
+  pitchover starts (1.5 s, a second after the rise) the thrust-mass estimate's KB picks the
+  two levels about it; until then the program holds the launch attitude, so the choice is
+  bumpless. A hotter motor is targeted steeper (90 deg launch: gamma_kickf 69.4 deg nominal,
+  75.6 at KB 1.10, 66.6 at 0.90). Against the kick targeted for the nominal motor, predictive
+  steering no longer bends the path at 12-15 s: max q-alpha 6,528 -> 824 deg psf at 90 %
+  thrust, 11,420 -> 3,619 at 110 %, Q_err within 2 psf. A thrust *gradient* is not known by
+  1.5 s (the drag filter has it by ~6 s) and is not targeted.
+* ``launch_angle``: as ``targeted``, for the nominal motor only (the default before the
+  thrust-level rows).
+* ``vertical``: one row, targeted for a 90 deg launch and the nominal motor, pitchover at
+  2-5 s: every launch is pulled toward the vertical launch's gamma history (the
+  reproduction's kick; launch 62: it asks 36.7 deg of correction at 5 s, clipped to 15, and
+  alpha reaches 23 deg).
 """
 from __future__ import annotations
 
@@ -50,7 +63,8 @@ KT_THETA_0 = 1          # end of the pitchover, rad
 KT_GAMMA_KICKF = 2      # attitude at the end of the kick, rad
 KT_T_HOLD = 3           # pitchover start, s (the program's: the same in every row)
 KT_T_PITCH = 4          # pitchover end, s (likewise)
-KT_GAMMA = 5            # then the reference velocity direction, every 0.1 s of the kick
+KT_KB = 5               # the thrust level KB the row is targeted for (Eq. 3.17, A.6)
+KT_GAMMA = 6            # then the reference velocity direction, every 0.1 s of the kick
 
 
 @dataclass(frozen=True)
@@ -61,14 +75,25 @@ class KickProgram:
     t_hold_s: float                      # clear the launcher before pitching
     t_pitchover_end_s: float             # end of the rapid pitchover
     launch_grid_deg: tuple[float, ...]   # a row of the kick table for each
+    kb_grid: tuple[float, ...]           # ... and for each thrust level
     what: str
 
 
+# Thrust levels of the targeted kick's rows. Not above 1.10: at 1.15 no kick launched at
+# 20 or 156-160 deg reaches Q_desired (the hot motor is too fast even with gamma_kickf 90 deg);
+# a level beyond the grid flies its last row.
+KB_GRID = (0.85, 0.90, 0.95, 1.0, 1.05, 1.10)
+
 PROGRAMS: dict[str, KickProgram] = {p.name: p for p in (
     KickProgram("targeted", 1.5, 3.0, tuple(float(a) for a in range(20, 161, 2)),
+                KB_GRID,
                 "the kick targeted for the measured launch angle (a row every 2 deg, "
-                "20-160 deg), pitchover at 1.5-3 s"),
-    KickProgram("vertical", 2.0, 5.0, (90.0,),
+                "20-160 deg) and the thrust level estimated at the pitchover (0.85-1.15), "
+                "pitchover at 1.5-3 s"),
+    KickProgram("launch_angle", 1.5, 3.0, tuple(float(a) for a in range(20, 161, 2)),
+                (1.0,),
+                "as targeted, for the nominal motor whatever the thrust level"),
+    KickProgram("vertical", 2.0, 5.0, (90.0,), (1.0,),
                 "the kick targeted for a 90 deg launch whatever the launch, pitchover at "
                 "2-5 s (the reproduction's)"),
 )}
@@ -88,47 +113,78 @@ def kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, t_hold_s, t_pitch_s)
 
 @njit(cache=True)
 def kick_row(kick_tab, theta_launch):
-    """The kick table's fractional row for a launch attitude: i + w between rows i and i+1,
-    clamped to the table's first and last rows."""
-    n = kick_tab.shape[0]
-    if n == 1 or theta_launch <= kick_tab[0, KT_LAUNCH]:
+    """The kick table's fractional launch row for a launch attitude (its second axis): i + w
+    between rows i and i+1, clamped to the table's first and last rows."""
+    n = kick_tab.shape[1]
+    if n == 1 or theta_launch <= kick_tab[0, 0, KT_LAUNCH]:
         return 0.0
-    if theta_launch >= kick_tab[n - 1, KT_LAUNCH]:
+    if theta_launch >= kick_tab[0, n - 1, KT_LAUNCH]:
         return float(n - 1)
     i = 0
-    while kick_tab[i + 1, KT_LAUNCH] < theta_launch:
+    while kick_tab[0, i + 1, KT_LAUNCH] < theta_launch:
         i += 1
-    a, b = kick_tab[i, KT_LAUNCH], kick_tab[i + 1, KT_LAUNCH]
+    a, b = kick_tab[0, i, KT_LAUNCH], kick_tab[0, i + 1, KT_LAUNCH]
     return i + (theta_launch - a) / (b - a)
 
 
 @njit(cache=True)
-def kick_value(kick_tab, row_f, col):
-    """Column ``col`` of the kick table at fractional row ``row_f``."""
-    i = int(row_f)
-    w = row_f - i
-    if w == 0.0:
-        return kick_tab[i, col]
-    return kick_tab[i, col] + w * (kick_tab[i + 1, col] - kick_tab[i, col])
+def kb_row(kick_tab, kb):
+    """The kick table's fractional thrust-level index for a thrust level KB (its first axis),
+    clamped to the first and last levels."""
+    n = kick_tab.shape[0]
+    if n == 1 or kb <= kick_tab[0, 0, KT_KB]:
+        return 0.0
+    if kb >= kick_tab[n - 1, 0, KT_KB]:
+        return float(n - 1)
+    i = 0
+    while kick_tab[i + 1, 0, KT_KB] < kb:
+        i += 1
+    a, b = kick_tab[i, 0, KT_KB], kick_tab[i + 1, 0, KT_KB]
+    return i + (kb - a) / (b - a)
+
+
+@njit(cache=True)
+def _corners(kb_f, row_f):
+    """The four (level, launch) rows about a fractional point, and their weights."""
+    i, j = int(kb_f), int(row_f)
+    u, w = kb_f - i, row_f - j
+    i1 = i + 1 if u > 0.0 else i
+    j1 = j + 1 if w > 0.0 else j
+    return i, i1, j, j1, u, w
+
+
+@njit(cache=True)
+def kick_value(kick_tab, kb_f, row_f, col):
+    """Column ``col`` of the kick table at fractional thrust level ``kb_f`` and launch row
+    ``row_f`` (bilinear)."""
+    i, i1, j, j1, u, w = _corners(kb_f, row_f)
+    a = kick_tab[i, j, col] + w * (kick_tab[i, j1, col] - kick_tab[i, j, col])
+    b = kick_tab[i1, j, col] + w * (kick_tab[i1, j1, col] - kick_tab[i1, j, col])
+    return a + u * (b - a)
 
 
 @njit(cache=True)
 def kick_attitude_cmd(t_s, gamma, theta_launch, theta_0, gamma_kickf, kick_t_s, kick_tab,
-                      row_f):
-    """The program (to the targets ``theta_0``, ``gamma_kickf`` of fractional row ``row_f``)
-    plus the velocity-departure correction toward that row's reference (``kick_t_s``: the
-    times of the kick table's reference columns)."""
-    t_pitch = kick_tab[0, KT_T_PITCH]
-    base = kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, kick_tab[0, KT_T_HOLD],
+                      kb_f, row_f):
+    """The program (to the targets ``theta_0``, ``gamma_kickf`` of fractional thrust level
+    ``kb_f`` and launch row ``row_f``) plus the velocity-departure correction toward that
+    point's reference (``kick_t_s``: the times of the kick table's reference columns)."""
+    t_pitch = kick_tab[0, 0, KT_T_PITCH]
+    base = kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, kick_tab[0, 0, KT_T_HOLD],
                           t_pitch)
     if t_s <= t_pitch:
         return base
     blend = min((t_s - t_pitch) / BLEND_S, 1.0)
-    i = int(row_f)
-    w = row_f - i
-    ref = np.interp(t_s, kick_t_s, kick_tab[i, KT_GAMMA:])
+    i, i1, j, j1, u, w = _corners(kb_f, row_f)
+    a = np.interp(t_s, kick_t_s, kick_tab[i, j, KT_GAMMA:])
     if w != 0.0:
-        ref += w * (np.interp(t_s, kick_t_s, kick_tab[i + 1, KT_GAMMA:]) - ref)
+        a += w * (np.interp(t_s, kick_t_s, kick_tab[i, j1, KT_GAMMA:]) - a)
+    ref = a
+    if u != 0.0:
+        b = np.interp(t_s, kick_t_s, kick_tab[i1, j, KT_GAMMA:])
+        if w != 0.0:
+            b += w * (np.interp(t_s, kick_t_s, kick_tab[i1, j1, KT_GAMMA:]) - b)
+        ref = a + u * (b - a)
     dev = ref - gamma
     corr = max(-MAX_CORRECTION_RAD, min(MAX_CORRECTION_RAD, K_GAMMA * dev))
     return base + blend * corr

@@ -60,9 +60,10 @@ class PredictiveSteering:
 
     def step(self, t_s: float, gamma: float, alt_ft: float, speed_fps: float,
              speed_prev_fps: float, mass_est: float, thrust_est: float,
-             drag_scale: float = 1.0) -> float:
+             drag_scale: float = 1.0, thrust_slope: float = 0.0) -> float:
         """One steering cycle: returns gamma_c. ``drag_scale`` is the estimated factor on the
-        stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA."""
+        stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA;
+        ``thrust_slope`` the thrust ratio's trend per unit fraction burned (0: held)."""
         cfg = self.cfg
         Ts = STEER_PERIOD_S
         if self.initialized:
@@ -73,7 +74,7 @@ class PredictiveSteering:
             self.h_p += vbar * math.sin(g_old) * Ts
         if self.cycle % cfg.nsteer == 0:
             upd = self._predict(t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
-                                drag_scale)
+                                drag_scale, thrust_slope)
             self.pending = upd
             self.pending_b_cycle = self.cycle + cfg.count_delay
             if not self.initialized:
@@ -104,15 +105,15 @@ class PredictiveSteering:
         return gamma_c
 
     def _predict(self, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
-                 drag_scale=1.0) -> PredictiveUpdate:
+                 drag_scale=1.0, thrust_slope=0.0) -> PredictiveUpdate:
         cfg = self.cfg
         out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est,
                                 vm.NOMINAL_THRUST_TABLE, cfg.q_desired_psf, cfg.step_s,
                                 INTEGRATORS[cfg.integrator], cfg.ca_scale * drag_scale,
                                 cfg.pressure_scale,
-                                cfg.count_delay * STEER_PERIOD_S)
+                                cfg.count_delay * STEER_PERIOD_S, thrust_slope)
         g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
-        tau_bo = float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb)[-1, 0])
+        tau_bo = float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb, thrust_slope)[-1, 0])
         upd = PredictiveUpdate(t_s, g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h, t_s + tau_bo)
         self.updates.append(upd)
         return upd

@@ -20,9 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
-from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
-                                     density_est, interp, nominal_thrust_at_mass,
-                                     pressure_est)
+from flight_sw.vehicle_model import (G_FPS2, ISP_S, M0_SLUG, MF_SLUG, NOZZLE_AREA_FT2,
+                                     REF_AREA_FT2, ca_est, density_est, interp,
+                                     nominal_thrust_at_mass, pressure_est)
 
 RK4 = 0
 MODIFIED_EULER = 1
@@ -31,12 +31,15 @@ INTEGRATORS = {"rk4": RK4, "modified_euler": MODIFIED_EULER, "euler": EULER}
 
 
 @njit(cache=True)
-def scaled_table(nom_tab, m_est, kb):
-    """Thrust table from the current point on: rows (tau s from now, KB F lbf, m slug).
+def scaled_table(nom_tab, m_est, kb, kg=0.0):
+    """Thrust table from the current point on: rows (tau s from now, F lbf, m slug).
 
     The first row is the current estimated mass with KB F_nom(M_est) (Eq. 3.17-3.18); the
-    remaining rows are the stored mass points below M_est with their thrusts times KB, and
-    times from Eq. A.7, t_i = t_{i-1} + 2 g Isp (m_{i-1} - m_i) / (F_{i-1} + F_i).
+    remaining rows are the stored mass points below M_est with their thrusts times the ratio
+    KB + KG (x_i - x_est), and times from Eq. A.7, t_i = t_{i-1} + 2 g Isp (m_{i-1} - m_i) /
+    (F_{i-1} + F_i). x is the fraction burned, (M0 - m) / (M0 - Mf) (Eq. A.8), and KG the
+    estimated thrust trend per unit of it (thrust_trend.py); KG = 0 holds the current ratio
+    to burnout, as the thesis does.
     """
     n = nom_tab.shape[0]
     first = n
@@ -49,9 +52,11 @@ def scaled_table(nom_tab, m_est, kb):
     out[0, 0] = 0.0
     out[0, 1] = kb * nominal_thrust_at_mass(nom_tab, m_est)
     out[0, 2] = m_est
+    x_est = (M0_SLUG - m_est) / (M0_SLUG - MF_SLUG)
     for j in range(1, rows):
         i = first + j - 1
-        out[j, 1] = kb * nom_tab[i, 1]
+        ratio = kb + kg * ((M0_SLUG - nom_tab[i, 2]) / (M0_SLUG - MF_SLUG) - x_est)
+        out[j, 1] = max(ratio, 0.0) * nom_tab[i, 1]
         out[j, 2] = nom_tab[i, 2]
         fsum = out[j - 1, 1] + out[j, 1]
         if fsum <= 0.0:
@@ -120,13 +125,13 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale):
 
 @njit(cache=True)
 def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
-                      p_scale, delay_s):
+                      p_scale, delay_s, kg=0.0):
     """One predictive update at point A (Sec. 3.3.1, steps 1-8).
 
     Returns (gamma_sim1, gamma_sim2, Q1, Q2, H1, H2, gamma_simA, gamma_simB, H_B, KB, K_H).
     """
     kb = f_est / max(nominal_thrust_at_mass(nom_tab, m_est), 1.0)
-    tab = scaled_table(nom_tab, m_est, kb)
+    tab = scaled_table(nom_tab, m_est, kb, kg)
     g1 = gam
     _v1, _gb1, h1, q1 = predict_burnout(v, g1, h, m_est, tab, step, method, ca_scale, p_scale)
     # a steeper path reaches burnout higher, in thinner air: perturb toward Q_desired

@@ -15,14 +15,17 @@ the launch maneuver's program (~3 ms each).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from flight_sw import _numba_cache
 from flight_sw import vehicle_model as vm
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_LAUNCH, KT_T_HOLD, KT_T_PITCH,
-                              KT_THETA_0, PROGRAMS, T_KICK_S, KickProgram, kick_theta_cmd)
+                              KT_KB, KT_THETA_0, PROGRAMS, T_KICK_S, KickProgram,
+                              kick_theta_cmd)
 from flight_sw.predictor import RK4, integrate, predict_burnout, scaled_table
 
 RAIL_LENGTH_FT = 30.0         # the launcher, known to the flight software
@@ -127,44 +130,84 @@ def _secant(fun, x0, x1, tol, iters=30):
     return x1
 
 
-def target_kick(q_desired_psf: float, theta_launch: float, program: KickProgram
+def target_kick(q_desired_psf: float, theta_launch: float, program: KickProgram,
+                kb: float = 1.0, guess: tuple[float, float] | None = None
                 ) -> tuple[float, float]:
-    """(theta_0, gamma_kickf) for alpha(12 s) = 0 and Q(burnout) = Q_desired, nominal thrust,
-    no wind, launched at ``theta_launch`` with ``program``'s pitchover."""
-    tab = vm.NOMINAL_THRUST_TABLE
+    """(theta_0, gamma_kickf) for alpha(12 s) = 0 and Q(burnout) = Q_desired, thrust level
+    ``kb`` (the nominal table scaled, its times by Eq. A.7), no wind, launched at
+    ``theta_launch`` with ``program``'s pitchover; ``guess``, a neighbouring row's answer,
+    starts the search."""
+    tab = vm.NOMINAL_THRUST_TABLE if kb == 1.0 else scaled_table(vm.NOMINAL_THRUST_TABLE,
+                                                                 vm.M0_SLUG, kb)
     th, tp = program.t_hold_s, program.t_pitchover_end_s
+    d0 = guess[0] - guess[1] if guess else math.radians(9.0)
 
     def theta0_for(gk):
         # velocity meets attitude at the end of the kick
         return _secant(lambda th0: kick_flight(theta_launch, th0, gk, tab, T_KICK_S, th, tp)[1]
-                       - gk, gk + math.radians(8.0), gk + math.radians(10.0), 1e-7)
+                       - gk, gk + d0 - math.radians(1.0), gk + d0 + math.radians(1.0), 1e-7)
 
     def q_miss(gk):
         th0 = theta0_for(gk)
         v, gam, alt, m = kick_flight(theta_launch, th0, gk, tab, T_KICK_S, th, tp)
         return _zero_alpha_q(v, gam, alt, m, tab) - q_desired_psf
 
-    gk = _secant(q_miss, math.radians(66.0), math.radians(68.0), 0.01)
+    g0 = guess[1] if guess else math.radians(67.0)
+    gk = _secant(q_miss, g0 - math.radians(1.0), g0 + math.radians(1.0), 0.01)
     return theta0_for(gk), gk
 
 
 def kick_table(q_desired_psf: float, program: KickProgram) -> tuple[np.ndarray, np.ndarray]:
-    """The launch maneuver's kick table (flight_sw/launch.py ``KT_*`` columns), a row per
-    launch angle of ``program``, each the kick targeted for that launch; with the times of
-    its reference columns: (times, table)."""
+    """The launch maneuver's kick table (flight_sw/launch.py ``KT_*`` columns), indexed
+    [thrust level, launch angle] over ``program``'s grids, each row the kick targeted for
+    that motor and launch; with the times of its reference columns: (times, table)."""
     th, tp = program.t_hold_s, program.t_pitchover_end_s
-    rows = []
-    for angle_deg in program.launch_grid_deg:
-        la = math.radians(angle_deg)
-        th0, gk = target_kick(q_desired_psf, la, program)
-        _v, _g, _h, _m, times, gammas = kick_history(la, th0, gk, vm.NOMINAL_THRUST_TABLE,
-                                                     T_KICK_S, th, tp)
-        row = np.empty(KT_GAMMA + gammas.size)
-        row[KT_LAUNCH], row[KT_THETA_0], row[KT_GAMMA_KICKF] = la, th0, gk
-        row[KT_T_HOLD], row[KT_T_PITCH] = th, tp
-        row[KT_GAMMA:] = gammas
-        rows.append(row)
-    return times, np.ascontiguousarray(np.array(rows))
+    levels = []
+    for kb in program.kb_grid:
+        tab = vm.NOMINAL_THRUST_TABLE if kb == 1.0 else scaled_table(
+            vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb)
+        rows = []
+        guess = None
+        for angle_deg in program.launch_grid_deg:
+            la = math.radians(angle_deg)
+            th0, gk = guess = target_kick(q_desired_psf, la, program, kb, guess)
+            v, gam, alt, m, times, gammas = kick_history(la, th0, gk, tab, T_KICK_S, th, tp)
+            q_bo = _zero_alpha_q(v, gam, alt, m, tab)
+            if not (abs(q_bo - q_desired_psf) < 1.0 and abs(gam - gk) < 1e-5):
+                raise ValueError(
+                    f"fsw.q_desired_psf: no launch maneuver reaches {q_desired_psf:g} psf at "
+                    f"burnout from a {angle_deg:g} deg launch at thrust level {kb:g} "
+                    f"(the best found: {q_bo:.0f} psf)")
+            row = np.empty(KT_GAMMA + gammas.size)
+            row[KT_LAUNCH], row[KT_THETA_0], row[KT_GAMMA_KICKF] = la, th0, gk
+            row[KT_T_HOLD], row[KT_T_PITCH], row[KT_KB] = th, tp, kb
+            row[KT_GAMMA:] = gammas
+            rows.append(row)
+        levels.append(rows)
+    return times, np.ascontiguousarray(np.array(levels))
+
+
+def stored_kick_table(q_desired_psf: float, program: KickProgram
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """``kick_table``, computed once per machine and version (~2 s for the targeted
+    program's 6 x 71 rows) and kept beside the compiled kernels; a missing or unreadable
+    file is computed again. Written whole (a temporary file, then renamed): two processes
+    starting at once each write a complete file."""
+    path = _numba_cache.cache_file(f"kick-{program.name}-{q_desired_psf!r}")
+    try:
+        with np.load(path) as z:
+            return z["times"], z["table"]
+    except (OSError, KeyError, ValueError):
+        pass
+    times, table = kick_table(q_desired_psf, program)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
+        np.savez(tmp, times=times, table=table)
+        os.replace(tmp, path)
+    except OSError:
+        pass                          # a read-only cache: compute again next time
+    return times, table
 
 
 def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targeted"]

@@ -61,6 +61,7 @@ class ThrustMassEstimate:
     a_atmo_fps2: float = 0.0
     a_cent_fps2: float = 0.0
     kd: float = 1.0                   # factor on the stored drag (1 unless adaptive)
+    kg: float = 0.0                   # thrust gradient KG (Eq. A.8; 0 unless adaptive and fit)
 
 
 class ThrustMassEstimator:
@@ -107,8 +108,15 @@ class ThrustMassEstimator:
         dm = m_prev * x / (1.0 + 0.5 * x) if self.midpoint_mass_flow else m_prev * x   # Eq. 4.9
         m_new = m_prev - dm
         f_est = a_thrust * (m_prev - 0.5 * dm)
-        self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent, self.kd)
+        self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent, self.kd,
+                                      self.kg)
         return self.est
+
+    @property
+    def kg(self) -> float:
+        """The drag-scale filter's thrust gradient KG while its model fits the flight, else 0."""
+        d = self.drag_est
+        return d.kg if d is not None else 0.0
 
     def _adapt_drag(self, a_net_fps2: float, m_prev: float, drag_lbf: float,
                     t_s: float) -> float:
