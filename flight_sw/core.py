@@ -27,7 +27,7 @@ from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
 from flight_sw.fixed_steering import ExponentialSteering, LogarithmicSteering
-from flight_sw.launch import (KT_GAMMA_KICKF, KT_T_HOLD, KT_THETA_0, PROGRAMS, T_KICK_S,
+from flight_sw.launch import (KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS, T_KICK_S,
                               kb_row, kick_attitude_cmd, kick_row, kick_value)
 from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveSteering
@@ -183,8 +183,14 @@ class FlightSoftware:
 
     def __init__(self, cfg: FswConfig | None = None):
         self.cfg = cfg = cfg or FswConfig()
-        self.ref, (self.kick_t_s, self.kick_tab) = prelaunch_for(cfg.q_desired_psf,
-                                                                 cfg.launch_maneuver)
+        self.ref, (self.kick_t_s, kick_tab) = prelaunch_for(cfg.q_desired_psf,
+                                                            cfg.launch_maneuver)
+        if cfg.steering != "predictive":
+            # the fixed laws are fitted to the nominal motor's kick (prelaunch.Reference): a
+            # kick targeted for another thrust level would hand them a path they pull back
+            level = int(np.argmin(np.abs(kick_tab[:, 0, KT_KB] - 1.0)))
+            kick_tab = kick_tab[level:level + 1]
+        self.kick_tab = np.ascontiguousarray(kick_tab)
         ref = self.ref
         self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale,
                                           adaptive_drag=cfg.drag_model == "adaptive",
