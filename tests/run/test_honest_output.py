@@ -226,6 +226,7 @@ DEPENDENCIES = {
     "fsw.altitude_compensation": PREDICTIVE,
     "fsw.integrator": PREDICTIVE,
     "fsw.step_s": PREDICTIVE,
+    "fsw.thrust_trend": PREDICTIVE,
 }
 
 
