@@ -137,10 +137,7 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
             fs[S.KICK_ROW] = kick_row(kick_tab, fs[S.KICK_THETA_LAUNCH])
         if math.isnan(fs[S.KICK_KB_ROW]) and t >= kick_tab[0, 0, KT_T_HOLD]:
             # ... and for the thrust level estimated as the pitchover starts (Eq. 3.17)
-            f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, cv[S.C_MASS])
-            kb = cv[S.C_THRUST] / f_nom if f_nom > 1.0 else 1.0
-            fs[S.KICK_KB] = kb
-            fs[S.KICK_KB_ROW] = kb_row(kick_tab, kb)
+            fs[S.KICK_KB_ROW] = kb_row(kick_tab, vm.thrust_ratio(cv[S.C_THRUST], cv[S.C_MASS]))
             fs[S.THETA_0] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_THETA_0)
             fs[S.GAMMA_KICKF] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW],
                                            KT_GAMMA_KICKF)
@@ -221,7 +218,7 @@ class FlightSoftware:
         fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
         fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
         fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set at the pitchover (KICK_KB_ROW)
-        fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = fs[S.KICK_KB] = math.nan
+        fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = math.nan
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
         self.tlm_names = tuple(n for n in S.TLM_NAMES
@@ -295,11 +292,9 @@ class FlightSoftware:
         mass = float(cv[S.C_AID_MASS]) if aided else est.mass_slug
         thrust = float(cv[S.C_AID_THRUST]) if aided else est.thrust_vac_lbf
         # time to go and tailoff from the estimates (the nominal table scaled by KB)
-        f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass)
-        kb = thrust / f_nom if f_nom > 1.0 else 1.0
+        kb = vm.thrust_ratio(thrust, mass)
         # the thrust ratio's trend per unit fraction burned, flown by the predictor
         slope = est.kg if self.cfg.thrust_trend == "estimated" and not aided else 0.0
-        fs[S.KG_EST] = slope
         in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
         if not in_tailoff and kb > 0.2:
             fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb,

@@ -118,7 +118,7 @@ class DragScaleEstimator:
         if self.fallback_t_s is not None:
             return self.kd
         f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
-        burned = (vm.M0_SLUG - mass_slug) / (vm.M0_SLUG - vm.MF_SLUG)
+        burned = vm.fraction_burned(mass_slug)
         h = (f_nom, f_nom * burned, -drag_lbf)
         P, th = self.P, self.theta
         ph = [sum(P[i][j] * h[j] for j in range(3)) for i in range(3)]       # P h

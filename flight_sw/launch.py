@@ -28,14 +28,14 @@ reference velocity direction every 0.1 s of the kick).
   On the first cycle the measured launch attitude picks the two rows about it (linear in
   between): the correction pulls toward the reference of the launch actually flown.
   Each launch row is targeted for six thrust levels, KB 0.85-1.10 (the motor's 3 sigma is
-  10 %; KB_GRID says why not above): the nominal table scaled, its times by Eq. A.7, as the predictor scales it. As the
-  pitchover starts (1.5 s, a second after the rise) the thrust-mass estimate's KB picks the
-  two levels about it; until then the program holds the launch attitude, so the choice is
-  bumpless. A hotter motor is targeted steeper (90 deg launch: gamma_kickf 69.4 deg nominal,
-  75.6 at KB 1.10, 66.6 at 0.90). Against the kick targeted for the nominal motor, predictive
-  steering no longer bends the path at 12-15 s: max q-alpha 6,528 -> 824 deg psf at 90 %
-  thrust, 11,420 -> 3,619 at 110 %, Q_err within 2 psf. A thrust *gradient* is not known by
-  1.5 s (the drag filter has it by ~6 s) and is not targeted.
+  10 %; KB_GRID says why not above): the nominal table scaled, its times by Eq. A.7, as the
+  predictor scales it. As the pitchover starts (1.5 s, a second after the rise) the
+  thrust-mass estimate's KB picks the two levels about it; until then the program holds the launch
+  attitude, so the choice is bumpless. A hotter motor is targeted steeper (90 deg launch:
+  gamma_kickf 69.4 deg nominal, 75.6 at KB 1.10, 66.6 at 0.90). Against the kick targeted for
+  the nominal motor, predictive steering no longer bends the path at 12-15 s: max q-alpha
+  6,528 -> 824 deg psf at 90 % thrust, 11,420 -> 3,618 at 110 %, Q_err within 2 psf. A thrust
+  *gradient* is not known by 1.5 s (the drag filter has it by ~6 s) and is not targeted.
 * ``launch_angle``: as ``targeted``, for the nominal motor only (the default before the
   thrust-level rows).
 * ``vertical``: one row, targeted for a 90 deg launch and the nominal motor, pitchover at

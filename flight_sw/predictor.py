@@ -20,8 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
-from flight_sw.vehicle_model import (G_FPS2, ISP_S, M0_SLUG, MF_SLUG, NOZZLE_AREA_FT2,
-                                     REF_AREA_FT2, ca_est, density_est, interp,
+from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
+                                     density_est, fraction_burned, interp,
                                      nominal_thrust_at_mass, pressure_est)
 
 RK4 = 0
@@ -38,8 +38,8 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
     remaining rows are the stored mass points below M_est with their thrusts times the ratio
     KB + KG (x_i - x_est), and times from Eq. A.7, t_i = t_{i-1} + 2 g Isp (m_{i-1} - m_i) /
     (F_{i-1} + F_i). x is the fraction burned, (M0 - m) / (M0 - Mf) (Eq. A.8), and KG the
-    estimated thrust trend per unit of it (thrust_trend.py); KG = 0 holds the current ratio
-    to burnout, as the thesis does.
+    estimated thrust gradient per unit of it (drag_estimator.py, fsw.thrust_trend); KG = 0
+    holds the current ratio to burnout, as the thesis does.
     """
     n = nom_tab.shape[0]
     first = n
@@ -52,10 +52,10 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
     out[0, 0] = 0.0
     out[0, 1] = kb * nominal_thrust_at_mass(nom_tab, m_est)
     out[0, 2] = m_est
-    x_est = (M0_SLUG - m_est) / (M0_SLUG - MF_SLUG)
+    x_est = fraction_burned(m_est)
     for j in range(1, rows):
         i = first + j - 1
-        ratio = kb + kg * ((M0_SLUG - nom_tab[i, 2]) / (M0_SLUG - MF_SLUG) - x_est)
+        ratio = kb + kg * (fraction_burned(nom_tab[i, 2]) - x_est)
         out[j, 1] = max(ratio, 0.0) * nom_tab[i, 1]
         out[j, 2] = nom_tab[i, 2]
         fsum = out[j - 1, 1] + out[j, 1]

@@ -130,6 +130,13 @@ def _secant(fun, x0, x1, tol, iters=30):
     return x1
 
 
+def _motor_table(kb: float) -> np.ndarray:
+    """The stored nominal thrust table at thrust level ``kb``, its times by Eq. A.7."""
+    if kb == 1.0:
+        return vm.NOMINAL_THRUST_TABLE
+    return scaled_table(vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb)
+
+
 def target_kick(q_desired_psf: float, theta_launch: float, program: KickProgram,
                 kb: float = 1.0, guess: tuple[float, float] | None = None
                 ) -> tuple[float, float]:
@@ -137,8 +144,7 @@ def target_kick(q_desired_psf: float, theta_launch: float, program: KickProgram,
     ``kb`` (the nominal table scaled, its times by Eq. A.7), no wind, launched at
     ``theta_launch`` with ``program``'s pitchover; ``guess``, a neighbouring row's answer,
     starts the search."""
-    tab = vm.NOMINAL_THRUST_TABLE if kb == 1.0 else scaled_table(vm.NOMINAL_THRUST_TABLE,
-                                                                 vm.M0_SLUG, kb)
+    tab = _motor_table(kb)
     th, tp = program.t_hold_s, program.t_pitchover_end_s
     d0 = guess[0] - guess[1] if guess else math.radians(9.0)
 
@@ -164,8 +170,7 @@ def kick_table(q_desired_psf: float, program: KickProgram) -> tuple[np.ndarray, 
     th, tp = program.t_hold_s, program.t_pitchover_end_s
     levels = []
     for kb in program.kb_grid:
-        tab = vm.NOMINAL_THRUST_TABLE if kb == 1.0 else scaled_table(
-            vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb)
+        tab = _motor_table(kb)
         rows = []
         guess = None
         for angle_deg in program.launch_grid_deg:

@@ -55,10 +55,9 @@ THETA_0 = 46             # launch: prelaunch targets
 GAMMA_KICKF = 47
 KD_EST = 48              # drag_estimator: the factor on the stored drag (1: fixed model)
 KICK_ROW = 49            # launch: the kick table's fractional row for the measured launch
-KG_EST = 50              # drag_estimator: thrust gradient KG the predictor flies (0: held)
-KICK_KB_ROW = 51         # launch: the kick table's fractional thrust-level index ...
-KICK_KB = 52             # ... for this thrust level, estimated as the pitchover starts
-N_FS = 53
+KICK_KB_ROW = 50         # launch: the kick table's fractional thrust-level index, for
+                         # the thrust level estimated as the pitchover starts
+N_FS = 51
 
 PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")

@@ -118,8 +118,22 @@ def mach_est(vel_fps, alt_ft):
 
 
 @njit(cache=True)
+def fraction_burned(mass_slug):
+    """x = (M0 - M) / (M0 - Mf): 0 at liftoff, 1 at burnout (the variable of Eq. A.8)."""
+    return (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
+
+
+@njit(cache=True)
+def thrust_ratio(thrust_lbf, mass_slug):
+    """KB = F / F_nom(M) (Eq. 3.17) against the stored nominal table; 1 where it has no
+    thrust (before the rise, after tailoff)."""
+    f_nom = nominal_thrust_at_mass(NOMINAL_THRUST_TABLE, mass_slug)
+    return thrust_lbf / f_nom if f_nom > 1.0 else 1.0
+
+
+@njit(cache=True)
 def xcg_est(mass_slug):
-    burned = (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
+    burned = fraction_burned(mass_slug)
     return XCG_LIFTOFF_FT + (XCG_BURNOUT_FT - XCG_LIFTOFF_FT) * min(max(burned, 0.0), 1.0)
 
 
