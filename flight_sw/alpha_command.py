@@ -6,7 +6,9 @@
 K'_st turns a wanted gamma rate into the alpha that produces it, so the steering loop keeps the
 same dynamics (K_st = 0.5 /s) all along the boost. |q alpha_c| is limited to 10,000 deg psf.
 K_st ramps from zero to its value over the first second of steering (Sec. 3.6), and alpha_c is
-zero for the last 3 s before burnout and through tailoff (Sec. 2.5.1, 6.4). Sideslip command 0.
+zero for the last 3 s before burnout and through tailoff (Sec. 2.5.1, 6.4): a step, or with
+``fade_s`` (fsw.transitions = "bumpless") a linear fade over the fade_s before. Sideslip
+command 0.
 """
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ K_ST = 0.5          # 1/s
 K_INT = 0.5         # 1/s
 RAMP_S = 1.0        # steering-gain ramp after the launch maneuver
 T_GO_ZERO_S = 3.0
+FADE_S = 1.0        # the bumpless fade into the terminal phase
 
 
 def k_prime_st(veh, speed_fps: float) -> float:
@@ -33,6 +36,7 @@ class AlphaCommand:
     kst_scale: float = 1.0
     qalpha_limit_deg_psf: float = 10_000.0
     t_start_s: float = 12.0
+    fade_s: float = 0.0
     e_int: float = 0.0
     last_error: float = 0.0
     last_kprime: float = 0.0
@@ -46,6 +50,7 @@ class AlphaCommand:
             self.limited = False
             return 0.0
         ramp = min(max((t_s - self.t_start_s) / RAMP_S, 0.0), 1.0)
+        fade = min((t_go_s - T_GO_ZERO_S) / self.fade_s, 1.0) if self.fade_s > 0.0 else 1.0
         kp = k_prime_st(veh, speed_fps)
         self.last_kprime = kp
         gain = ramp * kp * K_ST * self.kst_scale
@@ -57,4 +62,4 @@ class AlphaCommand:
         # an integral wound up against the q-alpha limit later drives alpha the wrong way.
         if not self.limited or e * self.e_int < 0.0:
             self.e_int = e_int
-        return max(-lim, min(lim, alpha_c))
+        return fade * max(-lim, min(lim, alpha_c))

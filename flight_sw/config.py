@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
+from flight_sw.alpha_command import FADE_S
 from flight_sw.launch import PROGRAMS
 from flight_sw.options import (Option, OptionError, between, check_conditions, greater,
                                validate)
@@ -86,6 +87,13 @@ FSW_SCHEMA: dict[str, Option] = {
                                "(Eq. 3.17-3.18); estimated: it flies the gradient KG the drag "
                                "filter estimates (Eq. A.8; flight_sw/drag_estimator.py)",
                                choices=("hold", "estimated"), applies_when=PREDICTIVE),
+    "fsw.transitions": Option(str, "bumpless",
+                              "the phase changes of the alpha loop. thesis: at 12 s E_bias is "
+                              "the attitude error (Sec. 3.6), and alpha_c steps to 0 at 3 s to "
+                              "go; bumpless: E_bias takes in the alpha estimate too, so the "
+                              "command does not step by K_c alpha, and alpha_c fades to 0 over "
+                              f"the {FADE_S:g} s before",
+                              choices=("thesis", "bumpless")),
     "fsw.mass_flow": Option(str, "midpoint",
                             "thesis: dM = M_{k-1} A_thrust Ts / (Isp g) (Eq. 4.9); midpoint: "
                             "dM = F_est Ts / (Isp g) with F_est of Eq. 4.12, mass flow "
@@ -114,6 +122,7 @@ class FswConfig:
     mass_flow: str = "midpoint"
     launch_maneuver: str = "targeted"
     thrust_trend: str = "hold"
+    transitions: str = "bumpless"
 
     @classmethod
     def from_options(cls, values: dict[str, Any]) -> "FswConfig":

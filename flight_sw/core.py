@@ -22,7 +22,7 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
-from flight_sw.alpha_command import AlphaCommand, RAMP_S
+from flight_sw.alpha_command import FADE_S, AlphaCommand, RAMP_S
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
@@ -146,8 +146,11 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
                                     fs[S.KICK_ROW])
         err_p = wrap_pi(theta_c - cv[S.C_THETA])
         err_y = wrap_pi(0.0 - cv[S.C_PSI])
-        fs[S.E_BIAS0] = err_p
-        fs[S.E_BIAS0 + 1] = err_y
+        # E_bias: the attitude error as the kick ends (Sec. 3.6); bumpless, plus the alpha
+        # estimate, so the first alpha-loop error, alpha_c (0) - alpha + E_bias, is the last
+        # attitude error and the command does not step by K_c alpha
+        fs[S.E_BIAS0] = err_p + fs[S.BIAS_ALPHA] * cv[S.C_ALPHA]
+        fs[S.E_BIAS0 + 1] = err_y + fs[S.BIAS_ALPHA] * cv[S.C_ALPHA + 1]
         cmd_p, cmd_y = attitude_control(fs, kc_log, err_p, err_y, rate_p, rate_y, mass)
         ac_p = ac_y = 0.0
     else:
@@ -194,7 +197,8 @@ class FlightSoftware:
                                           midpoint_mass_flow=cfg.mass_flow == "midpoint")
         self.alpha_cmd = AlphaCommand(kst_scale=cfg.kst_scale,
                                       qalpha_limit_deg_psf=cfg.qalpha_limit_deg_psf,
-                                      t_start_s=T_KICK_S)
+                                      t_start_s=T_KICK_S,
+                                      fade_s=FADE_S if cfg.transitions == "bumpless" else 0.0)
         if cfg.steering == "predictive":
             self.steering = PredictiveSteering(cfg)
         elif cfg.steering == "logarithmic":
@@ -217,6 +221,7 @@ class FlightSoftware:
         fs[S.P_SCALE] = cfg.pressure_scale
         fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
         fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
+        fs[S.BIAS_ALPHA] = 1.0 if cfg.transitions == "bumpless" else 0.0
         fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set at the pitchover (KICK_KB_ROW)
         fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = math.nan
         self.cv = S.new_cycle_values()

@@ -57,7 +57,8 @@ KD_EST = 48              # drag_estimator: the factor on the stored drag (1: fix
 KICK_ROW = 49            # launch: the kick table's fractional row for the measured launch
 KICK_KB_ROW = 50         # launch: the kick table's fractional thrust-level index, for
                          # the thrust level estimated as the pitchover starts
-N_FS = 51
+BIAS_ALPHA = 51          # core: 1 when E_bias takes in the alpha estimate (fsw.transitions)
+N_FS = 52
 
 PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")

@@ -211,4 +211,15 @@ def acceptance(result: CampaignResult) -> list[tuple[str, bool, str]]:
             (f"logarithmic |Q_err| > {LOG_MISS_PSF:g} psf where the thesis's is", not log,
              "; ".join(log) or "all rows"),
             ("max q-alpha under 12,000 deg psf in every main-table flight",
-             worst[0] < QALPHA_LIMIT_DEG_PSF, f"largest {worst[0]:,.0f}: {worst[1]}, {worst[2]}")]
+             worst[0] < QALPHA_LIMIT_DEG_PSF, f"largest {worst[0]:,.0f}: {worst[1]}, {worst[2]}"),
+            _nozzle_limit_check(tabs["beyond"])]
+
+
+def _nozzle_limit_check(beyond) -> tuple[str, bool, str]:
+    """Issue 14: no frame at a nozzle limit after 12 s, in the flights off the thesis's matrix
+    where the thesis's phase changes set off limit cycles (the sawtooth, the sweep's worst
+    corners)."""
+    hits = [f"{' / '.join(row.cond)}: {row.ours['nozzle_limit']:,.0f}" for row in beyond.rows
+            if row.ours.get("nozzle_limit")]
+    return ("no frame at a nozzle limit after 12 s in table beyond's flights", not hits,
+            "; ".join(hits) or f"all {len(beyond.rows)} rows")

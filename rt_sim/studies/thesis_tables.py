@@ -28,6 +28,9 @@ THESIS_ESTIMATOR = {"fsw.estimator_mode": "thesis", "fsw.drag_model": "fixed",
 THESIS_DRAG = {"fsw.drag_model": "fixed", "fsw.mass_flow": "thesis"}
 # the reproduction's launch maneuver, targeted for a 90 deg launch whatever the launch
 THESIS_KICK = {"fsw.launch_maneuver": "vertical"}
+# the alpha loop's phase changes as in Sec. 3.6: E_bias the attitude error alone, alpha_c
+# stepping to 0 at 3 s to go
+THESIS_TRANSITIONS = {"fsw.transitions": "thesis"}
 EST_T_START_S = 16.0              # Table 4-2: maximum errors for t > 16 s
 EST_T_CHECK_S = 39.0              # and the errors at 39 s
 
@@ -517,11 +520,33 @@ def table_beyond() -> Table:
                   "nozzle limit after 12 s.",))
 
 
+def table_8_transitions() -> Table:
+    """Reproduction beside improvement: the main table's predictive cases with Sec. 3.6's phase
+    changes (``fsw.transitions = thesis``).
+
+    By default the alpha loop starts bumpless at 12 s (E_bias takes in the alpha estimate) and
+    fades alpha_c out over the second before the terminal phase. The thesis's step at either
+    end saturates the command, and a saturated command drives the rate-limited nozzle into a
+    limit cycle between its stops at ~10 rad/s (``rtsim stability``'s second table)."""
+    rows = []
+    for label, pred, tp, _tl in main_cases():
+        row = _r((label,), pred.with_sets(**THESIS_TRANSITIONS), *tp)
+        row.thesis["nozzle_limit"] = None
+        rows.append(row)
+    return Table("8-transitions", "Predictive steering with the thesis's phase changes "
+                 "(fsw.transitions = thesis)", ("case",), (QA, QERR, NOZZLE_LIMIT), rows,
+                 ("The main table's predictive cases with E_bias the attitude error alone at "
+                  "12 s and alpha_c stepping to 0 at 3 s to go (Sec. 3.6). Each step saturates "
+                  "the nozzle command; the rate-limited nozzle then cycles between its stops "
+                  "(nozzle at a limit: frames after 12 s). The default, fsw.transitions = "
+                  "bumpless, is the improvement on it.",))
+
+
 def all_tables() -> list[Table]:
     return [table_main(), table_7_9(), table_7_10(), table_7_11(), table_7_12(), table_7_13(),
             table_5_1(), table_4_2(), table_7_1(), table_7_2(), table_7_3(), table_7_5(),
             table_7_6(), table_7_8(), table_8_wind(), table_8_drag(), table_8_kick(),
-            table_beyond()]
+            table_8_transitions(), table_beyond()]
 
 
 

@@ -174,14 +174,15 @@ def test_nozzle_at_limit_counts_stops_and_full_rate_frames_on_either_axis():
 
 
 def test_the_summary_counts_nozzle_limit_frames_after_the_launch_maneuver(flight):
-    """Nominal flies clear of the nozzle's limits after 12 s; the head wind does not (issue
-    14's limit cycles). The count is of the truth's own frames, 12 s to burnout."""
+    """Nominal flies clear of the nozzle's limits after 12 s; the head wind with the thesis's
+    phase changes does not (issue 14's limit cycles). The count is of the truth's own frames,
+    12 s to burnout."""
     import numpy as np
 
     from rt_sim.run.summary import NOZZLE_LIMIT_FROM_S, nozzle_at_limit
     counts = {}
-    for name in ("nominal", "headwind"):
-        rec = flight(name)
+    for name, sets in (("nominal", ()), ("headwind", ("fsw.transitions=thesis",))):
+        rec = flight(name, *sets)
         t = rec.truth_t_s
         steered = (t > NOZZLE_LIMIT_FROM_S + 1e-9) & (t <= rec.summary["t_burnout_s"] + 1e-9)
         counts[name] = rec.summary["nozzle_at_limit_frames"]
