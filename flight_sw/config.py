@@ -82,11 +82,15 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.launch_maneuver": Option(str, "targeted",
                                   "; ".join(f"{p.name}: {p.what}" for p in PROGRAMS.values()),
                                   choices=tuple(PROGRAMS)),
-    "fsw.thrust_trend": Option(str, "hold",
+    "fsw.thrust_trend": Option(str, "adaptive",
                                "hold: the predictor holds the current thrust ratio to burnout "
-                               "(Eq. 3.17-3.18); estimated: it flies the gradient KG the drag "
-                               "filter estimates (Eq. A.8; flight_sw/drag_estimator.py)",
-                               choices=("hold", "estimated"), applies_when=PREDICTIVE),
+                               "(Eq. 3.17-3.18); adaptive: hold it while the drag filter's "
+                               "model (thrust level + gradient) fits, the burn's mean ratio "
+                               "once it does not; estimated: as adaptive, flying the gradient "
+                               "KG the drag filter estimates (Eq. A.8; "
+                               "flight_sw/drag_estimator.py) while its model fits",
+                               choices=("hold", "adaptive", "estimated"),
+                               applies_when=PREDICTIVE),
     "fsw.transitions": Option(str, "bumpless",
                               "the phase changes of the alpha loop. thesis: at 12 s E_bias is "
                               "the attitude error (Sec. 3.6), and alpha_c steps to 0 at 3 s to "
@@ -121,7 +125,7 @@ class FswConfig:
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"
     launch_maneuver: str = "targeted"
-    thrust_trend: str = "hold"
+    thrust_trend: str = "adaptive"
     transitions: str = "bumpless"
 
     @classmethod

@@ -300,6 +300,12 @@ class FlightSoftware:
         kb = vm.thrust_ratio(thrust, mass)
         # the thrust ratio's trend per unit fraction burned, flown by the predictor
         slope = est.kg if self.cfg.thrust_trend == "estimated" and not aided else 0.0
+        thrust_pred = thrust
+        if self.cfg.thrust_trend != "hold" and est.misfit and not aided:
+            # thrust is not level + gradient: the ratio of the moment says little of the rest
+            # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
+            kb = float(vm.average_thrust_ratio(t, mass))
+            thrust_pred = kb * float(vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass))
         in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
         if not in_tailoff and kb > 0.2:
             fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb,
@@ -308,7 +314,7 @@ class FlightSoftware:
         if t >= T_KICK_S - 1e-9:
             if self.predictive:
                 gamma_c = self.steering.step(t, gamma_elev, alt, speed, float(fs[S.SPEED_PREV]),
-                                             mass, thrust, est.kd, slope)
+                                             mass, thrust_pred, est.kd, slope)
                 self._mirror_predictive()
             else:
                 gamma_c = self.steering.step(t)

@@ -62,6 +62,7 @@ class ThrustMassEstimate:
     a_cent_fps2: float = 0.0
     kd: float = 1.0                   # factor on the stored drag (1 unless adaptive)
     kg: float = 0.0                   # thrust gradient KG (Eq. A.8; 0 unless adaptive and fit)
+    misfit: bool = False              # the drag filter found thrust not level + gradient
 
 
 class ThrustMassEstimator:
@@ -109,7 +110,7 @@ class ThrustMassEstimator:
         m_new = m_prev - dm
         f_est = a_thrust * (m_prev - 0.5 * dm)
         self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent, self.kd,
-                                      self.kg)
+                                      self.kg, self.misfit)
         return self.est
 
     @property
@@ -117,6 +118,13 @@ class ThrustMassEstimator:
         """The drag-scale filter's thrust gradient KG while its model fits the flight, else 0."""
         d = self.drag_est
         return d.kg if d is not None else 0.0
+
+    @property
+    def misfit(self) -> bool:
+        """Has the drag-scale filter found that thrust is not level + gradient (its model
+        check, drag_estimator.py)?"""
+        d = self.drag_est
+        return d is not None and d.fallback_t_s is not None
 
     def _adapt_drag(self, a_net_fps2: float, m_prev: float, drag_lbf: float,
                     t_s: float) -> float:

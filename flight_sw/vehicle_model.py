@@ -132,6 +132,35 @@ def thrust_ratio(thrust_lbf, mass_slug):
 
 
 @njit(cache=True)
+def nominal_time_at_mass(tab, mass):
+    """The time the table's motor burns down to ``mass`` (thrust linear in time)."""
+    n = tab.shape[0]
+    if mass >= tab[0, 2]:
+        return tab[0, 0]
+    for i in range(1, n):
+        if mass >= tab[i, 2]:
+            f0 = tab[i - 1, 1]
+            slope = (tab[i, 1] - f0) / (tab[i, 0] - tab[i - 1, 0])
+            if abs(slope) > 1e-9:
+                return tab[i - 1, 0] + (nominal_thrust_at_mass(tab, mass) - f0) / slope
+            return tab[i - 1, 0] + ISP_S * G_FPS2 * (tab[i - 1, 2] - mass) / f0
+    return tab[n - 1, 0]
+
+
+@njit(cache=True)
+def average_thrust_ratio(t_s, mass_slug):
+    """The burn's time-average KB since the end of the nominal rise: the time the nominal motor
+    takes to burn down to this mass over the time this one took (the propellant burned is the
+    same, so at the nominal table's constant thrust that is the mean of KB). 1 until a second
+    past the rise."""
+    t_rise = NOMINAL_THRUST_TABLE[1, 0]
+    flown = t_s - t_rise
+    if flown < 1.0:
+        return 1.0
+    return (nominal_time_at_mass(NOMINAL_THRUST_TABLE, mass_slug) - t_rise) / flown
+
+
+@njit(cache=True)
 def xcg_est(mass_slug):
     burned = fraction_burned(mass_slug)
     return XCG_LIFTOFF_FT + (XCG_BURNOUT_FT - XCG_LIFTOFF_FT) * min(max(burned, 0.0), 1.0)

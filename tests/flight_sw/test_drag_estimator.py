@@ -104,3 +104,32 @@ def test_pressure_table_is_us76_at_every_breakpoint():
     for h in (12_500.0, 47_500.0, 67_500.0):
         p_true = atmosphere(h)[1]
         assert abs(pressure_fine(h, 1.0) - p_true) < 0.01 * p_true
+
+
+def test_the_mean_thrust_ratio_of_a_level_motor_is_its_level():
+    """average_thrust_ratio is the burn's time-average KB: the nominal time to burn down to the
+    mass over the time taken (the hot motor's shorter rise costs it 0.5 %)."""
+    from rt_sim.plant.thrust import scaled_profile, thrust_mass_at    # test only: truth
+    for t in (0.5, 1.0, 20.0, 40.0):                 # the nominal table inverts itself
+        _f, m = thrust_mass_at(vm.NOMINAL_THRUST_TABLE, t)
+        assert vm.nominal_time_at_mass(vm.NOMINAL_THRUST_TABLE, m) == pytest.approx(t, abs=1e-9)
+        assert t < 2.0 or vm.average_thrust_ratio(t, m) == pytest.approx(1.0, abs=1e-9)
+    for kb in (0.9, 1.1):
+        tab = scaled_profile(kb)
+        for t in (15.0, 30.0):
+            _f, m = thrust_mass_at(tab, t)
+            assert vm.average_thrust_ratio(t, m) == pytest.approx(kb, rel=0.01)
+
+
+def test_the_predictor_flies_the_mean_ratio_once_thrust_is_not_level_plus_gradient():
+    """fsw.thrust_trend=adaptive (the default): the sawtooth trips the drag filter's model check,
+    and the predictor then flies the burn's mean ratio instead of the ratio of the moment (the
+    thesis's hold): a smaller miss and a smaller load. A motor the model fits flies as held."""
+    held = _fly(**{"propulsion.profile": "sawtooth", "fsw.thrust_trend": "hold"})
+    mean = _fly(**{"propulsion.profile": "sawtooth"})
+    assert abs(mean.summary["q_err_psf"]) < abs(held.summary["q_err_psf"]) - 5.0
+    assert mean.summary["max_qalpha_deg_psf"] < 12_000.0 < held.summary["max_qalpha_deg_psf"]
+    for sets in ({}, {"propulsion.profile": "gradient", "propulsion.gradient_pct": 10.0}):
+        a, h = _fly(**sets), _fly(**sets, **{"fsw.thrust_trend": "hold"})
+        assert a.summary["q_err_psf"] == h.summary["q_err_psf"]
+        assert np.array_equal(a.fsw["kb"], h.fsw["kb"], equal_nan=True)
