@@ -30,6 +30,9 @@ import rerun as rr
 RAD2DEG = 180.0 / math.pi
 FRAME_S = 0.01
 FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
+# the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
+# default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
+# side, so tests/record/test_viewer.py holds these to them
 QALPHA_LIMITS_DEG_PSF = (10_000.0, 12_000.0)
 QALPHA_LIMITS_ENTITY = "/plant/aero/qalpha_limits"
 

@@ -39,8 +39,12 @@ ACT_ZETA = 0.5
 ACT_POS_LIMIT_RAD = math.radians(6.0)
 ACT_RATE_LIMIT_RPS = math.radians(40.0)
 
+# The airframe's design load, max |q alpha| (Sec. 6.4): a flight over it is a failure
+QALPHA_DESIGN_LIMIT_DEG_PSF = 12_000.0
+
 __all__ = [
     "REF_AREA_FT2", "NOZZLE_EXIT_AREA_FT2", "LENGTH_FT", "XCG_LIFTOFF_FT", "XCG_BURNOUT_FT",
     "X_IMU_FT", "RAIL_LENGTH_FT", "CA_TABLE", "CN_ALPHA_TABLE", "XCP_TABLE", "ACT_WN_RPS", "ACT_ZETA",
-    "ACT_POS_LIMIT_RAD", "ACT_RATE_LIMIT_RPS", "G_FPS2", "ISP_S", "M0_SLUG", "MF_SLUG",
+    "ACT_POS_LIMIT_RAD", "ACT_RATE_LIMIT_RPS", "QALPHA_DESIGN_LIMIT_DEG_PSF", "G_FPS2", "ISP_S",
+    "M0_SLUG", "MF_SLUG",
 ]

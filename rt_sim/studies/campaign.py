@@ -33,6 +33,7 @@ from flight_sw import vehicle_model as vm
 from flight_sw.core import reference_for
 from flight_sw.predictor import INTEGRATORS as PREDICTOR_METHODS
 from flight_sw.predictor import predict_burnout, scaled_table
+from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.run.flight import fly_batch
 from rt_sim.run.summary import estimate_errors
 from rt_sim.scenario import load_scenario
@@ -48,7 +49,7 @@ LOG_MISS_PSF = 80.0
 # they are checked in that kick's reproduction, 8-kick (the default kick, targeted for the
 # launch flown, brings them down to 37-78 psf).
 LOG_MISS_TABLES = ("7-9", "7-10", "8-kick")
-QALPHA_LIMIT_DEG_PSF = 12_000.0
+QALPHA_LIMIT_DEG_PSF = QALPHA_DESIGN_LIMIT_DEG_PSF
 
 
 # --------------------------------------------------------------------------- one flight
@@ -210,7 +211,7 @@ def acceptance(result: CampaignResult) -> list[tuple[str, bool, str]]:
              not pred, "; ".join(pred) or "all rows"),
             (f"logarithmic |Q_err| > {LOG_MISS_PSF:g} psf where the thesis's is", not log,
              "; ".join(log) or "all rows"),
-            ("max q-alpha under 12,000 deg psf in every main-table flight",
+            (f"max q-alpha under {QALPHA_LIMIT_DEG_PSF:,.0f} deg psf in every main-table flight",
              worst[0] < QALPHA_LIMIT_DEG_PSF, f"largest {worst[0]:,.0f}: {worst[1]}, {worst[2]}"),
             _nozzle_limit_check(tabs["beyond"])]
 

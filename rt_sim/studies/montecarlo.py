@@ -34,6 +34,7 @@ import numpy as np
 
 from flight_sw.options import OptionError
 from rt_sim import strict_json
+from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.run import flight as run_flight
 from rt_sim.scenario import load_scenario
 from rt_sim.studies.dispersions import DispersionSet, check_applies, load_dispersions
@@ -42,7 +43,7 @@ from rt_sim.studies.draws import draw, mc_scenario, reflight_command
 from rt_sim.studies.plotting import pyplot, save
 
 FAIL_Q_ERR_PSF = 50.0
-FAIL_QALPHA_DEG_PSF = 12_000.0
+FAIL_QALPHA_DEG_PSF = QALPHA_DESIGN_LIMIT_DEG_PSF
 PERCENTILES = (0.135, 99.865)            # +-3 sigma of a normal distribution
 # summary entries that measure the machine, not the flight: never compared, never tabulated
 TIMING_KEYS = ("wall_s", "realtime_factor")

@@ -320,3 +320,13 @@ def test_sigterm_after_the_flight_stops_the_viewer_and_keeps_the_status(tmp_path
         assert rrd.is_file()
     finally:
         _end(p, pids)
+
+
+def test_the_viewers_q_alpha_lines_are_the_limits_they_name():
+    """links cannot import either side: its q-alpha lines are held to the flight software's
+    command limit and the airframe's design load here."""
+    from flight_sw.config import FSW_SCHEMA
+    from links.rr_log import QALPHA_LIMITS_DEG_PSF
+    from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
+    assert QALPHA_LIMITS_DEG_PSF == (FSW_SCHEMA["fsw.qalpha_limit_deg_psf"].default,
+                                     QALPHA_DESIGN_LIMIT_DEG_PSF)
