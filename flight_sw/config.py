@@ -26,8 +26,9 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from flight_sw.alpha_command import FADE_S
+from flight_sw.wind_dol import DIRECTIONS, SOUNDINGS
 from flight_sw.launch import PROGRAMS
-from flight_sw.options import (Option, OptionError, between, check_conditions, greater,
+from flight_sw.options import (Option, OptionError, at_least, between, check_conditions, greater,
                                validate)
 
 # read by flight_sw/predictive.py (PredictiveSteering and its predictor) only
@@ -91,6 +92,18 @@ FSW_SCHEMA: dict[str, Option] = {
                                "flight_sw/drag_estimator.py) while its model fits",
                                choices=("hold", "adaptive", "estimated"),
                                applies_when=PREDICTIVE),
+    "fsw.wind_dol": Option(str, "none",
+                           "day-of-launch wind: none, or the sounding (flight_sw/wind_dol.py) "
+                           "uploaded before launch, which the predictor flies: drag from the "
+                           "air-relative speed, air-relative Q targeted at burnout",
+                           choices=("none",) + tuple(SOUNDINGS), applies_when=PREDICTIVE),
+    "fsw.wind_dol_direction": Option(str, "head", "the direction the sounding's wind blows "
+                                     "toward, as wind.direction",
+                                     choices=tuple(DIRECTIONS),
+                                     applies_when=("fsw.wind_dol", tuple(SOUNDINGS))),
+    "fsw.wind_dol_scale": Option(float, 1.0, "factor on the sounding's speed, as wind.scale",
+                                 check=at_least(0.0),
+                                 applies_when=("fsw.wind_dol", tuple(SOUNDINGS))),
     "fsw.transitions": Option(str, "bumpless",
                               "the phase changes of the alpha loop. thesis: at 12 s E_bias is "
                               "the attitude error (Sec. 3.6), and alpha_c steps to 0 at 3 s to "
@@ -126,6 +139,9 @@ class FswConfig:
     mass_flow: str = "midpoint"
     launch_maneuver: str = "targeted"
     thrust_trend: str = "adaptive"
+    wind_dol: str = "none"
+    wind_dol_direction: str = "head"
+    wind_dol_scale: float = 1.0
     transitions: str = "bumpless"
 
     @classmethod

@@ -36,6 +36,7 @@ from flight_sw.prelaunch import build_reference, stored_kick_table
 from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import ThrustMassEstimator
 from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
+from flight_sw.wind_dol import air_relative, wind_at
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEERING_DIVIDER,
                             SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
@@ -206,6 +207,8 @@ class FlightSoftware:
         else:
             self.steering = ExponentialSteering(ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks)
         self.predictive = isinstance(self.steering, PredictiveSteering)
+        self.sounding = self.steering.wind_table if self.predictive and \
+            cfg.wind_dol != "none" else None
         self.wind_mode = cfg.estimator_mode == "wind"
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
@@ -289,6 +292,10 @@ class FlightSoftware:
         gamma, gamma_elev = float(cv[S.C_GAMMA]), float(cv[S.C_GAMMA_ELEV])
         w = math.hypot(float(cv[S.C_RATE]), float(cv[S.C_RATE + 1]))
         speed_drag = float(air_speed(fs, speed, gamma)) if self.wind_mode else speed
+        if self.sounding is not None:
+            # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed
+            wx, wy = wind_at(self.sounding, alt)
+            speed_drag = float(air_relative(speed, gamma, wx, wy)[0])
         est = self.tm_est.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t,
                                  fs[S.LIFTED_OFF] != 0.0)
         fs[S.DVX_SUM] = 0.0

@@ -14,9 +14,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig
 from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
+from flight_sw.wind_dol import NO_WIND, sounding_table
 
 STEER_PERIOD_S = 0.1
 
@@ -57,6 +60,13 @@ class PredictiveSteering:
     initialized: bool = False
     last_update: PredictiveUpdate | None = None
     updates: list = field(default_factory=list)
+    # the day-of-launch sounding the predictor flies (fsw.wind_dol; NO_WIND: none)
+    wind_table: np.ndarray = field(default_factory=lambda: NO_WIND)
+
+    def __post_init__(self):
+        cfg = self.cfg
+        self.wind_table = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
+                                         cfg.wind_dol_scale)
 
     def step(self, t_s: float, gamma: float, alt_ft: float, speed_fps: float,
              speed_prev_fps: float, mass_est: float, thrust_est: float,
@@ -111,7 +121,8 @@ class PredictiveSteering:
                                 vm.NOMINAL_THRUST_TABLE, cfg.q_desired_psf, cfg.step_s,
                                 INTEGRATORS[cfg.integrator], cfg.ca_scale * drag_scale,
                                 cfg.pressure_scale,
-                                cfg.count_delay * STEER_PERIOD_S, thrust_slope)
+                                cfg.count_delay * STEER_PERIOD_S, thrust_slope,
+                                self.wind_table)
         g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
         tau_bo = float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb, thrust_slope)[-1, 0])
         upd = PredictiveUpdate(t_s, g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h, t_s + tau_bo)

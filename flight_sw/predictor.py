@@ -12,6 +12,11 @@ nominal table scaled by KB = F_est / F_nom(M_est) (Eq. 3.17-3.18), its times re-
 Eq. A.7 (``scaled_table``). Integrators (Sec. 7.1): RK4 (Eq. 7.2), rectangular / modified
 Euler (Eq. 7.3) and simplified rectangular / Euler (Eq. 7.4), fixed step, the last step cut to
 land on burnout. All numba; one call integrates one trajectory.
+
+With a day-of-launch sounding (``wtab``, flight_sw/wind_dol.py; NO_WIND: the equations above
+exactly) q and CA take the air-relative speed, the drag is projected on the path, and the Q
+at burnout is the air-relative one. In the last T_FREE_S, where alpha_c = 0 is air-relative,
+thrust and drag lie along the air-relative velocity and turn the path.
 """
 from __future__ import annotations
 
@@ -20,9 +25,15 @@ import math
 import numpy as np
 from numba import njit
 
+from flight_sw.alpha_command import FADE_S, T_GO_ZERO_S
+from flight_sw.wind_dol import NO_WIND, air_relative, wind_at
 from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
                                      density_est, fraction_burned, interp,
                                      nominal_thrust_at_mass, pressure_est)
+
+# the prediction's last seconds fly alpha_c = 0 (alpha_command.py: 3 s to go, faded in over the
+# second before), air-relative where a sounding says the air moves
+T_FREE_S = T_GO_ZERO_S + 0.5 * FADE_S
 
 RK4 = 0
 MODIFIED_EULER = 1
@@ -66,41 +77,60 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
 
 
 @njit(cache=True)
-def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale):
+def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, tau_free=1e9):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
-    q = 0.5 * rho * v * v
-    dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
-        - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
-    dg = -(G_FPS2 / v) * math.cos(gam)
+    wx, wy = wind_at(wtab, h)
+    if wx == 0.0 and wy == 0.0:     # calm (no sounding): Eq. 3.13-3.14 as the thesis's
+        q = 0.5 * rho * v * v
+        dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
+            - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
+        dg = -(G_FPS2 / v) * math.cos(gam)
+    else:
+        v_air, along, normal = air_relative(v, gam, wx, wy)
+        drag_acc = REF_AREA_FT2 * 0.5 * rho * v_air * v_air * ca_est(v_air, ca_scale) / m
+        thrust_acc = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m
+        v_air = max(v_air, 1.0)
+        if tau < tau_free:
+            # the path the steering holds (earth-relative zero alpha, as Eq. 3.13-3.14), with
+            # the drag of the air-relative speed, projected on the path
+            dv = thrust_acc - drag_acc * along / v_air - G_FPS2 * math.sin(gam)
+            dg = -(G_FPS2 / v) * math.cos(gam)
+        else:
+            # alpha_c = 0 near burnout is air-relative: thrust along the air-relative
+            # velocity, drag against it, both with a component across the path
+            dv = (thrust_acc - drag_acc) * along / v_air - G_FPS2 * math.sin(gam)
+            dg = -(G_FPS2 / v) * math.cos(gam) + (thrust_acc - drag_acc) * normal / (v_air * v)
     dh = v * math.sin(gam)
     dm = -f / (ISP_S * G_FPS2)
     return dv, dg, dh, dm
 
 
 @njit(cache=True)
-def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale):
+def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab=NO_WIND,
+              tau_free=1e9):
     """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
     tau = 0.0
     while tau < tau_end - 1e-12:
         dt = min(step, tau_end - tau)
-        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale)
+        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, tau_free)
         if method == RK4:
             k2v, k2g, k2h, k2m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g,
                                         h + 0.5 * dt * k1h, m + 0.5 * dt * k1m, tab, ca_scale,
-                                        p_scale)
+                                        p_scale, wtab, tau_free)
             k3v, k3g, k3h, k3m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g,
                                         h + 0.5 * dt * k2h, m + 0.5 * dt * k2m, tab, ca_scale,
-                                        p_scale)
+                                        p_scale, wtab, tau_free)
             k4v, k4g, k4h, k4m = _deriv(tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h,
-                                        m + dt * k3m, tab, ca_scale, p_scale)
+                                        m + dt * k3m, tab, ca_scale, p_scale, wtab, tau_free)
             v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             gam += dt / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
             h += dt / 6.0 * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
             m += dt / 6.0 * (k1m + 2.0 * k2m + 2.0 * k3m + k4m)
         elif method == MODIFIED_EULER:
             zv, zg, zh, zm = v + dt * k1v, gam + dt * k1g, h + dt * k1h, m + dt * k1m
-            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale)
+            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab,
+                                        tau_free)
             v += 0.5 * dt * (k1v + k2v)
             gam += 0.5 * dt * (k1g + k2g)
             h += 0.5 * dt * (k1h + k2h)
@@ -115,17 +145,21 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale):
 
 
 @njit(cache=True)
-def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale):
-    """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout."""
+def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab=NO_WIND):
+    """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
+    air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
     tau_bo = tab[tab.shape[0] - 1, 0]
-    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale)
-    qb = 0.5 * density_est(hb, 1.0) * vb * vb
+    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab,
+                                tau_bo - T_FREE_S)
+    wx, wy = wind_at(wtab, hb)
+    v_air = air_relative(vb, gb, wx, wy)[0] if (wx != 0.0 or wy != 0.0) else vb
+    qb = 0.5 * density_est(hb, 1.0) * v_air * v_air
     return vb, gb, hb, qb
 
 
 @njit(cache=True)
 def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
-                      p_scale, delay_s, kg=0.0):
+                      p_scale, delay_s, kg=0.0, wtab=NO_WIND):
     """One predictive update at point A (Sec. 3.3.1, steps 1-8).
 
     Returns (gamma_sim1, gamma_sim2, Q1, Q2, H1, H2, gamma_simA, gamma_simB, H_B, KB, K_H).
@@ -133,11 +167,13 @@ def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_
     kb = f_est / max(nominal_thrust_at_mass(nom_tab, m_est), 1.0)
     tab = scaled_table(nom_tab, m_est, kb, kg)
     g1 = gam
-    _v1, _gb1, h1, q1 = predict_burnout(v, g1, h, m_est, tab, step, method, ca_scale, p_scale)
+    _v1, _gb1, h1, q1 = predict_burnout(v, g1, h, m_est, tab, step, method, ca_scale, p_scale,
+                                        wtab)
     # a steeper path reaches burnout higher, in thinner air: perturb toward Q_desired
     dg = math.radians(1.0) if q1 > q_des else -math.radians(1.0)
     g2 = g1 + dg
-    _v2, _gb2, h2, q2 = predict_burnout(v, g2, h, m_est, tab, step, method, ca_scale, p_scale)
+    _v2, _gb2, h2, q2 = predict_burnout(v, g2, h, m_est, tab, step, method, ca_scale, p_scale,
+                                        wtab)
     if q2 != q1:
         k = (q_des - q2) / (q2 - q1)                       # Eq. 3.2
     else:
@@ -146,7 +182,7 @@ def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_
     k_h = (g2 - g1) / (h2 - h1) if h2 != h1 else 0.0      # Eq. 3.3
     if delay_s > 0.0:
         _vb, g_b, h_b, _mb = integrate(v, g_a, h, m_est, tab, delay_s, step, method, ca_scale,
-                                       p_scale)
+                                       p_scale, wtab)
     else:
         g_b, h_b = g_a, h
     return g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h

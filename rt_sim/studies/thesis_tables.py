@@ -542,11 +542,45 @@ def table_8_transitions() -> Table:
                   "bumpless, is the improvement on it.",))
 
 
+def sounding(direction: str, scale: float = 1.0) -> dict:
+    """The ``fsw.wind_dol`` options of a thesis99 sounding blowing toward ``direction``."""
+    out = {"fsw.wind_dol": "thesis99", "fsw.wind_dol_direction": direction}
+    if scale != 1.0:
+        out["fsw.wind_dol_scale"] = scale
+    return out
+
+
+def table_dol() -> Table:
+    """Beyond the thesis: the main table's wind rows with a day-of-launch sounding
+    (``fsw.wind_dol``, flight_sw/wind_dol.py) that the predictor and the thrust-mass estimator
+    fly, then the 90 deg head and tail winds with the truth 20 % under and over the sounding
+    (the sounding-to-flight change)."""
+    rows = []
+    for launch in (90, 62, 118):
+        for wind in ("tail", "head", "cross"):
+            v = T7_12[launch][wind]
+            rows.append(_r((f"{launch} deg, {wind} wind", "x1.0"),
+                           wind_case(launch, wind, "predictive").with_sets(**sounding(wind)),
+                           *v[:3]))
+    for wind in ("tail", "head"):
+        for truth in (0.8, 1.2):
+            rows.append(_r((f"90 deg, {wind} wind", f"x{truth:g}"),
+                           wind_case(90, wind, "predictive").with_sets(
+                               **sounding(wind), **{"wind.scale": truth}), None))
+    return Table("dol", "Predictive steering with a day-of-launch sounding (fsw.wind_dol = "
+                 "thesis99)", ("case", "truth wind / sounding"), FLIGHT_METRICS, rows,
+                 ("The sounding is the thesis99 profile in the flight's wind direction; the "
+                  "predictor takes its drag from the air-relative speed and targets the "
+                  "air-relative Q at burnout (the Q that Q_err scores), and the thrust-mass "
+                  "estimator its drag from the same speed. The thesis's values are its flights "
+                  "without one. The last rows fly a truth wind 0.8 and 1.2 times the sounding.",))
+
+
 def all_tables() -> list[Table]:
     return [table_main(), table_7_9(), table_7_10(), table_7_11(), table_7_12(), table_7_13(),
             table_5_1(), table_4_2(), table_7_1(), table_7_2(), table_7_3(), table_7_5(),
             table_7_6(), table_7_8(), table_8_wind(), table_8_drag(), table_8_kick(),
-            table_8_transitions(), table_beyond()]
+            table_8_transitions(), table_dol(), table_beyond()]
 
 
 

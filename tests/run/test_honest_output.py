@@ -227,6 +227,9 @@ DEPENDENCIES = {
     "fsw.integrator": PREDICTIVE,
     "fsw.step_s": PREDICTIVE,
     "fsw.thrust_trend": PREDICTIVE,
+    "fsw.wind_dol": PREDICTIVE,
+    "fsw.wind_dol_direction": ("fsw.wind_dol", ("thesis99",)),
+    "fsw.wind_dol_scale": ("fsw.wind_dol", ("thesis99",)),
 }
 
 

@@ -1,0 +1,69 @@
+"""Day-of-launch winds (issue 14, fsw.wind_dol): the flight software's sounding, its predictor
+flying it, and flights with it against the thesis's earth-relative predictor."""
+import math
+
+import numpy as np
+import pytest
+
+from flight_sw import vehicle_model as vm
+from flight_sw.predictor import RK4, predict_burnout, scaled_table
+from flight_sw.wind_dol import DIRECTIONS, NO_WIND, SOUNDINGS, sounding_table, wind_at
+
+
+def test_the_thesis99_sounding_is_the_plants_profile_as_measured():
+    from rt_sim.plant import wind                       # test only: the truth
+    np.testing.assert_array_equal(np.array(SOUNDINGS["thesis99"]) * [1000.0, 1.0],
+                                  wind.THESIS99_TABLE)
+    for name, (dx, dy) in DIRECTIONS.items():
+        assert tuple(wind.wind_direction_unit(name)[:2]) == (dx, dy)
+    tab = sounding_table("thesis99", "head", 0.5)
+    for alt in (0.0, 12_345.0, 30_000.0, 99_000.0, 100_001.0):
+        assert wind_at(tab, alt) == pytest.approx(
+            (-0.5 * wind.wind_speed_fps(wind.THESIS99_TABLE, alt), 0.0))
+    assert sounding_table("none") is NO_WIND
+
+
+def _state_at_30s():
+    from flight_sw.core import reference_for
+    ref = reference_for(1200.0)
+    i = int(np.argmin(np.abs(ref.times_s - 30.0)))
+    tab = vm.NOMINAL_THRUST_TABLE
+    m = tab[1, 2] - tab[1, 1] * (ref.times_s[i] - tab[1, 0]) / (vm.ISP_S * vm.G_FPS2)
+    return ref.vel_fps[i], ref.gamma_rad[i], ref.alt_ft[i], m
+
+
+def test_the_predictor_targets_the_air_relative_q():
+    """From one state: calm air (NO_WIND) is the thesis's prediction; a tail wind lowers the
+    air-relative Q at burnout, a head wind raises it, and by about the air speed's square."""
+    v, g, h, m = _state_at_30s()
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0)
+    calm = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0)
+    assert predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND) == calm
+    q = {}
+    for d in ("tail", "head"):
+        wtab = sounding_table("thesis99", d)
+        vb, gb, hb, q[d] = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, wtab)
+        wx, _wy = wind_at(wtab, hb)
+        v_air2 = (vb - wx * math.cos(gb)) ** 2 + (wx * math.sin(gb)) ** 2
+        assert q[d] == pytest.approx(0.5 * vm.density_est(hb, 1.0) * v_air2, rel=1e-12)
+    assert q["tail"] < calm[3] - 5.0 and q["head"] > calm[3] + 5.0
+
+
+def test_a_sounding_brings_the_tail_wind_in_and_the_head_wind_load_down(flight):
+    """The thesis's predictor targets the earth-relative Q: the tail wind misses by -8 psf.
+    With the sounding it targets the Q that is scored; the head wind's max q-alpha falls by
+    ~1/4, and no flight touches a nozzle limit. A truth wind 20 % over the sounding still
+    flies better than none."""
+    def pair(scn, wind, *truth):
+        return (flight(scn, *truth),
+                flight(scn, *truth, "fsw.wind_dol=thesis99", f"fsw.wind_dol_direction={wind}"))
+    tail, tail_dol = pair("tailwind", "tail")
+    head, head_dol = pair("headwind", "head")
+    assert abs(tail.summary["q_err_psf"]) > 6.0
+    assert abs(tail_dol.summary["q_err_psf"]) < 2.0
+    assert abs(head_dol.summary["q_err_psf"]) < 6.0
+    assert head_dol.summary["max_qalpha_deg_psf"] < 0.8 * head.summary["max_qalpha_deg_psf"]
+    over, over_dol = pair("headwind", "head", "wind.scale=1.2")
+    assert over_dol.summary["max_qalpha_deg_psf"] < 0.85 * over.summary["max_qalpha_deg_psf"]
+    for rec in (tail_dol, head_dol, over_dol):
+        assert rec.summary["nozzle_at_limit_frames"] == 0
