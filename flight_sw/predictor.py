@@ -15,8 +15,9 @@ land on burnout. All numba; one call integrates one trajectory.
 
 With a day-of-launch sounding (``wtab``, flight_sw/wind_dol.py; NO_WIND: the equations above
 exactly) q and CA take the air-relative speed, the drag is projected on the path, and the Q
-at burnout is the air-relative one. In the last T_FREE_S, where alpha_c = 0 is air-relative,
-thrust and drag lie along the air-relative velocity and turn the path.
+at burnout is the air-relative one. The path stays the one the steering holds, zero
+earth-relative alpha: flying the last seconds' alpha_c = 0 as air-relative (thrust and drag
+along the air-relative velocity) was tried and missed by ~0.4 psf more in every wind row.
 """
 from __future__ import annotations
 
@@ -25,15 +26,10 @@ import math
 import numpy as np
 from numba import njit
 
-from flight_sw.alpha_command import FADE_S, T_GO_ZERO_S
 from flight_sw.wind_dol import NO_WIND, air_relative, wind_at
 from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
                                      density_est, fraction_burned, interp,
                                      nominal_thrust_at_mass, pressure_est)
-
-# the prediction's last seconds fly alpha_c = 0 (alpha_command.py: 3 s to go, faded in over the
-# second before), air-relative where a sounding says the air moves
-T_FREE_S = T_GO_ZERO_S + 0.5 * FADE_S
 
 RK4 = 0
 MODIFIED_EULER = 1
@@ -77,7 +73,7 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
 
 
 @njit(cache=True)
-def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, tau_free=1e9):
+def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
     wx, wy = wind_at(wtab, h)
@@ -87,50 +83,41 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, tau_free=1e9):
             - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
         dg = -(G_FPS2 / v) * math.cos(gam)
     else:
-        v_air, along, normal = air_relative(v, gam, wx, wy)
+        # the path the steering holds (earth-relative zero alpha, as Eq. 3.13-3.14), with the
+        # drag of the air-relative speed, projected on the path
+        v_air, along, _normal = air_relative(v, gam, wx, wy)
         drag_acc = REF_AREA_FT2 * 0.5 * rho * v_air * v_air * ca_est(v_air, ca_scale) / m
-        thrust_acc = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m
-        v_air = max(v_air, 1.0)
-        if tau < tau_free:
-            # the path the steering holds (earth-relative zero alpha, as Eq. 3.13-3.14), with
-            # the drag of the air-relative speed, projected on the path
-            dv = thrust_acc - drag_acc * along / v_air - G_FPS2 * math.sin(gam)
-            dg = -(G_FPS2 / v) * math.cos(gam)
-        else:
-            # alpha_c = 0 near burnout is air-relative: thrust along the air-relative
-            # velocity, drag against it, both with a component across the path
-            dv = (thrust_acc - drag_acc) * along / v_air - G_FPS2 * math.sin(gam)
-            dg = -(G_FPS2 / v) * math.cos(gam) + (thrust_acc - drag_acc) * normal / (v_air * v)
+        dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
+            - drag_acc * along / max(v_air, 1.0) - G_FPS2 * math.sin(gam)
+        dg = -(G_FPS2 / v) * math.cos(gam)
     dh = v * math.sin(gam)
     dm = -f / (ISP_S * G_FPS2)
     return dv, dg, dh, dm
 
 
 @njit(cache=True)
-def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab=NO_WIND,
-              tau_free=1e9):
+def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab=NO_WIND):
     """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
     tau = 0.0
     while tau < tau_end - 1e-12:
         dt = min(step, tau_end - tau)
-        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, tau_free)
+        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab)
         if method == RK4:
             k2v, k2g, k2h, k2m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g,
                                         h + 0.5 * dt * k1h, m + 0.5 * dt * k1m, tab, ca_scale,
-                                        p_scale, wtab, tau_free)
+                                        p_scale, wtab)
             k3v, k3g, k3h, k3m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g,
                                         h + 0.5 * dt * k2h, m + 0.5 * dt * k2m, tab, ca_scale,
-                                        p_scale, wtab, tau_free)
+                                        p_scale, wtab)
             k4v, k4g, k4h, k4m = _deriv(tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h,
-                                        m + dt * k3m, tab, ca_scale, p_scale, wtab, tau_free)
+                                        m + dt * k3m, tab, ca_scale, p_scale, wtab)
             v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             gam += dt / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
             h += dt / 6.0 * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
             m += dt / 6.0 * (k1m + 2.0 * k2m + 2.0 * k3m + k4m)
         elif method == MODIFIED_EULER:
             zv, zg, zh, zm = v + dt * k1v, gam + dt * k1g, h + dt * k1h, m + dt * k1m
-            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab,
-                                        tau_free)
+            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab)
             v += 0.5 * dt * (k1v + k2v)
             gam += 0.5 * dt * (k1g + k2g)
             h += 0.5 * dt * (k1h + k2h)
@@ -149,8 +136,7 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab=NO_
     """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
     air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
     tau_bo = tab[tab.shape[0] - 1, 0]
-    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab,
-                                tau_bo - T_FREE_S)
+    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab)
     wx, wy = wind_at(wtab, hb)
     v_air = air_relative(vb, gb, wx, wy)[0] if (wx != 0.0 or wy != 0.0) else vb
     qb = 0.5 * density_est(hb, 1.0) * v_air * v_air
