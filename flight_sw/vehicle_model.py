@@ -134,17 +134,12 @@ def thrust_ratio(thrust_lbf, mass_slug):
 @njit(cache=True)
 def nominal_time_at_mass(tab, mass):
     """The time the table's motor burns down to ``mass`` (thrust linear in time)."""
-    n = tab.shape[0]
-    if mass >= tab[0, 2]:
-        return tab[0, 0]
-    for i in range(1, n):
-        if mass >= tab[i, 2]:
-            f0 = tab[i - 1, 1]
-            slope = (tab[i, 1] - f0) / (tab[i, 0] - tab[i - 1, 0])
-            if abs(slope) > 1e-9:
-                return tab[i - 1, 0] + (nominal_thrust_at_mass(tab, mass) - f0) / slope
-            return tab[i - 1, 0] + ISP_S * G_FPS2 * (tab[i - 1, 2] - mass) / f0
-    return tab[n - 1, 0]
+    i, f0, slope = mass_segment(tab, mass)
+    if i == 0 or i == tab.shape[0]:
+        return tab[max(i - 1, 0), 0]
+    if abs(slope) > 1e-9:
+        return tab[i - 1, 0] + (nominal_thrust_at_mass(tab, mass) - f0) / slope
+    return tab[i - 1, 0] + ISP_S * G_FPS2 * (tab[i - 1, 2] - mass) / f0
 
 
 @njit(cache=True)
@@ -188,17 +183,29 @@ def xcp_est(mach):
 
 
 @njit(cache=True)
-def nominal_thrust_at_mass(tab, mass):
-    """F_nom at mass ``mass`` on a (t, F, m) table, thrust linear in time (Eq. 3.18)."""
+def mass_segment(tab, mass):
+    """(i, F_{i-1}, dF/dt) of the segment of a (t, F, m) table, rows i-1 to i, that holds
+    ``mass``; i is 0 at or above the first row's mass and the row count below the last's
+    (then the thrust and slope are 0)."""
     n = tab.shape[0]
     if mass >= tab[0, 2]:
-        return tab[0, 1]
+        return 0, 0.0, 0.0
     for i in range(1, n):
         if mass >= tab[i, 2]:
             f0 = tab[i - 1, 1]
-            slope = (tab[i, 1] - f0) / (tab[i, 0] - tab[i - 1, 0])
-            # m_{i-1} - m = (f0 tau + slope tau^2 / 2) / (Isp g), F = f0 + slope tau:
-            # F^2 = f0^2 + 2 slope Isp g (m_{i-1} - m)
-            f2 = f0 * f0 + 2.0 * slope * ISP_S * G_FPS2 * (tab[i - 1, 2] - mass)
-            return math.sqrt(max(f2, 0.0))
-    return 0.0
+            return i, f0, (tab[i, 1] - f0) / (tab[i, 0] - tab[i - 1, 0])
+    return n, 0.0, 0.0
+
+
+@njit(cache=True)
+def nominal_thrust_at_mass(tab, mass):
+    """F_nom at mass ``mass`` on a (t, F, m) table, thrust linear in time (Eq. 3.18)."""
+    i, f0, slope = mass_segment(tab, mass)
+    if i == 0:
+        return tab[0, 1]
+    if i == tab.shape[0]:
+        return 0.0
+    # m_{i-1} - m = (f0 tau + slope tau^2 / 2) / (Isp g), F = f0 + slope tau:
+    # F^2 = f0^2 + 2 slope Isp g (m_{i-1} - m)
+    f2 = f0 * f0 + 2.0 * slope * ISP_S * G_FPS2 * (tab[i - 1, 2] - mass)
+    return math.sqrt(max(f2, 0.0))
