@@ -50,12 +50,14 @@ TIMING_KEYS = ("wall_s", "realtime_factor")
 OUTPUT_KEYS = ("q_err_psf", "max_qalpha_deg_psf", "t_max_qalpha_s", "q_burnout_psf",
                "max_qbar_psf", "alt_burnout_ft", "v_burnout_fps", "gamma_burnout_deg",
                "downrange_burnout_ft", "t_burnout_s", "thrust_est_max_err_pct",
-               "mass_est_max_err_pct")
+               "mass_est_max_err_pct", "nozzle_at_limit_frames")
 # the tabulated statistics: summary key, label in stats.md, its format there
 STAT_QUANTITIES = (("q_err_psf", "Q_err, psf", "{:+.2f}"),
                    ("max_qalpha_deg_psf", "max q-alpha, deg psf", "{:,.0f}"),
                    ("thrust_est_max_err_pct", "thrust est. max err (t > 16 s), %", "{:+.3f}"),
-                   ("mass_est_max_err_pct", "mass est. max err (t > 16 s), %", "{:+.3f}"))
+                   ("mass_est_max_err_pct", "mass est. max err (t > 16 s), %", "{:+.3f}"),
+                   ("nozzle_at_limit_frames", "nozzle at a limit, 12 s-burnout, frames",
+                    "{:,.0f}"))
 
 
 # --------------------------------------------------------------------------- one run
