@@ -94,8 +94,9 @@ FSW_SCHEMA: dict[str, Option] = {
                                applies_when=PREDICTIVE),
     "fsw.wind_dol": Option(str, "none",
                            "day-of-launch wind: none, or the sounding (flight_sw/wind_dol.py) "
-                           "uploaded before launch, which the predictor flies: drag from the "
-                           "air-relative speed, air-relative Q targeted at burnout",
+                           "uploaded before launch. The predictor flies it (drag from the "
+                           "air-relative speed, air-relative Q targeted at burnout) and the "
+                           "thrust-mass estimator takes its drag from the same speed",
                            choices=("none",) + tuple(SOUNDINGS), applies_when=PREDICTIVE),
     "fsw.wind_dol_direction": Option(str, "head", "the direction the sounding's wind blows "
                                      "toward, as wind.direction",

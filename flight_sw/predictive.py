@@ -19,7 +19,7 @@ import numpy as np
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig
 from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
-from flight_sw.wind_dol import NO_WIND, sounding_table
+from flight_sw.wind_dol import sounding_table
 
 STEER_PERIOD_S = 0.1
 
@@ -60,8 +60,8 @@ class PredictiveSteering:
     initialized: bool = False
     last_update: PredictiveUpdate | None = None
     updates: list = field(default_factory=list)
-    # the day-of-launch sounding the predictor flies (fsw.wind_dol; NO_WIND: none)
-    wind_table: np.ndarray = field(default_factory=lambda: NO_WIND)
+    # the day-of-launch sounding the predictor flies (fsw.wind_dol; wind_dol.NO_WIND: none)
+    wind_table: np.ndarray = field(init=False)
 
     def __post_init__(self):
         cfg = self.cfg
