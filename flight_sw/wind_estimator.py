@@ -21,6 +21,7 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw.navigation import wrap_pi
+from flight_sw.wind_dol import air_relative
 
 MIN_QBAR_PSF = 150.0
 MIN_SIN_GAMMA = 0.3
@@ -46,7 +47,4 @@ def wind_update(fs, cv, T):
 @njit(cache=True)
 def air_speed(fs, speed_fps, gamma):
     """V_air from the earth-relative speed and the wind estimate."""
-    w_x, w_y = fs[S.WIND], fs[S.WIND + 1]
-    along = speed_fps - w_x * math.cos(gamma)
-    normal = w_x * math.sin(gamma)
-    return math.sqrt(along * along + normal * normal + w_y * w_y)
+    return air_relative(speed_fps, gamma, fs[S.WIND], fs[S.WIND + 1])[0]
