@@ -113,8 +113,11 @@ def _nominal_mass(t_s: float) -> float:
     return float(tab[-1, 2])
 
 
-def open_loop(veh, v: float, kc: float, steering: bool, w: np.ndarray = OMEGA) -> np.ndarray:
-    """L(jw), loop broken at the actuator input (negative feedback: closed loop = 1 + L)."""
+def open_loop(veh, v: float, kc: float, steering: bool, w: np.ndarray = OMEGA,
+              actuator: np.ndarray | None = None) -> np.ndarray:
+    """L(jw), loop broken at the actuator input (negative feedback: closed loop = 1 + L);
+    ``actuator``, its response on ``w`` (default: linear_actuator; actuator_df: a limited
+    one's describing function)."""
     s = 1j * w
     m, I = veh.mass_slug, veh.inertia_slug_ft2
     z_a = veh.qbar_psf * vm.REF_AREA_FT2 * (veh.cn_alpha - veh.ca) + veh.thrust_lbf
@@ -129,7 +132,7 @@ def open_loop(veh, v: float, kc: float, steering: bool, w: np.ndarray = OMEGA) -
     lf = W_CROSS / (s + W_CROSS)
     alpha_est = alpha * avg
     q_est = lf * q * avg + (1.0 - lf) * q
-    act = WN ** 2 / (s ** 2 + 2.0 * ZETA * WN * s + WN ** 2)
+    act = linear_actuator(w) if actuator is None else actuator
     hold = np.exp(-s * DELAY_S) * (1.0 - np.exp(-s * T)) / (s * T)
     pi = 1.0 + K_I / s
     fb = alpha_est
@@ -185,10 +188,7 @@ def analyse(t_s: float, kc: float, steering: bool, actuator_df: np.ndarray | Non
     """Margins at design time ``t_s``; ``actuator_df`` (N(A, w) on OMEGA) replaces the linear
     actuator by a limited one's describing function."""
     veh, v = design_point_vehicle(t_s)
-    L = open_loop(veh, v, kc, steering)
-    if actuator_df is not None:
-        L = L * actuator_df / linear_actuator()
-    gl, gh, pm, wgc = margins(L)
+    gl, gh, pm, wgc = margins(open_loop(veh, v, kc, steering, actuator=actuator_df))
     return Margins(t_s, kc, gl, gh, pm, wgc)
 
 
