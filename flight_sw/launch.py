@@ -88,8 +88,8 @@ PROGRAMS: dict[str, KickProgram] = {p.name: p for p in (
     KickProgram("targeted", 1.5, 3.0, tuple(float(a) for a in range(20, 161, 2)),
                 KB_GRID,
                 "the kick targeted for the measured launch angle (a row every 2 deg, "
-                "20-160 deg) and the thrust level estimated at the pitchover (0.85-1.15), "
-                "pitchover at 1.5-3 s"),
+                "20-160 deg) and the thrust level estimated at the pitchover "
+                f"({KB_GRID[0]:g}-{KB_GRID[-1]:g}), pitchover at 1.5-3 s"),
     KickProgram("launch_angle", 1.5, 3.0, tuple(float(a) for a in range(20, 161, 2)),
                 (1.0,),
                 "as targeted, for the nominal motor whatever the thrust level"),
@@ -154,13 +154,20 @@ def _corners(kb_f, row_f):
 
 
 @njit(cache=True)
+def _bilinear(v00, v01, v10, v11, u, w):
+    """v at weights (u, w) between the corners v[level][launch] (_corners)."""
+    a = v00 + w * (v01 - v00)
+    b = v10 + w * (v11 - v10)
+    return a + u * (b - a)
+
+
+@njit(cache=True)
 def kick_value(kick_tab, kb_f, row_f, col):
     """Column ``col`` of the kick table at fractional thrust level ``kb_f`` and launch row
     ``row_f`` (bilinear)."""
     i, i1, j, j1, u, w = _corners(kb_f, row_f)
-    a = kick_tab[i, j, col] + w * (kick_tab[i, j1, col] - kick_tab[i, j, col])
-    b = kick_tab[i1, j, col] + w * (kick_tab[i1, j1, col] - kick_tab[i1, j, col])
-    return a + u * (b - a)
+    return _bilinear(kick_tab[i, j, col], kick_tab[i, j1, col], kick_tab[i1, j, col],
+                     kick_tab[i1, j1, col], u, w)
 
 
 @njit(cache=True)
@@ -176,15 +183,10 @@ def kick_attitude_cmd(t_s, gamma, theta_launch, theta_0, gamma_kickf, kick_t_s, 
         return base
     blend = min((t_s - t_pitch) / BLEND_S, 1.0)
     i, i1, j, j1, u, w = _corners(kb_f, row_f)
-    a = np.interp(t_s, kick_t_s, kick_tab[i, j, KT_GAMMA:])
-    if w != 0.0:
-        a += w * (np.interp(t_s, kick_t_s, kick_tab[i, j1, KT_GAMMA:]) - a)
-    ref = a
-    if u != 0.0:
-        b = np.interp(t_s, kick_t_s, kick_tab[i1, j, KT_GAMMA:])
-        if w != 0.0:
-            b += w * (np.interp(t_s, kick_t_s, kick_tab[i1, j1, KT_GAMMA:]) - b)
-        ref = a + u * (b - a)
+    ref = _bilinear(np.interp(t_s, kick_t_s, kick_tab[i, j, KT_GAMMA:]),
+                    np.interp(t_s, kick_t_s, kick_tab[i, j1, KT_GAMMA:]),
+                    np.interp(t_s, kick_t_s, kick_tab[i1, j, KT_GAMMA:]),
+                    np.interp(t_s, kick_t_s, kick_tab[i1, j1, KT_GAMMA:]), u, w)
     dev = ref - gamma
     corr = max(-MAX_CORRECTION_RAD, min(MAX_CORRECTION_RAD, K_GAMMA * dev))
     return base + blend * corr
