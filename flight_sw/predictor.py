@@ -77,11 +77,10 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
     wx, wy = wind_at(wtab, h)
-    if wx == 0.0 and wy == 0.0:     # calm (no sounding): Eq. 3.13-3.14 as the thesis's
+    if wx == 0.0 and wy == 0.0:     # calm (no sounding): Eq. 3.13 as the thesis's
         q = 0.5 * rho * v * v
         dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
             - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
-        dg = -(G_FPS2 / v) * math.cos(gam)
     else:
         # the path the steering holds (earth-relative zero alpha, as Eq. 3.13-3.14), with the
         # drag of the air-relative speed, projected on the path
@@ -89,7 +88,7 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
         drag_acc = REF_AREA_FT2 * 0.5 * rho * v_air * v_air * ca_est(v_air, ca_scale) / m
         dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
             - drag_acc * along / max(v_air, 1.0) - G_FPS2 * math.sin(gam)
-        dg = -(G_FPS2 / v) * math.cos(gam)
+    dg = -(G_FPS2 / v) * math.cos(gam)
     dh = v * math.sin(gam)
     dm = -f / (ISP_S * G_FPS2)
     return dv, dg, dh, dm
@@ -138,7 +137,7 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab=NO_
     tau_bo = tab[tab.shape[0] - 1, 0]
     vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab)
     wx, wy = wind_at(wtab, hb)
-    v_air = air_relative(vb, gb, wx, wy)[0] if (wx != 0.0 or wy != 0.0) else vb
+    v_air = air_relative(vb, gb, wx, wy)[0]        # |vb| exactly in calm air
     qb = 0.5 * density_est(hb, 1.0) * v_air * v_air
     return vb, gb, hb, qb
 
