@@ -12,6 +12,7 @@ Runs before numba is first imported; a user's own NUMBA_CACHE_DIR wins.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -65,7 +66,10 @@ def kernel_sources() -> list[Path]:
     return sorted(seen)
 
 
-def _source_hash() -> str:
+@functools.cache
+def source_hash() -> str:
+    """The kernel sources' hash, read once per process, and only when asked for (a user's
+    own NUMBA_CACHE_DIR needs it only for cache_file)."""
     h = hashlib.sha256()
     for path in kernel_sources():
         h.update(str(path.relative_to(_ROOT)).encode())
@@ -73,21 +77,18 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-SOURCE_HASH = _source_hash()
-
-
 def configure() -> None:
     if "NUMBA_CACHE_DIR" in os.environ:
         return
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "rtsim" / "numba"
-    os.environ["NUMBA_CACHE_DIR"] = str(base / SOURCE_HASH)
+    os.environ["NUMBA_CACHE_DIR"] = str(base / source_hash())
 
 
 def cache_file(name: str) -> Path:
     """A file beside the kernels for a table computed from them (the kick table), named with
     the sources' hash: an edit to kernel code, or a user's own NUMBA_CACHE_DIR shared across
     versions, never hands back a stale one."""
-    return Path(os.environ["NUMBA_CACHE_DIR"]) / f"{name}-{SOURCE_HASH}.npz"
+    return Path(os.environ["NUMBA_CACHE_DIR"]) / f"{name}-{source_hash()}.npz"
 
 
 configure()
