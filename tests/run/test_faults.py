@@ -206,8 +206,9 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
         fsw.wait(timeout=EXIT_WAIT_S)          # it was told the run ended, and went
     finally:
         _end(proc, fsw)
-    assert proc.returncode == 130
-    assert "plant lost" not in proc.stderr.read()     # an orderly end, not a lost plant
+    err = proc.stderr.read()
+    assert proc.returncode == 130, err                # the reason, if it ever is not
+    assert "plant lost" not in err                    # an orderly end, not a lost plant
     s = json.loads(out.read_text())
     assert s["interrupted"] is True and 0.5 < s["t_reached_s"] < 40.0
     assert "INTERRUPTED at" in proc.stdout.read()
