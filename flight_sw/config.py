@@ -83,13 +83,15 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.launch_maneuver": Option(str, "targeted",
                                   "; ".join(f"{p.name}: {p.what}" for p in PROGRAMS.values()),
                                   choices=tuple(PROGRAMS)),
-    "fsw.thrust_trend": Option(str, "adaptive",
+    "fsw.thrust_trend": Option(str, "estimated",
                                "hold: the predictor holds the current thrust ratio to burnout "
                                "(Eq. 3.17-3.18); adaptive: hold it while the drag filter's "
                                "model (thrust level + gradient) fits, the burn's mean ratio "
                                "once it does not; estimated: as adaptive, flying the gradient "
                                "KG the drag filter estimates (Eq. A.8; "
-                               "flight_sw/drag_estimator.py) while its model fits",
+                               "flight_sw/drag_estimator.py) while its model fits and KG is "
+                               "one a motor has (flight_sw/thrust_mass.py), and re-targeting "
+                               "the launch maneuver for it at 6-8 s (flight_sw/launch.py)",
                                choices=("hold", "adaptive", "estimated"),
                                applies_when=PREDICTIVE),
     "fsw.wind_dol": Option(str, "none",
@@ -139,7 +141,7 @@ class FswConfig:
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"
     launch_maneuver: str = "targeted"
-    thrust_trend: str = "adaptive"
+    thrust_trend: str = "estimated"
     wind_dol: str = "none"
     wind_dol_direction: str = "head"
     wind_dol_scale: float = 1.0

@@ -28,7 +28,8 @@ from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
 from flight_sw.fixed_steering import ExponentialSteering, LogarithmicSteering
 from flight_sw.launch import (KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS, T_KICK_S,
-                              kb_row, kick_attitude_cmd, kick_row, kick_value)
+                              T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row, kick_value,
+                              retarget_level)
 from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveSteering
 from flight_sw.predictor import scaled_table
@@ -226,7 +227,7 @@ class FlightSoftware:
         fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
         fs[S.BIAS_ALPHA] = 1.0 if cfg.transitions == "bumpless" else 0.0
         fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set at the pitchover (KICK_KB_ROW)
-        fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = math.nan
+        fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = fs[S.KICK_KB_PITCH] = math.nan
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
         self.tlm_names = tuple(n for n in S.TLM_NAMES
@@ -306,7 +307,10 @@ class FlightSoftware:
         # time to go and tailoff from the estimates (the nominal table scaled by KB)
         kb = vm.thrust_ratio(thrust, mass)
         # the thrust ratio's trend per unit fraction burned, flown by the predictor
-        slope = est.kg if self.cfg.thrust_trend == "estimated" and not aided else 0.0
+        estimated = self.cfg.thrust_trend == "estimated" and self.predictive
+        slope = est.trend if estimated and not aided else 0.0
+        if estimated and t < T_KICK_S and not est.misfit:
+            self._retarget_kick(t, kb, slope, mass)
         thrust_pred = thrust
         if self.cfg.thrust_trend != "hold" and est.misfit and not aided:
             # thrust is not level + gradient: the ratio of the moment says little of the rest
@@ -334,6 +338,20 @@ class FlightSoftware:
             fs[S.FLARE_K] = 0.0
             fs[S.PHASE] = S.PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else S.PHASE_STEER
         fs[S.SPEED_PREV] = speed
+
+    def _retarget_kick(self, t: float, kb: float, slope: float, mass: float) -> None:
+        """The kick's targets for the estimated thrust (launch.retarget_level), from
+        T_RETARGET_S on; the control cycle flies them."""
+        fs, tab = self.fs, self.kick_tab
+        if t < T_RETARGET_S[0] or math.isnan(fs[S.KICK_KB_ROW]):
+            return
+        if math.isnan(fs[S.KICK_KB_PITCH]):
+            fs[S.KICK_KB_PITCH] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_KB)
+        level = retarget_level(t, float(fs[S.KICK_KB_PITCH]), kb, slope,
+                               float(vm.fraction_burned(mass)))
+        fs[S.KICK_KB_ROW] = kb_row(tab, level)
+        fs[S.THETA_0] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_THETA_0)
+        fs[S.GAMMA_KICKF] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_GAMMA_KICKF)
 
     def _mirror_predictive(self) -> None:
         """Predictive steering's numbers into the state, for the telemetry row."""

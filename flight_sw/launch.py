@@ -34,8 +34,16 @@ reference velocity direction every 0.1 s of the kick).
   attitude, so the choice is bumpless. A hotter motor is targeted steeper (90 deg launch:
   gamma_kickf 69.4 deg nominal, 75.6 at KB 1.10, 66.6 at 0.90). Against the kick targeted for
   the nominal motor, predictive steering no longer bends the path at 12-15 s: max q-alpha
-  6,528 -> 824 deg psf at 90 % thrust, 11,420 -> 3,618 at 110 %, Q_err within 2 psf. A thrust
-  *gradient* is not known by 1.5 s (the drag filter has it by ~6 s) and is not targeted.
+  6,528 -> 824 deg psf at 90 % thrust, 11,420 -> 3,618 at 110 %, Q_err within 2 psf.
+  A thrust *gradient* is not known by 1.5 s; the drag filter has it by ~6 s (0.085 at 6 s,
+  0.097 at 8 s for a true 0.10). With ``fsw.thrust_trend = "estimated"`` (the default) the
+  kick is re-targeted then (:func:`retarget_level`): from 6 to 8 s its thrust level blends
+  from the pitchover's to the ratio the estimate (level + gradient, as flown:
+  thrust_mass.KG_RESOLUTION, KG_PLAUSIBLE) gives at X_RETARGET of the burn, and follows the
+  estimate to 12 s. The 10 % gradient's path is then steep enough at 12 s that the predictor
+  no longer bends it at 13-15 s: launch 90, no wind, max q-alpha 11,262 -> 5,349 deg psf, Q_err
+  -1.6 -> -0.1 psf (flying the gradient after 12 s alone); +13.2 psf, 9,872 deg psf holding the
+  thrust ratio (``adaptive``).
 * ``launch_angle``: as ``targeted``, for the nominal motor only (the default before the
   thrust-level rows).
 * ``vertical``: one row, targeted for a 90 deg launch and the nominal motor, pitchover at
@@ -65,6 +73,24 @@ KT_T_HOLD = 3           # pitchover start, s (the program's: the same in every r
 KT_T_PITCH = 4          # pitchover end, s (likewise)
 KT_KB = 5               # the thrust level KB the row is targeted for (Eq. 3.17, A.6)
 KT_GAMMA = 6            # then the reference velocity direction, every 0.1 s of the kick
+
+
+# re-targeting for the estimated thrust (fsw.thrust_trend = "estimated")
+T_RETARGET_S = (6.0, 8.0)    # the blend from the pitchover's level to the estimate's
+# the fraction burned whose estimated ratio the kick is re-targeted for: the kick table's
+# levels are constant ratios; a rising motor is best matched by its ratio late in the burn
+# (0.6 / 0.7 / 0.8 flew the 10 % gradient's 24 sweep flights to within 4.5 / 4.3 / 4.6 psf)
+X_RETARGET = 0.7
+
+
+def retarget_level(t_s: float, kb_pitch: float, kb_now: float, trend: float,
+                   x_now: float) -> float:
+    """The thrust level the kick flies at ``t_s`` (re-targeting, T_RETARGET_S): the pitchover's
+    ``kb_pitch``, blended over to the estimate's ratio at X_RETARGET of the burn, ``kb_now``
+    (the ratio now, at fraction burned ``x_now``) plus the gradient ``trend`` to there."""
+    t0, t1 = T_RETARGET_S
+    w = min(1.0, max(0.0, (t_s - t0) / (t1 - t0)))
+    return kb_pitch + w * (kb_now + trend * (X_RETARGET - x_now) - kb_pitch)
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,9 @@ KICK_ROW = 49            # launch: the kick table's fractional row for the measu
 KICK_KB_ROW = 50         # launch: the kick table's fractional thrust-level index, for
                          # the thrust level estimated as the pitchover starts
 BIAS_ALPHA = 51          # core: 1 when E_bias takes in the alpha estimate (fsw.transitions)
-N_FS = 52
+KICK_KB_PITCH = 52       # launch: the thrust level the kick was targeted for at the
+                         # pitchover, before any re-targeting (launch.retarget_level)
+N_FS = 53
 
 PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")

@@ -52,6 +52,21 @@ from flight_sw import vehicle_model as vm
 from flight_sw.drag_estimator import T_START_S, DragScaleEstimator, pressure_fine
 
 
+# The gradient the predictor and the launch maneuver fly (fsw.thrust_trend = "estimated"):
+# KG faded in between these magnitudes, above what the filter reads on a level motor (a
+# nominal motor launched at 118 deg reads +0.013 to +0.033 in 4-20 s, the kick's alpha in its
+# drag model; flown, it raised that flight's max q-alpha 1,893 -> 2,256 deg psf) ...
+KG_RESOLUTION = (0.01, 0.03)
+# ... and faded out beyond any motor's gradient (the dispersions' 3 sigma is 10 %), where the
+# level + gradient model is the wrong one: the sawtooth reads -0.26 to -0.31 through 6-13 s,
+# before the filter finds the misfit at 13.5 s.
+KG_PLAUSIBLE = (0.15, 0.20)
+
+
+def _ramp(x: float, lo: float, hi: float) -> float:
+    return min(1.0, max(0.0, (x - lo) / (hi - lo)))
+
+
 @dataclass
 class ThrustMassEstimate:
     thrust_vac_lbf: float
@@ -63,6 +78,14 @@ class ThrustMassEstimate:
     kd: float = 1.0                   # factor on the stored drag (1 unless adaptive)
     kg: float = 0.0                   # thrust gradient KG (Eq. A.8; 0 unless adaptive and fit)
     misfit: bool = False              # the drag filter found thrust not level + gradient
+
+    @property
+    def trend(self) -> float:
+        """KG as flown (KG_RESOLUTION, KG_PLAUSIBLE): 0 once the model does not fit."""
+        if self.misfit:
+            return 0.0
+        a = abs(self.kg)
+        return self.kg * _ramp(a, *KG_RESOLUTION) * (1.0 - _ramp(a, *KG_PLAUSIBLE))
 
 
 class ThrustMassEstimator:

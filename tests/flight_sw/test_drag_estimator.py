@@ -121,15 +121,77 @@ def test_the_mean_thrust_ratio_of_a_level_motor_is_its_level():
             assert vm.average_thrust_ratio(t, m) == pytest.approx(kb, rel=0.01)
 
 
+ADAPTIVE = {"fsw.thrust_trend": "adaptive"}
+HOLD = {"fsw.thrust_trend": "hold"}
+GRADIENT10 = {"propulsion.profile": "gradient", "propulsion.gradient_pct": 10.0}
+
+
 def test_the_predictor_flies_the_mean_ratio_once_thrust_is_not_level_plus_gradient():
-    """fsw.thrust_trend=adaptive (the default): the sawtooth trips the drag filter's model check,
-    and the predictor then flies the burn's mean ratio instead of the ratio of the moment (the
-    thesis's hold): a smaller miss and a smaller load. A motor the model fits flies as held."""
-    held = _fly(**{"propulsion.profile": "sawtooth", "fsw.thrust_trend": "hold"})
-    mean = _fly(**{"propulsion.profile": "sawtooth"})
+    """fsw.thrust_trend=adaptive: the sawtooth trips the drag filter's model check, and the
+    predictor then flies the burn's mean ratio instead of the ratio of the moment (the thesis's
+    hold): a smaller miss and a smaller load. A motor the model fits flies as held."""
+    held = _fly(**{"propulsion.profile": "sawtooth"}, **HOLD)
+    mean = _fly(**{"propulsion.profile": "sawtooth"}, **ADAPTIVE)
     assert abs(mean.summary["q_err_psf"]) < abs(held.summary["q_err_psf"]) - 5.0
     assert mean.summary["max_qalpha_deg_psf"] < 12_000.0 < held.summary["max_qalpha_deg_psf"]
-    for sets in ({}, {"propulsion.profile": "gradient", "propulsion.gradient_pct": 10.0}):
-        a, h = _fly(**sets), _fly(**sets, **{"fsw.thrust_trend": "hold"})
+    for sets in ({}, GRADIENT10):
+        a, h = _fly(**sets, **ADAPTIVE), _fly(**sets, **HOLD)
         assert a.summary["q_err_psf"] == h.summary["q_err_psf"]
         assert np.array_equal(a.fsw["kb"], h.fsw["kb"], equal_nan=True)
+
+
+def test_the_trend_flown_is_a_motors_gradient_while_the_model_fits():
+    """ThrustMassEstimate.trend: KG faded in above the filter's reading of a level motor and
+    out beyond any motor's gradient, and 0 once the model does not fit."""
+    from flight_sw.thrust_mass import KG_PLAUSIBLE, KG_RESOLUTION, ThrustMassEstimate
+
+    def trend(kg, misfit=False):
+        return ThrustMassEstimate(1e5, 100.0, kg=kg, misfit=misfit).trend
+
+    lo, hi = KG_RESOLUTION
+    assert trend(0.5 * lo) == 0.0 and trend(-0.5 * lo) == 0.0
+    assert trend(0.5 * (lo + hi)) == pytest.approx(0.25 * (lo + hi))
+    for kg in (hi, 0.10, -0.10, KG_PLAUSIBLE[0]):
+        assert trend(kg) == kg
+    assert trend(0.5 * sum(KG_PLAUSIBLE)) == pytest.approx(0.25 * sum(KG_PLAUSIBLE))
+    assert trend(-0.31) == 0.0                        # the sawtooth's early reading
+    assert trend(0.10, misfit=True) == 0.0
+    assert 0.0 <= trend(0.02) <= 0.02 and trend(0.025) > trend(0.02)
+
+
+def test_the_kick_is_retargeted_from_the_pitchovers_level_to_the_estimates():
+    from flight_sw.launch import T_RETARGET_S, X_RETARGET, retarget_level
+    t0, t1 = T_RETARGET_S
+    assert retarget_level(t0, 1.0, 1.02, 0.1, 0.2) == 1.0
+    full = 1.02 + 0.1 * (X_RETARGET - 0.2)
+    assert retarget_level(t1, 1.0, 1.02, 0.1, 0.2) == pytest.approx(full)
+    assert retarget_level(11.0, 1.0, 1.02, 0.1, 0.2) == pytest.approx(full)
+    assert retarget_level(0.5 * (t0 + t1), 1.0, 1.02, 0.1, 0.2) == pytest.approx(
+        0.5 * (1.0 + full))
+    assert retarget_level(t1, 1.0, 1.0, 0.0, 0.2) == 1.0      # a level motor: as pitched over
+
+
+def test_the_estimated_gradient_is_flown_and_the_kick_retargeted_for_it():
+    """fsw.thrust_trend=estimated (the default) on the 10 % gradient: the kick ends steeper than
+    it was targeted at the pitchover, steering does not bend the path at 13-15 s, and Q lands
+    where the held ratio misses by ~13 psf."""
+    est, held = _fly(**GRADIENT10), _fly(**GRADIENT10, **ADAPTIVE)
+    assert abs(est.summary["q_err_psf"]) < 3.0 < held.summary["q_err_psf"] - 8.0
+    assert est.summary["max_qalpha_deg_psf"] < 0.7 * held.summary["max_qalpha_deg_psf"]
+    t, gamma = est.fsw["t_s"], est.fsw["gamma_rad"]
+    at12 = np.searchsorted(t, 12.0)
+    assert math.degrees(gamma[at12] - held.fsw["gamma_rad"][at12]) > 2.0
+    # the steering's first 3 s ask little more of the path than the kick left it (the
+    # gradient flown from 12 s on a kick not re-targeted asked 8.3 deg at 14 s)
+    steer = (t >= 12.0) & (t <= 15.0)
+    assert np.nanmax(np.abs(est.fsw["alpha_cmd_rad"][steer])) < math.radians(5.0)
+
+
+def test_the_sawtooths_early_gradient_is_not_flown():
+    """The sawtooth's falling thrust reads KG ~ -0.3 through 6-13 s, beyond any motor's: the
+    predictor does not fly it (flown, the head wind reached 19,000 deg psf)."""
+    saw = {"propulsion.profile": "sawtooth", "wind.profile": "thesis99",
+           "wind.direction": "head"}
+    est = _fly(**saw)
+    assert est.summary["max_qalpha_deg_psf"] < 10_000.0
+    assert est.summary["nozzle_at_limit_frames"] == 0

@@ -36,15 +36,18 @@ def test_the_thesis_transition_sets_off_the_predicted_limit_cycle(flight):
 
 
 def test_the_terminal_step_sets_it_off_too_and_the_fade_does_not(flight):
-    """The 10 % gradient flies its last seconds at a large alpha command: stepped to 0 at 3 s
-    to go it sets the pitch nozzle cycling; faded over FADE_S it does not."""
-    thesis = flight("gradient10", "fsw.transitions=thesis")
+    """The 10 % gradient with its thrust ratio held (fsw.thrust_trend=adaptive) flies its last
+    seconds at a large alpha command: stepped to 0 at 3 s to go it sets the pitch nozzle
+    cycling; faded over FADE_S it does not."""
+    thesis = flight("gradient10", "fsw.transitions=thesis", "fsw.thrust_trend=adaptive")
     t = thesis.truth_t_s
     tb = thesis.summary["t_burnout_s"]
     late = (t > tb - T_GO_ZERO_S - 1.5) & (t < tb - 1.0)
     pitch = thesis.truth[late, plant.T_NOZ_P]
     assert pitch.max() > 0.99 * STOP_RAD and pitch.min() < -0.99 * STOP_RAD
     assert thesis.summary["nozzle_at_limit_frames"] > 100
+    assert flight("gradient10", "fsw.thrust_trend=adaptive").summary[
+        "nozzle_at_limit_frames"] == 0
     assert flight("gradient10").summary["nozzle_at_limit_frames"] == 0
 
 
