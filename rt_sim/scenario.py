@@ -39,6 +39,42 @@ PLANT_SCHEMA: dict[str, Option] = {
                                       "(100 DELK, Eq. A.8)", check=between(-30.0, 30.0),
                                       applies_when=("propulsion.profile", ("gradient",)),
                                       unit="%"),
+    "propulsion.isp_scale": Option(float, 1.0, "truth: factor on the motor's Isp (more thrust "
+                                   "from the same mass flow)", check=between(0.8, 1.2)),
+    "propulsion.propellant_scale": Option(float, 1.0, "truth: factor on the propellant load, "
+                                          "burned in the same time (mass flow and thrust "
+                                          "times it)", check=between(0.8, 1.2)),
+    "propulsion.shape_pct": Option(float, 0.0, "truth: 1-sigma of a smooth random "
+                                   "perturbation of the thrust's shape between rise and "
+                                   "tailoff, total impulse kept (first-order Gauss-Markov in "
+                                   "time; 0: none)", check=between(0.0, 10.0), unit="%"),
+    "propulsion.shape_tau_s": Option(float, 5.0, "truth: correlation time of the thrust-shape "
+                                     "perturbation", check=between(0.5, 60.0), unit="s"),
+    "propulsion.shape_seed": Option(int, 0, "truth: seed of the thrust-shape perturbation",
+                                    check=at_least(0)),
+    "mass.dry_scale": Option(float, 1.0, "truth: factor on the dry (burnout) mass",
+                             check=between(0.8, 1.2)),
+    "mass.xcg_shift_ft": Option(float, 0.0, "truth: shift of the centre of gravity toward "
+                                "the nose, at liftoff and burnout alike", check=between(-5, 5),
+                                unit="ft"),
+    "mass.inertia_scale": Option(float, 1.0, "truth: factor on the pitch and yaw inertia",
+                                 check=between(0.5, 1.5)),
+    "aero.ca_scale": Option(float, 1.0, "truth: factor on the axial-force coefficient CA(M)",
+                            check=between(0.5, 1.5)),
+    "aero.cn_alpha_scale": Option(float, 1.0, "truth: factor on the normal-force slope "
+                                  "CN_alpha(M)", check=between(0.5, 1.5)),
+    "aero.xcp_shift_ft": Option(float, 0.0, "truth: shift of the centre of pressure toward "
+                                "the nose (less static stability)", check=between(-10, 10),
+                                unit="ft"),
+    "actuator.wn_scale": Option(float, 1.0, "truth: factor on the nozzle actuator's natural "
+                                "frequency (62.8 rad/s)", check=between(0.5, 2.0)),
+    "actuator.zeta_scale": Option(float, 1.0, "truth: factor on the actuator's damping ratio "
+                                  "(0.5)", check=between(0.3, 2.0)),
+    "actuator.bias_pitch_deg": Option(float, 0.0, "truth: nozzle misalignment in pitch: the "
+                                      "thrust points this far off the actuator's position",
+                                      check=between(-1.0, 1.0), unit="deg"),
+    "actuator.bias_yaw_deg": Option(float, 0.0, "truth: nozzle misalignment in yaw",
+                                    check=between(-1.0, 1.0), unit="deg"),
     "wind.profile": Option(str, "none", "wind profile (thesis99: the Fig. 2-6 stand-in, "
                            "docs/REFERENCE.md)", choices=("none", "thesis99")),
     "wind.direction": Option(str, "head", "wind direction: along the pitch plane (head, tail) "

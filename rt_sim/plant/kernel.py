@@ -7,7 +7,9 @@ B.5, B.7-B.12, D.6, D.8): flat, non-rotating earth, constant g. Forces in body a
 links/messages.py): delivered thrust F' = F - p A (Eq. B.5) along the deflected nozzle at the
 hinge (station 0); axial force q S CA(M); normal force q S CN_alpha(M) alpha_t at the centre of
 pressure, opposing the air-relative cross-flow; gravity. Roll is held by an ideal roll
-autopilot (p = 0). Pitch and yaw inertia I = m L^2 / 12, CG linear in propellant burned.
+autopilot (p = 0). Pitch and yaw inertia I = k m L^2 / 12 (k = 1 but for a dispersed
+vehicle), CG linear in propellant burned. The thrust points along the nozzle's position plus
+a fixed misalignment (0 but for a dispersed actuator).
 The vehicle sits on the pad, held, until the delivered thrust along its axis exceeds the weight
 component along it; it then slides along a launch rail (no rotation, motion along the launch
 attitude) for ``P_RAIL_FT`` before free flight, so a tilted launch leaves at its launch angle.
@@ -59,7 +61,10 @@ P_WIND_X = 13      # wind direction unit vector times scale (3)
 P_VACUUM = 16      # 1: no atmosphere at all (tests)
 P_SLAVE = 17       # 1: body axis slaved to the air-relative velocity, zero alpha (tests)
 P_RAIL_FT = 18     # launch rail length: motion constrained along the launch attitude
-N_PARAM = 19
+P_BIAS_P = 19      # nozzle misalignment, pitch and yaw, rad: the thrust's direction is the
+P_BIAS_Y = 20      # actuator's position plus it (actuator.bias_*_deg)
+P_INERTIA_K = 21   # factor on the pitch and yaw inertia m L^2 / 12 (mass.inertia_scale)
+N_PARAM = 22
 
 # ---- sensor output layout (one frame) -------------------------------------------------
 O_DV = 0           # delta-V, body, ft/s (3)
@@ -187,8 +192,8 @@ def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
     f_del = f_vac - press * P[P_A_EXIT]
     if f_del < 0.0:
         f_del = 0.0   # no thrust, no back-pressure "thrust": base drag is not modelled
-    dp = x[S_DP]
-    dy = x[S_DY]
+    dp = x[S_DP] + P[P_BIAS_P]
+    dy = x[S_DY] + P[P_BIAS_Y]
     tx = f_del * math.cos(dp) * math.cos(dy)
     ty = -f_del * math.sin(dy)
     tz = f_del * math.sin(dp) * math.cos(dy)
@@ -207,7 +212,7 @@ def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
 
     burned = (P[P_M0] - m) / (P[P_M0] - P[P_MF])
     xcg = P[P_XCG0] + (P[P_XCG1] - P[P_XCG0]) * burned
-    inertia = m * P[P_LENGTH] * P[P_LENGTH] / 12.0
+    inertia = P[P_INERTIA_K] * m * P[P_LENGTH] * P[P_LENGTH] / 12.0
     # r x F for r = (rx, 0, 0): (0, -rx Fz, rx Fy); hinge at station 0, CP at xcp.
     rh = -xcg
     rc = xcp - xcg

@@ -13,7 +13,7 @@ import numpy as np
 from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant import vehicle
-from rt_sim.plant.thrust import burnout_time, make_profile
+from rt_sim.plant.thrust import burnout_time, disperse_motor, make_profile, perturb_shape
 from rt_sim.plant.wind import make_wind_table, wind_direction_unit
 from rt_sim.scenario import Scenario
 
@@ -76,19 +76,56 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
     p[plant.P_VACUUM] = 1.0 if vacuum else 0.0
     p[plant.P_SLAVE] = 1.0 if slave else 0.0
     p[plant.P_RAIL_FT] = vehicle.RAIL_LENGTH_FT
+    p[plant.P_INERTIA_K] = 1.0
     return p
+
+
+def truth_thrust_table(scn: Scenario) -> np.ndarray:
+    """The scenario's motor: its named profile, the shape perturbation, Isp, propellant and dry
+    mass (rt_sim/plant/thrust.py)."""
+    tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
+                       gradient_pct=scn["propulsion.gradient_pct"])
+    if scn["propulsion.shape_pct"] > 0.0:
+        tab = perturb_shape(tab, scn["propulsion.shape_pct"] / 100.0,
+                            scn["propulsion.shape_tau_s"], scn["propulsion.shape_seed"])
+    return disperse_motor(tab, isp_scale=scn["propulsion.isp_scale"],
+                          propellant_scale=scn["propulsion.propellant_scale"],
+                          dry_mass_scale=scn["mass.dry_scale"])
+
+
+def disperse_params(p: np.ndarray, scn: Scenario, thrust_tab: np.ndarray) -> None:
+    """The dispersed vehicle's masses, CG, inertia and actuator into the parameter vector."""
+    p[plant.P_M0] = thrust_tab[0, 2]
+    p[plant.P_MF] = thrust_tab[-1, 2]
+    p[plant.P_XCG0] += scn["mass.xcg_shift_ft"]
+    p[plant.P_XCG1] += scn["mass.xcg_shift_ft"]
+    p[plant.P_INERTIA_K] = scn["mass.inertia_scale"]
+    p[plant.P_WN] *= scn["actuator.wn_scale"]
+    p[plant.P_ZETA] *= scn["actuator.zeta_scale"]
+    p[plant.P_BIAS_P] = math.radians(scn["actuator.bias_pitch_deg"])
+    p[plant.P_BIAS_Y] = math.radians(scn["actuator.bias_yaw_deg"])
+
+
+def aero_tables(scn: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CA(M), CN_alpha(M) and the centre of pressure (rt_sim/plant/vehicle.py), dispersed."""
+    ca, cn, xcp = (vehicle.CA_TABLE.copy(), vehicle.CN_ALPHA_TABLE.copy(),
+                   vehicle.XCP_TABLE.copy())
+    ca[:, 1] *= scn["aero.ca_scale"]
+    cn[:, 1] *= scn["aero.cn_alpha_scale"]
+    xcp[:, 1] += scn["aero.xcp_shift_ft"]
+    return ca, cn, xcp
 
 
 def build_truth_model(scn: Scenario, *, gravity: bool = True, vacuum: bool = False,
                       aero: bool = True, slave: bool = False) -> TruthModel:
     """The truth model of a scenario. ``gravity``/``vacuum``/``aero``/``slave`` are test switches."""
-    thrust_tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
-                              gradient_pct=scn["propulsion.gradient_pct"])
+    thrust_tab = truth_thrust_table(scn)
     wind_tab = make_wind_table(scn["wind.profile"])
     wind_unit = wind_direction_unit(scn["wind.direction"]) * scn["wind.scale"]
     params = build_params(gravity=gravity, vacuum=vacuum, slave=slave,
                           wind_vector_unit=wind_unit)
-    ca, cn, xcp = vehicle.CA_TABLE, vehicle.CN_ALPHA_TABLE, vehicle.XCP_TABLE
+    disperse_params(params, scn, thrust_tab)
+    ca, cn, xcp = aero_tables(scn)
     if not aero:
         ca = np.zeros_like(ca)
         cn = np.zeros_like(cn)

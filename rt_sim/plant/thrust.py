@@ -119,13 +119,65 @@ def make_profile(name, kburn2=1.0, gradient_pct=0.0):
     raise ValueError(f"unknown thrust profile {name!r}; expected nominal, scaled, gradient or sawtooth")
 
 
+SHAPE_STEP_S = 0.5     # the thrust-shape perturbation's knots
+
+
+def shape_perturbation(times_s, sigma, tau_s, seed):
+    """A seeded smooth random factor on thrust at ``times_s``: a first-order Gauss-Markov
+    process in time, 1 + e(t), e stationary with standard deviation ``sigma`` and correlation
+    time ``tau_s`` (e_k = phi e_{k-1} + sqrt(1 - phi^2) sigma w_k, phi = exp(-dt / tau))."""
+    rng = np.random.default_rng(seed)
+    e = np.empty(len(times_s))
+    e[0] = sigma * rng.standard_normal()
+    for k in range(1, len(times_s)):
+        phi = np.exp(-(times_s[k] - times_s[k - 1]) / tau_s)
+        e[k] = phi * e[k - 1] + np.sqrt(1.0 - phi * phi) * sigma * rng.standard_normal()
+    return 1.0 + e
+
+
+def perturb_shape(table, sigma, tau_s, seed):
+    """``table`` with its thrust between the end of the rise (row 1) and the start of the
+    tailoff (row n-2) times a shape_perturbation on SHAPE_STEP_S knots, rescaled to the
+    table's total impulse: the rise, the tailoff, the impulse and (Eq. A.5) the burnout mass
+    are the table's; only the shape of the burn between moves."""
+    t, f = table[:, 0], table[:, 1]
+    n = len(t)
+    t_lo, t_hi = t[1], t[n - 2]
+    inner = np.arange(t_lo + SHAPE_STEP_S, t_hi - 0.5 * SHAPE_STEP_S, SHAPE_STEP_S)
+    t_new = np.unique(np.concatenate((t, inner)))
+    f_new = np.interp(t_new, t, f)                  # exact: thrust is linear between rows
+    body = (t_new >= t_lo) & (t_new <= t_hi)
+    f_new[body] *= shape_perturbation(t_new[body], sigma, tau_s, seed)
+    f_new *= impulse_lbf_s(table) / impulse_lbf_s(_table(t_new, f_new, np.zeros_like(t_new)))
+    m = _masses_from_thrust(t_new, f_new)
+    m[-1] = table[-1, 2]                            # the same impulse: equal but for rounding
+    return _table(t_new, f_new, m)
+
+
+def disperse_motor(table, *, isp_scale=1.0, propellant_scale=1.0, dry_mass_scale=1.0):
+    """A motor off its nominal Isp, propellant load and dry mass, from a profile table.
+
+    The grain burns at the mass flow its geometry sets: ``propellant_scale`` more propellant
+    burns in the same time (mass flow and thrust times it), and ``isp_scale`` more Isp gives
+    more thrust from the same mass flow. So times stay, thrust is times both factors and the
+    masses are dry_mass_scale x MF + propellant_scale x (m - MF); thrust_mass_at takes the
+    dispersed Isp from the table's rows."""
+    if isp_scale == 1.0 and propellant_scale == 1.0 and dry_mass_scale == 1.0:
+        return table
+    out = table.copy()
+    out[:, 1] *= isp_scale * propellant_scale
+    out[:, 2] = dry_mass_scale * MF_SLUG + propellant_scale * (table[:, 2] - MF_SLUG)
+    return out
+
+
 @njit(cache=True, inline='always')
 def thrust_mass_at(table, t_s):
     """Vacuum thrust (lbf) and mass (slug) at time t_s from a profile table.
 
     Thrust is linear in time within a segment; mass is the exact integral of Eq. A.1,
     m = m_{i-1} - (F_{i-1} + F(t)) (t - t_{i-1}) / (2 Isp g), so dm/dt = -F / (Isp g)
-    holds exactly and the mass reaches the table's value at each row (Eq. A.5).
+    holds exactly and the mass reaches the table's value at each row (Eq. A.5). Isp g is the
+    segment's own, from its rows: the table is the one source of a dispersed motor's Isp.
     Before the first row: (0, m0); after the last row: (0, burnout mass).
     """
     n = table.shape[0]
@@ -141,8 +193,13 @@ def thrust_mass_at(table, t_s):
     t0 = table[i - 1, 0]
     f0 = table[i - 1, 1]
     dt = t_s - t0
-    f = f0 + (table[i, 1] - f0) * dt / (table[i, 0] - t0)
-    m = table[i - 1, 2] - 0.5 * (f0 + f) * dt / (ISP_S * G_FPS2)
+    seg_s = table[i, 0] - t0
+    f = f0 + (table[i, 1] - f0) * dt / seg_s
+    # the segment's own 1 / (Isp g): its mass burned over its impulse (a dispersed motor's
+    # Isp is not ISP_S; for the named profiles the two agree to rounding)
+    impulse = 0.5 * (f0 + table[i, 1]) * seg_s
+    per_lbf_s = (table[i - 1, 2] - table[i, 2]) / impulse if impulse > 0.0 else 0.0
+    m = table[i - 1, 2] - 0.5 * (f0 + f) * dt * per_lbf_s
     return f, m
 
 
