@@ -29,7 +29,7 @@ from numba import njit
 from rt_sim.plant.actuator import actuator_accel, clamp_actuator
 from rt_sim.plant.atmosphere import atmosphere
 from rt_sim.plant.thrust import thrust_mass_at
-from rt_sim.plant.wind import wind_speed_fps
+from rt_sim.plant.wind import wind_vector_fps
 
 # ---- state vector layout -------------------------------------------------------------
 S_POS = 0          # earth-frame position, ft (3)
@@ -57,7 +57,7 @@ P_WN = 9
 P_ZETA = 10
 P_POS_LIM = 11
 P_RATE_LIM = 12
-P_WIND_X = 13      # wind direction unit vector times scale (3)
+P_WIND_X = 13      # the wind table's factors on x and y (rt_sim/plant/wind.py); z unused (3)
 P_VACUUM = 16      # 1: no atmosphere at all (tests)
 P_SLAVE = 17       # 1: body axis slaved to the air-relative velocity, zero alpha (tests)
 P_RAIL_FT = 18     # launch rail length: motion constrained along the launch attitude
@@ -94,7 +94,7 @@ T_QALPHA = 12      # q * alpha_total, deg psf
 T_FVAC = 13        # vacuum thrust, lbf
 T_FDEL = 14        # delivered thrust F - p A, lbf
 T_MASS = 15        # slug
-T_WIND = 16        # wind speed, ft/s
+T_WIND = 16        # horizontal wind speed, ft/s
 T_XCG = 17
 T_RATE_Q = 18      # body pitch rate, rad/s
 T_RATE_R = 19      # body yaw rate, rad/s
@@ -171,11 +171,14 @@ def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
         sound = 1116.45
     else:
         rho, press, _temp, sound = atmosphere(alt)
-    wind = wind_speed_fps(wind_tab, alt)
+    wcx, wcy = wind_vector_fps(wind_tab, alt)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rot(x)
-    vax = x[S_VEL] - wind * P[P_WIND_X]
-    vay = x[S_VEL + 1] - wind * P[P_WIND_X + 1]
-    vaz = x[S_VEL + 2] - wind * P[P_WIND_X + 2]
+    wx = wcx * P[P_WIND_X]
+    wy = wcy * P[P_WIND_X + 1]
+    wind = math.sqrt(wx * wx + wy * wy)
+    vax = x[S_VEL] - wx
+    vay = x[S_VEL + 1] - wy
+    vaz = x[S_VEL + 2]
     # air-relative velocity in body axes: R^T v
     u = r00 * vax + r10 * vay + r20 * vaz
     v = r01 * vax + r11 * vay + r21 * vaz
@@ -337,9 +340,9 @@ def _rk4_step(t, x, h, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xc
 def _slave_to_velocity(t, x, wind_tab, P):
     """Zero-alpha reference flight (Appendix B): point the body axis along the air-relative
     velocity in the pitch plane, no body rate."""
-    wind = wind_speed_fps(wind_tab, x[S_POS + 2])
-    vax = x[S_VEL] - wind * P[P_WIND_X]
-    vaz = x[S_VEL + 2] - wind * P[P_WIND_X + 2]
+    wcx, _wcy = wind_vector_fps(wind_tab, x[S_POS + 2])
+    vax = x[S_VEL] - wcx * P[P_WIND_X]
+    vaz = x[S_VEL + 2]
     q = initial_quaternion(math.atan2(vaz, vax))
     for i in range(4):
         x[S_QUAT + i] = q[i]

@@ -14,7 +14,8 @@ from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant import vehicle
 from rt_sim.plant.thrust import burnout_time, disperse_motor, make_profile, perturb_shape
-from rt_sim.plant.wind import make_wind_table, wind_direction_unit
+from rt_sim.plant.wind import (kernel_wind_table, make_wind_table, model_wind_table,
+                               wind_direction_unit)
 from rt_sim.scenario import Scenario
 
 
@@ -93,6 +94,17 @@ def truth_thrust_table(scn: Scenario) -> np.ndarray:
                           dry_mass_scale=scn["mass.dry_scale"])
 
 
+def truth_wind(scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's wind table and its (x, y, z) factors (rt_sim/plant/wind.py)."""
+    if scn["wind.profile"] == "model":
+        tab = model_wind_table(scn["wind.seed"], scn["wind.length_ft"], scn["wind.gust_fps"],
+                               scn["wind.gust_alt_ft"], scn["wind.gust_depth_ft"],
+                               scn["wind.gust_direction_deg"])
+        return tab, np.array([scn["wind.scale"], scn["wind.scale"], 0.0])
+    tab = kernel_wind_table(make_wind_table(scn["wind.profile"]))
+    return tab, wind_direction_unit(scn["wind.direction"]) * scn["wind.scale"]
+
+
 def disperse_params(p: np.ndarray, scn: Scenario, thrust_tab: np.ndarray) -> None:
     """The dispersed vehicle's masses, CG, inertia and actuator into the parameter vector."""
     p[plant.P_M0] = thrust_tab[0, 2]
@@ -120,10 +132,9 @@ def build_truth_model(scn: Scenario, *, gravity: bool = True, vacuum: bool = Fal
                       aero: bool = True, slave: bool = False) -> TruthModel:
     """The truth model of a scenario. ``gravity``/``vacuum``/``aero``/``slave`` are test switches."""
     thrust_tab = truth_thrust_table(scn)
-    wind_tab = make_wind_table(scn["wind.profile"])
-    wind_unit = wind_direction_unit(scn["wind.direction"]) * scn["wind.scale"]
+    wind_tab, wind_factors = truth_wind(scn)
     params = build_params(gravity=gravity, vacuum=vacuum, slave=slave,
-                          wind_vector_unit=wind_unit)
+                          wind_vector_unit=wind_factors)
     disperse_params(params, scn, thrust_tab)
     ca, cn, xcp = aero_tables(scn)
     if not aero:

@@ -2,9 +2,17 @@
 
 The thesis's Fig. 2-6 is lost; "thesis99" is our synthetic 99th-percentile-style
 profile: an envelope with an embedded gust peaking at 265 ft/s at 30 kft, linear between
-breakpoints, zero above 100 kft. A profile is a table of (alt_ft, speed_fps) rows with
-strictly increasing altitude; the direction is a separate unit vector in the earth frame E.
+breakpoints, zero above 100 kft. "model" is a seeded random vector profile for dispersions
+(:func:`model_wind_table`, docs/REFERENCE.md "Wind model").
+
+The kernel's wind table has rows (alt_ft, speed_fps, cx, cy), strictly increasing altitude,
+linear between rows: the wind blows toward (speed cx Px, speed cy Py) in the earth frame E,
+(Px, Py) the parameter vector's wind factors. thesis99 has cx = cy = 1 and (Px, Py) its
+direction's unit vector times wind.scale; the model has speed 1, (cx, cy) the wind vector
+and (Px, Py) = (wind.scale, wind.scale).
 """
+
+import math
 
 import numpy as np
 from numba import njit
@@ -22,6 +30,49 @@ THESIS99_TABLE = np.array(_THESIS99_KFT_FPS, dtype=np.float64) * np.array([1000.
 
 # Two rows so the kernel's interpolation has a segment; zero everywhere.
 NO_WIND_TABLE = np.array([[0.0, 0.0], [100000.0, 0.0]], dtype=np.float64)
+
+# ---- the dispersion model ------------------------------------------------------------
+# Each horizontal component a first-order Gauss-Markov process in altitude with standard
+# deviation sigma(h) = thesis99(h) / ENVELOPE_K, so that thesis99 is the model's 99 %
+# envelope: 1 profile in 100 exceeds it somewhere in 0-100 kft. The speed of two independent
+# zero-mean components of equal sigma is Rayleigh, 3.035 sigma at its 99th percentile at one
+# altitude; a profile's largest |w| / sigma over 400 correlated rows (the default length) is
+# 4.47 at its 99th percentile (20,000 profiles; a test re-measures it). With sigma = W99 / 3.035
+# instead, nominal flights through the model reached 13,600-14,500 deg psf in 2 of 8 seeds: each
+# profile was at the 99th percentile somewhere. Plus an optional discrete 1-cosine gust.
+ENVELOPE_K = 4.47
+MODEL_STEP_FT = 250.0          # the model's rows: shears resolved over 500 ft and more
+MODEL_TOP_FT = 100_000.0       # the profile ends with thesis99's (zero above)
+
+
+def model_wind_table(seed: int, length_ft: float, gust_fps: float = 0.0,
+                     gust_alt_ft: float = 30_000.0, gust_depth_ft: float = 2_000.0,
+                     gust_direction_deg: float = 0.0) -> np.ndarray:
+    """A seeded random vector wind profile, rows (alt_ft, 1, wx_fps, wy_fps).
+
+    wx, wy: independent first-order Gauss-Markov processes in altitude, correlation length
+    ``length_ft`` (x_k = phi x_{k-1} + sqrt(1 - phi^2) n_k, phi = exp(-dh / L)), times
+    sigma(h) = thesis99(h) / ENVELOPE_K. The gust adds (g/2)(1 - cos(2 pi s / d)) for s in
+    [0, d] from ``gust_alt_ft`` - d/2, blowing toward ``gust_direction_deg`` (0: downrange, a
+    tail wind; 90: crossrange; 180: uprange, a head wind)."""
+    h = np.arange(0.0, MODEL_TOP_FT + 0.5 * MODEL_STEP_FT, MODEL_STEP_FT)
+    sigma = np.interp(h, THESIS99_TABLE[:, 0], THESIS99_TABLE[:, 1]) / ENVELOPE_K
+    rng = np.random.default_rng(seed)
+    phi = math.exp(-MODEL_STEP_FT / length_ft)
+    e = np.empty((len(h), 2))
+    e[0] = rng.standard_normal(2)
+    for k in range(1, len(h)):
+        e[k] = phi * e[k - 1] + math.sqrt(1.0 - phi * phi) * rng.standard_normal(2)
+    w = e * sigma[:, None]
+    if gust_fps > 0.0:
+        s_ft = h - (gust_alt_ft - 0.5 * gust_depth_ft)
+        inside = (s_ft >= 0.0) & (s_ft <= gust_depth_ft)
+        g = np.where(inside, 0.5 * gust_fps * (1.0 - np.cos(2.0 * math.pi * s_ft / gust_depth_ft)),
+                     0.0)
+        az = math.radians(gust_direction_deg)
+        w[:, 0] += g * math.cos(az)
+        w[:, 1] += g * math.sin(az)
+    return np.ascontiguousarray(np.column_stack((h, np.ones_like(h), w[:, 0], w[:, 1])))
 
 _DIRECTIONS = {
     "head": (-1.0, 0.0, 0.0),  # blows toward uprange, against the downrange motion
@@ -52,6 +103,30 @@ def wind_speed_fps(table, alt_ft):
     return v0 + (table[i, 1] - v0) * (alt_ft - h0) / (h1 - h0)
 
 
+@njit(cache=True, inline='always')
+def wind_vector_fps(table, alt_ft):
+    """(speed cx, speed cy) at alt_ft from a kernel wind table (alt, speed, cx, cy), each column
+    linear in altitude; the first row below the table, zero above it."""
+    n = table.shape[0]
+    if alt_ft <= table[0, 0]:
+        return table[0, 1] * table[0, 2], table[0, 1] * table[0, 3]
+    if alt_ft > table[n - 1, 0]:
+        return 0.0, 0.0
+    i = 1
+    while table[i, 0] < alt_ft:
+        i += 1
+    f = (alt_ft - table[i - 1, 0]) / (table[i, 0] - table[i - 1, 0])
+    s0, cx0, cy0 = table[i - 1, 1], table[i - 1, 2], table[i - 1, 3]
+    # thesis99's speed exactly as wind_speed_fps has it
+    speed = s0 + (table[i, 1] - s0) * (alt_ft - table[i - 1, 0]) / (table[i, 0] - table[i - 1, 0])
+    return speed * (cx0 + (table[i, 2] - cx0) * f), speed * (cy0 + (table[i, 3] - cy0) * f)
+
+
+def kernel_wind_table(table: np.ndarray) -> np.ndarray:
+    """A (alt, speed) profile as the kernel's (alt, speed, 1, 1) table."""
+    return np.ascontiguousarray(np.column_stack((table, np.ones((len(table), 2)))))
+
+
 def wind_direction_unit(direction: str) -> np.ndarray:
     """Unit vector (earth frame E: x downrange, y crossrange, z up) the wind blows toward."""
     try:
@@ -61,7 +136,7 @@ def wind_direction_unit(direction: str) -> np.ndarray:
 
 
 def make_wind_table(profile: str) -> np.ndarray:
-    """Wind table for a scenario's profile name: "thesis99" or "none"."""
+    """The (alt, speed) table of a named profile: "thesis99" or "none"."""
     if profile == "thesis99":
         return THESIS99_TABLE.copy()
     if profile == "none":

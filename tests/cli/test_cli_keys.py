@@ -148,7 +148,9 @@ def test_the_readme_dependency_table_is_the_schema():
     table = {}
     for line in section.split("\n\n", 2)[1].splitlines()[2:]:
         keys, cond = [c.strip() for c in line.strip("|").split("|")]
-        other, value = re.fullmatch(r'`(\S+) = "(\S+)"`', cond).groups()
+        m = re.fullmatch(r'`(\S+) = ("\S+")`((?: or `"\S+"`)*)', cond)
+        assert m, cond
+        other, values = m[1], tuple(re.findall(r'"(\S+?)"', m[2] + m[3]))
         for key in re.findall(r"`([^`]+)`", keys):
-            table[key] = (other, (value,))
+            table[key] = (other, values)
     assert table == {k: o.applies_when for k, o in SCHEMA.items() if o.applies_when}

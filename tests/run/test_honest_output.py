@@ -219,7 +219,10 @@ DEPENDENCIES = {
     "propulsion.kburn2": ("propulsion.profile", ("scaled",)),
     "propulsion.gradient_pct": ("propulsion.profile", ("gradient",)),
     "wind.direction": ("wind.profile", ("thesis99",)),
-    "wind.scale": ("wind.profile", ("thesis99",)),
+    "wind.scale": ("wind.profile", ("thesis99", "model")),
+    **{f"wind.{k}": ("wind.profile", ("model",))
+       for k in ("seed", "length_ft", "gust_fps", "gust_alt_ft", "gust_depth_ft",
+                 "gust_direction_deg")},
     "fsw.nsteer": PREDICTIVE,
     "fsw.count_delay": PREDICTIVE,
     "fsw.update_option": PREDICTIVE,
@@ -252,9 +255,12 @@ def _assignment(key, value) -> str:
 def _one_line_naming(capsys, key: str, other: str, off) -> str:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    allowed = DEPENDENCIES[key][1][0]
-    assert err == (f"rtsim: error: {key}: has no effect unless {other} = "
-                   f"\"{allowed}\" (it is \"{off}\")"), err
+    from flight_sw.options import condition_text
+    allowed = DEPENDENCIES[key][1]
+    cond = (f"{other} = \"{allowed[0]}\"" if len(allowed) == 1 else
+            f"{other} is " + " or ".join(f"\"{a}\"" for a in allowed))
+    assert cond == condition_text(SCHEMA[key])
+    assert err == (f"rtsim: error: {key}: has no effect unless {cond} (it is \"{off}\")"), err
     return err
 
 
@@ -367,8 +373,8 @@ def test_montecarlo_refuses_a_dispersion_without_effect(tmp_path, capsys):
             "--no-progress", "--dispersions", str(bad), "--out", str(tmp_path / "o")]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert err == ('rtsim: error: dispersion wind.scale: has no effect unless wind.profile = '
-                   '"thesis99", which the draws of wind.profile can miss: add when = '
+    assert err == ('rtsim: error: dispersion wind.scale: has no effect unless wind.profile is '
+                   '"thesis99" or "model", which the draws of wind.profile can miss: add when = '
                    '{ "wind.profile" = "thesis99" }')
     bad.write_text('[propulsion.kburn2]\ndist = "uniform"\nmin = 0.9\nmax = 1.1\n')
     assert main(argv) == 2
