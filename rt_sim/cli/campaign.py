@@ -1,7 +1,7 @@
 """``rtsim campaign thesis`` and ``rtsim montecarlo``; the ``fly --montecarlo`` helper.
 
     rtsim campaign thesis [--out DIR] [--scheduler tcp://HOST:PORT] [--workers N]
-    rtsim montecarlo --runs N --seed S [--steering LAW] [--scenario NAME] [--set K=V ...]
+    rtsim montecarlo [--runs N] --seed S [--steering LAW] [--scenario NAME] [--set K=V ...]
                      [--out DIR]
                      [--scheduler tcp://HOST:PORT] [--workers N] [--dispersions PATH]
     rtsim fly nominal --mode batch --montecarlo S:INDEX[:PATH]
@@ -77,6 +77,8 @@ def cmd_campaign_thesis(args) -> int:
 
 def cmd_montecarlo(args) -> int:
     from rt_sim.studies import montecarlo as mc      # numba and the plant (see _engine)
+    if args.runs is None:
+        args.runs = mc.STANDARD_RUNS
     if args.runs < 1:
         raise ValueError(f"--runs {args.runs}: must be at least 1")
     if args.seed < 0:
@@ -111,7 +113,9 @@ def register(subparsers) -> None:
 
     mcp = subparsers.add_parser("montecarlo", help="dispersed batch flights, each reproducible "
                                                    "from (seed, index)")
-    mcp.add_argument("--runs", type=int, required=True, metavar="N")
+    mcp.add_argument("--runs", type=int, default=None, metavar="N",
+                     help="runs to fly (default 1,705: no failure in them shows 99.865 %% "
+                          "success with 90 %% confidence)")
     mcp.add_argument("--seed", type=int, required=True, metavar="S")
     mcp.add_argument("--steering", choices=STEERING, default="predictive")
     mcp.add_argument("--scenario", default="nominal",

@@ -12,8 +12,17 @@ else enters, so the run is re-flown alone, anywhere, by ``rtsim fly nominal --mo
 --montecarlo SEED:INDEX`` (``mc_scenario``) with the same summary, and a campaign's results
 do not depend on which worker flew which run.
 
-Failures: |Q_err| > 50 psf, max q-alpha > 12,000 deg psf (the design limit), or an
+Failures: |Q_err| > 20 psf, max q-alpha > 12,000 deg psf (the design limit), or an
 exception during the flight (counted, its message kept, the campaign goes on).
+
+The requirement statement (``requirement`` in stats.json): a campaign of n runs with f
+failures shows a success probability of at least RELIABILITY with confidence
+1 - P(X <= f | n, 1 - RELIABILITY), X binomial: with no failure, 1 - RELIABILITY^n. 99.865 %
+(a 3-sigma one-sided level) at 90 % confidence needs STANDARD_RUNS = 1,705 runs without a
+failure, the Monte Carlo sizing NASA/TP-2010-216447 (Hanson and Beard) gives; ``--runs``
+defaults to it. The sensitivity view (``sensitivity``) ranks each numeric dispersed key by
+its rank correlation with Q_err and max q-alpha, and says for the worst runs which drawn
+values sat far out on the keys that matter.
 
 This module flies a campaign, computes its statistics and writes ``runs.csv``, ``stats.md``,
 ``stats.json`` and ``montecarlo.png``.
@@ -42,7 +51,9 @@ from rt_sim.studies.distributed import timed_map
 from rt_sim.studies.draws import draw, mc_scenario, reflight_command
 from rt_sim.studies.plotting import pyplot, save
 
-FAIL_Q_ERR_PSF = 50.0
+FAIL_Q_ERR_PSF = 20.0
+RELIABILITY = 0.99865                    # the requirement: P(success) ...
+CONFIDENCE = 0.90                        # ... shown with this confidence
 FAIL_QALPHA_DEG_PSF = QALPHA_DESIGN_LIMIT_DEG_PSF
 PERCENTILES = (0.135, 99.865)            # +-3 sigma of a normal distribution
 # summary entries that measure the machine, not the flight: never compared, never tabulated
@@ -58,6 +69,32 @@ STAT_QUANTITIES = (("q_err_psf", "Q_err, psf", "{:+.2f}"),
                    ("mass_est_max_err_pct", "mass est. max err (t > 16 s), %", "{:+.3f}"),
                    ("nozzle_at_limit_frames", "nozzle at a limit, 12 s-burnout, frames",
                     "{:,.0f}"))
+
+
+def runs_for(reliability: float = RELIABILITY, confidence: float = CONFIDENCE) -> int:
+    """Runs without a failure that show ``reliability`` with ``confidence``."""
+    return math.ceil(math.log(1.0 - confidence) / math.log(reliability))
+
+
+STANDARD_RUNS = runs_for()               # 1,705
+
+
+def confidence_shown(runs: int, failures: int, reliability: float = RELIABILITY) -> float:
+    """Confidence that P(success) >= ``reliability`` after ``failures`` in ``runs``:
+    1 - P(X <= failures), X ~ Binomial(runs, 1 - reliability)."""
+    p = 1.0 - reliability
+    cdf = sum(math.exp(math.lgamma(runs + 1) - math.lgamma(k + 1) - math.lgamma(runs - k + 1)
+                       + k * math.log(p) + (runs - k) * math.log1p(-p))
+              for k in range(min(failures, runs) + 1))
+    return max(0.0, 1.0 - cdf)
+
+
+def requirement(stats: dict) -> dict:
+    """What a campaign's statistics show of the requirement."""
+    conf = confidence_shown(stats["runs"], stats["failures"])
+    return {"reliability": RELIABILITY, "confidence_goal": CONFIDENCE,
+            "runs": stats["runs"], "failures": stats["failures"], "confidence": conf,
+            "shown": conf >= CONFIDENCE, "runs_needed_without_failure": STANDARD_RUNS}
 
 
 # --------------------------------------------------------------------------- one run
@@ -194,6 +231,62 @@ def statistics(records: list[RunRecord]) -> dict:
     return out
 
 
+SENSITIVITY_OUTPUTS = ("q_err_psf", "max_qalpha_deg_psf")
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    """Average ranks (ties share theirs), for a Spearman correlation."""
+    order = np.argsort(x, kind="mergesort")
+    r = np.empty(len(x))
+    r[order] = np.arange(len(x), dtype=float)
+    for v in np.unique(x):
+        tie = x == v
+        if tie.sum() > 1:
+            r[tie] = r[tie].mean()
+    return r
+
+
+def _spearman(x: np.ndarray, y: np.ndarray) -> float:
+    if len(x) < 3 or np.all(x == x[0]) or np.all(y == y[0]):
+        return 0.0
+    return float(np.corrcoef(_ranks(x), _ranks(y))[0, 1])
+
+
+def numeric_inputs(res: MonteCarloResult) -> list[str]:
+    """The dispersed keys drawn as numbers (not constants, not seeds of random shapes)."""
+    out = []
+    for d in res.dset.dispersions:
+        if d.dist in ("constant", "choice") or d.key.endswith("seed"):
+            continue
+        out.append(d.key)
+    return out
+
+
+def sensitivity(res: MonteCarloResult, n_worst: int = 3) -> dict:
+    """Spearman rank correlation of each numeric dispersed key with each output over the runs
+    flown, and for the worst ``n_worst`` runs by |Q_err| and by max q-alpha the keys that put
+    them there: each key's drawn value as a z-score over the campaign, times the sign of its
+    correlation, largest |z rho| first."""
+    ok = _flown(res.records)
+    keys = numeric_inputs(res)
+    x = {k: np.array([float(r.inputs[k]) for r in ok]) for k in keys}
+    y = {o: np.array([float(r.summary[o]) for r in ok]) for o in SENSITIVITY_OUTPUTS}
+    rho = {o: {k: _spearman(x[k], y[o]) for k in keys} for o in SENSITIVITY_OUTPUTS}
+    z = {k: (x[k] - x[k].mean()) / (x[k].std() or 1.0) for k in keys}
+    worst = {}
+    for o, order in (("q_err_psf", lambda i: -abs(y["q_err_psf"][i])),
+                     ("max_qalpha_deg_psf", lambda i: -y["max_qalpha_deg_psf"][i])):
+        rows = []
+        for i in sorted(range(len(ok)), key=order)[:n_worst]:
+            drivers = sorted(((k, float(z[k][i]), rho[o][k]) for k in keys),
+                             key=lambda t: -abs(t[1] * t[2]))[:4]
+            rows.append({"index": ok[i].index, o: float(y[o][i]),
+                         "drivers": [{"key": k, "value": float(x[k][i]), "z": zi, "rho": r}
+                                     for k, zi, r in drivers]})
+        worst[o] = rows
+    return {"spearman": rho, "worst": worst}
+
+
 def worst_cases(res: MonteCarloResult, n: int = 10) -> list[tuple[str, RunRecord]]:
     """(why, record) for the failures, then the n worst |Q_err| and max q-alpha not yet
     listed."""
@@ -305,9 +398,39 @@ def _worst_lines(res: MonteCarloResult, n_worst: int) -> list[str]:
     return lines
 
 
+def _requirement_lines(s: dict) -> list[str]:
+    req = requirement(s)
+    verdict = "shown" if req["shown"] else "not shown"
+    return [f"Requirement: P(success) >= {100 * RELIABILITY:g} % with {100 * CONFIDENCE:g} % "
+            f"confidence, **{verdict}**: {req['failures']} failures in {req['runs']} runs give "
+            f"{100 * req['confidence']:.1f} % confidence ({STANDARD_RUNS:,} runs without a "
+            "failure are needed).", ""]
+
+
+def _sensitivity_lines(res: MonteCarloResult) -> list[str]:
+    sens = sensitivity(res)
+    rho = sens["spearman"]
+    keys = sorted(rho["q_err_psf"], key=lambda k: -max(abs(rho[o][k]) for o in rho))
+    lines = ["", "## Sensitivity", "",
+             "Spearman rank correlation of each numeric dispersed key with the outputs "
+             "(|rho| above ~0.08 is beyond chance at this many runs).", "",
+             "| key | rho with Q_err | rho with max q-alpha |", "|---|---|---|"]
+    lines += [f"| `{k}` | {rho['q_err_psf'][k]:+.2f} | {rho['max_qalpha_deg_psf'][k]:+.2f} |"
+              for k in keys]
+    for o, label in (("q_err_psf", "|Q_err|"), ("max_qalpha_deg_psf", "max q-alpha")):
+        lines += ["", f"The worst three by {label}, and the drawn values that drove them "
+                  "(z: standard deviations from the campaign's mean):", ""]
+        for w in sens["worst"][o]:
+            drv = ", ".join(f"`{d['key']}` = {d['value']:.4g} (z {d['z']:+.1f}, rho "
+                            f"{d['rho']:+.2f})" for d in w["drivers"])
+            lines.append(f"- run {w['index']}: {w[o]:,.2f}; {drv}")
+    return lines
+
+
 def stats_markdown(res: MonteCarloResult, n_worst: int = 10) -> str:
     lines = (_heading_lines(res) + _statistics_lines(res.stats) + _failure_lines(res.stats)
-             + _worst_lines(res, n_worst))
+             + _requirement_lines(res.stats) + _worst_lines(res, n_worst)
+             + _sensitivity_lines(res))
     return "\n".join(lines) + "\n"
 
 
@@ -319,6 +442,8 @@ def stats_json(res: MonteCarloResult) -> dict:
                                    "max_qalpha_deg_psf_gt": FAIL_QALPHA_DEG_PSF,
                                    "exception": True},
             "statistics": res.stats,
+            "requirement": requirement(res.stats),
+            "sensitivity": sensitivity(res),
             "worst": [{"index": r.index, "why": why, "command": _reflight(res, r)}
                       for why, r in worst_cases(res)]}
 

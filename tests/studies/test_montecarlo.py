@@ -10,6 +10,7 @@ import sys
 import time
 import tomllib
 
+import numpy as np
 import psutil
 import pytest
 
@@ -47,8 +48,16 @@ def campaign_twice(embedded, dset):
 # ------------------------------------------------------------------ dispersions and draws
 def test_default_dispersions_cover_the_issue(dset):
     keys = set(dset.keys())
-    assert {"propulsion.kburn2", "propulsion.gradient_pct", "launch.angle_deg", "wind.scale",
-            "wind.direction", "fsw.ca_scale", "fsw.pressure_scale", "sensors.noise"} <= keys
+    assert {"propulsion.kburn2", "propulsion.gradient_pct", "launch.angle_deg", "wind.profile",
+            "fsw.ca_scale", "fsw.pressure_scale", "sensors.noise"} <= keys
+    # issue 15: the truth vehicle and a wind model, not one profile scaled
+    assert {"propulsion.isp_scale", "propulsion.propellant_scale", "propulsion.shape_pct",
+            "propulsion.shape_seed", "mass.dry_scale", "mass.xcg_shift_ft",
+            "mass.inertia_scale", "aero.ca_scale", "aero.cn_alpha_scale", "aero.xcp_shift_ft",
+            "actuator.wn_scale", "actuator.zeta_scale", "actuator.bias_pitch_deg",
+            "actuator.bias_yaw_deg", "wind.seed", "wind.gust_fps"} <= keys
+    by_key = {d.key: d for d in dset.dispersions}
+    assert by_key["wind.profile"].p("value") == "model"
     assert dset.is_default and len(dset.sha256) == 64
     text = default_dispersions_path().read_text(encoding="utf-8")
     assert dset.sha256 == hashlib.sha256(text.encode("utf-8")).hexdigest()
@@ -264,7 +273,25 @@ def test_failures_are_counted_and_exceptions_kept(dset, monkeypatch):
     assert res.stats["exceptions"] == 1 and res.stats["flown"] == 2
     assert res.stats["failures"] >= 1 and 1 in res.stats["failure_indices"]
     fake = mc.RunRecord(0, SEED, summary={"q_err_psf": 60.0, "max_qalpha_deg_psf": 12_500.0})
-    assert mc.failure_reason(fake) == "|Q_err| > 50 psf; max q-alpha > 12,000 deg psf"
+    assert mc.failure_reason(fake) == "|Q_err| > 20 psf; max q-alpha > 12,000 deg psf"
+    edge = mc.RunRecord(0, SEED, summary={"q_err_psf": -20.5, "max_qalpha_deg_psf": 11_999.0})
+    assert mc.failure_reason(edge) == "|Q_err| > 20 psf"
+
+
+def test_the_requirement_statement():
+    """1,705 runs without a failure show 99.865 % with 90 % confidence (binomial), and
+    not one run fewer; a failure costs the confidence."""
+    assert mc.STANDARD_RUNS == 1705
+    assert mc.confidence_shown(1705, 0) == pytest.approx(1.0 - 0.99865 ** 1705)
+    assert mc.confidence_shown(1705, 0) >= 0.90 > mc.confidence_shown(1704, 0)
+    # with one failure: 1 - P(X = 0) - P(X = 1)
+    p = 1.0 - 0.99865
+    one = 1.0 - 0.99865 ** 1705 - 1705 * p * 0.99865 ** 1704
+    assert mc.confidence_shown(1705, 1) == pytest.approx(one, rel=1e-9)
+    assert mc.runs_for(0.99865, 0.90) == 1705 and mc.runs_for(0.999, 0.95) == 2995
+    req = mc.requirement({"runs": 1705, "failures": 0})
+    assert req["shown"] and req["runs_needed_without_failure"] == 1705
+    assert not mc.requirement({"runs": 1705, "failures": 1})["shown"]
 
 
 def test_outputs_and_worst_case_commands(campaign_twice, tmp_path):
@@ -273,12 +300,34 @@ def test_outputs_and_worst_case_commands(campaign_twice, tmp_path):
     runs = paths["runs"].read_text().splitlines()
     assert len(runs) == RUNS + 1 and runs[0].startswith("index,in.propulsion.profile")
     text = paths["stats"].read_text()
-    for word in ("mean", "std", "0.135 %", "99.865 %", "Failures", "Worst cases"):
+    for word in ("mean", "std", "0.135 %", "99.865 %", "Failures", "Worst cases",
+                 "Requirement: P(success) >= 99.865 % with 90 % confidence", "## Sensitivity",
+                 "The worst three by |Q_err|"):
         assert word in text
     assert f"`rtsim fly nominal --mode batch --montecarlo {SEED}:" in text
     st = a.stats
     assert math.isfinite(st["q_err_psf"]["std"]) and st["runs"] == RUNS
     assert st["q_err_psf"]["p0.135"] <= st["q_err_psf"]["mean"] <= st["q_err_psf"]["p99.865"]
+
+
+def test_sensitivity_finds_the_key_that_drives_the_output(dset):
+    """A fabricated campaign where Q_err is made of one key: that key ranks first, near
+    rho 1, and the worst run's first driver is it."""
+    rng = np.random.default_rng(0)
+    recs = []
+    for i in range(200):
+        inputs = {d.key: rng.uniform(0.9, 1.1) for d in dset.dispersions}
+        q = 100.0 * (inputs["propulsion.isp_scale"] - 1.0)
+        recs.append(mc.RunRecord(i, SEED, inputs=inputs,
+                                 summary={"q_err_psf": q, "max_qalpha_deg_psf": 5000.0 + i}))
+    res = mc.MonteCarloResult("nominal", "predictive", SEED, 200, dset, recs)
+    sens = mc.sensitivity(res)
+    rho = sens["spearman"]["q_err_psf"]
+    assert rho["propulsion.isp_scale"] == pytest.approx(1.0)
+    assert max(abs(v) for k, v in rho.items() if k != "propulsion.isp_scale") < 0.3
+    worst = sens["worst"]["q_err_psf"][0]
+    assert worst["drivers"][0]["key"] == "propulsion.isp_scale"
+    assert "propulsion.shape_seed" not in rho and "wind.seed" not in rho
 
 
 def test_cli_montecarlo_and_fly_errors(tmp_path, capsys):
