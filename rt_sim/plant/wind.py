@@ -3,7 +3,7 @@
 The thesis's Fig. 2-6 is lost; "thesis99" is our synthetic 99th-percentile-style
 profile: an envelope with an embedded gust peaking at 265 ft/s at 30 kft, linear between
 breakpoints, zero above 100 kft. "model" is a seeded random vector profile for dispersions
-(:func:`model_wind_table`, docs/REFERENCE.md "Wind model").
+(:func:`model_wind_table`, docs/REFERENCE.md, "Dispersions").
 
 The kernel's wind table has rows (alt_ft, speed_fps, cx, cy), strictly increasing altitude,
 linear between rows: the wind blows toward (speed cx Px, speed cy Py) in the earth frame E,

@@ -284,7 +284,11 @@ def sensitivity(res: MonteCarloResult, n_worst: int = 3) -> dict:
                          "drivers": [{"key": k, "value": float(x[k][i]), "z": zi, "rho": r}
                                      for k, zi, r in drivers]})
         worst[o] = rows
-    return {"spearman": rho, "worst": worst}
+    # independent keys: the squared rank correlations add up to the share of each output's
+    # rank variance the numeric keys explain; the rest is the seeded shapes' (thrust shape,
+    # wind profile, sensor noise) and the keys' interactions
+    explained = {o: min(1.0, sum(v * v for v in rho[o].values())) for o in rho}
+    return {"spearman": rho, "explained": explained, "worst": worst}
 
 
 def worst_cases(res: MonteCarloResult, n: int = 10) -> list[tuple[str, RunRecord]]:
@@ -413,7 +417,12 @@ def _sensitivity_lines(res: MonteCarloResult) -> list[str]:
     keys = sorted(rho["q_err_psf"], key=lambda k: -max(abs(rho[o][k]) for o in rho))
     lines = ["", "## Sensitivity", "",
              "Spearman rank correlation of each numeric dispersed key with the outputs "
-             "(|rho| above ~0.08 is beyond chance at this many runs).", "",
+             f"(|rho| above ~{2.0 / math.sqrt(max(len(_flown(res.records)), 1)):.2f} is "
+             "beyond chance at this many runs). Together the numeric keys explain "
+             f"{100 * sens['explained']['q_err_psf']:.0f} % of Q_err's rank variance and "
+             f"{100 * sens['explained']['max_qalpha_deg_psf']:.0f} % of max q-alpha's (the sum "
+             "of rho squared); the rest belongs to the seeded shapes (thrust shape, wind "
+             "profile, sensor noise), which are not numbers, and to interactions.", "",
              "| key | rho with Q_err | rho with max q-alpha |", "|---|---|---|"]
     lines += [f"| `{k}` | {rho['q_err_psf'][k]:+.2f} | {rho['max_qalpha_deg_psf'][k]:+.2f} |"
               for k in keys]

@@ -328,6 +328,8 @@ def test_sensitivity_finds_the_key_that_drives_the_output(dset):
     worst = sens["worst"]["q_err_psf"][0]
     assert worst["drivers"][0]["key"] == "propulsion.isp_scale"
     assert "propulsion.shape_seed" not in rho and "wind.seed" not in rho
+    assert sens["explained"]["q_err_psf"] == pytest.approx(1.0, abs=0.1)
+    assert sens["explained"]["max_qalpha_deg_psf"] < 0.3     # the run's index: no key's
 
 
 def test_cli_montecarlo_and_fly_errors(tmp_path, capsys):
