@@ -40,6 +40,13 @@ KD 0.41, thrust estimate -8.6 %, Q at burnout +318 psf). So:
   thesis's estimator, fsw.drag_model = "fixed"; the mass is re-evaluated with it over the
   whole flight); ``fallback_t_s`` says when.
 
+A thrust shape too slow for the gate is read as a drag factor instead: a trace 1 % off its
+nominal shape over ~10 s (the Monte Carlo's thrust-shape dispersion) walked KD far beyond its
+prior, with thrust estimates 6 % and mass 2 % off and Q_err of 42 psf in the median of 30
+shapes. So a KD beyond KD_PLAUSIBLE (its prior's 3 sigma, 9 %) is not drag either: the filter
+falls back the same way (30 shapes: median 8.4-11.9 psf, the largest 29.8 instead of 218).
+No flight of the thesis's matrix or of the 72-flight sweep reaches it.
+
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
 280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor
 (3 sigma of the prior) has nu^2 / s = 9. In the flights the model fits (nominal, thrust level
@@ -80,6 +87,7 @@ SIGMA_KD = 0.03
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
 GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit
+KD_PLAUSIBLE = 3.0 * SIGMA_KD   # a drag factor beyond its prior's 3 sigma: not drag
 GATE_WINDOW = 20             # steering cycles (2 s) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 
@@ -131,7 +139,12 @@ class DragScaleEstimator:
             self.fallback_t_s = t_s
             return self.kd
         k = [ph[i] / s for i in range(3)]                                      # gain
-        self.theta = [th[i] + k[i] * innov for i in range(3)]
+        theta = [th[i] + k[i] * innov for i in range(3)]
+        if abs(theta[2] - 1.0) > KD_PLAUSIBLE:
+            # a thrust trace of another shape than level + gradient, too slow for the gate
+            self.fallback_t_s = t_s
+            return self.kd
+        self.theta = theta
         # P - K h' P, kept symmetric (P h = ph)
         self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
         self.n_updates += 1

@@ -59,6 +59,37 @@ def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_fl
     assert 2.0 < est.fallback_t_s < 30.0, est.fallback_t_s
 
 
+def test_a_drag_factor_beyond_its_prior_is_not_drag():
+    """Synthetic: drag 1.15 x the stored one (5 sigma of the prior), thrust level. The
+    estimate walks toward 1.15 and, past KD_PLAUSIBLE, the filter falls back to the stored
+    drag; at 1.06 (2 sigma) it keeps adapting."""
+    from flight_sw.drag_estimator import KD_PLAUSIBLE, SIGMA_KD
+    assert KD_PLAUSIBLE == pytest.approx(3.0 * SIGMA_KD)
+    for true_kd, falls_back in ((1.15, True), (1.06, False)):
+        est = DragScaleEstimator()
+        m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
+        for k in range(400):
+            t = 2.0 + 0.1 * k
+            f = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, m)
+            drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
+            est.update(f - true_kd * drag, m, drag, t)
+            m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+        assert (est.fallback_t_s is not None) is falls_back, (true_kd, est.theta)
+        assert est.kd == (1.0 if falls_back else pytest.approx(true_kd, abs=0.02))
+
+
+def test_a_slow_thrust_shape_is_not_read_as_drag():
+    """A thrust trace 1 % off its shape over 10 s (the Monte Carlo's dispersion): the drag
+    factor it implies leaves the prior and the filter falls back, so the estimates stay near
+    the fixed model's instead of 6 % / 2 % off."""
+    sets = {"propulsion.shape_pct": 1.0, "propulsion.shape_tau_s": 10.0,
+            "propulsion.shape_seed": 3}
+    rec = _fly(**sets)
+    assert rec.fsw["drag_scale_est"][-1] == 1.0 and np.any(rec.fsw["drag_scale_est"] != 1.0)
+    assert abs(rec.summary["thrust_est_max_err_pct"]) < 1.5, rec.summary
+    assert abs(rec.summary["mass_est_max_err_pct"]) < 0.4, rec.summary
+
+
 @pytest.mark.slow
 def test_the_sawtooth_flies_with_the_thesis_estimator_accuracy():
     """The thesis's own variable-thrust profile (Table 4-2 run 9: -0.40 % thrust, 0.034 %
