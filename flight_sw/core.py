@@ -179,6 +179,11 @@ def _telemetry(fs, cv, tlm):
         tlm[i] = cv[j] if S.TLM_FROM_CV[i] else fs[j]
 
 
+# the burn's mean thrust ratio flown only where a motor has one (a warm-up's synthetic frames
+# gave 0: no thrust in the forecast)
+MEAN_KB_RANGE = (0.5, 1.5)
+
+
 class FlightSoftware:
     """One instance per flight. ``step`` (objects) or ``step_vector`` (a sensor vector) is the
     only entry point during flight."""
@@ -312,10 +317,12 @@ class FlightSoftware:
         if estimated and t < T_KICK_S and not est.misfit:
             self._retarget_kick(t, kb, slope, mass)
         thrust_pred = thrust
-        if self.cfg.thrust_trend != "hold" and est.misfit and not aided:
+        mean_kb = float(vm.average_thrust_ratio(t, mass)) if est.misfit else 0.0
+        if self.cfg.thrust_trend != "hold" and est.misfit and not aided and \
+                MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
             # thrust is not level + gradient: the ratio of the moment says little of the rest
             # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
-            kb = float(vm.average_thrust_ratio(t, mass))
+            kb = mean_kb
             thrust_pred = kb * float(vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass))
         in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
         if not in_tailoff and kb > 0.2:

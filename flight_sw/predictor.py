@@ -32,6 +32,9 @@ from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT
                                      nominal_thrust_at_mass, pressure_est)
 
 RK4 = 0
+# A forecast reaches burnout within the burn: a thrust estimate near zero would give a table
+# whose times run to 1e13 s (Eq. A.7 divides by the thrust), and the integration would not end
+MAX_FORECAST_S = 120.0
 MODIFIED_EULER = 1
 EULER = 2
 INTEGRATORS = {"rk4": RK4, "modified_euler": MODIFIED_EULER, "euler": EULER}
@@ -134,7 +137,7 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab=
 def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab=NO_WIND):
     """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
     air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
-    tau_bo = tab[tab.shape[0] - 1, 0]
+    tau_bo = min(tab[tab.shape[0] - 1, 0], MAX_FORECAST_S)
     vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab)
     wx, wy = wind_at(wtab, hb)
     v_air = air_relative(vb, gb, wx, wy)[0]        # |vb| exactly in calm air
