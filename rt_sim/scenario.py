@@ -22,6 +22,8 @@ from flight_sw.options import (Option, OptionError, applies, at_least, between,
                                check_applicable, check_conditions, closest, flatten, greater,
                                inapplicable_reason, parse_assignment, to_toml, validate)
 
+WIND_MODEL = ("wind.profile", ("model",))       # the wind model's own keys apply with it
+
 PLANT_SCHEMA: dict[str, Option] = {
     "name": Option(str, "custom", "scenario name"),
     "description": Option(str, "", "one line on what the scenario is for"),
@@ -85,23 +87,23 @@ PLANT_SCHEMA: dict[str, Option] = {
     "wind.scale": Option(float, 1.0, "factor on the wind profile's speed", check=between(0, 5),
                          applies_when=("wind.profile", ("thesis99", "model"))),
     "wind.seed": Option(int, 0, "seed of the model's profile", check=at_least(0),
-                        applies_when=("wind.profile", ("model",))),
+                        applies_when=WIND_MODEL),
     "wind.length_ft": Option(float, 3000.0, "the model's correlation length in altitude",
                              check=between(250.0, 50_000.0), unit="ft",
-                             applies_when=("wind.profile", ("model",))),
+                             applies_when=WIND_MODEL),
     "wind.gust_fps": Option(float, 0.0, "the model's discrete 1-cosine gust: peak speed "
                             "(0: none)", check=between(0.0, 200.0), unit="ft/s",
-                            applies_when=("wind.profile", ("model",))),
+                            applies_when=WIND_MODEL),
     "wind.gust_alt_ft": Option(float, 30_000.0, "altitude of the gust's peak",
                                check=between(0.0, 100_000.0), unit="ft",
-                               applies_when=("wind.profile", ("model",))),
+                               applies_when=WIND_MODEL),
     "wind.gust_depth_ft": Option(float, 2_000.0, "the gust's thickness in altitude, "
                                  "calm to calm", check=between(100.0, 20_000.0), unit="ft",
-                                 applies_when=("wind.profile", ("model",))),
+                                 applies_when=WIND_MODEL),
     "wind.gust_direction_deg": Option(float, 0.0, "where the gust blows toward: 0 downrange "
                                       "(tail), 90 crossrange, 180 uprange (head)",
                                       check=between(0.0, 360.0), unit="deg",
-                                      applies_when=("wind.profile", ("model",))),
+                                      applies_when=WIND_MODEL),
     "sensors.noise": Option(str, "off", "IMU and navigation errors", choices=("off", "realistic")),
     "run.extra_s": Option(float, 0.0, "time flown past burnout", check=between(0.0, 60.0),
                           unit="s"),

@@ -354,15 +354,19 @@ def test_builtins_campaign_and_montecarlo_resolve_without_refusal():
     assert len(cases) > 100
     for case in cases:
         case.scenario_obj()
-    dset = load_dispersions()
-    profiles = set()
-    for base in ("nominal", "headwind", "thrust110", "gradient10"):
-        for steering in ("predictive", "logarithmic"):
-            for index in range(25):
-                scn = mc_scenario(base, 3, index, dset, steering=steering)
-                profiles.add((scn["propulsion.profile"], scn["wind.profile"]))
-    # the draws reach every profile pairing, including no wind on a windy base
-    assert profiles == {(p, w) for p in ("scaled", "gradient") for w in ("none", "thesis99")}
+    from rt_sim.studies.dispersions import default_dispersions_path
+    thesis_set = default_dispersions_path().with_name("dispersions_thesis.toml")
+    for dset, winds in ((load_dispersions(), ("model",)),
+                        (load_dispersions(thesis_set), ("none", "thesis99"))):
+        profiles = set()
+        for base in ("nominal", "headwind", "thrust110", "gradient10"):
+            for steering in ("predictive", "logarithmic"):
+                for index in range(25):
+                    scn = mc_scenario(base, 3, index, dset, steering=steering)
+                    profiles.add((scn["propulsion.profile"], scn["wind.profile"]))
+        # the draws reach every profile pairing, including no wind on a windy base (the
+        # thesis's set; the default's wind is the model's in every run)
+        assert profiles == {(p, w) for p in ("scaled", "gradient") for w in winds}
 
 
 def test_montecarlo_refuses_a_dispersion_without_effect(tmp_path, capsys):
