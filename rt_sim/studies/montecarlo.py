@@ -268,6 +268,8 @@ def sensitivity(res: MonteCarloResult, n_worst: int = 3) -> dict:
     them there: each key's drawn value as a z-score over the campaign, times the sign of its
     correlation, largest |z rho| first."""
     ok = _flown(res.records)
+    if not ok:                                  # nothing flew: nothing to rank
+        return {"spearman": {}, "explained": {}, "worst": {}}
     keys = numeric_inputs(res)
     x = {k: np.array([float(r.inputs[k]) for r in ok]) for k in keys}
     y = {o: np.array([float(r.summary[o]) for r in ok]) for o in SENSITIVITY_OUTPUTS}
@@ -414,6 +416,8 @@ def _requirement_lines(s: dict) -> list[str]:
 def _sensitivity_lines(res: MonteCarloResult) -> list[str]:
     sens = sensitivity(res)
     rho = sens["spearman"]
+    if not rho:
+        return ["", "## Sensitivity", "", "No run flew: nothing to rank."]
     keys = sorted(rho["q_err_psf"], key=lambda k: -max(abs(rho[o][k]) for o in rho))
     lines = ["", "## Sensitivity", "",
              "Spearman rank correlation of each numeric dispersed key with the outputs "

@@ -96,6 +96,9 @@ def test_montecarlo_stats_json_is_strict_when_nothing_flew(tmp_path, monkeypatch
     data = _strict_loads(paths["json"].read_text())
     assert data["statistics"]["abs_q_err_psf_max"] is None
     assert data["statistics"]["exceptions"] == 2
+    assert data["sensitivity"] == {"spearman": {}, "explained": {}, "worst": {}}
+    assert data["requirement"]["failures"] == 2 and data["requirement"]["shown"] is False
+    assert "No run flew: nothing to rank." in paths["stats"].read_text()
 
 
 def test_json_files_in_the_repository_are_strict():
