@@ -317,13 +317,14 @@ class FlightSoftware:
         if estimated and t < T_KICK_S and not est.misfit:
             self._retarget_kick(t, kb, slope, mass)
         thrust_pred = thrust
-        mean_kb = float(vm.average_thrust_ratio(t, mass)) if est.misfit else 0.0
-        if self.cfg.thrust_trend != "hold" and est.misfit and not aided and \
-                MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
+        if self.cfg.thrust_trend != "hold" and est.misfit and not aided:
             # thrust is not level + gradient: the ratio of the moment says little of the rest
             # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
-            kb = mean_kb
-            thrust_pred = kb * float(vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass))
+            mean_kb = float(vm.average_thrust_ratio(t, mass))
+            if MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
+                kb = mean_kb
+                thrust_pred = kb * float(vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE,
+                                                                   mass))
         in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
         if not in_tailoff and kb > 0.2:
             fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb,
