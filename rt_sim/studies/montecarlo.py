@@ -30,6 +30,7 @@ This module flies a campaign, computes its statistics and writes ``runs.csv``, `
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import sys
@@ -168,6 +169,11 @@ class MonteCarloResult:
     stats: dict = field(default_factory=dict)
     sets: tuple = ()                    # --set KEY=VALUE applied to every run, before the draws
 
+    @functools.cached_property
+    def sensitivity(self) -> dict:
+        """The sensitivity view (module function ``sensitivity``), computed once."""
+        return sensitivity(self)
+
 
 def run_campaign(runs: int, seed: int, steering: str = "predictive", base: str = "nominal",
                  dset: DispersionSet | None = None, engine=None,
@@ -235,21 +241,17 @@ SENSITIVITY_OUTPUTS = ("q_err_psf", "max_qalpha_deg_psf")
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
-    """Average ranks (ties share theirs), for a Spearman correlation."""
-    order = np.argsort(x, kind="mergesort")
-    r = np.empty(len(x))
-    r[order] = np.arange(len(x), dtype=float)
-    for v in np.unique(x):
-        tie = x == v
-        if tie.sum() > 1:
-            r[tie] = r[tie].mean()
-    return r
+    """Average ranks from 0 (ties share theirs), for a Spearman correlation."""
+    _values, where, counts = np.unique(x, return_inverse=True, return_counts=True)
+    first = np.cumsum(counts) - counts
+    return (first + 0.5 * (counts - 1))[where]
 
 
-def _spearman(x: np.ndarray, y: np.ndarray) -> float:
-    if len(x) < 3 or np.all(x == x[0]) or np.all(y == y[0]):
+def _spearman(rx: np.ndarray, ry: np.ndarray) -> float:
+    """Spearman's rho from two rank vectors (0 for fewer than 3 runs or a constant)."""
+    if len(rx) < 3 or np.all(rx == rx[0]) or np.all(ry == ry[0]):
         return 0.0
-    return float(np.corrcoef(_ranks(x), _ranks(y))[0, 1])
+    return float(np.corrcoef(rx, ry)[0, 1])
 
 
 def numeric_inputs(res: MonteCarloResult) -> list[str]:
@@ -273,7 +275,9 @@ def sensitivity(res: MonteCarloResult, n_worst: int = 3) -> dict:
     keys = numeric_inputs(res)
     x = {k: np.array([float(r.inputs[k]) for r in ok]) for k in keys}
     y = {o: np.array([float(r.summary[o]) for r in ok]) for o in SENSITIVITY_OUTPUTS}
-    rho = {o: {k: _spearman(x[k], y[o]) for k in keys} for o in SENSITIVITY_OUTPUTS}
+    rx = {k: _ranks(v) for k, v in x.items()}
+    ry = {o: _ranks(v) for o, v in y.items()}
+    rho = {o: {k: _spearman(rx[k], ry[o]) for k in keys} for o in SENSITIVITY_OUTPUTS}
     z = {k: (x[k] - x[k].mean()) / (x[k].std() or 1.0) for k in keys}
     worst = {}
     for o, order in (("q_err_psf", lambda i: -abs(y["q_err_psf"][i])),
@@ -414,7 +418,7 @@ def _requirement_lines(s: dict) -> list[str]:
 
 
 def _sensitivity_lines(res: MonteCarloResult) -> list[str]:
-    sens = sensitivity(res)
+    sens = res.sensitivity
     rho = sens["spearman"]
     if not rho:
         return ["", "## Sensitivity", "", "No run flew: nothing to rank."]
@@ -456,7 +460,7 @@ def stats_json(res: MonteCarloResult) -> dict:
                                    "exception": True},
             "statistics": res.stats,
             "requirement": requirement(res.stats),
-            "sensitivity": sensitivity(res),
+            "sensitivity": res.sensitivity,
             "worst": [{"index": r.index, "why": why, "command": _reflight(res, r)}
                       for why, r in worst_cases(res)]}
 
