@@ -127,6 +127,15 @@ def flared_alpha_cmd(fs):
 
 
 @njit(cache=True)
+def set_kick_level(fs, kick_tab, kb):
+    """The kick's thrust-level index for ``kb`` and the targets theta_0, gamma_kickf it gives
+    on the measured launch's row (at the pitchover, and when re-targeted)."""
+    fs[S.KICK_KB_ROW] = kb_row(kick_tab, kb)
+    fs[S.THETA_0] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_THETA_0)
+    fs[S.GAMMA_KICKF] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_GAMMA_KICKF)
+
+
+@njit(cache=True)
 def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
     """Flare-in and control -> nozzle command (cv[C_CMD]), and the cycle's telemetry row."""
     fs[S.CYCLE] += 1.0
@@ -139,10 +148,7 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
             fs[S.KICK_ROW] = kick_row(kick_tab, fs[S.KICK_THETA_LAUNCH])
         if math.isnan(fs[S.KICK_KB_ROW]) and t >= kick_tab[0, 0, KT_T_HOLD]:
             # ... and for the thrust level estimated as the pitchover starts (Eq. 3.17)
-            fs[S.KICK_KB_ROW] = kb_row(kick_tab, vm.thrust_ratio(cv[S.C_THRUST], cv[S.C_MASS]))
-            fs[S.THETA_0] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_THETA_0)
-            fs[S.GAMMA_KICKF] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW],
-                                           KT_GAMMA_KICKF)
+            set_kick_level(fs, kick_tab, vm.thrust_ratio(cv[S.C_THRUST], cv[S.C_MASS]))
         theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], fs[S.THETA_0],
                                     fs[S.GAMMA_KICKF], kick_t_s, kick_tab, fs[S.KICK_KB_ROW],
                                     fs[S.KICK_ROW])
@@ -355,11 +361,8 @@ class FlightSoftware:
             return
         if math.isnan(fs[S.KICK_KB_PITCH]):
             fs[S.KICK_KB_PITCH] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_KB)
-        level = retarget_level(t, float(fs[S.KICK_KB_PITCH]), kb, slope,
-                               float(vm.fraction_burned(mass)))
-        fs[S.KICK_KB_ROW] = kb_row(tab, level)
-        fs[S.THETA_0] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_THETA_0)
-        fs[S.GAMMA_KICKF] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_GAMMA_KICKF)
+        set_kick_level(fs, tab, retarget_level(t, float(fs[S.KICK_KB_PITCH]), kb, slope,
+                                               float(vm.fraction_burned(mass))))
 
     def _mirror_predictive(self) -> None:
         """Predictive steering's numbers into the state, for the telemetry row."""
