@@ -44,8 +44,9 @@ A thrust shape too slow for the gate is read as a drag factor instead: a trace 1
 nominal shape over ~10 s (the Monte Carlo's thrust-shape dispersion) walked KD far beyond its
 prior, with thrust estimates 6 % and mass 2 % off and Q_err of 42 psf in the median of 30
 shapes. So a KD beyond KD_PLAUSIBLE (its prior's 3 sigma, 9 %) is not drag either: the filter
-falls back the same way (30 shapes: median 8.4-11.9 psf, the largest 29.8 instead of 218).
-No flight of the thesis's matrix or of the 72-flight sweep reaches it.
+falls back the same way (30 shapes of the first, rough shape model: median 8.4-11.9 psf, the
+largest 29.8 instead of 218; of today's smooth one, README "Monte Carlo": median 13.7, largest
+42.7). No flight of the thesis's matrix or of the 72-flight sweep reaches it.
 
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
 280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor

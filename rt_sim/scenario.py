@@ -48,8 +48,9 @@ PLANT_SCHEMA: dict[str, Option] = {
                                           "times it)", check=between(0.8, 1.2)),
     "propulsion.shape_pct": Option(float, 0.0, "truth: 1-sigma of a smooth random "
                                    "perturbation of the thrust's shape between rise and "
-                                   "tailoff, total impulse kept (first-order Gauss-Markov in "
-                                   "time; 0: none)", check=between(0.0, 10.0), unit="%"),
+                                   "tailoff, total impulse kept (a spline through first-"
+                                   "order Gauss-Markov knots; 0: none)",
+                                   check=between(0.0, 10.0), unit="%"),
     "propulsion.shape_tau_s": Option(float, 5.0, "truth: correlation time of the thrust-shape "
                                      "perturbation", check=between(0.5, 60.0), unit="s"),
     "propulsion.shape_seed": Option(int, 0, "truth: seed of the thrust-shape perturbation",

@@ -5,6 +5,7 @@
                      [--out DIR]
                      [--scheduler tcp://HOST:PORT] [--workers N] [--dispersions PATH]
     rtsim fly nominal --mode batch --montecarlo S:INDEX[:PATH]
+    rtsim budget [--dispersions PATH] [--scenario NAME] [--set K=V ...] [--seeds N] [--out DIR]
 
 Both campaigns run on rt_sim.studies.distributed: an embedded loopback cluster by default, an existing
 Dask cluster with ``--scheduler``. User errors end with one line and exit status 2 (the main
@@ -98,8 +99,24 @@ def cmd_montecarlo(args) -> int:
     return 0
 
 
+def cmd_budget(args) -> int:
+    from rt_sim.studies import budget as bd          # numba and the plant (see _engine)
+    if args.seeds < 1:
+        raise ValueError(f"--seeds {args.seeds}: must be at least 1")
+    dset = load_dispersions(args.dispersions)
+    sets = list(args.set or [])
+    check_applies(dset, load_scenario(args.scenario, sets))
+    out = _out_dir(args.out)
+    print(f"budget: {args.scenario}, {dset.source}, serially in this process", file=sys.stderr)
+    text = bd.budget_markdown(bd.run_budget(dset, args.scenario, sets, args.seeds))
+    (out / "budget.md").write_text(text)
+    print(text, end="")
+    print(f"wrote {out / 'budget.md'}", file=sys.stderr)
+    return 0
+
+
 def register(subparsers) -> None:
-    """Add ``campaign`` and ``montecarlo`` to the ``rtsim`` sub-commands."""
+    """Add ``campaign``, ``montecarlo`` and ``budget`` to the ``rtsim`` sub-commands."""
     camp = subparsers.add_parser("campaign", help="fly a campaign of batch flights")
     csub = camp.add_subparsers(dest="campaign", required=True)
     th = csub.add_parser("thesis", help="every case of the thesis's Chapter 7, ours beside "
@@ -129,6 +146,19 @@ def register(subparsers) -> None:
                      help="output directory (default results/montecarlo-s<S>-<steering>)")
     _add_engine_args(mcp)
     mcp.set_defaults(func=cmd_montecarlo)
+
+    bud = subparsers.add_parser("budget", help="one dispersion at a time at both ends of its "
+                                               "range: what each costs in Q_err and q-alpha")
+    bud.add_argument("--dispersions", metavar="PATH",
+                     help="dispersion TOML (default: the package's rt_sim/studies/dispersions.toml)")
+    bud.add_argument("--scenario", default="nominal", help="base scenario (default nominal)")
+    bud.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="scenario key for every flight (repeatable)")
+    bud.add_argument("--seeds", type=int, default=10, metavar="N",
+                     help="seeds flown per seeded process (thrust shape, wind; default 10)")
+    bud.add_argument("--out", default="results/budget", metavar="DIR",
+                     help="output directory for budget.md (default results/budget)")
+    bud.set_defaults(func=cmd_budget)
 
 
 def montecarlo_scenario(args):

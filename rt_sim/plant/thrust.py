@@ -119,25 +119,44 @@ def make_profile(name, kburn2=1.0, gradient_pct=0.0):
     raise ValueError(f"unknown thrust profile {name!r}; expected nominal, scaled, gradient or sawtooth")
 
 
-SHAPE_STEP_S = 0.5     # the thrust-shape perturbation's knots
+SHAPE_STEP_S = 0.5     # table rows of a perturbed shape (thrust linear between them)
+
+
+def _markov_knots(n, sigma, phi, rng):
+    """n values of a stationary first-order Gauss-Markov sequence: standard deviation sigma,
+    correlation phi between neighbours (e_k = phi e_(k-1) + sqrt(1 - phi^2) sigma w_k)."""
+    e = np.empty(n)
+    e[0] = sigma * rng.standard_normal()
+    for k in range(1, n):
+        e[k] = phi * e[k - 1] + np.sqrt(1.0 - phi * phi) * sigma * rng.standard_normal()
+    return e
 
 
 def shape_perturbation(times_s, sigma, tau_s, seed):
-    """A seeded smooth random factor on thrust at ``times_s``: a first-order Gauss-Markov
-    process in time, 1 + e(t), e stationary with standard deviation ``sigma`` and correlation
-    time ``tau_s`` (e_k = phi e_{k-1} + sqrt(1 - phi^2) sigma w_k, phi = exp(-dt / tau))."""
+    """A seeded smooth random factor on thrust at ``times_s``, 1 + e(t).
+
+    e's knots are tau_s / 2 apart from the first time, values of a first-order Gauss-Markov
+    process in time (stationary standard deviation ``sigma``, correlation exp(-dt / tau_s):
+    exp(-1/2) between neighbouring knots); between knots e is the Catmull-Rom spline through
+    them, so e and its slope are continuous: a trace departs from its shape in smooth
+    stretches, not in the steps a Markov value every table row would give (0.3 % per 0.5 s
+    at 1 % and 10 s, read by the flight software as thrust-level noise)."""
+    t = np.asarray(times_s, dtype=float)
+    step = 0.5 * tau_s
+    u = (t - t[0]) / step                                   # knot coordinate
+    n = int(np.floor(u[-1])) + 2                            # knots 0 .. n-1 cover u
     rng = np.random.default_rng(seed)
-    e = np.empty(len(times_s))
-    e[0] = sigma * rng.standard_normal()
-    for k in range(1, len(times_s)):
-        phi = np.exp(-(times_s[k] - times_s[k - 1]) / tau_s)
-        e[k] = phi * e[k - 1] + np.sqrt(1.0 - phi * phi) * sigma * rng.standard_normal()
-    return 1.0 + e
+    e = _markov_knots(n + 2, sigma, np.exp(-step / tau_s), rng)   # one knot beyond each end
+    i = np.minimum(np.floor(u).astype(np.int64), n - 2)
+    s = u - i
+    p0, p1, p2, p3 = e[i], e[i + 1], e[i + 2], e[i + 3]     # e[i + 1] is knot i
+    return 1.0 + 0.5 * (2.0 * p1 + (p2 - p0) * s + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * s * s
+                        + (3.0 * p1 - p0 - 3.0 * p2 + p3) * s * s * s)
 
 
 def perturb_shape(table, sigma, tau_s, seed):
     """``table`` with its thrust between the end of the rise (row 1) and the start of the
-    tailoff (row n-2) times a shape_perturbation on SHAPE_STEP_S knots, rescaled to the
+    tailoff (row n-2) times a shape_perturbation, in rows SHAPE_STEP_S apart, rescaled to the
     table's total impulse: the rise, the tailoff, the impulse and (Eq. A.5) the burnout mass
     are the table's; only the shape of the burn between moves."""
     t, f = table[:, 0], table[:, 1]

@@ -93,10 +93,17 @@ def test_the_thrust_shape_perturbation_is_smooth_seeded_and_keeps_the_impulse():
     body = (a[:, 0] > 1.0) & (a[:, 0] < 42.2)
     ratio = a[body, 1] / nom[1, 1]
     assert 0.003 < np.std(ratio) < 0.05 and np.max(np.abs(np.diff(ratio))) < 0.02
-    # the process: stationary sigma, correlation exp(-dt / tau) at one knot
-    e = shape_perturbation(np.arange(0.0, 20_000.0, 0.5), 0.02, 5.0, seed=1) - 1.0
-    assert np.std(e) == pytest.approx(0.02, rel=0.05)
-    assert np.corrcoef(e[:-1], e[1:])[0, 1] == pytest.approx(math.exp(-0.1), abs=0.01)
+    # the process: at its knots (tau / 2 apart) stationary sigma and correlation exp(-1/2) ...
+    t = np.arange(0.0, 20_000.0, 0.5)
+    e = shape_perturbation(t, 0.02, 5.0, seed=1) - 1.0
+    knots = e[::5]                                      # every 2.5 s = tau / 2
+    assert np.std(knots) == pytest.approx(0.02, rel=0.05)
+    assert np.corrcoef(knots[:-1], knots[1:])[0, 1] == pytest.approx(math.exp(-0.5), abs=0.02)
+    # ... and smooth between them: finely sampled, its slope barely changes from one sample to
+    # the next (a Markov value per sample, with independent steps, gives |d2| ~ 1.4 |d1|)
+    fine = shape_perturbation(np.arange(0.0, 2_000.0, 0.1), 0.02, 5.0, seed=1)
+    d1, d2 = np.abs(np.diff(fine)), np.abs(np.diff(fine, 2))
+    assert np.mean(d2) < 0.2 * np.mean(d1)
     # through the scenario keys
     m = _model(**{"propulsion.shape_pct": 2.0, "propulsion.shape_seed": 7})
     assert np.array_equal(m.thrust_tab, a)

@@ -1,0 +1,168 @@
+"""One-at-a-time error budget: what each dispersion alone costs in Q_err and q-alpha.
+
+The Monte Carlo says how often the flight software misses; its sensitivity view says which keys
+correlate with the misses. The budget says how much each key costs on its own: every dispersed
+key of a dispersion file is flown at both ends of its range (a truncated normal's bounds, which
+the shipped file puts at 3 sigma; a normal's mean +- 3 std; a uniform's min and max) with every
+other key at the base scenario's value, and each seeded random process (a key ending in
+``seed``: the thrust shape, the wind profile) is flown for ``seeds`` seeds.
+
+What a row flies beside its own key:
+
+* the key's ``when`` conditions (KBURN2 flies with ``propulsion.profile = "scaled"``);
+* the file's constants that the key needs to have an effect: the one its ``applies_when``
+  names (the wind model's keys with ``wind.profile = "model"``) and, for a seeded process, the
+  constants of its own section (``propulsion.shape_pct`` and ``shape_tau_s`` for
+  ``propulsion.shape_seed``).
+
+A row's reference is the base flown with those same extras and the key at its base value (for
+a seeded process: the base without the process, its ``when`` conditions only), so its deltas
+are the key's alone. The root sum of squares of the rows' largest |delta Q_err| is
+a linear 3-sigma estimate of the whole file (keys that interact, as thrust shape and gradient
+do, make the Monte Carlo's tails wider than it).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+from flight_sw.options import applies
+from rt_sim.scenario import SCHEMA, load_scenario
+from rt_sim.studies.dispersions import Dispersion, DispersionSet
+
+DEFAULT_SEEDS = 10
+
+
+@dataclass(frozen=True)
+class Flown:
+    """One budget flight: its values and what it gave."""
+
+    values: tuple                 # ((key, value), ...) set on the base for this flight
+    q_err_psf: float
+    max_qalpha_deg_psf: float
+
+
+@dataclass
+class BudgetRow:
+    key: str
+    kind: str                     # "range" (both ends) or "seeds"
+    reference: Flown              # what the row's deltas are taken against (module docstring)
+    extras: tuple = ()            # ((key, value), ...) flown beside the key in every flight
+    flights: list[Flown] = field(default_factory=list)
+
+    @property
+    def worst_dq_psf(self) -> float:
+        """The largest |Q_err - reference Q_err| of the row's flights."""
+        return max((abs(f.q_err_psf - self.reference.q_err_psf) for f in self.flights),
+                   default=0.0)
+
+    @property
+    def max_qalpha_deg_psf(self) -> float:
+        return max((f.max_qalpha_deg_psf for f in self.flights), default=math.nan)
+
+
+@dataclass
+class Budget:
+    base: str
+    source: str
+    rows: list[BudgetRow]
+    skipped: list[tuple[str, str]]      # (key, why): constants and choices are not rows
+
+    @property
+    def rss_psf(self) -> float:
+        return math.sqrt(sum(r.worst_dq_psf ** 2 for r in self.rows))
+
+
+def range_ends(d: Dispersion) -> tuple[float, float] | None:
+    """The two values a numeric dispersion is flown at; None for constants and choices."""
+    if d.dist in ("truncnormal", "uniform"):
+        return float(d.p("min")), float(d.p("max"))
+    if d.dist == "normal":
+        return float(d.p("mean")) - 3.0 * float(d.p("std")), \
+            float(d.p("mean")) + 3.0 * float(d.p("std"))
+    return None
+
+
+def is_seed(key: str) -> bool:
+    return key.rsplit(".", 1)[-1].endswith("seed")
+
+
+def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
+    """What key ``d`` flies with beside itself (module docstring)."""
+    constants = {c.key: c.p("value") for c in dset.dispersions if c.dist == "constant"}
+    extra = dict(d.when)
+    cond = SCHEMA[d.key].applies_when
+    if cond is not None and cond[0] in constants:
+        extra[cond[0]] = constants[cond[0]]
+    if is_seed(d.key):
+        section = d.key.rsplit(".", 1)[0] + "."
+        extra.update({k: v for k, v in constants.items() if k.startswith(section)})
+    return extra
+
+
+def _fly(base: str, sets: Sequence[str], values: dict, cache: dict) -> Flown:
+    from rt_sim.run import flight as run_flight      # numba and the plant: at first flight
+    key = tuple(sorted(values.items()))
+    if key not in cache:
+        scn = load_scenario(base, list(sets))
+        scn = scn.with_overrides(dict(values)) if values else scn
+        s = run_flight.fly_batch(scn).summary
+        cache[key] = Flown(key, float(s["q_err_psf"]), float(s["max_qalpha_deg_psf"]))
+    return cache[key]
+
+
+def run_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] = (),
+               seeds: int = DEFAULT_SEEDS) -> Budget:
+    """Fly the budget of ``dset`` on ``base`` (with ``sets``), serially in this process."""
+    cache: dict = {}
+    rows, skipped = [], []
+    scn = load_scenario(base, list(sets))
+    for d in dset.dispersions:
+        if d.key == "seed" or d.dist in ("constant", "choice"):
+            skipped.append((d.key, d.dist))
+            continue
+        extra = extras_for(d, dset)
+        if not applies(SCHEMA, {**scn.values, **extra}, d.key):
+            skipped.append((d.key, "no effect on this base"))
+            continue
+        # a seeded process's reference is the flight without it (its extras switch it on)
+        ref = _fly(base, sets, dict(d.when) if is_seed(d.key) else extra, cache)
+        if is_seed(d.key):
+            row = BudgetRow(d.key, "seeds", ref, tuple(extra.items()))
+            values = range(seeds)
+        else:
+            row = BudgetRow(d.key, "range", ref, tuple(extra.items()))
+            values = range_ends(d)
+        for v in values:
+            row.flights.append(_fly(base, sets, {**extra, d.key: v}, cache))
+        rows.append(row)
+    return Budget(base, dset.source, rows, skipped)
+
+
+def _value(fl: Flown, key: str) -> str:
+    v = dict(fl.values)[key]
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def budget_markdown(b: Budget) -> str:
+    lines = [f"# Error budget: one dispersion at a time on `{b.base}`", "",
+             f"Dispersions: `{b.source}`. Each row: the key alone at both ends of its range, "
+             "or its seeded process for each seed; delta against the row's reference (the "
+             "base with the row's extras; for a seeded process, the base without it). "
+             "`rt_sim/studies/budget.py` says what a row flies.", "",
+             "| key | extras | reference Q_err | flown: value -> Q_err (delta), max q-alpha "
+             "| worst abs(delta Q_err) psf | max q-alpha deg psf |",
+             "|---|---|---|---|---|---|"]
+    for r in sorted(b.rows, key=lambda r: -r.worst_dq_psf):
+        extras = ", ".join(f"{k}={v}" for k, v in r.extras) or "-"
+        flown = "; ".join(f"{_value(f, r.key)} -> {f.q_err_psf:+.1f} "
+                          f"({f.q_err_psf - r.reference.q_err_psf:+.1f}), "
+                          f"{f.max_qalpha_deg_psf:,.0f}" for f in r.flights)
+        lines.append(f"| `{r.key}` | {extras} | {r.reference.q_err_psf:+.1f} | {flown} | "
+                     f"{r.worst_dq_psf:.1f} | {r.max_qalpha_deg_psf:,.0f} |")
+    lines += ["", f"Root sum of squares of the worst deltas: **{b.rss_psf:.1f} psf** (a linear "
+              "3-sigma estimate; interactions widen the Monte Carlo's tails beyond it).", ""]
+    if b.skipped:
+        lines.append("Not rows: " + ", ".join(f"`{k}` ({why})" for k, why in b.skipped) + ".")
+    return "\n".join(lines) + "\n"
