@@ -18,7 +18,8 @@ What a row flies beside its own key:
 A row's reference is the base flown with those same extras and the key at its base value (for
 a seeded process: the base without the process, its ``when`` conditions only), so its deltas
 are the key's alone. The root sum of squares of the rows' largest |delta Q_err| is
-a linear 3-sigma estimate of the whole file (keys that interact, as thrust shape and gradient
+a linear estimate of the whole file's 3-sigma spread where the ranges are 3 sigma (a seeded
+row's worst of 10 seeds is nearer 2 sigma; keys that interact, as thrust shape and gradient
 do, make the Monte Carlo's tails wider than it).
 """
 from __future__ import annotations
@@ -161,8 +162,10 @@ def budget_markdown(b: Budget) -> str:
                           f"{f.max_qalpha_deg_psf:,.0f}" for f in r.flights)
         lines.append(f"| `{r.key}` | {extras} | {r.reference.q_err_psf:+.1f} | {flown} | "
                      f"{r.worst_dq_psf:.1f} | {r.max_qalpha_deg_psf:,.0f} |")
-    lines += ["", f"Root sum of squares of the worst deltas: **{b.rss_psf:.1f} psf** (a linear "
-              "3-sigma estimate; interactions widen the Monte Carlo's tails beyond it).", ""]
+    lines += ["", f"Root sum of squares of the worst deltas: **{b.rss_psf:.1f} psf**: a linear "
+              "estimate of the 3-sigma spread where the ranges are 3 sigma (a seeded row's "
+              "worst of 10 seeds is nearer 2 sigma); interactions widen the Monte Carlo's "
+              "tails beyond it.", ""]
     if b.skipped:
         lines.append("Not rows: " + ", ".join(f"`{k}` ({why})" for k, why in b.skipped) + ".")
     return "\n".join(lines) + "\n"
