@@ -131,9 +131,35 @@ def fsw_benchmarks(results: list) -> None:
                                  "value": flight_s / wall_step, "unit": "x real time"}})
 
 
+def cold_start_benchmark(results: list) -> None:
+    """``rtsim compile`` with an empty numba cache (a fresh machine's first flight pays it):
+    its own process, XDG_CACHE_HOME a new empty directory. Baseline: the same command again,
+    loading the cache it just wrote."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    def timed(env) -> float:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "rt_sim.cli.main", "compile"], env=env,
+                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+    with tempfile.TemporaryDirectory() as cache:
+        # this process's NUMBA_CACHE_DIR (flight_sw/_numba_cache.py set it) would win
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+        env["XDG_CACHE_HOME"] = cache
+        cold = timed(env)
+        warm = timed(env)
+    results.append({"name": "cold_start_compile_s", "value": cold, "unit": "s",
+                    "baseline": {"name": "warm_start_cache_load_s", "value": warm, "unit": "s"}})
+
+
 def run(results: list) -> None:
     plant_benchmarks(results)
     fsw_benchmarks(results)
+    cold_start_benchmark(results)
 
 
 if __name__ == "__main__":

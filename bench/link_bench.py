@@ -14,7 +14,12 @@ Round trip: the plant (this process) publishes a 188-byte SENSOR frame; a second
 * ``zenoh_channel_block``: ``rx="channel"`` with unbounded blocking ``recv()``: the fastest
   zenoh can do from Python here, for reference.
 
-The floor: the same byte counts over a plain TCP socket pair (``--echo-tcp``, TCP_NODELAY,
+The zenoh floor (``measure_floor``): two raw zenoh sessions with the project's configuration
+and the run's credential, a blocking ping-pong with nothing else, back to back and every 10 ms
+(``link.zenoh_pingpong_floor_rtt_*``, ``link.zenoh_pingpong_floor_10ms_rtt_*``; baseline: the
+same without the credential). What a flight's round trip cannot go below.
+
+The TCP floor: the same byte counts over a plain TCP socket pair (``--echo-tcp``, TCP_NODELAY,
 blocking reads, no decoding). ``baseline`` of a link entry is the floor's value, measured in
 the same run, interleaved in rounds with the zenoh variants, one frame every ~1 ms.
 """
@@ -127,6 +132,95 @@ def _echo_zenoh(port: int, run_id: str, rx: str, wait: str) -> None:
             watcher.join(5.0)
     finally:
         fsw.close()
+
+
+# ---- the floor: zenoh alone, with the project's own configuration ---------------------------
+# A ping-pong between two raw zenoh sessions configured by links.zenoh_config.make_config (the
+# plant's and the flight software's, with the run's credential and ACL as rtsim flies them):
+# express publishers, RingChannel subscribers and blocking recv(), no link classes, no
+# codec, no simulation. Back to back (the lockstep case) and one exchange every 10 ms (the
+# paced case: the machine idles between frames, as it does in a realtime flight).
+FLOOR_FRAMES = 2000
+FLOOR_GAPS_S = {"": 0.0, "_10ms": 0.010}
+FLOOR_END = b"end"
+
+
+def _floor_configs(port: int, run_id: str, credential):
+    from links.zenoh_config import make_config, tcp_endpoint
+    ep = tcp_endpoint(port)
+    return (make_config("plant", listen=[ep], credential_file=credential, run_id=run_id),
+            make_config("fsw", connect=[ep], credential_file=credential))
+
+
+def _echo_floor(port: int, run_id: str, credential: str) -> None:
+    import zenoh
+
+    from links.keys import Keys
+    keys = Keys.for_run(run_id)
+    with zenoh.open(_floor_configs(port, run_id, credential or None)[1]) as s:
+        pub = s.declare_publisher(keys.command, express=True)
+        sub = s.declare_subscriber(keys.sensors, zenoh.handlers.RingChannel(16))
+        reply = bytes(COMMAND_BYTES)
+        while sub.recv().payload.to_bytes() != FLOOR_END:
+            pub.put(reply)
+
+
+def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True) -> dict[str, dict]:
+    """Round trip (us) of the zenoh ping-pong floor, per FLOOR_GAPS_S entry: p50, p99, n."""
+    import tempfile
+
+    import zenoh
+
+    from links.auth import write_credentials
+    from links.keys import Keys
+    from links.zenoh_config import free_loopback_port
+
+    port, run_id = free_loopback_port(), f"floor{os.getpid()}"
+    keys = Keys.for_run(run_id)
+    with tempfile.TemporaryDirectory() as tmp:
+        cred = ""
+        if credential:
+            cred = os.path.join(tmp, "credential")
+            write_credentials(cred)
+        proc = None
+        with zenoh.open(_floor_configs(port, run_id, cred or None)[0]) as s:
+            pub = s.declare_publisher(keys.sensors, express=True)
+            sub = s.declare_subscriber(keys.command, zenoh.handlers.RingChannel(16))
+            try:
+                proc = _spawn("--echo-floor", str(port), run_id, cred)
+                payload = bytes(SENSOR_BYTES)
+                deadline = time.monotonic() + 15.0
+                while True:                       # until the echo is connected and answers
+                    pub.put(payload)
+                    time.sleep(0.05)
+                    if sub.try_recv() is not None:
+                        break
+                    if time.monotonic() > deadline or proc.poll() is not None:
+                        raise RuntimeError("the zenoh floor echo did not answer")
+                while sub.try_recv() is not None:
+                    pass
+                out = {}
+                now = time.perf_counter_ns
+                for name, gap in FLOOR_GAPS_S.items():
+                    xs = []
+                    for i in range(n_frames + WARMUP):
+                        t0 = now()
+                        pub.put(payload)
+                        sub.recv()
+                        if i >= WARMUP:
+                            xs.append((now() - t0) / 1e3)
+                        if gap:
+                            time.sleep(gap)
+                    out[name] = {"p50": _pct(xs, 0.50), "p99": _pct(xs, 0.99), "n": len(xs)}
+                pub.put(FLOOR_END)
+                return out
+            finally:
+                if proc is not None:
+                    try:
+                        proc.wait(5.0)
+                    except subprocess.TimeoutExpired:
+                        proc.kill()
+                        proc.wait(5.0)
 
 
 # ---- the measurement -----------------------------------------------------------------------
@@ -261,12 +355,23 @@ def run(results: list) -> list:
     results.append({"name": "link.zenoh_rtt_dropped",
                     "value": sum(rtt[v]["dropped"] for v in ZENOH_VARIANTS),
                     "unit": "frames", "baseline": None})
+    floor = measure_floor()
+    plain = measure_floor(credential=False)
+    for gap in FLOOR_GAPS_S:
+        for q in ("p50", "p99"):
+            results.append({"name": f"link.zenoh_pingpong_floor{gap}_rtt_{q}",
+                            "value": round(floor[gap][q], 1), "unit": "us",
+                            "baseline": {"name": "without the run's credential and ACL",
+                                         "value": round(plain[gap][q], 1), "unit": "us"}})
     return results
 
 
 def main(argv: list[str]) -> int:
     if argv[:1] == ["--echo-tcp"]:
         _echo_tcp(int(argv[1]))
+        return 0
+    if argv[:1] == ["--echo-floor"]:
+        _echo_floor(int(argv[1]), argv[2], argv[3] if len(argv) > 3 else "")
         return 0
     if argv[:1] == ["--echo-zenoh"]:
         _echo_zenoh(int(argv[1]), argv[2], argv[3], argv[4])
