@@ -82,6 +82,22 @@ _DIRECTIONS = {
 
 
 @njit(cache=True, inline='always')
+def _segment(table, alt_ft):
+    """The first row i >= 1 with table[i, 0] >= alt_ft, for table[0, 0] < alt_ft <= the last
+    row's altitude: the segment (i - 1, i) holding alt_ft. Bisection: the wind model's tables
+    have 400 rows (every 250 ft), and a scan from the first row cost a model-wind flight 15 %."""
+    lo = 1
+    hi = table.shape[0] - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if table[mid, 0] < alt_ft:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, inline='always')
 def wind_speed_fps(table, alt_ft):
     """Wind speed (ft/s) at alt_ft, linear in altitude between the table's rows (docs/REFERENCE.md).
 
@@ -93,10 +109,7 @@ def wind_speed_fps(table, alt_ft):
         return table[0, 1]
     if alt_ft > table[n - 1, 0]:
         return 0.0
-    # Tables are short (27 rows) and altitude changes slowly; a linear scan is cheap enough.
-    i = 1
-    while table[i, 0] < alt_ft:
-        i += 1
+    i = _segment(table, alt_ft)
     h0 = table[i - 1, 0]
     h1 = table[i, 0]
     v0 = table[i - 1, 1]
@@ -112,9 +125,7 @@ def wind_vector_fps(table, alt_ft):
         return table[0, 1] * table[0, 2], table[0, 1] * table[0, 3]
     if alt_ft > table[n - 1, 0]:
         return 0.0, 0.0
-    i = 1
-    while table[i, 0] < alt_ft:
-        i += 1
+    i = _segment(table, alt_ft)
     f = (alt_ft - table[i - 1, 0]) / (table[i, 0] - table[i - 1, 0])
     s0, cx0, cy0 = table[i - 1, 1], table[i - 1, 2], table[i - 1, 3]
     # thesis99's speed exactly as wind_speed_fps has it
