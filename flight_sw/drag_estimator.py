@@ -105,6 +105,7 @@ class DragScaleEstimator:
         self.n_updates = 0
         self.n_misfits = 0                        # measurements with nu^2 / s > GATE_NIS
         self._recent = collections.deque(maxlen=GATE_WINDOW)   # misfit or not, the latest
+        self._n_recent = 0                        # misfits in _recent
         self.fallback_t_s: float | None = None    # when the model was found not to fit
 
     @property
@@ -128,25 +129,35 @@ class DragScaleEstimator:
             return self.kd
         f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
         burned = vm.fraction_burned(mass_slug)
-        h = (f_nom, f_nom * burned, -drag_lbf)
-        P, th = self.P, self.theta
-        ph = [sum(P[i][j] * h[j] for j in range(3)) for i in range(3)]       # P h
-        s = sum(h[i] * ph[i] for i in range(3)) + self.r                       # h' P h + R
-        innov = z_lbf - sum(h[i] * th[i] for i in range(3))
+        h0, h1, h2 = f_nom, f_nom * burned, -drag_lbf
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.P
+        t0, t1, t2 = self.theta
+        # written out (10 Hz in Python): the same operations, in the same order, as the sums
+        # over i and j of the textbook form
+        ph0 = p00 * h0 + p01 * h1 + p02 * h2                                   # P h
+        ph1 = p10 * h0 + p11 * h1 + p12 * h2
+        ph2 = p20 * h0 + p21 * h1 + p22 * h2
+        s = h0 * ph0 + h1 * ph1 + h2 * ph2 + self.r                            # h' P h + R
+        innov = z_lbf - (h0 * t0 + h1 * t1 + h2 * t2)
         misfit = innov * innov > GATE_NIS * s
         self.n_misfits += misfit
+        if len(self._recent) == GATE_WINDOW:
+            self._n_recent -= self._recent[0]
         self._recent.append(misfit)
-        if sum(self._recent) > MAX_MISFITS:
+        self._n_recent += misfit
+        if self._n_recent > MAX_MISFITS:
             self.fallback_t_s = t_s
             return self.kd
-        k = [ph[i] / s for i in range(3)]                                      # gain
-        theta = [th[i] + k[i] * innov for i in range(3)]
-        if abs(theta[2] - 1.0) > KD_PLAUSIBLE:
+        k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain
+        kd_new = t2 + k2 * innov
+        if abs(kd_new - 1.0) > KD_PLAUSIBLE:
             # a thrust trace of another shape than level + gradient, too slow for the gate
             self.fallback_t_s = t_s
             return self.kd
-        self.theta = theta
+        self.theta = [t0 + k0 * innov, t1 + k1 * innov, kd_new]
         # P - K h' P, kept symmetric (P h = ph)
-        self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
+        self.P = [[p00 - k0 * ph0, p01 - k0 * ph1, p02 - k0 * ph2],
+                  [p10 - k1 * ph0, p11 - k1 * ph1, p12 - k1 * ph2],
+                  [p20 - k2 * ph0, p21 - k2 * ph1, p22 - k2 * ph2]]
         self.n_updates += 1
         return self.kd
