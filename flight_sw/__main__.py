@@ -122,6 +122,10 @@ def main(argv=None) -> int:
                       silence_s=silence_s)
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:                    # a Ctrl-C inside a numba kernel (links.realtime)
+        if realtime.is_interrupt(exc):
+            return 130
+        raise
     finally:
         realtime.ordinary(scheduling)          # the paced part is over: closing is not
         if recorder is not None:

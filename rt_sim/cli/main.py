@@ -14,6 +14,7 @@ from pathlib import Path
 
 from flight_sw.config import FSW_SCHEMA, STEERING_LAWS
 from flight_sw.options import OptionError
+from links.realtime import is_interrupt
 from rt_sim import strict_json
 from rt_sim.cli import campaign as cli_campaign
 from rt_sim.cli import keys as cli_keys
@@ -238,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:             # one line, not a traceback, for anything unforeseen
         if os.environ.get("RTSIM_DEBUG"):
             raise
+        if is_interrupt(exc):            # a Ctrl-C that landed inside a numba kernel
+            print("rtsim: interrupted", file=sys.stderr)
+            return exit_status("interrupted")
         print(f"rtsim: internal error: {exc.__class__.__name__}: {exc}", file=sys.stderr)
         return EXIT_INTERNAL
 

@@ -20,6 +20,7 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw.core import FlightSoftware, control_cycle, estimate_cycle, steering_due
 from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
+from links.realtime import is_interrupt
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel
 from rt_sim.plant.sensors import sensor_vector
@@ -85,6 +86,10 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
                 fsw.steering_cycle()
                 resume = True
     except KeyboardInterrupt:
+        interrupted = True
+    except SystemError as exc:          # Ctrl-C inside a numba kernel (links.realtime)
+        if not is_interrupt(exc):
+            raise
         interrupted = True
     columns = {name: tlm[:k, S.TLM_NAMES.index(name)].copy() for name in fsw.tlm_names}
     zeros = np.zeros(k, dtype=np.int64)

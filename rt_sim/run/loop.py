@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from links.realtime import is_interrupt
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, SV_AID_MASS,
                             SV_AID_THRUST, frame_time_s, unflatten_sensor)
 from rt_sim.plant import kernel as plant
@@ -190,6 +191,10 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
                 on_frame(k, (k + 1) * FRAME_S, truth_row, cmd_new, stats)
         k = n
     except KeyboardInterrupt:
+        interrupted = True
+    except SystemError as exc:          # Ctrl-C inside a numba kernel (links.realtime)
+        if not is_interrupt(exc):
+            raise
         interrupted = True
     except AbortFlight as exc:
         fault = {"reason": str(exc), "frame": k, "t_s": frame_time_s(k), "policy": "abort"}
