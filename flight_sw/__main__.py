@@ -120,9 +120,7 @@ def main(argv=None) -> int:
                                              else SILENCE_LOCKSTEP_S)
         return _serve(fsw, link, lost, telemetry=not args.no_telemetry, recorder=recorder,
                       silence_s=silence_s)
-    except KeyboardInterrupt:
-        return 130
-    except Exception as exc:                    # a Ctrl-C inside a numba kernel (links.realtime)
+    except BaseException as exc:                # Ctrl-C, also from inside a numba kernel
         if realtime.is_interrupt(exc):
             return 130
         raise

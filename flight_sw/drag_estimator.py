@@ -105,7 +105,6 @@ class DragScaleEstimator:
         self.n_updates = 0
         self.n_misfits = 0                        # measurements with nu^2 / s > GATE_NIS
         self._recent = collections.deque(maxlen=GATE_WINDOW)   # misfit or not, the latest
-        self._n_recent = 0                        # misfits in _recent
         self.fallback_t_s: float | None = None    # when the model was found not to fit
 
     @property
@@ -141,11 +140,8 @@ class DragScaleEstimator:
         innov = z_lbf - (h0 * t0 + h1 * t1 + h2 * t2)
         misfit = innov * innov > GATE_NIS * s
         self.n_misfits += misfit
-        if len(self._recent) == GATE_WINDOW:
-            self._n_recent -= self._recent[0]
         self._recent.append(misfit)
-        self._n_recent += misfit
-        if self._n_recent > MAX_MISFITS:
+        if sum(self._recent) > MAX_MISFITS:
             self.fallback_t_s = t_s
             return self.kd
         k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain

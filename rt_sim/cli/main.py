@@ -215,6 +215,11 @@ def _sigterm_as_interrupt(_signum, _frame):
     raise KeyboardInterrupt
 
 
+def _interrupted() -> int:
+    print("rtsim: interrupted", file=sys.stderr)
+    return exit_status("interrupted")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         signal.signal(signal.SIGTERM, _sigterm_as_interrupt)   # stop cleanly, keep the data
@@ -230,8 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         if os.environ.get("RTSIM_DEBUG"):
             raise
-        print("rtsim: interrupted", file=sys.stderr)
-        return exit_status("interrupted")
+        return _interrupted()
     except BrokenPipeError:              # `rtsim ... | head`: the reader left, nothing is wrong
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())         # no second error when Python flushes
@@ -240,8 +244,7 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("RTSIM_DEBUG"):
             raise
         if is_interrupt(exc):            # a Ctrl-C that landed inside a numba kernel
-            print("rtsim: interrupted", file=sys.stderr)
-            return exit_status("interrupted")
+            return _interrupted()
         print(f"rtsim: internal error: {exc.__class__.__name__}: {exc}", file=sys.stderr)
         return EXIT_INTERNAL
 

@@ -85,9 +85,7 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
             if k < n:
                 fsw.steering_cycle()
                 resume = True
-    except KeyboardInterrupt:
-        interrupted = True
-    except SystemError as exc:          # Ctrl-C inside a numba kernel (links.realtime)
+    except BaseException as exc:        # Ctrl-C, also from inside a numba kernel
         if not is_interrupt(exc):
             raise
         interrupted = True

@@ -190,14 +190,12 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
                     port_stats(stats)
                 on_frame(k, (k + 1) * FRAME_S, truth_row, cmd_new, stats)
         k = n
-    except KeyboardInterrupt:
-        interrupted = True
-    except SystemError as exc:          # Ctrl-C inside a numba kernel (links.realtime)
+    except AbortFlight as exc:
+        fault = {"reason": str(exc), "frame": k, "t_s": frame_time_s(k), "policy": "abort"}
+    except BaseException as exc:        # Ctrl-C, also from inside a numba kernel
         if not is_interrupt(exc):
             raise
         interrupted = True
-    except AbortFlight as exc:
-        fault = {"reason": str(exc), "frame": k, "t_s": frame_time_s(k), "policy": "abort"}
     flown = k
     return LoopResult(truth[:flown], cmds[:flown], rows_to_columns(port.telemetry_rows(flown)),
                       late[:flown], lateness[:flown], compute[:flown], flown, interrupted,

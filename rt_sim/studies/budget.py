@@ -30,7 +30,7 @@ from typing import Sequence
 
 from flight_sw.options import applies
 from rt_sim.scenario import SCHEMA, load_scenario
-from rt_sim.studies.dispersions import Dispersion, DispersionSet
+from rt_sim.studies.dispersions import Dispersion, DispersionSet, typed_value
 
 DEFAULT_SEEDS = 10
 
@@ -91,7 +91,8 @@ def is_seed(key: str) -> bool:
 
 def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
     """What key ``d`` flies with beside itself (module docstring)."""
-    constants = {c.key: c.p("value") for c in dset.dispersions if c.dist == "constant"}
+    constants = {c.key: typed_value(c.key, c.p("value")) for c in dset.dispersions
+                 if c.dist == "constant"}
     extra = dict(d.when)
     cond = SCHEMA[d.key].applies_when
     if cond is not None and cond[0] in constants:
@@ -127,14 +128,11 @@ def run_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] =
         if not applies(SCHEMA, {**scn.values, **extra}, d.key):
             skipped.append((d.key, "no effect on this base"))
             continue
+        seeded = is_seed(d.key)
         # a seeded process's reference is the flight without it (its extras switch it on)
-        ref = _fly(base, sets, dict(d.when) if is_seed(d.key) else extra, cache)
-        if is_seed(d.key):
-            row = BudgetRow(d.key, "seeds", ref, tuple(extra.items()))
-            values = range(seeds)
-        else:
-            row = BudgetRow(d.key, "range", ref, tuple(extra.items()))
-            values = range_ends(d)
+        ref = _fly(base, sets, dict(d.when) if seeded else extra, cache)
+        row = BudgetRow(d.key, "seeds" if seeded else "range", ref, tuple(extra.items()))
+        values = range(seeds) if seeded else [typed_value(d.key, v) for v in range_ends(d)]
         for v in values:
             row.flights.append(_fly(base, sets, {**extra, d.key: v}, cache))
         rows.append(row)
