@@ -105,6 +105,10 @@ PLANT_SCHEMA: dict[str, Option] = {
                                       "(tail), 90 crossrange, 180 uprange (head)",
                                       check=between(0.0, 360.0), unit="deg",
                                       applies_when=WIND_MODEL),
+    "plant.step_ms": Option(float, 2.5, "truth: the plant's RK4 integration step "
+                            "(each choice divides the 5 ms command delay; why 2.5: the Integration "
+                            "step section of docs/REFERENCE.md)",
+                            choices=(0.25, 0.5, 1.0, 2.5, 5.0), unit="ms"),
     "sensors.noise": Option(str, "off", "IMU and navigation errors", choices=("off", "realistic")),
     "run.extra_s": Option(float, 0.0, "time flown past burnout", check=between(0.0, 60.0),
                           unit="s"),

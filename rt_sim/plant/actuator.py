@@ -2,7 +2,7 @@
 
 delta'' = wn^2 (delta_c - delta) - 2 zeta wn delta', with |delta| <= 6 deg and
 |delta'| <= 40 deg/s. The limits are applied as hard stops on the integrated states (after each
-1 ms integration step) and as a zero acceleration that would push further into a stop, so a
+integration step) and as a zero acceleration that would push further into a stop, so a
 limited actuator neither overshoots its stop nor winds up.
 """
 from __future__ import annotations

@@ -14,10 +14,12 @@ The vehicle sits on the pad, held, until the delivered thrust along its axis exc
 component along it; it then slides along a launch rail (no rotation, motion along the launch
 attitude) for ``P_RAIL_FT`` before free flight, so a tilted launch leaves at its launch angle.
 
-Integration: RK4 at 1 ms, ten steps per 10 ms frame. The command answering frame k acts from
-t_k + 5 ms (the thesis's computational delay), so steps 0-4 of a frame use the previous command
-and steps 5-9 the new one; the switch falls on a step boundary, which keeps the integration
-exact with respect to when a command arrived.
+Integration: RK4 at the parameter vector's step, 2.5 ms unless a scenario sets
+``plant.step_ms``: four steps per 10 ms frame. The command answering frame k acts from t_k + 5 ms
+(the thesis's computational delay), so the first half of a frame's steps use the previous
+command and the second half the new one; the switch falls on a step boundary (every allowed
+step divides 5 ms), which keeps the integration exact with respect to when a command arrived.
+docs/REFERENCE.md, "Integration step", has the convergence study behind the default.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
+from links.messages import COMMAND_DELAY_NS, FRAME_PERIOD_NS
 from rt_sim.plant.actuator import actuator_accel, clamp_actuator
 from rt_sim.plant.atmosphere import atmosphere
 from rt_sim.plant.thrust import thrust_mass_at
@@ -64,7 +67,8 @@ P_RAIL_FT = 18     # launch rail length: motion constrained along the launch att
 P_BIAS_P = 19      # nozzle misalignment, pitch and yaw, rad: the thrust's direction is the
 P_BIAS_Y = 20      # actuator's position plus it (actuator.bias_*_deg)
 P_INERTIA_K = 21   # factor on the pitch and yaw inertia m L^2 / 12 (mass.inertia_scale)
-N_PARAM = 22
+P_STEP_S = 22      # RK4 step, s: divides the 5 ms command delay (plant.step_ms)
+N_PARAM = 23
 
 # ---- sensor output layout (one frame) -------------------------------------------------
 O_DV = 0           # delta-V, body, ft/s (3)
@@ -112,10 +116,6 @@ TRUTH_NAMES = (
     "xcg_ft", "rate_q_rps", "rate_r_rps", "nozzle_pitch_rad", "nozzle_yaw_rad",
     "rho_slug_ft3", "pressure_psf", "psi_rad",
 )
-
-STEP_S = 1e-3
-STEPS_PER_FRAME = 10
-DELAY_STEPS = 5
 
 
 @njit(cache=True, inline='always')
@@ -418,22 +418,22 @@ def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, 
         x[S_DV + i] = 0.0
         x[S_DTH + i] = 0.0
     n = x.shape[0]
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    tmp = np.empty(n)
-    base = frame_index * STEPS_PER_FRAME
-    for i in range(STEPS_PER_FRAME):
-        t = (base + i) * STEP_S
+    work = np.empty((5, n))
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
+    h = P[P_STEP_S]
+    steps = int(round(FRAME_PERIOD_NS * 1e-9 / h))
+    delay_steps = int(round(COMMAND_DELAY_NS * 1e-9 / h))
+    base = frame_index * steps
+    for i in range(steps):
+        t = (base + i) * h
         _check_release(t, x, P, thrust_tab)
-        if i < DELAY_STEPS:
+        if i < delay_steps:
             cp, cy = cmd_prev[0], cmd_prev[1]
         else:
             cp, cy = cmd_new[0], cmd_new[1]
-        _rk4_step(t, x, STEP_S, cp, cy, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab,
+        _rk4_step(t, x, h, cp, cy, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab,
                   k1, k2, k3, k4, tmp)
-    t_end = (base + STEPS_PER_FRAME) * STEP_S
+    t_end = (base + steps) * h
     sens = sensor_outputs(x)
     truth = np.empty(N_TRUTH)
     truth_outputs(t_end, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, truth)

@@ -16,7 +16,9 @@ from rt_sim.plant import vehicle
 from rt_sim.plant.thrust import burnout_time, disperse_motor, make_profile, perturb_shape
 from rt_sim.plant.wind import (kernel_wind_table, make_wind_table, model_wind_table,
                                wind_direction_unit)
-from rt_sim.scenario import Scenario
+from rt_sim.scenario import PLANT_SCHEMA, Scenario
+
+STEP_OPTION = PLANT_SCHEMA["plant.step_ms"]
 
 
 @dataclass
@@ -57,7 +59,8 @@ class TruthModel:
 
 
 def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = False,
-                 wind_vector_unit: np.ndarray | None = None) -> np.ndarray:
+                 wind_vector_unit: np.ndarray | None = None,
+                 step_ms: float = STEP_OPTION.default) -> np.ndarray:
     p = np.zeros(plant.N_PARAM)
     p[plant.P_S] = vehicle.REF_AREA_FT2
     p[plant.P_A_EXIT] = vehicle.NOZZLE_EXIT_AREA_FT2
@@ -78,6 +81,8 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
     p[plant.P_SLAVE] = 1.0 if slave else 0.0
     p[plant.P_RAIL_FT] = vehicle.RAIL_LENGTH_FT
     p[plant.P_INERTIA_K] = 1.0
+    STEP_OPTION.coerce("plant.step_ms", step_ms)      # a step that does not divide 5 ms: refused
+    p[plant.P_STEP_S] = step_ms * 1e-3
     return p
 
 
@@ -134,7 +139,7 @@ def build_truth_model(scn: Scenario, *, gravity: bool = True, vacuum: bool = Fal
     thrust_tab = truth_thrust_table(scn)
     wind_tab, wind_factors = truth_wind(scn)
     params = build_params(gravity=gravity, vacuum=vacuum, slave=slave,
-                          wind_vector_unit=wind_factors)
+                          wind_vector_unit=wind_factors, step_ms=scn["plant.step_ms"])
     disperse_params(params, scn, thrust_tab)
     ca, cn, xcp = aero_tables(scn)
     if not aero:

@@ -38,42 +38,69 @@ def x0_mass(model):
     return thrust_mass_at(model.thrust_tab, 0.0)[1]
 
 
-def _actuator_response(step_rad, n_frames=30):
-    """Nozzle pitch response to a step command, sampled at 1 ms, vehicle on the pad."""
+STEPS_S = (1e-3, plant_step_s := 2.5e-3)       # a fine step, and the product's default
+
+
+def _actuator_response(step_rad, h, n_frames=30):
+    """Nozzle pitch response to a step command, sampled every integration step h, vehicle on
+    the pad."""
     model = build_truth_model(load_scenario("nominal"))
+    assert model.params[plant.P_STEP_S] == plant_step_s
     model.thrust_tab = np.array([[0.0, 0.0, 867.0], [100.0, 0.0, 867.0]])   # stays on the pad
     x = model.initial_state()
     cmd = np.array([step_rad, 0.0])
     out = []
     from rt_sim.plant.kernel import _rk4_step
     k = [np.empty(plant.N_STATE) for _ in range(5)]
-    for i in range(n_frames * 10):
-        _rk4_step(i * 1e-3, x, 1e-3, cmd[0], cmd[1], model.params, model.thrust_tab,
+    for i in range(int(round(n_frames * 0.01 / h))):
+        _rk4_step(i * h, x, h, cmd[0], cmd[1], model.params, model.thrust_tab,
                   model.wind_tab, model.ca_tab, model.cn_tab, model.xcp_tab, *k)
         out.append((x[plant.S_DP], x[plant.S_DP + 1]))
     return np.array(out)
 
 
-def test_actuator_step_overshoot_and_peak_time():
+@pytest.mark.parametrize("h", STEPS_S)
+def test_actuator_step_overshoot_and_peak_time(h):
     step = math.radians(0.5)          # small enough to stay off the rate limit
-    resp = _actuator_response(step)
+    resp = _actuator_response(step, h)
     i_peak = int(np.argmax(resp[:, 0]))
     overshoot = resp[i_peak, 0] / step - 1.0
     expected_os = math.exp(-ACT_ZETA * math.pi / math.sqrt(1 - ACT_ZETA ** 2))   # 16.3 %
     expected_tp = math.pi / (ACT_WN_RPS * math.sqrt(1 - ACT_ZETA ** 2))           # 57.8 ms
     assert overshoot == pytest.approx(expected_os, abs=0.005)
-    assert (i_peak + 1) * 1e-3 == pytest.approx(expected_tp, abs=1.5e-3)
+    assert (i_peak + 1) * h == pytest.approx(expected_tp, abs=0.5 * h + 1e-3)
     assert resp[-1, 0] == pytest.approx(step, rel=1e-3)
 
 
-def test_actuator_rate_and_position_limits_hold():
-    resp = _actuator_response(math.radians(20.0))   # commands past the 6 deg stop
+@pytest.mark.parametrize("h", STEPS_S)
+def test_actuator_rate_and_position_limits_hold(h):
+    resp = _actuator_response(math.radians(20.0), h)   # commands past the 6 deg stop
     assert np.max(np.abs(resp[:, 1])) <= ACT_RATE_LIMIT_RPS + 1e-12
     assert np.max(np.abs(resp[:, 0])) <= ACT_POS_LIMIT_RAD + 1e-12
     # it got there at the rate limit: 6 deg at 40 deg/s takes 150 ms
     assert resp[-1, 0] == pytest.approx(ACT_POS_LIMIT_RAD)
-    t_reach = (np.argmax(resp[:, 0] >= ACT_POS_LIMIT_RAD - 1e-9) + 1) * 1e-3
+    t_reach = (np.argmax(resp[:, 0] >= ACT_POS_LIMIT_RAD - 1e-9) + 1) * h
     assert 0.150 <= t_reach <= 0.175
+
+
+@pytest.mark.parametrize("case", [("nominal", {}),
+                                  ("launch118", {"wind.profile": "thesis99",
+                                                 "wind.direction": "head"})])
+def test_the_default_step_flies_as_a_fine_one(case):
+    """Integration error at the default 2.5 ms step, closed loop: the same flight at 0.5 ms
+    (docs/REFERENCE.md, "Integration step": over the whole campaign the largest change was 0.0004 psf
+    in Q_err and 0.44 deg psf in max q-alpha)."""
+    from rt_sim.run.flight import fly_batch
+    base, over = case
+    coarse = fly_batch(load_scenario(base, over))
+    fine = fly_batch(load_scenario(base, {**over, "plant.step_ms": 0.5}))
+    assert coarse.truth.shape == fine.truth.shape
+    assert abs(coarse.summary["q_err_psf"] - fine.summary["q_err_psf"]) < 0.005
+    assert abs(coarse.summary["max_qalpha_deg_psf"] - fine.summary["max_qalpha_deg_psf"]) < 2.0
+    alt = plant.T_ALT
+    assert np.max(np.abs(coarse.truth[:, alt] - fine.truth[:, alt])) < 1.0      # ft
+    # and the step is flown, not ignored: the two flights differ
+    assert not np.array_equal(coarse.truth, fine.truth)
 
 
 def test_imu_on_the_pad_reads_plus_g_along_the_body_axis():
