@@ -71,7 +71,7 @@ def _layer_table():
 LAYER_T_K, LAYER_P_PA = _layer_table()
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def atmosphere(alt_ft):
     """USSA-76 state at geometric altitude alt_ft (ft).
 

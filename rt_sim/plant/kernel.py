@@ -225,7 +225,10 @@ def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
             alpha_t, u, v, w, vair, wind)
 
 
-@njit(cache=True, inline='always')
+# Not inline='always' here nor in the models it calls (actuator, atmosphere, thrust, wind):
+# numba's own inlining copies the whole evaluation into each of RK4's four stages, and the
+# first compile took 32 s instead of 10. LLVM inlines what pays; the frame is 2 % slower.
+@njit(cache=True)
 def _derivatives(t, x, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, dx):
     (fx, fy, fz, my, mz, m, inertia, xcg, _fv, _fd, _rho, _p, _mach, _qb, _at, _u, _v, _w,
      _va, _wind) = _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab)

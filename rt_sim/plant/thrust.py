@@ -189,7 +189,7 @@ def disperse_motor(table, *, isp_scale=1.0, propellant_scale=1.0, dry_mass_scale
     return out
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def thrust_mass_at(table, t_s):
     """Vacuum thrust (lbf) and mass (slug) at time t_s from a profile table.
 

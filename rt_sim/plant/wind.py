@@ -81,7 +81,7 @@ _DIRECTIONS = {
 }
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _segment(table, alt_ft):
     """The first row i >= 1 with table[i, 0] >= alt_ft, for table[0, 0] < alt_ft <= the last
     row's altitude: the segment (i - 1, i) holding alt_ft. Bisection: the wind model's tables
@@ -97,7 +97,7 @@ def _segment(table, alt_ft):
     return lo
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def wind_speed_fps(table, alt_ft):
     """Wind speed (ft/s) at alt_ft, linear in altitude between the table's rows (docs/REFERENCE.md).
 
@@ -116,7 +116,7 @@ def wind_speed_fps(table, alt_ft):
     return v0 + (table[i, 1] - v0) * (alt_ft - h0) / (h1 - h0)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def wind_vector_fps(table, alt_ft):
     """(speed cx, speed cy) at alt_ft from a kernel wind table (alt, speed, cx, cy), each column
     linear in altitude; the first row below the table, zero above it."""

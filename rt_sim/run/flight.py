@@ -10,7 +10,10 @@ rt_sim/run/linked.py. ``finish_record`` turns a loop's result into the record an
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,17 +104,30 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
                         timing, res.sensors)
 
 
+def _warm_flight_software() -> None:
+    """The flight software's kernels under each steering law (its own warm-up)."""
+    for steering in ("predictive", "logarithmic", "exponential"):
+        FlightSoftware(FswConfig.from_options({"fsw.steering": steering})).warm_up()
+
+
 def compile_kernels() -> float:
     """Compile (or load) every numba kernel any flight uses, into the cache; returns seconds.
 
     ``make setup`` runs it (``rtsim compile``), so the first ``make run`` starts flying within
     seconds: the plant's frame-loop kernels, the flight software's under each steering law
     (its own warm-up), and the fused batch loop (a short noisy flight past the first
-    predictive update)."""
+    predictive update). The plant's and the flight software's kernels share none, so with a
+    second core the flight software's compile in a second process meanwhile (cold: about 10 s
+    and 13 s of the total); the fused loop, which calls both, comes last."""
     t0 = time.perf_counter()
     scn = load_scenario("nominal", ["sensors.noise=realistic", "run.stop_s=12.5"])
-    warm_up_kernels(scn, build_truth_model(scn))
-    for steering in ("predictive", "logarithmic", "exponential"):
-        FlightSoftware(FswConfig.from_options({"fsw.steering": steering})).warm_up()
+    if (os.cpu_count() or 1) > 1:
+        with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+            fsw = pool.submit(_warm_flight_software)
+            warm_up_kernels(scn, build_truth_model(scn))
+            fsw.result()
+    else:
+        warm_up_kernels(scn, build_truth_model(scn))
+        _warm_flight_software()
     fly_batch(scn)
     return time.perf_counter() - t0
