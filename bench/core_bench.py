@@ -32,11 +32,12 @@ def _best(fn, repeat=5):
 
 
 @njit(cache=True)
-def _trivial_frames(x, n):
-    """Baseline: the same RK4 bookkeeping (10 steps x 4 stages, 24 states) on dx = -x."""
+def _trivial_frames(x, n, stages):
+    """Baseline: the same RK4 bookkeeping (``stages`` = steps a frame x 4 stages, 24 states) on
+    dx = -x."""
     k = np.empty(x.shape[0])
     for _ in range(n):
-        for _s in range(40):
+        for _s in range(stages):
             for i in range(x.shape[0]):
                 k[i] = -x[i]
             for i in range(x.shape[0]):
@@ -51,10 +52,11 @@ def plant_benchmarks(results: list) -> None:
     n = m.frames_to_burnout()
     cmd = np.zeros(2)
     args = (m.params, m.thrust_tab, m.wind_tab, m.ca_tab, m.cn_tab, m.xcp_tab)
+    stages = 4 * int(round(0.01 / m.params[plant.P_STEP_S]))  # RK4 at the default step
     plant.fly_fixed_nozzle(x0, n, cmd, *args)               # compile / load the cache
-    _trivial_frames(x0.copy(), 10)
+    _trivial_frames(x0.copy(), 10, stages)
     wall = _best(lambda: plant.fly_fixed_nozzle(x0, n, cmd, *args))
-    base = _best(lambda: _trivial_frames(x0.copy(), n))
+    base = _best(lambda: _trivial_frames(x0.copy(), n, stages))
     results.append({"name": "plant_frame_cost", "value": wall / n * 1e6, "unit": "us/frame",
                     "baseline": {"name": "trivial_rk4_frame_same_bookkeeping",
                                  "value": base / n * 1e6, "unit": "us/frame"}})

@@ -38,14 +38,15 @@ def x0_mass(model):
     return thrust_mass_at(model.thrust_tab, 0.0)[1]
 
 
-STEPS_S = (1e-3, plant_step_s := 2.5e-3)       # a fine step, and the product's default
+DEFAULT_STEP_S = 2.5e-3                  # the product's default (plant.step_ms)
+STEPS_S = (1e-3, DEFAULT_STEP_S)
 
 
 def _actuator_response(step_rad, h, n_frames=30):
     """Nozzle pitch response to a step command, sampled every integration step h, vehicle on
     the pad."""
     model = build_truth_model(load_scenario("nominal"))
-    assert model.params[plant.P_STEP_S] == plant_step_s
+    assert model.params[plant.P_STEP_S] == DEFAULT_STEP_S
     model.thrust_tab = np.array([[0.0, 0.0, 867.0], [100.0, 0.0, 867.0]])   # stays on the pad
     x = model.initial_state()
     cmd = np.array([step_rad, 0.0])
