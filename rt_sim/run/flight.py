@@ -20,6 +20,7 @@ import numpy as np
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
+from flight_sw.predictive import PredictiveSteering
 from links.messages import FRAME_S, frame_time_s
 from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
@@ -118,13 +119,16 @@ def compile_kernels() -> float:
     (its own warm-up), and the fused batch loop (a short noisy flight past the first
     predictive update). The plant's and the flight software's kernels share none, so with a
     second core the flight software's compile in a second process meanwhile (cold: about 10 s
-    and 13 s of the total); the fused loop, which calls both, comes last."""
+    and 13 s); this one then compiles the predictor, which the other reaches last, and the
+    fused loop, which calls both."""
     t0 = time.perf_counter()
     scn = load_scenario("nominal", ["sensors.noise=realistic", "run.stop_s=12.5"])
     if (os.cpu_count() or 1) > 1:
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
             fsw = pool.submit(_warm_flight_software)
             warm_up_kernels(scn, build_truth_model(scn))
+            # the predictor (3 s of the flight software's 13), before the other process needs it
+            PredictiveSteering(FswConfig.from_options({})).warm_up()
             fsw.result()
     else:
         warm_up_kernels(scn, build_truth_model(scn))
