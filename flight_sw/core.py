@@ -262,6 +262,10 @@ class FlightSoftware:
         c, s_ = math.cos(0.5 * r.gamma_kickf), math.sin(0.5 * r.gamma_kickf)
         vel = (r.v_kick_fps * math.cos(r.gamma_kickf), 0.0, r.v_kick_fps * math.sin(r.gamma_kickf))
         spare.fs[S.LIFTED_OFF] = 1.0
+        # the kick's re-targeting (T_RETARGET_S, 6-8 s) calls kernels no frame here reaches:
+        # unwarmed, their first call at 6.0 s cost 6 ms and a late command in every flight
+        spare.fs[S.KICK_ROW] = spare.fs[S.KICK_KB_ROW] = 0.0
+        spare._retarget_kick(T_RETARGET_S[0], 1.0, 0.0, vm.M0_SLUG)
         for k in range(1200, 1212):                          # steering, a predictive update
             imu = ImuFrame(k * FRAME_PERIOD_NS, (1.2, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
             nav = NavFrame(k * FRAME_PERIOD_NS, (0.0, 0.0, r.alt_kick_ft), vel, r.alt_kick_ft,
