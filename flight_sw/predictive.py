@@ -114,12 +114,6 @@ class PredictiveSteering:
             gamma_c -= self.k_h * (alt_ft - self.h_p)                     # Eq. 3.12
         return gamma_c
 
-    def warm_up(self) -> None:
-        """One update on a reference state, mid-burn, on a throwaway instance, so that numba
-        compiles (or loads) the predictor now."""
-        PredictiveSteering(self.cfg)._predict(24.0, math.radians(60.0), 30_000.0, 2_700.0,
-                                              560.0, 101_020.0)
-
     def _predict(self, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
                  drag_scale=1.0, thrust_slope=0.0) -> PredictiveUpdate:
         cfg = self.cfg

@@ -20,7 +20,6 @@ import numpy as np
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
-from flight_sw.predictive import PredictiveSteering
 from links.messages import FRAME_S, frame_time_s
 from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
@@ -118,20 +117,22 @@ def compile_kernels() -> float:
     seconds: the plant's frame-loop kernels, the flight software's under each steering law
     (its own warm-up), and the fused batch loop (a short noisy flight past the first
     predictive update). The plant's and the flight software's kernels share none, so with a
-    second core the flight software's compile in a second process meanwhile (cold: about 10 s
-    and 13 s); this one then compiles the predictor, which the other reaches last, and the
-    fused loop, which calls both."""
+    second core the flight software's compile in a second process meanwhile (cold: about 9 s
+    for the plant's, 14 s for the flight software's), and this one goes on to the fused loop,
+    compiling what of the flight software it needs and the other has not cached yet. numba
+    writes each cache file whole (a temporary file, then a rename), so the two cannot corrupt
+    the cache: at worst a kernel is compiled twice, or a signature one of them added is
+    dropped and compiled again at its first use, before that flight's clock starts."""
     t0 = time.perf_counter()
     scn = load_scenario("nominal", ["sensors.noise=realistic", "run.stop_s=12.5"])
     if (os.cpu_count() or 1) > 1:
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
             fsw = pool.submit(_warm_flight_software)
             warm_up_kernels(scn, build_truth_model(scn))
-            # the predictor (3 s of the flight software's 13), before the other process needs it
-            PredictiveSteering(FswConfig.from_options({})).warm_up()
+            fly_batch(scn)
             fsw.result()
     else:
         warm_up_kernels(scn, build_truth_model(scn))
         _warm_flight_software()
-    fly_batch(scn)
+        fly_batch(scn)
     return time.perf_counter() - t0
