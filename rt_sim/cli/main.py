@@ -53,18 +53,25 @@ def cmd_fly(args) -> int:
         rec = fly_batch(scn)
     else:
         rec = fly_linked(scn, opts)
-    print(format_summary(rec.summary))
-    if args.summary:
-        strict_json.write(args.summary, rec.summary, sort_keys=True)
-    if opts.mode == "batch":
-        if not opts.no_record:
-            from rt_sim.record.recording import record_and_show   # rerun: only when recording
-            record_and_show(rec, opts.record, opts.viewer)
-    elif rec.viewer is not None:
-        from rt_sim.record.recording import serve_viewer      # rerun: only with a viewer
-        # after the summary: a web viewer serves until Ctrl-C, unless the flight itself was
-        # interrupted (one Ctrl-C ends everything)
-        serve_viewer(rec.viewer, serve=not rec.summary.interrupted)
+    try:
+        print(format_summary(rec.summary))
+        if args.summary:
+            strict_json.write(args.summary, rec.summary, sort_keys=True)
+        if opts.mode == "batch":
+            if not opts.no_record:
+                from rt_sim.record.recording import record_and_show  # rerun: only when recording
+                record_and_show(rec, opts.record, opts.viewer)
+        elif rec.viewer is not None:
+            from rt_sim.record.recording import serve_viewer      # rerun: only with a viewer
+            # after the summary: a web viewer serves until Ctrl-C, unless the flight itself
+            # was interrupted (one Ctrl-C ends everything)
+            serve_viewer(rec.viewer, serve=not rec.summary.interrupted)
+    except BaseException:
+        # a Ctrl-C (or an error) between the flight and the serving: the viewer, in a session
+        # of its own, would outlive rtsim; it ends with the run, with its one line
+        if rec.viewer is not None:
+            rec.viewer.wait_until_interrupted(0.0)
+        raise
     return exit_status(rec.summary.outcome)
 
 

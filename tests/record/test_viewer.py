@@ -330,3 +330,37 @@ def test_the_viewers_q_alpha_lines_are_the_limits_they_name():
     from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
     assert QALPHA_LIMITS_DEG_PSF == (FSW_SCHEMA["fsw.qalpha_limit_deg_psf"].default,
                                      QALPHA_DESIGN_LIMIT_DEG_PSF)
+
+
+class _FakeViewer:
+    """What cmd_fly needs of a viewer, and whether it was stopped."""
+    mode = "web"
+
+    def __init__(self):
+        self.stopped = 0
+
+    def describe(self) -> str:
+        return "web viewer: http://127.0.0.1:1/"
+
+    def wait_until_interrupted(self, duration_s=None, announce=None) -> bool:
+        self.stopped += 1
+        return False
+
+
+def test_a_ctrl_c_before_the_serving_still_ends_the_viewer(monkeypatch):
+    """The viewer runs in a session of its own, so a Ctrl-C that lands after the flight but
+    before the serving (while the summary prints) must stop it on the way out: it once left
+    a rerun server running after rtsim had exited 130."""
+    from rt_sim.cli import main as cli
+    from rt_sim.run.flight import fly_batch
+    from rt_sim.scenario import load_scenario
+
+    rec = fly_batch(load_scenario("nominal", {"run.stop_s": 0.5}))
+    viewer = rec.viewer = _FakeViewer()
+    monkeypatch.setattr(cli, "fly_linked", lambda scn, opts: rec)
+
+    def ctrl_c(summary):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "format_summary", ctrl_c)
+    assert cli.main(["fly", "nominal", "--mode", "lockstep", "--viewer", "web"]) == 130
+    assert viewer.stopped == 1
