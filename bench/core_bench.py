@@ -52,7 +52,7 @@ def plant_benchmarks(results: list) -> None:
     n = m.frames_to_burnout()
     cmd = np.zeros(2)
     args = (m.params, m.thrust_tab, m.wind_tab, m.ca_tab, m.cn_tab, m.xcp_tab)
-    stages = 4 * int(round(0.01 / m.params[plant.P_STEP_S]))  # RK4 at the default step
+    stages = 4 * plant.frame_steps(m.params[plant.P_STEP_S])[0]   # RK4 at the default step
     plant.fly_fixed_nozzle(x0, n, cmd, *args)               # compile / load the cache
     _trivial_frames(x0.copy(), 10, stages)
     wall = _best(lambda: plant.fly_fixed_nozzle(x0, n, cmd, *args))

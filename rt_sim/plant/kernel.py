@@ -408,6 +408,12 @@ def truth_outputs(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, out):
 
 
 @njit(cache=True)
+def frame_steps(h):
+    """RK4 steps of h seconds in one frame, and of them those before the command delay."""
+    return int(round(FRAME_PERIOD_NS * 1e-9 / h)), int(round(COMMAND_DELAY_NS * 1e-9 / h))
+
+
+@njit(cache=True)
 def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, ca_tab,
                 cn_tab, xcp_tab):
     """Advance the plant one 10 ms frame, from t_k = frame_index * 10 ms to t_{k+1}.
@@ -424,8 +430,7 @@ def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, 
     work = np.empty((5, n))
     k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     h = P[P_STEP_S]
-    steps = int(round(FRAME_PERIOD_NS * 1e-9 / h))
-    delay_steps = int(round(COMMAND_DELAY_NS * 1e-9 / h))
+    steps, delay_steps = frame_steps(h)
     base = frame_index * steps
     for i in range(steps):
         t = (base + i) * h
