@@ -67,10 +67,12 @@ def cmd_fly(args) -> int:
             # was interrupted (one Ctrl-C ends everything)
             serve_viewer(rec.viewer, serve=not rec.summary.interrupted)
     except BaseException:
-        # a Ctrl-C (or an error) between the flight and the serving: the viewer, in a session
-        # of its own, would outlive rtsim; it ends with the run, with its one line
+        # a Ctrl-C (or an error) between the flight and the serving: a web viewer, in a
+        # session of its own, would outlive rtsim; it ends with the run, as after an
+        # interrupted flight (a native viewer's window stays, as it always does)
         if rec.viewer is not None:
-            rec.viewer.wait_until_interrupted(0.0)
+            from rt_sim.record.recording import serve_viewer
+            serve_viewer(rec.viewer, serve=False)
         raise
     return exit_status(rec.summary.outcome)
 
