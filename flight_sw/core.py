@@ -306,7 +306,8 @@ class FlightSoftware:
         fs, cv = self.fs, self.cv
         t, speed, alt = float(cv[S.C_T]), float(cv[S.C_SPEED]), float(cv[S.C_ALT])
         gamma, gamma_elev = float(cv[S.C_GAMMA]), float(cv[S.C_GAMMA_ELEV])
-        w = math.hypot(float(cv[S.C_RATE]), float(cv[S.C_RATE + 1]))
+        rq, rr = float(cv[S.C_RATE]), float(cv[S.C_RATE + 1])
+        w = math.sqrt(rq * rq + rr * rr)
         speed_drag = float(air_speed(fs, speed, gamma)) if self.wind_mode else speed
         if self.sounding is not None:
             # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed

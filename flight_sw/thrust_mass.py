@@ -112,10 +112,10 @@ class ThrustMassEstimator:
             a_aero = a_atmo = a_cent = 0.0
         else:
             rho = vm.density_est(alt_ft, 1.0)
-            drag_lbf = vm.REF_AREA_FT2 * 0.5 * rho * speed_fps ** 2 * vm.ca_est(
+            drag_lbf = vm.REF_AREA_FT2 * 0.5 * rho * (speed_fps * speed_fps) * vm.ca_est(
                 speed_fps, self.ca_scale)
             l_imu = vm.l_imu_est(m_prev)
-            a_cent = l_imu * (w_rps ** 2 + w_rps * self._w_prev + self._w_prev ** 2) / 3.0
+            a_cent = l_imu * (w_rps * w_rps + w_rps * self._w_prev + self._w_prev * self._w_prev) / 3.0
             if self.drag_est is not None:
                 p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale)
                 m_prev = self._adapt_drag(dvx_sum_fps / Ts + p_atmo_lbf / m_prev + a_cent,
