@@ -176,7 +176,7 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
                     link.send_telemetry(FswTelemetry.from_dict(frame.seq, frame.t_ns, tlm))
                 if recorder is not None:
                     recorder.add_step(frame.seq, frame.t_ns * 1e-9, tlm,
-                                      getattr(fsw.steering, "updates", None))
+                                      fsw.predictive_updates())
             state["seq"] = frame.seq
     except Exception:                    # the watchdog closed the link under a send
         if state["why"] is None:

@@ -12,9 +12,12 @@ command 0.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
 
+from numba import njit
+
+from flight_sw import state as S
 from flight_sw.vehicle_model import REF_AREA_FT2
 
 K_ST = 0.5          # 1/s
@@ -24,42 +27,71 @@ T_GO_ZERO_S = 3.0
 FADE_S = 1.0        # the bumpless fade into the terminal phase
 
 
-def k_prime_st(veh, speed_fps: float) -> float:
-    """Eq. D.17: alpha per unit gamma rate, s."""
-    qs = veh.qbar_psf * REF_AREA_FT2
-    denom = qs * (veh.cn_alpha - veh.ca) + veh.thrust_lbf + qs * veh.cn_alpha * veh.l_cp_ft / veh.l_cg_ft
-    return veh.mass_slug * speed_fps / max(denom, 1.0)
+@njit(cache=True)
+def k_prime_st(qbar_psf, cn_alpha, ca, thrust_lbf, l_cp_ft, l_cg_ft, mass_slug, speed_fps):
+    """Eq. D.17: alpha per unit gamma rate, s (``thrust_lbf``: F' = F - p A, Eq. B.5)."""
+    qs = qbar_psf * REF_AREA_FT2
+    denom = qs * (cn_alpha - ca) + thrust_lbf + qs * cn_alpha * l_cp_ft / l_cg_ft
+    return mass_slug * speed_fps / max(denom, 1.0)
 
 
-@dataclass
+def init_alpha_command_state(fs, kst_scale: float = 1.0, qalpha_limit_deg_psf: float = 10_000.0,
+                             t_start_s: float = 12.0, fade_s: float = 0.0) -> None:
+    """The command's configuration and initial state into ``fs`` (state.AC_*)."""
+    fs[S.AC_KST_SCALE], fs[S.AC_QA_LIMIT] = kst_scale, qalpha_limit_deg_psf
+    fs[S.AC_T_START], fs[S.AC_FADE] = t_start_s, fade_s
+    fs[S.AC_E_INT] = fs[S.AC_LAST_ERR] = fs[S.AC_LAST_KP] = fs[S.AC_LIMITED] = 0.0
+
+
+@njit(cache=True)
+def alpha_command_step(fs, cv, t_s, gamma_c, gamma, speed_fps, t_go_s, in_tailoff, Ts):
+    """One steering cycle: alpha_c, rad, from the vehicle estimate in ``cv`` (state.V_*)."""
+    e = gamma_c - gamma
+    fs[S.AC_LAST_ERR] = e
+    if in_tailoff or t_go_s < T_GO_ZERO_S:
+        fs[S.AC_LIMITED] = 0.0
+        return 0.0
+    ramp = min(max((t_s - fs[S.AC_T_START]) / RAMP_S, 0.0), 1.0)
+    fade_s = fs[S.AC_FADE]
+    fade = min((t_go_s - T_GO_ZERO_S) / fade_s, 1.0) if fade_s > 0.0 else 1.0
+    qbar = cv[S.V_QBAR]
+    kp = k_prime_st(qbar, cv[S.V_CNA], cv[S.V_CA], cv[S.V_F], cv[S.V_LCP], cv[S.V_LCG],
+                    cv[S.V_MASS], speed_fps)
+    fs[S.AC_LAST_KP] = kp
+    gain = ramp * kp * K_ST * fs[S.AC_KST_SCALE]
+    lim = math.radians(fs[S.AC_QA_LIMIT] / max(qbar, 1.0))
+    e_int = fs[S.AC_E_INT] + e * Ts
+    alpha_c = gain * (e + K_INT * e_int)
+    limited = abs(alpha_c) > lim
+    fs[S.AC_LIMITED] = 1.0 if limited else 0.0
+    # Integrate only while the command is free, or when the error unwinds the integral:
+    # an integral wound up against the q-alpha limit later drives alpha the wrong way.
+    if not limited or e * fs[S.AC_E_INT] < 0.0:
+        fs[S.AC_E_INT] = e_int
+    return fade * max(-lim, min(lim, alpha_c))
+
+
 class AlphaCommand:
-    kst_scale: float = 1.0
-    qalpha_limit_deg_psf: float = 10_000.0
-    t_start_s: float = 12.0
-    fade_s: float = 0.0
-    e_int: float = 0.0
-    last_error: float = 0.0
-    last_kprime: float = 0.0
-    limited: bool = False
+    """The command on a state vector of its own, for analysis and tests: the flight software
+    runs ``alpha_command_step`` on its state's slots inside the steering cycle (core.py)."""
+
+    def __init__(self, kst_scale: float = 1.0, qalpha_limit_deg_psf: float = 10_000.0,
+                 t_start_s: float = 12.0, fade_s: float = 0.0):
+        self.fs = S.new_state()
+        init_alpha_command_state(self.fs, kst_scale, qalpha_limit_deg_psf, t_start_s, fade_s)
+        self._cv = S.new_cycle_values()
 
     def step(self, t_s: float, gamma_c: float, gamma: float, veh, speed_fps: float,
              t_go_s: float, in_tailoff: bool, Ts: float = 0.1) -> float:
-        e = gamma_c - gamma
-        self.last_error = e
-        if in_tailoff or t_go_s < T_GO_ZERO_S:
-            self.limited = False
-            return 0.0
-        ramp = min(max((t_s - self.t_start_s) / RAMP_S, 0.0), 1.0)
-        fade = min((t_go_s - T_GO_ZERO_S) / self.fade_s, 1.0) if self.fade_s > 0.0 else 1.0
-        kp = k_prime_st(veh, speed_fps)
-        self.last_kprime = kp
-        gain = ramp * kp * K_ST * self.kst_scale
-        lim = math.radians(self.qalpha_limit_deg_psf / max(veh.qbar_psf, 1.0))
-        e_int = self.e_int + e * Ts
-        alpha_c = gain * (e + K_INT * e_int)
-        self.limited = abs(alpha_c) > lim
-        # Integrate only while the command is free, or when the error unwinds the integral:
-        # an integral wound up against the q-alpha limit later drives alpha the wrong way.
-        if not self.limited or e * self.e_int < 0.0:
-            self.e_int = e_int
-        return fade * max(-lim, min(lim, alpha_c))
+        """``veh``: a vehicle_estimate.VehicleEstimate."""
+        self._cv[S.V_MASS:S.V_INERTIA + 1] = dataclasses.astuple(veh)
+        return float(alpha_command_step(self.fs, self._cv, t_s, gamma_c, gamma, speed_fps,
+                                        t_go_s, in_tailoff, Ts))
+
+    @property
+    def e_int(self) -> float:
+        return float(self.fs[S.AC_E_INT])
+
+    @property
+    def limited(self) -> bool:
+        return bool(self.fs[S.AC_LIMITED])

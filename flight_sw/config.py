@@ -31,7 +31,7 @@ from flight_sw.launch import PROGRAMS
 from flight_sw.options import (Option, OptionError, at_least, between, check_conditions, greater,
                                validate)
 
-# read by flight_sw/predictive.py (PredictiveSteering and its predictor) only
+# read by flight_sw/predictive.py (predictive steering and its predictor) only
 PREDICTIVE = ("fsw.steering", ("predictive",))
 
 # the steering laws, each with what it does (fsw.steering's choices; rtsim fly --help)

@@ -8,9 +8,10 @@ link (flight_sw/__main__.py). Per call, in data-flow order:
   [every 10th call: thrust-mass estimator -> steering (kick program | predictive | logarithmic
   | exponential) -> alpha command] -> flare-in -> attitude or alpha control -> nozzle command
 
-The 100 Hz parts are two numba kernels on the state vectors of flight_sw/state.py,
-``estimate_cycle`` (up to the wind estimate) and ``control_cycle`` (flare-in, control,
-telemetry); the 10 Hz steering cycle between them is Python (``FlightSoftware.steering_cycle``).
+Each part is a numba kernel on the state vectors of flight_sw/state.py: ``estimate_cycle`` (up
+to the wind estimate), every 10th cycle ``steering_cycle`` (thrust-mass estimator to alpha
+command), and ``control_cycle`` (flare-in, control, telemetry). ``FlightSoftware`` sets the
+vectors up from the configuration and calls the kernels.
 Time is the sensor frame's stamp; the launch maneuver runs for t < 12 s, steering after it.
 """
 from __future__ import annotations
@@ -22,22 +23,24 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
-from flight_sw.alpha_command import FADE_S, AlphaCommand, RAMP_S
+from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alpha_command_state
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
-from flight_sw.fixed_steering import ExponentialSteering, LogarithmicSteering
+from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS, T_KICK_S,
                               T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row, kick_value,
                               retarget_level)
 from flight_sw.navigation import nav_cycle, wrap_pi
-from flight_sw.predictive import PredictiveSteering
+from flight_sw.predictive import PredictiveUpdate, init_predictive_state, predictive_step
 from flight_sw.predictor import scaled_table
 from flight_sw.prelaunch import build_reference, stored_kick_table
 from flight_sw.rate_estimator import rate_update
-from flight_sw.thrust_mass import ThrustMassEstimator
-from flight_sw.vehicle_estimate import VehicleEstimate, m_alpha, m_delta, vehicle_cycle
-from flight_sw.wind_dol import air_relative, wind_at
+from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
+                                   thrust_mass_update)
+from flight_sw.drag_estimator import drag_kg
+from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
+from flight_sw.wind_dol import NO_WIND, air_relative, sounding_table, wind_at
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEERING_DIVIDER,
                             SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
@@ -190,6 +193,77 @@ def _telemetry(fs, cv, tlm):
 MEAN_KB_RANGE = (0.5, 1.5)
 
 
+@njit(cache=True)
+def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
+    """The 10 Hz steering cycle, between a cycle's estimates and its control: thrust-mass
+    estimate, steering (kick re-targeting | predictive | logarithmic | exponential) and the
+    alpha command. Reads the cycle values, writes the state's steering slots; ``wtab`` is the
+    day-of-launch sounding (wind_dol.NO_WIND: none), ``upd_log`` the predictive update log."""
+    t, speed, alt = cv[S.C_T], cv[S.C_SPEED], cv[S.C_ALT]
+    gamma, gamma_elev = cv[S.C_GAMMA], cv[S.C_GAMMA_ELEV]
+    rate_q, rate_r = cv[S.C_RATE], cv[S.C_RATE + 1]
+    w = math.sqrt(rate_q * rate_q + rate_r * rate_r)
+    speed_drag = air_speed(fs, speed, gamma) if fs[S.WIND_MODE] != 0.0 else speed
+    if fs[S.SOUNDING] != 0.0:
+        # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed
+        wx, wy = wind_at(wtab, alt)
+        speed_drag = air_relative(speed, gamma, wx, wy)[0]
+    thrust_mass_update(fs, fs[S.DVX_SUM], speed_drag, alt, w, t, fs[S.LIFTED_OFF] != 0.0)
+    fs[S.DVX_SUM] = 0.0
+    no_fit = misfit(fs)
+    aided = cv[S.C_AIDED] != 0.0
+    mass = cv[S.C_AID_MASS] if aided else fs[S.MASS_EST]
+    thrust = cv[S.C_AID_THRUST] if aided else fs[S.THRUST_EST]
+    # time to go and tailoff from the estimates (the nominal table scaled by KB)
+    kb = vm.thrust_ratio(thrust, mass)
+    # the thrust ratio's trend per unit fraction burned, flown by the predictor
+    predictive = fs[S.STEER_LAW] == S.STEER_PREDICTIVE
+    estimated = fs[S.TREND_MODE] == S.TREND_ESTIMATED and predictive
+    slope = flown_trend(drag_kg(fs), no_fit) if estimated and not aided else 0.0
+    if estimated and t < T_KICK_S and not no_fit:
+        retarget_kick(fs, kick_tab, t, kb, slope, mass)
+    thrust_pred = thrust
+    if fs[S.TREND_MODE] != S.TREND_HOLD and no_fit and not aided:
+        # thrust is not level + gradient: the ratio of the moment says little of the rest
+        # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
+        mean_kb = vm.average_thrust_ratio(t, mass)
+        if MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
+            kb = mean_kb
+            thrust_pred = kb * vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass)
+    in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
+    if not in_tailoff and kb > 0.2:
+        fs[S.T_BURNOUT_EST] = t + scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb, slope)[-1, 0]
+    t_go = fs[S.T_BURNOUT_EST] - t
+    if t >= T_KICK_S - 1e-9:
+        if predictive:
+            gamma_c = predictive_step(fs, upd_log, t, gamma_elev, alt, speed, fs[S.SPEED_PREV],
+                                      mass, thrust_pred, fs[S.KD_EST], slope, wtab)
+        elif fs[S.STEER_LAW] == S.STEER_LOGARITHMIC:
+            gamma_c = logarithmic_gamma_c(t, fs[S.LAW_K], fs[S.LAW_K + 1])
+        else:
+            gamma_c = exponential_gamma_c(t, fs[S.LAW_K], fs[S.LAW_K + 1], fs[S.LAW_K + 2])
+        fs[S.GAMMA_C] = gamma_c
+        a_c = alpha_command_step(fs, cv, t, gamma_c, gamma_elev, speed, t_go, in_tailoff,
+                                 T_STEER_S)
+        fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
+        fs[S.ALPHA_C_TARGET], fs[S.ALPHA_C_TARGET + 1] = a_c, 0.0
+        fs[S.FLARE_K] = 0.0
+        fs[S.PHASE] = S.PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else S.PHASE_STEER
+    fs[S.SPEED_PREV] = speed
+
+
+@njit(cache=True)
+def retarget_kick(fs, kick_tab, t, kb, slope, mass):
+    """The kick's targets for the estimated thrust (launch.retarget_level), from
+    T_RETARGET_S on; the control cycle flies them."""
+    if t < T_RETARGET_S[0] or math.isnan(fs[S.KICK_KB_ROW]):
+        return
+    if math.isnan(fs[S.KICK_KB_PITCH]):
+        fs[S.KICK_KB_PITCH] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_KB)
+    set_kick_level(fs, kick_tab, retarget_level(t, fs[S.KICK_KB_PITCH], kb, slope,
+                                                vm.fraction_burned(mass)))
+
+
 class FlightSoftware:
     """One instance per flight. ``step`` (objects) or ``step_vector`` (a sensor vector) is the
     only entry point during flight."""
@@ -205,33 +279,19 @@ class FlightSoftware:
             kick_tab = kick_tab[level:level + 1]
         self.kick_tab = np.ascontiguousarray(kick_tab)
         ref = self.ref
-        self.tm_est = ThrustMassEstimator(T_STEER_S, cfg.ca_scale, cfg.pressure_scale,
-                                          adaptive_drag=cfg.drag_model == "adaptive",
-                                          midpoint_mass_flow=cfg.mass_flow == "midpoint")
-        self.alpha_cmd = AlphaCommand(kst_scale=cfg.kst_scale,
-                                      qalpha_limit_deg_psf=cfg.qalpha_limit_deg_psf,
-                                      t_start_s=T_KICK_S,
-                                      fade_s=FADE_S if cfg.transitions == "bumpless" else 0.0)
-        if cfg.steering == "predictive":
-            self.steering = PredictiveSteering(cfg)
-        elif cfg.steering == "logarithmic":
-            self.steering = LogarithmicSteering(ref.gamma_kickf, ref.log_slope)
-        else:
-            self.steering = ExponentialSteering(ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks)
-        self.predictive = isinstance(self.steering, PredictiveSteering)
-        self.sounding = self.steering.wind_table if self.predictive and \
-            cfg.wind_dol != "none" else None
+        self.predictive = cfg.steering == "predictive"
+        # the day-of-launch sounding the predictor flies, and the thrust-mass estimator's drag
+        # takes its air-relative speed from (fsw.wind_dol; NO_WIND: none)
+        self.wind_tab = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
+                                       cfg.wind_dol_scale) if self.predictive else NO_WIND
         self.wind_mode = cfg.estimator_mode == "wind"
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
-        fs[S.MASS_EST] = vm.M0_SLUG
         fs[S.GAMMA_C] = math.nan
         fs[S.FLARE_K] = FLARE_CYCLES
         fs[S.T_BURNOUT_EST] = ref.t_burnout_s
-        fs[S.KD_EST] = 1.0
         fs[S.GAMMA_SIM1:S.GAMMA_SIM_B + 1] = math.nan
         fs[S.KB] = math.nan
-        fs[S.GAMMA_P] = 0.0 if self.predictive else math.nan
         fs[S.CA_SCALE] = cfg.ca_scale
         fs[S.P_SCALE] = cfg.pressure_scale
         fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
@@ -239,6 +299,23 @@ class FlightSoftware:
         fs[S.BIAS_ALPHA] = 1.0 if cfg.transitions == "bumpless" else 0.0
         fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set at the pitchover (KICK_KB_ROW)
         fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = fs[S.KICK_KB_PITCH] = math.nan
+        # the steering cycle's configuration
+        fs[S.STEER_LAW] = S.STEER_LAWS.index(cfg.steering)
+        fs[S.TREND_MODE] = S.TREND_MODES.index(cfg.thrust_trend)
+        fs[S.SOUNDING] = 1.0 if self.predictive and cfg.wind_dol != "none" else 0.0
+        init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
+                               cfg.mass_flow == "midpoint")
+        init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
+                                 FADE_S if cfg.transitions == "bumpless" else 0.0)
+        if self.predictive:
+            init_predictive_state(fs, cfg)
+        else:
+            fs[S.GAMMA_P] = math.nan
+            fs[S.LAW_K:S.LAW_K + 3] = ((ref.gamma_kickf, ref.log_slope, 0.0)
+                                       if cfg.steering == "logarithmic" else
+                                       (ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks))
+        self.upd_log = np.zeros((S.UPD_CAP, S.N_UPD))
+        self._updates: list[PredictiveUpdate] = []
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
         self.tlm_names = tuple(n for n in S.TLM_NAMES
@@ -262,20 +339,19 @@ class FlightSoftware:
         c, s_ = math.cos(0.5 * r.gamma_kickf), math.sin(0.5 * r.gamma_kickf)
         vel = (r.v_kick_fps * math.cos(r.gamma_kickf), 0.0, r.v_kick_fps * math.sin(r.gamma_kickf))
         spare.fs[S.LIFTED_OFF] = 1.0
-        # the kick's re-targeting (T_RETARGET_S, 6-8 s) calls kernels no frame here reaches:
-        # unwarmed, their first call at 6.0 s cost 6 ms and a late command in every flight
-        spare.fs[S.KICK_ROW] = spare.fs[S.KICK_KB_ROW] = 0.0
-        spare._retarget_kick(T_RETARGET_S[0], 1.0, 0.0, vm.M0_SLUG)
         for k in range(1200, 1212):                          # steering, a predictive update
             imu = ImuFrame(k * FRAME_PERIOD_NS, (1.2, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0)
             nav = NavFrame(k * FRAME_PERIOD_NS, (0.0, 0.0, r.alt_kick_ft), vel, r.alt_kick_ft,
                            (0.0, c, 0.0, s_))
             spare.step(imu, nav, k)
+        spare.predictive_updates()
 
     def kernel_state(self) -> tuple:
-        """What the 100 Hz kernels take, in one tuple: (fs, cv, kick_t_s, kick_tab, kc_log),
-        the state vectors updated in place (a fused loop calls the kernels with it)."""
-        return (self.fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log)
+        """What the kernels take, in one tuple: (fs, cv, kick_t_s, kick_tab, kc_log, wind_tab,
+        upd_log), the state vectors updated in place (a fused loop calls the kernels with it;
+        it calls ``drain_updates`` when the log is full)."""
+        return (self.fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log, self.wind_tab,
+                self.upd_log)
 
     # ---- the control cycle ---------------------------------------------------------------
     def step(self, imu: ImuFrame, nav: NavFrame, seq: int = -1) -> NozzleCommand:
@@ -286,11 +362,13 @@ class FlightSoftware:
     def step_vector(self, sens: np.ndarray, t_s: float) -> tuple[float, float]:
         """One control cycle on a sensor vector (links.messages.SENSOR_FIELDS order) stamped
         ``t_s``: the (pitch, yaw) nozzle command, rad."""
-        estimate_cycle(self.fs, sens, self.cv, t_s)
-        if steering_due(self.fs):
-            self.steering_cycle()
-        control_cycle(self.fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log,
-                      self.tlm_row)
+        fs = self.fs
+        estimate_cycle(fs, sens, self.cv, t_s)
+        if steering_due(fs):
+            steering_cycle(fs, self.cv, self.kick_tab, self.wind_tab, self.upd_log)
+            if fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP:
+                self.drain_updates()
+        control_cycle(fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log, self.tlm_row)
         return float(self.cv[S.C_CMD]), float(self.cv[S.C_CMD + 1])
 
     @property
@@ -299,84 +377,18 @@ class FlightSoftware:
         row = self.tlm_row.tolist()
         return {n: row[i] for n, i in zip(self.tlm_names, self._tlm_index)}
 
-    # ---- the steering cycle (10 Hz) --------------------------------------------------------
-    def steering_cycle(self) -> None:
-        """Between the cycle's estimates and its control: thrust-mass estimate, steering and
-        the alpha command. Reads the cycle values, writes the state's steering slots."""
-        fs, cv = self.fs, self.cv
-        t, speed, alt = float(cv[S.C_T]), float(cv[S.C_SPEED]), float(cv[S.C_ALT])
-        gamma, gamma_elev = float(cv[S.C_GAMMA]), float(cv[S.C_GAMMA_ELEV])
-        rq, rr = float(cv[S.C_RATE]), float(cv[S.C_RATE + 1])
-        w = math.sqrt(rq * rq + rr * rr)
-        speed_drag = float(air_speed(fs, speed, gamma)) if self.wind_mode else speed
-        if self.sounding is not None:
-            # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed
-            wx, wy = wind_at(self.sounding, alt)
-            speed_drag = float(air_relative(speed, gamma, wx, wy)[0])
-        est = self.tm_est.update(float(fs[S.DVX_SUM]), speed_drag, alt, w, t,
-                                 fs[S.LIFTED_OFF] != 0.0)
-        fs[S.DVX_SUM] = 0.0
-        fs[S.MASS_EST], fs[S.THRUST_EST], fs[S.KD_EST] = est.mass_slug, est.thrust_vac_lbf, est.kd
-        aided = cv[S.C_AIDED] != 0.0
-        mass = float(cv[S.C_AID_MASS]) if aided else est.mass_slug
-        thrust = float(cv[S.C_AID_THRUST]) if aided else est.thrust_vac_lbf
-        # time to go and tailoff from the estimates (the nominal table scaled by KB)
-        kb = vm.thrust_ratio(thrust, mass)
-        # the thrust ratio's trend per unit fraction burned, flown by the predictor
-        estimated = self.cfg.thrust_trend == "estimated" and self.predictive
-        slope = est.trend if estimated and not aided else 0.0
-        if estimated and t < T_KICK_S and not est.misfit:
-            self._retarget_kick(t, kb, slope, mass)
-        thrust_pred = thrust
-        if self.cfg.thrust_trend != "hold" and est.misfit and not aided:
-            # thrust is not level + gradient: the ratio of the moment says little of the rest
-            # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
-            mean_kb = float(vm.average_thrust_ratio(t, mass))
-            if MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
-                kb = mean_kb
-                thrust_pred = kb * float(vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE,
-                                                                   mass))
-        in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
-        if not in_tailoff and kb > 0.2:
-            fs[S.T_BURNOUT_EST] = t + float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb,
-                                                         slope)[-1, 0])
-        t_go = float(fs[S.T_BURNOUT_EST]) - t
-        if t >= T_KICK_S - 1e-9:
-            if self.predictive:
-                gamma_c = self.steering.step(t, gamma_elev, alt, speed, float(fs[S.SPEED_PREV]),
-                                             mass, thrust_pred, est.kd, slope)
-                self._mirror_predictive()
-            else:
-                gamma_c = self.steering.step(t)
-            fs[S.GAMMA_C] = gamma_c
-            veh = VehicleEstimate.from_cycle(cv)
-            a_c = self.alpha_cmd.step(t, gamma_c, gamma_elev, veh, speed, t_go, in_tailoff,
-                                      T_STEER_S)
-            fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
-            fs[S.ALPHA_C_TARGET], fs[S.ALPHA_C_TARGET + 1] = a_c, 0.0
-            fs[S.FLARE_K] = 0.0
-            fs[S.PHASE] = S.PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else S.PHASE_STEER
-        fs[S.SPEED_PREV] = speed
+    # ---- the predictive updates, for telemetry ---------------------------------------------
+    def drain_updates(self) -> None:
+        """The update log's rows since the last drain into the list ``predictive_updates``
+        returns; the log's rows are free again."""
+        fs = self.fs
+        n = int(fs[S.UPD_COUNT] - fs[S.UPD_DRAINED])
+        self._updates.extend(PredictiveUpdate(*row) for row in self.upd_log[:n].tolist())
+        fs[S.UPD_DRAINED] = fs[S.UPD_COUNT]
 
-    def _retarget_kick(self, t: float, kb: float, slope: float, mass: float) -> None:
-        """The kick's targets for the estimated thrust (launch.retarget_level), from
-        T_RETARGET_S on; the control cycle flies them."""
-        fs, tab = self.fs, self.kick_tab
-        if t < T_RETARGET_S[0] or math.isnan(fs[S.KICK_KB_ROW]):
-            return
-        if math.isnan(fs[S.KICK_KB_PITCH]):
-            fs[S.KICK_KB_PITCH] = kick_value(tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_KB)
-        set_kick_level(fs, tab, retarget_level(t, float(fs[S.KICK_KB_PITCH]), kb, slope,
-                                               float(vm.fraction_burned(mass))))
-
-    def _mirror_predictive(self) -> None:
-        """Predictive steering's numbers into the state, for the telemetry row."""
-        fs, st = self.fs, self.steering
-        fs[S.GAMMA_P] = st.gamma_p
-        upd = st.last_update
-        if upd is not None:
-            fs[S.GAMMA_SIM1], fs[S.GAMMA_SIM2] = upd.gamma_sim1, upd.gamma_sim2
-            fs[S.Q1], fs[S.Q2] = upd.q1_psf, upd.q2_psf
-            fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B] = upd.gamma_sim_a, upd.gamma_sim_b
-            fs[S.KB] = upd.kb
-
+    def predictive_updates(self) -> list[PredictiveUpdate]:
+        """Every predictive update so far, at its point-A time (none under a fixed law): the
+        flight software's own list, which it extends."""
+        if self.fs[S.UPD_COUNT] != self.fs[S.UPD_DRAINED]:
+            self.drain_updates()
+        return self._updates

@@ -56,11 +56,12 @@ misfit, so they fly as before; the sawtooth falls back at 13.6 s.
 """
 from __future__ import annotations
 
-import collections
 import math
 
 import numpy as np
+from numba import njit
 
+from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 
 # Back-pressure for the drag estimator's force balance: P0 exp(-h / h's(h)), h's functionalized
@@ -76,9 +77,11 @@ PRESS_SCALE_HEIGHT_VS_ALT = np.array([
     [95000.0, 22185.3], [100000.0, 22172.3], [120000.0, 22240.8]])
 
 
-def pressure_fine(alt_ft: float, scale: float) -> float:
+@njit(cache=True)
+def pressure_fine(alt_ft, scale):
     h = max(alt_ft, 0.0)
-    return scale * vm.P0_PSF * math.exp(-h / float(vm.interp(PRESS_SCALE_HEIGHT_VS_ALT, h)))
+    return scale * vm.P0_PSF * math.exp(-h / vm.interp(PRESS_SCALE_HEIGHT_VS_ALT, h))
+
 
 # prior 1-sigma of the parameters: the Monte Carlo's design dispersions (3 sigma: 10 % thrust
 # level, 10 % gradient) and the drag uncertainty (3 sigma about 9 %: 5 % CA plus its fit)
@@ -93,67 +96,119 @@ GATE_WINDOW = 20             # steering cycles (2 s) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 
 
+def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
+                    sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF) -> None:
+    """The prior into the filter's slots of ``fs`` (state.DE_*): theta = (1, 0, 1), P diagonal."""
+    fs[S.DE_THETA:S.DE_THETA + 3] = (1.0, 0.0, 1.0)
+    fs[S.DE_P:S.DE_P + 9] = 0.0
+    fs[S.DE_P], fs[S.DE_P + 4], fs[S.DE_P + 8] = sigma_kb ** 2, sigma_kg ** 2, sigma_kd ** 2
+    fs[S.DE_R] = sigma_z_lbf ** 2
+    fs[S.DE_N_UPDATES] = fs[S.DE_N_MISFITS] = fs[S.DE_FELL_BACK] = fs[S.DE_N_RECENT] = 0.0
+    fs[S.DE_FALLBACK_T] = math.nan
+    fs[S.DE_RECENT:S.DE_RECENT + GATE_WINDOW] = 0.0
+
+
+@njit(cache=True)
+def drag_kd(fs):
+    """The current drag factor: KD, or 1 (the stored drag) once the model was found not to fit."""
+    return 1.0 if fs[S.DE_FELL_BACK] != 0.0 else fs[S.DE_THETA + 2]
+
+
+@njit(cache=True)
+def drag_kg(fs):
+    """The thrust gradient (Eq. A.8) of the level + gradient model; 0 once the model was found
+    not to fit, or before the first measurement."""
+    if fs[S.DE_FELL_BACK] != 0.0 or fs[S.DE_N_UPDATES] == 0.0:
+        return 0.0
+    return fs[S.DE_THETA + 1]
+
+
+@njit(cache=True)
+def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
+    """One measurement (one steering cycle at ``t_s``) into the filter's slots; returns the
+    new KD."""
+    if fs[S.DE_FELL_BACK] != 0.0:
+        return drag_kd(fs)
+    f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
+    burned = vm.fraction_burned(mass_slug)
+    h0, h1, h2 = f_nom, f_nom * burned, -drag_lbf
+    P = S.DE_P
+    p00, p01, p02 = fs[P], fs[P + 1], fs[P + 2]
+    p10, p11, p12 = fs[P + 3], fs[P + 4], fs[P + 5]
+    p20, p21, p22 = fs[P + 6], fs[P + 7], fs[P + 8]
+    t0, t1, t2 = fs[S.DE_THETA], fs[S.DE_THETA + 1], fs[S.DE_THETA + 2]
+    # written out: the same operations, in the same order, as the sums over i and j of the
+    # textbook form
+    ph0 = p00 * h0 + p01 * h1 + p02 * h2                                   # P h
+    ph1 = p10 * h0 + p11 * h1 + p12 * h2
+    ph2 = p20 * h0 + p21 * h1 + p22 * h2
+    s = h0 * ph0 + h1 * ph1 + h2 * ph2 + fs[S.DE_R]                        # h' P h + R
+    innov = z_lbf - (h0 * t0 + h1 * t1 + h2 * t2)
+    misfit = innov * innov > GATE_NIS * s
+    if misfit:
+        fs[S.DE_N_MISFITS] += 1.0
+    n = int(fs[S.DE_N_RECENT])
+    fs[S.DE_RECENT + n % GATE_WINDOW] = 1.0 if misfit else 0.0
+    fs[S.DE_N_RECENT] = n + 1
+    recent = 0.0
+    for i in range(GATE_WINDOW):
+        recent += fs[S.DE_RECENT + i]
+    if recent > MAX_MISFITS:
+        fs[S.DE_FELL_BACK] = 1.0
+        fs[S.DE_FALLBACK_T] = t_s
+        return drag_kd(fs)
+    k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain
+    kd_new = t2 + k2 * innov
+    if abs(kd_new - 1.0) > KD_PLAUSIBLE:
+        # a thrust trace of another shape than level + gradient, too slow for the gate
+        fs[S.DE_FELL_BACK] = 1.0
+        fs[S.DE_FALLBACK_T] = t_s
+        return drag_kd(fs)
+    fs[S.DE_THETA] = t0 + k0 * innov
+    fs[S.DE_THETA + 1] = t1 + k1 * innov
+    fs[S.DE_THETA + 2] = kd_new
+    # P - K h' P, kept symmetric (P h = ph)
+    fs[P], fs[P + 1], fs[P + 2] = p00 - k0 * ph0, p01 - k0 * ph1, p02 - k0 * ph2
+    fs[P + 3], fs[P + 4], fs[P + 5] = p10 - k1 * ph0, p11 - k1 * ph1, p12 - k1 * ph2
+    fs[P + 6], fs[P + 7], fs[P + 8] = p20 - k2 * ph0, p21 - k2 * ph1, p22 - k2 * ph2
+    fs[S.DE_N_UPDATES] += 1.0
+    return drag_kd(fs)
+
+
 class DragScaleEstimator:
-    """theta = (KB, KG, KD) and its covariance; ``kd`` is the current drag factor."""
+    """The filter on a state vector of its own, for analysis and tests: the flight software
+    runs ``drag_update`` on its state's slots inside the steering cycle (core.py)."""
 
     def __init__(self, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
                  sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF):
-        self.theta = [1.0, 0.0, 1.0]
-        self.P = [[sigma_kb ** 2, 0.0, 0.0], [0.0, sigma_kg ** 2, 0.0],
-                  [0.0, 0.0, sigma_kd ** 2]]
-        self.r = sigma_z_lbf ** 2
-        self.n_updates = 0
-        self.n_misfits = 0                        # measurements with nu^2 / s > GATE_NIS
-        self._recent = collections.deque(maxlen=GATE_WINDOW)   # misfit or not, the latest
-        self.fallback_t_s: float | None = None    # when the model was found not to fit
-
-    @property
-    def kd(self) -> float:
-        return 1.0 if self.fallback_t_s is not None else self.theta[2]
-
-    @property
-    def kg(self) -> float:
-        """The thrust gradient (Eq. A.8) of the level + gradient model; 0 once the model was
-        found not to fit, or before the first measurement."""
-        return 0.0 if self.fallback_t_s is not None or self.n_updates == 0 else self.theta[1]
-
-    @property
-    def kd_sigma(self) -> float:
-        return math.sqrt(self.P[2][2])
+        self.fs = S.new_state()
+        init_drag_state(self.fs, sigma_kb, sigma_kg, sigma_kd, sigma_z_lbf)
 
     def update(self, z_lbf: float, mass_slug: float, drag_lbf: float,
                t_s: float = math.nan) -> float:
-        """One measurement (one steering cycle at ``t_s``); returns the new KD."""
-        if self.fallback_t_s is not None:
-            return self.kd
-        f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
-        burned = vm.fraction_burned(mass_slug)
-        h0, h1, h2 = f_nom, f_nom * burned, -drag_lbf
-        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.P
-        t0, t1, t2 = self.theta
-        # written out (10 Hz in Python): the same operations, in the same order, as the sums
-        # over i and j of the textbook form
-        ph0 = p00 * h0 + p01 * h1 + p02 * h2                                   # P h
-        ph1 = p10 * h0 + p11 * h1 + p12 * h2
-        ph2 = p20 * h0 + p21 * h1 + p22 * h2
-        s = h0 * ph0 + h1 * ph1 + h2 * ph2 + self.r                            # h' P h + R
-        innov = z_lbf - (h0 * t0 + h1 * t1 + h2 * t2)
-        misfit = innov * innov > GATE_NIS * s
-        self.n_misfits += misfit
-        self._recent.append(misfit)
-        if sum(self._recent) > MAX_MISFITS:
-            self.fallback_t_s = t_s
-            return self.kd
-        k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain
-        kd_new = t2 + k2 * innov
-        if abs(kd_new - 1.0) > KD_PLAUSIBLE:
-            # a thrust trace of another shape than level + gradient, too slow for the gate
-            self.fallback_t_s = t_s
-            return self.kd
-        self.theta = [t0 + k0 * innov, t1 + k1 * innov, kd_new]
-        # P - K h' P, kept symmetric (P h = ph)
-        self.P = [[p00 - k0 * ph0, p01 - k0 * ph1, p02 - k0 * ph2],
-                  [p10 - k1 * ph0, p11 - k1 * ph1, p12 - k1 * ph2],
-                  [p20 - k2 * ph0, p21 - k2 * ph1, p22 - k2 * ph2]]
-        self.n_updates += 1
-        return self.kd
+        return float(drag_update(self.fs, z_lbf, mass_slug, drag_lbf, t_s))
+
+    @property
+    def theta(self) -> list[float]:
+        return self.fs[S.DE_THETA:S.DE_THETA + 3].tolist()
+
+    @property
+    def kd(self) -> float:
+        return float(drag_kd(self.fs))
+
+    @property
+    def kg(self) -> float:
+        return float(drag_kg(self.fs))
+
+    @property
+    def kd_sigma(self) -> float:
+        return math.sqrt(self.fs[S.DE_P + 8])
+
+    @property
+    def n_misfits(self) -> int:
+        return int(self.fs[S.DE_N_MISFITS])
+
+    @property
+    def fallback_t_s(self) -> float | None:
+        """When the model was found not to fit (None: it fits)."""
+        return float(self.fs[S.DE_FALLBACK_T]) if self.fs[S.DE_FELL_BACK] != 0.0 else None

@@ -7,26 +7,19 @@ Their constants are fitted before launch on the nominal zero-alpha reference (pr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+from numba import njit
 
 from flight_sw.launch import T_KICK_S
 
 
-@dataclass(frozen=True)
-class LogarithmicSteering:
-    gamma_kick: float
-    slope: float
-
-    def step(self, t_s: float) -> float:
-        return self.gamma_kick - self.slope * math.log(t_s / T_KICK_S)
+@njit(cache=True)
+def logarithmic_gamma_c(t_s, gamma_kick, slope):
+    """Eq. 5.14."""
+    return gamma_kick - slope * math.log(t_s / T_KICK_S)
 
 
-@dataclass(frozen=True)
-class ExponentialSteering:
-    gamma_kick: float
-    gamma_cmdf: float
-    ks: float
-
-    def step(self, t_s: float) -> float:
-        return self.gamma_cmdf + (self.gamma_kick - self.gamma_cmdf) * math.exp(
-            -self.ks * (t_s - T_KICK_S))
+@njit(cache=True)
+def exponential_gamma_c(t_s, gamma_kick, gamma_cmdf, ks):
+    """Eq. 5.1."""
+    return gamma_cmdf + (gamma_kick - gamma_cmdf) * math.exp(-ks * (t_s - T_KICK_S))

@@ -83,8 +83,8 @@ T_RETARGET_S = (6.0, 8.0)    # the blend from the pitchover's level to the estim
 X_RETARGET = 0.7
 
 
-def retarget_level(t_s: float, kb_pitch: float, kb_now: float, trend: float,
-                   x_now: float) -> float:
+@njit(cache=True)
+def retarget_level(t_s, kb_pitch, kb_now, trend, x_now):
     """The thrust level the kick flies at ``t_s`` (re-targeting, T_RETARGET_S): the pitchover's
     ``kb_pitch``, blended over to the estimate's ratio at X_RETARGET of the burn, ``kb_now``
     (the ratio now, at fraction burned ``x_now``) plus the gradient ``trend`` to there."""

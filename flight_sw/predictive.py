@@ -12,21 +12,22 @@ Optional altitude compensation: gamma_c = gamma_p - K_H (H - H_p) (Eq. 3.12).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig
 from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
-from flight_sw.wind_dol import sounding_table
 
 STEER_PERIOD_S = 0.1
 
 
 @dataclass
 class PredictiveUpdate:
-    """One update's numbers, kept for telemetry."""
+    """One update's numbers (a row of the update log, state.U_* order), kept for telemetry."""
 
     t_a_s: float
     gamma_sim1: float
@@ -43,88 +44,100 @@ class PredictiveUpdate:
     t_burnout_s: float
 
 
-@dataclass
-class PredictiveSteering:
-    cfg: FswConfig
-    gamma_p: float = 0.0
-    h_p: float = 0.0
-    k_h: float = 0.0
-    cycle: int = 0                       # steering cycles since the first one
-    pending: PredictiveUpdate | None = None
-    pending_b_cycle: int = -1
-    pending_dgamma: float = 0.0          # option 2: per-cycle corrections
-    pending_dh: float = 0.0
-    parcel_left: int = 0
-    d_gamma_cor: float = 0.0
-    d_h_cor: float = 0.0
-    initialized: bool = False
-    last_update: PredictiveUpdate | None = None
-    updates: list = field(default_factory=list)
-    # the day-of-launch sounding the predictor flies (fsw.wind_dol; wind_dol.NO_WIND: none)
-    wind_table: np.ndarray = field(init=False)
+def init_predictive_state(fs: np.ndarray, cfg: FswConfig) -> None:
+    """The law's configuration (fsw.*) and initial state into ``fs`` (state.PS_*)."""
+    fs[S.PS_NSTEER] = cfg.nsteer
+    fs[S.PS_COUNT_DELAY] = cfg.count_delay
+    fs[S.PS_OPTION] = cfg.update_option
+    fs[S.PS_ALT_COMP] = 1.0 if cfg.altitude_compensation else 0.0
+    fs[S.PS_Q_DES] = cfg.q_desired_psf
+    fs[S.PS_STEP_S] = cfg.step_s
+    fs[S.PS_INTEGRATOR] = INTEGRATORS[cfg.integrator]
+    fs[S.GAMMA_P] = 0.0
+    fs[S.PS_H_P:S.PS_LAST + S.N_UPD] = 0.0
+    fs[S.PS_PENDING_B] = -1.0
 
-    def __post_init__(self):
-        cfg = self.cfg
-        self.wind_table = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
-                                         cfg.wind_dol_scale)
 
-    def step(self, t_s: float, gamma: float, alt_ft: float, speed_fps: float,
-             speed_prev_fps: float, mass_est: float, thrust_est: float,
-             drag_scale: float = 1.0, thrust_slope: float = 0.0) -> float:
-        """One steering cycle: returns gamma_c. ``drag_scale`` is the estimated factor on the
-        stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA;
-        ``thrust_slope`` the thrust ratio's trend per unit fraction burned (0: held)."""
-        cfg = self.cfg
-        Ts = STEER_PERIOD_S
-        if self.initialized:
-            # Eq. 3.8-3.9: zero-alpha propagation over the last cycle
-            vbar = 0.5 * (speed_fps + speed_prev_fps)
-            g_old = self.gamma_p
-            self.gamma_p = g_old - (vm.G_FPS2 / vbar) * math.cos(g_old) * Ts
-            self.h_p += vbar * math.sin(g_old) * Ts
-        if self.cycle % cfg.nsteer == 0:
-            upd = self._predict(t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
-                                drag_scale, thrust_slope)
-            self.pending = upd
-            self.pending_b_cycle = self.cycle + cfg.count_delay
-            if not self.initialized:
-                self.gamma_p, self.h_p = gamma, alt_ft
-                self.initialized = True
-            # Eq. 3.4-3.5 use gamma_p, H_p and H at point A
-            self.pending_dgamma = (upd.gamma_sim_a - self.gamma_p) / cfg.nsteer
-            self.pending_dh = (alt_ft - self.h_p) / cfg.nsteer
-        if self.pending is not None and self.cycle == self.pending_b_cycle:
-            upd = self.pending
-            self.k_h = upd.k_h
-            if cfg.update_option == 1:
-                self.gamma_p, self.h_p = upd.gamma_sim_b, upd.h_b_ft      # Eq. 3.6-3.7
-                self.parcel_left = 0
-            else:
-                self.d_gamma_cor, self.d_h_cor = self.pending_dgamma, self.pending_dh
-                self.parcel_left = cfg.nsteer
-            self.last_update = upd
-            self.pending = None
-        if self.parcel_left > 0:                                            # Eq. 3.10-3.11
-            self.gamma_p += self.d_gamma_cor
-            self.h_p += self.d_h_cor
-            self.parcel_left -= 1
-        self.cycle += 1
-        gamma_c = self.gamma_p
-        if cfg.altitude_compensation and self.last_update is not None:
-            gamma_c -= self.k_h * (alt_ft - self.h_p)                     # Eq. 3.12
-        return gamma_c
+@njit(cache=True)
+def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, mass_est,
+                    thrust_est, drag_scale, thrust_slope, wtab):
+    """One steering cycle: returns gamma_c. ``drag_scale`` is the estimated factor on the
+    stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA;
+    ``thrust_slope`` the thrust ratio's trend per unit fraction burned (0: held); ``wtab`` the
+    day-of-launch sounding the predictor flies (wind_dol.NO_WIND: none). An update is
+    appended to ``upd_log`` (row UPD_COUNT - UPD_DRAINED)."""
+    Ts = STEER_PERIOD_S
+    nsteer = fs[S.PS_NSTEER]
+    if fs[S.PS_INITIALIZED] != 0.0:
+        # Eq. 3.8-3.9: zero-alpha propagation over the last cycle
+        vbar = 0.5 * (speed_fps + speed_prev_fps)
+        g_old = fs[S.GAMMA_P]
+        fs[S.GAMMA_P] = g_old - (vm.G_FPS2 / vbar) * math.cos(g_old) * Ts
+        fs[S.PS_H_P] += vbar * math.sin(g_old) * Ts
+    cycle = fs[S.PS_CYCLE]
+    if cycle % nsteer == 0.0:
+        _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
+                 drag_scale, thrust_slope, wtab)
+        fs[S.PS_HAVE_PENDING] = 1.0
+        fs[S.PS_PENDING_B] = cycle + fs[S.PS_COUNT_DELAY]
+        if fs[S.PS_INITIALIZED] == 0.0:
+            fs[S.GAMMA_P], fs[S.PS_H_P] = gamma, alt_ft
+            fs[S.PS_INITIALIZED] = 1.0
+        # Eq. 3.4-3.5 use gamma_p, H_p and H at point A
+        fs[S.PS_PENDING_DG] = (fs[S.PS_PENDING + S.U_G_A] - fs[S.GAMMA_P]) / nsteer
+        fs[S.PS_PENDING_DH] = (alt_ft - fs[S.PS_H_P]) / nsteer
+    if fs[S.PS_HAVE_PENDING] != 0.0 and cycle == fs[S.PS_PENDING_B]:
+        fs[S.PS_K_H] = fs[S.PS_PENDING + S.U_K_H]
+        if fs[S.PS_OPTION] == 1.0:
+            fs[S.GAMMA_P] = fs[S.PS_PENDING + S.U_G_B]                      # Eq. 3.6-3.7
+            fs[S.PS_H_P] = fs[S.PS_PENDING + S.U_H_B]
+            fs[S.PS_PARCEL_LEFT] = 0.0
+        else:
+            fs[S.PS_DG_COR], fs[S.PS_DH_COR] = fs[S.PS_PENDING_DG], fs[S.PS_PENDING_DH]
+            fs[S.PS_PARCEL_LEFT] = nsteer
+        for i in range(S.N_UPD):
+            fs[S.PS_LAST + i] = fs[S.PS_PENDING + i]
+        fs[S.PS_HAVE_LAST] = 1.0
+        fs[S.PS_HAVE_PENDING] = 0.0
+        _mirror_last(fs)
+    if fs[S.PS_PARCEL_LEFT] > 0.0:                                          # Eq. 3.10-3.11
+        fs[S.GAMMA_P] += fs[S.PS_DG_COR]
+        fs[S.PS_H_P] += fs[S.PS_DH_COR]
+        fs[S.PS_PARCEL_LEFT] -= 1.0
+    fs[S.PS_CYCLE] = cycle + 1.0
+    gamma_c = fs[S.GAMMA_P]
+    if fs[S.PS_ALT_COMP] != 0.0 and fs[S.PS_HAVE_LAST] != 0.0:
+        gamma_c -= fs[S.PS_K_H] * (alt_ft - fs[S.PS_H_P])                  # Eq. 3.12
+    return gamma_c
 
-    def _predict(self, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
-                 drag_scale=1.0, thrust_slope=0.0) -> PredictiveUpdate:
-        cfg = self.cfg
-        out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est,
-                                vm.NOMINAL_THRUST_TABLE, cfg.q_desired_psf, cfg.step_s,
-                                INTEGRATORS[cfg.integrator], cfg.ca_scale * drag_scale,
-                                cfg.pressure_scale,
-                                cfg.count_delay * STEER_PERIOD_S, thrust_slope,
-                                self.wind_table)
-        g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
-        tau_bo = float(scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb, thrust_slope)[-1, 0])
-        upd = PredictiveUpdate(t_s, g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h, t_s + tau_bo)
-        self.updates.append(upd)
-        return upd
+
+@njit(cache=True)
+def _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est, drag_scale,
+             thrust_slope, wtab):
+    """Point A: the update into PS_PENDING and the log."""
+    out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est,
+                            vm.NOMINAL_THRUST_TABLE, fs[S.PS_Q_DES], fs[S.PS_STEP_S],
+                            int(fs[S.PS_INTEGRATOR]), fs[S.CA_SCALE] * drag_scale,
+                            fs[S.P_SCALE], fs[S.PS_COUNT_DELAY] * STEER_PERIOD_S,
+                            thrust_slope, wtab)
+    g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
+    tau_bo = scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb, thrust_slope)[-1, 0]
+    p = S.PS_PENDING
+    fs[p + S.U_T_A], fs[p + S.U_G1], fs[p + S.U_G2] = t_s, g1, g2
+    fs[p + S.U_Q1], fs[p + S.U_Q2], fs[p + S.U_H1], fs[p + S.U_H2] = q1, q2, h1, h2
+    fs[p + S.U_G_A], fs[p + S.U_G_B], fs[p + S.U_H_B] = g_a, g_b, h_b
+    fs[p + S.U_KB], fs[p + S.U_K_H], fs[p + S.U_T_BO] = kb, k_h, t_s + tau_bo
+    row = int(fs[S.UPD_COUNT] - fs[S.UPD_DRAINED])
+    for i in range(S.N_UPD):
+        upd_log[row, i] = fs[p + i]
+    fs[S.UPD_COUNT] += 1.0
+
+
+@njit(cache=True)
+def _mirror_last(fs):
+    """The update applied last into the telemetry's slots."""
+    last = S.PS_LAST
+    fs[S.GAMMA_SIM1], fs[S.GAMMA_SIM2] = fs[last + S.U_G1], fs[last + S.U_G2]
+    fs[S.Q1], fs[S.Q2] = fs[last + S.U_Q1], fs[last + S.U_Q2]
+    fs[S.GAMMA_SIM_A], fs[S.GAMMA_SIM_B] = fs[last + S.U_G_A], fs[last + S.U_G_B]
+    fs[S.KB] = fs[last + S.U_KB]

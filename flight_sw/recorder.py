@@ -158,7 +158,7 @@ class FswRecorder:
     def add_step(self, k: int, t_s: float, tlm: Mapping[str, float], updates: Sequence | None = None) -> None:
         """Log step ``k`` (stamped ``t_s``, the sensor frame's time).
 
-        ``updates``: the steering's list of PredictiveUpdate (``fsw.steering.updates``) if
+        ``updates``: the list of PredictiveUpdate (``FlightSoftware.predictive_updates()``) if
         available: new entries are logged at their point-A time. Without it, a change of the
         predictive values in ``tlm`` is logged at this step (when the update is applied).
         """

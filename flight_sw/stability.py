@@ -137,7 +137,8 @@ def open_loop(veh, v: float, kc: float, steering: bool, w: np.ndarray = OMEGA,
     pi = 1.0 + K_I / s
     fb = alpha_est
     if steering:
-        kp = k_prime_st(veh, v)
+        kp = k_prime_st(veh.qbar_psf, veh.cn_alpha, veh.ca, veh.thrust_lbf, veh.l_cp_ft,
+                        veh.l_cg_ft, veh.mass_slug, v)
         samp = ((1.0 - np.exp(-s * TS)) / (s * TS)) ** 2 * np.exp(-s * T)
         fb = fb + kp * K_ST * (1.0 + K_INT / s) * samp * gamma * avg
     return kc * hold * act * (pi * fb + K_FB_S * q_est)

@@ -3,9 +3,9 @@
 The 100 Hz control cycle (navigation angles, vehicle estimate, rate, alpha and wind
 estimators, flare-in, control) is numba kernels that read and write these vectors in place, so
 a cycle costs a few microseconds and the same kernels serve the flight-software process and the
-fused batch loop of fast campaigns (rt_sim/run/fused.py). The 10 Hz steering cycle stays Python
-and talks to the kernels through the same slots. Each block below belongs to one module, named
-beside it; flags are 0.0 / 1.0.
+fused batch loop of fast campaigns (rt_sim/run/fused.py). The 10 Hz steering cycle (thrust-mass
+estimator, drag-scale filter, steering law, alpha command) is a kernel on the same vectors too.
+Each block below belongs to one module, named beside it; flags are 0.0 / 1.0.
 """
 from __future__ import annotations
 
@@ -60,7 +60,82 @@ KICK_KB_ROW = 50         # launch: the kick table's fractional thrust-level inde
 BIAS_ALPHA = 51          # core: 1 when E_bias takes in the alpha estimate (fsw.transitions)
 KICK_KB_PITCH = 52       # launch: the thrust level the kick was targeted for at the
                          # pitchover, before any re-targeting (launch.retarget_level)
-N_FS = 53
+_next = 53
+
+
+def _block(n: int) -> int:
+    """The first slot of the next ``n`` (the steering cycle's blocks below, in order)."""
+    global _next
+    first, _next = _next, _next + n
+    return first
+
+
+# the steering cycle's configuration, constant through a flight (core.FlightSoftware)
+STEER_LAW = _block(1)    # core: STEER_* below (fsw.steering)
+LAW_K = _block(3)        # fixed_steering: the law's constants
+TREND_MODE = _block(1)   # core: TREND_* below (fsw.thrust_trend)
+SOUNDING = _block(1)     # core: fsw.wind_dol is a sounding (its air-relative speed's drag)
+# thrust_mass: configuration, then state
+TM_TS = _block(1)        # the steering period, s
+TM_ADAPTIVE = _block(1)  # fsw.drag_model == "adaptive"
+TM_MIDPOINT = _block(1)  # fsw.mass_flow == "midpoint"
+TM_W_PREV = _block(1)    # body-rate magnitude at the previous steering cycle, rad/s
+TM_J_DRAG = _block(1)    # J_k: past drag as d(ln M), per unit KD
+TM_ACC = _block(4)       # the last update's A_thrust, A_aero, A_atmo, A_cent, ft/s^2
+# drag_estimator: theta = (KB, KG, KD), its covariance P (row-major), R; the model check
+DE_THETA = _block(3)
+DE_P = _block(9)
+DE_R = _block(1)
+DE_N_UPDATES = _block(1)
+DE_N_MISFITS = _block(1)
+DE_FELL_BACK = _block(1)  # the model was found not to fit: KD is 1 from then on
+DE_FALLBACK_T = _block(1)  # ... at this time, s
+DE_N_RECENT = _block(1)   # measurements so far (the window below is a ring)
+DE_RECENT = _block(20)    # misfit (1) or not (0), the latest GATE_WINDOW
+# predictive: configuration (Sec. 3.3, fsw.*), then state; GAMMA_P above is gamma_p
+PS_NSTEER = _block(1)
+PS_COUNT_DELAY = _block(1)
+PS_OPTION = _block(1)
+PS_ALT_COMP = _block(1)
+PS_Q_DES = _block(1)
+PS_STEP_S = _block(1)
+PS_INTEGRATOR = _block(1)
+PS_H_P = _block(1)
+PS_K_H = _block(1)
+PS_CYCLE = _block(1)        # steering cycles since the first one
+PS_INITIALIZED = _block(1)
+PS_HAVE_PENDING = _block(1)
+PS_PENDING_B = _block(1)    # the cycle of point B
+PS_PENDING_DG = _block(1)   # option 2: per-cycle corrections (Eq. 3.4-3.5)
+PS_PENDING_DH = _block(1)
+PS_PARCEL_LEFT = _block(1)
+PS_DG_COR = _block(1)
+PS_DH_COR = _block(1)
+PS_HAVE_LAST = _block(1)
+N_UPD = 13                  # an update's numbers: U_* below
+PS_PENDING = _block(N_UPD)  # the update between points A and B
+PS_LAST = _block(N_UPD)     # the update applied last (telemetry, Eq. 3.12)
+UPD_COUNT = _block(1)       # updates so far, and those taken out of the log (core)
+UPD_DRAINED = _block(1)
+# alpha_command: configuration, then state
+AC_KST_SCALE = _block(1)
+AC_QA_LIMIT = _block(1)     # deg psf
+AC_T_START = _block(1)
+AC_FADE = _block(1)
+AC_E_INT = _block(1)
+AC_LAST_ERR = _block(1)
+AC_LAST_KP = _block(1)
+AC_LIMITED = _block(1)
+N_FS = _next
+
+STEER_PREDICTIVE, STEER_LOGARITHMIC, STEER_EXPONENTIAL = 0, 1, 2
+STEER_LAWS = ("predictive", "logarithmic", "exponential")      # fsw.steering -> STEER_*
+TREND_HOLD, TREND_ADAPTIVE, TREND_ESTIMATED = 0, 1, 2
+TREND_MODES = ("hold", "adaptive", "estimated")               # fsw.thrust_trend -> TREND_*
+
+# ---- UPD: one predictive update (predictive.PredictiveUpdate's fields, in order) -----------
+U_T_A, U_G1, U_G2, U_Q1, U_Q2, U_H1, U_H2, U_G_A, U_G_B, U_H_B, U_KB, U_K_H, U_T_BO = range(N_UPD)
+UPD_CAP = 64                # rows of the update log between two drains (core)
 
 PHASE_PAD, PHASE_KICK, PHASE_STEER, PHASE_TERMINAL = 0, 1, 2, 3
 PHASE_NAMES = ("pad", "kick", "steering", "terminal")

@@ -48,8 +48,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from numba import njit
+
+from flight_sw import state as S
 from flight_sw import vehicle_model as vm
-from flight_sw.drag_estimator import T_START_S, DragScaleEstimator, pressure_fine
+from flight_sw.drag_estimator import (T_START_S, drag_kg, drag_update, init_drag_state,
+                                      pressure_fine)
 
 
 # The gradient the predictor and the launch maneuver fly (fsw.thrust_trend = "estimated"):
@@ -63,8 +67,105 @@ KG_RESOLUTION = (0.01, 0.03)
 KG_PLAUSIBLE = (0.15, 0.20)
 
 
-def _ramp(x: float, lo: float, hi: float) -> float:
+@njit(cache=True)
+def _ramp(x, lo, hi):
     return min(1.0, max(0.0, (x - lo) / (hi - lo)))
+
+
+@njit(cache=True)
+def flown_trend(kg, misfit):
+    """KG as flown (KG_RESOLUTION, KG_PLAUSIBLE): 0 once the model does not fit."""
+    if misfit:
+        return 0.0
+    a = abs(kg)
+    return kg * _ramp(a, KG_RESOLUTION[0], KG_RESOLUTION[1]) * (
+        1.0 - _ramp(a, KG_PLAUSIBLE[0], KG_PLAUSIBLE[1]))
+
+
+def init_thrust_mass_state(fs, steer_period_s: float, adaptive_drag: bool,
+                           midpoint_mass_flow: bool) -> None:
+    """The estimator's configuration and initial state into ``fs`` (state.TM_*, MASS_EST,
+    THRUST_EST, KD_EST, the drag filter's DE_*); CA_SCALE and P_SCALE are the state's own."""
+    fs[S.TM_TS] = steer_period_s
+    fs[S.TM_ADAPTIVE] = 1.0 if adaptive_drag else 0.0
+    fs[S.TM_MIDPOINT] = 1.0 if midpoint_mass_flow else 0.0
+    fs[S.TM_W_PREV] = fs[S.TM_J_DRAG] = 0.0
+    fs[S.TM_ACC:S.TM_ACC + 4] = 0.0
+    fs[S.MASS_EST], fs[S.THRUST_EST], fs[S.KD_EST] = vm.M0_SLUG, 0.0, 1.0
+    init_drag_state(fs)
+
+
+@njit(cache=True)
+def misfit(fs):
+    """Has the drag-scale filter found that thrust is not level + gradient (its model check,
+    drag_estimator.py)?"""
+    return fs[S.DE_FELL_BACK] != 0.0
+
+
+@njit(cache=True)
+def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_off):
+    """One steering cycle: MASS_EST, THRUST_EST and KD_EST of ``fs`` from the cycle's dVx sum,
+    speed, altitude and body-rate magnitude (the module's equations)."""
+    Ts = fs[S.TM_TS]
+    m_prev = fs[S.MASS_EST]
+    if not lifted_off:
+        f = _nominal_thrust_at_time(t_s - 0.5 * Ts)
+        a_thrust = f / m_prev
+        a_aero = a_atmo = a_cent = 0.0
+    else:
+        rho = vm.density_est(alt_ft, 1.0)
+        drag_lbf = vm.REF_AREA_FT2 * 0.5 * rho * (speed_fps * speed_fps) * vm.ca_est(
+            speed_fps, fs[S.CA_SCALE])
+        l_imu = vm.l_imu_est(m_prev)
+        w_prev = fs[S.TM_W_PREV]
+        a_cent = l_imu * (w_rps * w_rps + w_rps * w_prev + w_prev * w_prev) / 3.0
+        if fs[S.TM_ADAPTIVE] != 0.0:
+            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, fs[S.P_SCALE])
+            m_prev = _adapt_drag(fs, dvx_sum_fps / Ts + p_atmo_lbf / m_prev + a_cent,
+                                 m_prev, drag_lbf, t_s)
+        else:
+            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, fs[S.P_SCALE])
+        a_atmo = p_atmo_lbf / m_prev          # at the mass re-evaluated with the newest KD
+        a_aero = fs[S.KD_EST] * drag_lbf / m_prev
+        a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
+        fs[S.TM_J_DRAG] += drag_lbf / m_prev * Ts / (vm.ISP_S * vm.G_FPS2)
+    fs[S.TM_W_PREV] = w_rps
+    x = a_thrust * Ts / (vm.ISP_S * vm.G_FPS2)
+    # midpoint: dM = F_est Ts / (Isp g) with F_est = A_thrust (M_{k-1} - dM/2) (Eq. 4.12)
+    if fs[S.TM_MIDPOINT] != 0.0:
+        dm = m_prev * x / (1.0 + 0.5 * x)
+    else:
+        dm = m_prev * x                                                    # Eq. 4.9
+    fs[S.MASS_EST] = m_prev - dm
+    fs[S.THRUST_EST] = a_thrust * (m_prev - 0.5 * dm)
+    fs[S.TM_ACC], fs[S.TM_ACC + 1] = a_thrust, a_aero
+    fs[S.TM_ACC + 2], fs[S.TM_ACC + 3] = a_atmo, a_cent
+
+
+@njit(cache=True)
+def _adapt_drag(fs, a_net_fps2, m_prev, drag_lbf, t_s):
+    """Update KD from this cycle's net axial force; returns M_{k-1} re-evaluated with it.
+
+    Not in tailoff: there the stored thrust-vs-mass shape (a linear ramp in time) is the
+    least trustworthy, and steering is over anyway (alpha_c = 0, Sec. 2.5.1)."""
+    if t_s < T_START_S or m_prev < vm.NOMINAL_THRUST_TABLE[-2, 2]:
+        return m_prev
+    kd_new = drag_update(fs, m_prev * a_net_fps2, m_prev, drag_lbf, t_s)
+    m_prev *= math.exp(-(kd_new - fs[S.KD_EST]) * fs[S.TM_J_DRAG])
+    fs[S.KD_EST] = kd_new
+    return m_prev
+
+
+@njit(cache=True)
+def _nominal_thrust_at_time(t_s):
+    tab = vm.NOMINAL_THRUST_TABLE
+    if t_s <= tab[0, 0] or t_s >= tab[-1, 0]:
+        return 0.0
+    for i in range(1, tab.shape[0]):
+        if t_s <= tab[i, 0]:
+            f = (t_s - tab[i - 1, 0]) / (tab[i, 0] - tab[i - 1, 0])
+            return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
+    return 0.0
 
 
 @dataclass
@@ -81,94 +182,31 @@ class ThrustMassEstimate:
 
     @property
     def trend(self) -> float:
-        """KG as flown (KG_RESOLUTION, KG_PLAUSIBLE): 0 once the model does not fit."""
-        if self.misfit:
-            return 0.0
-        a = abs(self.kg)
-        return self.kg * _ramp(a, *KG_RESOLUTION) * (1.0 - _ramp(a, *KG_PLAUSIBLE))
+        """KG as flown (flown_trend)."""
+        return float(flown_trend(self.kg, self.misfit))
 
 
 class ThrustMassEstimator:
+    """The estimator on a state vector of its own, for analysis and tests: the flight software
+    runs ``thrust_mass_update`` on its state's slots inside the steering cycle (core.py)."""
+
     def __init__(self, steer_period_s: float = 0.1, ca_scale: float = 1.0,
                  pressure_scale: float = 1.0, adaptive_drag: bool = False,
                  midpoint_mass_flow: bool = False):
-        self.Ts = steer_period_s
-        self.ca_scale = ca_scale
-        self.pressure_scale = pressure_scale
-        self.est = ThrustMassEstimate(thrust_vac_lbf=0.0, mass_slug=vm.M0_SLUG)
-        self._w_prev = 0.0
-        self.drag_est = DragScaleEstimator() if adaptive_drag else None
-        self.kd = 1.0
-        self._j_drag = 0.0            # J_k: past drag as d(ln M), per unit KD
-        self.midpoint_mass_flow = midpoint_mass_flow
+        self.fs = fs = S.new_state()
+        fs[S.CA_SCALE], fs[S.P_SCALE] = ca_scale, pressure_scale
+        init_thrust_mass_state(fs, steer_period_s, adaptive_drag, midpoint_mass_flow)
+        self.est = self._estimate()
 
     def update(self, dvx_sum_fps: float, speed_fps: float, alt_ft: float, w_rps: float,
                t_s: float, lifted_off: bool) -> ThrustMassEstimate:
-        Ts = self.Ts
-        m_prev = self.est.mass_slug
-        if not lifted_off:
-            f = float(_nominal_thrust_at_time(t_s - 0.5 * Ts))
-            a_thrust = f / m_prev
-            a_aero = a_atmo = a_cent = 0.0
-        else:
-            rho = vm.density_est(alt_ft, 1.0)
-            drag_lbf = vm.REF_AREA_FT2 * 0.5 * rho * (speed_fps * speed_fps) * vm.ca_est(
-                speed_fps, self.ca_scale)
-            l_imu = vm.l_imu_est(m_prev)
-            a_cent = l_imu * (w_rps * w_rps + w_rps * self._w_prev + self._w_prev * self._w_prev) / 3.0
-            if self.drag_est is not None:
-                p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, self.pressure_scale)
-                m_prev = self._adapt_drag(dvx_sum_fps / Ts + p_atmo_lbf / m_prev + a_cent,
-                                          m_prev, drag_lbf, t_s)
-            else:
-                p_atmo_lbf = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, self.pressure_scale)
-            a_atmo = p_atmo_lbf / m_prev          # at the mass re-evaluated with the newest KD
-            a_aero = self.kd * drag_lbf / m_prev
-            a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
-            self._j_drag += drag_lbf / m_prev * Ts / (vm.ISP_S * vm.G_FPS2)
-        self._w_prev = w_rps
-        x = a_thrust * Ts / (vm.ISP_S * vm.G_FPS2)
-        # midpoint: dM = F_est Ts / (Isp g) with F_est = A_thrust (M_{k-1} - dM/2) (Eq. 4.12)
-        dm = m_prev * x / (1.0 + 0.5 * x) if self.midpoint_mass_flow else m_prev * x   # Eq. 4.9
-        m_new = m_prev - dm
-        f_est = a_thrust * (m_prev - 0.5 * dm)
-        self.est = ThrustMassEstimate(f_est, m_new, a_thrust, a_aero, a_atmo, a_cent, self.kd,
-                                      self.kg, self.misfit)
+        thrust_mass_update(self.fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_off)
+        self.est = self._estimate()
         return self.est
 
-    @property
-    def kg(self) -> float:
-        """The drag-scale filter's thrust gradient KG while its model fits the flight, else 0."""
-        d = self.drag_est
-        return d.kg if d is not None else 0.0
-
-    @property
-    def misfit(self) -> bool:
-        """Has the drag-scale filter found that thrust is not level + gradient (its model
-        check, drag_estimator.py)?"""
-        d = self.drag_est
-        return d is not None and d.fallback_t_s is not None
-
-    def _adapt_drag(self, a_net_fps2: float, m_prev: float, drag_lbf: float,
-                    t_s: float) -> float:
-        """Update KD from this cycle's net axial force; returns M_{k-1} re-evaluated with it.
-
-        Not in tailoff: there the stored thrust-vs-mass shape (a linear ramp in time) is the
-        least trustworthy, and steering is over anyway (alpha_c = 0, Sec. 2.5.1)."""
-        if t_s < T_START_S or m_prev < vm.NOMINAL_THRUST_TABLE[-2, 2]:
-            return m_prev
-        kd_new = self.drag_est.update(m_prev * a_net_fps2, m_prev, drag_lbf, t_s)
-        m_prev *= math.exp(-(kd_new - self.kd) * self._j_drag)
-        self.kd = kd_new
-        return m_prev
-
-
-def _nominal_thrust_at_time(t_s: float) -> float:
-    tab = vm.NOMINAL_THRUST_TABLE
-    if t_s <= tab[0, 0] or t_s >= tab[-1, 0]:
-        return 0.0
-    for i in range(1, tab.shape[0]):
-        if t_s <= tab[i, 0]:
-            f = (t_s - tab[i - 1, 0]) / (tab[i, 0] - tab[i - 1, 0])
-            return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
-    return 0.0
+    def _estimate(self) -> ThrustMassEstimate:
+        fs = self.fs
+        acc = fs[S.TM_ACC:S.TM_ACC + 4].tolist()
+        return ThrustMassEstimate(float(fs[S.THRUST_EST]), float(fs[S.MASS_EST]), *acc,
+                                  float(fs[S.KD_EST]),
+                                  float(drag_kg(fs)), bool(misfit(fs)))

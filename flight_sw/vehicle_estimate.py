@@ -3,8 +3,8 @@
 Everything here is computed from the flight software's own functionalizations
 (vehicle_model.py) at the estimated mass, thrust, speed and altitude; nothing from the plant.
 The cycle kernel ``vehicle_cycle`` writes them into the cycle values (state.V_*);
-``VehicleEstimate`` is the same numbers as an object, for the Python side (steering cycle,
-stability analysis).
+``VehicleEstimate`` is the same numbers as an object, for the Python side (the
+stability analysis, tests).
 """
 from __future__ import annotations
 

@@ -55,7 +55,7 @@ def fly_batch(scn: Scenario) -> FlightRecord:
     fsw = FlightSoftware(FswConfig.from_options(scn.values))
     res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
     wall = time.perf_counter() - wall0
-    return finish_record(scn, model, res, list(getattr(fsw.steering, "updates", [])), wall,
+    return finish_record(scn, model, res, list(fsw.predictive_updates()), wall,
                          mode="batch")
 
 

@@ -1,14 +1,13 @@
 """Batch flights at compiled speed: the frame loop (rt_sim/run/loop.py) fused into one numba kernel.
 
 Campaigns and Monte Carlo fly thousands of batch flights, and a frame at a time through Python
-costs several times the physics. Here one kernel call flies frames until the flight software
-wants its 10 Hz steering cycle (Python: the thrust-mass estimator, predictive steering, the
-alpha command), which runs between the two halves of that frame's control cycle; then the
-kernel resumes. Per frame the kernel does exactly what ``loop.run_frames`` does with an
-``InProcessPort``, calling the same kernels in the same order:
+costs several times the physics. Here one kernel call flies the whole flight (it returns early
+only to hand the flight software's log of predictive updates to Python when the log is full).
+Per frame the kernel does exactly what ``loop.run_frames`` does with an ``InProcessPort``,
+calling the same kernels in the same order:
 
-  sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [steering cycle, Python]
-  -> flight_sw.core.control_cycle -> plant.plant_frame
+  sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [every 10th frame:
+  flight_sw.core.steering_cycle] -> flight_sw.core.control_cycle -> plant.plant_frame
 
 so a fused flight is bit-identical to a stepwise one (tests/run/test_batch.py), and to lockstep.
 """
@@ -18,7 +17,8 @@ import numpy as np
 from numba import njit
 
 from flight_sw import state as S
-from flight_sw.core import FlightSoftware, control_cycle, estimate_cycle, steering_due
+from flight_sw.core import (FlightSoftware, control_cycle, estimate_cycle, steering_cycle,
+                            steering_due)
 from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
 from links.realtime import is_interrupt
 from rt_sim.plant import kernel as plant
@@ -29,10 +29,9 @@ from rt_sim.scenario import Scenario
 
 
 @njit(cache=True)
-def fly_until_steering(k0, n, resume, loop, sensor_model, aided, fsw, plant_tabs, out):
-    """Fly frames k0.. until n, or until a frame whose steering cycle is due: return that
-    frame's index with its estimates done (call again with ``resume`` after the steering
-    cycle), or n.
+def fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out):
+    """Fly frames k0.. until n, or until the flight software's update log is full: return the
+    next frame to fly (n: the flight is done; less: drain the log and call again from there).
 
     ``loop`` = (x, ideal, cmd_prev, truth_prev): the loop's state, carried between calls and
     updated in place; ``sensor_model`` = (noise, err, mstate) (rt_sim/plant/sensors.py);
@@ -41,31 +40,32 @@ def fly_until_steering(k0, n, resume, loop, sensor_model, aided, fsw, plant_tabs
     tlm), filled by frame."""
     x, ideal, cmd_prev, truth_prev = loop
     noise, err, mstate = sensor_model
-    fs, cv, kick_t_s, kick_tab, kc_log = fsw
-    P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab = plant_tabs
+    fs, cv, kick_t_s, kick_tab, kc_log, wind_tab, upd_log = fsw
+    P, thrust_tab, wind_tab_truth, ca_tab, cn_tab, xcp_tab = plant_tabs
     truth, cmds, sent, tlm = out
     cmd_new = np.empty(2)
     for k in range(k0, n):
-        if not (resume and k == k0):
-            s = sent[k]
-            sensor_vector(ideal, noise, k, err, mstate, s)
-            if aided:
-                s[SV_AID_THRUST] = truth_prev[plant.T_FVAC]
-                s[SV_AID_MASS] = truth_prev[plant.T_MASS]
-            estimate_cycle(fs, s, cv, (k * FRAME_PERIOD_NS) * 1e-9)
-            if steering_due(fs):
-                return k
+        s = sent[k]
+        sensor_vector(ideal, noise, k, err, mstate, s)
+        if aided:
+            s[SV_AID_THRUST] = truth_prev[plant.T_FVAC]
+            s[SV_AID_MASS] = truth_prev[plant.T_MASS]
+        estimate_cycle(fs, s, cv, (k * FRAME_PERIOD_NS) * 1e-9)
+        if steering_due(fs):
+            steering_cycle(fs, cv, kick_tab, wind_tab, upd_log)
         control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm[k])
         cmd_new[0] = cv[S.C_CMD]
         cmd_new[1] = cv[S.C_CMD + 1]
         x_new, ideal_new, truth_new = plant.plant_frame(x, k, cmd_prev, cmd_new, P, thrust_tab,
-                                                        wind_tab, ca_tab, cn_tab, xcp_tab)
+                                                        wind_tab_truth, ca_tab, cn_tab, xcp_tab)
         x[:] = x_new
         ideal[:] = ideal_new
         truth_prev[:] = truth_new
         truth[k] = truth_new
         cmds[k] = cmd_new
         cmd_prev[:] = cmd_new
+        if fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP:
+            return k + 1
     return n
 
 
@@ -78,13 +78,11 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
     out = (st.truth, st.cmds, st.sent, tlm)
     fsw_state, tabs = fsw.kernel_state(), model.kernel_tables()
     aided = bool(scn["fsw.true_thrust_mass"])
-    k, resume, interrupted = 0, False, False
+    k, interrupted = 0, False
     try:
         while k < n:
-            k = fly_until_steering(k, n, resume, loop, sensor_model, aided, fsw_state, tabs, out)
-            if k < n:
-                fsw.steering_cycle()
-                resume = True
+            k = fly_frames(k, n, loop, sensor_model, aided, fsw_state, tabs, out)
+            fsw.drain_updates()
     except BaseException as exc:        # Ctrl-C, also from inside a numba kernel
         if not is_interrupt(exc):
             raise

@@ -41,7 +41,7 @@ class InProcessPort:
         return self.rows[:n]
 
     def predictive_updates(self) -> list:
-        return list(getattr(self.fsw.steering, "updates", []))
+        return list(self.fsw.predictive_updates())
 
 
 class LinkPort:

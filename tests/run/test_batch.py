@@ -17,6 +17,11 @@ CASES = {
                                                       "wind.direction": "head",
                                                       "fsw.steering": "logarithmic"}),
     "exponential, short": ("nominal", {"fsw.steering": "exponential", "run.stop_s": 15.0}),
+    # an update every steering cycle: more than the update log holds between two drains
+    "Nsteer 1, option 1, altitude compensation": ("nominal", {
+        "fsw.nsteer": 1, "fsw.update_option": 1, "fsw.altitude_compensation": True}),
+    "sawtooth (the drag filter falls back), sounding": ("nominal", {
+        "propulsion.profile": "sawtooth", "fsw.wind_dol": "thesis99"}),
 }
 
 
@@ -32,10 +37,21 @@ def test_fused_equals_stepwise(name):
     assert sorted(fused.fsw) == sorted(step.fsw)
     for k in fused.fsw:
         assert np.array_equal(fused.fsw[k], step.fsw[k], equal_nan=True), k
-    assert len(fused.predictive_updates) == len(step.predictive_updates)
+    assert fused.predictive_updates == step.predictive_updates
     drop = {"wall_s", "realtime_factor"}
     assert {k: v for k, v in fused.summary.items() if k not in drop} == \
         {k: v for k, v in step.summary.items() if k not in drop}
+
+
+def test_the_update_log_is_drained_whole():
+    """Nsteer 1: an update every steering cycle, several update logs' worth (state.UPD_CAP),
+    each at its own point-A time, one steering period apart, in the fused loop as stepwise."""
+    from flight_sw import state as S
+    rec = fly_batch(load_scenario("nominal", {"fsw.nsteer": 1}))
+    t_a = np.array([u.t_a_s for u in rec.predictive_updates])
+    assert len(t_a) > 3 * S.UPD_CAP
+    assert t_a[0] == pytest.approx(12.0, abs=0.011)
+    assert np.allclose(np.diff(t_a), 0.1)
 
 
 def test_fused_flight_sends_what_the_scenario_asks():
