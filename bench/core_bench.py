@@ -14,6 +14,7 @@ from numba import njit
 from flight_sw import vehicle_model as vm
 from flight_sw.core import FlightSoftware
 from flight_sw.predictor import RK4, predictive_update
+from flight_sw.wind_dol import NO_WIND
 from rt_sim.plant import kernel as plant
 from links.messages import N_SENSOR_VECTOR, unflatten_sensor
 from rt_sim.run.flight import fly_batch, fly_batch_stepwise
@@ -77,7 +78,7 @@ def plant_benchmarks(results: list) -> None:
 
 def fsw_benchmarks(results: list) -> None:
     ref_state = (2700.0, np.radians(60.0), 30000.0, 560.0, 101020.0)
-    args = (*ref_state, vm.NOMINAL_THRUST_TABLE, 1200.0, 0.1, RK4, 1.0, 1.0, 0.2)
+    args = (*ref_state, vm.NOMINAL_THRUST_TABLE, 1200.0, 0.1, RK4, 1.0, 1.0, 0.2, 0.0, NO_WIND)
     predictive_update(*args)
     reps = 200
     t_upd = _best(lambda: [predictive_update(*args) for _ in range(reps)]) / reps

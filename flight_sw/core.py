@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -28,9 +29,9 @@ from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
 from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
-from flight_sw.launch import (KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS, T_KICK_S,
-                              T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row, kick_value,
-                              retarget_level)
+from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
+                              T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
+                              kick_value, retarget_level)
 from flight_sw.navigation import nav_cycle, wrap_pi
 from flight_sw.predictive import PredictiveUpdate, init_predictive_state, predictive_step
 from flight_sw.predictor import scaled_table
@@ -186,6 +187,18 @@ def _telemetry(fs, cv, tlm):
     for i in range(S.N_TLM):
         j = S.TLM_SLOT[i]
         tlm[i] = cv[j] if S.TLM_FROM_CV[i] else fs[j]
+
+
+def compile_cycle_kernels(parts: tuple[str, ...] = ("estimate", "control", "steering")) -> None:
+    """Compile (or load) the cycle's kernels for a flight's argument types, without flying:
+    ``rtsim compile`` shares them out between two processes (rt_sim/run/flight.py)."""
+    fs, cv, kick_t_s, kick_tab, kc_log, wtab, upd_log = FlightSoftware.placeholder_kernel_state()
+    args = {"estimate": (estimate_cycle, (fs, np.empty(N_SENSOR_VECTOR), cv, 0.0)),
+            "control": (control_cycle, (fs, cv, kick_t_s, kick_tab, kc_log, np.empty(S.N_TLM))),
+            "steering": (steering_cycle, (fs, cv, kick_tab, wtab, upd_log))}
+    for part in parts:
+        kernel, sample = args[part]
+        kernel.compile(tuple(numba.typeof(a) for a in sample))
 
 
 # the burn's mean thrust ratio flown only where a motor has one (a warm-up's synthetic frames
@@ -345,6 +358,13 @@ class FlightSoftware:
                            (0.0, c, 0.0, s_))
             spare.step(imu, nav, k)
         spare.predictive_updates()
+
+    @staticmethod
+    def placeholder_kernel_state() -> tuple:
+        """Arrays of the types ``kernel_state`` has, without the prelaunch computations: what
+        compiling the kernels ahead of a flight needs (``compile_cycle_kernels``)."""
+        return (S.new_state(), S.new_cycle_values(), np.zeros(2), np.zeros((1, 2, KT_GAMMA + 2)),
+                KC_LOG_SCHEDULE, NO_WIND, np.zeros((S.UPD_CAP, S.N_UPD)))
 
     def kernel_state(self) -> tuple:
         """What the kernels take, in one tuple: (fs, cv, kick_t_s, kick_tab, kc_log, wind_tab,

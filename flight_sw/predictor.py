@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flight_sw.wind_dol import NO_WIND, air_relative, wind_at
+from flight_sw.wind_dol import air_relative, wind_at
 from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
                                      density_est, fraction_burned, interp,
                                      nominal_thrust_at_mass, pressure_est)
@@ -98,7 +98,7 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
 
 
 @njit(cache=True)
-def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab=NO_WIND):
+def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab):
     """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
     tau = 0.0
     while tau < tau_end - 1e-12:
@@ -134,7 +134,7 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab=
 
 
 @njit(cache=True)
-def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab=NO_WIND):
+def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab):
     """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
     air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
     tau_bo = min(tab[tab.shape[0] - 1, 0], MAX_FORECAST_S)
@@ -147,7 +147,7 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab=NO_
 
 @njit(cache=True)
 def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
-                      p_scale, delay_s, kg=0.0, wtab=NO_WIND):
+                      p_scale, delay_s, kg, wtab):
     """One predictive update at point A (Sec. 3.3.1, steps 1-8).
 
     Returns (gamma_sim1, gamma_sim2, Q1, Q2, H1, H2, gamma_simA, gamma_simB, H_B, KB, K_H).

@@ -27,6 +27,7 @@ from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_LAUNCH, KT_T_HOLD, KT
                               KT_KB, KT_THETA_0, PROGRAMS, T_KICK_S, KickProgram,
                               kick_theta_cmd)
 from flight_sw.predictor import RK4, integrate, predict_burnout, scaled_table
+from flight_sw.wind_dol import NO_WIND
 
 RAIL_LENGTH_FT = 30.0         # the launcher, known to the flight software
 KICK_STEP_S = 0.01
@@ -117,7 +118,7 @@ class Reference:
 
 def _zero_alpha_q(v, gam, alt, m, nom_tab, q_des_unused=None):
     tab = scaled_table(nom_tab, m, 1.0)
-    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0)[3]
+    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)[3]
 
 
 def _secant(fun, x0, x1, tol, iters=30):
@@ -234,7 +235,7 @@ def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targe
         seg = stab.copy()
         seg[:, 0] -= taus[i - 1]
         state = integrate(state[0], state[1], state[2], state[3], seg, taus[i] - taus[i - 1],
-                          0.1, RK4, 1.0, 1.0)
+                          0.1, RK4, 1.0, 1.0, NO_WIND)
         gams.append(state[1])
         vels.append(state[0])
         alts.append(state[2])

@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flight_sw.config import FswConfig
-from flight_sw.core import FlightSoftware
+from flight_sw.core import FlightSoftware, compile_cycle_kernels
 from links.messages import FRAME_S, frame_time_s
 from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
-from rt_sim.run.fused import fly_fused
+from rt_sim.run.fused import fly_fused, fused_args, fused_kernel
 from rt_sim.run.loop import LoopResult, TruthSource, frames_to_fly, run_frames, warm_up_kernels
 from rt_sim.run.ports import InProcessPort
 from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
@@ -104,35 +104,46 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
                         timing, res.sensors)
 
 
-def _warm_flight_software() -> None:
-    """The flight software's kernels under each steering law (its own warm-up)."""
+def _warm_flight_software(parts: tuple[str, ...] = ()) -> None:
+    """The flight software's cycle kernels ``parts`` (core.compile_cycle_kernels), then its
+    prelaunch computations and its own warm-up under each steering law."""
+    compile_cycle_kernels(parts)
     for steering in ("predictive", "logarithmic", "exponential"):
         FlightSoftware(FswConfig.from_options({"fsw.steering": steering})).warm_up()
+
+
+def _compile_fused(scn: Scenario) -> None:
+    """The fused loop's kernel for ``scn``'s argument types, without flying (no prelaunch)."""
+    model = build_truth_model(scn)
+    fused_kernel(fused_args(scn, model, FlightSoftware.placeholder_kernel_state(), 2))
 
 
 def compile_kernels() -> float:
     """Compile (or load) every numba kernel any flight uses, into the cache; returns seconds.
 
     ``make setup`` runs it (``rtsim compile``), so the first ``make run`` starts flying within
-    seconds: the plant's frame-loop kernels, the flight software's under each steering law
-    (its own warm-up), and the fused batch loop (a short noisy flight past the first
-    predictive update). The plant's and the flight software's kernels share none, so with a
-    second core the flight software's compile in a second process meanwhile (cold: about 9 s
-    for the plant's, 14 s for the flight software's), and this one goes on to the fused loop,
-    compiling what of the flight software it needs and the other has not cached yet. numba
-    writes each cache file whole (a temporary file, then a rename), so the two cannot corrupt
-    the cache: at worst a kernel is compiled twice, or a signature one of them added is
-    dropped and compiled again at its first use, before that flight's clock starts."""
+    seconds: the plant's frame-loop kernels, the flight software's (its cycle's kernels, its
+    prelaunch computations and its own warm-up under each steering law), and the fused batch
+    loop, then a short noisy flight past the first predictive update that loads them all.
+    With a second core a second process takes a share, so that neither compiles what the
+    other does: that one the control and steering cycles, then the prelaunch and the warm-ups
+    (which load the rest); this one the plant's kernels (cold: ~10 s), the estimate cycle and
+    the fused loop (which links the plant's and the 100 Hz cycle's kernels; the steering cycle
+    it calls by address). numba writes each cache file whole (a temporary file, then a
+    rename), so the two cannot corrupt the cache: at worst a kernel is compiled twice, or a
+    signature one of them added is dropped and compiled again at its first use, before that
+    flight's clock starts."""
     t0 = time.perf_counter()
     scn = load_scenario("nominal", ["sensors.noise=realistic", "run.stop_s=12.5"])
     if (os.cpu_count() or 1) > 1:
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
-            fsw = pool.submit(_warm_flight_software)
+            fsw = pool.submit(_warm_flight_software, ("control", "steering"))
             warm_up_kernels(scn, build_truth_model(scn))
-            fly_batch(scn)
+            compile_cycle_kernels(("estimate",))
+            _compile_fused(scn)
             fsw.result()
     else:
         warm_up_kernels(scn, build_truth_model(scn))
-        _warm_flight_software()
-        fly_batch(scn)
+        _warm_flight_software(("estimate", "control", "steering"))
+    fly_batch(scn)
     return time.perf_counter() - t0

@@ -9,12 +9,17 @@ calling the same kernels in the same order:
   sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [every 10th frame:
   flight_sw.core.steering_cycle] -> flight_sw.core.control_cycle -> plant.plant_frame
 
+The steering cycle comes in as an argument, a first-class function (numba calls it through
+its address): linked in, the predictor under it would be compiled again into this kernel, ~2 s
+of a fresh machine's first compile for a call ten times slower than a frame's. So the kernel
+has an explicit signature, the types of a flight's arguments (``fused_kernel``).
+
 so a fused flight is bit-identical to a stepwise one (tests/run/test_batch.py), and to lockstep.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof, types
 
 from flight_sw import state as S
 from flight_sw.core import (FlightSoftware, control_cycle, estimate_cycle, steering_cycle,
@@ -28,8 +33,7 @@ from rt_sim.run.loop import LoopResult, LoopStart
 from rt_sim.scenario import Scenario
 
 
-@njit(cache=True)
-def fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out):
+def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
     """Fly frames k0.. until n, or until the flight software's update log is full: return the
     next frame to fly (n: the flight is done; less: drain the log and call again from there).
 
@@ -37,7 +41,7 @@ def fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out):
     updated in place; ``sensor_model`` = (noise, err, mstate) (rt_sim/plant/sensors.py);
     ``fsw`` = ``FlightSoftware.kernel_state()`` (its own state vectors and tables, updated in
     place); ``plant_tabs`` = ``TruthModel.kernel_tables()``; ``out`` = (truth, cmds, sent,
-    tlm), filled by frame."""
+    tlm), filled by frame; ``steer`` = flight_sw.core.steering_cycle."""
     x, ideal, cmd_prev, truth_prev = loop
     noise, err, mstate = sensor_model
     fs, cv, kick_t_s, kick_tab, kc_log, wind_tab, upd_log = fsw
@@ -52,7 +56,7 @@ def fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out):
             s[SV_AID_MASS] = truth_prev[plant.T_MASS]
         estimate_cycle(fs, s, cv, (k * FRAME_PERIOD_NS) * 1e-9)
         if steering_due(fs):
-            steering_cycle(fs, cv, kick_tab, wind_tab, upd_log)
+            steer(fs, cv, kick_tab, wind_tab, upd_log)
         control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm[k])
         cmd_new[0] = cv[S.C_CMD]
         cmd_new[1] = cv[S.C_CMD + 1]
@@ -69,19 +73,42 @@ def fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out):
     return n
 
 
-def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> LoopResult:
-    """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
+_KERNELS: dict = {}
+
+
+def fused_kernel(args: tuple):
+    """The fused loop compiled (or loaded) for these arguments' types (``_fly_frames``'s but
+    ``steer``), once per process."""
+    arg_types = tuple(typeof(a) for a in args)
+    kern = _KERNELS.get(arg_types)
+    if kern is None:
+        fs, cv, _t, kick_tab, _kc, wind_tab, upd_log = args[5]
+        steer = types.FunctionType(types.void(*(typeof(a) for a in (fs, cv, kick_tab, wind_tab,
+                                                                    upd_log))))
+        kern = _KERNELS[arg_types] = njit(types.int64(*arg_types, steer), cache=True)(_fly_frames)
+    return kern
+
+
+def fused_args(scn: Scenario, model: TruthModel, fsw_state: tuple, n: int) -> tuple:
+    """The fused loop's arguments but the steering cycle, for a flight of ``n`` frames from
+    frame 0: (k0, n, loop, sensor_model, aided, fsw, plant_tabs, out)."""
     st = LoopStart.of(scn, model, n)
     tlm = np.empty((n, S.N_TLM))
-    loop = (st.x, st.ideal, st.cmd_prev, st.truth_prev)
-    sensor_model = (st.sensors.noise, st.sensors.err, st.sensors.state)
-    out = (st.truth, st.cmds, st.sent, tlm)
-    fsw_state, tabs = fsw.kernel_state(), model.kernel_tables()
-    aided = bool(scn["fsw.true_thrust_mass"])
+    return (0, n, (st.x, st.ideal, st.cmd_prev, st.truth_prev),
+            (st.sensors.noise, st.sensors.err, st.sensors.state),
+            bool(scn["fsw.true_thrust_mass"]), fsw_state, model.kernel_tables(),
+            (st.truth, st.cmds, st.sent, tlm))
+
+
+def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> LoopResult:
+    """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
+    args = fused_args(scn, model, fsw.kernel_state(), n)
+    kern = fused_kernel(args)
+    _k0, _n, _loop, _sm, _aided, _fsw, _tabs, (truth, cmds, sent, tlm) = args
     k, interrupted = 0, False
     try:
         while k < n:
-            k = fly_frames(k, n, loop, sensor_model, aided, fsw_state, tabs, out)
+            k = kern(k, *args[1:], steering_cycle)
             fsw.drain_updates()
     except BaseException as exc:        # Ctrl-C, also from inside a numba kernel
         if not is_interrupt(exc):
@@ -89,5 +116,5 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
         interrupted = True
     columns = {name: tlm[:k, S.TLM_NAMES.index(name)].copy() for name in fsw.tlm_names}
     zeros = np.zeros(k, dtype=np.int64)
-    return LoopResult(st.truth[:k], st.cmds[:k], columns, np.zeros(k, dtype=bool), zeros,
-                      zeros.copy(), k, interrupted, None, st.sent[:k])
+    return LoopResult(truth[:k], cmds[:k], columns, np.zeros(k, dtype=bool), zeros,
+                      zeros.copy(), k, interrupted, None, sent[:k])

@@ -33,6 +33,7 @@ from flight_sw import vehicle_model as vm
 from flight_sw.core import reference_for
 from flight_sw.predictor import INTEGRATORS as PREDICTOR_METHODS
 from flight_sw.predictor import predict_burnout, scaled_table
+from flight_sw.wind_dol import NO_WIND
 from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.run.flight import fly_batch
 from rt_sim.run.summary import estimate_errors
@@ -101,11 +102,12 @@ def integrator_errors(t0_s: float) -> dict[float, dict[str, float]]:
     m = tab_nom[1, 2] - tab_nom[1, 1] * (ref.times_s[i] - tab_nom[1, 0]) / (vm.ISP_S * vm.G_FPS2)
     v, g, h = float(ref.vel_fps[i]), float(ref.gamma_rad[i]), float(ref.alt_ft[i])
     tab = scaled_table(tab_nom, m, 1.0)
-    q_ref = predict_burnout(v, g, h, m, tab, 0.1, PREDICTOR_METHODS["rk4"], 1.0, 1.0)[3]
+    q_ref = predict_burnout(v, g, h, m, tab, 0.1, PREDICTOR_METHODS["rk4"], 1.0, 1.0,
+                            NO_WIND)[3]
     out = {}
     for step in (0.1, 0.5, 1.0, 2.0):
         out[step] = {name: float(predict_burnout(v, g, h, m, tab, step, PREDICTOR_METHODS[name],
-                                                 1.0, 1.0)[3] - q_ref)
+                                                 1.0, 1.0, NO_WIND)[3] - q_ref)
                      for name, _ in INTEGRATORS}
     return out
 

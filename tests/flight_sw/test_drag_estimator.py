@@ -7,6 +7,7 @@ import pytest
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig, OptionError
 from flight_sw.drag_estimator import DragScaleEstimator, pressure_fine
+from flight_sw.wind_dol import NO_WIND
 
 
 def test_option_default_adaptive_and_checked():
@@ -235,6 +236,6 @@ def test_a_forecast_without_thrust_ends():
     from flight_sw.predictor import MAX_FORECAST_S, RK4, predict_burnout, scaled_table
     tab = scaled_table(vm.NOMINAL_THRUST_TABLE, 700.0, 0.0)
     assert tab[-1, 0] > 1e9
-    v, _g, h, q = predict_burnout(1500.0, 1.2, 20_000.0, 700.0, tab, 0.1, RK4, 1.0, 1.0)
+    v, _g, h, q = predict_burnout(1500.0, 1.2, 20_000.0, 700.0, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)
     assert math.isfinite(v) and math.isfinite(h) and math.isfinite(q)
     assert MAX_FORECAST_S > 2 * vm.NOMINAL_THRUST_TABLE[-1, 0]

@@ -37,8 +37,7 @@ def test_the_predictor_targets_the_air_relative_q():
     air-relative Q at burnout, a head wind raises it, and by about the air speed's square."""
     v, g, h, m = _state_at_30s()
     tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0)
-    calm = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0)
-    assert predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND) == calm
+    calm = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)
     q = {}
     for d in ("tail", "head"):
         wtab = sounding_table("thesis99", d)
