@@ -82,11 +82,14 @@ def fused_kernel(args: tuple):
     arg_types = tuple(typeof(a) for a in args)
     kern = _KERNELS.get(arg_types)
     if kern is None:
-        fs, cv, _t, kick_tab, _kc, wind_tab, upd_log = args[5]
-        steer = types.FunctionType(types.void(*(typeof(a) for a in (fs, cv, kick_tab, wind_tab,
-                                                                    upd_log))))
+        steer = types.FunctionType(types.void(*_steering_types(args)))
         kern = _KERNELS[arg_types] = njit(types.int64(*arg_types, steer), cache=True)(_fly_frames)
     return kern
+
+
+def _steering_types(args: tuple) -> tuple:
+    fs, cv, _t, kick_tab, _kc, wind_tab, upd_log = args[5]
+    return tuple(typeof(a) for a in (fs, cv, kick_tab, wind_tab, upd_log))
 
 
 def fused_args(scn: Scenario, model: TruthModel, fsw_state: tuple, n: int) -> tuple:
@@ -104,6 +107,10 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
     """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
     args = fused_args(scn, model, fsw.kernel_state(), n)
     kern = fused_kernel(args)
+    # the steering cycle loaded under the key a Python call caches it by (its argument
+    # types), so that handing it over as a function finds it in memory instead of compiling
+    # it again under the function type's key (~1 s on a fresh machine)
+    steering_cycle.compile(_steering_types(args))
     _k0, _n, _loop, _sm, _aided, _fsw, _tabs, (truth, cmds, sent, tlm) = args
     k, interrupted = 0, False
     try:
