@@ -28,18 +28,19 @@ from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alp
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
+from flight_sw.drag_estimator import drag_kg
 from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
                               T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
                               kick_value, retarget_level)
 from flight_sw.navigation import nav_cycle, wrap_pi
-from flight_sw.predictive import PredictiveUpdate, init_predictive_state, predictive_step
+from flight_sw.predictive import (PredictiveUpdate, init_predictive_state, predictive_step,
+                                  update_log_full)
 from flight_sw.predictor import scaled_table
 from flight_sw.prelaunch import build_reference, stored_kick_table
 from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
                                    thrust_mass_update)
-from flight_sw.drag_estimator import drag_kg
 from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
 from flight_sw.wind_dol import NO_WIND, air_relative, sounding_table, wind_at
 from flight_sw.wind_estimator import air_speed, wind_update
@@ -189,18 +190,6 @@ def _telemetry(fs, cv, tlm):
         tlm[i] = cv[j] if S.TLM_FROM_CV[i] else fs[j]
 
 
-def compile_cycle_kernels(parts: tuple[str, ...] = ("estimate", "control", "steering")) -> None:
-    """Compile (or load) the cycle's kernels for a flight's argument types, without flying:
-    ``rtsim compile`` shares them out between two processes (rt_sim/run/flight.py)."""
-    fs, cv, kick_t_s, kick_tab, kc_log, wtab, upd_log = FlightSoftware.placeholder_kernel_state()
-    args = {"estimate": (estimate_cycle, (fs, np.empty(N_SENSOR_VECTOR), cv, 0.0)),
-            "control": (control_cycle, (fs, cv, kick_t_s, kick_tab, kc_log, np.empty(S.N_TLM))),
-            "steering": (steering_cycle, (fs, cv, kick_tab, wtab, upd_log))}
-    for part in parts:
-        kernel, sample = args[part]
-        kernel.compile(tuple(numba.typeof(a) for a in sample))
-
-
 # the burn's mean thrust ratio flown only where a motor has one (a warm-up's synthetic frames
 # gave 0: no thrust in the forecast)
 MEAN_KB_RANGE = (0.5, 1.5)
@@ -327,7 +316,7 @@ class FlightSoftware:
             fs[S.LAW_K:S.LAW_K + 3] = ((ref.gamma_kickf, ref.log_slope, 0.0)
                                        if cfg.steering == "logarithmic" else
                                        (ref.gamma_kickf, ref.exp_gamma_cmdf, ref.exp_ks))
-        self.upd_log = np.zeros((S.UPD_CAP, S.N_UPD))
+        self.upd_log = S.new_update_log()
         self._updates: list[PredictiveUpdate] = []
         self.cv = S.new_cycle_values()
         self.tlm_row = np.full(S.N_TLM, math.nan)
@@ -364,7 +353,7 @@ class FlightSoftware:
         """Arrays of the types ``kernel_state`` has, without the prelaunch computations: what
         compiling the kernels ahead of a flight needs (``compile_cycle_kernels``)."""
         return (S.new_state(), S.new_cycle_values(), np.zeros(2), np.zeros((1, 2, KT_GAMMA + 2)),
-                KC_LOG_SCHEDULE, NO_WIND, np.zeros((S.UPD_CAP, S.N_UPD)))
+                KC_LOG_SCHEDULE, NO_WIND, S.new_update_log())
 
     def kernel_state(self) -> tuple:
         """What the kernels take, in one tuple: (fs, cv, kick_t_s, kick_tab, kc_log, wind_tab,
@@ -386,7 +375,7 @@ class FlightSoftware:
         estimate_cycle(fs, sens, self.cv, t_s)
         if steering_due(fs):
             steering_cycle(fs, self.cv, self.kick_tab, self.wind_tab, self.upd_log)
-            if fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP:
+            if update_log_full(fs):
                 self.drain_updates()
         control_cycle(fs, self.cv, self.kick_t_s, self.kick_tab, self.kc_log, self.tlm_row)
         return float(self.cv[S.C_CMD]), float(self.cv[S.C_CMD + 1])
@@ -412,3 +401,15 @@ class FlightSoftware:
         if self.fs[S.UPD_COUNT] != self.fs[S.UPD_DRAINED]:
             self.drain_updates()
         return self._updates
+
+
+def compile_cycle_kernels(parts: tuple[str, ...] = ("estimate", "control", "steering")) -> None:
+    """Compile (or load) the cycle's kernels for a flight's argument types, without flying:
+    ``rtsim compile`` shares them out between two processes (rt_sim/run/flight.py)."""
+    fs, cv, kick_t_s, kick_tab, kc_log, wtab, upd_log = FlightSoftware.placeholder_kernel_state()
+    args = {"estimate": (estimate_cycle, (fs, np.empty(N_SENSOR_VECTOR), cv, 0.0)),
+            "control": (control_cycle, (fs, cv, kick_t_s, kick_tab, kc_log, np.empty(S.N_TLM))),
+            "steering": (steering_cycle, (fs, cv, kick_tab, wtab, upd_log))}
+    for part in parts:
+        kernel, sample = args[part]
+        kernel.compile(tuple(numba.typeof(a) for a in sample))

@@ -92,7 +92,7 @@ SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sig
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
 GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit
 KD_PLAUSIBLE = 3.0 * SIGMA_KD   # a drag factor beyond its prior's 3 sigma: not drag
-GATE_WINDOW = 20             # steering cycles (2 s) ...
+GATE_WINDOW = S.DE_WINDOW    # steering cycles (2 s; 20, the state's ring) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 
 
@@ -154,16 +154,12 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     for i in range(GATE_WINDOW):
         recent += fs[S.DE_RECENT + i]
     if recent > MAX_MISFITS:
-        fs[S.DE_FELL_BACK] = 1.0
-        fs[S.DE_FALLBACK_T] = t_s
-        return drag_kd(fs)
+        return _fall_back(fs, t_s)
     k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain
     kd_new = t2 + k2 * innov
     if abs(kd_new - 1.0) > KD_PLAUSIBLE:
         # a thrust trace of another shape than level + gradient, too slow for the gate
-        fs[S.DE_FELL_BACK] = 1.0
-        fs[S.DE_FALLBACK_T] = t_s
-        return drag_kd(fs)
+        return _fall_back(fs, t_s)
     fs[S.DE_THETA] = t0 + k0 * innov
     fs[S.DE_THETA + 1] = t1 + k1 * innov
     fs[S.DE_THETA + 2] = kd_new
@@ -172,6 +168,15 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     fs[P + 3], fs[P + 4], fs[P + 5] = p10 - k1 * ph0, p11 - k1 * ph1, p12 - k1 * ph2
     fs[P + 6], fs[P + 7], fs[P + 8] = p20 - k2 * ph0, p21 - k2 * ph1, p22 - k2 * ph2
     fs[S.DE_N_UPDATES] += 1.0
+    return drag_kd(fs)
+
+
+@njit(cache=True)
+def _fall_back(fs, t_s):
+    """The model does not fit this flight: the filter stops for good, KD is 1 (the stored
+    drag) from ``t_s`` on; returns it."""
+    fs[S.DE_FELL_BACK] = 1.0
+    fs[S.DE_FALLBACK_T] = t_s
     return drag_kd(fs)
 
 

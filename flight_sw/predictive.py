@@ -12,7 +12,7 @@ Optional altitude compensation: gamma_c = gamma_p - K_H (H - H_p) (Eq. 3.12).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
@@ -42,6 +42,17 @@ class PredictiveUpdate:
     kb: float
     k_h: float
     t_burnout_s: float
+
+
+if len(fields(PredictiveUpdate)) != S.N_UPD:
+    raise ImportError(f"PredictiveUpdate has {len(fields(PredictiveUpdate))} fields, the update "
+                      f"log's rows {S.N_UPD} (state.U_*)")
+
+
+@njit(cache=True)
+def update_log_full(fs):
+    """Has the update log no free row (state.UPD_CAP since the last drain)?"""
+    return fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP
 
 
 def init_predictive_state(fs: np.ndarray, cfg: FswConfig) -> None:

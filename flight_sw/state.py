@@ -91,7 +91,8 @@ DE_N_MISFITS = _block(1)
 DE_FELL_BACK = _block(1)  # the model was found not to fit: KD is 1 from then on
 DE_FALLBACK_T = _block(1)  # ... at this time, s
 DE_N_RECENT = _block(1)   # measurements so far (the window below is a ring)
-DE_RECENT = _block(20)    # misfit (1) or not (0), the latest GATE_WINDOW
+DE_WINDOW = 20            # the model check's window, steering cycles (drag_estimator.GATE_WINDOW)
+DE_RECENT = _block(DE_WINDOW)  # misfit (1) or not (0), the latest DE_WINDOW
 # predictive: configuration (Sec. 3.3, fsw.*), then state; GAMMA_P above is gamma_p
 PS_NSTEER = _block(1)
 PS_COUNT_DELAY = _block(1)
@@ -225,3 +226,8 @@ def new_state() -> np.ndarray:
 
 def new_cycle_values() -> np.ndarray:
     return np.zeros(N_CV)
+
+
+def new_update_log() -> np.ndarray:
+    """UPD_CAP predictive updates (U_* columns) between two drains (core.FlightSoftware)."""
+    return np.zeros((UPD_CAP, N_UPD))

@@ -24,6 +24,7 @@ from numba import njit, typeof, types
 from flight_sw import state as S
 from flight_sw.core import (FlightSoftware, control_cycle, estimate_cycle, steering_cycle,
                             steering_due)
+from flight_sw.predictive import update_log_full
 from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
 from links.realtime import is_interrupt
 from rt_sim.plant import kernel as plant
@@ -68,7 +69,7 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
         truth[k] = truth_new
         cmds[k] = cmd_new
         cmd_prev[:] = cmd_new
-        if fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP:
+        if update_log_full(fs):
             return k + 1
     return n
 
@@ -111,7 +112,7 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
     # types), so that handing it over as a function finds it in memory instead of compiling
     # it again under the function type's key (~1 s on a fresh machine)
     steering_cycle.compile(_steering_types(args))
-    _k0, _n, _loop, _sm, _aided, _fsw, _tabs, (truth, cmds, sent, tlm) = args
+    truth, cmds, sent, tlm = args[-1]
     k, interrupted = 0, False
     try:
         while k < n:
