@@ -74,23 +74,46 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
     return n
 
 
-_KERNELS: dict = {}
+_KERNELS: dict = {}          # _type_key(args) -> the fused loop compiled for those types
+_STEERING_LOADED: set = set()   # _type_key(fsw state)s the steering cycle is loaded for
+
+
+def _type_key(a):
+    """What numba's type of ``a`` depends on, for arrays, scalars and tuples of them: a cheap
+    key (numba.typeof costs ~15 us an array, half a millisecond a flight's arguments)."""
+    if isinstance(a, tuple):
+        return tuple(_type_key(x) for x in a)
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype.num, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    return type(a)
 
 
 def fused_kernel(args: tuple):
     """The fused loop compiled (or loaded) for these arguments' types (``_fly_frames``'s but
     ``steer``), once per process."""
-    arg_types = tuple(typeof(a) for a in args)
-    kern = _KERNELS.get(arg_types)
+    key = _type_key(args)
+    kern = _KERNELS.get(key)
     if kern is None:
         steer = types.FunctionType(types.void(*_steering_types(args)))
-        kern = _KERNELS[arg_types] = njit(types.int64(*arg_types, steer), cache=True)(_fly_frames)
+        kern = _KERNELS[key] = njit(types.int64(*(typeof(a) for a in args), steer),
+                                    cache=True)(_fly_frames)
     return kern
 
 
 def _steering_types(args: tuple) -> tuple:
     fs, cv, _t, kick_tab, _kc, wind_tab, upd_log = args[5]
     return tuple(typeof(a) for a in (fs, cv, kick_tab, wind_tab, upd_log))
+
+
+def _load_steering(args: tuple) -> None:
+    """The steering cycle loaded under the key a Python call caches it by (its argument
+    types), so that handing it over as a function finds it in memory instead of compiling it
+    again under the function type's key (~1 s on a fresh machine); once per process."""
+    key = _type_key(args[5])
+    if key not in _STEERING_LOADED:
+        steering_cycle.compile(_steering_types(args))
+        _STEERING_LOADED.add(key)
 
 
 def fused_args(scn: Scenario, model: TruthModel, fsw_state: tuple, n: int) -> tuple:
@@ -108,10 +131,7 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
     """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
     args = fused_args(scn, model, fsw.kernel_state(), n)
     kern = fused_kernel(args)
-    # the steering cycle loaded under the key a Python call caches it by (its argument
-    # types), so that handing it over as a function finds it in memory instead of compiling
-    # it again under the function type's key (~1 s on a fresh machine)
-    steering_cycle.compile(_steering_types(args))
+    _load_steering(args)
     truth, cmds, sent, tlm = args[-1]
     k, interrupted = 0, False
     try:
@@ -122,7 +142,8 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
         if not is_interrupt(exc):
             raise
         interrupted = True
-    columns = {name: tlm[:k, S.TLM_NAMES.index(name)].copy() for name in fsw.tlm_names}
+    by_name = np.ascontiguousarray(tlm[:k].T)      # one copy, a row per name
+    columns = {name: by_name[S.TLM_NAMES.index(name)] for name in fsw.tlm_names}
     zeros = np.zeros(k, dtype=np.int64)
     return LoopResult(truth[:k], cmds[:k], columns, np.zeros(k, dtype=bool), zeros,
                       zeros.copy(), k, interrupted, None, sent[:k])
