@@ -15,6 +15,7 @@ from flight_sw import vehicle_model as vm
 from flight_sw.core import FlightSoftware
 from flight_sw.predictor import RK4, predictive_update
 from flight_sw.wind_dol import NO_WIND
+from links.jit import KERNEL
 from rt_sim.plant import kernel as plant
 from links.messages import N_SENSOR_VECTOR, unflatten_sensor
 from rt_sim.run.flight import fly_batch, fly_batch_stepwise
@@ -32,7 +33,7 @@ def _best(fn, repeat=5):
     return min(times)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _trivial_frames(x, n, stages):
     """Baseline: the same RK4 bookkeeping (``stages`` = steps a frame x 4 stages, 24 states) on
     dx = -x."""

@@ -19,6 +19,7 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw.vehicle_model import REF_AREA_FT2
+from links.jit import KERNEL
 
 K_ST = 0.5          # 1/s
 K_INT = 0.5         # 1/s
@@ -27,7 +28,7 @@ T_GO_ZERO_S = 3.0
 FADE_S = 1.0        # the bumpless fade into the terminal phase
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def k_prime_st(qbar_psf, cn_alpha, ca, thrust_lbf, l_cp_ft, l_cg_ft, mass_slug, speed_fps):
     """Eq. D.17: alpha per unit gamma rate, s (``thrust_lbf``: F' = F - p A, Eq. B.5)."""
     qs = qbar_psf * REF_AREA_FT2
@@ -43,7 +44,7 @@ def init_alpha_command_state(fs, kst_scale: float = 1.0, qalpha_limit_deg_psf: f
     fs[S.AC_E_INT] = fs[S.AC_LAST_ERR] = fs[S.AC_LAST_KP] = fs[S.AC_LIMITED] = 0.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def alpha_command_step(fs, cv, t_s, gamma_c, gamma, speed_fps, t_go_s, in_tailoff, Ts):
     """One steering cycle: alpha_c, rad, from the vehicle estimate in ``cv`` (state.V_*)."""
     e = gamma_c - gamma

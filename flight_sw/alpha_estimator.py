@@ -18,12 +18,13 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw.navigation import wrap_pi
 from flight_sw.vehicle_model import REF_AREA_FT2
+from links.jit import KERNEL
 
 CROSSOVER_RPS = 4.0
 MIN_QBAR_PSF = 40.0       # below this the normal-force route is mostly noise and model error
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def alpha_update(fs, cv, T, dtheta_pitch, dtheta_yaw, dv_y, dv_z, nozzle_pitch, nozzle_yaw):
     """One cycle, after the rate estimator (its angular accelerations move the IMU's reading
     to the CG); navigation angles and the vehicle estimate come from the cycle values."""

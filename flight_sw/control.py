@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from flight_sw import state as S
+from links.jit import KERNEL
 
 K_FB_S = 0.25
 K_I = 0.5
@@ -38,7 +39,7 @@ def log_schedule(schedule: np.ndarray = KC_SCHEDULE) -> np.ndarray:
 KC_LOG_SCHEDULE = log_schedule()
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kc_lookup(log_tab, mass_slug):
     """K_c vs estimated mass: log K_c linear between the design points, held beyond them
     (Sec. 6.1 item 7)."""
@@ -58,12 +59,12 @@ def kc_for_mass(mass_slug: float, schedule: np.ndarray = KC_SCHEDULE) -> float:
     return kc_lookup(log_schedule(schedule), mass_slug)
 
 
-@njit(cache=True, inline='always')
+@njit(**KERNEL, inline='always')
 def _limit(x):
     return max(-NOZZLE_LIMIT_RAD, min(NOZZLE_LIMIT_RAD, x))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def attitude_control(fs, log_tab, err_p, err_y, rate_p, rate_y, mass_slug):
     """Launch maneuver: (pitch, yaw) nozzle commands from the attitude errors."""
     kc = kc_lookup(log_tab, mass_slug)
@@ -71,7 +72,7 @@ def attitude_control(fs, log_tab, err_p, err_y, rate_p, rate_y, mass_slug):
     return _limit(kc * (err_p - K_FB_S * rate_p)), _limit(kc * (err_y - K_FB_S * rate_y))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def alpha_control(fs, log_tab, T, err_p, err_y, rate_p, rate_y, mass_slug):
     """Steering phase: (pitch, yaw) nozzle commands from the alpha errors."""
     kc = kc_lookup(log_tab, mass_slug)

@@ -44,6 +44,7 @@ from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
 from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
 from flight_sw.wind_dol import NO_WIND, air_relative, sounding_table, wind_at
 from flight_sw.wind_estimator import air_speed, wind_update
+from links.jit import KERNEL
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEERING_DIVIDER,
                             SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
                             ImuFrame, NavFrame, NozzleCommand, flatten_sensor)
@@ -75,7 +76,7 @@ def reference_for(q_desired_psf: float, launch_maneuver: str = "targeted"):
 
 
 # ---- the 100 Hz kernels --------------------------------------------------------------------
-@njit(cache=True)
+@njit(**KERNEL)
 def estimate_cycle(fs, sens, cv, t_s):
     """Sensor vector (links.messages.SENSOR_FIELDS order) -> navigation angles, vehicle
     estimate, rate, alpha and wind estimates, into the cycle values ``cv`` and state ``fs``."""
@@ -115,14 +116,14 @@ def estimate_cycle(fs, sens, cv, t_s):
         cv[S.C_ALPHA + i] = fs[S.ALPHA + i]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def steering_due(fs):
     """Is this cycle (estimate done, control not yet) a steering cycle?"""
     c = int(fs[S.CYCLE])
     return c > 0 and c % STEERING_DIVIDER == 0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def flared_alpha_cmd(fs):
     """The flared-in alpha command: the latest steering change, FLARE_K tenths of the way."""
     f = fs[S.FLARE_K] / FLARE_CYCLES
@@ -131,7 +132,7 @@ def flared_alpha_cmd(fs):
     return p, y
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def set_kick_level(fs, kick_tab, kb):
     """The kick's thrust-level index for ``kb`` and the targets theta_0, gamma_kickf it gives
     on the measured launch's row (at the pitchover, and when re-targeted)."""
@@ -140,7 +141,7 @@ def set_kick_level(fs, kick_tab, kb):
     fs[S.GAMMA_KICKF] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_GAMMA_KICKF)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
     """Flare-in and control -> nozzle command (cv[C_CMD]), and the cycle's telemetry row."""
     fs[S.CYCLE] += 1.0
@@ -182,7 +183,7 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
     _telemetry(fs, cv, tlm)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _telemetry(fs, cv, tlm):
     """One row in state.TLM_NAMES order, gathered from the slots state.py names."""
     for i in range(S.N_TLM):
@@ -195,7 +196,7 @@ def _telemetry(fs, cv, tlm):
 MEAN_KB_RANGE = (0.5, 1.5)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     """The 10 Hz steering cycle, between a cycle's estimates and its control: thrust-mass
     estimate, steering (kick re-targeting | predictive | logarithmic | exponential) and the
@@ -254,7 +255,7 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     fs[S.SPEED_PREV] = speed
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def retarget_kick(fs, kick_tab, t, kb, slope, mass):
     """The kick's targets for the estimated thrust (launch.retarget_level), from
     T_RETARGET_S on; the control cycle flies them."""

@@ -63,6 +63,7 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
+from links.jit import KERNEL
 
 # Back-pressure for the drag estimator's force balance: P0 exp(-h / h's(h)), h's functionalized
 # vs altitude and exact (US 1976) at each breakpoint, as Eq. 4.4 does for density. The single
@@ -77,7 +78,7 @@ PRESS_SCALE_HEIGHT_VS_ALT = np.array([
     [95000.0, 22185.3], [100000.0, 22172.3], [120000.0, 22240.8]])
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def pressure_fine(alt_ft, scale):
     h = max(alt_ft, 0.0)
     return scale * vm.P0_PSF * math.exp(-h / vm.interp(PRESS_SCALE_HEIGHT_VS_ALT, h))
@@ -108,13 +109,13 @@ def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float 
     fs[S.DE_RECENT:S.DE_RECENT + GATE_WINDOW] = 0.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def drag_kd(fs):
     """The current drag factor: KD, or 1 (the stored drag) once the model was found not to fit."""
     return 1.0 if fs[S.DE_FELL_BACK] != 0.0 else fs[S.DE_THETA + 2]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def drag_kg(fs):
     """The thrust gradient (Eq. A.8) of the level + gradient model; 0 once the model was found
     not to fit, or before the first measurement."""
@@ -123,7 +124,7 @@ def drag_kg(fs):
     return fs[S.DE_THETA + 1]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     """One measurement (one steering cycle at ``t_s``) into the filter's slots; returns the
     new KD."""
@@ -171,7 +172,7 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     return drag_kd(fs)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _fall_back(fs, t_s):
     """The model does not fit this flight: the filter stops for good, KD is 1 (the stored
     drag) from ``t_s`` on; returns it."""

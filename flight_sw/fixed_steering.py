@@ -11,15 +11,16 @@ import math
 from numba import njit
 
 from flight_sw.launch import T_KICK_S
+from links.jit import KERNEL
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def logarithmic_gamma_c(t_s, gamma_kick, slope):
     """Eq. 5.14."""
     return gamma_kick - slope * math.log(t_s / T_KICK_S)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def exponential_gamma_c(t_s, gamma_kick, gamma_cmdf, ks):
     """Eq. 5.1."""
     return gamma_cmdf + (gamma_kick - gamma_cmdf) * math.exp(-ks * (t_s - T_KICK_S))

@@ -60,6 +60,8 @@ import numpy as np
 
 from numba import njit
 
+from links.jit import KERNEL
+
 T_KICK_S = 12.0         # launch maneuver duration (t_kick)
 K_GAMMA = 1.5           # attitude correction per unit flight-path-angle deviation
 BLEND_S = 1.0           # the correction fades in over this after the pitchover
@@ -83,7 +85,7 @@ T_RETARGET_S = (6.0, 8.0)    # the blend from the pitchover's level to the estim
 X_RETARGET = 0.7
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def retarget_level(t_s, kb_pitch, kb_now, trend, x_now):
     """The thrust level the kick flies at ``t_s`` (re-targeting, T_RETARGET_S): the pitchover's
     ``kb_pitch``, blended over to the estimate's ratio at X_RETARGET of the burn, ``kb_now``
@@ -125,7 +127,7 @@ PROGRAMS: dict[str, KickProgram] = {p.name: p for p in (
 )}
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, t_hold_s, t_pitch_s):
     """Commanded pitch attitude of the launch maneuver's program at time t_s, rad."""
     if t_s <= t_hold_s:
@@ -137,7 +139,7 @@ def kick_theta_cmd(t_s, theta_launch, theta_0, gamma_kickf, t_hold_s, t_pitch_s)
     return theta_0 + f * (gamma_kickf - theta_0)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kick_row(kick_tab, theta_launch):
     """The kick table's fractional launch row for a launch attitude (its second axis): i + w
     between rows i and i+1, clamped to the table's first and last rows."""
@@ -153,7 +155,7 @@ def kick_row(kick_tab, theta_launch):
     return i + (theta_launch - a) / (b - a)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kb_row(kick_tab, kb):
     """The kick table's fractional thrust-level index for a thrust level KB (its first axis),
     clamped to the first and last levels."""
@@ -169,7 +171,7 @@ def kb_row(kick_tab, kb):
     return i + (kb - a) / (b - a)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _corners(kb_f, row_f):
     """The four (level, launch) rows about a fractional point, and their weights."""
     i, j = int(kb_f), int(row_f)
@@ -179,7 +181,7 @@ def _corners(kb_f, row_f):
     return i, i1, j, j1, u, w
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _bilinear(v00, v01, v10, v11, u, w):
     """v at weights (u, w) between the corners v[level][launch] (_corners)."""
     a = v00 + w * (v01 - v00)
@@ -187,7 +189,7 @@ def _bilinear(v00, v01, v10, v11, u, w):
     return a + u * (b - a)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kick_value(kick_tab, kb_f, row_f, col):
     """Column ``col`` of the kick table at fractional thrust level ``kb_f`` and launch row
     ``row_f`` (bilinear)."""
@@ -196,7 +198,7 @@ def kick_value(kick_tab, kb_f, row_f, col):
                      kick_tab[i1, j1, col], u, w)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kick_attitude_cmd(t_s, gamma, theta_launch, theta_0, gamma_kickf, kick_t_s, kick_tab,
                       kb_f, row_f):
     """The program (to the targets ``theta_0``, ``gamma_kickf`` of fractional thrust level

@@ -13,10 +13,11 @@ import math
 from numba import njit
 
 from flight_sw import state as S
+from links.jit import KERNEL
 from links.messages import SV_ALT, SV_QUAT, SV_VEL
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def angles(w, a, b, c, vx, vy, vz):
     """(theta, psi, gamma, gamma_elev, chi, speed_fps) from the body-to-earth quaternion and
     the earth-relative velocity."""
@@ -38,7 +39,7 @@ def angles(w, a, b, c, vx, vy, vz):
     return theta, psi, gamma, gamma_elev, chi, speed
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def nav_cycle(sens, cv):
     """The navigation angles of sensor vector ``sens`` into the cycle values."""
     q, v = SV_QUAT, SV_VEL
@@ -53,7 +54,7 @@ def nav_cycle(sens, cv):
     cv[S.C_ALT] = sens[SV_ALT]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def wrap_pi(angle):
     """Angle difference into (-pi, pi]."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -21,6 +21,7 @@ from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig
 from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
+from links.jit import KERNEL
 
 STEER_PERIOD_S = 0.1
 
@@ -49,7 +50,7 @@ if len(fields(PredictiveUpdate)) != S.N_UPD:
                       f"log's rows {S.N_UPD} (state.U_*)")
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def update_log_full(fs):
     """Has the update log no free row (state.UPD_CAP since the last drain)?"""
     return fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP
@@ -69,7 +70,7 @@ def init_predictive_state(fs: np.ndarray, cfg: FswConfig) -> None:
     fs[S.PS_PENDING_B] = -1.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, mass_est,
                     thrust_est, drag_scale, thrust_slope, wtab):
     """One steering cycle: returns gamma_c. ``drag_scale`` is the estimated factor on the
@@ -122,7 +123,7 @@ def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, 
     return gamma_c
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est, drag_scale,
              thrust_slope, wtab):
     """Point A: the update into PS_PENDING and the log."""
@@ -144,7 +145,7 @@ def _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est, d
     fs[S.UPD_COUNT] += 1.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _mirror_last(fs):
     """The update applied last into the telemetry's slots."""
     last = S.PS_LAST

@@ -30,6 +30,7 @@ from flight_sw.wind_dol import air_relative, wind_at
 from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
                                      density_est, fraction_burned, interp,
                                      nominal_thrust_at_mass, pressure_est)
+from links.jit import KERNEL
 
 RK4 = 0
 # A forecast reaches burnout within the burn: a thrust estimate near zero would give a table
@@ -40,7 +41,7 @@ EULER = 2
 INTEGRATORS = {"rk4": RK4, "modified_euler": MODIFIED_EULER, "euler": EULER}
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def scaled_table(nom_tab, m_est, kb, kg=0.0):
     """Thrust table from the current point on: rows (tau s from now, F lbf, m slug).
 
@@ -75,7 +76,7 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
     return out
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
@@ -97,7 +98,7 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
     return dv, dg, dh, dm
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab):
     """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
     tau = 0.0
@@ -133,7 +134,7 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab)
     return v, gam, h, m
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab):
     """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
     air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
@@ -145,7 +146,7 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab):
     return vb, gb, hb, qb
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
                       p_scale, delay_s, kg, wtab):
     """One predictive update at point A (Sec. 3.3.1, steps 1-8).

@@ -28,19 +28,20 @@ from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_LAUNCH, KT_T_HOLD, KT
                               kick_theta_cmd)
 from flight_sw.predictor import RK4, integrate, predict_burnout, scaled_table
 from flight_sw.wind_dol import NO_WIND
+from links.jit import KERNEL
 
 RAIL_LENGTH_FT = 30.0         # the launcher, known to the flight software
 KICK_STEP_S = 0.01
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kick_flight(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t_pitch_s):
     """Point-mass model of the kick, attitude = program: (V, gamma, H, m) at t_end."""
     out = kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t_pitch_s)
     return out[0], out[1], out[2], out[3]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def kick_history(theta_launch, theta_0, gamma_kickf, nom_tab, t_end, t_hold_s, t_pitch_s):
     """As kick_flight, plus gamma every 0.1 s: (V, gamma, H, m, times, gammas)."""
     h = KICK_STEP_S

@@ -11,11 +11,12 @@ from __future__ import annotations
 from numba import njit
 
 from flight_sw import state as S
+from links.jit import KERNEL
 
 CROSSOVER_RPS = 4.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def rate_update(fs, T, dtheta_pitch, dtheta_yaw, nozzle_pitch, nozzle_yaw, m_alpha, m_delta,
                 inertia):
     """One cycle; uses the alpha estimate of the previous cycle (state.ALPHA)."""

@@ -58,6 +58,7 @@ from flight_sw.control import K_FB_S, K_I, KC_SCHEDULE, NOZZLE_LIMIT_RAD, kc_for
 from flight_sw.core import reference_for
 from flight_sw.launch import T_KICK_S
 from flight_sw.vehicle_estimate import estimate_vehicle
+from links.jit import KERNEL
 
 DESIGN_TIMES_S = (12.0, 24.0, 31.1, 42.5)
 T = 0.01
@@ -199,7 +200,7 @@ def linear_actuator(w: np.ndarray = OMEGA) -> np.ndarray:
     return WN ** 2 / (s ** 2 + 2.0 * ZETA * WN * s + WN ** 2)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def actuator_harmonic(amp_rad, w, wn, zeta, pos_limit, rate_limit):
     """N(A, w): the first harmonic of the limited actuator's position for the command
     A sin(w t), over A (complex: gain and phase). The actuator is the plant's second-order
@@ -274,7 +275,7 @@ def actuator_df(amp_rad: float, w: np.ndarray = OMEGA) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _harmonics(amp_rad, ws, wn, zeta, pos_limit, rate_limit):
     out = np.empty(ws.shape[0], dtype=np.complex128)
     for i in range(ws.shape[0]):

@@ -54,6 +54,7 @@ from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.drag_estimator import (T_START_S, drag_kg, drag_update, init_drag_state,
                                       pressure_fine)
+from links.jit import KERNEL
 
 
 # The gradient the predictor and the launch maneuver fly (fsw.thrust_trend = "estimated"):
@@ -67,12 +68,12 @@ KG_RESOLUTION = (0.01, 0.03)
 KG_PLAUSIBLE = (0.15, 0.20)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _ramp(x, lo, hi):
     return min(1.0, max(0.0, (x - lo) / (hi - lo)))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def flown_trend(kg, misfit):
     """KG as flown (KG_RESOLUTION, KG_PLAUSIBLE): 0 once the model does not fit."""
     if misfit:
@@ -95,14 +96,14 @@ def init_thrust_mass_state(fs, steer_period_s: float, adaptive_drag: bool,
     init_drag_state(fs)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def misfit(fs):
     """Has the drag-scale filter found that thrust is not level + gradient (its model check,
     drag_estimator.py)?"""
     return fs[S.DE_FELL_BACK] != 0.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_off):
     """One steering cycle: MASS_EST, THRUST_EST and KD_EST of ``fs`` from the cycle's dVx sum,
     speed, altitude and body-rate magnitude (the module's equations)."""
@@ -142,7 +143,7 @@ def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_of
     fs[S.TM_ACC + 2], fs[S.TM_ACC + 3] = a_atmo, a_cent
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _adapt_drag(fs, a_net_fps2, m_prev, drag_lbf, t_s):
     """Update KD from this cycle's net axial force; returns M_{k-1} re-evaluated with it.
 
@@ -156,7 +157,7 @@ def _adapt_drag(fs, a_net_fps2, m_prev, drag_lbf, t_s):
     return m_prev
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _nominal_thrust_at_time(t_s):
     tab = vm.NOMINAL_THRUST_TABLE
     if t_s <= tab[0, 0] or t_s >= tab[-1, 0]:

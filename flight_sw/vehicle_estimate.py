@@ -15,9 +15,10 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
+from links.jit import KERNEL
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, pressure_scale, cv):
     rho = vm.density_est(alt_ft, 1.0)
     mach = vm.mach_est(speed_fps, alt_ft)
@@ -36,13 +37,13 @@ def vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, pressu
     cv[S.V_INERTIA] = vm.inertia_est(mass_slug)
 
 
-@njit(cache=True, inline='always')
+@njit(**KERNEL, inline='always')
 def m_alpha(cv):
     """Aerodynamic pitching moment per rad of alpha, lbf ft (destabilizing, > 0)."""
     return cv[S.V_QBAR] * vm.REF_AREA_FT2 * cv[S.V_CNA] * cv[S.V_LCP]
 
 
-@njit(cache=True, inline='always')
+@njit(**KERNEL, inline='always')
 def m_delta(cv):
     """Control moment per rad of nozzle deflection, lbf ft."""
     return cv[S.V_F] * cv[S.V_LCG]

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from links.jit import KERNEL
+
 G_FPS2 = 32.174
 ISP_S = 280.0                 # constant vacuum specific impulse (Sec. 2.1)
 REF_AREA_FT2 = 16.9           # S
@@ -78,7 +80,7 @@ XCG_BURNOUT_FT = 25.0
 X_IMU_FT = 40.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def interp(tab, x):
     """Piecewise-linear lookup of column 1 against column 0 of a table (n rows, >= 2 columns),
     held constant beyond its ends."""
@@ -94,36 +96,36 @@ def interp(tab, x):
     return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def density_est(alt_ft, scale):
     """rho_est = rho0 exp(-h / hs(h)) (Eq. 4.4), times the study's error factor."""
     h = max(alt_ft, 0.0)
     return scale * RHO0_SLUG_FT3 * math.exp(-h / interp(RHO_SCALE_HEIGHT_VS_ALT, h))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def pressure_est(alt_ft, scale):
     """p_est = P0 exp(-h / h's) (Eq. 4.5), times the study's error factor."""
     return scale * P0_PSF * math.exp(-max(alt_ft, 0.0) / P_SCALE_HEIGHT_FT)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def ca_est(vel_fps, scale):
     return scale * interp(CA_VS_VEL, vel_fps)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def mach_est(vel_fps, alt_ft):
     return vel_fps / interp(SOUND_VS_ALT, alt_ft)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def fraction_burned(mass_slug):
     """x = (M0 - M) / (M0 - Mf): 0 at liftoff, 1 at burnout (the variable of Eq. A.8)."""
     return (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def thrust_ratio(thrust_lbf, mass_slug):
     """KB = F / F_nom(M) (Eq. 3.17) against the stored nominal table; 1 where it has no
     thrust (before the rise, after tailoff)."""
@@ -131,7 +133,7 @@ def thrust_ratio(thrust_lbf, mass_slug):
     return thrust_lbf / f_nom if f_nom > 1.0 else 1.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def nominal_time_at_mass(tab, mass):
     """The time the table's motor burns down to ``mass`` (thrust linear in time)."""
     i, f0, slope = mass_segment(tab, mass)
@@ -142,7 +144,7 @@ def nominal_time_at_mass(tab, mass):
     return tab[i - 1, 0] + ISP_S * G_FPS2 * (tab[i - 1, 2] - mass) / f0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def average_thrust_ratio(t_s, mass_slug):
     """The burn's time-average KB since the end of the nominal rise: the time the nominal motor
     takes to burn down to this mass over the time this one took (the propellant burned is the
@@ -155,34 +157,34 @@ def average_thrust_ratio(t_s, mass_slug):
     return (nominal_time_at_mass(NOMINAL_THRUST_TABLE, mass_slug) - t_rise) / flown
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def xcg_est(mass_slug):
     burned = fraction_burned(mass_slug)
     return XCG_LIFTOFF_FT + (XCG_BURNOUT_FT - XCG_LIFTOFF_FT) * min(max(burned, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def l_imu_est(mass_slug):
     """Distance CG -> IMU, functionalized vs mass (Sec. 4.2.1)."""
     return X_IMU_FT - xcg_est(mass_slug)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def inertia_est(mass_slug):
     return mass_slug * LENGTH_FT ** 2 / 12.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def cn_alpha_est(mach):
     return interp(CN_ALPHA_VS_MACH, mach)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def xcp_est(mach):
     return interp(XCP_VS_MACH, mach)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def mass_segment(tab, mass):
     """(i, F_{i-1}, dF/dt) of the segment of a (t, F, m) table, rows i-1 to i, that holds
     ``mass``; i is 0 at or above the first row's mass and the row count below the last's
@@ -197,7 +199,7 @@ def mass_segment(tab, mass):
     return n, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def nominal_thrust_at_mass(tab, mass):
     """F_nom at mass ``mass`` on a (t, F, m) table, thrust linear in time (Eq. 3.18)."""
     i, f0, slope = mass_segment(tab, mass)

@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+from links.jit import KERNEL
+
 SOUNDINGS = {
     "thesis99": (
         (0.0, 15.0), (2.0, 30.0), (5.0, 50.0), (10.0, 90.0), (15.0, 130.0), (20.0, 170.0),
@@ -46,7 +48,7 @@ def sounding_table(name: str, direction: str = "head", scale: float = 1.0) -> np
     return np.ascontiguousarray(np.column_stack((rows[:, 0] * 1000.0, speed * dx, speed * dy)))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def wind_at(wtab, alt_ft):
     """(w_x, w_y) ft/s at ``alt_ft``: linear between rows, the first row's below it, zero above
     the last (as the plant's profiles end)."""
@@ -63,7 +65,7 @@ def wind_at(wtab, alt_ft):
             wtab[i - 1, 2] + f * (wtab[i, 2] - wtab[i - 1, 2]))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def air_relative(v, gam, wx, wy):
     """(|V_air|, its component along the earth velocity, its component along the normal that
     gamma increases toward) for earth speed v at flight path angle gam in the pitch plane."""

@@ -22,13 +22,14 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw.navigation import wrap_pi
 from flight_sw.wind_dol import air_relative
+from links.jit import KERNEL
 
 MIN_QBAR_PSF = 150.0
 MIN_SIN_GAMMA = 0.3
 FILTER_RPS = 1.0          # smooth the estimate: the difference of two angles is noisy
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def wind_update(fs, cv, T):
     """One cycle, after the alpha estimator."""
     gamma, speed = cv[S.C_GAMMA], cv[S.C_SPEED]
@@ -44,7 +45,7 @@ def wind_update(fs, cv, T):
     fs[S.WIND + 1] += a * (wy - fs[S.WIND + 1])
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def air_speed(fs, speed_fps, gamma):
     """V_air from the earth-relative speed and the wind estimate."""
     return air_relative(speed_fps, gamma, fs[S.WIND], fs[S.WIND + 1])[0]

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from numba import njit
 
+from links.jit import KERNEL
 
-@njit(cache=True)
+
+@njit(**KERNEL)
 def actuator_accel(delta, delta_dot, delta_cmd, wn, zeta, pos_limit, rate_limit):
     """Angular acceleration of the nozzle about one axis, rad/s^2."""
     if delta_cmd > pos_limit:
@@ -26,7 +28,7 @@ def actuator_accel(delta, delta_dot, delta_cmd, wn, zeta, pos_limit, rate_limit)
     return acc
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def clamp_actuator(delta, delta_dot, pos_limit, rate_limit):
     """Enforce the hard stops on an integrated (delta, delta_dot) pair."""
     if delta_dot > rate_limit:

@@ -26,6 +26,8 @@ import math
 
 from numba import njit
 
+from links.jit import KERNEL
+
 # USSA-76 constants (SI).
 R_STAR = 8314.32  # J/(kmol K), the 1976 value, not CODATA: the tables were built with it
 M0 = 28.9644  # kg/kmol, sea-level mean molecular weight
@@ -71,7 +73,7 @@ def _layer_table():
 LAYER_T_K, LAYER_P_PA = _layer_table()
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def atmosphere(alt_ft):
     """USSA-76 state at geometric altitude alt_ft (ft).
 

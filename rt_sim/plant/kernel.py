@@ -28,6 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
+from links.jit import KERNEL
 from links.messages import COMMAND_DELAY_NS, FRAME_PERIOD_NS
 from rt_sim.plant.actuator import actuator_accel, clamp_actuator
 from rt_sim.plant.atmosphere import atmosphere
@@ -118,7 +119,7 @@ TRUTH_NAMES = (
 )
 
 
-@njit(cache=True, inline='always')
+@njit(**KERNEL, inline='always')
 def _interp(tab, x):
     """Piecewise-linear lookup in an (n, 2) table, held constant beyond its ends."""
     n = tab.shape[0]
@@ -134,7 +135,7 @@ def _interp(tab, x):
     return tab[i - 1, 1] + f * (tab[i, 1] - tab[i - 1, 1])
 
 
-@njit(cache=True, inline='always')
+@njit(**KERNEL, inline='always')
 def _rot(x):
     """Direction cosine matrix body -> earth of the state's quaternion, as 9 scalars (row major).
 
@@ -147,7 +148,7 @@ def _rot(x):
             2.0 * (a * c - w * b), 2.0 * (b * c + w * a), 1.0 - 2.0 * (a * a + b * b))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def initial_quaternion(theta_rad):
     """Body->earth quaternion of a vehicle pitched theta above downrange, wings level.
 
@@ -160,7 +161,7 @@ def initial_quaternion(theta_rad):
     return np.array([0.0, c, 0.0, s])
 
 
-@njit(cache=True, inline='always')
+@njit(**KERNEL, inline='always')
 def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
     """Body-axis force (lbf) and pitch/yaw moments (lbf ft), with the quantities behind them."""
     f_vac, m = thrust_mass_at(thrust_tab, t)
@@ -228,7 +229,7 @@ def _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
 # Not inline='always' here nor in the models it calls (actuator, atmosphere, thrust, wind):
 # numba's own inlining copies the whole evaluation into each of RK4's four stages, and the
 # first compile took 32 s instead of 10. LLVM inlines what pays; the frame is 2 % slower.
-@njit(cache=True)
+@njit(**KERNEL)
 def _derivatives(t, x, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, dx):
     (fx, fy, fz, my, mz, m, inertia, xcg, _fv, _fd, _rho, _p, _mach, _qb, _at, _u, _v, _w,
      _va, _wind) = _loads(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab)
@@ -311,7 +312,7 @@ def _derivatives(t, x, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xc
     dx[S_DTH + 2] = rr
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _rk4_step(t, x, h, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab,
               k1, k2, k3, k4, tmp):
     n = x.shape[0]
@@ -339,7 +340,7 @@ def _rk4_step(t, x, h, cmd_p, cmd_y, P, thrust_tab, wind_tab, ca_tab, cn_tab, xc
     x[S_DY], x[S_DY + 1] = clamp_actuator(x[S_DY], x[S_DY + 1], P[P_POS_LIM], P[P_RATE_LIM])
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _slave_to_velocity(t, x, wind_tab, P):
     """Zero-alpha reference flight (Appendix B): point the body axis along the air-relative
     velocity in the pitch plane, no body rate."""
@@ -353,7 +354,7 @@ def _slave_to_velocity(t, x, wind_tab, P):
     x[S_OMEGA + 2] = 0.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _check_release(t, x, P, thrust_tab):
     """Pad -> rail when thrust along the axis beats the weight along it; rail -> free at its end."""
     if x[S_RELEASED] >= 1.5:
@@ -372,7 +373,7 @@ def _check_release(t, x, P, thrust_tab):
         x[S_RELEASED] = 1.0 if P[P_RAIL_FT] > 0.0 else 2.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def truth_outputs(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, out):
     """Fill ``out`` (N_TRUTH) with the truth quantities at time t."""
     (_fx, _fy, _fz, _my, _mz, m, _inertia, xcg, f_vac, f_del, rho, press, mach, qbar,
@@ -407,13 +408,13 @@ def truth_outputs(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, out):
     out[T_PRESS] = press
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def frame_steps(h):
     """RK4 steps of h seconds in one frame, and of them those before the command delay."""
     return int(round(FRAME_PERIOD_NS * 1e-9 / h)), int(round(COMMAND_DELAY_NS * 1e-9 / h))
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, ca_tab,
                 cn_tab, xcp_tab):
     """Advance the plant one 10 ms frame, from t_k = frame_index * 10 ms to t_{k+1}.
@@ -448,7 +449,7 @@ def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, 
     return x, sens, truth
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def sensor_outputs(x):
     """Ideal sensor frame from a state whose IMU accumulators cover the last frame."""
     out = np.empty(N_SENSOR)
@@ -465,7 +466,7 @@ def sensor_outputs(x):
     return out
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def fly_fixed_nozzle(state0, n_frames, cmd, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab):
     """Open-loop flight with a constant nozzle command; returns the truth history.
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from numba import njit
 
+from links.jit import KERNEL
 from links.messages import (FRAME_S, SV_AID_MASS, SV_AID_THRUST, SV_ALT, SV_DTH, SV_DV, SV_NOZ_P,
                             SV_NOZ_Y, SV_POS, SV_QUAT, SV_VEL)
 from rt_sim.plant import kernel as plant
@@ -72,7 +73,7 @@ assert (plant.O_DV, plant.O_DTH, plant.O_NOZ_P, plant.O_NOZ_Y, plant.O_POS, plan
                                        SV_QUAT), "the kernel's sensor outputs lead the vector"
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _quantize(out, i0, resid, r0, quantum):
     """Pulse quantization of out[i0:i0+3]: whole quanta out, the remainder carried."""
     if quantum <= 0.0:
@@ -84,7 +85,7 @@ def _quantize(out, i0, resid, r0, quantum):
         out[i0 + i] = q
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def sensor_vector(ideal, noise, k, err, mstate, out):
     """Sensor vector of frame ``k`` (links.messages.SENSOR_FIELDS order; the aiding fields are
     left NaN) from the kernel's ideal outputs, the errors ``err`` and the frame's normals

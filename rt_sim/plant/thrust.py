@@ -16,6 +16,8 @@ Python at scenario time; only `thrust_mass_at` and `burnout_time` run in the pla
 import numpy as np
 from numba import njit
 
+from links.jit import KERNEL
+
 ISP_S = 280.0  # constant vacuum specific impulse (thesis Sec. 2.1)
 G_FPS2 = 32.174
 LIFTOFF_WEIGHT_LB = 27900.0
@@ -189,7 +191,7 @@ def disperse_motor(table, *, isp_scale=1.0, propellant_scale=1.0, dry_mass_scale
     return out
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def thrust_mass_at(table, t_s):
     """Vacuum thrust (lbf) and mass (slug) at time t_s from a profile table.
 
@@ -222,7 +224,7 @@ def thrust_mass_at(table, t_s):
     return f, m
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def burnout_time(table):
     """Burnout time (s): the last row of the profile."""
     return table[table.shape[0] - 1, 0]

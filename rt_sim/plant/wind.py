@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from links.jit import KERNEL
+
 # docs/REFERENCE.md, altitude kft : speed ft/s.
 _THESIS99_KFT_FPS = (
     (0.0, 15.0), (2.0, 30.0), (5.0, 50.0), (10.0, 90.0), (15.0, 130.0), (20.0, 170.0),
@@ -81,7 +83,7 @@ _DIRECTIONS = {
 }
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _segment(table, alt_ft):
     """The first row i >= 1 with table[i, 0] >= alt_ft, for table[0, 0] < alt_ft <= the last
     row's altitude: the segment (i - 1, i) holding alt_ft. Bisection: the wind model's tables
@@ -97,7 +99,7 @@ def _segment(table, alt_ft):
     return lo
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def wind_speed_fps(table, alt_ft):
     """Wind speed (ft/s) at alt_ft, linear in altitude between the table's rows (docs/REFERENCE.md).
 
@@ -116,7 +118,7 @@ def wind_speed_fps(table, alt_ft):
     return v0 + (table[i, 1] - v0) * (alt_ft - h0) / (h1 - h0)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def wind_vector_fps(table, alt_ft):
     """(speed cx, speed cy) at alt_ft from a kernel wind table (alt, speed, cx, cy), each column
     linear in altitude; the first row below the table, zero above it."""

@@ -25,6 +25,7 @@ from flight_sw import state as S
 from flight_sw.core import (FlightSoftware, control_cycle, estimate_cycle, steering_cycle,
                             steering_due)
 from flight_sw.predictive import update_log_full
+from links.jit import KERNEL
 from links.messages import FRAME_PERIOD_NS, SV_AID_MASS, SV_AID_THRUST
 from links.realtime import is_interrupt
 from rt_sim.plant import kernel as plant
@@ -97,7 +98,7 @@ def fused_kernel(args: tuple):
     if kern is None:
         steer = types.FunctionType(types.void(*_steering_types(args)))
         kern = _KERNELS[key] = njit(types.int64(*(typeof(a) for a in args), steer),
-                                    cache=True)(_fly_frames)
+                                    **KERNEL)(_fly_frames)
     return kern
 
 
