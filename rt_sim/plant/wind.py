@@ -61,11 +61,17 @@ def model_wind_table(seed: int, length_ft: float, gust_fps: float = 0.0,
     sigma = np.interp(h, THESIS99_TABLE[:, 0], THESIS99_TABLE[:, 1]) / ENVELOPE_K
     rng = np.random.default_rng(seed)
     phi = math.exp(-MODEL_STEP_FT / length_ft)
-    e = np.empty((len(h), 2))
-    e[0] = rng.standard_normal(2)
-    for k in range(1, len(h)):
-        e[k] = phi * e[k - 1] + math.sqrt(1.0 - phi * phi) * rng.standard_normal(2)
-    w = e * sigma[:, None]
+    # the draws all at once (the same stream as a row at a time), the recursion on floats: a
+    # millisecond less per dispersed flight than numpy on two-element rows
+    normals = rng.standard_normal((len(h), 2)).tolist()
+    c = math.sqrt(1.0 - phi * phi)
+    ex, ey = normals[0]
+    e = [(ex, ey)]
+    for nx, ny in normals[1:]:
+        ex = phi * ex + c * nx
+        ey = phi * ey + c * ny
+        e.append((ex, ey))
+    w = np.array(e) * sigma[:, None]
     if gust_fps > 0.0:
         s_ft = h - (gust_alt_ft - 0.5 * gust_depth_ft)
         inside = (s_ft >= 0.0) & (s_ft <= gust_depth_ft)
@@ -86,17 +92,25 @@ _DIRECTIONS = {
 @njit(**KERNEL)
 def _segment(table, alt_ft):
     """The first row i >= 1 with table[i, 0] >= alt_ft, for table[0, 0] < alt_ft <= the last
-    row's altitude: the segment (i - 1, i) holding alt_ft. Bisection: the wind model's tables
-    have 400 rows (every 250 ft), and a scan from the first row cost a model-wind flight 15 %."""
-    lo = 1
-    hi = table.shape[0] - 1
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if table[mid, 0] < alt_ft:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
+    row's altitude: the segment (i - 1, i) holding alt_ft.
+
+    The wind model's tables have 400 rows, every 250 ft: the row is guessed from the altitude
+    as if the rows were evenly spaced (exact for the model's) and then walked to, so any
+    table still finds the same row. A scan from the first row cost a model-wind flight 15 %,
+    a bisection (nine unpredictable branches) 7 % of the plant frame."""
+    n = table.shape[0]
+    h0 = table[0, 0]
+    g = (alt_ft - h0) / (table[n - 1, 0] - h0) * (n - 1)
+    if not g >= 0.0:        # also nan
+        g = 0.0
+    if g > n - 2:
+        g = n - 2
+    i = int(g) + 1
+    while i > 1 and table[i - 1, 0] >= alt_ft:
+        i -= 1
+    while i < n - 1 and table[i, 0] < alt_ft:
+        i += 1
+    return i
 
 
 @njit(**KERNEL)

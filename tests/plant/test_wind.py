@@ -65,3 +65,23 @@ def test_directions():
         wind_direction_unit("up")
     with pytest.raises(ValueError):
         make_wind_table("gale")
+
+
+def test_the_segment_lookup_finds_the_row_a_bisection_finds_on_any_table():
+    """wind._segment guesses the row as if the table's rows were evenly spaced and walks to
+    it: on even and uneven tables, at the rows' own altitudes, between them and at the ends,
+    it returns numpy's searchsorted row (the first with altitude >= alt)."""
+    from rt_sim.plant.wind import _segment
+    rng = np.random.default_rng(5)
+    tables = [make_wind_table("thesis99"),
+              np.column_stack([np.arange(0.0, 100_250.0, 250.0), np.ones(401)])]
+    for n in (2, 3, 7, 60):
+        alt = np.cumsum(rng.exponential(1.0, n) ** 3) * 1000.0 - 500.0    # very uneven rows
+        tables.append(np.column_stack([alt, np.ones(n)]))
+    for table in tables:
+        h = table[:, 0]
+        probes = np.concatenate([h[1:], np.nextafter(h[1:], -np.inf), np.nextafter(h[:-1], np.inf),
+                                 rng.uniform(h[0], h[-1], 500)])
+        probes = probes[(probes > h[0]) & (probes <= h[-1])]
+        for a in probes:
+            assert _segment(table, a) == np.searchsorted(h, a, side="left"), (len(h), a)

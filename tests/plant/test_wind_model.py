@@ -91,3 +91,21 @@ def test_a_scenario_flies_through_the_model_and_the_truth_reports_its_speed():
                                     "wind.scale": 0.5})
     assert np.array_equal(truth_wind(t99)[1], 0.5 * wind_direction_unit("cross"))
     assert build_truth_model(t99).wind_tab.shape[1] == 4
+
+
+def test_the_profile_is_the_row_at_a_time_gauss_markov_recursion_bit_for_bit():
+    """model_wind_table draws its normals at once and runs the recursion on floats: the same
+    numbers, bit for bit, as drawing a row at a time and stepping numpy rows (as it did), so
+    a seed's dispersed flight stays the flight it was."""
+    from rt_sim.plant.wind import MODEL_STEP_FT
+    for seed, length_ft in ((0, 3000.0), (7, 800.0), (123, 12000.0)):
+        tab = model_wind_table(seed, length_ft)
+        h = tab[:, 0]
+        sigma = np.interp(h, THESIS99_TABLE[:, 0], THESIS99_TABLE[:, 1]) / ENVELOPE_K
+        rng = np.random.default_rng(seed)
+        phi = math.exp(-MODEL_STEP_FT / length_ft)
+        e = np.empty((len(h), 2))
+        e[0] = rng.standard_normal(2)
+        for k in range(1, len(h)):
+            e[k] = phi * e[k - 1] + math.sqrt(1.0 - phi * phi) * rng.standard_normal(2)
+        assert np.array_equal(tab[:, 2:], e * sigma[:, None]), seed
