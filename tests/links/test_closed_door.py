@@ -28,18 +28,19 @@ from rt_sim.scenario import load_scenario
 from tests.links.test_hostile_peer import _frames
 
 ROOT = Path(__file__).resolve().parents[2]
+ATTACK_ROUNDS = 20      # a third peer's rounds of frames before the flight's frame loop starts
 KEYS = ("sensors", "command", "telemetry", "control/fsw", "control/plant", "alive/fsw",
         "alive/plant")
 
 
 def _intruder(run_id: str, endpoint: str, credential: tuple[str, str] | None,
               stop: threading.Event, flying: threading.Event, seen: dict,
-              rounds: int = 400) -> None:
+              attacking: threading.Event | None = None, rounds: int = 400) -> None:
     """A third peer on the plant's endpoint (with ``credential``, or none): subscribes to the
     run's keys, declares the flight software's liveliness token, and puts a CRC-valid frame of
     every type on every key of the run, seqs 0..rounds-1, one round every 10 ms (bounded:
-    ``rounds`` rounds, 30 s). ``seen``: the peers it got and the samples it received while
-    ``flying`` (once the plant's frame loop is over, the flight software's session ends and
+    ``rounds`` rounds, 30 s); sets ``attacking`` after ATTACK_ROUNDS rounds while flying.
+    ``seen``: the peers it got and the samples it received while ``flying`` (once the plant's frame loop is over, the flight software's session ends and
     the door opens for the next: a new run would have a new credential)."""
     conf = make_config("fsw", connect=[endpoint])
     if credential is not None:
@@ -65,6 +66,8 @@ def _intruder(run_id: str, endpoint: str, credential: tuple[str, str] | None,
                 for key in KEYS:
                     s.put(f"rtsim/{run_id}/{key}", raw)
             seen["rounds"] += flying.is_set()
+            if attacking is not None and seen["rounds"] >= ATTACK_ROUNDS:
+                attacking.set()
             time.sleep(0.01)
     finally:
         token.undeclare()
@@ -76,8 +79,11 @@ def _intruder(run_id: str, endpoint: str, credential: tuple[str, str] | None,
 @pytest.fixture
 def run_hooks(monkeypatch):
     """The run's credential as the plant creates it (and its secret), and an event ``flying``
-    set from the handshake's end to the frame loop's end."""
-    got: dict = {"started": threading.Event(), "flying": threading.Event()}
+    set from the handshake's end to the frame loop's end. Where a test sets ``attacking`` to an
+    event (_fly_with_intruder does), the frame loop starts once the third peer sets it (or
+    after 20 s without): a lockstep flight lasts 0.4 s on a quiet machine, less than a peer
+    takes to open its session and try its rounds."""
+    got: dict = {"started": threading.Event(), "flying": threading.Event(), "attacking": None}
     create, start_run = auth.RunCredential.create.__func__, PlantLink.start_run
     end_of_run = linked._Run.end_of_run
 
@@ -90,6 +96,8 @@ def run_hooks(monkeypatch):
         start_run(self)
         got["flying"].set()
         got["started"].set()
+        if got["attacking"] is not None:
+            got["attacking"].wait(20.0)
 
     def spy_end(self, *a, **kw):
         got["flying"].clear()
@@ -103,6 +111,7 @@ def run_hooks(monkeypatch):
 def _fly_with_intruder(scn, run_id, with_credential: bool, hooks, wrong_password=False):
     port = free_loopback_port()
     stop, seen = threading.Event(), {}
+    attacking = hooks["attacking"] = threading.Event()
 
     def peer():
         if not hooks["started"].wait(120.0):
@@ -111,7 +120,7 @@ def _fly_with_intruder(scn, run_id, with_credential: bool, hooks, wrong_password
         if with_credential or wrong_password:
             user, password = hooks["secret"]
             cred = (user, password + "x" if wrong_password else password)
-        _intruder(run_id, tcp_endpoint(port), cred, stop, hooks["flying"], seen)
+        _intruder(run_id, tcp_endpoint(port), cred, stop, hooks["flying"], seen, attacking)
     t = threading.Thread(target=peer, daemon=True)
     t.start()
     try:
@@ -132,7 +141,7 @@ def test_a_third_peer_gets_no_session_and_changes_nothing(who, run_hooks):
     clean = fly_batch(scn)
     rec, seen = _fly_with_intruder(scn, f"door{len(who)}", who == "the credential", run_hooks,
                                    wrong_password=who == "a wrong password")
-    assert seen.get("rounds", 0) >= 20, seen     # it did try, while the flight flew
+    assert seen.get("rounds", 0) >= ATTACK_ROUNDS, seen     # it did try, while the flight flew
     assert seen["peers"] == 0 and seen["samples"] == 0, seen
     s = rec.summary
     assert s["outcome"] == "ok" and "fault" not in s, dict(s)
