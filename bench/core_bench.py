@@ -24,7 +24,13 @@ from rt_sim.scenario import load_scenario
 from rt_sim.plant.sensors import make_sensor_model
 
 
-def _best(fn, repeat=5):
+# Best of 20 for what takes milliseconds: on a shared host the speed swings by up to 2x from
+# one second to the next, and a best of 3 or 5 caught slow phases (the batch flight at 1,062x
+# in one make bench, 1,874x in the next, with min-of-60 runs at 2,018-2,084x between them).
+REPEAT = 20
+
+
+def _best(fn, repeat=REPEAT):
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -119,7 +125,7 @@ def fsw_benchmarks(results: list) -> None:
                     "baseline": {"name": "command_deadline", "value": 5_000.0, "unit": "us"}})
     fly_batch(scn)
     fly_batch_stepwise(scn)
-    wall = _best(lambda: fly_batch(scn), repeat=3)
+    wall = _best(lambda: fly_batch(scn))
     wall_step = _best(lambda: fly_batch_stepwise(scn), repeat=3)
     flight_s = model.frames_to_burnout() * 0.01
     plant_alone = next(r["value"] for r in results

@@ -25,6 +25,7 @@ from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
 from rt_sim.run.fused import fly_fused, fused_args, fused_kernel
 from rt_sim.run.loop import LoopResult, TruthSource, frames_to_fly, run_frames, warm_up_kernels
+from rt_sim.run.memory import keep_freed_memory
 from rt_sim.run.ports import InProcessPort
 from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
 from rt_sim.scenario import Scenario, load_scenario
@@ -50,6 +51,7 @@ class FlightRecord:
 
 def fly_batch(scn: Scenario) -> FlightRecord:
     """Plant and flight software in one process, no link, no clock: the fused loop."""
+    keep_freed_memory()               # once per process: a campaign's flights reuse pages
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
     fsw = FlightSoftware(FswConfig.from_options(scn.values))
