@@ -19,8 +19,10 @@ def _njit_uses(tree):
     calls = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
     for n in ast.walk(tree):
         if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "njit":
-            yield n.lineno, any(k.arg is None and isinstance(k.value, ast.Name)
-                                and k.value.id == "KERNEL" for k in n.keywords)
+            # **KERNEL, and beside it only numba's inline hint (no fastmath, no own cache)
+            yield n.lineno, (any(k.arg is None and isinstance(k.value, ast.Name)
+                                 and k.value.id == "KERNEL" for k in n.keywords)
+                             and all(k.arg in (None, "inline") for k in n.keywords))
         elif isinstance(n, ast.Name) and n.id == "njit" and id(n) not in calls \
                 and isinstance(n.ctx, ast.Load):
             yield n.lineno, False                   # @njit bare, or njit handed on
