@@ -40,8 +40,9 @@ def _intruder(run_id: str, endpoint: str, credential: tuple[str, str] | None,
     run's keys, declares the flight software's liveliness token, and puts a CRC-valid frame of
     every type on every key of the run, seqs 0..rounds-1, one round every 10 ms (bounded:
     ``rounds`` rounds, 30 s); sets ``attacking`` after ATTACK_ROUNDS rounds while flying.
-    ``seen``: the peers it got and the samples it received while ``flying`` (once the plant's frame loop is over, the flight software's session ends and
-    the door opens for the next: a new run would have a new credential)."""
+    ``seen``: the peers it got and the samples it received while ``flying`` (once the plant's
+    frame loop is over, the flight software's session ends and the door opens for the next: a
+    new run would have a new credential)."""
     conf = make_config("fsw", connect=[endpoint])
     if credential is not None:
         conf.insert_json5("transport/auth/usrpwd/user", f'"{credential[0]}"')

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from rt_sim.plant.wind import THESIS99_TABLE, make_wind_table, wind_direction_unit, wind_speed_fps
+from rt_sim.plant.wind import (THESIS99_TABLE, _segment, make_wind_table, wind_direction_unit,
+                               wind_speed_fps)
 
 REFERENCE_BREAKPOINTS = (
     "0:15 2:30 5:50 10:90 15:130 20:170 25:210 27:235 28:235 29:242.5 29.5:257.5 30:265 "
@@ -71,7 +72,6 @@ def test_the_segment_lookup_finds_the_row_a_bisection_finds_on_any_table():
     """wind._segment guesses the row as if the table's rows were evenly spaced and walks to
     it: on even and uneven tables, at the rows' own altitudes, between them and at the ends,
     it returns numpy's searchsorted row (the first with altitude >= alt)."""
-    from rt_sim.plant.wind import _segment
     rng = np.random.default_rng(5)
     tables = [make_wind_table("thesis99"),
               np.column_stack([np.arange(0.0, 100_250.0, 250.0), np.ones(401)])]

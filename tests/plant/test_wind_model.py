@@ -7,8 +7,9 @@ import pytest
 
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import build_truth_model, truth_wind
-from rt_sim.plant.wind import (ENVELOPE_K, THESIS99_TABLE, kernel_wind_table, model_wind_table,
-                               wind_direction_unit, wind_speed_fps, wind_vector_fps)
+from rt_sim.plant.wind import (ENVELOPE_K, MODEL_STEP_FT, THESIS99_TABLE, kernel_wind_table,
+                               model_wind_table, wind_direction_unit, wind_speed_fps,
+                               wind_vector_fps)
 from rt_sim.scenario import load_scenario
 
 
@@ -97,7 +98,6 @@ def test_the_profile_is_the_row_at_a_time_gauss_markov_recursion_bit_for_bit():
     """model_wind_table draws its normals at once and runs the recursion on floats: the same
     numbers, bit for bit, as drawing a row at a time and stepping numpy rows (as it did), so
     a seed's dispersed flight stays the flight it was."""
-    from rt_sim.plant.wind import MODEL_STEP_FT
     for seed, length_ft in ((0, 3000.0), (7, 800.0), (123, 12000.0)):
         tab = model_wind_table(seed, length_ft)
         h = tab[:, 0]
