@@ -450,6 +450,14 @@ def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, 
 
 
 @njit(**KERNEL)
+def below_ground(truth):
+    """Has the vehicle hit the ground by the end of this frame (a truth row)? The pad is at
+    altitude 0 and the vehicle sits on it at exactly 0 until it lifts off, so any altitude
+    below 0 is ground impact. False for a row of NaN (a replay has no truth)."""
+    return truth[T_ALT] < 0.0
+
+
+@njit(**KERNEL)
 def sensor_outputs(x):
     """Ideal sensor frame from a state whose IMU accumulators cover the last frame."""
     out = np.empty(N_SENSOR)

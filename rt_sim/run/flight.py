@@ -21,10 +21,12 @@ import numpy as np
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware, compile_cycle_kernels
 from links.messages import FRAME_S, frame_time_s
+from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel, build_truth_model
 from rt_sim.run.clock import NoClock
 from rt_sim.run.fused import fly_fused, fused_args, fused_kernel
-from rt_sim.run.loop import LoopResult, TruthSource, frames_to_fly, run_frames, warm_up_kernels
+from rt_sim.run.loop import (LoopResult, TruthSource, frames_to_fly, hit_ground, run_frames,
+                             warm_up_kernels)
 from rt_sim.run.memory import keep_freed_memory
 from rt_sim.run.ports import InProcessPort
 from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
@@ -96,6 +98,9 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
         summ.fault = Fault.of(res.fault)
     if n * FRAME_S < t_bo - 1e-9:
         summ.t_reached_s = n * FRAME_S
+    if hit_ground(res):
+        summ.t_impact_s = float(truth_t[n - 1])
+        summ.downrange_impact_ft = float(res.truth[n - 1, plant.T_DOWNRANGE])
     bad = ~np.isfinite(res.truth).all(axis=1)
     if bad.any() and res.fault is None:
         k_bad = int(np.argmax(bad))

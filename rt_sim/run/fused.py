@@ -9,6 +9,9 @@ calling the same kernels in the same order:
   sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [every 10th frame:
   flight_sw.core.steering_cycle] -> flight_sw.core.control_cycle -> plant.plant_frame
 
+and, as it does, ends the flight with the first frame that ends below ground
+(``plant.below_ground``).
+
 The steering cycle comes in as an argument, a first-class function (numba calls it through
 its address): linked in, the predictor under it would be compiled again into this kernel, ~2 s
 of a fresh machine's first compile for a call ten times slower than a frame's. So the kernel
@@ -36,8 +39,9 @@ from rt_sim.scenario import Scenario
 
 
 def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
-    """Fly frames k0.. until n, or until the flight software's update log is full: return the
-    next frame to fly (n: the flight is done; less: drain the log and call again from there).
+    """Fly frames k0.. until n, until the flight software's update log is full or until the
+    vehicle hits the ground: return the next frame to fly (n: the flight is done; less: drain
+    the log, and call again from there unless the last frame ended below ground).
 
     ``loop`` = (x, ideal, cmd_prev, truth_prev): the loop's state, carried between calls and
     updated in place; ``sensor_model`` = (noise, err, mstate) (rt_sim/plant/sensors.py);
@@ -70,7 +74,7 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
         truth[k] = truth_new
         cmds[k] = cmd_new
         cmd_prev[:] = cmd_new
-        if update_log_full(fs):
+        if update_log_full(fs) or plant.below_ground(truth_new):
             return k + 1
     return n
 
@@ -139,6 +143,8 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
         while k < n:
             k = kern(k, *args[1:], steering_cycle)
             fsw.drain_updates()
+            if k < n and plant.below_ground(truth[k - 1]):
+                break                               # ground impact: the flight is over
     except BaseException as exc:        # Ctrl-C, also from inside a numba kernel
         if not is_interrupt(exc):
             raise

@@ -32,7 +32,7 @@ from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
 from rt_sim.run.flight import FlightRecord, finish_record
 from rt_sim.run.fsw_process import fault_drill, fsw_command, start_fsw, stop_fsw, wait_for_fsw
-from rt_sim.run.loop import TruthSource, frames_to_fly, run_frames, warm_up_kernels
+from rt_sim.run.loop import TruthSource, frames_to_fly, hit_ground, run_frames, warm_up_kernels
 from rt_sim.run.options import FlyOptions
 from rt_sim.run.ports import LinkPort
 from rt_sim.run.summary import Fault
@@ -139,8 +139,9 @@ class _Run:
         # the link dropped at frame 0 more often beside a second suite (a starved flight
         # software missing its lease; links/realtime.py has the likely cause).
 
-    def end_of_run(self, frames: int, interrupted: bool) -> None:
-        reason = EndReason.INTERRUPTED if interrupted else EndReason.BURNOUT
+    def end_of_run(self, frames: int, interrupted: bool, impact: bool) -> None:
+        reason = (EndReason.INTERRUPTED if interrupted else
+                  EndReason.GROUND_IMPACT if impact else EndReason.BURNOUT)
         try:
             self.link.send_end_of_run(reason, t_ns=frames * FRAME_PERIOD_NS,
                                       last_seq=max(0, frames - 1))
@@ -200,7 +201,7 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
                               run.recorder)
         finally:
             realtime.ordinary(scheduling)     # the summary and the recording are not paced
-        run.end_of_run(res.frames_flown, res.interrupted)
+        run.end_of_run(res.frames_flown, res.interrupted, hit_ground(res))
         rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=opts.mode)
     finally:
         fsw_status, dropped = run.close(failed=rec is None)

@@ -14,7 +14,8 @@ Each frame k:
   2. (realtime) the clock waits for t_k, then the port delivers the frame,
   3. the port returns NozzleCommand k, or None when it missed its deadline: the last command
      is held (counted as late),
-  4. the source advances t_k -> t_{k+1}: command k-1 until t_k + 5 ms, command k after.
+  4. the source advances t_k -> t_{k+1}: command k-1 until t_k + 5 ms, command k after;
+  5. a frame that ends with the vehicle below ground (``plant.below_ground``) is the last.
 
 The command's effect time is fixed by the frame schedule, never by when it arrived, so a run
 without late commands is the same trajectory in every mode. Batch flights run the same steps
@@ -54,6 +55,11 @@ class LoopResult:
     interrupted: bool = False
     fault: dict | None = None
     sensors: np.ndarray | None = None
+
+
+def hit_ground(res: LoopResult) -> bool:
+    """Did the flight end because the vehicle hit the ground (its last frame ended below)?"""
+    return res.frames_flown > 0 and bool(plant.below_ground(res.truth[res.frames_flown - 1]))
 
 
 def frames_to_fly(scn: Scenario, model: TruthModel) -> int:
@@ -189,7 +195,11 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
                 if port_stats is not None:
                     port_stats(stats)
                 on_frame(k, (k + 1) * FRAME_S, truth_row, cmd_new, stats)
-        k = n
+            if plant.below_ground(truth_row):
+                k += 1                      # ground impact: this frame was the flight's last
+                break
+        else:
+            k = n
     except AbortFlight as exc:
         fault = {"reason": str(exc), "frame": k, "t_s": frame_time_s(k), "policy": "abort"}
     except BaseException as exc:        # Ctrl-C, also from inside a numba kernel

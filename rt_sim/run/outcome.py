@@ -2,13 +2,14 @@
 the summaries and the README.
 
 A flight is ``ok`` only when it flew every frame it was asked to, with the flight software
-answering in time. Worst first (the first that applies names the outcome):
+answering in time, and the vehicle stayed above the ground. Worst first (the first that applies names the outcome):
 
 | outcome | exit | when |
 |---|---|---|
 | interrupted | 130 | Ctrl-C or SIGTERM ended the flight early |
 | aborted | 5 | the fault policy ``abort`` ended the flight at a fault |
 | fault | 3 | the flight software was lost, unresponsive or exited with an error; the plant's state became non-finite |
+| impact | 6 | the vehicle hit the ground: the flight ended at that frame, before its end |
 | late | 4 | more late commands than ``run.max_late_commands`` (realtime) |
 | ok | 0 | none of the above |
 
@@ -24,6 +25,7 @@ class Outcome(str, Enum):
     LATE = "late"
     FAULT = "fault"
     ABORTED = "aborted"
+    IMPACT = "impact"
     INTERRUPTED = "interrupted"
 
 
@@ -31,18 +33,21 @@ EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
 EXIT_STATUS = {Outcome.OK: EXIT_OK, Outcome.FAULT: 3, Outcome.LATE: 4, Outcome.ABORTED: 5,
-               Outcome.INTERRUPTED: 130}
+               Outcome.IMPACT: 6, Outcome.INTERRUPTED: 130}
 
 
-def flight_outcome(*, interrupted: bool, aborted: bool, fault: bool, late_commands: int,
-                   max_late_commands: int | None) -> Outcome:
-    """The outcome of a flight (worst first); ``max_late_commands`` None: no late budget."""
+def flight_outcome(*, interrupted: bool, aborted: bool, fault: bool, impact: bool,
+                   late_commands: int, max_late_commands: int | None) -> Outcome:
+    """The outcome of a flight (worst first); ``max_late_commands`` None: no late budget.
+    A fault that led to a ground impact is the fault: it is the cause."""
     if interrupted:
         return Outcome.INTERRUPTED
     if aborted:
         return Outcome.ABORTED
     if fault:
         return Outcome.FAULT
+    if impact:
+        return Outcome.IMPACT
     if max_late_commands is not None and late_commands > max_late_commands:
         return Outcome.LATE
     return Outcome.OK

@@ -87,6 +87,8 @@ class FlightSummary(Mapping):
     aborted: bool | None = None                     # True: the abort policy ended it at a fault
     fault: Fault | None = None                      # the fault, if any
     t_reached_s: float | None = None                # flown time, when it ended before burnout
+    t_impact_s: float | None = None                 # ground impact: the end of the first
+    downrange_impact_ft: float | None = None        # frame below ground, and its downrange
     outcome: str = ""                               # rt_sim/run/outcome.py, from the above
     # -- linked modes only (rt_sim/run/linked.py)
     run_id: str | None = None                       # the run id both processes log under
@@ -131,6 +133,7 @@ class FlightSummary(Mapping):
         ``max_late_commands`` None: no late budget (batch)."""
         self.outcome = flight_outcome(interrupted=bool(self.interrupted),
                                       aborted=bool(self.aborted), fault=self.fault is not None,
+                                      impact=self.t_impact_s is not None,
                                       late_commands=self.late_commands,
                                       max_late_commands=max_late_commands).value
         return self.outcome
@@ -269,7 +272,10 @@ def format_summary(summary: Mapping) -> str:
         f = summary["fault"]
         lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "
                      f"policy {f['policy']}")
-    if summary.get("interrupted") or "t_reached_s" in summary:
+    if "t_impact_s" in summary:
+        lines.append(f"GROUND IMPACT at {summary['t_impact_s']:.2f} s, "
+                     f"{summary.get('downrange_impact_ft', math.nan):,.0f} ft downrange")
+    elif summary.get("interrupted") or "t_reached_s" in summary:
         lines.append(f"{'INTERRUPTED' if summary.get('interrupted') else 'ENDED'} at "
                      f"{summary.get('t_reached_s', 0.0):.2f} s")
     if "outcome" in summary:

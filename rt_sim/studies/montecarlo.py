@@ -145,6 +145,8 @@ def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet
 def failure_reason(rec: RunRecord) -> str:
     if rec.error:
         return "exception"
+    if "t_impact_s" in rec.summary:
+        return f"ground impact at {rec.summary['t_impact_s']:.2f} s"
     q_err = rec.summary.get("q_err_psf", math.nan)
     qa = rec.summary.get("max_qalpha_deg_psf", math.nan)
     reasons = []
