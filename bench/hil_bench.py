@@ -4,10 +4,18 @@ how soon an orphaned flight software exits once its plant is killed.
 Targets: lockstep >= 50x real time; realtime p99 lateness <= 200 us and no late commands over
 a full flight on 2 cores. The bare sleep-and-spin loop at 100 Hz, measured in the same run, is
 the floor this machine allows at that moment (a shared VM can stall for ~100 ms).
+
+Issue 16's realtime case: RECORDED_FLIGHTS consecutive nominal flights with the recording on
+(an .rrd, no viewer): their late commands together (``realtime_recorded_late_commands``, goal
+0) and the worst of their round-trip p99s (``realtime_recorded_rtt_p99_worst``; beside it the
+unrecorded flight's). The floor under both is ``link.zenoh_pingpong_floor_10ms_realtime_*``
+(bench/link_bench.py).
 """
 from __future__ import annotations
 
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -17,8 +25,19 @@ from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 
 
+RECORDED_FLIGHTS = 3
+
+
 def _args(mode):
     return FlyOptions(mode=mode, no_record=True)
+
+
+def recorded_realtime_flights(n: int = RECORDED_FLIGHTS) -> list:
+    """``n`` nominal realtime flights in a row, each writing its recording; their summaries."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return [fly_linked(load_scenario("nominal"),
+                           FlyOptions(mode="realtime", record=str(Path(tmp) / f"rt{i}.rrd"),
+                                      viewer="none")).summary for i in range(n)]
 
 
 def bare_loop_lateness_us(frames: int) -> np.ndarray:
@@ -92,6 +111,15 @@ def run(results: list) -> None:
                                  "value": float((bare > 5000).sum()), "unit": "frames"}})
     results.append({"name": "realtime_rtt_p99", "value": rt["rtt_us"]["p99"], "unit": "us",
                     "baseline": {"name": "command_deadline", "value": 5000.0, "unit": "us"}})
+    recorded = recorded_realtime_flights()
+    results.append({"name": "realtime_recorded_late_commands",
+                    "value": float(sum(s["late_commands"] for s in recorded)),
+                    "unit": f"in {len(recorded)} flights of {rt['frames']} frames",
+                    "baseline": {"name": "target", "value": 0.0, "unit": "late commands"}})
+    results.append({"name": "realtime_recorded_rtt_p99_worst",
+                    "value": max(s["rtt_us"]["p99"] for s in recorded), "unit": "us",
+                    "baseline": {"name": "realtime_rtt_p99 (recording off)",
+                                 "value": rt["rtt_us"]["p99"], "unit": "us"}})
     loss = plant_loss_to_fsw_exit_s()
     results.append({"name": "plant_killed_to_fsw_exit_max", "value": float(np.nanmax(loss)),
                     "unit": f"s (worst of {len(loss)})",

@@ -17,7 +17,9 @@ Round trip: the plant (this process) publishes a 188-byte SENSOR frame; a second
 The zenoh floor (``measure_floor``): two raw zenoh sessions with the project's configuration
 and the run's credential, a blocking ping-pong with nothing else, back to back and every 10 ms
 (``link.zenoh_pingpong_floor_rtt_*``, ``link.zenoh_pingpong_floor_10ms_rtt_*``; baseline: the
-same without the credential). What a flight's round trip cannot go below.
+same without the credential). What a flight's round trip cannot go below. A realtime flight's
+two processes run elevated (SCHED_FIFO where granted, links/realtime.py), so its floor is the
+10 ms ping-pong elevated likewise (``link.zenoh_pingpong_floor_10ms_realtime_rtt_*``).
 
 The TCP floor: the same byte counts over a plain TCP socket pair (``--echo-tcp``, TCP_NODELAY,
 blocking reads, no decoding). ``baseline`` of a link entry is the floor's value, measured in
@@ -152,25 +154,35 @@ def _floor_configs(port: int, run_id: str, credential):
             make_config("fsw", connect=[ep], credential_file=credential))
 
 
-def _echo_floor(port: int, run_id: str, credential: str) -> None:
+def _echo_floor(port: int, run_id: str, credential: str, elevate: bool = False) -> None:
     import zenoh
 
+    from links import realtime
     from links.keys import Keys
     keys = Keys.for_run(run_id)
     with zenoh.open(_floor_configs(port, run_id, credential or None)[1]) as s:
         pub = s.declare_publisher(keys.command, express=True)
         sub = s.declare_subscriber(keys.sensors, zenoh.handlers.RingChannel(16))
+        granted = realtime.elevate() if elevate else "normal"
         reply = bytes(COMMAND_BYTES)
-        while sub.recv().payload.to_bytes() != FLOOR_END:
-            pub.put(reply)
+        try:
+            while sub.recv().payload.to_bytes() != FLOOR_END:
+                pub.put(reply)
+        finally:
+            realtime.ordinary(granted)
 
 
-def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True) -> dict[str, dict]:
-    """Round trip (us) of the zenoh ping-pong floor, per FLOOR_GAPS_S entry: p50, p99, n."""
+def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True,
+                  gaps: dict[str, float] = FLOOR_GAPS_S,
+                  elevate: bool = False) -> dict[str, dict]:
+    """Round trip (us) of the zenoh ping-pong floor, per ``gaps`` entry: p50, p99, n.
+    ``elevate``: both processes scheduled as a paced flight's (links/realtime.py) while they
+    ping, as the floor of a realtime flight's round trip."""
     import tempfile
 
     import zenoh
 
+    from links import realtime
     from links.auth import write_credentials
     from links.keys import Keys
     from links.zenoh_config import free_loopback_port
@@ -187,7 +199,8 @@ def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True) -> dict
             pub = s.declare_publisher(keys.sensors, express=True)
             sub = s.declare_subscriber(keys.command, zenoh.handlers.RingChannel(16))
             try:
-                proc = _spawn("--echo-floor", str(port), run_id, cred)
+                proc = _spawn("--echo-floor", str(port), run_id, cred or "-",
+                              *(["--elevate"] if elevate else []))
                 payload = bytes(SENSOR_BYTES)
                 deadline = time.monotonic() + 15.0
                 while True:                       # until the echo is connected and answers
@@ -201,7 +214,8 @@ def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True) -> dict
                     pass
                 out = {}
                 now = time.perf_counter_ns
-                for name, gap in FLOOR_GAPS_S.items():
+                granted = realtime.elevate() if elevate else "normal"
+                for name, gap in gaps.items():
                     xs = []
                     for i in range(n_frames + WARMUP):
                         t0 = now()
@@ -212,6 +226,7 @@ def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True) -> dict
                         if gap:
                             time.sleep(gap)
                     out[name] = {"p50": _pct(xs, 0.50), "p99": _pct(xs, 0.99), "n": len(xs)}
+                realtime.ordinary(granted)
                 pub.put(FLOOR_END)
                 return out
             finally:
@@ -363,6 +378,14 @@ def run(results: list) -> list:
                             "value": round(floor[gap][q], 1), "unit": "us",
                             "baseline": {"name": "without the run's credential and ACL",
                                          "value": round(plain[gap][q], 1), "unit": "us"}})
+    # the floor of a realtime flight's round trip: paced, and scheduled as its processes are
+    paced = {"_10ms": FLOOR_GAPS_S["_10ms"]}
+    rt = measure_floor(gaps=paced, elevate=True)["_10ms"]
+    for q in ("p50", "p99"):
+        results.append({"name": f"link.zenoh_pingpong_floor_10ms_realtime_rtt_{q}",
+                        "value": round(rt[q], 1), "unit": "us",
+                        "baseline": {"name": "the same unelevated",
+                                     "value": round(floor["_10ms"][q], 1), "unit": "us"}})
     return results
 
 
@@ -371,7 +394,8 @@ def main(argv: list[str]) -> int:
         _echo_tcp(int(argv[1]))
         return 0
     if argv[:1] == ["--echo-floor"]:
-        _echo_floor(int(argv[1]), argv[2], argv[3] if len(argv) > 3 else "")
+        _echo_floor(int(argv[1]), argv[2], "" if argv[3] == "-" else argv[3],
+                    elevate="--elevate" in argv[4:])
         return 0
     if argv[:1] == ["--echo-zenoh"]:
         _echo_zenoh(int(argv[1]), argv[2], argv[3], argv[4])
