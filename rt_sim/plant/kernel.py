@@ -424,11 +424,22 @@ def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, 
     input state is not modified.
     """
     x = state.copy()
+    truth = np.empty(N_TRUTH)
+    advance_frame(x, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, ca_tab, cn_tab,
+                  xcp_tab, np.empty((5, x.shape[0])), truth)
+    return x, sensor_outputs(x), truth
+
+
+@njit(**KERNEL)
+def advance_frame(x, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, ca_tab, cn_tab,
+                  xcp_tab, work, truth):
+    """``plant_frame`` in place, for a loop that keeps its buffers (rt_sim/run/fused.py): the
+    state ``x`` advanced, ``truth`` (N_TRUTH) filled; ``work`` is (5, N_STATE) scratch. The
+    same arithmetic in the same order, so the two are bit-identical; it allocates nothing
+    (four allocations a frame were ~4 % of one)."""
     for i in range(3):
         x[S_DV + i] = 0.0
         x[S_DTH + i] = 0.0
-    n = x.shape[0]
-    work = np.empty((5, n))
     k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     h = P[P_STEP_S]
     steps, delay_steps = frame_steps(h)
@@ -443,10 +454,7 @@ def plant_frame(state, frame_index, cmd_prev, cmd_new, P, thrust_tab, wind_tab, 
         _rk4_step(t, x, h, cp, cy, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab,
                   k1, k2, k3, k4, tmp)
     t_end = (base + steps) * h
-    sens = sensor_outputs(x)
-    truth = np.empty(N_TRUTH)
     truth_outputs(t_end, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, truth)
-    return x, sens, truth
 
 
 @njit(**KERNEL)
@@ -461,6 +469,13 @@ def below_ground(truth):
 def sensor_outputs(x):
     """Ideal sensor frame from a state whose IMU accumulators cover the last frame."""
     out = np.empty(N_SENSOR)
+    sensor_outputs_into(x, out)
+    return out
+
+
+@njit(**KERNEL)
+def sensor_outputs_into(x, out):
+    """``sensor_outputs`` into ``out`` (N_SENSOR)."""
     for i in range(3):
         out[O_DV + i] = x[S_DV + i]
         out[O_DTH + i] = x[S_DTH + i]
@@ -471,7 +486,6 @@ def sensor_outputs(x):
     out[O_ALT] = x[S_POS + 2]
     for i in range(4):
         out[O_QUAT + i] = x[S_QUAT + i]
-    return out
 
 
 @njit(**KERNEL)
@@ -482,8 +496,8 @@ def fly_fixed_nozzle(state0, n_frames, cmd, P, thrust_tab, wind_tab, ca_tab, cn_
     """
     hist = np.empty((n_frames, N_TRUTH))
     x = state0.copy()
+    work = np.empty((5, x.shape[0]))
     for k in range(n_frames):
-        x, _sens, truth = plant_frame(x, k, cmd, cmd, P, thrust_tab, wind_tab, ca_tab, cn_tab,
-                                      xcp_tab)
-        hist[k] = truth
+        advance_frame(x, k, cmd, cmd, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, work,
+                      hist[k])
     return x, hist

@@ -7,7 +7,8 @@ Per frame the kernel does exactly what ``loop.run_frames`` does with an ``InProc
 calling the same kernels in the same order:
 
   sensors.sensor_vector -> flight_sw.core.estimate_cycle -> [every 10th frame:
-  flight_sw.core.steering_cycle] -> flight_sw.core.control_cycle -> plant.plant_frame
+  flight_sw.core.steering_cycle] -> flight_sw.core.control_cycle -> plant.plant_frame (as
+  plant.advance_frame, in place: the loop keeps its buffers)
 
 and, as it does, ends the flight with the first frame that ends below ground
 (``plant.below_ground``).
@@ -54,6 +55,7 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
     P, thrust_tab, wind_tab_truth, ca_tab, cn_tab, xcp_tab = plant_tabs
     truth, cmds, sent, tlm = out
     cmd_new = np.empty(2)
+    work = np.empty((5, x.shape[0]))            # the plant's RK4 scratch, kept between frames
     for k in range(k0, n):
         s = sent[k]
         sensor_vector(ideal, noise, k, err, mstate, s)
@@ -66,12 +68,11 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
         control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm[k])
         cmd_new[0] = cv[S.C_CMD]
         cmd_new[1] = cv[S.C_CMD + 1]
-        x_new, ideal_new, truth_new = plant.plant_frame(x, k, cmd_prev, cmd_new, P, thrust_tab,
-                                                        wind_tab_truth, ca_tab, cn_tab, xcp_tab)
-        x[:] = x_new
-        ideal[:] = ideal_new
+        truth_new = truth[k]
+        plant.advance_frame(x, k, cmd_prev, cmd_new, P, thrust_tab, wind_tab_truth, ca_tab,
+                            cn_tab, xcp_tab, work, truth_new)
+        plant.sensor_outputs_into(x, ideal)
         truth_prev[:] = truth_new
-        truth[k] = truth_new
         cmds[k] = cmd_new
         cmd_prev[:] = cmd_new
         if update_log_full(fs) or plant.below_ground(truth_new):

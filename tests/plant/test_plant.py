@@ -172,3 +172,30 @@ def test_reference_trajectory_matches_table_6_2():
     ft_m, slug_kg = 0.3048, 14.5939029
     rho = fluids.ATMOSPHERE_1976(truth[plant.T_ALT] * ft_m).rho * ft_m ** 3 / slug_kg
     assert truth[plant.T_QBAR] == pytest.approx(0.5 * rho * truth[plant.T_VAIR] ** 2, rel=1e-6)
+
+
+def test_the_in_place_frame_is_plant_frame_bit_for_bit():
+    """``advance_frame`` (the fused batch loop's, buffers kept) and ``plant_frame`` (every other
+    loop's) fly the same frames: pad, rail and free flight, a wind, a moving command, the
+    sensor outputs too; ``plant_frame`` leaves its input state alone."""
+    m = build_truth_model(load_scenario("nominal", ["wind.profile=model", "wind.seed=3"]))
+    tabs = m.kernel_tables()
+    x_a = m.initial_state()
+    x_b = x_a.copy()
+    work = np.full((5, plant.N_STATE), np.nan)          # scratch: what it held must not matter
+    truth_b = np.empty(plant.N_TRUTH)
+    ideal_b = np.empty(plant.N_SENSOR)
+    released = set()
+    cmd_prev = np.zeros(2)
+    for k in range(1500):
+        cmd = np.array([0.02 * math.sin(0.01 * k), -0.01 * math.cos(0.013 * k)])
+        given, saved = x_a, x_a.copy()
+        x_a, ideal_a, truth_a = plant.plant_frame(given, k, cmd_prev, cmd, *tabs)
+        assert np.array_equal(given, saved)                 # its input is left alone
+        plant.advance_frame(x_b, k, cmd_prev, cmd, *tabs, work, truth_b)
+        plant.sensor_outputs_into(x_b, ideal_b)
+        assert np.array_equal(x_a, x_b) and np.array_equal(truth_a, truth_b), k
+        assert np.array_equal(ideal_a, ideal_b), k
+        released.add(x_a[plant.S_RELEASED])
+        cmd_prev = cmd
+    assert released == {0.0, 1.0, 2.0}
