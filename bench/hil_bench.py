@@ -7,8 +7,9 @@ the floor this machine allows at that moment (a shared VM can stall for ~100 ms)
 
 Issue 16's realtime case: RECORDED_FLIGHTS consecutive nominal flights with the recording on
 (an .rrd, no viewer): their late commands together (``realtime_recorded_late_commands``, goal
-0) and the worst of their round-trip p99s (``realtime_recorded_rtt_p99_worst``; beside it the
-unrecorded flight's). The floor under both is ``link.zenoh_pingpong_floor_10ms_realtime_*``
+0), the worst of their round-trip p99s (``realtime_recorded_rtt_p99_worst``; beside it the
+unrecorded flight's) and their worst frame lateness (a late command beside a frame itself
+milliseconds late is the host stalling the plant, not the link). The floor under both is ``link.zenoh_pingpong_floor_10ms_realtime_*``
 (bench/link_bench.py).
 """
 from __future__ import annotations
@@ -116,6 +117,10 @@ def run(results: list) -> None:
                     "value": float(sum(s["late_commands"] for s in recorded)),
                     "unit": f"in {len(recorded)} flights of {rt['frames']} frames",
                     "baseline": {"name": "target", "value": 0.0, "unit": "late commands"}})
+    results.append({"name": "realtime_recorded_frame_lateness_max",
+                    "value": max(s["frame_lateness_us"]["max"] for s in recorded), "unit": "us",
+                    "baseline": {"name": "bare_sleep_spin_loop_max", "value": float(bare.max()),
+                                 "unit": "us"}})
     results.append({"name": "realtime_recorded_rtt_p99_worst",
                     "value": max(s["rtt_us"]["p99"] for s in recorded), "unit": "us",
                     "baseline": {"name": "realtime_rtt_p99 (recording off)",
