@@ -9,8 +9,8 @@ Issue 16's realtime case: RECORDED_FLIGHTS consecutive nominal flights with the 
 (an .rrd, no viewer): their late commands together (``realtime_recorded_late_commands``, goal
 0), the worst of their round-trip p99s (``realtime_recorded_rtt_p99_worst``; beside it the
 unrecorded flight's) and their worst frame lateness (a late command beside a frame itself
-milliseconds late is the host stalling the plant, not the link). The floor under both is ``link.zenoh_pingpong_floor_10ms_realtime_*``
-(bench/link_bench.py).
+milliseconds late is the host stalling the plant, not the link). The floor under both is
+``link.zenoh_pingpong_floor_10ms_realtime_*`` (bench/link_bench.py).
 """
 from __future__ import annotations
 

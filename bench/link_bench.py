@@ -215,18 +215,21 @@ def measure_floor(n_frames: int = FLOOR_FRAMES, credential: bool = True,
                 out = {}
                 now = time.perf_counter_ns
                 granted = realtime.elevate() if elevate else "normal"
-                for name, gap in gaps.items():
-                    xs = []
-                    for i in range(n_frames + WARMUP):
-                        t0 = now()
-                        pub.put(payload)
-                        sub.recv()
-                        if i >= WARMUP:
-                            xs.append((now() - t0) / 1e3)
-                        if gap:
-                            time.sleep(gap)
-                    out[name] = {"p50": _pct(xs, 0.50), "p99": _pct(xs, 0.99), "n": len(xs)}
-                realtime.ordinary(granted)
+                try:
+                    for name, gap in gaps.items():
+                        xs = []
+                        for i in range(n_frames + WARMUP):
+                            t0 = now()
+                            pub.put(payload)
+                            sub.recv()
+                            if i >= WARMUP:
+                                xs.append((now() - t0) / 1e3)
+                            if gap:
+                                time.sleep(gap)
+                        out[name] = {"p50": _pct(xs, 0.50), "p99": _pct(xs, 0.99),
+                                     "n": len(xs)}
+                finally:
+                    realtime.ordinary(granted)      # the rest of the bench is not paced
                 pub.put(FLOOR_END)
                 return out
             finally:

@@ -2,7 +2,8 @@
 the summaries and the README.
 
 A flight is ``ok`` only when it flew every frame it was asked to, with the flight software
-answering in time, and the vehicle stayed above the ground. Worst first (the first that applies names the outcome):
+answering in time, and the vehicle stayed above the ground. Worst first (the first that
+applies names the outcome):
 
 | outcome | exit | when |
 |---|---|---|
