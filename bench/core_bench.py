@@ -85,7 +85,8 @@ def plant_benchmarks(results: list) -> None:
 
 def fsw_benchmarks(results: list) -> None:
     ref_state = (2700.0, np.radians(60.0), 30000.0, 560.0, 101020.0)
-    args = (*ref_state, vm.NOMINAL_THRUST_TABLE, 1200.0, 0.1, RK4, 1.0, 1.0, 0.2, 0.0, NO_WIND)
+    args = (*ref_state, vm.NOMINAL_THRUST_TABLE, 1200.0, 0.1, RK4, 1.0, 1.0, 0.2, 0.0, NO_WIND,
+            vm.ISP_S)
     predictive_update(*args)
     reps = 200
     t_upd = _best(lambda: [predictive_update(*args) for _ in range(reps)]) / reps

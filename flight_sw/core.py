@@ -154,7 +154,7 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
             fs[S.KICK_ROW] = kick_row(kick_tab, fs[S.KICK_THETA_LAUNCH])
         if math.isnan(fs[S.KICK_KB_ROW]) and t >= kick_tab[0, 0, KT_T_HOLD]:
             # ... and for the thrust level estimated as the pitchover starts (Eq. 3.17)
-            set_kick_level(fs, kick_tab, vm.thrust_ratio(cv[S.C_THRUST], cv[S.C_MASS]))
+            set_kick_level(fs, kick_tab, kick_level(fs, cv[S.C_THRUST], cv[S.C_MASS]))
         theta_c = kick_attitude_cmd(t, cv[S.C_GAMMA], fs[S.KICK_THETA_LAUNCH], fs[S.THETA_0],
                                     fs[S.GAMMA_KICKF], kick_t_s, kick_tab, fs[S.KICK_KB_ROW],
                                     fs[S.KICK_ROW])
@@ -217,25 +217,26 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     aided = cv[S.C_AIDED] != 0.0
     mass = cv[S.C_AID_MASS] if aided else fs[S.MASS_EST]
     thrust = cv[S.C_AID_THRUST] if aided else fs[S.THRUST_EST]
-    # time to go and tailoff from the estimates (the nominal table scaled by KB)
-    kb = vm.thrust_ratio(thrust, mass)
+    # time to go and tailoff from the estimates (the motor's table scaled by KB)
+    motor, isp = vm.motor_table(fs), fs[S.MOTOR_ISP]
+    kb = vm.thrust_ratio_on(motor, isp, thrust, mass)
     # the thrust ratio's trend per unit fraction burned, flown by the predictor
     predictive = fs[S.STEER_LAW] == S.STEER_PREDICTIVE
     estimated = fs[S.TREND_MODE] == S.TREND_ESTIMATED and predictive
     slope = flown_trend(drag_kg(fs), no_fit) if estimated and not aided else 0.0
     if estimated and t < T_KICK_S and not no_fit:
-        retarget_kick(fs, kick_tab, t, kb, slope, mass)
+        retarget_kick(fs, kick_tab, t, kb, slope, mass, motor)
     thrust_pred = thrust
     if fs[S.TREND_MODE] != S.TREND_HOLD and no_fit and not aided:
         # thrust is not level + gradient: the ratio of the moment says little of the rest
         # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
-        mean_kb = vm.average_thrust_ratio(t, mass)
+        mean_kb = vm.average_thrust_ratio_on(motor, isp, t, mass)
         if MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
             kb = mean_kb
-            thrust_pred = kb * vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass)
-    in_tailoff = mass < vm.NOMINAL_THRUST_TABLE[-2, 2]
+            thrust_pred = kb * vm.thrust_at_mass(motor, isp, mass)
+    in_tailoff = mass < motor[motor.shape[0] - 2, 2]
     if not in_tailoff and kb > 0.2:
-        fs[S.T_BURNOUT_EST] = t + scaled_table(vm.NOMINAL_THRUST_TABLE, mass, kb, slope)[-1, 0]
+        fs[S.T_BURNOUT_EST] = t + scaled_table(motor, mass, kb, slope, isp)[-1, 0]
     t_go = fs[S.T_BURNOUT_EST] - t
     if t >= T_KICK_S - 1e-9:
         if predictive:
@@ -256,15 +257,25 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
 
 
 @njit(**KERNEL)
-def retarget_kick(fs, kick_tab, t, kb, slope, mass):
+def kick_level(fs, thrust_lbf, mass_slug):
+    """The thrust level the kick table is indexed by (its KT_KB: against the nominal motor)
+    for a thrust estimate: the ratio to the motor flown, times that motor's level."""
+    return fs[S.MOTOR_LEVEL] * vm.thrust_ratio_on(vm.motor_table(fs), fs[S.MOTOR_ISP],
+                                                   thrust_lbf, mass_slug)
+
+
+@njit(**KERNEL)
+def retarget_kick(fs, kick_tab, t, kb, slope, mass, motor):
     """The kick's targets for the estimated thrust (launch.retarget_level), from
-    T_RETARGET_S on; the control cycle flies them."""
+    T_RETARGET_S on; the control cycle flies them. ``kb`` is against the motor flown."""
     if t < T_RETARGET_S[0] or math.isnan(fs[S.KICK_KB_ROW]):
         return
     if math.isnan(fs[S.KICK_KB_PITCH]):
         fs[S.KICK_KB_PITCH] = kick_value(kick_tab, fs[S.KICK_KB_ROW], fs[S.KICK_ROW], KT_KB)
-    set_kick_level(fs, kick_tab, retarget_level(t, fs[S.KICK_KB_PITCH], kb, slope,
-                                                vm.fraction_burned(mass)))
+    level = fs[S.MOTOR_LEVEL]
+    set_kick_level(fs, kick_tab, retarget_level(t, fs[S.KICK_KB_PITCH], level * kb,
+                                                level * slope,
+                                                vm.fraction_burned_on(motor, mass)))
 
 
 class FlightSoftware:

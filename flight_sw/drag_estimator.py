@@ -100,6 +100,7 @@ MAX_MISFITS = 5              # ... with more misfits than this: the model does n
 def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
                     sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF) -> None:
     """The prior into the filter's slots of ``fs`` (state.DE_*): theta = (1, 0, 1), P diagonal."""
+    vm.ensure_motor(fs)                         # the filter's F_nom(M): the motor flown
     fs[S.DE_THETA:S.DE_THETA + 3] = (1.0, 0.0, 1.0)
     fs[S.DE_P:S.DE_P + 9] = 0.0
     fs[S.DE_P], fs[S.DE_P + 4], fs[S.DE_P + 8] = sigma_kb ** 2, sigma_kg ** 2, sigma_kd ** 2
@@ -130,8 +131,9 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     new KD."""
     if fs[S.DE_FELL_BACK] != 0.0:
         return drag_kd(fs)
-    f_nom = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, mass_slug)
-    burned = vm.fraction_burned(mass_slug)
+    motor = vm.motor_table(fs)
+    f_nom = vm.thrust_at_mass(motor, fs[S.MOTOR_ISP], mass_slug)
+    burned = vm.fraction_burned_on(motor, mass_slug)
     h0, h1, h2 = f_nom, f_nom * burned, -drag_lbf
     P = S.DE_P
     p00, p01, p02 = fs[P], fs[P + 1], fs[P + 2]

@@ -127,13 +127,13 @@ def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, 
 def _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est, drag_scale,
              thrust_slope, wtab):
     """Point A: the update into PS_PENDING and the log."""
-    out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est,
-                            vm.NOMINAL_THRUST_TABLE, fs[S.PS_Q_DES], fs[S.PS_STEP_S],
-                            int(fs[S.PS_INTEGRATOR]), fs[S.CA_SCALE] * drag_scale,
-                            fs[S.P_SCALE], fs[S.PS_COUNT_DELAY] * STEER_PERIOD_S,
-                            thrust_slope, wtab)
+    motor, isp = vm.motor_table(fs), fs[S.MOTOR_ISP]
+    out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est, motor,
+                            fs[S.PS_Q_DES], fs[S.PS_STEP_S], int(fs[S.PS_INTEGRATOR]),
+                            fs[S.CA_SCALE] * drag_scale, fs[S.P_SCALE],
+                            fs[S.PS_COUNT_DELAY] * STEER_PERIOD_S, thrust_slope, wtab, isp)
     g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
-    tau_bo = scaled_table(vm.NOMINAL_THRUST_TABLE, mass_est, kb, thrust_slope)[-1, 0]
+    tau_bo = scaled_table(motor, mass_est, kb, thrust_slope, isp)[-1, 0]
     p = S.PS_PENDING
     fs[p + S.U_T_A], fs[p + S.U_G1], fs[p + S.U_G2] = t_s, g1, g2
     fs[p + S.U_Q1], fs[p + S.U_Q2], fs[p + S.U_H1], fs[p + S.U_H2] = q1, q2, h1, h2

@@ -27,9 +27,9 @@ import numpy as np
 from numba import njit
 
 from flight_sw.wind_dol import air_relative, wind_at
-from flight_sw.vehicle_model import (G_FPS2, ISP_S, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est,
-                                     density_est, fraction_burned, interp,
-                                     nominal_thrust_at_mass, pressure_est)
+from flight_sw.vehicle_model import (G_FPS2, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est, density_est,
+                                     fraction_burned_on, interp, pressure_est,
+                                     thrust_at_mass)
 from links.jit import KERNEL
 
 RK4 = 0
@@ -42,7 +42,7 @@ INTEGRATORS = {"rk4": RK4, "modified_euler": MODIFIED_EULER, "euler": EULER}
 
 
 @njit(**KERNEL)
-def scaled_table(nom_tab, m_est, kb, kg=0.0):
+def scaled_table(nom_tab, m_est, kb, kg, isp_s):
     """Thrust table from the current point on: rows (tau s from now, F lbf, m slug).
 
     The first row is the current estimated mass with KB F_nom(M_est) (Eq. 3.17-3.18); the
@@ -50,7 +50,9 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
     KB + KG (x_i - x_est), and times from Eq. A.7, t_i = t_{i-1} + 2 g Isp (m_{i-1} - m_i) /
     (F_{i-1} + F_i). x is the fraction burned, (M0 - m) / (M0 - Mf) (Eq. A.8), and KG the
     estimated thrust gradient per unit of it (drag_estimator.py, fsw.thrust_trend); KG = 0
-    holds the current ratio to burnout, as the thesis does.
+    holds the current ratio to burnout, as the thesis does. ``nom_tab`` is the motor the flight
+    software flies (the stored nominal one, or the mission data load's: flight_sw/mission.py)
+    and ``isp_s`` its vacuum Isp.
     """
     n = nom_tab.shape[0]
     first = n
@@ -61,23 +63,23 @@ def scaled_table(nom_tab, m_est, kb, kg=0.0):
     rows = 1 + (n - first)
     out = np.empty((rows, 3))
     out[0, 0] = 0.0
-    out[0, 1] = kb * nominal_thrust_at_mass(nom_tab, m_est)
+    out[0, 1] = kb * thrust_at_mass(nom_tab, isp_s, m_est)
     out[0, 2] = m_est
-    x_est = fraction_burned(m_est)
+    x_est = fraction_burned_on(nom_tab, m_est)
     for j in range(1, rows):
         i = first + j - 1
-        ratio = kb + kg * (fraction_burned(nom_tab[i, 2]) - x_est)
+        ratio = kb + kg * (fraction_burned_on(nom_tab, nom_tab[i, 2]) - x_est)
         out[j, 1] = max(ratio, 0.0) * nom_tab[i, 1]
         out[j, 2] = nom_tab[i, 2]
         fsum = out[j - 1, 1] + out[j, 1]
         if fsum <= 0.0:
             fsum = 1e-9
-        out[j, 0] = out[j - 1, 0] + 2.0 * G_FPS2 * ISP_S * (out[j - 1, 2] - out[j, 2]) / fsum
+        out[j, 0] = out[j - 1, 0] + 2.0 * G_FPS2 * isp_s * (out[j - 1, 2] - out[j, 2]) / fsum
     return out
 
 
 @njit(**KERNEL)
-def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
+def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
     wx, wy = wind_at(wtab, h)
@@ -94,33 +96,34 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
             - drag_acc * along / max(v_air, 1.0) - G_FPS2 * math.sin(gam)
     dg = -(G_FPS2 / v) * math.cos(gam)
     dh = v * math.sin(gam)
-    dm = -f / (ISP_S * G_FPS2)
+    dm = -f / (isp_s * G_FPS2)
     return dv, dg, dh, dm
 
 
 @njit(**KERNEL)
-def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab):
+def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab, isp_s):
     """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
     tau = 0.0
     while tau < tau_end - 1e-12:
         dt = min(step, tau_end - tau)
-        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab)
+        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s)
         if method == RK4:
             k2v, k2g, k2h, k2m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g,
                                         h + 0.5 * dt * k1h, m + 0.5 * dt * k1m, tab, ca_scale,
-                                        p_scale, wtab)
+                                        p_scale, wtab, isp_s)
             k3v, k3g, k3h, k3m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g,
                                         h + 0.5 * dt * k2h, m + 0.5 * dt * k2m, tab, ca_scale,
-                                        p_scale, wtab)
+                                        p_scale, wtab, isp_s)
             k4v, k4g, k4h, k4m = _deriv(tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h,
-                                        m + dt * k3m, tab, ca_scale, p_scale, wtab)
+                                        m + dt * k3m, tab, ca_scale, p_scale, wtab, isp_s)
             v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             gam += dt / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
             h += dt / 6.0 * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
             m += dt / 6.0 * (k1m + 2.0 * k2m + 2.0 * k3m + k4m)
         elif method == MODIFIED_EULER:
             zv, zg, zh, zm = v + dt * k1v, gam + dt * k1g, h + dt * k1h, m + dt * k1m
-            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab)
+            k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab,
+                                     isp_s)
             v += 0.5 * dt * (k1v + k2v)
             gam += 0.5 * dt * (k1g + k2g)
             h += 0.5 * dt * (k1h + k2h)
@@ -135,11 +138,12 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab)
 
 
 @njit(**KERNEL)
-def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab):
+def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab, isp_s):
     """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
     air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
     tau_bo = min(tab[tab.shape[0] - 1, 0], MAX_FORECAST_S)
-    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab)
+    vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab,
+                                isp_s)
     wx, wy = wind_at(wtab, hb)
     v_air = air_relative(vb, gb, wx, wy)[0]        # |vb| exactly in calm air
     qb = 0.5 * density_est(hb, 1.0) * v_air * v_air
@@ -148,21 +152,21 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab):
 
 @njit(**KERNEL)
 def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
-                      p_scale, delay_s, kg, wtab):
+                      p_scale, delay_s, kg, wtab, isp_s):
     """One predictive update at point A (Sec. 3.3.1, steps 1-8).
 
     Returns (gamma_sim1, gamma_sim2, Q1, Q2, H1, H2, gamma_simA, gamma_simB, H_B, KB, K_H).
     """
-    kb = f_est / max(nominal_thrust_at_mass(nom_tab, m_est), 1.0)
-    tab = scaled_table(nom_tab, m_est, kb, kg)
+    kb = f_est / max(thrust_at_mass(nom_tab, isp_s, m_est), 1.0)
+    tab = scaled_table(nom_tab, m_est, kb, kg, isp_s)
     g1 = gam
     _v1, _gb1, h1, q1 = predict_burnout(v, g1, h, m_est, tab, step, method, ca_scale, p_scale,
-                                        wtab)
+                                        wtab, isp_s)
     # a steeper path reaches burnout higher, in thinner air: perturb toward Q_desired
     dg = math.radians(1.0) if q1 > q_des else -math.radians(1.0)
     g2 = g1 + dg
     _v2, _gb2, h2, q2 = predict_burnout(v, g2, h, m_est, tab, step, method, ca_scale, p_scale,
-                                        wtab)
+                                        wtab, isp_s)
     if q2 != q1:
         k = (q_des - q2) / (q2 - q1)                       # Eq. 3.2
     else:
@@ -171,7 +175,7 @@ def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_
     k_h = (g2 - g1) / (h2 - h1) if h2 != h1 else 0.0      # Eq. 3.3
     if delay_s > 0.0:
         _vb, g_b, h_b, _mb = integrate(v, g_a, h, m_est, tab, delay_s, step, method, ca_scale,
-                                       p_scale, wtab)
+                                       p_scale, wtab, isp_s)
     else:
         g_b, h_b = g_a, h
     return g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h

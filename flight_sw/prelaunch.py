@@ -118,8 +118,8 @@ class Reference:
 
 
 def _zero_alpha_q(v, gam, alt, m, nom_tab, q_des_unused=None):
-    tab = scaled_table(nom_tab, m, 1.0)
-    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)[3]
+    tab = scaled_table(nom_tab, m, 1.0, 0.0, vm.ISP_S)
+    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND, vm.ISP_S)[3]
 
 
 def _secant(fun, x0, x1, tol, iters=30):
@@ -136,7 +136,7 @@ def _motor_table(kb: float) -> np.ndarray:
     """The stored nominal thrust table at thrust level ``kb``, its times by Eq. A.7."""
     if kb == 1.0:
         return vm.NOMINAL_THRUST_TABLE
-    return scaled_table(vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb)
+    return scaled_table(vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb, 0.0, vm.ISP_S)
 
 
 def target_kick(q_desired_psf: float, theta_launch: float, program: KickProgram,
@@ -225,7 +225,7 @@ def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targe
     th0, gk = target_kick(q_desired_psf, math.pi / 2, program)
     v, gam, alt, m = kick_flight(math.pi / 2, th0, gk, tab, T_KICK_S, program.t_hold_s,
                                  program.t_pitchover_end_s)
-    stab = scaled_table(tab, m, 1.0)
+    stab = scaled_table(tab, m, 1.0, 0.0, vm.ISP_S)
     tau_bo = float(stab[-1, 0])
     n = int(math.floor(tau_bo / 0.1))
     taus = np.concatenate([np.arange(n + 1) * 0.1, [tau_bo]])
@@ -236,7 +236,7 @@ def build_reference(q_desired_psf: float, program: KickProgram = PROGRAMS["targe
         seg = stab.copy()
         seg[:, 0] -= taus[i - 1]
         state = integrate(state[0], state[1], state[2], state[3], seg, taus[i] - taus[i - 1],
-                          0.1, RK4, 1.0, 1.0, NO_WIND)
+                          0.1, RK4, 1.0, 1.0, NO_WIND, vm.ISP_S)
         gams.append(state[1])
         vels.append(state[0])
         alts.append(state[2])

@@ -127,6 +127,14 @@ AC_E_INT = _block(1)
 AC_LAST_ERR = _block(1)
 AC_LAST_KP = _block(1)
 AC_LIMITED = _block(1)
+# the motor the flight software flies (flight_sw/mission.py: the nominal motor, or the mission
+# data load's): its vacuum Isp, its thrust level against the nominal motor (the kick table's
+# KB scale), and its (t s, F lbf, m slug) table, MOTOR_ROWS rows at most (vehicle_model.motor)
+MOTOR_ROWS = 160
+MOTOR_ISP = _block(1)
+MOTOR_LEVEL = _block(1)
+MOTOR_N = _block(1)
+MOTOR_TAB = _block(3 * MOTOR_ROWS)
 N_FS = _next
 
 STEER_PREDICTIVE, STEER_LOGARITHMIC, STEER_EXPONENTIAL = 0, 1, 2

@@ -92,7 +92,8 @@ def init_thrust_mass_state(fs, steer_period_s: float, adaptive_drag: bool,
     fs[S.TM_MIDPOINT] = 1.0 if midpoint_mass_flow else 0.0
     fs[S.TM_W_PREV] = fs[S.TM_J_DRAG] = 0.0
     fs[S.TM_ACC:S.TM_ACC + 4] = 0.0
-    fs[S.MASS_EST], fs[S.THRUST_EST], fs[S.KD_EST] = vm.M0_SLUG, 0.0, 1.0
+    vm.ensure_motor(fs)                         # no motor set: the stored nominal one
+    fs[S.MASS_EST], fs[S.THRUST_EST], fs[S.KD_EST] = vm.motor_table(fs)[0, 2], 0.0, 1.0
     init_drag_state(fs)
 
 
@@ -109,8 +110,9 @@ def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_of
     speed, altitude and body-rate magnitude (the module's equations)."""
     Ts = fs[S.TM_TS]
     m_prev = fs[S.MASS_EST]
+    isp_g = fs[S.MOTOR_ISP] * vm.G_FPS2
     if not lifted_off:
-        f = _nominal_thrust_at_time(t_s - 0.5 * Ts)
+        f = _thrust_at_time(vm.motor_table(fs), t_s - 0.5 * Ts)
         a_thrust = f / m_prev
         a_aero = a_atmo = a_cent = 0.0
     else:
@@ -129,9 +131,9 @@ def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_of
         a_atmo = p_atmo_lbf / m_prev          # at the mass re-evaluated with the newest KD
         a_aero = fs[S.KD_EST] * drag_lbf / m_prev
         a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
-        fs[S.TM_J_DRAG] += drag_lbf / m_prev * Ts / (vm.ISP_S * vm.G_FPS2)
+        fs[S.TM_J_DRAG] += drag_lbf / m_prev * Ts / isp_g
     fs[S.TM_W_PREV] = w_rps
-    x = a_thrust * Ts / (vm.ISP_S * vm.G_FPS2)
+    x = a_thrust * Ts / isp_g
     # midpoint: dM = F_est Ts / (Isp g) with F_est = A_thrust (M_{k-1} - dM/2) (Eq. 4.12)
     if fs[S.TM_MIDPOINT] != 0.0:
         dm = m_prev * x / (1.0 + 0.5 * x)
@@ -149,7 +151,8 @@ def _adapt_drag(fs, a_net_fps2, m_prev, drag_lbf, t_s):
 
     Not in tailoff: there the stored thrust-vs-mass shape (a linear ramp in time) is the
     least trustworthy, and steering is over anyway (alpha_c = 0, Sec. 2.5.1)."""
-    if t_s < T_START_S or m_prev < vm.NOMINAL_THRUST_TABLE[-2, 2]:
+    motor = vm.motor_table(fs)
+    if t_s < T_START_S or m_prev < motor[motor.shape[0] - 2, 2]:
         return m_prev
     kd_new = drag_update(fs, m_prev * a_net_fps2, m_prev, drag_lbf, t_s)
     m_prev *= math.exp(-(kd_new - fs[S.KD_EST]) * fs[S.TM_J_DRAG])
@@ -158,8 +161,7 @@ def _adapt_drag(fs, a_net_fps2, m_prev, drag_lbf, t_s):
 
 
 @njit(**KERNEL)
-def _nominal_thrust_at_time(t_s):
-    tab = vm.NOMINAL_THRUST_TABLE
+def _thrust_at_time(tab, t_s):
     if t_s <= tab[0, 0] or t_s >= tab[-1, 0]:
         return 0.0
     for i in range(1, tab.shape[0]):

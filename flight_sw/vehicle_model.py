@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from flight_sw import state as S
 from links.jit import KERNEL
 
 G_FPS2 = 32.174
@@ -119,42 +120,91 @@ def mach_est(vel_fps, alt_ft):
     return vel_fps / interp(SOUND_VS_ALT, alt_ft)
 
 
+# ---- the motor the flight software flies (state.MOTOR_*) -----------------------------------
+def set_motor(fs: np.ndarray, table: np.ndarray, isp_s: float, level: float) -> None:
+    """A motor's (t, F, m) table, vacuum Isp and thrust level against the nominal motor into
+    the state's slots (flight_sw/mission.py builds them; the nominal motor by default)."""
+    n = table.shape[0]
+    if not 2 <= n <= S.MOTOR_ROWS:
+        raise ValueError(f"a motor table has 2 to {S.MOTOR_ROWS} rows, not {n}")
+    fs[S.MOTOR_ISP], fs[S.MOTOR_LEVEL], fs[S.MOTOR_N] = isp_s, level, n
+    fs[S.MOTOR_TAB:S.MOTOR_TAB + 3 * n] = np.ascontiguousarray(table, dtype=np.float64).ravel()
+
+
+def ensure_motor(fs: np.ndarray) -> None:
+    """The stored nominal motor into the state's slots, unless a motor is set already."""
+    if fs[S.MOTOR_N] == 0.0:
+        set_motor(fs, NOMINAL_THRUST_TABLE, ISP_S, 1.0)
+
+
+@njit(**KERNEL)
+def motor_table(fs):
+    """The motor's (t s, F lbf, m slug) table: a view on the state's slots."""
+    n = int(fs[S.MOTOR_N])
+    return fs[S.MOTOR_TAB:S.MOTOR_TAB + 3 * n].reshape((n, 3))
+
+
+@njit(**KERNEL)
+def fraction_burned_on(tab, mass_slug):
+    """x = (M0 - M) / (M0 - Mf) of a motor table: 0 at liftoff, 1 at burnout (Eq. A.8)."""
+    m0 = tab[0, 2]
+    return (m0 - mass_slug) / (m0 - tab[tab.shape[0] - 1, 2])
+
+
 @njit(**KERNEL)
 def fraction_burned(mass_slug):
-    """x = (M0 - M) / (M0 - Mf): 0 at liftoff, 1 at burnout (the variable of Eq. A.8)."""
+    """x = (M0 - M) / (M0 - Mf) of the nominal motor: 0 at liftoff, 1 at burnout (Eq. A.8)."""
     return (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
 
 
 @njit(**KERNEL)
-def thrust_ratio(thrust_lbf, mass_slug):
-    """KB = F / F_nom(M) (Eq. 3.17) against the stored nominal table; 1 where it has no
-    thrust (before the rise, after tailoff)."""
-    f_nom = nominal_thrust_at_mass(NOMINAL_THRUST_TABLE, mass_slug)
+def thrust_ratio_on(tab, isp_s, thrust_lbf, mass_slug):
+    """KB = F / F_tab(M) (Eq. 3.17) against a motor table; 1 where it has no thrust (before
+    the rise, after tailoff)."""
+    f_nom = thrust_at_mass(tab, isp_s, mass_slug)
     return thrust_lbf / f_nom if f_nom > 1.0 else 1.0
 
 
 @njit(**KERNEL)
-def nominal_time_at_mass(tab, mass):
+def thrust_ratio(thrust_lbf, mass_slug):
+    """KB = F / F_nom(M) (Eq. 3.17) against the stored nominal table."""
+    return thrust_ratio_on(NOMINAL_THRUST_TABLE, ISP_S, thrust_lbf, mass_slug)
+
+
+@njit(**KERNEL)
+def time_at_mass(tab, isp_s, mass):
     """The time the table's motor burns down to ``mass`` (thrust linear in time)."""
     i, f0, slope = mass_segment(tab, mass)
     if i == 0 or i == tab.shape[0]:
         return tab[max(i - 1, 0), 0]
     if abs(slope) > 1e-9:
-        return tab[i - 1, 0] + (nominal_thrust_at_mass(tab, mass) - f0) / slope
-    return tab[i - 1, 0] + ISP_S * G_FPS2 * (tab[i - 1, 2] - mass) / f0
+        return tab[i - 1, 0] + (thrust_at_mass(tab, isp_s, mass) - f0) / slope
+    return tab[i - 1, 0] + isp_s * G_FPS2 * (tab[i - 1, 2] - mass) / f0
+
+
+@njit(**KERNEL)
+def nominal_time_at_mass(tab, mass):
+    """time_at_mass at the nominal Isp."""
+    return time_at_mass(tab, ISP_S, mass)
+
+
+@njit(**KERNEL)
+def average_thrust_ratio_on(tab, isp_s, t_s, mass_slug):
+    """The burn's time-average KB since the end of the table's rise: the time the table's
+    motor takes to burn down to this mass over the time this one took (the propellant burned
+    is the same, so at a level table that is the mean of KB). 1 until a second past the
+    rise."""
+    t_rise = tab[1, 0]
+    flown = t_s - t_rise
+    if flown < 1.0:
+        return 1.0
+    return (time_at_mass(tab, isp_s, mass_slug) - t_rise) / flown
 
 
 @njit(**KERNEL)
 def average_thrust_ratio(t_s, mass_slug):
-    """The burn's time-average KB since the end of the nominal rise: the time the nominal motor
-    takes to burn down to this mass over the time this one took (the propellant burned is the
-    same, so at the nominal table's constant thrust that is the mean of KB). 1 until a second
-    past the rise."""
-    t_rise = NOMINAL_THRUST_TABLE[1, 0]
-    flown = t_s - t_rise
-    if flown < 1.0:
-        return 1.0
-    return (nominal_time_at_mass(NOMINAL_THRUST_TABLE, mass_slug) - t_rise) / flown
+    """average_thrust_ratio_on the nominal motor."""
+    return average_thrust_ratio_on(NOMINAL_THRUST_TABLE, ISP_S, t_s, mass_slug)
 
 
 @njit(**KERNEL)
@@ -200,8 +250,9 @@ def mass_segment(tab, mass):
 
 
 @njit(**KERNEL)
-def nominal_thrust_at_mass(tab, mass):
-    """F_nom at mass ``mass`` on a (t, F, m) table, thrust linear in time (Eq. 3.18)."""
+def thrust_at_mass(tab, isp_s, mass):
+    """F at mass ``mass`` on a (t, F, m) table of a motor of vacuum Isp ``isp_s``, thrust
+    linear in time (Eq. 3.18)."""
     i, f0, slope = mass_segment(tab, mass)
     if i == 0:
         return tab[0, 1]
@@ -209,5 +260,11 @@ def nominal_thrust_at_mass(tab, mass):
         return 0.0
     # m_{i-1} - m = (f0 tau + slope tau^2 / 2) / (Isp g), F = f0 + slope tau:
     # F^2 = f0^2 + 2 slope Isp g (m_{i-1} - m)
-    f2 = f0 * f0 + 2.0 * slope * ISP_S * G_FPS2 * (tab[i - 1, 2] - mass)
+    f2 = f0 * f0 + 2.0 * slope * isp_s * G_FPS2 * (tab[i - 1, 2] - mass)
     return math.sqrt(max(f2, 0.0))
+
+
+@njit(**KERNEL)
+def nominal_thrust_at_mass(tab, mass):
+    """thrust_at_mass at the nominal Isp."""
+    return thrust_at_mass(tab, ISP_S, mass)

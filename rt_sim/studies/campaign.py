@@ -101,13 +101,13 @@ def integrator_errors(t0_s: float) -> dict[float, dict[str, float]]:
     # nominal mass at t0 on the constant-thrust segment (Eq. A.5)
     m = tab_nom[1, 2] - tab_nom[1, 1] * (ref.times_s[i] - tab_nom[1, 0]) / (vm.ISP_S * vm.G_FPS2)
     v, g, h = float(ref.vel_fps[i]), float(ref.gamma_rad[i]), float(ref.alt_ft[i])
-    tab = scaled_table(tab_nom, m, 1.0)
+    tab = scaled_table(tab_nom, m, 1.0, 0.0, vm.ISP_S)
     q_ref = predict_burnout(v, g, h, m, tab, 0.1, PREDICTOR_METHODS["rk4"], 1.0, 1.0,
-                            NO_WIND)[3]
+                            NO_WIND, vm.ISP_S)[3]
     out = {}
     for step in (0.1, 0.5, 1.0, 2.0):
         out[step] = {name: float(predict_burnout(v, g, h, m, tab, step, PREDICTOR_METHODS[name],
-                                                 1.0, 1.0, NO_WIND)[3] - q_ref)
+                                                 1.0, 1.0, NO_WIND, vm.ISP_S)[3] - q_ref)
                      for name, _ in INTEGRATORS}
     return out
 

@@ -234,8 +234,9 @@ def test_a_forecast_without_thrust_ends():
     MAX_FORECAST_S instead of integrating them (a warm-up's synthetic frames once hung the
     first compile this way)."""
     from flight_sw.predictor import MAX_FORECAST_S, RK4, predict_burnout, scaled_table
-    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, 700.0, 0.0)
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, 700.0, 0.0, 0.0, vm.ISP_S)
     assert tab[-1, 0] > 1e9
-    v, _g, h, q = predict_burnout(1500.0, 1.2, 20_000.0, 700.0, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)
+    v, _g, h, q = predict_burnout(1500.0, 1.2, 20_000.0, 700.0, tab, 0.1, RK4, 1.0, 1.0, NO_WIND,
+                              vm.ISP_S)
     assert math.isfinite(v) and math.isfinite(h) and math.isfinite(q)
     assert MAX_FORECAST_S > 2 * vm.NOMINAL_THRUST_TABLE[-1, 0]

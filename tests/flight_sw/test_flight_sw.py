@@ -44,9 +44,9 @@ def _state_at(t_s: float):
 def test_integrator_ordering_from_32_s():
     """Table 7-2: with a 1 s step, RK4 -0.81, modified Euler -1.29, Euler -193 psf."""
     v, g, h, m = _state_at(32.0)
-    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0)
-    q_ref = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)[3]
-    err = {name: predict_burnout(v, g, h, m, tab, 1.0, meth, 1.0, 1.0, NO_WIND)[3] - q_ref
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0, 0.0, vm.ISP_S)
+    q_ref = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND, vm.ISP_S)[3]
+    err = {name: predict_burnout(v, g, h, m, tab, 1.0, meth, 1.0, 1.0, NO_WIND, vm.ISP_S)[3] - q_ref
            for name, meth in (("rk4", RK4), ("me", MODIFIED_EULER), ("euler", EULER))}
     assert abs(err["rk4"]) < abs(err["me"]) < abs(err["euler"])
     assert abs(err["euler"]) > 5.0 * abs(err["me"])     # here: 80 vs 10 psf

@@ -34,7 +34,7 @@ def test_each_row_is_the_kick_targeted_for_its_launch_and_motor(targeted_table, 
     row = level[i]
     assert math.degrees(row[KT_LAUNCH]) == pytest.approx(launch_deg)
     assert row[KT_KB] == kb
-    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb)
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, vm.M0_SLUG, kb, 0.0, vm.ISP_S)
     v, gam, alt, m = kick_flight(row[KT_LAUNCH], row[KT_THETA_0], row[KT_GAMMA_KICKF], tab,
                                  T_KICK_S, row[KT_T_HOLD], row[KT_T_PITCH])
     assert abs(gam - row[KT_GAMMA_KICKF]) < 1e-6

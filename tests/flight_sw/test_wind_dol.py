@@ -36,12 +36,12 @@ def test_the_predictor_targets_the_air_relative_q():
     """From one state: calm air (NO_WIND) is the thesis's prediction; a tail wind lowers the
     air-relative Q at burnout, a head wind raises it, and by about the air speed's square."""
     v, g, h, m = _state_at_30s()
-    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0)
-    calm = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND)
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0, 0.0, vm.ISP_S)
+    calm = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND, vm.ISP_S)
     q = {}
     for d in ("tail", "head"):
         wtab = sounding_table("thesis99", d)
-        vb, gb, hb, q[d] = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, wtab)
+        vb, gb, hb, q[d] = predict_burnout(v, g, h, m, tab, 0.1, RK4, 1.0, 1.0, wtab, vm.ISP_S)
         wx, _wy = wind_at(wtab, hb)
         v_air2 = (vb - wx * math.cos(gb)) ** 2 + (wx * math.sin(gb)) ** 2
         assert q[d] == pytest.approx(0.5 * vm.density_est(hb, 1.0) * v_air2, rel=1e-12)
