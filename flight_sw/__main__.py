@@ -1,6 +1,7 @@
 """The flight software as its own process, behind the zenoh link.
 
     python -m flight_sw --run-id ID --connect tcp/127.0.0.1:PORT [--steering S] [--set K=V]
+                        [--mission PATH]
 
 Compiles its kernels and opens its recorder, then says hello (the plant checks protocol
 versions, and answers once it is ready itself), then answers every sensor frame with a nozzle
@@ -8,7 +9,7 @@ command (and a TELEMETRY frame of its internal signals) until the plant ends the
 plant disappears (liveliness), or falls silent once the run has begun, it says so in one line
 and exits non-zero. Run id, endpoint and the run's credential file can also come from the
 environment (RTSIM_RUN_ID, RTSIM_ENDPOINT, RTSIM_CREDENTIAL_FILE), as rtsim passes them to any
-flight software it starts.
+flight software it starts; so can the mission data load (RTSIM_MISSION_FILE, docs/MISSION.md).
 
 Exit statuses: 0 the plant ended the run; 2 bad arguments; 3 the plant was lost; 4 the
 handshake failed (refused, or no answer within --hello-timeout); 130 interrupted.
@@ -25,6 +26,7 @@ import time
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
+from flight_sw.mission import MISSION_ENV, read_mission
 from flight_sw.options import OptionError, parse_assignment
 from links import realtime
 from links.messages import FswTelemetry
@@ -49,6 +51,10 @@ def parse_args(argv):
     ap.add_argument("--recording-id", default=os.environ.get("RTSIM_RECORDING_ID", ""))
     ap.add_argument("--steering", choices=("predictive", "logarithmic", "exponential"))
     ap.add_argument("--set", action="append", default=[], metavar="fsw.KEY=VALUE")
+    ap.add_argument("--mission", default=os.environ.get(MISSION_ENV) or None, metavar="PATH",
+                    help="the mission data load: the weighed vehicle, the motor's lot and the "
+                         f"day's sounding (docs/MISSION.md; rtsim hands its path over as "
+                         f"{MISSION_ENV}); without one, the nominal vehicle")
     ap.add_argument("--zenoh-config", default=os.environ.get("RTSIM_ZENOH_CONFIG"))
     ap.add_argument("--credential-file", default=os.environ.get(CREDENTIAL_ENV),
                     metavar="PATH", help="the run's credential (a 0600 'user:password' file; "
@@ -81,6 +87,7 @@ def main(argv=None) -> int:
             if not key.startswith("fsw."):
                 raise OptionError(f"{key}: not a flight-software option (fsw.*)")
         cfg = FswConfig.from_options(opts)
+        mission = read_mission(args.mission) if args.mission else None
         # the config (and the credential file) are checked before the compile; the session
         # opens after it (no zenoh session is open while a compile hogs the CPU)
         conf = make_config("fsw", connect=[args.connect], user_config_path=args.zenoh_config,
@@ -90,7 +97,11 @@ def main(argv=None) -> int:
         print(f"flight_sw: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
 
-    fsw = FlightSoftware(cfg)
+    try:
+        fsw = FlightSoftware(cfg, mission)
+    except OptionError as exc:
+        print(f"flight_sw: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     fsw.warm_up()
     lost = threading.Event()
     try:

@@ -33,7 +33,9 @@ from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
                               T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
                               kick_value, retarget_level)
+from flight_sw.mission import Mission
 from flight_sw.navigation import nav_cycle, wrap_pi
+from flight_sw.options import OptionError
 from flight_sw.predictive import (PredictiveUpdate, init_predictive_state, predictive_step,
                                   update_log_full)
 from flight_sw.predictor import scaled_table
@@ -282,8 +284,13 @@ class FlightSoftware:
     """One instance per flight. ``step`` (objects) or ``step_vector`` (a sensor vector) is the
     only entry point during flight."""
 
-    def __init__(self, cfg: FswConfig | None = None):
+    def __init__(self, cfg: FswConfig | None = None, mission: Mission | None = None):
         self.cfg = cfg = cfg or FswConfig()
+        self.mission = mission
+        if mission is not None and mission.has_sounding() and cfg.wind_dol != "none":
+            raise OptionError(f"fsw.wind_dol: {cfg.wind_dol!r} and the mission data load's "
+                              "sounding are two soundings; set fsw.wind_dol = \"none\" to fly "
+                              "the data load's")
         self.ref, (self.kick_t_s, kick_tab) = prelaunch_for(cfg.q_desired_psf,
                                                             cfg.launch_maneuver)
         if cfg.steering != "predictive":
@@ -298,6 +305,10 @@ class FlightSoftware:
         # takes its air-relative speed from (fsw.wind_dol; NO_WIND: none)
         self.wind_tab = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
                                        cfg.wind_dol_scale) if self.predictive else NO_WIND
+        sounding = self.predictive and (cfg.wind_dol != "none" or (
+            mission is not None and mission.has_sounding()))
+        if self.predictive and mission is not None and mission.has_sounding():
+            self.wind_tab = mission.sounding_table()
         self.wind_mode = cfg.estimator_mode == "wind"
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
@@ -316,7 +327,9 @@ class FlightSoftware:
         # the steering cycle's configuration
         fs[S.STEER_LAW] = S.STEER_LAWS.index(cfg.steering)
         fs[S.TREND_MODE] = S.TREND_MODES.index(cfg.thrust_trend)
-        fs[S.SOUNDING] = 1.0 if self.predictive and cfg.wind_dol != "none" else 0.0
+        fs[S.SOUNDING] = 1.0 if sounding else 0.0
+        if mission is not None:                 # the data load's motor (else the nominal one)
+            vm.set_motor(fs, *mission.motor())
         init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
                                cfg.mass_flow == "midpoint")
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
@@ -342,7 +355,7 @@ class FlightSoftware:
         """Before the clock starts, run every code path a flight takes once, on a throwaway
         instance: numba kernels compile (or load), Python's first calls are paid. A first
         predictive update costs seconds cold, 50 us warm; a cold first step, milliseconds."""
-        spare = FlightSoftware(self.cfg)
+        spare = FlightSoftware(self.cfg, self.mission)
         r = self.ref
         g = vm.G_FPS2
         for k in range(12):                                  # on the pad: kick code paths

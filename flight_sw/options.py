@@ -243,3 +243,18 @@ def _lit(v: Any) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     return repr(v)
+
+
+def key_line(text: str, key: str) -> int | None:
+    """The line (1-based) of a TOML text that sets the dotted ``key``: ``leaf = ...`` under
+    its ``[section]``, or the dotted key written out; None if not found."""
+    section = ""
+    for n, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("#", 1)[0].strip()
+        if line.startswith("[") and line.endswith("]"):
+            section = line.strip("[]").strip()
+            continue
+        name = line.split("=", 1)[0].strip().strip('"') if "=" in line else None
+        if name and (f"{section}.{name}" if section else name) == key:
+            return n
+    return None

@@ -20,9 +20,12 @@ from typing import Any
 from flight_sw.config import FSW_SCHEMA
 from flight_sw.options import (Option, OptionError, applies, at_least, between,
                                check_applicable, check_conditions, closest, flatten, greater,
-                               inapplicable_reason, parse_assignment, to_toml, validate)
+                               inapplicable_reason, key_line, parse_assignment, to_toml,
+                               validate)
 
 WIND_MODEL = ("wind.profile", ("model",))       # the wind model's own keys apply with it
+MISSION = ("mission.load", ("vehicle",))        # the data load's knowledge errors apply with it
+SOUNDING = ("mission.sounding", ("measured",))
 
 PLANT_SCHEMA: dict[str, Option] = {
     "name": Option(str, "custom", "scenario name"),
@@ -55,6 +58,19 @@ PLANT_SCHEMA: dict[str, Option] = {
                                      "perturbation", check=between(0.5, 60.0), unit="s"),
     "propulsion.shape_seed": Option(int, 0, "truth: seed of the thrust-shape perturbation",
                                     check=at_least(0)),
+    "propulsion.burn_rate_scale": Option(float, 1.0, "truth: the motor's burn rate against "
+                                         "the nominal (grain temperature and lot): thrust "
+                                         "times it, burn time over it, impulse kept (Eq. "
+                                         "A.6-A.7 on any profile)", check=between(0.8, 1.2)),
+    "propulsion.progressivity_pct": Option(float, 0.0, "truth: thrust times 1 + P (x - 1/2) "
+                                           "over the web, x the fraction burned, impulse kept",
+                                           check=between(-20.0, 20.0), unit="%"),
+    "propulsion.hump_pct": Option(float, 0.0, "truth: a mid-web hump, thrust times "
+                                  "1 + H sin(pi x), impulse kept", check=between(-20.0, 20.0),
+                                  unit="%"),
+    "propulsion.sliver_pct": Option(float, 0.0, "truth: propellant burned in a longer tailoff "
+                                    "instead of the web, % of the load, impulse kept",
+                                    check=between(-5.0, 5.0), unit="%"),
     "mass.dry_scale": Option(float, 1.0, "truth: factor on the dry (burnout) mass",
                              check=between(0.8, 1.2)),
     "mass.xcg_shift_ft": Option(float, 0.0, "truth: shift of the centre of gravity toward "
@@ -105,6 +121,37 @@ PLANT_SCHEMA: dict[str, Option] = {
                                       "(tail), 90 crossrange, 180 uprange (head)",
                                       check=between(0.0, 360.0), unit="deg",
                                       applies_when=WIND_MODEL),
+    "mission.load": Option(str, "none", "the mission data load rtsim hands the flight "
+                           "software before launch (docs/MISSION.md): none, it knows the "
+                           "nominal vehicle; vehicle: this truth vehicle as weighed and "
+                           "measured, off by the knowledge errors mission.*_error_pct",
+                           choices=("none", "vehicle")),
+    "mission.burnout_weight_error_pct": Option(float, 0.0, "the weighed burnout weight's "
+                                               "error", check=between(-10.0, 10.0),
+                                               applies_when=MISSION, unit="%"),
+    "mission.propellant_weight_error_pct": Option(float, 0.0, "the weighed propellant load's "
+                                                  "error", check=between(-10.0, 10.0),
+                                                  applies_when=MISSION, unit="%"),
+    "mission.isp_error_pct": Option(float, 0.0, "the lot's measured Isp's error",
+                                    check=between(-10.0, 10.0), applies_when=MISSION, unit="%"),
+    "mission.burn_rate_error_pct": Option(float, 0.0, "the error of the burn rate predicted "
+                                          "from the measured grain temperature",
+                                          check=between(-10.0, 10.0), applies_when=MISSION,
+                                          unit="%"),
+    "mission.trace": Option(bool, False, "hand over the lot's predicted trace: the truth "
+                            "profile and its modes (not its random residual) at the predicted "
+                            "burn rate; false: the nominal shape at the predicted burn rate",
+                            applies_when=MISSION),
+    "mission.sounding": Option(str, "none", "the day's sounding in the data load: none; "
+                               "measured: the truth wind as a balloon measured it before "
+                               "launch, changed by launch time (mission.sounding_change)",
+                               choices=("none", "measured"), applies_when=MISSION),
+    "mission.sounding_change": Option(float, 0.15, "the wind's change between the sounding "
+                                      "and the flight: an independent wind-model profile "
+                                      "times this (0.15: about 13 ft/s rms at 30 kft)",
+                                      check=between(0.0, 2.0), applies_when=SOUNDING),
+    "mission.sounding_seed": Option(int, 0, "seed of that change", check=at_least(0),
+                                    applies_when=SOUNDING),
     "plant.step_ms": Option(float, 2.5, "truth: the plant's RK4 integration step "
                             "(each choice divides the 5 ms command delay; why 2.5: the Integration "
                             "step section of docs/REFERENCE.md)",
@@ -198,21 +245,6 @@ def _read_text(ref: str) -> tuple[str, str]:
         hint = f"did you mean {near}? " if near else ""
         raise OptionError(f"scenario {ref!r}: unknown; {hint}built-ins are {', '.join(names)}")
     return resources.files(BUILTIN_PACKAGE).joinpath(f"{ref}.toml").read_text("utf-8"), "built-in"
-
-
-def key_line(text: str, key: str) -> int | None:
-    """The line (1-based) of a TOML text that sets the dotted ``key``: ``leaf = ...`` under
-    its ``[section]``, or the dotted key written out; None if not found."""
-    section = ""
-    for n, raw in enumerate(text.splitlines(), 1):
-        line = raw.split("#", 1)[0].strip()
-        if line.startswith("[") and line.endswith("]"):
-            section = line.strip("[]").strip()
-            continue
-        name = line.split("=", 1)[0].strip().strip('"') if "=" in line else None
-        if name and (f"{section}.{name}" if section else name) == key:
-            return n
-    return None
 
 
 def load_scenario(ref: str, overrides: list[str] | dict[str, Any] | None = None) -> Scenario:

@@ -13,7 +13,8 @@ import numpy as np
 from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant import vehicle
-from rt_sim.plant.thrust import burnout_time, disperse_motor, make_profile, perturb_shape
+from rt_sim.plant.thrust import (burn_rate, burnout_time, disperse_motor, make_profile,
+                                 motor_modes, perturb_shape)
 from rt_sim.plant.wind import (kernel_wind_table, make_wind_table, model_wind_table,
                                wind_direction_unit)
 from rt_sim.scenario import PLANT_SCHEMA, Scenario
@@ -86,11 +87,22 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
     return p
 
 
-def truth_thrust_table(scn: Scenario) -> np.ndarray:
-    """The scenario's motor: its named profile, the shape perturbation, Isp, propellant and dry
-    mass (rt_sim/plant/thrust.py)."""
+def design_thrust_table(scn: Scenario, burn_rate_scale: float | None = None) -> np.ndarray:
+    """The scenario's motor before its random residual, Isp and masses: the named profile,
+    its low-order modes and its burn rate (``burn_rate_scale``: the scenario's by default).
+    The lot's predicted trace is this at the predicted burn rate (rt_sim/run/mission_load.py)."""
     tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
                        gradient_pct=scn["propulsion.gradient_pct"])
+    tab = motor_modes(tab, scn["propulsion.progressivity_pct"], scn["propulsion.hump_pct"],
+                      scn["propulsion.sliver_pct"])
+    return burn_rate(tab, scn["propulsion.burn_rate_scale"] if burn_rate_scale is None
+                     else burn_rate_scale)
+
+
+def truth_thrust_table(scn: Scenario) -> np.ndarray:
+    """The scenario's motor: its named profile, modes and burn rate (design_thrust_table), the
+    shape perturbation, Isp, propellant and dry mass (rt_sim/plant/thrust.py)."""
+    tab = design_thrust_table(scn)
     if scn["propulsion.shape_pct"] > 0.0:
         tab = perturb_shape(tab, scn["propulsion.shape_pct"] / 100.0,
                             scn["propulsion.shape_tau_s"], scn["propulsion.shape_seed"])

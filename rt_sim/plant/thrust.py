@@ -175,6 +175,54 @@ def perturb_shape(table, sigma, tau_s, seed):
     return _table(t_new, f_new, m)
 
 
+def burn_rate(table, k):
+    """``table`` burning ``k`` times as fast: thrust times k, times over k, the mass points
+    kept (Eq. A.6-A.7 on any profile: the grain temperature's and the lot's burn rate)."""
+    if k == 1.0:
+        return table
+    out = table.copy()
+    out[:, 0] /= k
+    out[:, 1] *= k
+    return out
+
+
+def motor_modes(table, progressivity_pct=0.0, hump_pct=0.0, sliver_pct=0.0):
+    """``table`` with the low-order modes by which one motor's trace departs from its
+    design, each keeping the total impulse (so, by Eq. A.5, the burnout mass):
+
+    * progressivity: thrust times 1 + P (x - 1/2) over the web, x the fraction burned (a
+      burning surface that grows or shrinks more than designed: nozzle erosion, a core
+      slightly off); P = progressivity_pct / 100 is the rise from the start of the web to
+      its end;
+    * hump: thrust times 1 + H sin(pi x), a mid-web hump (or dip: H < 0);
+    * sliver: about sliver_pct % of the propellant burns in the tailoff instead of the web
+      (a longer tailoff: the web burns out unevenly, leaving slivers).
+
+    The web (rise end to tailoff start) is resampled every SHAPE_STEP_S so the modes are
+    smooth; the table without modes is returned as is."""
+    if progressivity_pct == 0.0 and hump_pct == 0.0 and sliver_pct == 0.0:
+        return table
+    t, f, m = table[:, 0], table[:, 1], table[:, 2]
+    n = len(t)
+    t_lo, t_hi = t[1], t[n - 2]
+    inner = np.arange(t_lo + SHAPE_STEP_S, t_hi - 0.5 * SHAPE_STEP_S, SHAPE_STEP_S)
+    t_new = np.unique(np.concatenate((t, inner)))
+    f_new = np.interp(t_new, t, f)
+    x = (m[0] - np.interp(t_new, t, m)) / (m[0] - m[-1])   # near enough for a shape
+    web = (t_new >= t_lo) & (t_new <= t_hi)
+    f_new[web] *= (1.0 + 0.01 * progressivity_pct * (x[web] - 0.5)
+                   + 0.01 * hump_pct * np.sin(np.pi * x[web]))
+    if sliver_pct != 0.0:
+        # the tailoff (the last segment, a linear ramp) lengthened to carry the sliver
+        tail_s = t_new[-1] - t_new[-2]
+        extra_s = 2.0 * 0.01 * sliver_pct * impulse_lbf_s(table) / f_new[-2]
+        t_new[-1] = t_new[-2] + max(tail_s + extra_s, 0.1 * tail_s)
+    f_new *= impulse_lbf_s(table) / impulse_lbf_s(_table(t_new, f_new, np.zeros_like(t_new)))
+    out = _table(t_new, f_new, _masses_from_thrust(t_new, f_new))
+    out[-1, 2] = table[-1, 2]                   # the same impulse: equal but for rounding
+    return out
+
+
 def disperse_motor(table, *, isp_scale=1.0, propellant_scale=1.0, dry_mass_scale=1.0):
     """A motor off its nominal Isp, propellant load and dry mass, from a profile table.
 

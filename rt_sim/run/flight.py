@@ -28,6 +28,7 @@ from rt_sim.run.fused import fly_fused, fused_args, fused_kernel
 from rt_sim.run.loop import (LoopResult, TruthSource, frames_to_fly, hit_ground, run_frames,
                              warm_up_kernels)
 from rt_sim.run.memory import keep_freed_memory
+from rt_sim.run.mission_load import mission_for
 from rt_sim.run.ports import InProcessPort
 from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
 from rt_sim.scenario import Scenario, load_scenario
@@ -56,7 +57,7 @@ def fly_batch(scn: Scenario) -> FlightRecord:
     keep_freed_memory()               # once per process: a campaign's flights reuse pages
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    fsw = FlightSoftware(FswConfig.from_options(scn.values))
+    fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model))
     res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
     wall = time.perf_counter() - wall0
     return finish_record(scn, model, res, list(fsw.predictive_updates()), wall,
@@ -68,7 +69,7 @@ def fly_batch_stepwise(scn: Scenario) -> FlightRecord:
     flight software called as the flight-software process calls it (the fused loop's check)."""
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    port = InProcessPort(FswConfig.from_options(scn.values))
+    port = InProcessPort(FswConfig.from_options(scn.values), mission_for(scn, model))
     res = run_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, NoClock())
     wall = time.perf_counter() - wall0
     return finish_record(scn, model, res, port.predictive_updates(), wall, mode="batch")

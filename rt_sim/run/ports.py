@@ -15,6 +15,7 @@ import time
 
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
+from flight_sw.mission import Mission
 from flight_sw.state import TLM_NAMES
 from links.messages import COMMAND_DELAY_NS, NozzleCommand, SensorFrame, frame_time_s
 from links.transport import PlantLink
@@ -27,8 +28,8 @@ TELEMETRY_TAIL_S = 5.0            # the longest wait for the last frame's teleme
 class InProcessPort:
     """The flight software in this process, called as its own process calls it."""
 
-    def __init__(self, cfg: FswConfig):
-        self.fsw = FlightSoftware(cfg)
+    def __init__(self, cfg: FswConfig, mission: Mission | None = None):
+        self.fsw = FlightSoftware(cfg, mission)
         self.rows: list[dict] = []
 
     def exchange(self, frame: SensorFrame, k: int) -> NozzleCommand | None:

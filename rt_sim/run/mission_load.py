@@ -1,0 +1,85 @@
+"""The mission data load rtsim hands the flight software: this truth vehicle as a launch
+program knows it before flight (flight_sw/mission.py, docs/MISSION.md).
+
+A program weighs the assembled vehicle, measures the motor lot's Isp and the grain
+temperature (from which the ballisticians predict the burn rate, or the whole trace), and
+flies a balloon before launch. Each of these is the truth value plus its knowledge error, the
+scenario's ``mission.*_error_pct``; a Monte Carlo draws both (rt_sim/studies/dispersions.toml).
+
+* weights: the truth burnout and propellant masses times (1 + error);
+* Isp: the truth Isp times (1 + error);
+* burn rate: the truth motor's (``propulsion.burn_rate_scale``, times KBURN2 of a "scaled"
+  profile) times (1 + error). With ``mission.trace`` the lot's predicted trace is handed over
+  instead: the truth profile and its low-order modes at that burn rate, without the trace's
+  random residual (``propulsion.shape_pct``), which no prediction has;
+* sounding (``mission.sounding = "measured"``): the truth wind profile every SOUNDING_STEP_FT,
+  plus its change between the balloon and the flight: an independent wind-model profile
+  (rt_sim/plant/wind.py) times ``mission.sounding_change``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from flight_sw.mission import Mission
+from rt_sim.plant import kernel as plant
+from rt_sim.plant.model import TruthModel, design_thrust_table
+from rt_sim.plant.thrust import G_FPS2, ISP_S
+from rt_sim.plant.wind import model_wind_table, wind_vector_fps
+from rt_sim.scenario import Scenario
+
+SOUNDING_STEP_FT = 1000.0      # a rawinsonde's reporting levels, roughly
+SOUNDING_TOP_FT = 100_000.0    # the wind model's and thesis99's top
+CHANGE_SEED_OFFSET = 7_919     # the change's model profile: another seed than any truth's
+
+
+def mission_for(scn: Scenario, model: TruthModel) -> Mission | None:
+    """The data load of ``scn`` (None with ``mission.load = "none"``)."""
+    if scn["mission.load"] == "none":
+        return None
+    tab = model.thrust_tab
+    m_bo, m0 = float(tab[-1, 2]), float(tab[0, 2])
+    err = {k: 0.01 * scn[f"mission.{k}_error_pct"]
+           for k in ("burnout_weight", "propellant_weight", "isp", "burn_rate")}
+    isp_truth = ISP_S * scn["propulsion.isp_scale"]
+    burn_rate_truth = scn["propulsion.burn_rate_scale"] * (
+        scn["propulsion.kburn2"] if scn["propulsion.profile"] == "scaled" else 1.0)
+    burn_rate = burn_rate_truth * (1.0 + err["burn_rate"])
+    fields = dict(burnout_weight_lb=m_bo * G_FPS2 * (1.0 + err["burnout_weight"]),
+                  propellant_weight_lb=(m0 - m_bo) * G_FPS2 * (1.0 + err["propellant_weight"]),
+                  isp_s=isp_truth * (1.0 + err["isp"]),
+                  name=f"{scn.name}: the truth vehicle as weighed and measured")
+    if scn["mission.trace"]:
+        scaled = scn["propulsion.profile"] == "scaled"
+        trace = design_thrust_table(scn, scn["propulsion.burn_rate_scale"] * (
+            1.0 + err["burn_rate"]))
+        if scaled:                       # KBURN2 is the profile's own burn rate: predicted too
+            trace = trace.copy()
+            trace[:, 0] /= 1.0 + err["burn_rate"]
+            trace[:, 1] *= 1.0 + err["burn_rate"]
+        fields.update(trace_t_s=tuple(trace[:, 0].tolist()),
+                      trace_thrust_lbf=tuple(trace[:, 1].tolist()))
+    else:
+        fields["burn_rate_scale"] = burn_rate
+    if scn["mission.sounding"] == "measured":
+        alt, speed, toward = measured_sounding(scn, model)
+        fields.update(sounding_alt_ft=alt, sounding_speed_fps=speed, sounding_toward_deg=toward)
+    return Mission(**fields)
+
+
+def measured_sounding(scn: Scenario, model: TruthModel) -> tuple[tuple, tuple, tuple]:
+    """(alt ft, speed ft/s, toward deg) of the sounding: the truth wind at the reporting levels
+    plus the change between the balloon and the flight."""
+    alt = np.arange(0.0, SOUNDING_TOP_FT + 0.5 * SOUNDING_STEP_FT, SOUNDING_STEP_FT)
+    fx, fy = model.params[plant.P_WIND_X], model.params[plant.P_WIND_X + 1]
+    w = np.array([wind_vector_fps(model.wind_tab, a) for a in alt]) * np.array([fx, fy])
+    change = scn["mission.sounding_change"]
+    if change > 0.0:
+        ch = model_wind_table(scn["mission.sounding_seed"] + CHANGE_SEED_OFFSET,
+                              scn["wind.length_ft"])
+        w = w + change * np.array([wind_vector_fps(ch, a) for a in alt])
+    speed = np.hypot(w[:, 0], w[:, 1])
+    toward = np.degrees(np.arctan2(w[:, 1], w[:, 0]))
+    return (tuple(alt.tolist()), tuple(speed.tolist()),
+            tuple(float(math.fmod(d + 360.0, 360.0)) for d in toward))
