@@ -88,11 +88,11 @@ def pressure_fine(alt_ft, scale):
 # level, 10 % gradient) and the drag uncertainty (3 sigma about 9 %: 5 % CA plus its fit)
 SIGMA_KB = 0.0333
 SIGMA_KG = 0.0333
-SIGMA_KD = 0.03
+SIGMA_KD = 0.0373
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
 GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit
-KD_PLAUSIBLE = 3.0 * SIGMA_KD   # a drag factor beyond its prior's 3 sigma: not drag
+KD_PLAUSIBLE = 4.0 * SIGMA_KD   # the drag factor flown stays within its prior's 4 sigma
 GATE_WINDOW = S.DE_WINDOW    # steering cycles (2 s; 20, the state's ring) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 
@@ -112,8 +112,11 @@ def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float 
 
 @njit(**KERNEL)
 def drag_kd(fs):
-    """The current drag factor: KD, or 1 (the stored drag) once the model was found not to fit."""
-    return 1.0 if fs[S.DE_FELL_BACK] != 0.0 else fs[S.DE_THETA + 2]
+    """The current drag factor: KD within KD_PLAUSIBLE of 1, or 1 (the stored drag) once the
+    model was found not to fit."""
+    if fs[S.DE_FELL_BACK] != 0.0:
+        return 1.0
+    return min(max(fs[S.DE_THETA + 2], 1.0 - KD_PLAUSIBLE), 1.0 + KD_PLAUSIBLE)
 
 
 @njit(**KERNEL)
@@ -160,9 +163,6 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
         return _fall_back(fs, t_s)
     k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain
     kd_new = t2 + k2 * innov
-    if abs(kd_new - 1.0) > KD_PLAUSIBLE:
-        # a thrust trace of another shape than level + gradient, too slow for the gate
-        return _fall_back(fs, t_s)
     fs[S.DE_THETA] = t0 + k0 * innov
     fs[S.DE_THETA + 1] = t1 + k1 * innov
     fs[S.DE_THETA + 2] = kd_new

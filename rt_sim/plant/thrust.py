@@ -188,18 +188,20 @@ def burn_rate(table, k):
 
 def motor_modes(table, progressivity_pct=0.0, hump_pct=0.0, sliver_pct=0.0):
     """``table`` with the low-order modes by which one motor's trace departs from its
-    design, each keeping the total impulse (so, by Eq. A.5, the burnout mass):
+    design:
 
     * progressivity: thrust times 1 + P (x - 1/2) over the web, x the fraction burned (a
       burning surface that grows or shrinks more than designed: nozzle erosion, a core
       slightly off); P = progressivity_pct / 100 is the rise from the start of the web to
       its end;
     * hump: thrust times 1 + H sin(pi x), a mid-web hump (or dip: H < 0);
-    * sliver: about sliver_pct % of the propellant burns in the tailoff instead of the web
-      (a longer tailoff: the web burns out unevenly, leaving slivers).
+    * sliver: sliver_pct % of the propellant is left unburned at burnout (slivers of the
+      web that never burn, or are thrown out): thrust and mass flow times 1 - S, the burnout
+      mass S of the propellant load heavier (the one mode that changes the impulse).
 
     The web (rise end to tailoff start) is resampled every SHAPE_STEP_S so the modes are
-    smooth; the table without modes is returned as is."""
+    smooth; the table without modes is returned as is. The web modes keep the total impulse
+    (so, by Eq. A.5, the burnout mass)."""
     if progressivity_pct == 0.0 and hump_pct == 0.0 and sliver_pct == 0.0:
         return table
     t, f, m = table[:, 0], table[:, 1], table[:, 2]
@@ -212,12 +214,10 @@ def motor_modes(table, progressivity_pct=0.0, hump_pct=0.0, sliver_pct=0.0):
     web = (t_new >= t_lo) & (t_new <= t_hi)
     f_new[web] *= (1.0 + 0.01 * progressivity_pct * (x[web] - 0.5)
                    + 0.01 * hump_pct * np.sin(np.pi * x[web]))
-    if sliver_pct != 0.0:
-        # the tailoff (the last segment, a linear ramp) lengthened to carry the sliver
-        tail_s = t_new[-1] - t_new[-2]
-        extra_s = 2.0 * 0.01 * sliver_pct * impulse_lbf_s(table) / f_new[-2]
-        t_new[-1] = t_new[-2] + max(tail_s + extra_s, 0.1 * tail_s)
     f_new *= impulse_lbf_s(table) / impulse_lbf_s(_table(t_new, f_new, np.zeros_like(t_new)))
+    if sliver_pct != 0.0:
+        f_new *= 1.0 - 0.01 * sliver_pct
+        return _table(t_new, f_new, _masses_from_thrust(t_new, f_new))
     out = _table(t_new, f_new, _masses_from_thrust(t_new, f_new))
     out[-1, 2] = table[-1, 2]                   # the same impulse: equal but for rounding
     return out

@@ -39,7 +39,11 @@ def mission_for(scn: Scenario, model: TruthModel) -> Mission | None:
     if scn["mission.load"] == "none":
         return None
     tab = model.thrust_tab
-    m_bo, m0 = float(tab[-1, 2]), float(tab[0, 2])
+    m0 = float(tab[0, 2])
+    # a sliver (propulsion.sliver_pct) stays on board unburned: weighed as propellant, not
+    # as burnout weight, and unknown before flight
+    s = 0.01 * scn["propulsion.sliver_pct"]
+    m_bo = (float(tab[-1, 2]) - s * m0) / (1.0 - s)
     err = {k: 0.01 * scn[f"mission.{k}_error_pct"]
            for k in ("burnout_weight", "propellant_weight", "isp", "burn_rate")}
     isp_truth = ISP_S * scn["propulsion.isp_scale"]
