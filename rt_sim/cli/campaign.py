@@ -6,9 +6,11 @@
                      [--scheduler tcp://HOST:PORT] [--workers N] [--dispersions PATH]
     rtsim fly nominal --mode batch --montecarlo S:INDEX[:PATH]
     rtsim budget [--dispersions PATH] [--scenario NAME] [--set K=V ...] [--seeds N] [--out DIR]
+                 [--scheduler tcp://HOST:PORT] [--workers N]
 
-Both campaigns run on rt_sim.studies.distributed: an embedded loopback cluster by default, an existing
-Dask cluster with ``--scheduler``. User errors end with one line and exit status 2 (the main
+The campaigns and the budget run on rt_sim.studies.distributed: an embedded loopback cluster by
+default, an existing Dask cluster with ``--scheduler``, this process with ``--scheduler
+inprocess``. User errors end with one line and exit status 2 (the main
 CLI's handler: OptionError / ValueError).
 """
 from __future__ import annotations
@@ -107,10 +109,14 @@ def cmd_budget(args) -> int:
     sets = list(args.set or [])
     check_applies(dset, load_scenario(args.scenario, sets))
     out = _out_dir(args.out)
-    print(f"budget: {args.scenario}, {dset.source}, serially in this process", file=sys.stderr)
-    text = bd.budget_markdown(bd.run_budget(dset, args.scenario, sets, args.seeds))
+    with _engine(args) as engine:
+        print(f"budget: {args.scenario}, {dset.source}, on {engine.description}",
+              file=sys.stderr)
+        b = bd.run_budget(dset, args.scenario, sets, args.seeds, engine)
+    text = bd.budget_markdown(b)
     (out / "budget.md").write_text(text)
     print(text, end="")
+    print(f"{b.flights} flights in {b.wall_s:.1f} s on {b.engine}")
     print(f"wrote {out / 'budget.md'}", file=sys.stderr)
     return 0
 
@@ -158,6 +164,7 @@ def register(subparsers) -> None:
                      help="seeds flown per seeded process (thrust shape, wind; default 10)")
     bud.add_argument("--out", default="results/budget", metavar="DIR",
                      help="output directory for budget.md (default results/budget)")
+    _add_engine_args(bud)
     bud.set_defaults(func=cmd_budget)
 
 

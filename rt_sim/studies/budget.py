@@ -21,6 +21,11 @@ are the key's alone. The root sum of squares of the rows' largest |delta Q_err| 
 a linear estimate of the whole file's 3-sigma spread where the ranges are 3 sigma (a seeded
 row's worst of 10 seeds is nearer 2 sigma; keys that interact, as thrust shape and gradient
 do, make the Monte Carlo's tails wider than it).
+
+The flights run on rt_sim.studies.distributed's engine, as the campaigns do: ``plan_budget``
+lists every row's flights, each distinct flight (a set of values on the base) is flown once
+(rows share their references), and the rows are filled from the results in plan order. A
+flight is a pure function of its values, so the budget is the same whichever engine flies it.
 """
 from __future__ import annotations
 
@@ -29,8 +34,10 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from flight_sw.options import applies
+from rt_sim.run import flight as run_flight     # looked up at call time: a test may replace it
 from rt_sim.scenario import SCHEMA, load_scenario
 from rt_sim.studies.dispersions import Dispersion, DispersionSet, typed_value
+from rt_sim.studies.distributed import timed_map
 
 DEFAULT_SEEDS = 10
 
@@ -69,6 +76,9 @@ class Budget:
     source: str
     rows: list[BudgetRow]
     skipped: list[tuple[str, str]]      # (key, why): constants and choices are not rows
+    flights: int = 0                    # distinct flights flown
+    wall_s: float = math.nan            # wall time of the flights on the engine
+    engine: str = ""                    # the engine's description
 
     @property
     def rss_psf(self) -> float:
@@ -103,21 +113,34 @@ def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
     return extra
 
 
-def _fly(base: str, sets: Sequence[str], values: dict, cache: dict) -> Flown:
-    from rt_sim.run import flight as run_flight      # numba and the plant: at first flight
-    key = tuple(sorted(values.items()))
-    if key not in cache:
-        scn = load_scenario(base, list(sets))
-        scn = scn.with_overrides(dict(values)) if values else scn
-        s = run_flight.fly_batch(scn).summary
-        cache[key] = Flown(key, float(s["q_err_psf"]), float(s["max_qalpha_deg_psf"]))
-    return cache[key]
+def fly_values(base: str, sets: tuple, values: tuple) -> Flown:
+    """One budget flight (a task on the engine): ``base`` with ``sets``, then ``values``
+    (((key, value), ...), sorted) set on it."""
+    scn = load_scenario(base, list(sets))
+    scn = scn.with_overrides(dict(values)) if values else scn
+    s = run_flight.fly_batch(scn).summary
+    return Flown(values, float(s["q_err_psf"]), float(s["max_qalpha_deg_psf"]))
 
 
-def run_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] = (),
-               seeds: int = DEFAULT_SEEDS) -> Budget:
-    """Fly the budget of ``dset`` on ``base`` (with ``sets``), serially in this process."""
-    cache: dict = {}
+@dataclass(frozen=True)
+class PlannedRow:
+    """A row before it is flown: what its reference and its flights set on the base."""
+
+    key: str
+    kind: str
+    extras: tuple
+    reference: tuple                    # ((key, value), ...), sorted
+    flights: tuple                      # one sorted ((key, value), ...) per flight
+
+
+def _values(d: dict) -> tuple:
+    return tuple(sorted(d.items()))
+
+
+def plan_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] = (),
+                seeds: int = DEFAULT_SEEDS) -> tuple[list[PlannedRow], list[tuple[str, str]]]:
+    """The rows of ``dset``'s budget on ``base`` (with ``sets``), with the values each of
+    their flights sets, and the keys that are not rows (key, why)."""
     rows, skipped = [], []
     scn = load_scenario(base, list(sets))
     for d in dset.dispersions:
@@ -130,13 +153,31 @@ def run_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] =
             continue
         seeded = is_seed(d.key)
         # a seeded process's reference is the flight without it (its extras switch it on)
-        ref = _fly(base, sets, dict(d.when) if seeded else extra, cache)
-        row = BudgetRow(d.key, "seeds" if seeded else "range", ref, tuple(extra.items()))
+        ref = _values(dict(d.when) if seeded else extra)
         values = range(seeds) if seeded else [typed_value(d.key, v) for v in range_ends(d)]
-        for v in values:
-            row.flights.append(_fly(base, sets, {**extra, d.key: v}, cache))
-        rows.append(row)
-    return Budget(base, dset.source, rows, skipped)
+        rows.append(PlannedRow(d.key, "seeds" if seeded else "range", tuple(extra.items()),
+                               ref, tuple(_values({**extra, d.key: v}) for v in values)))
+    return rows, skipped
+
+
+def distinct_flights(rows: Sequence[PlannedRow]) -> list[tuple]:
+    """Every flight the rows need, once each, in the order the rows first need them."""
+    return list(dict.fromkeys(v for r in rows for v in (r.reference, *r.flights)))
+
+
+def run_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] = (),
+               seeds: int = DEFAULT_SEEDS, engine=None) -> Budget:
+    """Fly the budget of ``dset`` on ``base`` (with ``sets``) on ``engine`` (a started
+    rt_sim.studies.distributed Engine; None: serially in this process)."""
+    planned, skipped = plan_budget(dset, base, sets, seeds)
+    todo = distinct_flights(planned)
+    sets = tuple(sets)
+    results, wall, description = timed_map(engine, fly_values,
+                                           [(base, sets, v) for v in todo], "budget")
+    flown = dict(zip(todo, results))
+    rows = [BudgetRow(p.key, p.kind, flown[p.reference], p.extras,
+                      [flown[v] for v in p.flights]) for p in planned]
+    return Budget(base, dset.source, rows, skipped, len(todo), wall, description)
 
 
 def _value(fl: Flown, key: str) -> str:

@@ -5,6 +5,12 @@ and its parameters, optionally ``when = { "other.key" = value }``; the package's
 ``rt_sim/studies/dispersions.toml`` documents the format and is the default. Every error is
 an OptionError of one line that names the key. Drawing from a parsed set is
 rt_sim.studies.draws.
+
+One top-level table is not a dispersion: ``[failure]``, the set's failure criterion
+(``FailureCriterion``), ``q_err_psf`` and ``max_qalpha_deg_psf``, both required. A run of
+the set fails when |Q_err| exceeds the one or max q-alpha the other (or the flight raises,
+or hits the ground). A file without the table is judged by ``DEFAULT_FAILURE``, today's
+20 psf and the 12,000 deg psf design limit, and its outputs say so.
 """
 from __future__ import annotations
 
@@ -19,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from flight_sw.options import OptionError, condition_text, toml_literal
+from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.scenario import SCHEMA, Scenario
 
 NOT_DISPERSIBLE = ("seed", "name", "description")
@@ -31,6 +38,44 @@ def default_dispersions_path() -> Path:
 
 
 # --------------------------------------------------------------------------- the model
+FAILURE_TABLE = "failure"
+FAILURE_KEYS = ("q_err_psf", "max_qalpha_deg_psf")
+
+
+@dataclass(frozen=True)
+class FailureCriterion:
+    """When a run of a dispersion set fails: |Q_err| > ``q_err_psf`` or max q-alpha >
+    ``max_qalpha_deg_psf`` (a missing or non-finite value fails too). ``from_file``: the
+    numbers are the file's ``[failure]`` table, not the default."""
+
+    q_err_psf: float
+    max_qalpha_deg_psf: float
+    from_file: bool = False
+
+    def reasons(self, q_err_psf: float, max_qalpha_deg_psf: float) -> list[str]:
+        """What a run with these outputs fails on; [] when it does not fail. The one
+        definition of the Monte Carlo's failure test on the flight's numbers."""
+        out = []
+        if not math.isfinite(q_err_psf) or abs(q_err_psf) > self.q_err_psf:
+            out.append(f"|Q_err| > {self.q_err_psf:g} psf")
+        if not math.isfinite(max_qalpha_deg_psf) or max_qalpha_deg_psf > self.max_qalpha_deg_psf:
+            out.append(f"max q-alpha > {self.max_qalpha_deg_psf:,.0f} deg psf")
+        return out
+
+    def text(self) -> str:
+        """``|Q_err| > 25 psf or max q-alpha > 12,000 deg psf``."""
+        return (f"|Q_err| > {self.q_err_psf:g} psf or max q-alpha > "
+                f"{self.max_qalpha_deg_psf:,.0f} deg psf")
+
+    def origin(self) -> str:
+        return ("the file's [failure] table" if self.from_file else
+                "the default: the file has no [failure] table")
+
+
+# a file without [failure]: the criterion of the thesis's cases before issue 31
+DEFAULT_FAILURE = FailureCriterion(20.0, QALPHA_DESIGN_LIMIT_DEG_PSF)
+
+
 @dataclass(frozen=True)
 class Dispersion:
     """One dispersed scenario key."""
@@ -71,6 +116,7 @@ class DispersionSet:
     source: str
     sha256: str
     is_default: bool = True
+    failure: FailureCriterion = DEFAULT_FAILURE
 
     def keys(self) -> list[str]:
         return [d.key for d in self.dispersions]
@@ -223,14 +269,41 @@ def _check_bounds(d: Dispersion) -> None:
             raise OptionError(f"dispersion {d.key}: {exc}") from None
 
 
+def parse_failure(spec: Any) -> FailureCriterion:
+    """The ``[failure]`` table: exactly ``q_err_psf`` and ``max_qalpha_deg_psf``, each a
+    finite number > 0; raises OptionError with one line naming the key."""
+    if not isinstance(spec, dict):
+        raise OptionError(f"{FAILURE_TABLE}: expected a table with "
+                          f"{' and '.join(FAILURE_KEYS)}, got {spec!r}")
+    extra = sorted(set(spec) - set(FAILURE_KEYS))
+    if extra:
+        raise OptionError(f"{FAILURE_TABLE}.{extra[0]}: unknown key (expected "
+                          f"{', '.join(FAILURE_KEYS)})")
+    values = []
+    for name in FAILURE_KEYS:
+        key = f"{FAILURE_TABLE}.{name}"
+        if name not in spec:
+            raise OptionError(f"{key}: missing (the [failure] table needs "
+                              f"{' and '.join(FAILURE_KEYS)})")
+        v = spec[name]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v <= 0:
+            raise OptionError(f"{key}: must be a finite number > 0, got {v!r}")
+        values.append(float(v))
+    return FailureCriterion(*values, from_file=True)
+
+
 def parse_dispersions(table: dict, source: str = "<table>", sha256: str = "",
                       is_default: bool = False) -> DispersionSet:
     """Validate a dispersion table (``tomllib`` output); raises OptionError with one line."""
+    table = dict(table)
+    failure = (parse_failure(table.pop(FAILURE_TABLE)) if FAILURE_TABLE in table
+               else DEFAULT_FAILURE)
     dispersions = tuple(_parse_one(key, spec) for key, spec in _leaves(table).items())
     _check_when_keys(dispersions)
     for d in dispersions:
         _check_bounds(d)
-    return DispersionSet(dispersions, source, sha256, is_default)
+    return DispersionSet(dispersions, source, sha256, is_default, failure)
 
 
 def load_dispersions(path: str | Path | None = None) -> DispersionSet:

@@ -12,8 +12,11 @@ else enters, so the run is re-flown alone, anywhere, by ``rtsim fly nominal --mo
 --montecarlo SEED:INDEX`` (``mc_scenario``) with the same summary, and a campaign's results
 do not depend on which worker flew which run.
 
-Failures: |Q_err| > 20 psf, max q-alpha > 12,000 deg psf (the design limit), or an
-exception during the flight (counted, its message kept, the campaign goes on).
+Failures: by the dispersion set's criterion (its ``[failure]`` table, rt_sim.studies.dispersions:
+|Q_err| > 25 psf or max q-alpha > 12,000 deg psf for the default set, 20 psf for the thesis's
+cases; a file without the table gets 20 psf and the 12,000 deg psf design limit), a flight into
+the ground, or an exception during the flight (counted, its message kept, the campaign goes
+on). stats.md and stats.json state the criterion with its numbers and where it came from.
 
 The requirement statement (``requirement`` in stats.json): a campaign of n runs with f
 failures shows a success probability of at least RELIABILITY with confidence
@@ -44,18 +47,16 @@ import numpy as np
 
 from flight_sw.options import OptionError
 from rt_sim import strict_json
-from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.run import flight as run_flight
 from rt_sim.scenario import load_scenario
-from rt_sim.studies.dispersions import DispersionSet, check_applies, load_dispersions
+from rt_sim.studies.dispersions import (DEFAULT_FAILURE, DispersionSet, FailureCriterion,
+                                        check_applies, load_dispersions)
 from rt_sim.studies.distributed import timed_map
 from rt_sim.studies.draws import draw, mc_scenario, reflight_command
 from rt_sim.studies.plotting import pyplot, save
 
-FAIL_Q_ERR_PSF = 20.0
 RELIABILITY = 0.99865                    # the requirement: P(success) ...
 CONFIDENCE = 0.90                        # ... shown with this confidence
-FAIL_QALPHA_DEG_PSF = QALPHA_DESIGN_LIMIT_DEG_PSF
 PERCENTILES = (0.135, 99.865)            # +-3 sigma of a normal distribution
 # summary entries that measure the machine, not the flight: never compared, never tabulated
 TIMING_KEYS = ("wall_s", "realtime_factor")
@@ -90,10 +91,12 @@ def confidence_shown(runs: int, failures: int, reliability: float = RELIABILITY)
     return max(0.0, 1.0 - cdf)
 
 
-def requirement(stats: dict) -> dict:
-    """What a campaign's statistics show of the requirement."""
+def requirement(stats: dict, criterion: FailureCriterion = DEFAULT_FAILURE) -> dict:
+    """What a campaign's statistics show of the requirement, failures judged by
+    ``criterion``."""
     conf = confidence_shown(stats["runs"], stats["failures"])
     return {"reliability": RELIABILITY, "confidence_goal": CONFIDENCE,
+            "failure": criterion.text(),
             "runs": stats["runs"], "failures": stats["failures"], "confidence": conf,
             "shown": conf >= CONFIDENCE, "runs_needed_without_failure": STANDARD_RUNS}
 
@@ -138,23 +141,18 @@ def run_one(base: str, steering: str, seed: int, index: int, dset: DispersionSet
         rec.summary = {}
         rec.wall_s = math.nan
         rec.error = _exception_text(exc)
-    rec.failure = failure_reason(rec)
+    rec.failure = failure_reason(rec, dset.failure)
     return rec
 
 
-def failure_reason(rec: RunRecord) -> str:
+def failure_reason(rec: RunRecord, criterion: FailureCriterion = DEFAULT_FAILURE) -> str:
+    """Why run ``rec`` fails by ``criterion`` (its dispersion set's); "" when it does not."""
     if rec.error:
         return "exception"
     if "t_impact_s" in rec.summary:
         return f"ground impact at {rec.summary['t_impact_s']:.2f} s"
-    q_err = rec.summary.get("q_err_psf", math.nan)
-    qa = rec.summary.get("max_qalpha_deg_psf", math.nan)
-    reasons = []
-    if not math.isfinite(q_err) or abs(q_err) > FAIL_Q_ERR_PSF:
-        reasons.append(f"|Q_err| > {FAIL_Q_ERR_PSF:g} psf")
-    if not math.isfinite(qa) or qa > FAIL_QALPHA_DEG_PSF:
-        reasons.append(f"max q-alpha > {FAIL_QALPHA_DEG_PSF:,.0f} deg psf")
-    return "; ".join(reasons)
+    return "; ".join(criterion.reasons(rec.summary.get("q_err_psf", math.nan),
+                                       rec.summary.get("max_qalpha_deg_psf", math.nan)))
 
 
 # --------------------------------------------------------------------------- campaign
@@ -389,15 +387,19 @@ def _statistics_lines(s: dict) -> list[str]:
     return lines
 
 
-def _failure_lines(s: dict) -> list[str]:
-    return ["", f"Failures (|Q_err| > {FAIL_Q_ERR_PSF:g} psf, max q-alpha > "
-            f"{FAIL_QALPHA_DEG_PSF:,.0f} deg psf, or an exception): **{s['failures']} of "
-            f"{s['runs']}** ({100 * s['failure_rate']:.1f} %): {s['failures_q_err']} on "
-            f"Q_err, {s['failures_qalpha']} on q-alpha, {s['exceptions']} exceptions.", ""]
+def _failure_lines(s: dict, criterion: FailureCriterion) -> list[str]:
+    return ["", f"Failure criterion: {criterion.text()}, a flight into the ground, or an "
+            f"exception ({criterion.origin()}).", "",
+            f"Failures: **{s['failures']} of {s['runs']}** ({100 * s['failure_rate']:.1f} %): "
+            f"{s['failures_q_err']} on Q_err, {s['failures_qalpha']} on q-alpha, "
+            f"{s['exceptions']} exceptions.", ""]
 
 
 def _worst_lines(res: MonteCarloResult, n_worst: int) -> list[str]:
     lines = ["## Worst cases", "",
+             f"The failures ({res.dset.failure.text()}, a flight into the ground, or an "
+             f"exception), then the {n_worst} worst by |Q_err| and by max q-alpha not yet "
+             "listed.", "",
              "| index | why | Q_err psf | max q-alpha (t) | inputs | re-fly |",
              "|---|---|---|---|---|---|"]
     for why, r in worst_cases(res, n_worst):
@@ -410,11 +412,12 @@ def _worst_lines(res: MonteCarloResult, n_worst: int) -> list[str]:
     return lines
 
 
-def _requirement_lines(s: dict) -> list[str]:
-    req = requirement(s)
+def _requirement_lines(s: dict, criterion: FailureCriterion) -> list[str]:
+    req = requirement(s, criterion)
     verdict = "shown" if req["shown"] else "not shown"
     return [f"Requirement: P(success) >= {100 * RELIABILITY:g} % with {100 * CONFIDENCE:g} % "
-            f"confidence, **{verdict}**: {req['failures']} failures in {req['runs']} runs give "
+            f"confidence, a failure being {req['failure']}, **{verdict}**: "
+            f"{req['failures']} failures in {req['runs']} runs give "
             f"{100 * req['confidence']:.1f} % confidence ({STANDARD_RUNS:,} runs without a "
             "failure are needed).", ""]
 
@@ -447,21 +450,30 @@ def _sensitivity_lines(res: MonteCarloResult) -> list[str]:
 
 
 def stats_markdown(res: MonteCarloResult, n_worst: int = 10) -> str:
-    lines = (_heading_lines(res) + _statistics_lines(res.stats) + _failure_lines(res.stats)
-             + _requirement_lines(res.stats) + _worst_lines(res, n_worst)
+    crit = res.dset.failure
+    lines = (_heading_lines(res) + _statistics_lines(res.stats) + _failure_lines(res.stats, crit)
+             + _requirement_lines(res.stats, crit) + _worst_lines(res, n_worst)
              + _sensitivity_lines(res))
     return "\n".join(lines) + "\n"
+
+
+def failure_definition(criterion: FailureCriterion) -> dict:
+    """stats.json's ``failure_definition``: the criterion's numbers, its text and origin."""
+    return {"abs_q_err_psf_gt": criterion.q_err_psf,
+            "max_qalpha_deg_psf_gt": criterion.max_qalpha_deg_psf,
+            "ground_impact": True, "exception": True,
+            "text": criterion.text(),
+            "from": "file" if criterion.from_file else "default",
+            "origin": criterion.origin()}
 
 
 def stats_json(res: MonteCarloResult) -> dict:
     return {"base": res.base, "steering": res.steering, "seed": res.seed, "runs": res.runs,
             "sets": list(res.sets), "dispersions": res.dset.source,
             "dispersions_sha256": res.dset.sha256,
-            "failure_definition": {"abs_q_err_psf_gt": FAIL_Q_ERR_PSF,
-                                   "max_qalpha_deg_psf_gt": FAIL_QALPHA_DEG_PSF,
-                                   "exception": True},
+            "failure_definition": failure_definition(res.dset.failure),
             "statistics": res.stats,
-            "requirement": requirement(res.stats),
+            "requirement": requirement(res.stats, res.dset.failure),
             "sensitivity": res.sensitivity,
             "worst": [{"index": r.index, "why": why, "command": _reflight(res, r)}
                       for why, r in worst_cases(res)]}
@@ -489,9 +501,10 @@ def plot_scatter(res: MonteCarloResult, path: Path) -> Path:
     fig, ax = pyplot().subplots(1, 2, figsize=(11, 4.2))
     ax[0].scatter(q[~failed], qa[~failed], s=8, label="ok")
     ax[0].scatter(q[failed], qa[failed], s=12, c="red", label="failure")
-    ax[0].axvline(-FAIL_Q_ERR_PSF, color="grey", ls="--")
-    ax[0].axvline(FAIL_Q_ERR_PSF, color="grey", ls="--")
-    ax[0].axhline(FAIL_QALPHA_DEG_PSF, color="grey", ls="--")
+    crit = res.dset.failure
+    ax[0].axvline(-crit.q_err_psf, color="grey", ls="--")
+    ax[0].axvline(crit.q_err_psf, color="grey", ls="--")
+    ax[0].axhline(crit.max_qalpha_deg_psf, color="grey", ls="--")
     ax[0].set_xlabel("Q_err, psf")
     ax[0].set_ylabel("max q-alpha, deg psf")
     ax[0].legend()

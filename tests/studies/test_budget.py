@@ -101,3 +101,45 @@ def test_cli_budget(tmp_path, capsys):
     assert "`mass.dry_scale`" in text and text in capsys.readouterr().out
     assert main(["budget", "--seeds", "0", "--out", str(tmp_path / "b")]) == 2
     assert "--seeds 0" in capsys.readouterr().err
+
+
+def _numbers(b):
+    return [(r.key, r.kind, r.extras, r.reference, r.flights) for r in b.rows]
+
+
+def test_a_budget_on_dask_gives_the_serial_numbers():
+    """Issue 31 item 6: the same rows, flights and numbers on the embedded Dask cluster as
+    serially; each distinct flight is flown once (the rows share their reference)."""
+    from rt_sim.studies.budget import distinct_flights, plan_budget
+    from rt_sim.studies.distributed import Engine
+    dset = parse_dispersions(tomllib.loads(SMALL), "small")
+    planned, _skipped = plan_budget(dset, seeds=2)
+    todo = distinct_flights(planned)
+    # dry mass, actuator (2 each) and their shared reference (the bare base: it is also the
+    # shape's), KBURN2's 2 and its own reference, the shape's 2 seeds
+    assert len(todo) == 2 + 2 + 1 + 2 + 1 + 2 == len(set(todo))
+    serial = run_budget(dset, seeds=2)
+    with Engine(None, n_workers=2, progress=False) as engine:
+        dask = run_budget(dset, seeds=2, engine=engine)
+    assert dask.engine.startswith("embedded local cluster tcp://127.0.0.1:")
+    assert serial.engine == "in process (serial)"
+    assert serial.flights == dask.flights == len(todo)
+    assert _numbers(dask) == _numbers(serial) and dask.skipped == serial.skipped
+    assert budget_markdown(dask) == budget_markdown(serial)
+
+
+def test_cli_budget_engine_options(tmp_path, capsys):
+    from rt_sim.cli.main import main
+    path = tmp_path / "d.toml"
+    path.write_text(SMALL.split("[propulsion.profile]")[0])      # the dry mass alone
+    out = tmp_path / "b"
+    assert main(["budget", "--dispersions", str(path), "--out", str(out), "--scheduler",
+                 "inprocess", "--no-progress"]) == 0
+    cap = capsys.readouterr()
+    assert "3 flights in " in cap.out and "on in process (serial)" in cap.out
+    assert main(["budget", "--dispersions", str(path), "--out", str(out), "--scheduler",
+                 "0.0.0.0:8786"]) == 2
+    assert "--scheduler '0.0.0.0:8786'" in capsys.readouterr().err
+    assert main(["budget", "--dispersions", str(path), "--out", str(out), "--workers",
+                 "0"]) == 2
+    assert "--workers 0" in capsys.readouterr().err
