@@ -319,7 +319,10 @@ def load_dispersions(path: str | Path | None = None) -> DispersionSet:
     except tomllib.TOMLDecodeError as exc:
         raise OptionError(f"--dispersions {p}: malformed TOML ({exc})") from None
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return parse_dispersions(table, str(p), sha, is_default)
+    try:
+        return parse_dispersions(table, str(p), sha, is_default)
+    except OptionError as exc:                  # the key at fault, and the file it is in
+        raise OptionError(f"--dispersions {p}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- on a base scenario

@@ -117,5 +117,5 @@ def test_cli_refuses_a_bad_failure_table(tmp_path, capsys):
     assert main(["montecarlo", "--runs", "2", "--seed", "3", "--scheduler", "inprocess",
                  "--no-progress", "--dispersions", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "failure.max_qalpha_deg_psf: missing" in err[0]
+    assert len(err) == 1 and f"--dispersions {path}: failure.max_qalpha_deg_psf: missing" in err[0]
     assert not (out / "stats.json").exists()
