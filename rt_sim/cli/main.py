@@ -50,7 +50,7 @@ def cmd_fly(args) -> int:
                          "no viewer)")
     _check_drills(scn, opts)
     if opts.mode == "batch":
-        rec = fly_batch(scn)
+        rec = fly_batch(scn, opts.mission)
     else:
         rec = fly_linked(scn, opts)
     try:
@@ -185,6 +185,10 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--viewer", choices=("spawn", "web", "none"), default=None,
                      help="live viewer: native (web without a display), web on 127.0.0.1, or none "
                           "(default: spawn from a terminal, none otherwise)")
+    fly.add_argument("--mission", metavar="PATH",
+                     help="hand the flight software this mission data load (docs/MISSION.md: "
+                          "weighed masses, the lot's Isp and burn rate or trace, the day's "
+                          "sounding); or derive one: --set mission.load=vehicle")
     fly.add_argument("--montecarlo", metavar="S:INDEX", help="re-fly Monte Carlo run S:INDEX[:PATH]")
     fly.set_defaults(func=cmd_fly)
 

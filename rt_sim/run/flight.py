@@ -52,12 +52,14 @@ class FlightRecord:
     viewer: object = None                  # a live viewer still running (linked modes)
 
 
-def fly_batch(scn: Scenario) -> FlightRecord:
-    """Plant and flight software in one process, no link, no clock: the fused loop."""
+def fly_batch(scn: Scenario, mission_file: str | None = None) -> FlightRecord:
+    """Plant and flight software in one process, no link, no clock: the fused loop;
+    ``mission_file`` is a user's data load (else the scenario's mission.load)."""
     keep_freed_memory()               # once per process: a campaign's flights reuse pages
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model))
+    fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model,
+                                                                         mission_file))
     res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
     wall = time.perf_counter() - wall0
     return finish_record(scn, model, res, list(fsw.predictive_updates()), wall,

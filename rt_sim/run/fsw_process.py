@@ -19,6 +19,7 @@ import sys
 import time
 
 from flight_sw.options import format_assignment
+from flight_sw.mission import MISSION_ENV
 from links.auth import CREDENTIAL_ENV
 from links.messages import FRAME_S
 from links.transport import PlantLink
@@ -29,7 +30,8 @@ FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for
 
 def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,
                 realtime: bool = False, record: dict | None = None,
-                credential_file: str | None = None) -> list[str] | None:
+                credential_file: str | None = None,
+                mission_file: str | None = None) -> list[str] | None:
     """argv of the flight software to start, or None for ``external``."""
     if spec == "external":
         return None
@@ -38,6 +40,8 @@ def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_
                 "--recording-id", recording_id, "--hello-timeout", f"{FSW_START_TIMEOUT_S:g}"]
         for key, value in sorted(scn.fsw_options().items()):
             argv += ["--set", format_assignment(key, value)]
+        if mission_file:
+            argv += ["--mission", mission_file]
         if realtime:
             argv.append("--realtime")
         if record and record.get("path"):
@@ -46,13 +50,13 @@ def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_
             argv += ["--live-url", record["live_url"]]
         return argv
     subst = {"run_id": run_id, "endpoint": endpoint, "recording_id": recording_id,
-             "credential_file": credential_file or ""}
+             "credential_file": credential_file or "", "mission_file": mission_file or ""}
     return [part.format(**subst) for part in shlex.split(spec)]
 
 
 def start_fsw(argv: list[str] | None, spec: str, run_id: str, endpoint: str,
-              recording_id: str, mode: str,
-              credential_file: str | None = None) -> subprocess.Popen | None:
+              recording_id: str, mode: str, credential_file: str | None = None,
+              mission_file: str | None = None) -> subprocess.Popen | None:
     """Start ``argv`` in its own session (None: an external one, nothing to start)."""
     if argv is None:
         return None
@@ -61,6 +65,9 @@ def start_fsw(argv: list[str] | None, spec: str, run_id: str, endpoint: str,
     env.pop(CREDENTIAL_ENV, None)           # never another run's
     if credential_file is not None:
         env[CREDENTIAL_ENV] = credential_file
+    env.pop(MISSION_ENV, None)
+    if mission_file is not None:
+        env[MISSION_ENV] = mission_file
     try:
         return subprocess.Popen(argv, env=env, start_new_session=True)
     except OSError as exc:

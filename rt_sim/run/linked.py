@@ -33,6 +33,7 @@ from rt_sim.run.clock import NoClock, WallClock
 from rt_sim.run.flight import FlightRecord, finish_record
 from rt_sim.run.fsw_process import fault_drill, fsw_command, start_fsw, stop_fsw, wait_for_fsw
 from rt_sim.run.loop import TruthSource, frames_to_fly, hit_ground, run_frames, warm_up_kernels
+from rt_sim.run.mission_load import mission_for, remove_mission, write_mission
 from rt_sim.run.options import FlyOptions
 from rt_sim.run.ports import LinkPort
 from rt_sim.run.summary import Fault
@@ -65,6 +66,7 @@ class _Run:
         self.credential = None
         self.lost = threading.Event()
         self.recorder = self.viewer = self.link = self.proc = None
+        self.mission_file = None
 
     def _config(self, endpoint: str, credential_path: str | None):
         opts = self.opts
@@ -101,16 +103,19 @@ class _Run:
         self.recorder, self.viewer = open_live(self.run_id, self.recording_id, self.scn,
                                                self.mode, self.opts.record, self.opts.viewer)
 
-    def start_fsw(self) -> None:
+    def start_fsw(self, model) -> None:
         """Start the flight software: it compiles its kernels and opens its recorder before it
         connects, so no zenoh session of either side is open while a compile hogs the CPU
         (a starved session can miss its lease)."""
         rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
+        self.mission_file = write_mission(mission_for(self.scn, model, self.opts.mission),
+                                          self.run_id)
         self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
                                 self.recording_id, self.mode == "realtime", rec_args,
-                                self.credential_path)
+                                self.credential_path, self.mission_file)
         self.proc = start_fsw(self.argv, self.opts.fsw, self.run_id, self.endpoint,
-                              self.recording_id, self.mode, self.credential_path)
+                              self.recording_id, self.mode, self.credential_path,
+                              self.mission_file)
 
     def open_link(self) -> None:
         """Listen, once the plant is ready: its hello answers mean "frame 0 follows"."""
@@ -156,6 +161,7 @@ class _Run:
         if self.link is not None:
             self.link.close()
         self.remove_credential()
+        remove_mission(self.mission_file)
         if failed:
             if self.recorder is not None:
                 self.recorder.close()
@@ -181,7 +187,7 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     try:
         run.open_recorder()
         run.choose_endpoint()
-        run.start_fsw()
+        run.start_fsw(model)
         warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
         run.open_link()
         run.handshake()

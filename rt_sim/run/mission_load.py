@@ -19,10 +19,13 @@ scenario's ``mission.*_error_pct``; a Monte Carlo draws both (rt_sim/studies/dis
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 
 import numpy as np
 
-from flight_sw.mission import Mission
+from flight_sw.mission import Mission, read_mission
+from flight_sw.options import OptionError
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel, design_thrust_table
 from rt_sim.plant.thrust import G_FPS2, ISP_S
@@ -34,8 +37,14 @@ SOUNDING_TOP_FT = 100_000.0    # the wind model's and thesis99's top
 CHANGE_SEED_OFFSET = 7_919     # the change's model profile: another seed than any truth's
 
 
-def mission_for(scn: Scenario, model: TruthModel) -> Mission | None:
-    """The data load of ``scn`` (None with ``mission.load = "none"``)."""
+def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mission | None:
+    """The data load of ``scn`` (None with ``mission.load = "none"``), or the user's file
+    ``path`` (``rtsim fly --mission``; refused beside ``mission.load = "vehicle"``)."""
+    if path is not None:
+        if scn["mission.load"] != "none":
+            raise OptionError(f"--mission {path}: the scenario derives a data load too "
+                              f"(mission.load = {scn['mission.load']!r}); choose one")
+        return read_mission(path)
     if scn["mission.load"] == "none":
         return None
     tab = model.thrust_tab
@@ -70,6 +79,25 @@ def mission_for(scn: Scenario, model: TruthModel) -> Mission | None:
         alt, speed, toward = measured_sounding(scn, model)
         fields.update(sounding_alt_ft=alt, sounding_speed_fps=speed, sounding_toward_deg=toward)
     return Mission(**fields)
+
+
+def write_mission(mission: Mission | None, run_id: str) -> str | None:
+    """The data load as a file for a flight-software process (removed with the run by
+    ``remove_mission``); None without one."""
+    if mission is None:
+        return None
+    fd, path = tempfile.mkstemp(prefix=f"rtsim-{run_id}-mission-", suffix=".toml")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(mission.to_toml())
+    return path
+
+
+def remove_mission(path: str | None) -> None:
+    if path is not None:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
 
 
 def measured_sounding(scn: Scenario, model: TruthModel) -> tuple[tuple, tuple, tuple]:

@@ -32,6 +32,7 @@ class FlyOptions:
     record: str | None = None            # recording path (None: recordings/<time>-...)
     no_record: bool = False              # no recording and no viewer
     viewer: str | None = None            # spawn | web | none (None: by terminal)
+    mission: str | None = None           # the user's mission data load (docs/MISSION.md)
 
     def __post_init__(self):
         if self.mode not in MODES:
