@@ -58,6 +58,7 @@ class Field:
     hi: float
     unit: str
     doc: str
+    required: bool = True
 
 
 SCALARS = (
@@ -68,7 +69,8 @@ SCALARS = (
     Field("motor.isp_s", vm.ISP_S, 200.0, 350.0, "s", "the lot's measured vacuum Isp"),
     Field("motor.burn_rate_scale", 1.0, 0.8, 1.2, "",
           "predicted burn rate against the nominal motor's at the measured grain temperature "
-          "(thrust times it, burn time over it: Eq. A.6-A.7); not with motor.trace"),
+          "(thrust times it, burn time over it: Eq. A.6-A.7); not with motor.trace",
+          required=False),
 )
 ARRAYS = {
     "motor.trace": (("t_s", "s"), ("thrust_lbf", "lbf")),
@@ -211,6 +213,9 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
         raise fail("name", "must be a string")
     values: dict[str, Any] = {}
     for f in SCALARS:
+        if f.key not in flat and not f.required:
+            values[f.key] = f.default
+            continue
         if f.key not in flat:
             raise fail(f.key, f"missing ({f.doc}, {f.unit or 'a factor'})")
         v = flat[f.key]

@@ -1,0 +1,186 @@
+"""The mission data load (flight_sw/mission.py, docs/MISSION.md): read, checked, flown."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from flight_sw import state as S
+from flight_sw import vehicle_model as vm
+from flight_sw.core import FlightSoftware
+from flight_sw.mission import (FORMAT, MISSION_ENV, Mission, MissionError, mission_fields,
+                               parse_mission, read_mission)
+from rt_sim.plant.model import build_truth_model
+from rt_sim.plant.thrust import impulse_lbf_s, motor_modes, nominal_profile
+from rt_sim.run.flight import fly_batch
+from rt_sim.run.fsw_process import fsw_command
+from rt_sim.run.mission_load import mission_for
+from rt_sim.scenario import load_scenario
+
+GOOD = f"""format = "{FORMAT}"
+name = "test vehicle"
+
+[vehicle]
+burnout_weight_lb = 12800.0
+propellant_weight_lb = 15200.0
+
+[motor]
+isp_s = 281.0
+
+[motor.trace]
+t_s = [0.0, 1.0, 20.0, 42.0, 43.0]
+thrust_lbf = [0.0, 100000.0, 101000.0, 99000.0, 0.0]
+
+[sounding]
+alt_ft = [0.0, 10000.0, 30000.0, 60000.0]
+speed_fps = [10.0, 80.0, 200.0, 60.0]
+toward_deg = [180.0, 170.0, 160.0, 200.0]
+"""
+
+
+def test_a_load_reads_back_equal_from_its_own_file(tmp_path):
+    m = parse_mission(GOOD.replace('isp_s = 281.0', 'isp_s = 281.0\nburn_rate_scale = 1.0'))
+    path = tmp_path / "m.toml"
+    path.write_text(m.to_toml())
+    assert read_mission(path) == m
+    assert m.has_sounding() and len(m.trace_t_s) == 5
+
+
+def test_the_motor_of_a_trace_burns_the_weighed_propellant_at_the_lot_isp():
+    m = parse_mission(GOOD)
+    tab, isp, level = m.motor()
+    assert isp == 281.0
+    assert tab[0, 2] * vm.G_FPS2 == pytest.approx(12800.0 + 15200.0, rel=1e-12)
+    assert tab[-1, 2] * vm.G_FPS2 == pytest.approx(12800.0, rel=1e-12)
+    seg_impulse = 0.5 * (tab[1:, 1] + tab[:-1, 1]) * np.diff(tab[:, 0])
+    np.testing.assert_allclose(-np.diff(tab[:, 2]) * isp * vm.G_FPS2, seg_impulse, rtol=1e-9)
+    assert 0.95 < level < 1.05
+
+
+def test_a_burn_rate_scales_the_nominal_motor_as_eq_a6_a7():
+    m = Mission(burn_rate_scale=1.05)
+    tab, isp, level = m.motor()
+    nom = vm.NOMINAL_THRUST_TABLE
+    np.testing.assert_allclose(tab[:, 0], nom[:, 0] / 1.05)
+    np.testing.assert_allclose(tab[:, 1], nom[:, 1] * 1.05)
+    np.testing.assert_allclose(tab[:, 2], nom[:, 2], rtol=1e-12)
+    assert level == pytest.approx(1.05)
+
+
+def test_the_nominal_load_is_the_stored_nominal_motor_exactly():
+    tab, isp, level = Mission().motor()
+    assert tab is vm.NOMINAL_THRUST_TABLE and isp == vm.ISP_S and level == 1.0
+    fsw = FlightSoftware(None, Mission())
+    assert np.array_equal(vm.motor_table(fsw.fs), vm.NOMINAL_THRUST_TABLE)
+
+
+def test_a_nominal_data_load_flies_bit_identical_to_none(tmp_path):
+    path = tmp_path / "nominal.toml"
+    path.write_text(Mission().to_toml())
+    scn = load_scenario("nominal", ["run.stop_s=15"])
+    a, b = fly_batch(scn), fly_batch(scn, str(path))
+    assert np.array_equal(a.truth, b.truth)
+
+
+def test_the_data_load_takes_out_what_a_weighed_vehicle_knows():
+    """Dry mass +1 % (3 sigma): 25 psf unknown, a few psf weighed (docs/MISSION.md)."""
+    unknown = fly_batch(load_scenario("nominal", ["mass.dry_scale=1.01"])).summary.q_err_psf
+    known = fly_batch(load_scenario("nominal", ["mass.dry_scale=1.01",
+                                                "mission.load=vehicle"])).summary.q_err_psf
+    assert abs(unknown) > 20.0
+    assert abs(known) < 5.0
+
+
+def test_a_vehicle_load_is_the_truth_off_by_its_knowledge_errors():
+    scn = load_scenario("nominal", ["mission.load=vehicle", "mass.dry_scale=1.01",
+                                    "propulsion.isp_scale=1.003", "mission.isp_error_pct=0.1",
+                                    "mission.burnout_weight_error_pct=-0.1",
+                                    "propulsion.sliver_pct=0.1"])
+    model = build_truth_model(scn)
+    m = mission_for(scn, model)
+    assert m.isp_s == pytest.approx(280.0 * 1.003 * 1.001)
+    mf_truth = vm.MF_SLUG * 1.01 * vm.G_FPS2      # the sliver is not in the weighed dry mass
+    assert m.burnout_weight_lb == pytest.approx(mf_truth * 0.999, rel=1e-9)
+    assert not m.has_sounding()
+
+
+def test_a_measured_sounding_is_the_truth_wind_plus_its_change():
+    base = ["mission.load=vehicle", "mission.sounding=measured", "wind.profile=thesis99",
+            "wind.direction=head"]
+    exact = mission_for(s := load_scenario("nominal", base + ["mission.sounding_change=0"]),
+                        build_truth_model(s))
+    i = exact.sounding_alt_ft.index(30000.0)
+    assert exact.sounding_speed_fps[i] == pytest.approx(265.0)
+    assert exact.sounding_toward_deg[i] == pytest.approx(180.0)
+    changed = mission_for(s := load_scenario("nominal", base), build_truth_model(s))
+    diff = np.array(changed.sounding_speed_fps) - np.array(exact.sounding_speed_fps)
+    assert 1.0 < np.abs(diff).max() < 80.0
+
+
+BAD = [
+    ("isp_s = 281.0", "", ":8: motor.isp_s: missing"),  # the line of its table
+    ("isp_s = 281.0", "isp_s = \"hot\"", ":9: motor.isp_s: must be a number"),
+    ("isp_s = 281.0", "isp_s = 900.0", ":9: motor.isp_s: 900 s is out of range"),
+    ("isp_s = 281.0", "isp_s = 281.0\nisp_vac = 3", ":10: motor.isp_vac: unknown field"),
+    ("20.0, 42.0", "20.0, 19.0", "motor.trace.t_s: row 4: 19 s is not after 20 s"),
+    ("101000.0, 99000.0", "101000.0, -5.0", "motor.trace.thrust_lbf: row 4: -5 lbf is negative"),
+    ("100000.0, 101000.0, 99000.0", "50000.0, 50000.0, 50000.0",
+     "motor.trace.thrust_lbf: the trace's impulse"),
+    ("alt_ft = [0.0, 10000.0, 30000.0", "alt_ft = [0.0, 10000.0, 5000.0",
+     "sounding.alt_ft: row 3: 5000 ft is not above 10000 ft"),
+    ("toward_deg = [180.0, 170.0, 160.0, 200.0]\n", "", "sounding.toward_deg: missing"),
+    (f'format = "{FORMAT}"', 'format = "rtsim-mission 9"', ":1: format: must be"),
+]
+
+
+@pytest.mark.parametrize("old,new,message", BAD)
+def test_a_bad_field_is_refused_naming_file_line_and_field(tmp_path, old, new, message):
+    assert old in GOOD
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace(old, new, 1))
+    with pytest.raises(MissionError) as err:
+        read_mission(path)
+    text = str(err.value)
+    assert text.startswith(str(path)) and message in text and "\n" not in text
+
+
+def test_the_flight_software_process_refuses_a_bad_load_before_it_connects(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace("isp_s = 281.0", "isp_s = 900.0"))
+    out = subprocess.run([sys.executable, "-m", "flight_sw", "--run-id", "r",
+                          "--connect", "tcp/127.0.0.1:9", "--mission", str(path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert f"{path}:9: motor.isp_s: 900 s is out of range" in out.stderr
+
+
+def test_rtsim_hands_the_load_to_the_flight_software_it_starts():
+    scn = load_scenario("nominal")
+    argv = fsw_command("builtin", scn, "r1", "tcp/127.0.0.1:1", "id", mission_file="/x/m.toml")
+    assert argv[argv.index("--mission") + 1] == "/x/m.toml"
+    own = fsw_command("my_fsw --load {mission_file}", scn, "r1", "tcp/127.0.0.1:1", "id",
+                      mission_file="/x/m.toml")
+    assert own == ["my_fsw", "--load", "/x/m.toml"]
+    assert MISSION_ENV == "RTSIM_MISSION_FILE"
+
+
+def test_every_field_is_in_the_document():
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "MISSION.md").read_text()
+    for key, _unit, _what in mission_fields():
+        assert f"`{key}`" in doc, key
+
+
+def test_motor_modes_keep_the_impulse_and_a_sliver_stays_on_board():
+    nom = nominal_profile()
+    for kw in ({"progressivity_pct": 2.0}, {"hump_pct": -1.0}):
+        tab = motor_modes(nom, **kw)
+        assert impulse_lbf_s(tab) == pytest.approx(impulse_lbf_s(nom), rel=1e-12)
+        assert tab[-1, 2] == nom[-1, 2]
+    sl = motor_modes(nom, sliver_pct=0.2)
+    assert impulse_lbf_s(sl) == pytest.approx(0.998 * impulse_lbf_s(nom), rel=1e-12)
+    prop = nom[0, 2] - nom[-1, 2]
+    assert sl[-1, 2] == pytest.approx(nom[-1, 2] + 0.002 * prop, rel=1e-9)
+    assert S.MOTOR_ROWS >= len(sl)
