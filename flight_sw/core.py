@@ -28,7 +28,7 @@ from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alp
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
-from flight_sw.drag_estimator import drag_kg
+from flight_sw.drag_estimator import drag_kg, init_drag_state
 from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
                               T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
@@ -332,6 +332,11 @@ class FlightSoftware:
             vm.set_motor(fs, *mission.motor())
         init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
                                cfg.mass_flow == "midpoint")
+        if mission is not None and (mission.hump_sigma_pct or mission.residual_sigma_pct):
+            # the motor's hump and residual as the data load states them (drag_estimator.py)
+            init_drag_state(fs, sigma_kh=0.01 * mission.hump_sigma_pct,
+                            sigma_shape=0.01 * mission.residual_sigma_pct,
+                            tau_shape_s=mission.residual_tau_s)
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         if self.predictive:

@@ -85,10 +85,18 @@ def pressure_fine(alt_ft, scale):
 
 
 # prior 1-sigma of the parameters: the Monte Carlo's design dispersions (3 sigma: 10 % thrust
-# level, 10 % gradient) and the drag uncertainty (3 sigma about 9 %: 5 % CA plus its fit)
+# level, 10 % gradient, a 1 % mid-web hump) and the drag factor's: the root sum of squares of
+# the truth's CA uncertainty (10 % at 3 sigma) and the stored CA's own error (5 %), 11.2 %
 SIGMA_KB = 0.0333
 SIGMA_KG = 0.0333
 SIGMA_KD = 0.0373
+# A motor's hump (sin(pi x), KH) and the residual no mode explains (E: first-order Gauss-
+# Markov in time) are modelled only when the mission data load states their spread (its
+# motor.hump_sigma_pct, motor.residual_sigma_pct and motor.residual_tau_s: the motor's
+# reproducibility, flight_sw/mission.py); without one, the filter is level + gradient + drag
+# (their priors 0: the two states stay at 0 and take no part)
+TAU_SHAPE_S = 4.0
+STEER_PERIOD_S = 0.1         # one measurement a steering cycle
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
 GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit
@@ -98,13 +106,20 @@ MAX_MISFITS = 5              # ... with more misfits than this: the model does n
 
 
 def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
-                    sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF) -> None:
-    """The prior into the filter's slots of ``fs`` (state.DE_*): theta = (1, 0, 1), P diagonal."""
+                    sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF,
+                    sigma_kh: float = 0.0, sigma_shape: float = 0.0,
+                    tau_shape_s: float = TAU_SHAPE_S) -> None:
+    """The prior into the filter's slots of ``fs`` (state.DE_*): theta = (1, 0, 1, 0, 0), P
+    diagonal; the shape residual's correlation over a steering cycle and its process noise."""
     vm.ensure_motor(fs)                         # the filter's F_nom(M): the motor flown
-    fs[S.DE_THETA:S.DE_THETA + 3] = (1.0, 0.0, 1.0)
-    fs[S.DE_P:S.DE_P + 9] = 0.0
-    fs[S.DE_P], fs[S.DE_P + 4], fs[S.DE_P + 8] = sigma_kb ** 2, sigma_kg ** 2, sigma_kd ** 2
+    n = S.DE_N
+    fs[S.DE_THETA:S.DE_THETA + n] = (1.0, 0.0, 1.0, 0.0, 0.0)
+    fs[S.DE_P:S.DE_P + n * n] = 0.0
+    for i, sig in enumerate((sigma_kb, sigma_kg, sigma_kd, sigma_kh, sigma_shape)):
+        fs[S.DE_P + i * n + i] = sig ** 2
     fs[S.DE_R] = sigma_z_lbf ** 2
+    phi = math.exp(-STEER_PERIOD_S / tau_shape_s)
+    fs[S.DE_PHI], fs[S.DE_Q] = phi, sigma_shape ** 2 * (1.0 - phi * phi)
     fs[S.DE_N_UPDATES] = fs[S.DE_N_MISFITS] = fs[S.DE_FELL_BACK] = fs[S.DE_N_RECENT] = 0.0
     fs[S.DE_FALLBACK_T] = math.nan
     fs[S.DE_RECENT:S.DE_RECENT + GATE_WINDOW] = 0.0
@@ -137,39 +152,47 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     motor = vm.motor_table(fs)
     f_nom = vm.thrust_at_mass(motor, fs[S.MOTOR_ISP], mass_slug)
     burned = vm.fraction_burned_on(motor, mass_slug)
-    h0, h1, h2 = f_nom, f_nom * burned, -drag_lbf
-    P = S.DE_P
-    p00, p01, p02 = fs[P], fs[P + 1], fs[P + 2]
-    p10, p11, p12 = fs[P + 3], fs[P + 4], fs[P + 5]
-    p20, p21, p22 = fs[P + 6], fs[P + 7], fs[P + 8]
-    t0, t1, t2 = fs[S.DE_THETA], fs[S.DE_THETA + 1], fs[S.DE_THETA + 2]
-    # written out: the same operations, in the same order, as the sums over i and j of the
-    # textbook form
-    ph0 = p00 * h0 + p01 * h1 + p02 * h2                                   # P h
-    ph1 = p10 * h0 + p11 * h1 + p12 * h2
-    ph2 = p20 * h0 + p21 * h1 + p22 * h2
-    s = h0 * ph0 + h1 * ph1 + h2 * ph2 + fs[S.DE_R]                        # h' P h + R
-    innov = z_lbf - (h0 * t0 + h1 * t1 + h2 * t2)
+    n = S.DE_N
+    P, T = S.DE_P, S.DE_THETA
+    # predict: the shape residual E decays toward 0 and takes its process noise
+    phi = fs[S.DE_PHI]
+    e = n - 1
+    fs[T + e] *= phi
+    for i in range(n):
+        if i != e:
+            fs[P + i * n + e] *= phi
+            fs[P + e * n + i] *= phi
+    fs[P + e * n + e] = phi * phi * fs[P + e * n + e] + fs[S.DE_Q]
+    # measure: z = F_nom (KB + KG x + KH sin(pi x) + E) - KD D_fsw
+    h = np.empty(n)
+    h[0], h[1], h[2] = f_nom, f_nom * burned, -drag_lbf
+    h[3], h[4] = f_nom * math.sin(math.pi * min(max(burned, 0.0), 1.0)), f_nom
+    ph = np.zeros(n)                                                       # P h
+    for i in range(n):
+        for j in range(n):
+            ph[i] += fs[P + i * n + j] * h[j]
+    s = fs[S.DE_R]                                                         # h' P h + R
+    pred = 0.0
+    for i in range(n):
+        s += h[i] * ph[i]
+        pred += h[i] * fs[T + i]
+    innov = z_lbf - pred
     misfit = innov * innov > GATE_NIS * s
     if misfit:
         fs[S.DE_N_MISFITS] += 1.0
-    n = int(fs[S.DE_N_RECENT])
-    fs[S.DE_RECENT + n % GATE_WINDOW] = 1.0 if misfit else 0.0
-    fs[S.DE_N_RECENT] = n + 1
+    k = int(fs[S.DE_N_RECENT])
+    fs[S.DE_RECENT + k % GATE_WINDOW] = 1.0 if misfit else 0.0
+    fs[S.DE_N_RECENT] = k + 1
     recent = 0.0
     for i in range(GATE_WINDOW):
         recent += fs[S.DE_RECENT + i]
     if recent > MAX_MISFITS:
         return _fall_back(fs, t_s)
-    k0, k1, k2 = ph0 / s, ph1 / s, ph2 / s                                 # gain
-    kd_new = t2 + k2 * innov
-    fs[S.DE_THETA] = t0 + k0 * innov
-    fs[S.DE_THETA + 1] = t1 + k1 * innov
-    fs[S.DE_THETA + 2] = kd_new
-    # P - K h' P, kept symmetric (P h = ph)
-    fs[P], fs[P + 1], fs[P + 2] = p00 - k0 * ph0, p01 - k0 * ph1, p02 - k0 * ph2
-    fs[P + 3], fs[P + 4], fs[P + 5] = p10 - k1 * ph0, p11 - k1 * ph1, p12 - k1 * ph2
-    fs[P + 6], fs[P + 7], fs[P + 8] = p20 - k2 * ph0, p21 - k2 * ph1, p22 - k2 * ph2
+    for i in range(n):                                                     # theta += K innov
+        fs[T + i] += ph[i] / s * innov
+    for i in range(n):                                                     # P -= K h' P
+        for j in range(n):
+            fs[P + i * n + j] -= ph[i] * ph[j] / s
     fs[S.DE_N_UPDATES] += 1.0
     return drag_kd(fs)
 
@@ -198,7 +221,7 @@ class DragScaleEstimator:
 
     @property
     def theta(self) -> list[float]:
-        return self.fs[S.DE_THETA:S.DE_THETA + 3].tolist()
+        return self.fs[S.DE_THETA:S.DE_THETA + S.DE_N].tolist()
 
     @property
     def kd(self) -> float:
@@ -210,7 +233,7 @@ class DragScaleEstimator:
 
     @property
     def kd_sigma(self) -> float:
-        return math.sqrt(self.fs[S.DE_P + 8])
+        return math.sqrt(self.fs[S.DE_P + 2 * S.DE_N + 2])
 
     @property
     def n_misfits(self) -> int:

@@ -71,6 +71,14 @@ SCALARS = (
           "predicted burn rate against the nominal motor's at the measured grain temperature "
           "(thrust times it, burn time over it: Eq. A.6-A.7); not with motor.trace",
           required=False),
+    Field("motor.hump_sigma_pct", 0.0, 0.0, 10.0, "%",
+          "1 sigma of the motor's mid-web hump, thrust times 1 + H sin(pi x), about the "
+          "trace: the drag filter then estimates H (0: not modelled)", required=False),
+    Field("motor.residual_sigma_pct", 0.0, 0.0, 10.0, "%",
+          "1 sigma of the trace's residual no mode explains, a Gauss-Markov process in time: "
+          "the drag filter then estimates it (0: not modelled)", required=False),
+    Field("motor.residual_tau_s", 4.0, 0.5, 60.0, "s",
+          "that residual's correlation time", required=False),
 )
 ARRAYS = {
     "motor.trace": (("t_s", "s"), ("thrust_lbf", "lbf")),
@@ -87,6 +95,9 @@ class Mission:
     propellant_weight_lb: float = NOMINAL_PROPELLANT_WEIGHT_LB
     isp_s: float = vm.ISP_S
     burn_rate_scale: float = 1.0
+    hump_sigma_pct: float = 0.0            # the motor's reproducibility, for the drag filter
+    residual_sigma_pct: float = 0.0
+    residual_tau_s: float = 4.0
     trace_t_s: tuple = ()                  # the lot's predicted vacuum thrust trace
     trace_thrust_lbf: tuple = ()
     sounding_alt_ft: tuple = ()            # the day's sounding: where the wind blows toward,
@@ -153,7 +164,9 @@ class Mission:
             out.append(f"name = {_str(self.name)}")
         out += ["", "[vehicle]", f"burnout_weight_lb = {self.burnout_weight_lb!r}",
                 f"propellant_weight_lb = {self.propellant_weight_lb!r}", "", "[motor]",
-                f"isp_s = {self.isp_s!r}"]
+                f"isp_s = {self.isp_s!r}", f"hump_sigma_pct = {self.hump_sigma_pct!r}",
+                f"residual_sigma_pct = {self.residual_sigma_pct!r}",
+                f"residual_tau_s = {self.residual_tau_s!r}"]
         if not self.trace_t_s:
             out.append(f"burn_rate_scale = {self.burn_rate_scale!r}")
         else:
@@ -258,6 +271,9 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
     return Mission(burnout_weight_lb=values["vehicle.burnout_weight_lb"],
                    propellant_weight_lb=values["vehicle.propellant_weight_lb"],
                    isp_s=values["motor.isp_s"], burn_rate_scale=values["motor.burn_rate_scale"],
+                   hump_sigma_pct=values["motor.hump_sigma_pct"],
+                   residual_sigma_pct=values["motor.residual_sigma_pct"],
+                   residual_tau_s=values["motor.residual_tau_s"],
                    trace_t_s=tr.get("t_s", ()), trace_thrust_lbf=tr.get("thrust_lbf", ()),
                    sounding_alt_ft=snd.get("alt_ft", ()),
                    sounding_speed_fps=snd.get("speed_fps", ()),

@@ -82,10 +82,14 @@ TM_MIDPOINT = _block(1)  # fsw.mass_flow == "midpoint"
 TM_W_PREV = _block(1)    # body-rate magnitude at the previous steering cycle, rad/s
 TM_J_DRAG = _block(1)    # J_k: past drag as d(ln M), per unit KD
 TM_ACC = _block(4)       # the last update's A_thrust, A_aero, A_atmo, A_cent, ft/s^2
-# drag_estimator: theta = (KB, KG, KD), its covariance P (row-major), R; the model check
-DE_THETA = _block(3)
-DE_P = _block(9)
+# drag_estimator: theta = (KB, KG, KD, KH, E), its covariance P (row-major), R, the shape
+# residual's per-cycle correlation and process noise; the model check
+DE_N = 5
+DE_THETA = _block(DE_N)
+DE_P = _block(DE_N * DE_N)
 DE_R = _block(1)
+DE_PHI = _block(1)
+DE_Q = _block(1)
 DE_N_UPDATES = _block(1)
 DE_N_MISFITS = _block(1)
 DE_FELL_BACK = _block(1)  # the model was found not to fit: KD is 1 from then on

@@ -138,6 +138,16 @@ PLANT_SCHEMA: dict[str, Option] = {
                                           "from the measured grain temperature",
                                           check=between(-10.0, 10.0), applies_when=MISSION,
                                           unit="%"),
+    "mission.hump_sigma_pct": Option(float, 0.0, "the data load's 1 sigma of the motor's "
+                                     "mid-web hump (its reproducibility; the drag filter then "
+                                     "estimates the hump)", check=between(0.0, 10.0),
+                                     applies_when=MISSION, unit="%"),
+    "mission.residual_sigma_pct": Option(float, 0.0, "the data load's 1 sigma of the trace's "
+                                         "residual (the drag filter then estimates it)",
+                                         check=between(0.0, 10.0), applies_when=MISSION,
+                                         unit="%"),
+    "mission.residual_tau_s": Option(float, 4.0, "that residual's correlation time",
+                                     check=between(0.5, 60.0), applies_when=MISSION, unit="s"),
     "mission.trace": Option(bool, False, "hand over the lot's predicted trace: the truth "
                             "profile and its modes (not its random residual) at the predicted "
                             "burn rate; false: the nominal shape at the predicted burn rate",

@@ -62,6 +62,9 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
     fields = dict(burnout_weight_lb=m_bo * G_FPS2 * (1.0 + err["burnout_weight"]),
                   propellant_weight_lb=(m0 - m_bo) * G_FPS2 * (1.0 + err["propellant_weight"]),
                   isp_s=isp_truth * (1.0 + err["isp"]),
+                  hump_sigma_pct=scn["mission.hump_sigma_pct"],
+                  residual_sigma_pct=scn["mission.residual_sigma_pct"],
+                  residual_tau_s=scn["mission.residual_tau_s"],
                   name=f"{scn.name}: the truth vehicle as weighed and measured")
     if scn["mission.trace"]:
         scaled = scn["propulsion.profile"] == "scaled"
