@@ -152,10 +152,11 @@ PLANT_SCHEMA: dict[str, Option] = {
                             "profile and its modes (not its random residual) at the predicted "
                             "burn rate; false: the nominal shape at the predicted burn rate",
                             applies_when=MISSION),
-    "mission.sounding": Option(str, "none", "the day's sounding in the data load: none; "
+    "mission.sounding": Option(str, "none", "the day's sounding in the data load (with "
+                               "mission.load = \"none\", beside the nominal vehicle): none; "
                                "measured: the truth wind as a balloon measured it before "
                                "launch, changed by launch time (mission.sounding_change)",
-                               choices=("none", "measured"), applies_when=MISSION),
+                               choices=("none", "measured")),
     "mission.sounding_change": Option(float, 0.15, "the wind's change between the sounding "
                                       "and the flight: an independent wind-model profile "
                                       "times this (0.15: about 13 ft/s rms at 30 kft)",

@@ -46,7 +46,11 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
                               f"(mission.load = {scn['mission.load']!r}); choose one")
         return read_mission(path)
     if scn["mission.load"] == "none":
-        return None
+        if scn["mission.sounding"] == "none":
+            return None
+        alt, speed, toward = measured_sounding(scn, model)     # the nominal vehicle's load
+        return Mission(sounding_alt_ft=alt, sounding_speed_fps=speed, sounding_toward_deg=toward,
+                       name=f"{scn.name}: the day's sounding")
     tab = model.thrust_tab
     m0 = float(tab[0, 2])
     # a sliver (propulsion.sliver_pct) stays on board unburned: weighed as propellant, not

@@ -114,7 +114,8 @@ def test_fsw_keys_are_the_flight_softwares(capsys):
 @pytest.mark.parametrize("prefix,needle", [
     ("propulshun", "did you mean propulsion?"),
     ("fsw.nstear", "did you mean fsw.nsteer?"),
-    ("zzz", "the sections are actuator, aero, fault, fsw, launch, mass, plant, propulsion, run, sensors, wind"),
+    ("zzz", "the sections are actuator, aero, fault, fsw, launch, mass, mission, plant, propulsion, "
+            "run, sensors, wind"),
 ])
 def test_a_bad_prefix_is_one_line_and_exit_2(prefix, needle, capsys):
     assert main(["keys", prefix]) == 2

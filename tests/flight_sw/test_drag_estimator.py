@@ -60,13 +60,16 @@ def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_fl
     assert 2.0 < est.fallback_t_s < 30.0, est.fallback_t_s
 
 
-def test_a_drag_factor_beyond_its_prior_is_not_drag():
-    """Synthetic: drag 1.15 x the stored one (5 sigma of the prior), thrust level. The
-    estimate walks toward 1.15 and, past KD_PLAUSIBLE, the filter falls back to the stored
-    drag; at 1.06 (2 sigma) it keeps adapting."""
+def test_the_drag_factor_has_no_cliff():
+    """Synthetic: drag 1.06-1.15 x the stored one, thrust level. The factor flown follows the
+    truth through its prior's 3 sigma (11.2 %: the truth's CA dispersion and the stored CA's
+    error together) without a fallback to the stored drag, and beyond KD_PLAUSIBLE (4 sigma)
+    it is held there: a drag a little beyond the prior is flown as the most drag the prior
+    allows, not as none (the former fallback at 9 % turned truth CA x1.1 into +34.7 psf)."""
     from flight_sw.drag_estimator import KD_PLAUSIBLE, SIGMA_KD
-    assert KD_PLAUSIBLE == pytest.approx(3.0 * SIGMA_KD)
-    for true_kd, falls_back in ((1.15, True), (1.06, False)):
+    assert SIGMA_KD == pytest.approx(math.hypot(0.0333, 0.0167), abs=2e-4)
+    flown = {}
+    for true_kd in (1.06, 1.08, 1.10, 1.12, 1.15, 1.25):
         est = DragScaleEstimator()
         m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
         for k in range(400):
@@ -75,20 +78,27 @@ def test_a_drag_factor_beyond_its_prior_is_not_drag():
             drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
             est.update(f - true_kd * drag, m, drag, t)
             m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
-        assert (est.fallback_t_s is not None) is falls_back, (true_kd, est.theta)
-        assert est.kd == (1.0 if falls_back else pytest.approx(true_kd, abs=0.02))
+        assert est.fallback_t_s is None, (true_kd, est.theta)
+        flown[true_kd] = est.kd
+    for true_kd in (1.06, 1.08, 1.10, 1.12):
+        assert flown[true_kd] == pytest.approx(true_kd, abs=0.02), flown
+    assert flown[1.25] == pytest.approx(1.0 + KD_PLAUSIBLE)
+    assert list(flown.values()) == sorted(flown.values())            # monotonic: no cliff
 
 
-def test_a_slow_thrust_shape_is_not_read_as_drag():
-    """A thrust trace 1 % off its shape over 10 s (the Monte Carlo's dispersion): the drag
-    factor it implies leaves the prior and the filter falls back, so the estimates stay near
-    the fixed model's instead of 6 % / 2 % off."""
-    sets = {"propulsion.shape_pct": 1.0, "propulsion.shape_tau_s": 10.0,
-            "propulsion.shape_seed": 3}
-    rec = _fly(**sets)
-    assert rec.fsw["drag_scale_est"][-1] == 1.0 and np.any(rec.fsw["drag_scale_est"] != 1.0)
-    assert abs(rec.summary["thrust_est_max_err_pct"]) < 1.5, rec.summary
-    assert abs(rec.summary["mass_est_max_err_pct"]) < 0.4, rec.summary
+def test_a_stated_thrust_residual_is_not_read_as_drag():
+    """The program's motor: a 0.3 % / 4 s residual on its trace. A filter that does not model
+    it reads stretches of it as drag; told the motor's reproducibility by the mission data
+    load (motor.residual_sigma_pct, motor.hump_sigma_pct) it estimates the residual instead,
+    and the drag factor (truly 1 here) wanders less."""
+    base = {"propulsion.shape_pct": 0.3, "propulsion.shape_tau_s": 4.0,
+            "propulsion.shape_seed": 5, "mission.load": "vehicle"}
+    plain = _fly(**base)
+    told = _fly(**base, **{"mission.residual_sigma_pct": 0.3, "mission.hump_sigma_pct": 0.333})
+    wander = {name: float(np.max(np.abs(r.fsw["drag_scale_est"] - 1.0)))
+              for name, r in (("plain", plain), ("told", told))}
+    assert wander["told"] < 0.7 * wander["plain"], wander
+    assert abs(told.summary["q_err_psf"]) < abs(plain.summary["q_err_psf"])
 
 
 @pytest.mark.slow

@@ -64,7 +64,7 @@ def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_
                                                                    tmp_path, monkeypatch,
                                                                    capsys):
     import rt_sim.cli.main as ex             # the CLI flies what it imported
-    monkeypatch.setattr(ex, "fly_batch", lambda scn: nan_estimator_record)
+    monkeypatch.setattr(ex, "fly_batch", lambda scn, mission=None: nan_estimator_record)
     path = tmp_path / "s.json"
     assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--summary",
                  str(path)]) == 0
@@ -236,6 +236,12 @@ DEPENDENCIES = {
     "fsw.wind_dol": PREDICTIVE,
     "fsw.wind_dol_direction": ("fsw.wind_dol", ("thesis99",)),
     "fsw.wind_dol_scale": ("fsw.wind_dol", ("thesis99",)),
+    **{f"mission.{k}": ("mission.load", ("vehicle",))
+       for k in ("burnout_weight_error_pct", "propellant_weight_error_pct", "isp_error_pct",
+                 "burn_rate_error_pct", "hump_sigma_pct", "residual_sigma_pct",
+                 "residual_tau_s", "trace")},
+    "mission.sounding_change": ("mission.sounding", ("measured",)),
+    "mission.sounding_seed": ("mission.sounding", ("measured",)),
 }
 
 
@@ -359,7 +365,8 @@ def test_builtins_campaign_and_montecarlo_resolve_without_refusal():
         case.scenario_obj()
     from rt_sim.studies.dispersions import default_dispersions_path
     thesis_set = default_dispersions_path().with_name("dispersions_thesis.toml")
-    for dset, winds in ((load_dispersions(), ("model",)),
+    stress_set = default_dispersions_path().with_name("dispersions_stress.toml")
+    for dset, winds in ((load_dispersions(stress_set), ("model",)),
                         (load_dispersions(thesis_set), ("none", "thesis99"))):
         profiles = set()
         for base in ("nominal", "headwind", "thrust110", "gradient10"):
@@ -370,6 +377,11 @@ def test_builtins_campaign_and_montecarlo_resolve_without_refusal():
         # the draws reach every profile pairing, including no wind on a windy base (the
         # thesis's set; the default's wind is the model's in every run)
         assert profiles == {(p, w) for p in ("scaled", "gradient") for w in winds}
+    # the program's set (the default) on every base: the data load and its sounding
+    for base in ("nominal", "headwind", "thrust110", "gradient10", "sawtooth"):
+        for index in range(10):
+            scn = mc_scenario(base, 3, index, load_dispersions(), steering="predictive")
+            assert scn["mission.load"] == "vehicle" and scn["mission.sounding"] == "measured"
 
 
 def test_montecarlo_refuses_a_dispersion_without_effect(tmp_path, capsys):

@@ -4,7 +4,7 @@ import tomllib
 import pytest
 
 from rt_sim.studies.budget import extras_for, range_ends, run_budget, budget_markdown
-from rt_sim.studies.dispersions import load_dispersions, parse_dispersions
+from rt_sim.studies.dispersions import default_dispersions_path, load_dispersions, parse_dispersions
 
 SMALL = """
 [mass.dry_scale]
@@ -53,11 +53,16 @@ def test_each_dispersion_is_flown_at_the_ends_of_its_range_with_what_it_needs():
     lo, hi = range_ends(small["propulsion.kburn2"])                  # normal: mean +- 3 std
     assert (lo, hi) == (pytest.approx(0.9001), pytest.approx(1.0999))
     dset = load_dispersions()
-    # a when condition; the constant the key's effect depends on; a seeded process's section
-    assert extras_for(d["propulsion.kburn2"], dset) == {"propulsion.profile": "scaled"}
+    # a when condition (the stress set's thrust cases); the constant the key's effect depends
+    # on; a seeded process's section
+    stress = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
+    assert extras_for(_by_key(stress)["propulsion.kburn2"], stress) == {
+        "propulsion.profile": "scaled"}
     assert extras_for(d["wind.gust_fps"], dset) == {"wind.profile": "model"}
-    assert extras_for(d["propulsion.shape_seed"], dset) == {"propulsion.shape_pct": 1.0,
-                                                            "propulsion.shape_tau_s": 10.0}
+    assert extras_for(d["propulsion.shape_seed"], dset) == {"propulsion.shape_pct": 0.3,
+                                                            "propulsion.shape_tau_s": 4.0}
+    # a knowledge error needs the data load it is an error of
+    assert extras_for(d["mission.isp_error_pct"], dset)["mission.load"] == "vehicle"
     assert extras_for(d["mass.dry_scale"], dset) == {}
 
 

@@ -47,20 +47,28 @@ def campaign_twice(embedded, dset):
 
 # ------------------------------------------------------------------ dispersions and draws
 def test_default_dispersions_cover_the_issue(dset):
+    """The default is the program's set (issue 31): the truth motor's burn rate, Isp, modes
+    and residual, the masses, aerodynamics, actuator, the wind model, and what the mission
+    data load is told of them, with its knowledge errors and the day's sounding."""
     keys = set(dset.keys())
-    assert {"propulsion.kburn2", "propulsion.gradient_pct", "launch.angle_deg", "wind.profile",
-            "fsw.ca_scale", "fsw.pressure_scale", "sensors.noise"} <= keys
-    # issue 15: the truth vehicle and a wind model, not one profile scaled
-    assert {"propulsion.isp_scale", "propulsion.propellant_scale", "propulsion.shape_pct",
-            "propulsion.shape_seed", "mass.dry_scale", "mass.xcg_shift_ft",
-            "mass.inertia_scale", "aero.ca_scale", "aero.cn_alpha_scale", "aero.xcp_shift_ft",
-            "actuator.wn_scale", "actuator.zeta_scale", "actuator.bias_pitch_deg",
-            "actuator.bias_yaw_deg", "wind.seed", "wind.gust_fps"} <= keys
-    by_key = {d.key: d for d in dset.dispersions}
-    assert by_key["wind.profile"].p("value") == "model"
-    assert dset.is_default and len(dset.sha256) == 64
-    text = default_dispersions_path().read_text(encoding="utf-8")
-    assert dset.sha256 == hashlib.sha256(text.encode("utf-8")).hexdigest()
+    assert {"propulsion.burn_rate_scale", "propulsion.isp_scale", "propulsion.propellant_scale",
+            "propulsion.progressivity_pct", "propulsion.hump_pct", "propulsion.sliver_pct",
+            "propulsion.shape_pct", "propulsion.shape_seed", "mass.dry_scale",
+            "mass.xcg_shift_ft", "mass.inertia_scale", "aero.ca_scale", "aero.cn_alpha_scale",
+            "aero.xcp_shift_ft", "actuator.wn_scale", "actuator.zeta_scale",
+            "actuator.bias_pitch_deg", "actuator.bias_yaw_deg", "launch.angle_deg",
+            "wind.profile", "wind.seed", "wind.gust_fps", "fsw.ca_scale", "fsw.pressure_scale",
+            "sensors.noise"} <= keys
+    assert {"mission.load", "mission.burnout_weight_error_pct",
+            "mission.propellant_weight_error_pct", "mission.isp_error_pct",
+            "mission.burn_rate_error_pct", "mission.sounding", "mission.sounding_seed"} <= keys
+    assert dset.failure.q_err_psf == 25.0 and dset.failure.max_qalpha_deg_psf == 12000.0
+    # the stress set keeps the former default: the thesis's thrust cases, a 1 % / 10 s shape
+    stress = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
+    skeys = {d.key: d for d in stress.dispersions}
+    assert {"propulsion.kburn2", "propulsion.gradient_pct", "propulsion.shape_pct"} <= set(skeys)
+    assert skeys["propulsion.shape_pct"].p("value") == 1.0 and "mission.load" not in skeys
+    assert stress.failure.q_err_psf == 20.0
 
 
 def test_describe_states_each_file_entry(dset):
@@ -103,8 +111,9 @@ def test_draws_are_a_pure_function_of_seed_and_index(dset):
     assert a != draw(dset, SEED, 4) and a != draw(dset, SEED + 1, 3)
     assert a["seed"] == noise_seed(SEED, 3)
     # KBURN2 applies to the scaled profile only, the gradient to the gradient profile only
+    stress = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
     for i in range(30):
-        d = draw(dset, SEED, i)
+        d = draw(stress, SEED, i)
         assert ("propulsion.kburn2" in d) == (d["propulsion.profile"] == "scaled")
         assert ("propulsion.gradient_pct" in d) == (d["propulsion.profile"] == "gradient")
         assert 62.0 <= d["launch.angle_deg"] <= 118.0
@@ -298,7 +307,7 @@ def test_outputs_and_worst_case_commands(campaign_twice, tmp_path):
     a, _ = campaign_twice
     paths = mc.write_outputs(a, tmp_path)
     runs = paths["runs"].read_text().splitlines()
-    assert len(runs) == RUNS + 1 and runs[0].startswith("index,in.propulsion.profile")
+    assert len(runs) == RUNS + 1 and runs[0].startswith("index,in.propulsion.burn_rate_scale")
     text = paths["stats"].read_text()
     for word in ("mean", "std", "0.135 %", "99.865 %", "Failures", "Worst cases",
                  "Requirement: P(success) >= 99.865 % with 90 % confidence", "## Sensitivity",
