@@ -40,6 +40,7 @@ def init_alpha_command_state(fs, kst_scale: float = 1.0, qalpha_limit_deg_psf: f
                              t_start_s: float = 12.0, fade_s: float = 0.0) -> None:
     """The command's configuration and initial state into ``fs`` (state.AC_*)."""
     fs[S.AC_KST_SCALE], fs[S.AC_QA_LIMIT] = kst_scale, qalpha_limit_deg_psf
+    fs[S.AC_QA_NOW] = qalpha_limit_deg_psf
     fs[S.AC_T_START], fs[S.AC_FADE] = t_start_s, fade_s
     fs[S.AC_E_INT] = fs[S.AC_LAST_ERR] = fs[S.AC_LAST_KP] = fs[S.AC_LIMITED] = 0.0
 
@@ -60,7 +61,7 @@ def alpha_command_step(fs, cv, t_s, gamma_c, gamma, speed_fps, t_go_s, in_tailof
                     cv[S.V_MASS], speed_fps)
     fs[S.AC_LAST_KP] = kp
     gain = ramp * kp * K_ST * fs[S.AC_KST_SCALE]
-    lim = math.radians(fs[S.AC_QA_LIMIT] / max(qbar, 1.0))
+    lim = math.radians(fs[S.AC_QA_NOW] / max(qbar, 1.0))
     e_int = fs[S.AC_E_INT] + e * Ts
     alpha_c = gain * (e + K_INT * e_int)
     limited = abs(alpha_c) > lim

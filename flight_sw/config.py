@@ -71,6 +71,11 @@ FSW_SCHEMA: dict[str, Option] = {
                             check=greater(0.0)),
     "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit",
                                        check=greater(0.0), unit="deg psf"),
+    "fsw.qalpha_budget_deg_psf": Option(float, 9_000.0, "load relief with a sounding (the "
+                                        "data load's or fsw.wind_dol): the q-alpha the "
+                                        "command and the sounding's shear transients share "
+                                        "(flight_sw/core.py relief_limit)", check=greater(0.0),
+                                        unit="deg psf"),
     "fsw.estimator_mode": Option(str, "wind",
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
@@ -137,6 +142,7 @@ class FswConfig:
     true_thrust_mass: bool = False
     kst_scale: float = 1.0
     qalpha_limit_deg_psf: float = 10_000.0
+    qalpha_budget_deg_psf: float = 9_000.0
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"

@@ -249,6 +249,8 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
         else:
             gamma_c = exponential_gamma_c(t, fs[S.LAW_K], fs[S.LAW_K + 1], fs[S.LAW_K + 2])
         fs[S.GAMMA_C] = gamma_c
+        if fs[S.SOUNDING] != 0.0:
+            fs[S.AC_QA_NOW] = relief_limit(fs, wtab, cv[S.V_QBAR], alt, gamma)
         a_c = alpha_command_step(fs, cv, t, gamma_c, gamma_elev, speed, t_go, in_tailoff,
                                  T_STEER_S)
         fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
@@ -256,6 +258,34 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
         fs[S.FLARE_K] = 0.0
         fs[S.PHASE] = S.PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else S.PHASE_STEER
     fs[S.SPEED_PREV] = speed
+
+
+# Load relief from the sounding (fsw.qalpha_budget_deg_psf). The alpha loop follows its
+# command with a lag: where the wind shears, the air-relative alpha runs ahead of the command
+# by about the shear's rate of change of alpha times that lag, and the sideslip the yaw loop
+# has not yet nulled comes on top. So the command is left what the budget leaves after the
+# largest such transient the sounding shows over the next RELIEF_LOOKAHEAD_FT of climb:
+#     q alpha_c <= budget - q RELIEF_LAG_S |dw/dh| sin(gamma)
+RELIEF_LAG_S = 1.0
+RELIEF_LOOKAHEAD_FT = 3000.0
+RELIEF_STEP_FT = 500.0
+
+
+@njit(**KERNEL)
+def relief_limit(fs, wtab, qbar, alt_ft, gamma):
+    """The q-alpha command limit of this cycle with a sounding, deg psf (load relief)."""
+    shear = 0.0
+    wx0, wy0 = wind_at(wtab, alt_ft)
+    h = alt_ft
+    while h < alt_ft + RELIEF_LOOKAHEAD_FT - 1e-9:
+        wx1, wy1 = wind_at(wtab, h + RELIEF_STEP_FT)
+        dw = math.sqrt((wx1 - wx0) * (wx1 - wx0) + (wy1 - wy0) * (wy1 - wy0))
+        shear = max(shear, dw / RELIEF_STEP_FT)
+        wx0, wy0 = wx1, wy1
+        h += RELIEF_STEP_FT
+    transient_deg = math.degrees(RELIEF_LAG_S * shear * max(math.sin(gamma), 0.0))
+    room = fs[S.AC_QA_BUDGET] - qbar * transient_deg
+    return min(fs[S.AC_QA_LIMIT], max(room, 0.25 * fs[S.AC_QA_LIMIT]))
 
 
 @njit(**KERNEL)
@@ -339,6 +369,7 @@ class FlightSoftware:
                             tau_shape_s=mission.residual_tau_s)
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
+        fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         if self.predictive:
             init_predictive_state(fs, cfg)
         else:

@@ -131,6 +131,8 @@ AC_E_INT = _block(1)
 AC_LAST_ERR = _block(1)
 AC_LAST_KP = _block(1)
 AC_LIMITED = _block(1)
+AC_QA_NOW = _block(1)       # deg psf: the limit in force this cycle (load relief: core)
+AC_QA_BUDGET = _block(1)    # deg psf: fsw.qalpha_budget_deg_psf (with a sounding)
 # the motor the flight software flies (flight_sw/mission.py: the nominal motor, or the mission
 # data load's): its vacuum Isp, its thrust level against the nominal motor (the kick table's
 # KB scale), and its (t s, F lbf, m slug) table, MOTOR_ROWS rows at most (vehicle_model.motor)

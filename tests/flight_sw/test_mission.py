@@ -184,3 +184,38 @@ def test_motor_modes_keep_the_impulse_and_a_sliver_stays_on_board():
     prop = nom[0, 2] - nom[-1, 2]
     assert sl[-1, 2] == pytest.approx(nom[-1, 2] + 0.002 * prop, rel=1e-9)
     assert S.MOTOR_ROWS >= len(sl)
+
+
+# ------------------------------------------------------------------ load relief (a sounding)
+def _relief(wtab, qbar, alt_ft, gamma_deg):
+    import math as _m
+    from flight_sw.core import relief_limit
+    fs = FlightSoftware().fs
+    return relief_limit(fs, wtab, qbar, alt_ft, _m.radians(gamma_deg))
+
+
+def test_relief_leaves_the_command_what_the_sounding_s_shears_leave_of_the_budget():
+    from flight_sw.core import RELIEF_LAG_S
+    calm = np.array([[0.0, 0.0, 0.0], [100_000.0, 0.0, 0.0]])
+    assert _relief(calm, 2000.0, 30_000.0, 60.0) == 9_000.0       # the budget, not the limit
+    # 50 ft/s of cross wind gained over 1,000 ft just ahead: a 50 / 1000 /s shear
+    shear = np.array([[0.0, 0.0, 0.0], [30_500.0, 0.0, 0.0], [31_500.0, 0.0, 50.0],
+                      [100_000.0, 0.0, 50.0]])
+    transient_deg = np.degrees(RELIEF_LAG_S * 0.05 * np.sin(np.radians(60.0)))
+    assert _relief(shear, 2000.0, 30_000.0, 60.0) == pytest.approx(
+        9_000.0 - 2000.0 * transient_deg)
+    assert _relief(shear, 2000.0, 40_000.0, 60.0) == 9_000.0      # the shear is behind
+    assert _relief(shear, 9000.0, 30_000.0, 60.0) == 2_500.0      # never below a quarter
+
+
+def test_relief_lowers_the_load_of_a_flight_through_a_measured_wind():
+    """Run 9 of the default Monte Carlo, seed 11: a cross-wind shear at max q took it to
+    15,253 deg psf without relief."""
+    from rt_sim.studies.dispersions import load_dispersions
+    from rt_sim.studies.draws import mc_scenario
+    dset = load_dispersions()
+    relieved = fly_batch(mc_scenario("nominal", 11, 9, dset)).summary
+    off = fly_batch(mc_scenario("nominal", 11, 9, dset,
+                                ["fsw.qalpha_budget_deg_psf=1e9"])).summary
+    assert off.max_qalpha_deg_psf > 12_000.0 > relieved.max_qalpha_deg_psf
+    assert abs(relieved.q_err_psf) < 25.0
