@@ -28,7 +28,7 @@ from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alp
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
-from flight_sw.drag_estimator import drag_kg, init_drag_state
+from flight_sw.drag_estimator import drag_kg, drag_trust, init_drag_state
 from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
                               T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
@@ -229,12 +229,13 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     if estimated and t < T_KICK_S and not no_fit:
         retarget_kick(fs, kick_tab, t, kb, slope, mass, motor)
     thrust_pred = thrust
-    if fs[S.TREND_MODE] != S.TREND_HOLD and no_fit and not aided:
+    trust = drag_trust(fs)
+    if fs[S.TREND_MODE] != S.TREND_HOLD and trust < 1.0 and not aided:
         # thrust is not level + gradient: the ratio of the moment says little of the rest
         # of the burn, the burn's mean so far says more (the sawtooth: +-4 % about it)
         mean_kb = vm.average_thrust_ratio_on(motor, isp, t, mass)
         if MEAN_KB_RANGE[0] < mean_kb < MEAN_KB_RANGE[1]:
-            kb = mean_kb
+            kb = trust * kb + (1.0 - trust) * mean_kb
             thrust_pred = kb * vm.thrust_at_mass(motor, isp, mass)
     in_tailoff = mass < motor[motor.shape[0] - 2, 2]
     if not in_tailoff and kb > 0.2:

@@ -40,13 +40,21 @@ KD 0.41, thrust estimate -8.6 %, Q at burnout +318 psf). So:
   thesis's estimator, fsw.drag_model = "fixed"; the mass is re-evaluated with it over the
   whole flight); ``fallback_t_s`` says when.
 
-A thrust shape too slow for the gate is read as a drag factor instead: a trace 1 % off its
-nominal shape over ~10 s (the Monte Carlo's thrust-shape dispersion) walked KD far beyond its
-prior, with thrust estimates 6 % and mass 2 % off and Q_err of 42 psf in the median of 30
-shapes. So a KD beyond KD_PLAUSIBLE (its prior's 3 sigma, 9 %) is not drag either: the filter
-falls back the same way (30 shapes of the first, rough shape model: median 8.4-11.9 psf, the
-largest 29.8 instead of 218; of today's smooth one, README "Monte Carlo": median 13.7, largest
-42.7). No flight of the thesis's matrix or of the 72-flight sweep reaches it.
+A thrust shape too slow for the gate is read as a drag factor instead. Until issue 31 a KD
+beyond 9 % (3 sigma of a 3 % prior) made the filter fall back to the stored drag at once: a
+cliff, which took truth CA x1.1 (inside the design dispersions, with the stored CA's own 5 %
+error on top: 11.2 % at 3 sigma) to +34.7 psf. Now the prior is that root sum of squares
+(SIGMA_KD, 3.73 %), there is no fallback on the factor, and the factor flown leans back
+continuously instead (``drag_trust``): as estimated out to KD_PLAUSIBLE (4.5 sigma, the
+dispersions' corners: truth x1.1 with the stored CA x0.95 is 15.8 %), then falling linearly
+to the stored drag at KD_IMPLAUSIBLE (8 sigma), where a factor is more likely a thrust trace
+of another shape than drag; the gradient flown and the forecast's thrust ratio lean with it.
+
+What a shape looks like to the filter depends on what it is told. The mission data load may
+state the motor's reproducibility (flight_sw/mission.py: a mid-web hump and a Gauss-Markov
+residual, 1 sigma each); the filter then carries both as states (KH, E) and does not read
+their stretches as drag. Without a load their priors are 0 and the filter is level + gradient
++ drag, as before.
 
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
 280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor
@@ -100,7 +108,8 @@ STEER_PERIOD_S = 0.1         # one measurement a steering cycle
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
 GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit
-KD_PLAUSIBLE = 4.0 * SIGMA_KD   # the drag factor flown stays within its prior's 4 sigma
+KD_PLAUSIBLE = 4.5 * SIGMA_KD   # flown as estimated out to 4.5 sigma (16.8 %: the corners)
+KD_IMPLAUSIBLE = 8.0 * SIGMA_KD  # ... and leaned back to the stored drag by 8 sigma (30 %)
 GATE_WINDOW = S.DE_WINDOW    # steering cycles (2 s; 20, the state's ring) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 
@@ -127,11 +136,18 @@ def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float 
 
 @njit(**KERNEL)
 def drag_kd(fs):
-    """The current drag factor: KD within KD_PLAUSIBLE of 1, or 1 (the stored drag) once the
-    model was found not to fit."""
+    """The drag factor flown: KD within KD_PLAUSIBLE of 1, leaning back linearly to 1 (the
+    stored drag) by KD_IMPLAUSIBLE (``drag_trust``); 1 once the model check found a misfit."""
     if fs[S.DE_FELL_BACK] != 0.0:
         return 1.0
-    return min(max(fs[S.DE_THETA + 2], 1.0 - KD_PLAUSIBLE), 1.0 + KD_PLAUSIBLE)
+    kd = fs[S.DE_THETA + 2]
+    d = abs(kd - 1.0)
+    if d <= KD_PLAUSIBLE:
+        return kd
+    if d >= KD_IMPLAUSIBLE:
+        return 1.0
+    lean = KD_PLAUSIBLE * (KD_IMPLAUSIBLE - d) / (KD_IMPLAUSIBLE - KD_PLAUSIBLE)
+    return 1.0 + lean if kd > 1.0 else 1.0 - lean
 
 
 @njit(**KERNEL)
@@ -140,7 +156,20 @@ def drag_kg(fs):
     not to fit, or before the first measurement."""
     if fs[S.DE_FELL_BACK] != 0.0 or fs[S.DE_N_UPDATES] == 0.0:
         return 0.0
-    return fs[S.DE_THETA + 1]
+    return fs[S.DE_THETA + 1] * drag_trust(fs)
+
+
+@njit(**KERNEL)
+def drag_trust(fs):
+    """How far the level + gradient + drag model is believed, 0 to 1: 1 while the drag factor
+    is within KD_PLAUSIBLE of 1, falling linearly to 0 at KD_IMPLAUSIBLE (a factor that far
+    out is more likely a thrust trace of another shape than drag: the flown KD, KG and the
+    forecast's thrust ratio lean back to the stored drag, no gradient and the burn's mean
+    ratio in step, without a jump); 0 once the model check found a misfit."""
+    if fs[S.DE_FELL_BACK] != 0.0:
+        return 0.0
+    d = abs(fs[S.DE_THETA + 2] - 1.0)
+    return min(1.0, max(0.0, (KD_IMPLAUSIBLE - d) / (KD_IMPLAUSIBLE - KD_PLAUSIBLE)))
 
 
 @njit(**KERNEL)

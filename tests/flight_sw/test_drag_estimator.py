@@ -63,13 +63,14 @@ def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_fl
 def test_the_drag_factor_has_no_cliff():
     """Synthetic: drag 1.06-1.15 x the stored one, thrust level. The factor flown follows the
     truth through its prior's 3 sigma (11.2 %: the truth's CA dispersion and the stored CA's
-    error together) without a fallback to the stored drag, and beyond KD_PLAUSIBLE (4 sigma)
-    it is held there: a drag a little beyond the prior is flown as the most drag the prior
-    allows, not as none (the former fallback at 9 % turned truth CA x1.1 into +34.7 psf)."""
-    from flight_sw.drag_estimator import KD_PLAUSIBLE, SIGMA_KD
+    error together) and on to the dispersions' corners (KD_PLAUSIBLE, 4.5 sigma) without a
+    fallback to the stored drag (the former fallback at 9 % turned truth CA x1.1 into +34.7
+    psf); beyond, it leans back to the stored drag continuously, reaching it at
+    KD_IMPLAUSIBLE."""
+    from flight_sw.drag_estimator import KD_IMPLAUSIBLE, KD_PLAUSIBLE, SIGMA_KD
     assert SIGMA_KD == pytest.approx(math.hypot(0.0333, 0.0167), abs=2e-4)
     flown = {}
-    for true_kd in (1.06, 1.08, 1.10, 1.12, 1.15, 1.25):
+    for true_kd in (1.06, 1.08, 1.10, 1.12, 1.15, 1.25, 1.40):
         est = DragScaleEstimator()
         m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
         for k in range(400):
@@ -80,10 +81,10 @@ def test_the_drag_factor_has_no_cliff():
             m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
         assert est.fallback_t_s is None, (true_kd, est.theta)
         flown[true_kd] = est.kd
-    for true_kd in (1.06, 1.08, 1.10, 1.12):
+    for true_kd in (1.06, 1.08, 1.10, 1.12, 1.15):
         assert flown[true_kd] == pytest.approx(true_kd, abs=0.02), flown
-    assert flown[1.25] == pytest.approx(1.0 + KD_PLAUSIBLE)
-    assert list(flown.values()) == sorted(flown.values())            # monotonic: no cliff
+    assert 1.0 + KD_PLAUSIBLE < 1.25 < 1.0 + KD_IMPLAUSIBLE < 1.40
+    assert 1.0 < flown[1.25] < flown[1.15] and flown[1.40] == 1.0, flown
 
 
 def test_a_stated_thrust_residual_is_not_read_as_drag():
