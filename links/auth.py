@@ -141,10 +141,82 @@ def fsw_auth_tree(credential_file: str | os.PathLike) -> dict:
     return {"transport/auth/usrpwd/user": user, "transport/auth/usrpwd/password": password}
 
 
+OWNER_FILE = "owner"          # in a run's credential folder: "PID START" of the plant that made it
+CREDENTIAL_DIR_PREFIX = "rtsim-"
+
+
+def credential_base_dir() -> str:
+    """Where run credentials live: ``$XDG_RUNTIME_DIR`` if usable (a per-user tmpfs), else the
+    system's temporary directory."""
+    base = os.environ.get("XDG_RUNTIME_DIR")
+    if base and os.path.isdir(base) and os.access(base, os.W_OK):
+        return base
+    return tempfile.gettempdir()
+
+
+def process_start(pid: int) -> str | None:
+    """The start time of process ``pid`` (clock ticks since boot, field 22 of
+    /proc/PID/stat), or None if there is no such process. With the pid it names a process
+    uniquely: a pid reused after a plant's death has another start time."""
+    try:
+        with open(f"/proc/{int(pid)}/stat", "rb") as fh:
+            stat_line = fh.read().decode("ascii", "replace")
+    except OSError:
+        return None
+    # the command name (field 2) is in parentheses and may hold spaces or ')'
+    fields = stat_line[stat_line.rfind(")") + 2:].split()
+    return fields[19] if len(fields) > 19 else None
+
+
+def _owner_alive(owner: Path) -> bool | None:
+    """Is the plant named in an owner file still running? None if the file is unreadable or
+    malformed (then nothing can be told, and the folder is left alone)."""
+    try:
+        pid_s, start = owner.read_text(encoding="ascii").split()
+        pid = int(pid_s)
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if pid <= 0:
+        return None
+    now = process_start(pid)
+    return now is not None and now == start
+
+
+def remove_stale_credentials(base: str | os.PathLike | None = None) -> list[Path]:
+    """Remove the credential folders of dead runs in ``base`` (default
+    :func:`credential_base_dir`): every ``rtsim-<run id>-*`` directory that this user owns
+    (not a symlink) whose owner file names a plant process that is gone (its pid absent, or
+    reused by a process with another start time). A live run's folder, another user's, and
+    one without a readable owner file are left alone. Returns the folders removed."""
+    base = Path(base if base is not None else credential_base_dir())
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(base))
+    except OSError:
+        return removed
+    uid = os.getuid()
+    for ent in entries:
+        if not ent.name.startswith(CREDENTIAL_DIR_PREFIX):
+            continue
+        try:
+            st = ent.stat(follow_symlinks=False)
+        except OSError:
+            continue
+        if not stat.S_ISDIR(st.st_mode) or st.st_uid != uid:
+            continue
+        if _owner_alive(Path(ent.path) / OWNER_FILE) is False:
+            shutil.rmtree(ent.path, ignore_errors=True)
+            if not os.path.lexists(ent.path):
+                removed.append(Path(ent.path))
+    return removed
+
+
 @dataclass(frozen=True)
 class RunCredential:
     """One run's credential: ``path`` (mode 0600, in a private 0700 directory) holds
-    ``user:password``; :meth:`remove` deletes both when the run ends."""
+    ``user:password``; :meth:`remove` deletes both when the run ends. The directory also
+    holds ``owner`` ("PID START" of the process that made it), so that a later run can tell a
+    dead run's folder from a live one's (:func:`remove_stale_credentials`)."""
 
     path: Path
     user: str = DEFAULT_USER
@@ -152,10 +224,12 @@ class RunCredential:
     @classmethod
     def create(cls, run_id: str, user: str = DEFAULT_USER) -> "RunCredential":
         check_run_id(run_id)
-        base = os.environ.get("XDG_RUNTIME_DIR")
-        if not base or not os.path.isdir(base) or not os.access(base, os.W_OK):
-            base = None
-        d = Path(tempfile.mkdtemp(prefix=f"rtsim-{run_id}-", dir=base))   # mode 0700
+        d = Path(tempfile.mkdtemp(prefix=f"{CREDENTIAL_DIR_PREFIX}{run_id}-",
+                                  dir=credential_base_dir()))   # mode 0700
+        pid = os.getpid()
+        fd = os.open(d / OWNER_FILE, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w", encoding="ascii") as fh:
+            fh.write(f"{pid} {process_start(pid)}\n")
         path = d / "credential"
         write_credentials(path, user)
         return cls(path, user)
@@ -166,6 +240,7 @@ class RunCredential:
 
 __all__ = [
     "ACL_MESSAGES", "CREDENTIAL_ENV", "DEFAULT_USER", "RunCredential", "acl_tree",
-    "check_user", "fsw_auth_tree", "plant_auth_tree", "read_credential", "read_password",
-    "run_keys", "write_credentials",
+    "check_user", "credential_base_dir", "fsw_auth_tree", "plant_auth_tree", "process_start",
+    "read_credential", "read_password", "remove_stale_credentials", "run_keys",
+    "write_credentials",
 ]

@@ -22,7 +22,7 @@ import uuid
 import numpy as np
 
 from links import realtime
-from links.auth import CREDENTIAL_ENV, RunCredential
+from links.auth import CREDENTIAL_ENV, RunCredential, remove_stale_credentials
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
@@ -81,6 +81,11 @@ class _Run:
         opts = self.opts
         if self.endpoint is None:
             self.endpoint = tcp_endpoint(free_loopback_port())
+        # no credential outlives its run by more than the next start: a killed plant's
+        # (SIGKILL leaves no time to remove it) goes now
+        stale = remove_stale_credentials()
+        if stale:
+            print(f"rtsim: removed {len(stale)} credential folder(s) of dead runs", flush=True)
         if opts.auth and not file_sets(opts.zenoh_config, "transport/auth/usrpwd"):
             self.credential = RunCredential.create(self.run_id)
         self.conf = self._config(self.endpoint, self.credential_path)
