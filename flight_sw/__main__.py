@@ -11,7 +11,9 @@ environment (RTSIM_RUN_ID, RTSIM_ENDPOINT, RTSIM_CREDENTIAL_FILE), as rtsim pass
 flight software it starts.
 
 Exit statuses: 0 the plant ended the run; 2 bad arguments; 3 the plant was lost; 4 the
-handshake failed (refused, or no answer within --hello-timeout); 130 interrupted.
+handshake failed (the hello refused, or no plant or answer within --hello-timeout); 5 the
+session refused (the plant listens but opened no session with us within 3 s: a wrong
+credential, or another process holds the run's one session); 130 interrupted.
 """
 from __future__ import annotations
 
@@ -29,10 +31,10 @@ from flight_sw.options import OptionError, parse_assignment
 from links import realtime
 from links.messages import FswTelemetry
 from links.auth import CREDENTIAL_ENV
-from links.transport import FswLink, HandshakeError
+from links.transport import FswLink, HandshakeError, SessionRefused
 from links.zenoh_config import make_config
 
-EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE = 0, 2, 3, 4
+EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE, EXIT_REFUSED = 0, 2, 3, 4, 5
 # No sensor frame for this long once the run has begun, plant alive or not: give up. Paced,
 # the plant sends one every 10 ms; in lockstep it waits only for us, but a loaded machine can
 # stall it, and the plant's own lockstep timeout (run.lockstep_timeout_s) is 10 s by default.
@@ -113,6 +115,9 @@ def main(argv=None) -> int:
             gc.disable()     # the loop allocates little; a full collection could miss a deadline
         try:
             link.hello(timeout_s=args.hello_timeout)
+        except SessionRefused as exc:
+            print(f"flight_sw: {exc}", file=sys.stderr)
+            return EXIT_REFUSED
         except HandshakeError as exc:
             print(f"flight_sw: {exc}", file=sys.stderr)
             return EXIT_HANDSHAKE

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import collections
+import json
+import socket
 import time
 from typing import Callable
 
@@ -22,6 +24,40 @@ class HandshakeError(RuntimeError):
     def __init__(self, message: str, reply: Hello | None = None):
         super().__init__(message)
         self.reply = reply
+
+
+class SessionRefused(HandshakeError):
+    """The plant's endpoint accepts TCP connections, but zenoh opened no session with us:
+    a wrong credential, or the run's one session is held by another process."""
+
+
+# the plant listens but no session opens for this long: refused (zenoh retries the connection
+# every 0.1-0.5 s, so a plant that listens and would take us does within half a second)
+REFUSED_AFTER_S = 3.0
+
+
+def _tcp_addresses(conf: zenoh.Config) -> list[tuple[str, int]]:
+    """(host, port) of the config's tcp connect endpoints."""
+    try:
+        raw = json.loads(conf.get_json("connect/endpoints"))
+    except Exception:
+        return []
+    eps = [e for v in raw.values() for e in (v or [])] if isinstance(raw, dict) else raw or []
+    out = []
+    for ep in eps:
+        proto, _, rest = str(ep).partition("/")
+        host, sep, port = rest.split("#", 1)[0].split("?", 1)[0].rpartition(":")
+        if proto == "tcp" and sep and port.isdigit():
+            out.append((host.strip("[]"), int(port)))
+    return out
+
+
+def _listening(addr: tuple[str, int]) -> bool:
+    try:
+        with socket.create_connection(addr, timeout=0.2):
+            return True
+    except OSError:
+        return False
 
 
 class FswLink(_Link):
@@ -58,6 +94,7 @@ class FswLink(_Link):
         self.expect_command_delay_ns = expect_command_delay_ns
         self.plant_hello: Hello | None = None
         self._hello_replies: collections.deque = collections.deque(maxlen=64)
+        self._tcp_addresses = _tcp_addresses(config)
         super().__init__(run_id, config=config, software=software, recording_id=recording_id,
                          data_capacity=sensor_capacity, on_peer_lost=on_plant_lost,
                          on_peer_alive=on_plant_alive, poll_interval_s=poll_interval_s,
@@ -78,6 +115,33 @@ class FswLink(_Link):
     def wait_plant_alive(self, timeout_s: float) -> bool:
         return self.wait_peer_alive(timeout_s)
 
+    def _has_session(self) -> bool:
+        info = self.session.info
+        return bool(list(info.peers_zid()) or list(info.routers_zid()))
+
+    def wait_plant(self, timeout_s: float, refused_after_s: float = REFUSED_AFTER_S) -> None:
+        """Wait until the plant's liveliness token is seen. Raises SessionRefused once the
+        plant's (tcp) endpoint has accepted connections for ``refused_after_s`` without a
+        zenoh session opening with us (a wrong credential, or the run's session is taken),
+        HandshakeError after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        refused_since = None
+        while not self.wait_plant_alive(max(0.0, min(0.25, deadline - time.monotonic()))):
+            now = time.monotonic()
+            if self._has_session() or not any(map(_listening, self._tcp_addresses)):
+                refused_since = None
+            elif refused_since is None:
+                refused_since = now
+            elif now - refused_since >= refused_after_s and not self._has_session():
+                where = ", ".join(f"tcp/{h}:{p}" for h, p in self._tcp_addresses)
+                raise SessionRefused(
+                    f"refused: the plant at {where} listens but opened no session with us "
+                    f"in {refused_after_s:g} s (a wrong credential, or another process holds "
+                    "the run's one session)")
+            if now >= deadline:
+                raise HandshakeError(
+                    f"no plant alive on {self.keys.alive_plant} within {timeout_s:g} s")
+
     def _on_hello(self, h: Hello) -> None:
         if h.role == Role.PLANT and h.status != HelloStatus.REQUEST:
             self._hello_replies.append(h)
@@ -88,13 +152,12 @@ class FswLink(_Link):
             self._hello_replies.append(("bad_version", last[2]))
 
     def hello(self, timeout_s: float = 5.0, resend_s: float = 0.1) -> Hello:
-        """Handshake: wait for the plant's liveliness, send HELLO every ``resend_s`` until the
+        """Handshake: wait for the plant's liveliness (:meth:`wait_plant`: SessionRefused if
+        the plant listens but takes no session of ours), send HELLO every ``resend_s`` until the
         plant answers. Returns the plant's accepting answer; raises HandshakeError if it refuses
         or nothing comes within ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
-        if not self.wait_plant_alive(max(0.0, deadline - time.monotonic())):
-            raise HandshakeError(
-                f"no plant alive on {self.keys.alive_plant} within {timeout_s:g} s")
+        self.wait_plant(timeout_s)
         self._hello_replies.clear()
         while True:
             seq = self._next_seq(MsgType.HELLO)

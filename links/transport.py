@@ -44,10 +44,10 @@ rare), so the plant answers a hello whatever its main loop is doing; user callba
 """
 from __future__ import annotations
 
-from links.fsw_link import FswLink, HandshakeError
+from links.fsw_link import FswLink, HandshakeError, SessionRefused
 from links.keys import Keys, check_run_id
 from links.link import DEFAULT_POLL_INTERVAL_S, RX_MODES
 from links.plant_link import PlantLink
 
-__all__ = ["PlantLink", "FswLink", "Keys", "HandshakeError", "check_run_id",
+__all__ = ["PlantLink", "FswLink", "Keys", "HandshakeError", "SessionRefused", "check_run_id",
            "DEFAULT_POLL_INTERVAL_S", "RX_MODES"]

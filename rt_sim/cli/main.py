@@ -20,6 +20,7 @@ from rt_sim.cli import campaign as cli_campaign
 from rt_sim.cli import keys as cli_keys
 from rt_sim.cli import regress as cli_regress
 from rt_sim.run.flight import compile_kernels, fly_batch
+from rt_sim.run.fsw_process import StartFault
 from rt_sim.run.linked import fly_linked
 from rt_sim.run.options import MODES, FlyOptions
 from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
@@ -241,6 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     except (OptionError, UsageError, ValueError) as exc:
         print(f"rtsim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except StartFault as exc:
+        print(f"rtsim: fault before frame 0: {exc}", file=sys.stderr)
+        return exit_status("fault")
     except KeyboardInterrupt:
         if os.environ.get("RTSIM_DEBUG"):
             raise

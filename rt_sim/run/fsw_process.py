@@ -22,9 +22,86 @@ from flight_sw.options import format_assignment
 from links.auth import CREDENTIAL_ENV
 from links.messages import FRAME_S
 from links.transport import PlantLink
+from links.zenoh_config import is_loopback_endpoint
 from rt_sim.scenario import Scenario
 
 FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for a while
+SESSION_CHECK_S = 10.0            # how long the child may take to be seen holding the session
+FSW_REFUSED_STATUS = 5            # python -m flight_sw: the plant took no session of ours
+
+
+class StartFault(RuntimeError):
+    """A fault before frame 0 (the run never started): one line, exit status 3."""
+
+
+def _children(pid: int) -> set[int]:
+    """``pid`` and its descendants (from /proc)."""
+    parents: dict[int, list[int]] = {}
+    for ent in os.listdir("/proc"):
+        if not ent.isdigit():
+            continue
+        try:
+            with open(f"/proc/{ent}/stat", "rb") as fh:
+                line = fh.read().decode("ascii", "replace")
+            ppid = int(line[line.rfind(")") + 2:].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        parents.setdefault(ppid, []).append(int(ent))
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        if p not in out:
+            out.add(p)
+            todo.extend(parents.get(p, []))
+    return out
+
+
+def _inodes_connected_to(port: int) -> set[str]:
+    """Socket inodes of ESTABLISHED TCP connections (this network namespace) whose remote end
+    is local port ``port``: the client side of every connection to the plant's listener."""
+    out = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            with open(table, encoding="ascii") as fh:
+                rows = fh.read().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            f = row.split()
+            if len(f) > 9 and f[3] == "01" and int(f[2].rsplit(":", 1)[1], 16) == port:
+                out.add(f[9])
+    return out
+
+
+def holds_connection(pid: int, port: int) -> bool | None:
+    """Does process ``pid`` (or a descendant) hold a TCP connection to local port ``port``?
+    None where this cannot be told (no /proc)."""
+    if not os.path.isdir("/proc/self/fd"):
+        return None
+    inodes = _inodes_connected_to(port)
+    if not inodes:
+        return False
+    for p in _children(pid):
+        try:
+            fds = os.listdir(f"/proc/{p}/fd")
+        except OSError:
+            continue
+        for fd in fds:
+            try:
+                target = os.readlink(f"/proc/{p}/fd/{fd}")
+            except OSError:
+                continue
+            if target.startswith("socket:[") and target[8:-1] in inodes:
+                return True
+    return False
+
+
+def _loopback_port(endpoint: str) -> int | None:
+    proto, _, rest = endpoint.partition("/")
+    host, sep, port = rest.split("#", 1)[0].split("?", 1)[0].rpartition(":")
+    if proto != "tcp" or not sep or not port.isdigit() or not is_loopback_endpoint(endpoint):
+        return None
+    return int(port)
 
 
 def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,
@@ -67,12 +144,17 @@ def start_fsw(argv: list[str] | None, spec: str, run_id: str, endpoint: str,
         raise ValueError(f"--fsw {spec!r}: cannot start ({exc.strerror})") from None
 
 
-def wait_for_fsw(link: PlantLink, proc, spec: str, timeout_s: float = FSW_START_TIMEOUT_S) -> None:
+def wait_for_fsw(link: PlantLink, proc, spec: str, timeout_s: float = FSW_START_TIMEOUT_S,
+                 endpoint: str | None = None) -> None:
     """Until a flight software's hello is accepted and its token seen; one-line ValueError if
-    it exits first, is refused, or does not come."""
+    it exits first, is refused, or does not come. With the flight software rtsim started
+    (``proc``) on a loopback tcp ``endpoint``, also until that process is seen holding a
+    connection to the plant: else (it exits, refused, or never connects) the hello came from
+    another process holding the run's session, a StartFault."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if link.wait_for_fsw(0.2) is not None:
+            _check_child_holds_session(proc, spec, endpoint)
             return
         if proc is not None and proc.poll() is not None:
             raise ValueError(f"--fsw {spec}: the flight software exited with status "
@@ -81,6 +163,34 @@ def wait_for_fsw(link: PlantLink, proc, spec: str, timeout_s: float = FSW_START_
             raise ValueError("flight software refused: protocol version or run mismatch "
                              f"({link.refused_hellos} hello(s) refused)")
     raise ValueError(f"no flight software hello within {timeout_s:.0f} s")
+
+
+def _check_child_holds_session(proc, spec: str, endpoint: str | None,
+                               timeout_s: float = SESSION_CHECK_S) -> None:
+    """The accepted hello is the child's only if the child holds a connection to the plant,
+    seen twice 0.25 s apart (a refused attempt's connection lasts milliseconds)."""
+    port = _loopback_port(endpoint) if (proc is not None and endpoint) else None
+    if port is None:
+        return
+    deadline = time.monotonic() + timeout_s
+    seen = 0
+    while time.monotonic() < deadline:
+        held = holds_connection(proc.pid, port)
+        if held is None:
+            return
+        seen = seen + 1 if held else 0
+        if seen >= 2:
+            return
+        if proc.poll() is not None:
+            why = ("it was refused its session" if proc.returncode == FSW_REFUSED_STATUS
+                   else f"it exited with status {proc.returncode}")
+            raise StartFault(f"another process holds the run's session: the flight software "
+                             f"rtsim started ({spec}) could not get it ({why}); that process "
+                             "said hello in its place")
+        time.sleep(0.25)
+    raise StartFault(f"another process holds the run's session: the flight software rtsim "
+                     f"started ({spec}) holds no connection to the plant after "
+                     f"{timeout_s:g} s, and a hello came from elsewhere")
 
 
 def stop_fsw(proc, grace_s: float = 5.0) -> int | None:

@@ -138,7 +138,7 @@ class _Run:
             elif not self.opts.auth:
                 print("rtsim: --no-auth: any process on this machine may join the run",
                       flush=True)
-        wait_for_fsw(self.link, self.proc, self.opts.fsw)
+        wait_for_fsw(self.link, self.proc, self.opts.fsw, endpoint=self.endpoint)
         self.link.start_run()                 # one flight software per run: others are BUSY
         # The credential file stays until the run ends (close): while it was removed here,
         # the link dropped at frame 0 more often beside a second suite (a starved flight
