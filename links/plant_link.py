@@ -58,6 +58,16 @@ class PlantLink(_Link):
         self.command_delay_ns = command_delay_ns
         self.fsw_hello: Hello | None = None
         self.refused_hellos = 0
+        # Evidence of a second writer (PROTOCOL.md section 2, "What the plant sees"): HELLO
+        # requests no accepted flight software sends, and frames on the plant's own keys
+        # (sensors, control/plant) from another session. Counted on zenoh's threads.
+        self.foreign_hellos = 0
+        self.forged_plant_frames = 0
+        # remote sessions (zids): now, at start_run, joined and left since
+        self._sessions: set[str] = set()
+        self.sessions_at_start = 0
+        self.sessions_joined = 0
+        self.sessions_left = 0
         self._hello_event = threading.Event()
         # Telemetry path: zenoh's callback -> own bounded FIFO -> decoded on the caller's thread.
         self.telemetry_capacity = int(telemetry_capacity)
@@ -72,9 +82,57 @@ class PlantLink(_Link):
                          spin_s=spin_s, rx=rx)
         try:
             self._data_pub = self._publisher(self.keys.sensors)
+            # only the plant writes these keys: a sample on them from elsewhere is a forgery
+            remote = zenoh.Locality.REMOTE
+            self._forged_subs = [self.session.declare_subscriber(k, self._on_forged,
+                                                                 allowed_origin=remote)
+                                 for k in (self.keys.sensors, self.keys.control_plant)]
+            self._transport_listener = self.session.info.declare_transport_events_listener(
+                self._on_transport, history=True)
         except BaseException:
             self.close()
             raise
+
+    def _on_forged(self, _sample) -> None:          # zenoh's thread
+        self.forged_plant_frames += 1
+
+    def _on_transport(self, event) -> None:         # zenoh's thread
+        try:
+            zid, put = str(event.transport.zid), event.kind == zenoh.SampleKind.PUT
+        except Exception:
+            return
+        if put and zid not in self._sessions:
+            self._sessions.add(zid)
+            self.sessions_joined += self._running
+        elif not put and zid in self._sessions:
+            self._sessions.discard(zid)
+            self.sessions_left += self._running
+
+    @property
+    def sessions(self) -> int:
+        """Remote zenoh sessions connected to the plant now."""
+        return len(self._sessions)
+
+    @property
+    def second_writer_evidence(self) -> int:
+        """Foreign hellos and forged plant frames so far (LinkPort adds conflicting
+        commands)."""
+        return self.foreign_hellos + self.forged_plant_frames
+
+    def close(self) -> None:
+        for name in ("_forged_subs", ):
+            for sub in getattr(self, name, ()) or ():
+                try:
+                    sub.undeclare()
+                except Exception:
+                    pass
+        lst = getattr(self, "_transport_listener", None)
+        if lst is not None:
+            try:
+                lst.undeclare()
+            except Exception:
+                pass
+        super().close()
 
     def _declare_inputs(self) -> None:
         self._telemetry_sub = self.session.declare_subscriber(
@@ -201,11 +259,28 @@ class PlantLink(_Link):
     def start_run(self) -> None:
         """The flight software is accepted and frames are about to flow: from now on every
         hello is refused BUSY (PROTOCOL.md section 6)."""
+        self.sessions_at_start = len(self._sessions)
         self._running = True
+
+    def _is_foreign(self, h: Hello) -> bool:
+        """A HELLO request the accepted flight software would not send: another identity, a
+        hello counter that did not move on, or any request once its first command is in (it
+        has its answer by then: zenoh keeps one session's messages in order)."""
+        acc = self.fsw_hello
+        if acc is None:
+            return False
+        return ((h.role, h.software, h.run_id, h.recording_id, h.proto_version,
+                 h.frame_period_ns, h.command_delay_ns)
+                != (acc.role, acc.software, acc.run_id, acc.recording_id, acc.proto_version,
+                    acc.frame_period_ns, acc.command_delay_ns)
+                or h.seq <= acc.seq or (self._running and self.decoder.accepted > 0))
 
     def _on_hello(self, h: Hello) -> None:
         if h.status != HelloStatus.REQUEST:
+            self.foreign_hellos += 1     # an answer on the flight software's key: not its
             return
+        if self._is_foreign(h):
+            self.foreign_hellos += 1
         reason = RefuseReason.NONE
         if self._running:
             reason = RefuseReason.BUSY

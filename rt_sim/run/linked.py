@@ -26,7 +26,7 @@ from links.auth import CREDENTIAL_ENV, RunCredential, remove_stale_credentials
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
-from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, file_sets,
+from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, describe, file_sets,
                                 free_loopback_port, make_config, tcp_endpoint)
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
@@ -63,6 +63,7 @@ class _Run:
         check_endpoints(list(opts.connect), "--connect", allow_remote=opts.allow_remote)
         self._config(self.endpoint or DEFAULT_ENDPOINT, None)    # a bad zenoh file: now
         self.credential = None
+        self.door: list[str] = []
         self.lost = threading.Event()
         self.recorder = self.viewer = self.link = self.proc = None
 
@@ -89,6 +90,9 @@ class _Run:
         if opts.auth and not file_sets(opts.zenoh_config, "transport/auth/usrpwd"):
             self.credential = RunCredential.create(self.run_id)
         self.conf = self._config(self.endpoint, self.credential_path)
+        self.door = door_notes(opts, self.conf, self.credential is not None)
+        for note in self.door:
+            print(f"rtsim: door open: {note}", flush=True)
 
     @property
     def credential_path(self) -> str | None:
@@ -140,6 +144,12 @@ class _Run:
                       flush=True)
         wait_for_fsw(self.link, self.proc, self.opts.fsw, endpoint=self.endpoint)
         self.link.start_run()                 # one flight software per run: others are BUSY
+        if self.link.sessions_at_start > 1:
+            note = (f"{self.link.sessions_at_start} sessions at frame 0: a second alive/fsw "
+                    "token would hide the flight software's death from liveliness (its "
+                    "session's end is still seen, within 1 s)")
+            self.door.append(note)
+            print(f"rtsim: door open: {note}", flush=True)
         # The credential file stays until the run ends (close): while it was removed here,
         # the link dropped at frame 0 more often beside a second suite (a starved flight
         # software missing its lease; links/realtime.py has the likely cause).
@@ -167,6 +177,23 @@ class _Run:
             if self.viewer is not None:
                 self.viewer.stop()
         return status, dropped
+
+
+def door_notes(opts: FlyOptions, conf, credential: bool) -> list[str]:
+    """The guarantees of PROTOCOL.md section 2 ("Who may join a run") that a run's flags and
+    zenoh config turn off, one line each (none: the door is closed)."""
+    notes = []
+    if not opts.auth:
+        notes.append("--no-auth: no credential and no ACL, any process on this machine may "
+                     "take the run's session before its flight software")
+    elif not credential:
+        notes.append("the zenoh file's own transport/auth/usrpwd replaces the run's credential "
+                     "and ACL")
+    sessions = describe(conf).get("transport/unicast/max_sessions")
+    if sessions is not None and int(sessions) > 1:
+        notes.append(f"max_sessions {sessions} (--connect or the zenoh file): a second peer may "
+                     "join; its frames are evidence of a second writer, a fault")
+    return notes
 
 
 def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
@@ -258,7 +285,11 @@ def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status,
     s.frame_lateness_us = percentiles_us(res.lateness_ns if run.mode == "realtime" else [])
     s.rtt_us = percentiles_us(port.rtt_ns)
     s.fsw_exit_status = fsw_status
-    fault = port.fault or res.fault
+    port.check_second_writer(max(0, res.frames_flown - 1))   # evidence after the last frame
+    s.second_writer = port.second_writer() or None
+    s.door = list(run.door) or None
+    faults = [f for f in (port.fault, res.fault, port.second_writer_fault) if f is not None]
+    fault = min(faults, key=lambda f: Fault.of(f).frame) if faults else None
     if fault is None and fsw_status not in (None, 0) and not res.interrupted:
         fault = Fault(f"flight software exited with status {fsw_status}", res.frames_flown,
                       frame_time_s(res.frames_flown), "none")

@@ -21,6 +21,12 @@ from links.transport import PlantLink
 from rt_sim.run.loop import AbortFlight
 
 WAIT_SLICE_S = 0.02               # re-check the flight software's liveliness this often
+# A remote session closed mid-run: if no command comes within this (lockstep; paced: the
+# frame's own deadline), the flight software was the one that left. A second peer's
+# alive/fsw token would keep its death from showing by liveliness (zenoh merges the tokens
+# of one key), its session's end cannot be hidden.
+SESSION_LEFT_WAIT_NS = 1_000_000_000
+COMMANDS_KEPT = 256               # accepted commands remembered, to see a second one for a seq
 TELEMETRY_TAIL_S = 5.0            # the longest wait for the last frame's telemetry
 
 
@@ -73,6 +79,28 @@ class LinkPort:
         self.fault: dict | None = None
         self._late_run = 0
         self.drill = None               # fault drill hook: called with k before each frame
+        # evidence of a second writer: a second, different COMMAND for a seq already answered
+        self.conflicting_commands = 0
+        self._taken: dict[int, tuple[float, float]] = {}
+        self.second_writer_fault: dict | None = None   # recorded, no policy: flying goes on
+        self._left_seen = 0
+
+    def second_writer(self) -> dict[str, int]:
+        """The evidence of a second writer seen so far, by kind (nonzero only)."""
+        ev = {"conflicting_commands": self.conflicting_commands,
+              "foreign_hellos": getattr(self.link, "foreign_hellos", 0),
+              "forged_plant_frames": getattr(self.link, "forged_plant_frames", 0)}
+        return {k: v for k, v in ev.items() if v}
+
+    def check_second_writer(self, k: int) -> None:
+        """Record the fault (once) when there is evidence of a second writer: the flight is
+        not the one flight software's any more, whatever its commands did."""
+        if self.second_writer_fault is not None:
+            return
+        if self.conflicting_commands + getattr(self.link, "second_writer_evidence", 0):
+            ev = ", ".join(f"{n.replace('_', ' ')} {c}" for n, c in self.second_writer().items())
+            self.second_writer_fault = {"reason": f"second writer on the link ({ev})",
+                                        "frame": k, "t_s": frame_time_s(k), "policy": "none"}
 
     def _declare_lost(self, k: int, reason: str):
         if self.fault is None:
@@ -121,12 +149,18 @@ class LinkPort:
             deadline = max(self.clock.deadline_ns(k), t_pub) + COMMAND_DELAY_NS
         cmd = self._await_command(k, t_pub, deadline)
         self._drain_telemetry()
+        self.check_second_writer(k)
+        left = getattr(self.link, "sessions_left", 0)
         if cmd is not None:
             self._late_run = 0
+            self._left_seen = left        # whoever left, it was not the flight software
             return cmd
         self._late_run += 1
         if self.lost_event.is_set():
             self._declare_lost(k, "flight software lost (liveliness)")
+        elif left != self._left_seen:
+            self._declare_lost(k, "flight software lost (its session closed, no command "
+                                  "since)")
         elif self.lockstep:
             self._declare_lost(k, "flight software unresponsive (no command within "
                                   f"{self.lockstep_timeout_ns * 1e-9:g} s, lockstep)")
@@ -138,8 +172,13 @@ class LinkPort:
         return self._policy_command(frame)
 
     def _await_command(self, k: int, t_pub: int, deadline_ns: int) -> NozzleCommand | None:
-        """Command k if it comes before ``deadline_ns``; other seqs are counted and dropped."""
+        """Command k if it comes before ``deadline_ns``; other seqs are counted and dropped.
+        A session that closes meanwhile shortens the wait (SESSION_LEFT_WAIT_NS)."""
+        shortened = False
         while True:
+            if not shortened and getattr(self.link, "sessions_left", 0) != self._left_seen:
+                deadline_ns = min(deadline_ns, time.monotonic_ns() + SESSION_LEFT_WAIT_NS)
+                shortened = True
             left = (deadline_ns - time.monotonic_ns()) * 1e-9
             if left <= 0 or self.lost_event.is_set():
                 return None
@@ -150,7 +189,12 @@ class LinkPort:
                 self._answered = k
                 self._rtt_this_frame = time.monotonic_ns() - t_pub
                 self.rtt_ns.append(self._rtt_this_frame)
+                self._taken[k] = (got.pitch_rad, got.yaw_rad)
+                self._taken.pop(k - COMMANDS_KEPT, None)
                 return got
+            taken = self._taken.get(got.seq)
+            if taken is not None and taken != (got.pitch_rad, got.yaw_rad):
+                self.conflicting_commands += 1    # two different answers to one frame
             if got.seq > k:
                 self.seq_drops["future"] += 1     # no flight software answers a frame not sent
             elif got.seq <= self._answered:

@@ -102,6 +102,10 @@ class FlightSummary(Mapping):
     frame_lateness_us: dict[str, float] | None = None   # {p50, p99, max} (NaN unpaced)
     rtt_us: dict[str, float] | None = None          # round trip {p50, p99, max}
     fsw_exit_status: int | None = None              # the flight-software process's exit status
+    # evidence of a second writer on the link, by kind (nonzero only; any is a fault)
+    second_writer: dict[str, int] | None = None
+    # the guarantees of PROTOCOL.md section 2 that this run's flags turn off, one line each
+    door: list[str] | None = None
     recording: str | None = None                    # the .rrd written (recorded linked flights)
 
     # ---- the read-only mapping over the present fields
@@ -268,6 +272,11 @@ def format_summary(summary: Mapping) -> str:
     for key in ("late_arrivals", "late_commands", "frames"):
         if key in summary:
             lines.append(f"{key.replace('_', ' '):<30} {_cell('{}', summary[key]):>12}")
+    for note in summary.get("door") or ():
+        lines.append(f"door open: {note}")
+    if summary.get("second_writer"):
+        ev = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in summary["second_writer"].items())
+        lines.append(f"{'second writer':<30} {sum(summary['second_writer'].values()):>12} ({ev})")
     if "fault" in summary:
         f = summary["fault"]
         lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "

@@ -9,6 +9,11 @@ every peer bounded in count and time).
 * Sequence rules a peer cannot poison: a forged SENSOR seq far ahead is ``future`` at the
   flight software, and the real frames still get through.
 * One flight software per run: a hello in mid-flight is refused BUSY.
+* Evidence of a second writer, whatever the door (PROTOCOL.md section 2, "What the plant
+  sees"): a foreign HELLO, a second different COMMAND for a seq, a frame on the plant's own
+  keys from another session: counted, and a fault (never ``ok``); the flight itself flies on.
+* A second ``alive/fsw`` token cannot hide the flight software's death: its session's end
+  is seen.
 """
 from __future__ import annotations
 
@@ -160,8 +165,12 @@ def test_a_second_hello_mid_flight_is_refused_busy_and_changes_nothing(open_door
     rec = _fly_beside(scn, "busyrun", _mid_flight_hello, answers, open_door)
     assert answers, "the plant did not answer the second hello"
     assert all(a.status == HelloStatus.REFUSED and a.reason == RefuseReason.BUSY for a in answers)
-    assert rec.summary["outcome"] == "ok"
-    assert np.array_equal(rec.truth, clean.truth)
+    s = rec.summary
+    assert s["outcome"] == "fault" and s["second_writer"].get("foreign_hellos", 0) >= 1, dict(s)
+    assert s["fault"]["reason"].startswith("second writer on the link"), s["fault"]
+    assert s["fault"]["policy"] == "none"
+    assert np.array_equal(rec.truth, clean.truth)     # evidence is recorded, not acted on
+    assert s["door"] and any("--no-auth" in n for n in s["door"]), s.get("door")
 
 
 def test_a_forged_sensor_seq_far_ahead_does_not_lock_the_real_frames_out():
@@ -187,3 +196,95 @@ def test_a_forged_sensor_seq_far_ahead_does_not_lock_the_real_frames_out():
             got.append(None if frame is None else frame.seq)
         assert got == list(range(20))
         assert fsw.decoder.dropped["future"] >= 19 and fsw.decoder.dropped["stale"] == 0
+
+
+def _forger(run_id: str, endpoint: str, stop: threading.Event, out: list,
+            what: str = "command") -> None:
+    """Follow the plant's sensor seq and, each time it moves on, race the flight software
+    (``what`` = "command": a COMMAND for that seq, other deflections) or forge the plant
+    ("plant": a SENSOR frame of that seq and a plant END_OF_RUN). Bounded: 100 rounds, 60 s."""
+    s = zenoh.open(make_config("fsw", connect=[endpoint]))
+    seen = {"seq": None}
+
+    def on_sensor(sample):
+        h = wire.peek_header(sample.payload.to_bytes())
+        if h is not None:
+            seen["seq"] = h[3]
+    sub = s.declare_subscriber(f"rtsim/{run_id}/sensors", on_sensor)
+    deadline = time.monotonic() + 60.0
+    last = None
+    try:
+        while not stop.is_set() and time.monotonic() < deadline and len(out) < 100:
+            seq = seen["seq"]
+            if seq is None or seq == last:
+                time.sleep(0.0005)
+                continue
+            last = seq
+            f = _frames(seq)
+            if what == "command":
+                s.put(f"rtsim/{run_id}/command", f[MsgType.COMMAND])
+            else:
+                s.put(f"rtsim/{run_id}/sensors", f[MsgType.SENSOR])
+                s.put(f"rtsim/{run_id}/control/plant", wire.encode_end_of_run(
+                    EndOfRun(seq, 0, Role.PLANT, 1, seq)))
+            out.append(seq)
+    finally:
+        sub.undeclare()
+        s.close()
+
+
+def test_forged_commands_for_the_current_seq_are_a_fault(open_door):
+    """The race the open door allows (--no-auth with a second session): a forged COMMAND
+    for the seq the plant waits for. Whichever of the two answers wins, the other is a second,
+    different COMMAND for that seq: counted, and a fault."""
+    scn = load_scenario("nominal", ["run.stop_s=10.0"])
+    sent: list = []
+    rec = _fly_beside(scn, "forgecmd", _forger, sent, open_door)
+    s = rec.summary
+    assert len(sent) >= 10, len(sent)
+    assert s["outcome"] == "fault", dict(s)
+    assert s["second_writer"]["conflicting_commands"] >= 1, s["second_writer"]
+    assert s["fault"]["reason"].startswith("second writer on the link"), s["fault"]
+
+
+def test_forged_plant_frames_are_a_fault(open_door):
+    """SENSOR frames and a plant END_OF_RUN from another session (what a client-mode flight
+    software would be forwarded): the plant sees them on its own keys, and faults."""
+    import functools
+    scn = load_scenario("nominal", ["run.stop_s=10.0"])
+    sent: list = []
+    rec = _fly_beside(scn, "forgeplant", functools.partial(_forger, what="plant"), sent,
+                      open_door)
+    s = rec.summary
+    assert sent and s["outcome"] == "fault", dict(s)
+    assert s["second_writer"]["forged_plant_frames"] >= 1, s["second_writer"]
+
+
+def _token_holder(run_id: str, endpoint: str, stop: threading.Event, out: list) -> None:
+    """A second peer holding an ``alive/fsw`` token of its own (bounded: 60 s)."""
+    s = zenoh.open(make_config("fsw", connect=[endpoint]))
+    token = s.liveliness().declare_token(f"rtsim/{run_id}/alive/fsw")
+    out.append(1)
+    try:
+        stop.wait(60.0)
+    finally:
+        token.undeclare()
+        s.close()
+
+
+def test_a_second_token_cannot_hide_the_flight_softwares_death_behind_an_open_door(open_door):
+    """The flight software is killed at 2.0 s while a second peer holds an ``alive/fsw``
+    token (zenoh merges the two: no liveliness DELETE comes). Its session's end is seen: the
+    fault is at the kill's frame, not after the 10 s lockstep timeout."""
+    kill_frame = 200
+    scn = load_scenario("nominal", ["fault.kill_fsw_at_s=2.0", "fault.fsw_loss=center",
+                                    "run.stop_s=3.0"])
+    out: list = []
+    rec = _fly_beside(scn, "token2", _token_holder, out, open_door)
+    fault = rec.summary["fault"]
+    assert out and fault["frame"] <= kill_frame + 3, fault
+    # the holder's token kept liveliness up: the session's end is what showed the death
+    assert "session closed" in fault["reason"] or "liveliness" in fault["reason"], fault
+    assert any("sessions at frame 0" in n for n in rec.summary["door"]), rec.summary["door"]
+    assert rec.summary["outcome"] == "fault"
+    assert np.all(rec.nozzle_cmd[kill_frame + 3:] == 0.0)
