@@ -152,3 +152,111 @@ def test_constants_quoted_in_the_doc():
     assert "0xCBF43926" in TEXT
     import zlib
     assert zlib.crc32(b"123456789") == 0xCBF43926
+
+
+# ---- what an outside flight software needs besides the frames (sections 2, 8, 9) ------------
+
+def test_zenoh_keys_table_is_what_make_config_sets(tmp_path):
+    import json
+
+    import json5
+
+    from links import auth
+    from links.zenoh_config import make_config
+    cred = tmp_path / "cred"
+    password = auth.write_credentials(cred)
+    conf = make_config("fsw", credential_file=cred)
+    rows = tables("zenoh-keys")[""]
+    assert len({r["key"] for r in rows}) == len(rows)
+    for r in rows:
+        key = r["key"].strip("`")
+        want = json5.loads(r["value"].strip("`"))
+        if key == "transport/auth/usrpwd/password":
+            want = password
+        top, *rest = key.split("/retry/") if key.startswith("connect/retry/") else (key,)
+        got = json.loads(conf.get_json(top if not rest else "connect/retry"))
+        if rest:
+            got = got[rest[0]]
+        assert got == want, key
+    documented = {r["key"].strip("`") for r in rows}
+    from links.zenoh_config import BASE_DEFAULTS, CONNECT_RETRY
+    assert set(BASE_DEFAULTS) <= documented
+    assert {f"connect/retry/{k}" for k in CONNECT_RETRY} <= documented
+    assert {"transport/link/tx/lease", "transport/auth/usrpwd/user",
+            "transport/auth/usrpwd/password"} <= documented
+
+
+def test_env_table_is_what_rtsim_hands_its_flight_software(monkeypatch):
+    import os
+
+    from rt_sim.run import fsw_process
+    seen = {}
+
+    class FakePopen:
+        def __init__(self, argv, env, **_kw):
+            seen[len(seen)] = env
+    monkeypatch.setattr(fsw_process.subprocess, "Popen", FakePopen)
+    monkeypatch.setenv("RTSIM_CREDENTIAL_FILE", "/another/runs/credential")
+    fsw_process.start_fsw(["x"], "x", "rid", "tcp/127.0.0.1:1", "rec", "realtime", "/c")
+    fsw_process.start_fsw(["x"], "x", "rid", "tcp/127.0.0.1:1", "rec", "lockstep", None)
+    with_cred, no_auth = seen[0], seen[1]
+    rows = tables("env")[""]
+    names = {r["variable"].strip("`") for r in rows}
+    assert names == {k for k in with_cred if k.startswith("RTSIM_")} - \
+        {k for k in os.environ if k.startswith("RTSIM_") and k != "RTSIM_CREDENTIAL_FILE"}
+    assert "RTSIM_CREDENTIAL_FILE" not in no_auth        # unset under --no-auth
+    assert with_cred["RTSIM_MODE"] == "realtime" and no_auth["RTSIM_MODE"] == "lockstep"
+    mode_row = next(r for r in rows if r["variable"] == "`RTSIM_MODE`")["value"]
+    from flight_sw.__main__ import SILENCE_LOCKSTEP_S, SILENCE_REALTIME_S
+    assert f"after {SILENCE_REALTIME_S:g} s" in mode_row
+    assert f"after {SILENCE_LOCKSTEP_S:g} s" in mode_row
+
+
+def test_fsw_exit_table_is_the_flight_softwares():
+    import flight_sw.__main__ as fsw_main
+    rows = tables("fsw-exit")[""]
+    code = {v for k, v in vars(fsw_main).items() if k.startswith("EXIT_")} | {130}
+    assert {int(r["status"]) for r in rows} == code
+    from links.fsw_link import REFUSED_AFTER_S
+    refused = next(r for r in rows if int(r["status"]) == fsw_main.EXIT_REFUSED)["meaning"]
+    assert f"within {REFUSED_AFTER_S:g} s" in refused
+    assert f"for {REFUSED_AFTER_S:g} s with no session" in TEXT
+
+
+def test_second_writer_table_is_what_the_plant_counts():
+    from types import SimpleNamespace
+
+    from rt_sim.run.ports import LinkPort, SESSION_LEFT_WAIT_NS
+    link = SimpleNamespace(foreign_hellos=1, forged_plant_frames=1)
+    port = LinkPort(link, clock=None, lockstep=True, lost_event=None)
+    port.conflicting_commands = 1
+    rows = tables("second-writer")[""]
+    assert {r["evidence"].strip("`") for r in rows} == set(port.second_writer())
+    assert f"no command comes within {SESSION_LEFT_WAIT_NS * 1e-9:g} s" in TEXT
+
+
+def test_the_credential_line_and_open_to_others_are_as_documented(tmp_path):
+    import stat as st
+
+    from links import auth
+    p = tmp_path / "cred"
+    pw = auth.write_credentials(p)
+    assert p.read_bytes() == f"{auth.DEFAULT_USER}:{pw}\n".encode()
+    assert re.fullmatch(r"[A-Za-z0-9_-]{32}", pw)
+    assert "32 characters from\n`[A-Za-z0-9_-]`" in TEXT and "`USER:SECRET\\n`" in TEXT
+    assert "`mode & 0o077 != 0`" in TEXT
+    for bit in (st.S_IRGRP, st.S_IWGRP, st.S_IXGRP, st.S_IROTH, st.S_IWOTH, st.S_IXOTH):
+        p.chmod(0o600 | bit)
+        with pytest.raises(ValueError, match="open to other users"):
+            auth.read_credential(p)
+    p.chmod(0o700)
+    assert auth.read_credential(p) == (auth.DEFAULT_USER, pw)     # owner bits are free
+    p.write_text("fsw:a:b\n")
+    p.chmod(0o600)
+    assert auth.read_credential(p) == ("fsw", "a:b")              # split at the first ':'
+
+
+def test_the_scheduling_the_doc_asks_for_is_the_plants():
+    from links.realtime import FIFO_PRIORITY
+    assert f"`SCHED_FIFO` at priority {FIFO_PRIORITY}" in TEXT
+    assert f"chrt -f {FIFO_PRIORITY}" in TEXT
