@@ -87,8 +87,12 @@ class PlantLink(_Link):
             self._forged_subs = [self.session.declare_subscriber(k, self._on_forged,
                                                                  allowed_origin=remote)
                                  for k in (self.keys.sensors, self.keys.control_plant)]
+            # history=False: zenoh 1.10's history lists the transports, which panics ("no
+            # reactor running") with a low-latency transport already open (a --connect peer);
+            # the sessions already there come from peers_zid() instead
             self._transport_listener = self.session.info.declare_transport_events_listener(
-                self._on_transport, history=True)
+                self._on_transport, history=False)
+            self._sessions.update(str(z) for z in self.session.info.peers_zid())
         except BaseException:
             self.close()
             raise

@@ -219,6 +219,9 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
         run.handshake()
         startup_s = time.perf_counter() - wall0
         scheduling = realtime.elevate() if opts.mode == "realtime" else "normal"
+        # the flight software rtsim started paces too: it gets what the plant got
+        fsw_scheduling = (realtime.elevate_process(run.proc.pid, scheduling)
+                          if run.proc is not None and opts.mode == "realtime" else None)
         clock = WallClock() if opts.mode == "realtime" else NoClock()
         port = LinkPort(run.link, clock, lockstep=(opts.mode == "lockstep"),
                         lost_event=run.lost, policy=scn["fault.fsw_loss"],
@@ -233,11 +236,14 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
                               run.recorder)
         finally:
             realtime.ordinary(scheduling)     # the summary and the recording are not paced
+            if fsw_scheduling is not None:
+                realtime.ordinary_process(run.proc.pid, fsw_scheduling)
         run.end_of_run(res.frames_flown, res.interrupted, hit_ground(res))
         rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=opts.mode)
     finally:
         fsw_status, dropped = run.close(failed=rec is None)
     _link_summary(rec, run, port, res, fsw_status, dropped, startup_s, scheduling)
+    rec.summary.fsw_scheduling = fsw_scheduling
     if run.recorder is not None:
         # the file now; the viewer is served by the caller after it has shown the summary
         try:

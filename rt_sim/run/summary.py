@@ -95,6 +95,9 @@ class FlightSummary(Mapping):
     fsw: str | None = None                          # --fsw command, when not the built-in
     startup_s: float | None = None                  # start to the clock's start
     scheduling: str | None = None                   # realtime.elevate(): what was granted
+    # realtime, a flight software rtsim started: what the plant gave it (links/realtime.py
+    # elevate_process), "normal (why)" where it could not
+    fsw_scheduling: str | None = None
     recording_id: str | None = None                 # the Rerun recording id
     # frames dropped by reason (nonzero only), while the flight software was connected
     dropped_frames: dict[str, int] | None = None
@@ -272,6 +275,9 @@ def format_summary(summary: Mapping) -> str:
     for key in ("late_arrivals", "late_commands", "frames"):
         if key in summary:
             lines.append(f"{key.replace('_', ' '):<30} {_cell('{}', summary[key]):>12}")
+    fsw_sched = summary.get("fsw_scheduling")
+    if fsw_sched and fsw_sched != summary.get("scheduling"):
+        lines.append(f"{'fsw scheduling':<30} {fsw_sched}")
     for note in summary.get("door") or ():
         lines.append(f"door open: {note}")
     if summary.get("second_writer"):

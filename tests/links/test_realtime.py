@@ -45,3 +45,37 @@ def test_every_thread_is_raised_while_pacing_and_put_back_after():
     else:                                            # refused: nothing is FIFO
         assert os.SCHED_FIFO not in res["during"], res
     assert res["after"] == [os.SCHED_OTHER], res
+
+
+
+# a stand-in flight software started through a shell (its child), with a thread of its own
+_FSW = ("import os, threading, time; t = threading.Thread(target=time.sleep, args=(30,)); "
+        "t.start(); print(os.getpid(), flush=True); time.sleep(30)")
+
+
+def _can_fifo() -> bool:
+    """Can a process here take SCHED_FIFO at all (asked in a child: the suite keeps its own)?"""
+    code = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))"
+    return subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_the_flight_software_started_gets_what_the_plant_got_and_loses_it_after():
+    from links import realtime
+    p = subprocess.Popen(["sh", "-c", f'{sys.executable} -c "{_FSW}"; true'], cwd=ROOT,
+                         stdout=subprocess.PIPE, text=True)
+    child = int(p.stdout.readline())
+    try:
+        tids = realtime._process_threads(p.pid)
+        assert p.pid in tids and child in tids and len(tids) >= 3   # the shell's child too
+        got = realtime.elevate_process(p.pid, "fifo")
+        if _can_fifo():
+            assert got == "fifo"
+            assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_FIFO}
+            realtime.ordinary_process(p.pid, got)
+            assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
+        else:
+            assert got.startswith("normal ("), got                    # and says why
+        assert realtime.elevate_process(p.pid, "normal").startswith("normal (the plant")
+    finally:
+        os.kill(child, 9)
+        p.wait()

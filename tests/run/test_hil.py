@@ -24,7 +24,7 @@ NOMINAL_BURNOUT_S = 43.2
 NOMINAL_FRAMES = round(NOMINAL_BURNOUT_S / 0.010)
 LINK_ONLY = {"wall_s", "realtime_factor", "mode", "run_id", "recording_id", "startup_s",
              "dropped_frames", "late_arrivals", "frame_lateness_us", "rtt_us", "fsw", "steering",
-             "scheduling", "fsw_exit_status"}
+             "scheduling", "fsw_exit_status", "fsw_scheduling"}
 
 
 def _args(mode, fsw="builtin"):
@@ -103,6 +103,9 @@ def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nomi
     lat = rt.summary["frame_lateness_us"]
     assert all(math.isfinite(lat[q]) and lat[q] >= 0.0 for q in ("p50", "p99", "max"))
     assert lat["p50"] <= lat["p99"] <= lat["max"]
+    # the flight software rtsim started paced with what the plant got (or says why not)
+    s = rt.summary
+    assert s["fsw_scheduling"] == s["scheduling"] or s["fsw_scheduling"].startswith("normal ("), s
 
 
 def test_the_example_flight_software_flies_a_full_run():

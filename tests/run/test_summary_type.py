@@ -16,7 +16,8 @@ from rt_sim.run.summary import Fault, FlightSummary
 FIELDS = {f.name for f in dataclasses.fields(FlightSummary)}
 # no flight below produces these: Ctrl-C, an external flight software, a recorded linked flight
 # (door, second_writer: only behind an open door, tests/links/test_hostile_peer.py)
-NOT_FLOWN_HERE = {"interrupted", "fsw", "recording", "door", "second_writer"}
+# (fsw_scheduling: realtime only)
+NOT_FLOWN_HERE = {"interrupted", "fsw", "recording", "door", "second_writer", "fsw_scheduling"}
 
 
 def _no_constants(name):
