@@ -325,8 +325,8 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     path = Path(recording_path)
     if not path.is_file():
         raise ValueError(f"recording {path}: not found")
-    files: list = [path]
-    if not _has_blueprint(path):
+    files: list = recording_parts(path)
+    if not _has_blueprint(files[0]):
         fd, rbl = tempfile.mkstemp(prefix="rtsim-", suffix=".rbl")
         os.close(fd)
         save_blueprint(rbl, linked=True)
@@ -334,12 +334,31 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     try:
         viewer = start_viewer("web" if web else "spawn", tuple(files))
     finally:
-        if len(files) > 1 and "viewer" not in locals():
-            Path(files[1]).unlink(missing_ok=True)
-    viewer.temp_files.extend(files[1:])
-    announce(f"{viewer.describe()}  ({path}; Ctrl-C to stop)")
+        if "viewer" not in locals():
+            for f in files:
+                if not str(f).endswith(".rrd"):
+                    Path(f).unlink(missing_ok=True)
+    parts = [f for f in files if str(f).endswith(".rrd")]
+    viewer.temp_files.extend(f for f in files if f not in parts)
+    shown = " + ".join(str(f) for f in parts)
+    announce(f"{viewer.describe()}  ({shown}; Ctrl-C to stop)")
     viewer.wait_until_interrupted(duration_s)
     return 0
+
+
+FSW_PART_SUFFIX = ".fsw.rrd"
+
+
+def recording_parts(path: Path) -> list[Path]:
+    """The files of one run's recording: ``path``, and the flight software's part beside it
+    when a killed run left it unmerged (``run.rrd`` + ``run.fsw.rrd``; given the part, the
+    plant's file first). The viewer loads them into one recording (the same recording id)."""
+    from rt_sim.record.recording import fsw_part_path
+    if path.name.endswith(FSW_PART_SUFFIX):
+        main = path.with_name(path.name[:-len(FSW_PART_SUFFIX)] + ".rrd")
+        return [main, path] if main.is_file() else [path]
+    part = fsw_part_path(path)
+    return [path, part] if part.is_file() and part.stat().st_size > 0 else [path]
 
 
 def _has_blueprint(path: Path) -> bool:

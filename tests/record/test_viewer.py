@@ -364,3 +364,35 @@ def test_a_ctrl_c_before_the_serving_still_ends_the_viewer(monkeypatch):
     monkeypatch.setattr(cli, "format_summary", ctrl_c)
     assert cli.main(["fly", "nominal", "--mode", "lockstep", "--viewer", "web"]) == 130
     assert viewer.stopped == 1
+
+
+def test_rtsim_view_opens_a_killed_runs_parts_together(tmp_path, monkeypatch, nominal_rrd):
+    """A killed run leaves ``run.rrd`` and ``run.fsw.rrd`` unmerged: ``rtsim view`` of either
+    hands both to one viewer (the plant's first); a run without a part opens alone."""
+    import shutil
+    from rt_sim.record import viewer as v
+    run = tmp_path / "run.rrd"
+    part = tmp_path / "run.fsw.rrd"
+    shutil.copy(nominal_rrd, run)
+    shutil.copy(nominal_rrd, part)
+    opened = []
+
+    class FakeViewer:
+        temp_files: list = []
+
+        def describe(self):
+            return "viewer"
+
+        def wait_until_interrupted(self, _s):
+            return None
+    monkeypatch.setattr(v, "start_viewer", lambda mode, files: opened.append(files) or FakeViewer())
+    said = []
+    assert v.view(run, web=True, announce=said.append) == 0
+    assert v.view(part, web=True, announce=said.append) == 0
+    assert [tuple(f for f in files if str(f).endswith(".rrd")) for files in opened] == \
+        [(run, part), (run, part)]
+    assert f"{run} + {part}" in said[0]
+    part.unlink()
+    opened.clear()
+    v.view(run, web=True, announce=said.append)
+    assert [f for f in opened[0] if str(f).endswith(".rrd")] == [run]
