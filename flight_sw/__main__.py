@@ -13,7 +13,10 @@ flight software it starts.
 Exit statuses: 0 the plant ended the run; 2 bad arguments; 3 the plant was lost; 4 the
 handshake failed (the hello refused, or no plant or answer within --hello-timeout); 5 the
 session refused (the plant listens but opened no session with us within 3 s: a wrong
-credential, or another process holds the run's one session); 130 interrupted.
+credential, or another process holds the run's one session); 6 the plant ended the run, but
+this side saw evidence of a second writer on the plant's keys (a SENSOR seq twice or out of
+order, or an END_OF_RUN naming an earlier frame than one that came: forgeries a client-mode
+flight software is forwarded behind an open door, PROTOCOL.md section 2); 130 interrupted.
 """
 from __future__ import annotations
 
@@ -35,6 +38,7 @@ from links.transport import FswLink, HandshakeError, SessionRefused
 from links.zenoh_config import make_config
 
 EXIT_OK, EXIT_USAGE, EXIT_PLANT_LOST, EXIT_HANDSHAKE, EXIT_REFUSED = 0, 2, 3, 4, 5
+EXIT_SECOND_WRITER = 6
 # No sensor frame for this long once the run has begun, plant alive or not: give up. Paced,
 # the plant sends one every 10 ms; in lockstep it waits only for us, but a loaded machine can
 # stall it, and the plant's own lockstep timeout (run.lockstep_timeout_s) is 10 s by default.
@@ -192,9 +196,29 @@ def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
         time.sleep(0.01)
     why = state["why"] or "link closed"
     if why == "end":
-        return EXIT_OK
+        return _second_writer_status(link, state["seq"])
     print(f"flight_sw: plant lost after frame {state['seq']} ({why})", file=sys.stderr)
     return EXIT_PLANT_LOST
+
+
+SEQ_EVIDENCE = ("duplicate", "stale", "future")   # the plant sends every seq once, in order
+
+
+def _second_writer_status(link, last_seq: int) -> int:
+    """EXIT_OK, or EXIT_SECOND_WRITER (one line) when sensor frames came with a seq already
+    taken or out of range, or the END_OF_RUN names an earlier last frame than one that came
+    (one frame of slack: a plant interrupted mid-frame)."""
+    bad = sum(link.decoder.dropped[r] for r in SEQ_EVIDENCE)
+    eor = link.peer_end_of_run
+    early = eor is not None and eor.last_seq + 1 < last_seq
+    if not bad and not early:
+        return EXIT_OK
+    what = [f"{bad} sensor frame(s) with a seq already taken or out of range"] if bad else []
+    if early:
+        what.append(f"an END_OF_RUN naming frame {eor.last_seq} last, after frame {last_seq}")
+    print(f"flight_sw: evidence of a second writer on the plant's keys: {'; '.join(what)}",
+          file=sys.stderr)
+    return EXIT_SECOND_WRITER
 
 
 def _close_quickly(link, limit_s: float = 0.1) -> None:

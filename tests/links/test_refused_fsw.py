@@ -143,3 +143,38 @@ def test_the_fsw_rtsim_started_locked_out_is_a_fault_before_frame_0(monkeypatch)
     assert "refused its session" in str(exc.value), exc.value
     assert len(str(exc.value).splitlines()) == 1
     assert said
+
+
+def test_the_cli_makes_a_fault_before_frame_0_exit_3_in_one_line(monkeypatch, capsys):
+    from rt_sim.cli import main as cli
+
+    def locked_out(_scn, _opts):
+        raise StartFault("another process holds the run's session: test")
+    monkeypatch.setattr(cli, "fly_linked", locked_out)
+    assert cli.main(["fly", "nominal", "--mode", "lockstep", "--no-record"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert err == "rtsim: fault before frame 0: another process holds the run's session: test"
+
+
+def test_the_flight_software_does_not_take_forged_plant_frames_silently(capsys):
+    """What a client-mode flight software is forwarded behind an open door: a SENSOR seq twice
+    (the plant's and a forgery) or an END_OF_RUN naming an earlier frame than one that came.
+    The run's end is then exit status 6 with one line, not 0."""
+    from types import SimpleNamespace
+
+    import flight_sw.__main__ as fsw_main
+    from links.messages import EndOfRun, EndReason
+    from links.wire import Decoder
+
+    def link(dup=0, last=99):
+        dec = Decoder()
+        dec.dropped["duplicate"] = dup
+        return SimpleNamespace(decoder=dec, peer_end_of_run=EndOfRun(
+            0, 0, Role.PLANT, EndReason.BURNOUT, last, ""))
+    assert fsw_main._second_writer_status(link(), 99) == fsw_main.EXIT_OK
+    assert capsys.readouterr().err == ""
+    assert fsw_main._second_writer_status(link(dup=1), 99) == fsw_main.EXIT_SECOND_WRITER
+    assert fsw_main._second_writer_status(link(last=40), 99) == fsw_main.EXIT_SECOND_WRITER
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "1 sensor frame(s) with a seq already taken" in err[0]
+    assert "END_OF_RUN naming frame 40 last, after frame 99" in err[1]
