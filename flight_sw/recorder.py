@@ -21,8 +21,8 @@ import rerun as rr
 
 from flight_sw.state import PHASE_NAMES
 from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Group, SendQueue,
-                          colored, declare_series, frames_of, group, log_text_events, ns_of,
-                          send_rows, warm_up)
+                          TeeStream, colored, declare_series, frames_of, group, log_text_events,
+                          ns_of, send_rows, warm_up)
 
 APP_ID = "rtsim"
 
@@ -117,18 +117,20 @@ def phase_name(p: float) -> str:
 
 
 def make_stream(recording_id: str, path: str | Path | None, live_url: str | None,
-                app_id: str = APP_ID) -> rr.RecordingStream:
-    """A stream of the shared recording id to a file part and/or a live viewer's gRPC server."""
-    rec = rr.RecordingStream(app_id, recording_id=recording_id)
-    sinks = []
+                app_id: str = APP_ID) -> rr.RecordingStream | TeeStream:
+    """A stream of the shared recording id to a file part and/or a live viewer's gRPC server:
+    with a viewer, a TeeStream of two (the viewer's gets every LIVE_EVERY-th frame's rows)."""
+    file = live = None
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(path)))
+        file = rr.RecordingStream(app_id, recording_id=recording_id)
+        file.set_sinks(rr.FileSink(str(path)))
     if live_url:
-        sinks.append(rr.GrpcSink(live_url))
-    if sinks:
-        rec.set_sinks(*sinks)
-    return rec
+        live = rr.RecordingStream(app_id, recording_id=recording_id)
+        live.set_sinks(rr.GrpcSink(live_url))
+    if live is None:
+        return file if file is not None else rr.RecordingStream(app_id, recording_id=recording_id)
+    return TeeStream(file, live)
 
 
 class FswRecorder:

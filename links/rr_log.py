@@ -19,6 +19,7 @@ time, so both processes agree) and ``sim_time`` (duration, ns).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, replace
 from collections import deque
 from typing import Callable, Iterable, Mapping, Sequence
@@ -30,6 +31,12 @@ import rerun as rr
 RAD2DEG = 180.0 / math.pi
 FRAME_S = 0.01
 FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
+# The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 5 == 0:
+# 20 Hz, the same frames from both processes); the recording keeps every frame. The web viewer
+# on software rendering fell 10-17 s behind a realtime flight at 100 Hz (issue 34).
+# RTSIM_LIVE_EVERY=N overrides it in both processes (bench/live_viewer_latency.py; 1: every
+# frame, as before).
+LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 5))
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
 # side, so tests/record/test_viewer.py holds these to them
@@ -116,6 +123,37 @@ def send_rows(rec: rr.RecordingStream, entity: str, frames, t_ns, values: np.nda
         vals = vals[:, None]
     rec.send_columns(entity, indexes=indexes or time_columns(np.asarray(frames), np.asarray(t_ns)),
                      columns=rr.Scalars.columns(scalars=vals))
+
+
+class TeeStream:
+    """One recording to two RecordingStreams of the same recording id: ``file`` (its .rrd
+    part, every frame) and ``live`` (the viewer's gRPC server), either None. Everything is
+    logged to both (``tee.log(...)`` and every other stream method), except the per-frame rows
+    of a ``RowRecorder``, which the live stream gets for every LIVE_EVERY-th frame only."""
+
+    def __init__(self, file: rr.RecordingStream | None, live: rr.RecordingStream | None):
+        self.file, self.live = file, live
+        self._streams = tuple(r for r in (file, live) if r is not None)
+
+    def __getattr__(self, name: str):
+        methods = [getattr(r, name) for r in self._streams]
+
+        def call(*args, **kwargs):
+            out = None
+            for m in methods:
+                out = m(*args, **kwargs)
+            return out
+        return call
+
+
+def split_stream(rec) -> tuple:
+    """(file stream, live stream) of a TeeStream; a plain stream is (itself, None)."""
+    return (rec.file, rec.live) if isinstance(rec, TeeStream) else (rec, None)
+
+
+def live_rows(frames: np.ndarray) -> np.ndarray:
+    """The rows of a block that the live viewer gets (a boolean mask)."""
+    return frames % LIVE_EVERY == 0
 
 
 class SendQueue:
@@ -260,11 +298,24 @@ class RowRecorder:
         if not n:
             return
         vals, frames, t_ns = self._vals[:n], self._frames[:n], self._t_ns[:n]
-        for p in range(len(self._packs)):
-            self.queue.put(lambda p=p: self._send_pack(p, frames, t_ns, vals))
+        self._queue_block(frames, t_ns, vals, self.queue.put)
         self._new_buffers()
 
-    def _send_pack(self, p: int, frames: np.ndarray, t_ns: np.ndarray, vals: np.ndarray) -> None:
+    def _queue_block(self, frames, t_ns, vals, put) -> None:
+        """``put`` the sends of one block: every row to the file stream, the live viewer's
+        rows (``live_rows``) to the live one."""
+        file, live = split_stream(self.rec)
+        targets = [] if file is None else [(file, frames, t_ns, vals)]
+        if live is not None:
+            keep = live_rows(frames)
+            if keep.any():
+                targets.append((live, frames[keep], t_ns[keep], vals[keep]))
+        for rec, f, t, v in targets:
+            for p in range(len(self._packs)):
+                put(lambda p=p, rec=rec, f=f, t=t, v=v: self._send_pack(p, f, t, v, rec))
+
+    def _send_pack(self, p: int, frames: np.ndarray, t_ns: np.ndarray, vals: np.ndarray,
+                   rec=None) -> None:
         n = len(frames)
         arrays = [pa.array(frames), pa.array(t_ns.astype("timedelta64[ns]"))]
         for i in self._packs[p]:
@@ -274,7 +325,8 @@ class RowRecorder:
             if off is None:
                 off = self._offsets[(n, w)] = pa.array(np.arange(0, n * w + 1, w, dtype=np.int32))
             arrays.append(pa.ListArray.from_arrays(off, pa.array(block.ravel())))
-        self.rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=self._schemas[p]))
+        (rec or self.rec).send_record_batch(
+            pa.RecordBatch.from_arrays(arrays, schema=self._schemas[p]))
 
     def flush(self) -> None:
         """Send everything buffered now (end of run, or before a viewer must see it)."""
@@ -288,9 +340,7 @@ class RowRecorder:
         vals = src[:, self._idx] * self._scale
         for m, sl in self._masks:
             vals[np.isnan(src[:, m]), sl] = math.nan
-        frames, t_ns = frames_of(t_s), ns_of(t_s)
-        for p in range(len(self._packs)):
-            self._send_pack(p, frames, t_ns, vals)
+        self._queue_block(frames_of(t_s), ns_of(t_s), vals, lambda send: send())
 
 
 class DictRowRecorder(RowRecorder):

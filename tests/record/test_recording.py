@@ -278,3 +278,32 @@ def test_column_logger_sends_every_n_rows(tmp_path):
     t, v = read_scalars(tmp_path / "cl.rrd")["/x/wide"]
     assert v.shape == (30, 2) and np.array_equal(v[:, 1], 2 * np.arange(30))
     assert np.allclose(t, np.arange(30) * 0.01)
+
+
+def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_path):
+    """A TeeStream (links/rr_log.py): the per-frame rows of a RowRecorder go whole to the file
+    stream and, for frames k % LIVE_EVERY == 0 only, to the live one (here a file too, to be
+    read back); everything else (a log call) to both."""
+    import rerun as rr
+
+    from links.rr_log import LIVE_EVERY, RowRecorder, TeeStream, group
+    streams = []
+    for name in ("file", "live"):
+        r = rr.RecordingStream("rtsim", recording_id="tee")
+        r.set_sinks(rr.FileSink(str(tmp_path / f"{name}.rrd")))
+        streams.append(r)
+    tee = TeeStream(*streams)
+    rows = RowRecorder(tee, (group("/x/wide", ("a", 0), ("b", 1)),), (0, 1), flush_rows=7)
+    for k in range(100):
+        rows.add(k * 0.01, np.array([k, 2.0 * k]))
+    rows.flush()
+    tee.log("/x/note", rr.TextDocument("both"), static=True)
+    tee.flush()
+    tee.disconnect()
+    t_file, v_file = read_scalars(tmp_path / "file.rrd")["/x/wide"]
+    t_live, v_live = read_scalars(tmp_path / "live.rrd")["/x/wide"]
+    assert np.array_equal(v_file[:, 0], np.arange(100))
+    assert np.array_equal(v_live[:, 0], np.arange(0, 100, LIVE_EVERY))
+    assert np.allclose(t_live, np.arange(0, 100, LIVE_EVERY) * 0.01)
+    for name in ("file", "live"):
+        assert "/x/note" in entity_paths(tmp_path / f"{name}.rrd")
