@@ -189,6 +189,10 @@ def door_notes(opts: FlyOptions, conf, credential: bool) -> list[str]:
     elif not credential:
         notes.append("the zenoh file's own transport/auth/usrpwd replaces the run's credential "
                      "and ACL")
+    elif opts.fsw == "external":
+        notes.append("--fsw external: a process of this user holding the run's secret that "
+                     "connects first is taken for the flight software (rtsim started none to "
+                     "check against)")
     sessions = describe(conf).get("transport/unicast/max_sessions")
     if sessions is not None and int(sessions) > 1:
         notes.append(f"max_sessions {sessions} (--connect or the zenoh file): a second peer may "

@@ -296,3 +296,23 @@ def test_a_second_token_neither_masks_the_flight_softwares_death(with_credential
     # frame without waiting for a command
     assert seen["peers"] == 0 or with_credential, seen
     assert np.all(rec.nozzle_cmd[kill_frame:] == 0.0)
+
+
+def test_the_run_names_every_door_guarantee_its_flags_turn_off(tmp_path):
+    """linked.door_notes: nothing for the default door; a line for --no-auth, for more than one
+    session (--connect), for --fsw external, for a zenoh file's own credentials."""
+    from rt_sim.run.linked import door_notes
+
+    def notes(cred=True, user_file=None, **kw):
+        opts = FlyOptions(mode="lockstep", **kw)
+        conf = make_config("plant", connect=list(opts.connect) or None,
+                           user_config_path=user_file, max_sessions=1 + len(opts.connect))
+        return door_notes(opts, conf, cred)
+    assert notes() == []
+    assert [n.split(":")[0] for n in notes(cred=False, auth=False)] == ["--no-auth"]
+    both = notes(cred=False, auth=False, connect=("tcp/127.0.0.1:9",))
+    assert len(both) == 2 and both[1].startswith("max_sessions 2"), both
+    assert notes(fsw="external")[0].startswith("--fsw external")
+    f = tmp_path / "z.json5"
+    f.write_text('{transport: {auth: {usrpwd: {user: "u", password: "p"}}}}')
+    assert "replaces the run's credential" in notes(cred=False, user_file=f)[0]
