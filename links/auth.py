@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from links.keys import check_run_id
+from links.procfs import process_start
 
 DEFAULT_USER = "fsw"
 CREDENTIAL_ENV = "RTSIM_CREDENTIAL_FILE"     # the path of the flight software's credential
@@ -154,20 +155,6 @@ def credential_base_dir() -> str:
     return tempfile.gettempdir()
 
 
-def process_start(pid: int) -> str | None:
-    """The start time of process ``pid`` (clock ticks since boot, field 22 of
-    /proc/PID/stat), or None if there is no such process. With the pid it names a process
-    uniquely: a pid reused after a plant's death has another start time."""
-    try:
-        with open(f"/proc/{int(pid)}/stat", "rb") as fh:
-            stat_line = fh.read().decode("ascii", "replace")
-    except OSError:
-        return None
-    # the command name (field 2) is in parentheses and may hold spaces or ')'
-    fields = stat_line[stat_line.rfind(")") + 2:].split()
-    return fields[19] if len(fields) > 19 else None
-
-
 def _owner_alive(owner: Path) -> bool | None:
     """Is the plant named in an owner file still running? None if the file is unreadable or
     malformed (then nothing can be told, and the folder is left alone)."""
@@ -240,7 +227,7 @@ class RunCredential:
 
 __all__ = [
     "ACL_MESSAGES", "CREDENTIAL_ENV", "DEFAULT_USER", "RunCredential", "acl_tree",
-    "check_user", "credential_base_dir", "fsw_auth_tree", "plant_auth_tree", "process_start",
+    "check_user", "credential_base_dir", "fsw_auth_tree", "plant_auth_tree",
     "read_credential", "read_password", "remove_stale_credentials", "run_keys",
     "write_credentials",
 ]

@@ -14,7 +14,7 @@ from links import wire
 from links.link import DEFAULT_POLL_INTERVAL_S, _Link
 from links.messages import FswTelemetry, Hello, HelloStatus, NozzleCommand, Role, SensorFrame
 from links.wire import MsgType
-from links.zenoh_config import make_config
+from links.zenoh_config import make_config, tcp_address
 
 
 class HandshakeError(RuntimeError):
@@ -43,13 +43,7 @@ def _tcp_addresses(conf: zenoh.Config) -> list[tuple[str, int]]:
     except Exception:
         return []
     eps = [e for v in raw.values() for e in (v or [])] if isinstance(raw, dict) else raw or []
-    out = []
-    for ep in eps:
-        proto, _, rest = str(ep).partition("/")
-        host, sep, port = rest.split("#", 1)[0].split("?", 1)[0].rpartition(":")
-        if proto == "tcp" and sep and port.isdigit():
-            out.append((host.strip("[]"), int(port)))
-    return out
+    return [a for a in map(tcp_address, map(str, eps)) if a is not None]
 
 
 def _listening(addr: tuple[str, int]) -> bool:

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import os
 
+from links.procfs import threads
+
 FIFO_PRIORITY = 10
 
 
@@ -58,38 +60,13 @@ def ordinary(granted: str) -> None:
         pass
 
 
-def _process_threads(pid: int) -> list[int]:
-    """Every thread of ``pid`` and of its descendants (a ``--fsw`` command may be a shell)."""
-    kids: dict[int, list[int]] = {}
-    for ent in os.listdir("/proc"):
-        if ent.isdigit():
-            try:
-                with open(f"/proc/{ent}/stat", "rb") as fh:
-                    line = fh.read().decode("ascii", "replace")
-                kids.setdefault(int(line[line.rfind(")") + 2:].split()[1]), []).append(int(ent))
-            except (OSError, ValueError, IndexError):
-                pass
-    out, todo, seen = [], [pid], set()
-    while todo:
-        p = todo.pop()
-        if p in seen:
-            continue
-        seen.add(p)
-        try:
-            out.extend(int(t) for t in os.listdir(f"/proc/{p}/task"))
-        except OSError:
-            pass
-        todo.extend(kids.get(p, []))
-    return out
-
-
 def elevate_process(pid: int, granted: str) -> str:
     """Give process ``pid`` (the flight software rtsim started, and its children) what
     ``elevate`` granted this one: every thread to SCHED_FIFO at FIFO_PRIORITY ("fifo"), or
     nice -10 ("nice"). Returns what it got, or "normal (why)" where it could not."""
     if granted == "normal":
         return "normal (the plant itself got no real-time scheduling)"
-    tids = _process_threads(pid)
+    tids = threads(pid)
     if not tids:
         return "normal (the flight software has exited)"
     try:
@@ -110,7 +87,7 @@ def ordinary_process(pid: int, granted: str) -> None:
     """Undo ``elevate_process`` (its SCHED_FIFO; a nice value is kept, as by ``ordinary``)."""
     if granted != "fifo":
         return
-    for tid in _process_threads(pid):
+    for tid in threads(pid):
         try:
             os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
         except OSError:

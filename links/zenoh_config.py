@@ -87,6 +87,14 @@ def _split_endpoint(endpoint: str) -> tuple[str, str, str] | None:
     return proto, host, port
 
 
+def tcp_address(endpoint: str) -> tuple[str, int] | None:
+    """(host, port) of a ``tcp/HOST:PORT`` endpoint, None for any other."""
+    parts = _split_endpoint(endpoint)
+    if parts is None or parts[0] != "tcp" or not parts[2].isdigit():
+        return None
+    return parts[1], int(parts[2])
+
+
 def is_loopback_endpoint(endpoint: str) -> bool:
     """True if the zenoh endpoint only reaches this machine: an IP endpoint on a loopback
     address (127.0.0.0/8, ::1, ``localhost``) with a numeric port, or a local-only transport
@@ -274,5 +282,5 @@ def describe(conf: zenoh.Config) -> dict:
 __all__ = [
     "LOOPBACK_HOST", "DEFAULT_PORT", "DEFAULT_ENDPOINT", "DEFAULT_LEASE_MS", "BASE_DEFAULTS",
     "make_config", "is_loopback_endpoint", "check_endpoints", "free_loopback_port",
-    "tcp_endpoint", "describe", "file_sets",
+    "tcp_endpoint", "tcp_address", "describe", "file_sets",
 ]

@@ -21,8 +21,9 @@ import time
 from flight_sw.options import format_assignment
 from links.auth import CREDENTIAL_ENV
 from links.messages import FRAME_S
+from links.procfs import descendants
 from links.transport import PlantLink
-from links.zenoh_config import is_loopback_endpoint
+from links.zenoh_config import is_loopback_endpoint, tcp_address
 from rt_sim.scenario import Scenario
 
 FSW_START_TIMEOUT_S = 120.0       # hello wait: a fresh numba cache compiles for a while
@@ -32,28 +33,6 @@ FSW_REFUSED_STATUS = 5            # python -m flight_sw: the plant took no sessi
 
 class StartFault(RuntimeError):
     """A fault before frame 0 (the run never started): one line, exit status 3."""
-
-
-def _children(pid: int) -> set[int]:
-    """``pid`` and its descendants (from /proc)."""
-    parents: dict[int, list[int]] = {}
-    for ent in os.listdir("/proc"):
-        if not ent.isdigit():
-            continue
-        try:
-            with open(f"/proc/{ent}/stat", "rb") as fh:
-                line = fh.read().decode("ascii", "replace")
-            ppid = int(line[line.rfind(")") + 2:].split()[1])
-        except (OSError, ValueError, IndexError):
-            continue
-        parents.setdefault(ppid, []).append(int(ent))
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        if p not in out:
-            out.add(p)
-            todo.extend(parents.get(p, []))
-    return out
 
 
 def _inodes_connected_to(port: int) -> set[str]:
@@ -81,7 +60,7 @@ def holds_connection(pid: int, port: int) -> bool | None:
     inodes = _inodes_connected_to(port)
     if not inodes:
         return False
-    for p in _children(pid):
+    for p in descendants(pid):
         try:
             fds = os.listdir(f"/proc/{p}/fd")
         except OSError:
@@ -97,11 +76,8 @@ def holds_connection(pid: int, port: int) -> bool | None:
 
 
 def _loopback_port(endpoint: str) -> int | None:
-    proto, _, rest = endpoint.partition("/")
-    host, sep, port = rest.split("#", 1)[0].split("?", 1)[0].rpartition(":")
-    if proto != "tcp" or not sep or not port.isdigit() or not is_loopback_endpoint(endpoint):
-        return None
-    return int(port)
+    addr = tcp_address(endpoint)
+    return addr[1] if addr is not None and is_loopback_endpoint(endpoint) else None
 
 
 def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_id: str,

@@ -156,6 +156,19 @@ def test_constants_quoted_in_the_doc():
 
 # ---- what an outside flight software needs besides the frames (sections 2, 8, 9) ------------
 
+def _config_value(conf, key: str):
+    """A config key's value; zenoh 1.10's get_json cannot reach inside ``connect/retry``, so a
+    key it does not match is looked up in its parent's value."""
+    import json
+
+    import zenoh
+    try:
+        return json.loads(conf.get_json(key))
+    except zenoh.ZError:
+        parent, _, leaf = key.rpartition("/")
+        return _config_value(conf, parent)[leaf]
+
+
 def test_zenoh_keys_table_is_what_make_config_sets(tmp_path):
     import json
 
@@ -173,11 +186,7 @@ def test_zenoh_keys_table_is_what_make_config_sets(tmp_path):
         want = json5.loads(r["value"].strip("`"))
         if key == "transport/auth/usrpwd/password":
             want = password
-        top, *rest = key.split("/retry/") if key.startswith("connect/retry/") else (key,)
-        got = json.loads(conf.get_json(top if not rest else "connect/retry"))
-        if rest:
-            got = got[rest[0]]
-        assert got == want, key
+        assert _config_value(conf, key) == want, key
     documented = {r["key"].strip("`") for r in rows}
     from links.zenoh_config import BASE_DEFAULTS, CONNECT_RETRY
     assert set(BASE_DEFAULTS) <= documented

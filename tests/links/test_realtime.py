@@ -65,7 +65,8 @@ def test_the_flight_software_started_gets_what_the_plant_got_and_loses_it_after(
                          stdout=subprocess.PIPE, text=True)
     child = int(p.stdout.readline())
     try:
-        tids = realtime._process_threads(p.pid)
+        from links.procfs import threads
+        tids = threads(p.pid)
         assert p.pid in tids and child in tids and len(tids) >= 3   # the shell's child too
         got = realtime.elevate_process(p.pid, "fifo")
         if _can_fifo():

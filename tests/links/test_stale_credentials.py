@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from links import auth
+from links.procfs import process_start
 from rt_sim.run.linked import fly_linked
 from rt_sim.run.options import FlyOptions
 from rt_sim.scenario import load_scenario
@@ -72,7 +73,7 @@ def test_the_owner_file_names_the_process_and_its_start(tmp_path, monkeypatch):
     cred = auth.RunCredential.create("owner")
     try:
         pid, start = (cred.path.parent / auth.OWNER_FILE).read_text().split()
-        assert int(pid) == os.getpid() and start == auth.process_start(os.getpid())
+        assert int(pid) == os.getpid() and start == process_start(os.getpid())
         assert oct((cred.path.parent / auth.OWNER_FILE).stat().st_mode & 0o777) == "0o600"
         assert auth.remove_stale_credentials() == []       # alive: stays
         assert cred.path.exists()
