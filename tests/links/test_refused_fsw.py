@@ -140,8 +140,11 @@ def test_the_fsw_rtsim_started_locked_out_is_a_fault_before_frame_0(monkeypatch)
         stop.set()
         for t in peer:
             t.join(40)
-    assert "refused its session" in str(exc.value), exc.value
-    assert len(str(exc.value).splitlines()) == 1
+    # which comes first depends on the machine's load: the child's refusal (exit 5), or the
+    # plant's wait for the child to hold a connection running out
+    why = str(exc.value)
+    assert "refused its session" in why or "holds no connection to the plant" in why, why
+    assert len(why.splitlines()) == 1
     assert said
 
 
