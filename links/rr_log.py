@@ -37,6 +37,9 @@ FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a seco
 # RTSIM_LIVE_EVERY=N overrides it in both processes (bench/live_viewer_latency.py; 1: every
 # frame, as before).
 LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 5))
+# ... and gets them every LIVE_BLOCKS blocks of FLUSH_ROWS rows: the web viewer's cost is per
+# chunk (one per entity per send) more than per row. RTSIM_LIVE_BLOCKS overrides it.
+LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 1))
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
 # side, so tests/record/test_viewer.py holds these to them
@@ -268,6 +271,7 @@ class RowRecorder:
         self._schemas = [pa.schema([*_INDEX_FIELDS, *(_scalar_field(self.groups[i].entity) for i in p)])
                          for p in self._packs]
         self._offsets: dict[tuple[int, int], pa.Array] = {}
+        self._live_pending: list[tuple] = []     # live rows waiting for LIVE_BLOCKS blocks
         self._new_buffers()
 
     def _new_buffers(self) -> None:
@@ -292,24 +296,29 @@ class RowRecorder:
         if self._n == self.flush_rows:
             self._hand_over()
 
-    def _hand_over(self) -> None:
+    def _hand_over(self, final: bool = False) -> None:
         """Queue one record-batch send per pack of entities for the rows buffered so far."""
         n = self._n
-        if not n:
-            return
-        vals, frames, t_ns = self._vals[:n], self._frames[:n], self._t_ns[:n]
-        self._queue_block(frames, t_ns, vals, self.queue.put)
-        self._new_buffers()
+        if n:
+            vals, frames, t_ns = self._vals[:n], self._frames[:n], self._t_ns[:n]
+            self._queue_block(frames, t_ns, vals, self.queue.put, final)
+            self._new_buffers()
+        elif final:
+            self._queue_block(self._frames[:0], self._t_ns[:0], self._vals[:0],
+                              self.queue.put, final)
 
-    def _queue_block(self, frames, t_ns, vals, put) -> None:
-        """``put`` the sends of one block: every row to the file stream, the live viewer's
-        rows (``live_rows``) to the live one."""
+    def _queue_block(self, frames, t_ns, vals, put, final: bool = True) -> None:
+        """``put`` the sends of one block: every row to the file stream; the live viewer's
+        rows (``live_rows``) to the live one, every LIVE_BLOCKS blocks (and at ``final``)."""
         file, live = split_stream(self.rec)
-        targets = [] if file is None else [(file, frames, t_ns, vals)]
+        targets = [] if file is None or not len(frames) else [(file, frames, t_ns, vals)]
         if live is not None:
             keep = live_rows(frames)
             if keep.any():
-                targets.append((live, frames[keep], t_ns[keep], vals[keep]))
+                self._live_pending.append((frames[keep], t_ns[keep], vals[keep]))
+            if self._live_pending and (final or len(self._live_pending) >= LIVE_BLOCKS):
+                parts, self._live_pending = self._live_pending, []
+                targets.append((live, *(np.concatenate(c) for c in zip(*parts))))
         for rec, f, t, v in targets:
             for p in range(len(self._packs)):
                 put(lambda p=p, rec=rec, f=f, t=t, v=v: self._send_pack(p, f, t, v, rec))
@@ -330,7 +339,7 @@ class RowRecorder:
 
     def flush(self) -> None:
         """Send everything buffered now (end of run, or before a viewer must see it)."""
-        self._hand_over()
+        self._hand_over(final=True)
         self.queue.drain()
 
     def send_block(self, t_s: np.ndarray, src: np.ndarray) -> None:
