@@ -280,13 +280,18 @@ def test_column_logger_sends_every_n_rows(tmp_path):
     assert np.allclose(t, np.arange(30) * 0.01)
 
 
-def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_path):
+@pytest.mark.parametrize("live_blocks", [1, 3])
+def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_path, live_blocks,
+                                                                         monkeypatch):
     """A TeeStream (links/rr_log.py): the per-frame rows of a RowRecorder go whole to the file
     stream and, for frames k % LIVE_EVERY == 0 only, to the live one (here a file too, to be
-    read back); everything else (a log call) to both."""
+    read back), every LIVE_BLOCKS blocks and at the flush; everything else (a log call) to
+    both."""
     import rerun as rr
 
+    from links import rr_log
     from links.rr_log import LIVE_EVERY, RowRecorder, TeeStream, group
+    monkeypatch.setattr(rr_log, "LIVE_BLOCKS", live_blocks)
     streams = []
     for name in ("file", "live"):
         r = rr.RecordingStream("rtsim", recording_id="tee")
