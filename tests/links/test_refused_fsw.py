@@ -71,22 +71,16 @@ def test_a_taken_session_is_told_too_and_the_holder_keeps_it():
     assert user == auth.DEFAULT_USER and password
 
 
-def test_wait_plant_tells_refused_from_not_yet_listening():
-    """Nobody listening is not a refusal (the plant may still be compiling): the wait runs to
-    its timeout as a plain HandshakeError; a listener that opens no session is one."""
+def test_nobody_listening_is_not_a_refusal():
+    """The plant may still be compiling: with nothing listening, the wait runs to its timeout
+    as a plain HandshakeError, never SessionRefused (the two tests above are refusals)."""
     from links.transport import HandshakeError
     port = free_loopback_port()
     with FswLink("nobody", connect=tcp_endpoint(port)) as fsw:
         with pytest.raises(HandshakeError) as exc:
             fsw.wait_plant(1.0, refused_after_s=0.3)
         assert not isinstance(exc.value, SessionRefused)
-    import socket
-    with socket.socket() as srv:                   # listens, speaks no zenoh
-        srv.bind(("127.0.0.1", 0))
-        srv.listen(8)
-        with FswLink("nobody", connect=tcp_endpoint(srv.getsockname()[1])) as fsw:
-            with pytest.raises(SessionRefused, match="listens but opened no session"):
-                fsw.wait_plant(10.0, refused_after_s=0.5)
+        assert "no plant alive" in str(exc.value)
 
 
 def _first_in(run_id: str, endpoint: str, secret: tuple[str, str], stop: threading.Event,
