@@ -2,7 +2,10 @@
 (software rendering, a 1600 x 1000 window) at 10, 20, 30 and 40 s of a realtime nominal
 flight with ``--viewer web``.
 
-    .venv/bin/python -m bench.live_viewer_latency OUT_DIR [--set KEY=VALUE ...]
+    .venv/bin/python -m bench.live_viewer_latency OUT_DIR [--viewport WxH] [--set KEY=VALUE ...]
+
+RTSIM_LIVE_EVERY / RTSIM_LIVE_BLOCKS in the environment set what the live stream gets
+(links/rr_log.py).
 
 The viewer draws everything, its latency figure included, into one WebGL canvas: there is no
 DOM to read it from. So at each reading this saves the page (``t10.png`` ...) and its top
@@ -40,6 +43,10 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0])
     out.mkdir(parents=True, exist_ok=True)
     extra = argv[1:]
+    viewport = dict(VIEWPORT)
+    if extra[:1] == ["--viewport"]:
+        w, h = extra[1].split("x")
+        viewport, extra = {"width": int(w), "height": int(h)}, extra[2:]
     env = dict(os.environ)
     env.pop("DISPLAY", None)
     env.pop("WAYLAND_DISPLAY", None)
@@ -70,7 +77,7 @@ def main(argv: list[str]) -> int:
         t_start, _ = wait(r"flight started")
         with pw.sync_playwright() as play:
             ctx = play.chromium.launch_persistent_context(
-                profile, executable_path=CHROMIUM, headless=True, args=FLAGS, viewport=VIEWPORT)
+                profile, executable_path=CHROMIUM, headless=True, args=FLAGS, viewport=viewport)
             ctx.route("**/*", lambda r: r.continue_() if r.request.url.startswith(
                 (f"http://{HOST}:", "data:", "blob:")) else r.abort())
             page = ctx.new_page()
