@@ -17,7 +17,6 @@ flight). Every process is on 127.0.0.1, bounded, and ended by its pid.
 from __future__ import annotations
 
 import io
-import json
 import os
 import re
 import shutil
@@ -31,6 +30,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from rt_sim import strict_json  # noqa: E402
 from tests.record.test_browser import (CHROMIUM, FLAGS, START_LEAD_S, STATE_JS,  # noqa: E402
                                        sim_time_range)
 
@@ -98,7 +98,7 @@ def main(argv: list[str]) -> int:
                 held = None if r is None else r[1]
                 readings.append({"at_s": round(plant_t, 2), "viewer_sim_time_s": held,
                                  "ingest_lag_s": None if held is None else round(plant_t - held, 2)})
-                print(json.dumps(readings[-1]), flush=True)
+                print(strict_json.dumps(readings[-1]), flush=True)
             ctx.close()
     finally:
         shutil.rmtree(profile, ignore_errors=True)
@@ -111,7 +111,7 @@ def main(argv: list[str]) -> int:
     text = "\n".join(x for _t, x in lines)
     late = re.search(r"late commands\s+(\d+)", text)
     print(f"late commands {late.group(1) if late else '?'}")
-    (out / "readings.json").write_text(json.dumps(readings, indent=1))
+    strict_json.write(out / "readings.json", readings, indent=1)
     (out / "rtsim.txt").write_text(text)
     return 0
 
