@@ -288,3 +288,37 @@ def test_a_second_token_cannot_hide_the_flight_softwares_death_behind_an_open_do
     assert any("sessions at frame 0" in n for n in rec.summary["door"]), rec.summary["door"]
     assert rec.summary["outcome"] == "fault"
     assert np.all(rec.nozzle_cmd[kill_frame + 3:] == 0.0)
+
+
+def test_a_client_mode_flight_software_forwarded_forged_sensor_frames_says_so(open_door,
+                                                                              tmp_path):
+    """Behind an open door, a client-mode flight software is forwarded a second peer's SENSOR
+    frames (the plant routes for a client). The plant sees them on its own key and faults;
+    the flight software, seeing a seq twice, ends with exit status 6 (PROTOCOL.md section 9)
+    instead of 0, which is a fault of the flight too. (The forged END_OF_RUN it is forwarded
+    as well may end it early: what section 2 says does not hold for a client behind an open
+    door.)"""
+    import functools
+    import sys
+    client = tmp_path / "client.json5"
+    client.write_text('{mode: "client"}\n')
+    fsw = f"{sys.executable} -m flight_sw --zenoh-config {client}"
+    scn = load_scenario("nominal", ["run.stop_s=5.0"])
+    sent: list = []
+    port = free_loopback_port()
+    stop = threading.Event()
+    peer = threading.Thread(target=functools.partial(_forger, what="plant"), daemon=True,
+                            args=("clientfsw", tcp_endpoint(port), stop, sent))
+    peer.start()
+    try:
+        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id="clientfsw",
+                                         no_record=True, fsw=fsw, **open_door))
+    finally:
+        stop.set()
+        peer.join(70)
+    s = rec.summary
+    assert sent and s["outcome"] == "fault", dict(s)
+    assert s["second_writer"]["forged_plant_frames"] >= 1, s["second_writer"]
+    # each forged SENSOR repeats a seq the plant sends too, whichever comes first: the flight
+    # software ends (the forged END_OF_RUN may end it early) with 6, never 0
+    assert s["fsw_exit_status"] == 6, s
