@@ -29,6 +29,13 @@ class PlantLink(_Link):
     undrained TELEMETRY frames are kept (the oldest beyond it are dropped, counted in
     ``telemetry_overflow``). ``credential_file``: only a peer presenting it may connect, and
     only on the run's keys (links/auth.py).
+
+    Evidence of a second writer (PROTOCOL.md section 2): ``foreign_hellos`` (a HELLO the
+    accepted flight software would not send) and ``forged_plant_frames`` (a sample on the
+    plant's own ``sensors`` or ``control/plant`` from another session). Remote sessions:
+    ``sessions`` now, ``sessions_at_start`` at ``start_run``, ``sessions_joined`` and
+    ``sessions_left`` since (a flight software's session that closes shows its death even
+    while a second ``alive/fsw`` token keeps liveliness up).
     """
 
     ROLE = Role.PLANT
@@ -124,18 +131,13 @@ class PlantLink(_Link):
         return self.foreign_hellos + self.forged_plant_frames
 
     def close(self) -> None:
-        for name in ("_forged_subs", ):
-            for sub in getattr(self, name, ()) or ():
+        for ent in (*getattr(self, "_forged_subs", ()),
+                    getattr(self, "_transport_listener", None)):
+            if ent is not None:
                 try:
-                    sub.undeclare()
+                    ent.undeclare()
                 except Exception:
                     pass
-        lst = getattr(self, "_transport_listener", None)
-        if lst is not None:
-            try:
-                lst.undeclare()
-            except Exception:
-                pass
         super().close()
 
     def _declare_inputs(self) -> None:
