@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import os
 
+from links.procfs import threads
+
 FIFO_PRIORITY = 10
 
 
@@ -56,6 +58,40 @@ def ordinary(granted: str) -> None:
         _set_all(os.SCHED_OTHER, 0)
     except (AttributeError, OSError):
         pass
+
+
+def elevate_process(pid: int, granted: str) -> str:
+    """Give process ``pid`` (the flight software rtsim started, and its children) what
+    ``elevate`` granted this one: every thread to SCHED_FIFO at FIFO_PRIORITY ("fifo"), or
+    nice -10 ("nice"). Returns what it got, or "normal (why)" where it could not."""
+    if granted == "normal":
+        return "normal (the plant itself got no real-time scheduling)"
+    tids = threads(pid)
+    if not tids:
+        return "normal (the flight software has exited)"
+    try:
+        for tid in tids:
+            try:
+                if granted == "fifo":
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+                else:
+                    os.setpriority(os.PRIO_PROCESS, tid, -10)
+            except ProcessLookupError:
+                pass
+    except (AttributeError, OSError) as exc:
+        return f"normal ({getattr(exc, 'strerror', None) or exc})"
+    return granted
+
+
+def ordinary_process(pid: int, granted: str) -> None:
+    """Undo ``elevate_process`` (its SCHED_FIFO; a nice value is kept, as by ``ordinary``)."""
+    if granted != "fifo":
+        return
+    for tid in threads(pid):
+        try:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass
 
 
 def is_interrupt(exc: BaseException) -> bool:

@@ -22,11 +22,11 @@ import uuid
 import numpy as np
 
 from links import realtime
-from links.auth import CREDENTIAL_ENV, RunCredential
+from links.auth import CREDENTIAL_ENV, RunCredential, remove_stale_credentials
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
 from links.transport import PlantLink
 from links.wire import Decoder, MsgType
-from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, file_sets,
+from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, describe, file_sets,
                                 free_loopback_port, make_config, tcp_endpoint)
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.clock import NoClock, WallClock
@@ -64,6 +64,7 @@ class _Run:
         check_endpoints(list(opts.connect), "--connect", allow_remote=opts.allow_remote)
         self._config(self.endpoint or DEFAULT_ENDPOINT, None)    # a bad zenoh file: now
         self.credential = None
+        self.door: list[str] = []
         self.lost = threading.Event()
         self.recorder = self.viewer = self.link = self.proc = None
         self.mission_file = None
@@ -83,9 +84,17 @@ class _Run:
         opts = self.opts
         if self.endpoint is None:
             self.endpoint = tcp_endpoint(free_loopback_port())
+        # no credential outlives its run by more than the next start: a killed plant's
+        # (SIGKILL leaves no time to remove it) goes now
+        stale = remove_stale_credentials()
+        if stale:
+            print(f"rtsim: removed {len(stale)} credential folder(s) of dead runs", flush=True)
         if opts.auth and not file_sets(opts.zenoh_config, "transport/auth/usrpwd"):
             self.credential = RunCredential.create(self.run_id)
         self.conf = self._config(self.endpoint, self.credential_path)
+        self.door = door_notes(opts, self.conf, self.credential is not None)
+        for note in self.door:
+            print(f"rtsim: door open: {note}", flush=True)
 
     @property
     def credential_path(self) -> str | None:
@@ -138,8 +147,14 @@ class _Run:
             elif not self.opts.auth:
                 print("rtsim: --no-auth: any process on this machine may join the run",
                       flush=True)
-        wait_for_fsw(self.link, self.proc, self.opts.fsw)
+        wait_for_fsw(self.link, self.proc, self.opts.fsw, endpoint=self.endpoint)
         self.link.start_run()                 # one flight software per run: others are BUSY
+        if self.link.sessions_at_start > 1:
+            note = (f"{self.link.sessions_at_start} sessions at frame 0: a second alive/fsw "
+                    "token would hide the flight software's death from liveliness (its "
+                    "session's end is still seen, within 1 s)")
+            self.door.append(note)
+            print(f"rtsim: door open: {note}", flush=True)
         # The credential file stays until the run ends (close): while it was removed here,
         # the link dropped at frame 0 more often beside a second suite (a starved flight
         # software missing its lease; links/realtime.py has the likely cause).
@@ -170,6 +185,27 @@ class _Run:
         return status, dropped
 
 
+def door_notes(opts: FlyOptions, conf, credential: bool) -> list[str]:
+    """The guarantees of PROTOCOL.md section 2 ("Who may join a run") that a run's flags and
+    zenoh config turn off, one line each (none: the door is closed)."""
+    notes = []
+    if not opts.auth:
+        notes.append("--no-auth: no credential and no ACL, any process on this machine may "
+                     "take the run's session before its flight software")
+    elif not credential:
+        notes.append("the zenoh file's own transport/auth/usrpwd replaces the run's credential "
+                     "and ACL")
+    elif opts.fsw == "external":
+        notes.append("--fsw external: a process of this user holding the run's secret that "
+                     "connects first is taken for the flight software (rtsim started none to "
+                     "check against)")
+    sessions = describe(conf).get("transport/unicast/max_sessions")
+    if sessions is not None and int(sessions) > 1:
+        notes.append(f"max_sessions {sessions} (--connect or the zenoh file): a second peer may "
+                     "join; its frames are evidence of a second writer, a fault")
+    return notes
+
+
 def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     """Fly ``scn`` with the flight software in another process; returns a FlightRecord.
 
@@ -193,6 +229,9 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
         run.handshake()
         startup_s = time.perf_counter() - wall0
         scheduling = realtime.elevate() if opts.mode == "realtime" else "normal"
+        # the flight software rtsim started paces too: it gets what the plant got
+        fsw_scheduling = (realtime.elevate_process(run.proc.pid, scheduling)
+                          if run.proc is not None and opts.mode == "realtime" else None)
         clock = WallClock() if opts.mode == "realtime" else NoClock()
         port = LinkPort(run.link, clock, lockstep=(opts.mode == "lockstep"),
                         lost_event=run.lost, policy=scn["fault.fsw_loss"],
@@ -207,11 +246,14 @@ def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
                               run.recorder)
         finally:
             realtime.ordinary(scheduling)     # the summary and the recording are not paced
+            if fsw_scheduling is not None:
+                realtime.ordinary_process(run.proc.pid, fsw_scheduling)
         run.end_of_run(res.frames_flown, res.interrupted, hit_ground(res))
         rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=opts.mode)
     finally:
         fsw_status, dropped = run.close(failed=rec is None)
     _link_summary(rec, run, port, res, fsw_status, dropped, startup_s, scheduling)
+    rec.summary.fsw_scheduling = fsw_scheduling
     if run.recorder is not None:
         # the file now; the viewer is served by the caller after it has shown the summary
         try:
@@ -259,7 +301,11 @@ def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status,
     s.frame_lateness_us = percentiles_us(res.lateness_ns if run.mode == "realtime" else [])
     s.rtt_us = percentiles_us(port.rtt_ns)
     s.fsw_exit_status = fsw_status
-    fault = port.fault or res.fault
+    port.check_second_writer(max(0, res.frames_flown - 1))   # evidence after the last frame
+    s.second_writer = port.second_writer() or None
+    s.door = list(run.door) or None
+    faults = [f for f in (port.fault, res.fault, port.second_writer_fault) if f is not None]
+    fault = min(faults, key=lambda f: Fault.of(f).frame) if faults else None
     if fault is None and fsw_status not in (None, 0) and not res.interrupted:
         fault = Fault(f"flight software exited with status {fsw_status}", res.frames_flown,
                       frame_time_s(res.frames_flown), "none")
