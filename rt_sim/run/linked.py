@@ -117,8 +117,9 @@ class _Run:
         connects, so no zenoh session of either side is open while a compile hogs the CPU
         (a starved session can miss its lease)."""
         rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
+        folder = str(self.credential.path.parent) if self.credential is not None else None
         self.mission_file = write_mission(mission_for(self.scn, model, self.opts.mission),
-                                          self.run_id)
+                                          self.run_id, folder)
         self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
                                 self.recording_id, self.mode == "realtime", rec_args,
                                 self.credential_path, self.mission_file)

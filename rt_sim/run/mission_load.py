@@ -88,12 +88,14 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
     return Mission(**fields)
 
 
-def write_mission(mission: Mission | None, run_id: str) -> str | None:
-    """The data load as a file for a flight-software process (removed with the run by
-    ``remove_mission``); None without one."""
+def write_mission(mission: Mission | None, run_id: str, folder: str | None = None
+                  ) -> str | None:
+    """The data load as a file for a flight-software process, in ``folder`` (the run's
+    credential folder, which the next rtsim start removes if the run was killed), else a
+    temporary file; removed with the run by ``remove_mission``. None without one."""
     if mission is None:
         return None
-    fd, path = tempfile.mkstemp(prefix=f"rtsim-{run_id}-mission-", suffix=".toml")
+    fd, path = tempfile.mkstemp(prefix=f"rtsim-{run_id}-mission-", suffix=".toml", dir=folder)
     with os.fdopen(fd, "w", encoding="utf-8") as f:
         f.write(mission.to_toml())
     return path

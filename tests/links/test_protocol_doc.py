@@ -206,14 +206,19 @@ def test_env_table_is_what_rtsim_hands_its_flight_software(monkeypatch):
             seen[len(seen)] = env
     monkeypatch.setattr(fsw_process.subprocess, "Popen", FakePopen)
     monkeypatch.setenv("RTSIM_CREDENTIAL_FILE", "/another/runs/credential")
-    fsw_process.start_fsw(["x"], "x", "rid", "tcp/127.0.0.1:1", "rec", "realtime", "/c")
+    monkeypatch.setenv("RTSIM_MISSION_FILE", "/another/runs/mission.toml")
+    fsw_process.start_fsw(["x"], "x", "rid", "tcp/127.0.0.1:1", "rec", "realtime", "/c",
+                          mission_file="/m.toml")
     fsw_process.start_fsw(["x"], "x", "rid", "tcp/127.0.0.1:1", "rec", "lockstep", None)
     with_cred, no_auth = seen[0], seen[1]
     rows = tables("env")[""]
     names = {r["variable"].strip("`") for r in rows}
     assert names == {k for k in with_cred if k.startswith("RTSIM_")} - \
-        {k for k in os.environ if k.startswith("RTSIM_") and k != "RTSIM_CREDENTIAL_FILE"}
+        {k for k in os.environ if k.startswith("RTSIM_")
+         and k not in ("RTSIM_CREDENTIAL_FILE", "RTSIM_MISSION_FILE")}
     assert "RTSIM_CREDENTIAL_FILE" not in no_auth        # unset under --no-auth
+    assert "RTSIM_MISSION_FILE" not in no_auth           # unset without a data load
+    assert with_cred["RTSIM_MISSION_FILE"] == "/m.toml"
     assert with_cred["RTSIM_MODE"] == "realtime" and no_auth["RTSIM_MODE"] == "lockstep"
     mode_row = next(r for r in rows if r["variable"] == "`RTSIM_MODE`")["value"]
     from flight_sw.__main__ import SILENCE_LOCKSTEP_S, SILENCE_REALTIME_S
