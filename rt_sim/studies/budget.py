@@ -10,6 +10,11 @@ other key at the base scenario's value, and each seeded random process (a key en
 What a row flies beside its own key:
 
 * the key's ``when`` conditions (KBURN2 flies with ``propulsion.profile = "scaled"``);
+* the file's mission data load (its constant ``mission.load`` and the constants that apply
+  with it: what the flight software is told of the vehicle is part of every flight of the set,
+  not a dispersion; the program's set flies every row with the weighed vehicle's load). The
+  day's sounding is not: alone, on a base without wind, it would fly a wind change that is
+  not there;
 * the file's constants that the key needs to have an effect: the one its ``applies_when``
   names (the wind model's keys with ``wind.profile = "model"``) and, for a seeded process, the
   constants of its own section (``propulsion.shape_pct`` and ``shape_tau_s`` for
@@ -103,7 +108,8 @@ def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
     """What key ``d`` flies with beside itself (module docstring)."""
     constants = {c.key: typed_value(c.key, c.p("value")) for c in dset.dispersions
                  if c.dist == "constant"}
-    extra = dict(d.when)
+    extra = data_load(dset)
+    extra.update(d.when)
     cond = SCHEMA[d.key].applies_when
     if cond is not None and cond[0] in constants:
         extra[cond[0]] = constants[cond[0]]
@@ -111,6 +117,18 @@ def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
         section = d.key.rsplit(".", 1)[0] + "."
         extra.update({k: v for k, v in constants.items() if k.startswith(section)})
     return extra
+
+
+def data_load(dset: DispersionSet) -> dict:
+    """The file's constant mission data load: ``mission.load`` and the keys that apply with
+    it (module docstring)."""
+    out = {}
+    for c in dset.dispersions:
+        cond = SCHEMA[c.key].applies_when
+        if c.dist == "constant" and (c.key == "mission.load" or (
+                cond is not None and cond[0] == "mission.load")):
+            out[c.key] = typed_value(c.key, c.p("value"))
+    return out
 
 
 def fly_values(base: str, sets: tuple, values: tuple) -> Flown:
@@ -153,7 +171,7 @@ def plan_budget(dset: DispersionSet, base: str = "nominal", sets: Sequence[str] 
             continue
         seeded = is_seed(d.key)
         # a seeded process's reference is the flight without it (its extras switch it on)
-        ref = _values(dict(d.when) if seeded else extra)
+        ref = _values({**data_load(dset), **dict(d.when)} if seeded else extra)
         values = range(seeds) if seeded else [typed_value(d.key, v) for v in range_ends(d)]
         rows.append(PlannedRow(d.key, "seeds" if seeded else "range", tuple(extra.items()),
                                ref, tuple(_values({**extra, d.key: v}) for v in values)))
