@@ -3,7 +3,7 @@ import tomllib
 
 import pytest
 
-from rt_sim.studies.budget import extras_for, range_ends, run_budget, budget_markdown
+from rt_sim.studies.budget import budget_markdown, data_load, extras_for, range_ends, run_budget
 from rt_sim.studies.dispersions import default_dispersions_path, load_dispersions, parse_dispersions
 
 SMALL = """
@@ -58,12 +58,15 @@ def test_each_dispersion_is_flown_at_the_ends_of_its_range_with_what_it_needs():
     stress = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
     assert extras_for(_by_key(stress)["propulsion.kburn2"], stress) == {
         "propulsion.profile": "scaled"}
-    assert extras_for(d["wind.gust_fps"], dset) == {"wind.profile": "model"}
-    assert extras_for(d["propulsion.shape_seed"], dset) == {"propulsion.shape_pct": 0.3,
-                                                            "propulsion.shape_tau_s": 4.0}
-    # a knowledge error needs the data load it is an error of
-    assert extras_for(d["mission.isp_error_pct"], dset)["mission.load"] == "vehicle"
-    assert extras_for(d["mass.dry_scale"], dset) == {}
+    # every row flies with the program's data load (not its sounding: a row of its own)
+    load = data_load(dset)
+    assert load["mission.load"] == "vehicle" and load["mission.residual_sigma_pct"] == 0.3
+    assert "mission.sounding" not in load
+    assert extras_for(d["wind.gust_fps"], dset) == {**load, "wind.profile": "model"}
+    assert extras_for(d["propulsion.shape_seed"], dset) == {
+        **load, "propulsion.shape_pct": 0.3, "propulsion.shape_tau_s": 4.0}
+    assert extras_for(d["mass.dry_scale"], dset) == load
+    assert data_load(stress) == {}
 
 
 def test_a_budget_flies_each_key_alone_against_its_own_reference():
