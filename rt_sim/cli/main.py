@@ -17,6 +17,7 @@ from flight_sw.options import OptionError
 from links.realtime import is_interrupt
 from rt_sim import strict_json
 from rt_sim.cli import campaign as cli_campaign
+from rt_sim.cli import data as cli_data
 from rt_sim.cli import keys as cli_keys
 from rt_sim.cli import regress as cli_regress
 from rt_sim.run.flight import compile_kernels, fly_batch
@@ -217,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.set_defaults(func=cmd_view)
     cli_campaign.register(sub)
     cli_regress.register(sub)
+    cli_data.register(sub)
     return ap
 
 

@@ -1,11 +1,18 @@
 """Rerun files on disk: merge and compact (the ``rerun`` CLI's ``rrd merge`` / ``rrd
 optimize``), verify, and read back (entity paths, recording ids, chunk counts, scalar
-series) with rerun's own reader, no extra packages."""
+series) with rerun's own reader, no extra packages.
+
+``read_recording`` is the checked reader for files a user hands in (``rtsim export``,
+``rtsim compare``): a missing, empty, truncated or foreign file is a ``RecordingError``, one
+line naming the file, and a file without its footer (a killed run) is read as a stream and
+says so (``Recording.has_footer``)."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -96,3 +103,100 @@ def entity_paths(path: str | Path) -> set[str]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return {ch.entity_path for ch in rc.RrdReader(str(path)).stream().to_chunks()}
+
+
+# ---- the checked reader ------------------------------------------------------------------------
+
+class RecordingError(ValueError):
+    """A recording that cannot be used: ``str()`` is the one line for the user (exit 2)."""
+
+
+@dataclass
+class Recording:
+    """What an .rrd file holds, as ``read_recording`` found it.
+
+    ``scalars``: ``{entity: (sim_time ns int64, values rows x series)}``, sorted by time;
+    ``series``: the series names each scalar entity declared (its static ``SeriesLines`` or
+    ``SeriesPoints``); ``texts``: static text documents by entity (``/meta/...``)."""
+
+    path: Path
+    application_id: str
+    recording_id: str
+    has_footer: bool
+    scalars: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    series: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    texts: dict[str, str] = field(default_factory=dict)
+
+
+def _reader_error(path: Path, exc: Exception) -> RecordingError:
+    """rerun's words for a broken file, as one line naming it."""
+    msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+    if "Not an RRD file" in msg:
+        return RecordingError(f"recording {path}: not a Rerun recording (.rrd) file")
+    if "too small" in msg:
+        return RecordingError(f"recording {path}: empty or too small to be a recording")
+    m = re.search(r"start (\d+), length (\d+)\) exceeds file size \((\d+)\)", msg)
+    if m:
+        return RecordingError(f"recording {path}: truncated (a message at byte {m[1]} runs "
+                              f"past the end of the file, {m[3]} bytes)")
+    return RecordingError(f"recording {path}: cannot be read "
+                          f"({msg.removeprefix(f'Failed to read RRD file at {path}: ')[:160]})")
+
+
+def read_recording(path: str | Path, prefix: str = "/", app_id: str | None = None) -> Recording:
+    """Every scalar entity under ``prefix``, its series names and the static texts of one
+    recording file, with rerun's own reader.
+
+    Refused (``RecordingError``, one line): a missing file, an empty, truncated or non-Rerun
+    one, one with no recording or several, and, with ``app_id``, a recording of another
+    application. A file without its footer (a killed process: rerun falls back to a
+    whole-file scan) is read as a stream, ``has_footer`` False."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"recording {path}: not found")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            reader = rc.RrdReader(str(path))
+            stores = list(reader.recordings())
+            chunks = reader.stream().to_chunks() if len(stores) == 1 else []
+        except (RuntimeError, ValueError, OSError) as exc:
+            raise _reader_error(path, exc) from None
+    if len(stores) != 1:
+        raise RecordingError(f"recording {path}: holds {len(stores)} recordings, expected one")
+    store = stores[0]
+    if app_id is not None and store.application_id != app_id:
+        raise RecordingError(f"recording {path}: a recording of {store.application_id!r}, "
+                             f"not of {app_id!r}")
+    footer = not any("no footer" in str(w.message) for w in caught)
+    out = Recording(path, store.application_id, store.recording_id, footer)
+    parts: dict[str, list] = {}
+    for ch in chunks:
+        ent = ch.entity_path
+        if not ent.startswith(prefix):
+            continue
+        rb = ch.to_record_batch()
+        names = rb.schema.names
+        if ch.is_static:
+            for n in names:
+                if n.endswith(("SeriesLines:names", "SeriesPoints:names")):
+                    got = rb.column(n).to_pylist()[-1]
+                    if got:
+                        out.series[ent] = tuple(got)
+                elif n.endswith("TextDocument:text"):
+                    got = rb.column(n).to_pylist()[-1]
+                    if got:
+                        out.texts[ent] = got[0]
+            continue
+        col = next((n for n in names if n.endswith("Scalars:scalars")), None)
+        if col is None or "sim_time" not in names:
+            continue
+        t = rb.column("sim_time").cast(pa.int64()).to_numpy(zero_copy_only=False)
+        vals = rb.column(col).to_pylist()
+        parts.setdefault(ent, []).append((t, np.array(vals, dtype=np.float64)))
+    for ent, lst in parts.items():
+        t = np.concatenate([a for a, _ in lst])
+        v = np.concatenate([b for _, b in lst])
+        order = np.argsort(t, kind="stable")
+        out.scalars[ent] = (t[order], v[order])
+    return out

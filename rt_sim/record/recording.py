@@ -330,6 +330,11 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
 def log_timing_batch(rec: rr.RecordingStream, record) -> None:
     """FlightRecord.timing (per frame: compute_ns, lateness_ns, late) under /link, stamped t_k,
     with the commands as applied; counts are cumulative, as in the linked modes."""
+    RowRecorder(rec, LINK_GROUPS, LINK_SOURCES).send_block(record.fsw_t_s, timing_block(record))
+
+
+def timing_block(record) -> np.ndarray:
+    """(frames, LINK_SOURCES) of a FlightRecord's timing: what ``log_timing_batch`` sends."""
     tm = record.timing
     n = len(record.fsw_t_s)
     nan = np.full(n, math.nan)
@@ -343,7 +348,7 @@ def log_timing_batch(rec: rr.RecordingStream, record) -> None:
                       nan if late is None else np.cumsum(np.asarray(late, dtype=np.float64)[:n]),
                       nan if tm.get("dropped") is None else np.cumsum(col("dropped")),
                       record.nozzle_cmd[:n, 0], record.nozzle_cmd[:n, 1]], 1)
-    RowRecorder(rec, LINK_GROUPS, LINK_SOURCES).send_block(record.fsw_t_s, block)
+    return block
 
 
 # ---- linked modes ------------------------------------------------------------------------------

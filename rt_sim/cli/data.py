@@ -1,0 +1,61 @@
+"""``rtsim export`` and ``rtsim compare``: a flight's telemetry as a table, and flights side by
+side (rt_sim/record/table.py, rt_sim/record/compare.py)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def _check_dir(path: Path, flag: str) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {path}: directory {parent} does not exist")
+
+
+def export_format(to: str | None, out: str | None) -> str:
+    """--to, else the --out suffix (.csv, .parquet), else csv."""
+    if to:
+        return to
+    if out and Path(out).suffix.lower() in (".parquet", ".pq"):
+        return "parquet"
+    return "csv"
+
+
+def cmd_export(args) -> int:
+    from rt_sim.record.table import recording_table, write_table   # pyarrow, rerun: here only
+    fmt = export_format(args.to, args.out)
+    src = Path(args.recording)
+    out = Path(args.out) if args.out else src.with_suffix(f".{fmt}")
+    _check_dir(out, "--out")
+    if out.resolve() == src.resolve():
+        raise ValueError(f"--out {out}: that is the recording itself")
+    prefix = "/" + args.entities.strip("/") if args.entities else "/"
+    table = recording_table(src, prefix)
+    write_table(table, out, fmt)
+    t_end = table.t_ns[-1] / 1e9 if table.t_ns.size else 0.0
+    if not table.complete:
+        print(f"rtsim: partial recording: {table.meta['notes']}; exported what it holds "
+              f"(to t = {t_end:.2f} s)", file=sys.stderr)
+    print(f"exported {len(table.columns)} signals x {table.t_ns.size} rows "
+          f"(t = 0 - {t_end:.2f} s) to {out}")
+    return 0
+
+
+def register(sub) -> None:
+    exp = sub.add_parser(
+        "export", help="a recording's signals as a CSV or Parquet table (one column per "
+                       "signal, on sim_time)",
+        description="Every scalar signal of both processes, one column per signal named "
+                    "<entity>/<series> as the viewer shows it (the series name ends in its "
+                    "unit), on the sim_time index; the run's metadata (scenario, flight-"
+                    "software parameters, commit, run id) in the CSV's '#' lines or the "
+                    "Parquet schema's metadata. A killed run's recording exports what it "
+                    "holds, and says so.")
+    exp.add_argument("recording", help="an .rrd file written by rtsim fly")
+    exp.add_argument("--to", choices=("csv", "parquet"), default=None,
+                     help="format (default: from --out's suffix, else csv)")
+    exp.add_argument("--out", metavar="PATH",
+                     help="file to write (default: the recording's path, .csv or .parquet)")
+    exp.add_argument("--entities", metavar="PREFIX",
+                     help="only the signals under this entity path, e.g. /plant/aero or /fsw")
+    exp.set_defaults(func=cmd_export)
