@@ -41,6 +41,24 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from rt_sim.record import compare              # matplotlib, pyarrow, rerun: here only
+    if len(args.recordings) < 2:
+        raise ValueError("compare: give two recordings or more")
+    if args.plot is None:
+        raise ValueError("compare: --plot PATH (a .png, .pdf or .svg file) is needed")
+    out = Path(args.plot)
+    compare.check_plot_path(out)                  # before reading anything
+    tables = compare.read_runs(args.recordings)
+    labels = compare.run_labels(tables, args.recordings)
+    for tab, label in zip(tables, labels):
+        if not tab.complete:
+            print(f"rtsim: {label}: partial recording: {tab.meta['notes']}", file=sys.stderr)
+    compare.plot_runs(tables, labels, out)
+    print(f"compared {len(tables)} runs ({', '.join(labels)}): {out}")
+    return 0
+
+
 def register(sub) -> None:
     exp = sub.add_parser(
         "export", help="a recording's signals as a CSV or Parquet table (one column per "
@@ -59,3 +77,14 @@ def register(sub) -> None:
     exp.add_argument("--entities", metavar="PREFIX",
                      help="only the signals under this entity path, e.g. /plant/aero or /fsw")
     exp.set_defaults(func=cmd_export)
+
+    cmp = sub.add_parser(
+        "compare", help="flights side by side: the main signals of each recording overlaid",
+        description="The main signals of two or more recordings overlaid, each series named "
+                    "by its run (scenario/steering/commit): q vs its target, q-alpha vs its "
+                    "limits, alpha, gamma, the nozzle, the thrust and mass estimates.")
+    cmp.add_argument("recordings", nargs="+", metavar="RUN.rrd", help="rtsim recordings")
+    cmp.add_argument("--plot", metavar="PATH",
+                     help="write a static picture (.png, .pdf or .svg) for a report or a "
+                          "pull request")
+    cmp.set_defaults(func=cmd_compare)

@@ -1,0 +1,149 @@
+"""``rtsim compare``: flights side by side, from their recordings.
+
+``plot_runs`` draws the main signals of every run overlaid, one colour a run (named by its
+scenario, steering law and commit), for a report or a pull request: q against the targeted q
+at burnout, q-alpha against its limits, alpha and gamma against their commands, the nozzle
+against its stops, and the thrust and mass estimates against the truth. The runs are read
+as tables (rt_sim/record/table.py): the same columns ``rtsim export`` writes.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from rt_sim.record.table import FlightTable, recording_table
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One plot: ``signals`` are (column, role) drawn per run (role: its line style and its
+    legend word), ``references`` the reference-line columns drawn as horizontal lines."""
+
+    title: str
+    signals: tuple[tuple[str, str], ...]
+    references: tuple[str, ...] = ()
+
+
+# the main signals: the Flight tab's views a GNC engineer compares first
+PANELS = (
+    Panel("Dynamic pressure q vs its burnout target (psf)",
+          (("plant/aero/q/qbar_psf", "truth"),),
+          ("plant/aero/q_target/q_desired_psf",)),
+    Panel("q-alpha vs limits (deg psf)", (("plant/aero/qalpha/qalpha_deg_psf", "truth"),),
+          ("plant/aero/qalpha_limits/limit_10000_deg_psf",
+           "plant/aero/qalpha_limits/limit_12000_deg_psf")),
+    Panel("Alpha vs command (deg)", (("plant/aero/alpha/alpha_deg", "truth"),
+                                     ("fsw/alpha/alpha_cmd_deg", "command"))),
+    Panel("Gamma vs command (deg)", (("plant/gamma/gamma_deg", "truth"),
+                                     ("fsw/steering/gamma_cmd_deg", "command"))),
+    Panel("Nozzle pitch, commanded vs actual (deg)",
+          (("plant/nozzle/pitch_deg", "truth"), ("fsw/nozzle_cmd/pitch_cmd_deg", "command")),
+          ("plant/nozzle_limits/stop_+6_deg", "plant/nozzle_limits/stop_-6_deg")),
+    Panel("Vacuum thrust, estimate vs truth (lbf)",
+          (("plant/propulsion/thrust/thrust_vac_lbf", "truth"),
+           ("fsw/estimate/thrust/thrust_est_lbf", "estimate"))),
+    Panel("Mass, estimate vs truth (slug)",
+          (("plant/propulsion/mass/mass_slug", "truth"),
+           ("fsw/estimate/mass/mass_est_slug", "estimate"))),
+    Panel("Estimate errors (%)", (("fsw/estimate/error_pct/thrust_err_pct", "thrust"),
+                                  ("fsw/estimate/error_pct/mass_err_pct", "mass"))),
+)
+STYLE = {"truth": "-", "command": "--", "estimate": "--", "thrust": "-", "mass": ":"}
+
+
+def run_label(table: FlightTable) -> str:
+    """``scenario/steering/commit`` (the commit's first 8 digits, ``+`` if modified)."""
+    m = table.meta
+    commit = m.get("git_commit", "") or "unknown"
+    short = commit.split()[0][:8] + ("+" if "modified" in commit else "")
+    return f"{m.get('scenario') or '?'}/{m.get('steering') or '?'}/{short}"
+
+
+def run_labels(tables: Sequence[FlightTable], paths: Sequence[Path]) -> list[str]:
+    """Each run's label; where two would read the same, the file's name is added."""
+    labels = [run_label(t) for t in tables]
+    return [f"{lab} ({Path(p).name})" if labels.count(lab) > 1 else lab
+            for lab, p in zip(labels, paths)]
+
+
+def read_runs(paths: Sequence[str | Path]) -> list[FlightTable]:
+    """The recordings as tables; any bad one refused (RecordingError, one line) before
+    anything is drawn."""
+    return [recording_table(p) for p in paths]
+
+
+def check_plot_path(out: Path) -> None:
+    if out.suffix.lower() not in PLOT_SUFFIXES:
+        raise ValueError(f"--plot {out}: expected a {', '.join(PLOT_SUFFIXES)} file")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"--plot {out}: directory {parent} does not exist")
+
+
+def save_figure(fig, out: Path) -> Path:
+    """``fig`` to ``out`` (format from its suffix), whole or not at all, and closed."""
+    from rt_sim.studies.plotting import pyplot
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
+    try:
+        fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".").lower())
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+        pyplot().close(fig)
+    return out
+
+
+def plot_runs(tables: Sequence[FlightTable], labels: Sequence[str], out: str | Path) -> Path:
+    """The PANELS of every run overlaid, into ``out`` (.png, .pdf or .svg)."""
+    from rt_sim.studies.plotting import pyplot
+    out = Path(out)
+    check_plot_path(out)
+    plt = pyplot()
+    from matplotlib.lines import Line2D
+    cols = 2
+    rows = (len(PANELS) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(13, 3.1 * rows), sharex=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, panel in zip(axes.flat, PANELS):
+        refs: dict[float, str] = {}
+        roles: dict[str, str] = {}
+        for i, (tab, label) in enumerate(zip(tables, labels)):
+            t = tab.t_ns / 1e9
+            for col, role in panel.signals:
+                v = tab.columns.get(col)
+                if v is None:
+                    continue
+                ok = np.isfinite(v)
+                ax.plot(t[ok], v[ok], STYLE.get(role, "-"), color=colors[i % len(colors)],
+                        lw=1.2, label=f"{label} {role}")
+                roles.setdefault(role, STYLE.get(role, "-"))
+            lines = json.loads(tab.meta.get("reference_lines") or "{}")
+            for ref in panel.references:
+                if ref in lines:
+                    refs.setdefault(lines[ref], ref.rsplit("/", 1)[-1])
+        for value, name in refs.items():
+            ax.axhline(value, color="0.45", lw=0.9, ls=":")
+            ax.annotate(name, (0.0, value), xycoords=("axes fraction", "data"), fontsize=7,
+                        color="0.35", va="bottom")
+        ax.set_title(panel.title, fontsize=10)
+        ax.grid(alpha=0.3)
+        if len(roles) > 1:                         # which line is which; colours: the runs
+            ax.legend([Line2D([], [], color="0.2", ls=ls) for ls in roles.values()],
+                      list(roles), fontsize=7, loc="best")
+    for ax in axes.flat[len(PANELS):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("sim time (s)")
+    fig.suptitle("rtsim compare", fontsize=11, y=0.995)
+    fig.legend([Line2D([], [], color=colors[i % len(colors)], lw=2) for i in range(len(labels))],
+               list(labels), loc="upper center", ncol=min(len(labels), 3), fontsize=9,
+               bbox_to_anchor=(0.5, 0.98))
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return save_figure(fig, out)
