@@ -17,10 +17,21 @@ def cmd_regress(args) -> int:
         print(f"{len(paths)} golden(s) rewritten, {len(regress.GOLDEN_RUNS) - len(paths)} "
               "unchanged")
         return 0
+    plot_dir = Path(args.plot) if args.plot else None
+    if plot_dir is not None:
+        parent = plot_dir.parent if str(plot_dir.parent) else Path(".")
+        if not parent.is_dir() or (plot_dir.exists() and not plot_dir.is_dir()):
+            raise regress.GoldenError(f"--plot {plot_dir}: not a directory, nor one to make "
+                                      f"in an existing {parent}")
     reports = regress.regress(args.set or [], mode=args.mode, only=args.run or None)
     for r in reports:
         for line in r.table():
             print(line)
+    if plot_dir is not None and not all(r.passed for r in reports):
+        from rt_sim.studies.regress_plots import plot_failures   # matplotlib: only here
+        plot_dir.mkdir(exist_ok=True)
+        for path in plot_failures(reports, plot_dir):
+            print(f"picture: {path}")
     failed = sum(not r.passed for r in reports)
     print(f"{len(reports) - failed} passed, {failed} failed")
     return 1 if failed else 0
@@ -41,6 +52,9 @@ def register(sub) -> None:
     reg.add_argument("--run", action="append", metavar="NAME", help="only this golden run")
     reg.add_argument("--update", action="store_true", help="re-bless the goldens (overwrites)")
     reg.add_argument("--reason", help="why the goldens are re-blessed (kept in BLESSINGS.json)")
+    reg.add_argument("--plot", metavar="DIR",
+                     help="for every failing golden, DIR/<golden>.png: the first signal out "
+                          "of tolerance beside its golden, with its tolerance band")
     reg.set_defaults(func=cmd_regress)
 
     rep = sub.add_parser("replay", help="feed a golden's sensor frames to a flight software and "

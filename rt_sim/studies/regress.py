@@ -97,6 +97,18 @@ class Divergence:
     also: tuple[str, ...] = ()                 # other signals out at the same sample
 
 
+@dataclass
+class Curves:
+    """A comparison's inputs: the golden's (t, rows x names) and the flown's, and each
+    signal's (abs, rel) tolerance."""
+    names: tuple[str, ...]
+    t_golden: np.ndarray
+    golden: np.ndarray
+    t_flown: np.ndarray
+    flown: np.ndarray
+    tolerances: dict[str, tuple[float, float]]
+
+
 # what a GNC engineer asks first of a changed flight: the thesis's two numbers
 HEADLINE = (("q_err_psf", "Q_err", "psf"), ("max_qalpha_deg_psf", "max q-alpha", "deg psf"))
 
@@ -120,6 +132,7 @@ class Report:
     n_signals: int
     # (label, unit, golden, flown) of HEADLINE, when both summaries have them
     headline: tuple[tuple[str, str, float, float], ...] = ()
+    curves: "Curves | None" = None        # what was compared, for a picture (regress_plots)
 
     def line(self) -> str:
         if self.passed:
@@ -296,7 +309,9 @@ def _report(name: str, gdir: Path, gold: dict, rec, tol) -> Report:
     summaries (the golden's summary.json)."""
     t_f, m_f = compare_matrix(rec)
     t_g, m_g = gold["compare"]
-    rep = compare(name, t_g, m_g, t_f, m_f, [c[0] for c in COMPARE_SIGNALS], tol)
+    names = [c[0] for c in COMPARE_SIGNALS]
+    rep = compare(name, t_g, m_g, t_f, m_f, names, tol)
+    rep.curves = Curves(tuple(names), t_g, m_g, t_f, m_f, tol)
     try:
         g_sum = json.loads((gdir / "summary.json").read_text())
     except (OSError, ValueError):
