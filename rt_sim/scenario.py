@@ -33,7 +33,11 @@ PLANT_SCHEMA: dict[str, Option] = {
                                "(90: vertical; Sec. 2.3)",
                                check=between(0.0, 180.0, open_ends=True), unit="deg"),
     "propulsion.profile": Option(str, "nominal", "vacuum thrust profile (Sec. 2.2, Appendix A)",
-                                 choices=("nominal", "scaled", "gradient", "sawtooth")),
+                                 choices=("nominal", "scaled", "gradient", "sawtooth", "trace")),
+    "propulsion.trace_file": Option(str, "", "your motor's trace: a CSV of t_s, thrust_vac_lbf "
+                                    "(path from the working directory; rt_sim/plant/"
+                                    "thrust_trace.py)", applies_when=("propulsion.profile",
+                                                                      ("trace",))),
     "propulsion.kburn2": Option(float, 1.0, "thrust scale of the 'scaled' profile (KBURN2, "
                                 "Eq. A.6)", check=greater(0.0),
                                 applies_when=("propulsion.profile", ("scaled",))),
@@ -243,4 +247,7 @@ def load_scenario(ref: str, overrides: list[str] | dict[str, Any] | None = None)
             explicit.add(key)
     checked = validate(SCHEMA, values)
     check_applicable(SCHEMA, checked, explicit)
+    if checked["propulsion.profile"] == "trace":       # the trace read and checked now
+        from rt_sim.plant.thrust_trace import trace_profile
+        trace_profile(checked["propulsion.trace_file"])
     return Scenario(checked["name"], checked, source, frozenset(explicit))

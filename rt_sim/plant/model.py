@@ -14,6 +14,7 @@ from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant import vehicle
 from rt_sim.plant.thrust import burnout_time, disperse_motor, make_profile, perturb_shape
+from rt_sim.plant.thrust_trace import trace_profile
 from rt_sim.plant.wind import (kernel_wind_table, make_wind_table, model_wind_table,
                                wind_direction_unit)
 from rt_sim.scenario import PLANT_SCHEMA, Scenario
@@ -89,8 +90,11 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
 def truth_thrust_table(scn: Scenario) -> np.ndarray:
     """The scenario's motor: its named profile, the shape perturbation, Isp, propellant and dry
     mass (rt_sim/plant/thrust.py)."""
-    tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
-                       gradient_pct=scn["propulsion.gradient_pct"])
+    if scn["propulsion.profile"] == "trace":                  # rt_sim/plant/thrust_trace.py
+        tab = trace_profile(scn["propulsion.trace_file"])
+    else:
+        tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
+                           gradient_pct=scn["propulsion.gradient_pct"])
     if scn["propulsion.shape_pct"] > 0.0:
         tab = perturb_shape(tab, scn["propulsion.shape_pct"] / 100.0,
                             scn["propulsion.shape_tau_s"], scn["propulsion.shape_seed"])
