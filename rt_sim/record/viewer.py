@@ -322,9 +322,10 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     native viewer: until its window is closed).
     """
     from rt_sim.record.blueprint import save_blueprint
+    from rt_sim.record.files import read_recording
     path = Path(recording_path)
-    if not path.is_file():
-        raise ValueError(f"recording {path}: not found")
+    # a missing, empty, truncated or non-Rerun file: one line before any viewer starts
+    read_recording(path, prefix="/meta/")
     files: list = [path]
     if not _has_blueprint(path):
         fd, rbl = tempfile.mkstemp(prefix="rtsim-", suffix=".rbl")

@@ -184,6 +184,9 @@ def test_bad_recordings_are_one_line_and_nothing_is_written(nominal, tmp_path, c
         for fmt in ("csv", "parquet"):
             err = _one_line_error(["export", str(tmp_path / name), "--to", fmt], capsys)
             assert words in err and name in err, err
+        # rtsim view refuses them the same way, before any viewer starts
+        err = _one_line_error(["view", str(tmp_path / name), "--web"], capsys)
+        assert words in err and name in err, err
     # a recording of another program (a golden's, app rtsim-golden)
     err = _one_line_error(["export", str(GOLDEN), "--out", str(tmp_path / "g.csv")], capsys)
     assert "rtsim-golden" in err
