@@ -45,15 +45,16 @@ def cmd_compare(args) -> int:
     from rt_sim.record import compare              # matplotlib, pyarrow, rerun: here only
     if len(args.recordings) < 2:
         raise ValueError("compare: give two recordings or more")
-    if args.plot is None:
-        raise ValueError("compare: --plot PATH (a .png, .pdf or .svg file) is needed")
-    out = Path(args.plot)
-    compare.check_plot_path(out)                  # before reading anything
+    out = Path(args.plot) if args.plot is not None else None
+    if out is not None:
+        compare.check_plot_path(out)              # before reading anything
     tables = compare.read_runs(args.recordings)
     labels = compare.run_labels(tables, args.recordings)
     for tab, label in zip(tables, labels):
         if not tab.complete:
             print(f"rtsim: {label}: partial recording: {tab.meta['notes']}", file=sys.stderr)
+    if out is None:
+        return compare.view_runs(tables, labels, args.web)
     compare.plot_runs(tables, labels, out)
     print(f"compared {len(tables)} runs ({', '.join(labels)}): {out}")
     return 0
@@ -79,12 +80,18 @@ def register(sub) -> None:
     exp.set_defaults(func=cmd_export)
 
     cmp = sub.add_parser(
-        "compare", help="flights side by side: the main signals of each recording overlaid",
-        description="The main signals of two or more recordings overlaid, each series named "
-                    "by its run (scenario/steering/commit): q vs its target, q-alpha vs its "
-                    "limits, alpha, gamma, the nozzle, the thrust and mass estimates.")
+        "compare", help="flights side by side: one viewer with the recordings overlaid, or "
+                        "a picture of their main signals",
+        description="Two or more recordings overlaid, each series named by its run "
+                    "(scenario/steering/commit): in one viewer with the rtsim layout, each "
+                    "run under /run1, /run2, ... in its own shades; or, with --plot, a "
+                    "picture of the main signals (q vs its target, q-alpha vs its limits, "
+                    "alpha, gamma, the nozzle, the thrust and mass estimates).")
     cmp.add_argument("recordings", nargs="+", metavar="RUN.rrd", help="rtsim recordings")
     cmp.add_argument("--plot", metavar="PATH",
                      help="write a static picture (.png, .pdf or .svg) for a report or a "
-                          "pull request")
+                          "pull request), instead of opening a viewer")
+    cmp.add_argument("--web", action="store_true",
+                     help="serve the web viewer on 127.0.0.1 (printed URL) instead of the "
+                          "native one")
     cmp.set_defaults(func=cmd_compare)

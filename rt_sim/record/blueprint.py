@@ -152,3 +152,37 @@ def save_blueprint(path: str | Path, linked: bool = True) -> Path:
 
 def send_blueprint(rec: rr.RecordingStream, linked: bool = True) -> None:
     rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+
+
+def overlay_blueprint(prefixes, linked: bool = False) -> rrb.Blueprint:
+    """The rtsim layout for several flights overlaid (``rtsim compare``): ``overlay_tabs``."""
+    return rrb.Blueprint(
+        rrb.Tabs(*overlay_tabs(prefixes, linked), active_tab=0),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="sim_time", state="collapsed"),
+        auto_views=False,
+    )
+
+
+def overlay_tabs(prefixes, linked: bool = False) -> list[rrb.Grid]:
+    """Every time-series view of the Flight, Steering and Vehicle tabs (and Link,
+    ``linked``), holding the same entities of each run under its prefix (``/run1``,
+    ``/run2``, ...); the 3D view gives its place to the list of runs (``/runs``); a last tab
+    holds each run's metadata."""
+    def expand(view):
+        if isinstance(view, rrb.TimeSeriesView):
+            return _ts(view.name, *[f"{p}{e}" for e in view.contents for p in prefixes])
+        if isinstance(view, rrb.Spatial3DView):
+            return rrb.TextDocumentView(name="Runs compared", origin="/runs")
+        return None                                  # the phase log: one per run, left out
+
+    tabs = [flight_tab(linked), steering_tab(), vehicle_tab()] + ([link_tab()] if linked else [])
+    grids = []
+    for tab in tabs:
+        views = [v for v in (expand(v) for v in tab.contents) if v is not None]
+        grids.append(rrb.Grid(*views, grid_columns=4 if len(views) > 3 else 3, name=tab.name))
+    meta = [rrb.TextDocumentView(name=f"Run {p.strip('/')}", origin=f"{p}/meta/run")
+            for p in prefixes]
+    grids.append(rrb.Grid(*meta, grid_columns=min(3, len(meta)), name="Runs"))
+    return grids

@@ -147,3 +147,121 @@ def plot_runs(tables: Sequence[FlightTable], labels: Sequence[str], out: str | P
                bbox_to_anchor=(0.5, 0.98))
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     return save_figure(fig, out)
+
+
+# ---- one viewer, the flights overlaid -------------------------------------------------------------
+
+# a family of shades per run (run 1 blues, run 2 oranges, run 3 greens, run 4 purples): the
+# series of one run read as one flight, the runs apart
+RUN_PALETTES = (
+    ((31, 119, 180), (107, 174, 214), (8, 69, 148), (158, 202, 225)),
+    ((255, 127, 14), (253, 174, 107), (217, 72, 1), (253, 208, 162)),
+    ((44, 160, 44), (116, 196, 118), (0, 109, 44), (161, 217, 155)),
+    ((148, 103, 189), (188, 189, 220), (84, 39, 143), (218, 218, 235)),
+)
+REFERENCE_COLOR = (150, 150, 150)
+
+
+def run_prefix(i: int) -> str:
+    return f"/run{i + 1}"
+
+
+def write_overlay(tables: Sequence[FlightTable], labels: Sequence[str], out: Path) -> Path:
+    """One recording (app ``rtsim``) with every run's signals under its ``run_prefix``, each
+    series named ``<series> <run label>`` in its run's shades, the reference lines of each
+    run, the runs' metadata, and the overlay blueprint (blueprint.overlay_blueprint)."""
+    import uuid
+
+    import rerun as rr
+
+    from links.rr_log import send_rows
+    from rt_sim.record.blueprint import overlay_blueprint
+    from rt_sim.record.table import APP_ID, FRAME_NS, SIGNAL_GROUPS
+    points = {g.entity for g in SIGNAL_GROUPS if g.points}
+    linked = any(any(e.startswith("/link/") for e in t.entity.values()) and
+                 t.meta.get("mode") in ("realtime", "lockstep") for t in tables)
+    prefixes = [run_prefix(i) for i in range(len(tables))]
+    rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4().hex)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
+    rec.set_sinks(rr.FileSink(str(tmp)))
+    try:
+        rec.send_blueprint(overlay_blueprint(prefixes, linked), make_active=True,
+                           make_default=True)
+        rec.log("/runs", rr.TextDocument("\n".join(
+            f"- **{p.strip('/')}**: {lab} (`{t.meta.get('source', '')}`)"
+            for p, lab, t in zip(prefixes, labels, tables)),
+            media_type=rr.MediaType.MARKDOWN), static=True)
+        for i, (tab, label, prefix) in enumerate(zip(tables, labels, prefixes)):
+            shades = RUN_PALETTES[i % len(RUN_PALETTES)]
+            by_entity: dict[str, list[str]] = {}
+            for name, ent in tab.entity.items():
+                by_entity.setdefault(ent, []).append(name)
+            frames = np.round(tab.t_ns / FRAME_NS).astype(np.int64)
+            for ent, names in by_entity.items():
+                block = np.column_stack([tab.columns[n] for n in names])
+                rows = np.isfinite(block).any(axis=1)
+                if not rows.any():
+                    continue
+                series = [f"{tab.series[n]} {label}" for n in names]
+                colors = [list(shades[j % len(shades)]) for j in range(len(names))]
+                kind = rr.SeriesPoints if ent in points else rr.SeriesLines
+                rec.log(f"{prefix}{ent}", kind(names=series, colors=colors), static=True)
+                send_rows(rec, f"{prefix}{ent}", frames[rows], tab.t_ns[rows], block[rows])
+            _log_references(rec, prefix, tab, label)
+            rec.log(f"{prefix}/meta/run", rr.TextDocument(
+                "\n".join(f"- **{k}**: `{tab.meta.get(k, '')}`" for k in
+                          ("source", "scenario", "steering", "git_commit", "run_id", "mode",
+                           "complete", "notes")), media_type=rr.MediaType.MARKDOWN),
+                static=True)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
+
+
+def _log_references(rec, prefix: str, tab: FlightTable, label: str) -> None:
+    """Each run's reference lines (limits, targeted q, stops) over its flight, in grey."""
+    import rerun as rr
+
+    from links.rr_log import send_rows
+    lines = json.loads(tab.meta.get("reference_lines") or "{}")
+    by_entity: dict[str, list[tuple[str, float]]] = {}
+    for col, value in lines.items():
+        ent, name = col.rsplit("/", 1)
+        by_entity.setdefault("/" + ent, []).append((name, value))
+    if not tab.t_ns.size:
+        return
+    t = np.array([tab.t_ns[0], tab.t_ns[-1]], dtype=np.int64)
+    for ent, pairs in by_entity.items():
+        rec.log(f"{prefix}{ent}", rr.SeriesLines(
+            names=[f"{n} {label}" for n, _v in pairs],
+            colors=[list(REFERENCE_COLOR)] * len(pairs), widths=[1.0] * len(pairs)),
+            static=True)
+        send_rows(rec, f"{prefix}{ent}", np.round(t / 1e7).astype(np.int64), t,
+                  np.tile([v for _n, v in pairs], (2, 1)))
+
+
+def view_runs(tables: Sequence[FlightTable], labels: Sequence[str], web: bool, *,
+              duration_s: float | None = None, announce=print) -> int:
+    """``rtsim compare A.rrd B.rrd [--web]``: the overlay (``write_overlay``) in one viewer,
+    served until Ctrl-C; the overlay file is removed when the viewer stops."""
+    import tempfile
+
+    from rt_sim.record.viewer import start_viewer
+    fd, name = tempfile.mkstemp(prefix="rtsim-compare-", suffix=".rrd")
+    os.close(fd)
+    path = Path(name)
+    try:
+        write_overlay(tables, labels, path)
+        viewer = start_viewer("web" if web else "spawn", (path,))
+    except BaseException:
+        path.unlink(missing_ok=True)
+        raise
+    viewer.temp_files.append(path)
+    announce(f"{viewer.describe()}  ({len(tables)} runs: "
+             + ", ".join(f"{run_prefix(i).strip('/')} {lab}" for i, lab in enumerate(labels))
+             + "; Ctrl-C to stop)")
+    viewer.wait_until_interrupted(duration_s)
+    return 0

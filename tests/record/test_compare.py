@@ -63,3 +63,36 @@ def test_compare_refuses_bad_input_and_draws_nothing(two_runs, tmp_path, capsys)
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err, err
     assert sorted(os.listdir(tmp_path)) == before
+
+
+def test_the_overlay_holds_every_run_under_its_prefix(two_runs, tmp_path):
+    """The recording ``rtsim compare`` opens: each run's signals under /runN, named by its
+    run, values as recorded; every entity the overlay layout names is there (the
+    logarithmic run has no predictive updates: those views hold the predictive run only)."""
+    from rt_sim.record import compare
+    from rt_sim.record.blueprint import overlay_tabs
+    from rt_sim.record.files import read_recording
+    from rt_sim.record.recording import read_scalars
+    pred, log = two_runs
+    tables = compare.read_runs([pred, log])
+    labels = compare.run_labels(tables, [pred, log])
+    out = compare.write_overlay(tables, labels, tmp_path / "overlay.rrd")
+    got = read_recording(out, app_id="rtsim")
+    assert got.series["/run1/plant/aero/q"][0].startswith("qbar_psf nominal/predictive/")
+    assert got.series["/run2/plant/aero/q"][0].startswith("qbar_psf nominal/logarithmic/")
+    for prefix, src in (("/run1", pred), ("/run2", log)):
+        t, q = read_scalars(src, "/plant/aero/q")["/plant/aero/q"]
+        t2, q2 = got.scalars[f"{prefix}/plant/aero/q"]
+        assert np.array_equal(q2, q) and np.allclose(t2 * 1e-9, t, rtol=0, atol=1e-12)
+    named = set()
+    for grid in overlay_tabs(["/run1", "/run2"]):
+        for view in grid.contents:
+            contents = getattr(view, "contents", None)
+            if isinstance(contents, (list, tuple)):           # a time series' entities
+                named.update(str(c) for c in contents)
+            if str(getattr(view, "origin", "/")) != "/":
+                named.add(str(view.origin))
+    present = set(got.scalars) | set(got.texts) | {"/runs"}
+    missing = {e for e in named - present if not e.startswith("/run2/fsw/predictive/")}
+    assert not missing, sorted(missing)
+    assert any(e.startswith("/run2/") for e in named) and "/runs" in named
