@@ -55,16 +55,18 @@ def playwright(require):
     return pw
 
 
-def colour_cells(png: bytes, rows: int = 3, cols: int = 4) -> np.ndarray:
-    """(rows, cols): pixels in each grid cell close to a series colour."""
+def colour_cells(png: bytes, rows: int = 3, cols: int = 4, palette=None) -> np.ndarray:
+    """(rows, cols): pixels in each grid cell close to a series colour (of ``palette``;
+    default: the series colours and the 3D path's)."""
     import io
 
     from PIL import Image
     img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int32)
     h, w, _ = img.shape
     top, bottom = int(0.08 * h), int(0.96 * h)          # below the tab bar, above the time bar
-    # series colours and the 3D path's
-    palette = np.array(TRUTH_COLORS[:2] + FSW_COLORS[:2] + LINK_COLORS[:2] + (PATH_COLOR,))
+    if palette is None:
+        palette = TRUTH_COLORS[:2] + FSW_COLORS[:2] + LINK_COLORS[:2] + (PATH_COLOR,)
+    palette = np.array(palette)
     dist = np.abs(img[:, :, None, :] - palette[None, None, :, :]).sum(-1).min(-1)
     hits = dist < 40
     counts = np.zeros((rows, cols), dtype=int)
@@ -380,3 +382,44 @@ def test_finished_realtime_recording_loads_whole_in_rtsim_view(live_flight, play
         if browser is not None:
             browser.close()
         _end_by_pid(p)
+
+
+# ---- rtsim compare: two flights in one viewer ----------------------------------------------------
+
+def test_compare_opens_both_flights_on_every_view(flight, tmp_path, playwright):
+    """`rtsim compare PRED.rrd LOG.rrd --web`: a predictive and a logarithmic nominal flight
+    in one viewer; every time-series view of the Flight tab holds both runs, the first in
+    blues, the second in oranges (rt_sim/record/compare.py RUN_PALETTES; where the two
+    flights agree the second's line covers the first's and its legend entry still shows)."""
+    from rt_sim.record.compare import RUN_PALETTES
+    pred = record_flight(flight("nominal"), tmp_path / "pred.rrd")
+    log = record_flight(flight("nominal", "fsw.steering=logarithmic"), tmp_path / "log.rrd")
+    p, lines = _rtsim(["compare", str(pred), str(log), "--web"])
+    browser = None
+    both = None
+    try:
+        _t, m = _wait_line(p, lines, r"web viewer: (http://127\.0\.0\.1:\d+/\?url=\S+)", 90)
+        assert "run1 nominal/predictive/" in m.string and "run2 nominal/logarithmic/" in m.string
+        browser = Browser(playwright, VIEWPORT)
+        browser.open(m.group(1))
+        t_end = time.monotonic() + WAIT_S
+        while time.monotonic() < t_end:
+            time.sleep(3.0)
+            png = browser.page.screenshot()
+            runs = [colour_cells(png, palette=RUN_PALETTES[i][:3]) for i in (0, 1)]
+            both = np.minimum(*runs)
+            both[0, 1] = 10**6                 # the list of runs, where the 3D view was
+            if np.all(both > 25):
+                break
+        target = ROOT / "docs" / "screenshot-compare.png" if os.environ.get(
+            "RTSIM_UPDATE_SCREENSHOT") else tmp_path / "compare.png"
+        target.write_bytes(png)
+        outside = list(browser.outside)
+    finally:
+        if browser is not None:
+            browser.close()
+        _end_by_pid(p)
+    assert both is not None
+    print(f"pixels of the rarer run per Flight-tab cell:\n{both}")
+    assert np.all(both > 25), f"views without both runs (pixels of the rarer run per cell):\n{both}"
+    assert not outside, f"the page tried to leave the machine: {outside}"
