@@ -30,7 +30,7 @@ def cmd_export(args) -> int:
     if out.resolve() == src.resolve():
         raise ValueError(f"--out {out}: that is the recording itself")
     prefix = "/" + args.entities.strip("/") if args.entities else "/"
-    table = recording_table(src, prefix)
+    table = recording_table(src, prefix, salvage=args.salvage)
     write_table(table, out, fmt)
     t_end = table.t_ns[-1] / 1e9 if table.t_ns.size else 0.0
     if not table.complete:
@@ -77,6 +77,9 @@ def register(sub) -> None:
                      help="file to write (default: the recording's path, .csv or .parquet)")
     exp.add_argument("--entities", metavar="PREFIX",
                      help="only the signals under this entity path, e.g. /plant/aero or /fsw")
+    exp.add_argument("--salvage", action="store_true",
+                     help="a file cut short inside a message (a run killed while writing, a "
+                          "copy cut short): export what precedes the cut")
     exp.set_defaults(func=cmd_export)
 
     cmp = sub.add_parser(

@@ -111,6 +111,10 @@ class RecordingError(ValueError):
     """A recording that cannot be used: ``str()`` is the one line for the user (exit 2)."""
 
 
+class TruncatedRecording(RecordingError):
+    """A file cut short inside a message (``salvage_recording`` reads what precedes it)."""
+
+
 @dataclass
 class Recording:
     """What an .rrd file holds, as ``read_recording`` found it.
@@ -137,8 +141,8 @@ def _reader_error(path: Path, exc: Exception) -> RecordingError:
         return RecordingError(f"recording {path}: empty or too small to be a recording")
     m = re.search(r"start (\d+), length (\d+)\) exceeds file size \((\d+)\)", msg)
     if m:
-        return RecordingError(f"recording {path}: truncated (a message at byte {m[1]} runs "
-                              f"past the end of the file, {m[3]} bytes)")
+        return TruncatedRecording(f"recording {path}: truncated (a message at byte {m[1]} "
+                                  f"runs past the end of the file, {m[3]} bytes)")
     return RecordingError(f"recording {path}: cannot be read "
                           f"({msg.removeprefix(f'Failed to read RRD file at {path}: ')[:160]})")
 
@@ -200,3 +204,22 @@ def read_recording(path: str | Path, prefix: str = "/", app_id: str | None = Non
         order = np.argsort(t, kind="stable")
         out.scalars[ent] = (t[order], v[order])
     return out
+
+
+def salvage_recording(path: str | Path, prefix: str = "/", app_id: str | None = None) -> Recording:
+    """``read_recording`` of what precedes the cut of a truncated file: ``rerun rrd merge
+    --continue-on-error`` copies the whole messages into a temporary file, read in its place
+    (``has_footer`` False: the file as it was had none)."""
+    import tempfile
+    path = Path(path)
+    with tempfile.TemporaryDirectory(prefix="rtsim-salvage-") as tmp:
+        whole = Path(tmp) / path.name
+        try:
+            merge_recordings([path], whole)
+        except RuntimeError as exc:
+            raise RecordingError(f"recording {path}: truncated, and nothing could be "
+                                 f"salvaged ({str(exc).splitlines()[0][:120]})") from None
+        got = read_recording(whole, prefix, app_id)
+    got.path = path
+    got.has_footer = False
+    return got

@@ -36,13 +36,13 @@ import numpy as np
 import pyarrow as pa
 
 from flight_sw.recorder import FSW_GROUPS, PRED_GROUPS, update_row
-from links.rr_log import ns_of
-from rt_sim.record.files import RecordingError, read_recording
+from links.rr_log import QALPHA_LIMITS_ENTITY, ns_of
+from rt_sim.record.files import (Recording, RecordingError, TruncatedRecording, read_recording,
+                                 salvage_recording)
 from rt_sim.record.recording import (DEADLINE_ENTITY, ERROR_GROUP, LINK_GROUPS, LINK_SOURCES,
                                      NOZZLE_LIMITS_ENTITY, PLANT_GROUPS, Q_TARGET_ENTITY,
                                      TRUTH_SOURCES, estimate_errors, fsw_part_path,
                                      fsw_params_text, timing_block)
-from links.rr_log import QALPHA_LIMITS_ENTITY
 
 APP_ID = "rtsim"
 INDEX_COLUMNS = ("frame", "sim_time_s")
@@ -53,6 +53,7 @@ REFERENCE_ENTITIES = (QALPHA_LIMITS_ENTITY, Q_TARGET_ENTITY, NOZZLE_LIMITS_ENTIT
 # the groups a flight is recorded with, in the table's column order
 SIGNAL_GROUPS = (*PLANT_GROUPS, *LINK_GROUPS, *FSW_GROUPS, ERROR_GROUP, *PRED_GROUPS)
 _ENTITY_ORDER = {g.entity: i for i, g in enumerate(SIGNAL_GROUPS)}
+_SERIES = {g.entity: g.series for g in SIGNAL_GROUPS}
 # the metadata every table carries (empty when its source does not know one)
 META_KEYS = ("source", "complete", "notes", "run_id", "recording_id", "mode", "git_commit",
              "scenario", "steering", "started", "host", "scenario_toml", "fsw_params",
@@ -216,35 +217,52 @@ def _scenario_fields(toml_text: str) -> tuple[str, str]:
     return str(table.get("name", "")), str(table.get("fsw", {}).get("steering", ""))
 
 
-def recording_table(path: str | Path, prefix: str = "/") -> FlightTable:
+def _read(path: Path, salvage: bool) -> tuple[Recording, bool]:
+    """(the recording, whether it was cut short and salvaged)."""
+    try:
+        return read_recording(path, "/", app_id=APP_ID), False
+    except TruncatedRecording as exc:
+        if not salvage:
+            raise TruncatedRecording(f"{exc}; --salvage reads what precedes the cut") from None
+        return salvage_recording(path, "/", app_id=APP_ID), True
+
+
+def recording_table(path: str | Path, prefix: str = "/", salvage: bool = False) -> FlightTable:
     """The table of an rtsim recording: every scalar signal under ``prefix`` of both
     processes, and the run's metadata.
 
     A killed run is exported as far as it got: its file without a footer, and the flight
-    software's part (``<stem>.fsw.rrd``) still beside it, unmerged, read too. What is missing
-    is said in ``meta["notes"]`` and ``meta["complete"]`` is "false". Bad input: a
+    software's part (``<stem>.fsw.rrd``) still beside it, unmerged, read too (salvaged if its
+    process was killed inside a message, as the plant's merge would). A file cut inside a
+    message is refused unless ``salvage``: then what precedes the cut. What is missing is
+    said in ``meta["notes"]`` and ``meta["complete"]`` is "false". Bad input: a
     ``RecordingError`` (one line)."""
     path = Path(path)
-    main = read_recording(path, "/", app_id=APP_ID)
+    main, cut = _read(path, salvage)
     parts = [main]
-    notes = []
+    notes = [f"{path.name} is cut short (what precedes the cut was read)"] if cut else []
     part = fsw_part_path(path)
     if part.is_file():
-        got = read_recording(part, "/", app_id=APP_ID)
+        got, part_cut = _read(part, True)
         if got.recording_id != main.recording_id:
             raise RecordingError(f"recording {part}: of recording {got.recording_id}, not "
                                  f"{main.recording_id} ({path}'s)")
         parts.append(got)
-        notes.append(f"the flight software's part {part.name} was never merged (read too)")
-    if not main.has_footer:
+        notes.append(f"the flight software's part {part.name} was never merged (read too"
+                     f"{', cut short' if part_cut else ''})")
+    if not main.has_footer and not cut:
         notes.append(f"{path.name} has no footer (its process did not close it)")
     if "/meta/summary" not in main.texts:
         notes.append("no flight summary recorded (the flight did not finish recording)")
     signals, refs = [], []
     for rec in parts:
         for ent, (t, vals) in rec.scalars.items():
+            # the file's own names; a file cut short may hold the rows but not the static
+            # names (sent later), then the recorder's
             names = rec.series.get(ent) or next((p.series[ent] for p in parts
                                                  if ent in p.series), None)
+            if names is None and ent in _SERIES:
+                names = _SERIES[ent]
             if names is None or len(names) != vals.shape[1]:
                 names = tuple(f"{ent.rsplit('/', 1)[-1]}_{j}" for j in range(vals.shape[1]))
             if ent in REFERENCE_ENTITIES:

@@ -212,3 +212,26 @@ def test_a_failed_write_leaves_nothing_behind(nominal, tmp_path, monkeypatch):
         write_table(table, out, "parquet")
     assert out.read_bytes() == b"the previous export"
     assert sorted(os.listdir(tmp_path)) == ["x.parquet"]
+
+
+def test_salvage_exports_what_precedes_the_cut(nominal, tmp_path, capsys):
+    """A file cut inside a message: refused, naming --salvage; with it, the whole messages
+    before the cut, each signal in it equal to the flight's, and the cut said."""
+    rec, rrd = nominal
+    data = rrd.read_bytes()
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    err = _one_line_error(["export", str(cut)], capsys)
+    assert "truncated" in err and "--salvage" in err
+    assert not (tmp_path / "cut.csv").exists()
+    assert main(["export", str(cut), "--salvage"]) == 0
+    assert "cut short" in capsys.readouterr().err
+    got = read_csv(tmp_path / "cut.csv")
+    want = flight_table(rec)
+    names = got.column_names[2:]
+    assert 10 <= len(names) < len(want.columns)              # some signals, not all
+    t_ns = np.round(got.column("sim_time_s").to_numpy() * 1e9).astype(np.int64)
+    at = np.searchsorted(want.t_ns, t_ns)
+    assert np.array_equal(want.t_ns[at], t_ns)
+    for name in names:
+        assert np.array_equal(_col(got, name), want.columns[name][at], equal_nan=True), name
