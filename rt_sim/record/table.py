@@ -43,6 +43,7 @@ from rt_sim.record.recording import (DEADLINE_ENTITY, ERROR_GROUP, LINK_GROUPS, 
                                      NOZZLE_LIMITS_ENTITY, PLANT_GROUPS, Q_TARGET_ENTITY,
                                      TRUTH_SOURCES, estimate_errors, fsw_part_path,
                                      fsw_params_text, timing_block)
+from rt_sim.record.names import column_name, unit_of
 
 APP_ID = "rtsim"
 INDEX_COLUMNS = ("frame", "sim_time_s")
@@ -58,26 +59,6 @@ _SERIES = {g.entity: g.series for g in SIGNAL_GROUPS}
 META_KEYS = ("source", "complete", "notes", "run_id", "recording_id", "mode", "git_commit",
              "scenario", "steering", "started", "host", "scenario_toml", "fsw_params",
              "versions", "summary", "reference_lines")
-
-# series-name endings and the unit they name (longest first)
-_UNITS = (("_deg_psf", "deg psf"), ("_slug_ft3", "slug/ft^3"), ("_deg", "deg"),
-          ("_dps", "deg/s"), ("_rps", "rad/s"), ("_rad", "rad"), ("_fps", "ft/s"),
-          ("_ft", "ft"), ("_psf", "psf"), ("_slug", "slug"), ("_lbf", "lbf"), ("_us", "us"),
-          ("_pct", "%"), ("_s", "s"))
-
-
-def column_name(entity: str, series: str) -> str:
-    """THE column name of a signal: its entity path (no leading slash) and series name."""
-    return f"{entity.strip('/')}/{series}"
-
-
-def unit_of(series: str) -> str:
-    """The unit a series name ends in (``qalpha_deg_psf`` -> ``deg psf``; ``mach``: "")."""
-    for suffix, unit in _UNITS:
-        if series.endswith(suffix):
-            return unit
-    return ""
-
 
 @dataclass
 class FlightTable:

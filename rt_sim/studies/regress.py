@@ -37,6 +37,7 @@ from links.wire import Decoder, MsgType
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
+from rt_sim.record import names
 from rt_sim.provenance import git_commit
 from rt_sim.run.clock import NoClock
 from rt_sim.run.flight import fly_batch
@@ -115,12 +116,7 @@ HEADLINE = (("q_err_psf", "Q_err", "psf"), ("max_qalpha_deg_psf", "max q-alpha",
 
 def unit_of(signal: str) -> str:
     """The unit a compared signal's name ends in (``qalpha_deg_psf`` -> ``deg psf``)."""
-    for suffix, unit in (("_deg_psf", "deg psf"), ("_deg", "deg"), ("_ft", "ft"),
-                         ("_fps", "ft/s"), ("_psf", "psf"), ("_slug", "slug"),
-                         ("_lbf", "lbf")):
-        if signal.endswith(suffix):
-            return unit
-    return ""
+    return names.unit_of(signal)
 
 
 @dataclass
