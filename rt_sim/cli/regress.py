@@ -32,6 +32,12 @@ def cmd_regress(args) -> int:
         plot_dir.mkdir(exist_ok=True)
         for path in plot_failures(reports, plot_dir):
             print(f"picture: {path}")
+    if args.view:
+        if all(r.passed for r in reports):
+            print("--view: nothing failed, no viewer")
+        else:
+            from rt_sim.studies.regress_view import view_failures   # rerun: only here
+            view_failures(reports, args.web)
     failed = sum(not r.passed for r in reports)
     print(f"{len(reports) - failed} passed, {failed} failed")
     return 1 if failed else 0
@@ -55,6 +61,11 @@ def register(sub) -> None:
     reg.add_argument("--plot", metavar="DIR",
                      help="for every failing golden, DIR/<golden>.png: the first signal out "
                           "of tolerance beside its golden, with its tolerance band")
+    reg.add_argument("--view", action="store_true",
+                     help="open every failing golden in one viewer beside the flight that "
+                          "failed, on its first signal out of tolerance, its band drawn")
+    reg.add_argument("--web", action="store_true",
+                     help="with --view: the web viewer on 127.0.0.1 (printed URL)")
     reg.set_defaults(func=cmd_regress)
 
     rep = sub.add_parser("replay", help="feed a golden's sensor frames to a flight software and "

@@ -37,3 +37,40 @@ def test_a_passing_run_draws_nothing_and_a_bad_dir_is_refused(tmp_path, capsys):
     assert main(["regress", "--plot", str(tmp_path / "no" / "such")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--plot" in err
+
+
+def test_view_holds_each_failing_signal_beside_its_golden_and_band(tmp_path):
+    """What ``rtsim regress --view`` opens: per compared signal the golden, the flown signal
+    and the band's edges (golden -+ its tolerance), the deviation with the band about zero;
+    the tab opens on the first signal out of tolerance."""
+    import rerun.blueprint as rrb
+
+    from rt_sim.record.files import read_recording
+    from rt_sim.studies import regress
+    from rt_sim.studies.regress_plots import band
+    from rt_sim.studies.regress_view import failing_order, failures_blueprint, write_failures
+    (rep,) = regress.regress(["fsw.nsteer=12"], mode="batch", only=["nominal-predictive"])
+    out = write_failures([rep], tmp_path / "failures.rrd")
+    got = read_recording(out, app_id="rtsim")
+    c = rep.curves
+    for j, sig in enumerate(c.names):
+        t, v = got.scalars[f"/nominal-predictive/{sig}"]
+        assert got.series[f"/nominal-predictive/{sig}"] == ("golden", "flown", "golden - tol",
+                                                             "golden + tol")
+        g = c.golden[:, j]
+        half = band(g, c.tolerances[sig])
+        assert np.array_equal(v[:, 0], g, equal_nan=True)
+        assert np.array_equal(v[:, 2], g - half, equal_nan=True)
+        assert np.array_equal(v[:, 3], g + half, equal_nan=True)
+        _t, dev = got.scalars[f"/nominal-predictive/{sig}/deviation"]
+        assert np.allclose(dev[:, 0], v[:, 1] - g, equal_nan=True)
+    assert "FAIL nominal-predictive" in got.texts["/nominal-predictive/report"]
+    order = failing_order(rep)
+    assert order[0] == rep.first.signal and order[1] == rep.worst.signal
+    assert sorted(order) == sorted(c.names)
+    # the first view of the tab is the first signal out of tolerance
+    bp = failures_blueprint([rep])
+    tab = bp.root_container.contents[0]
+    first = tab.contents[0].contents[0].contents[0]
+    assert isinstance(first, rrb.TimeSeriesView)
+    assert list(map(str, first.contents)) == [f"/nominal-predictive/{rep.first.signal}"]
