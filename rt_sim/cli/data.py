@@ -92,7 +92,7 @@ def register(sub) -> None:
                     "alpha, gamma, the nozzle, the thrust and mass estimates).")
     cmp.add_argument("recordings", nargs="+", metavar="RUN.rrd", help="rtsim recordings")
     cmp.add_argument("--plot", metavar="PATH",
-                     help="write a static picture (.png, .pdf or .svg) for a report or a "
+                     help="write a static picture (.png, .pdf or .svg, for a report or a "
                           "pull request), instead of opening a viewer")
     cmp.add_argument("--web", action="store_true",
                      help="serve the web viewer on 127.0.0.1 (printed URL) instead of the "

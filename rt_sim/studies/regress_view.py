@@ -22,6 +22,7 @@ GOLDEN_COLOR = (230, 230, 230)
 FLOWN_COLOR = (214, 39, 40)
 BAND_COLOR = (120, 200, 100)
 NS = 1_000_000_000
+SERIES = ("golden - tol", "golden + tol", "golden", "flown")      # each signal's series
 
 
 def _entity(rep: Report, signal: str) -> str:
@@ -56,11 +57,12 @@ def write_failures(reports: Sequence[Report], out: Path) -> Path:
                 f = np.interp(c.t_golden, c.t_flown, c.flown[:, j], left=np.nan, right=np.nan)
                 half = band(g, c.tolerances[sig])
                 ent = _entity(rep, sig)
+                # the band first, so the golden is drawn over it and the flown over both
                 rec.log(ent, rr.SeriesLines(
-                    names=["golden", "flown", "golden - tol", "golden + tol"],
-                    colors=[GOLDEN_COLOR, FLOWN_COLOR, BAND_COLOR, BAND_COLOR],
-                    widths=[2.0, 1.5, 1.0, 1.0]), static=True)
-                send_rows(rec, ent, frames, t_ns, np.column_stack([g, f, g - half, g + half]))
+                    names=list(SERIES),
+                    colors=[BAND_COLOR, BAND_COLOR, GOLDEN_COLOR, FLOWN_COLOR],
+                    widths=[1.0, 1.0, 2.0, 1.5]), static=True)
+                send_rows(rec, ent, frames, t_ns, np.column_stack([g - half, g + half, g, f]))
                 rec.log(f"{ent}/deviation", rr.SeriesLines(
                     names=["flown - golden", "-tol", "+tol"],
                     colors=[FLOWN_COLOR, BAND_COLOR, BAND_COLOR]), static=True)

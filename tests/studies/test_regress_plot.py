@@ -53,17 +53,19 @@ def test_view_holds_each_failing_signal_beside_its_golden_and_band(tmp_path):
     out = write_failures([rep], tmp_path / "failures.rrd")
     got = read_recording(out, app_id="rtsim")
     c = rep.curves
+    moved = {rep.first.signal, rep.worst.signal, *rep.first.also}
     for j, sig in enumerate(c.names):
         t, v = got.scalars[f"/nominal-predictive/{sig}"]
-        assert got.series[f"/nominal-predictive/{sig}"] == ("golden", "flown", "golden - tol",
-                                                             "golden + tol")
+        assert got.series[f"/nominal-predictive/{sig}"] == ("golden - tol", "golden + tol",
+                                                             "golden", "flown")
         g = c.golden[:, j]
         half = band(g, c.tolerances[sig])
-        assert np.array_equal(v[:, 0], g, equal_nan=True)
-        assert np.array_equal(v[:, 2], g - half, equal_nan=True)
-        assert np.array_equal(v[:, 3], g + half, equal_nan=True)
+        assert np.array_equal(v[:, 2], g, equal_nan=True)
+        assert np.array_equal(v[:, 0], g - half, equal_nan=True)
+        assert np.array_equal(v[:, 1], g + half, equal_nan=True)
         _t, dev = got.scalars[f"/nominal-predictive/{sig}/deviation"]
-        assert np.allclose(dev[:, 0], v[:, 1] - g, equal_nan=True)
+        assert np.allclose(dev[:, 0], v[:, 3] - g, equal_nan=True)
+        assert np.count_nonzero(np.abs(dev[:, 0]) > half) > 0 or sig not in moved
     assert "FAIL nominal-predictive" in got.texts["/nominal-predictive/report"]
     order = failing_order(rep)
     assert order[0] == rep.first.signal and order[1] == rep.worst.signal
