@@ -2,7 +2,8 @@
 
 The vocabulary is the recording's: a column is named ``<entity path>/<series>``, the entity
 and series name the viewer shows (``plant/trajectory/alt_ft``, ``fsw/nav/gamma_deg``; the
-series names carry their units, links/rr_log.py), and ``column_name`` is its one definition.
+series names carry their units, links/rr_log.py); ``column_name`` (rt_sim/record/names.py) is
+its one definition.
 Both sources give the same table:
 
 * ``recording_table(path)``: an .rrd read back (``rt_sim.record.files.read_recording``),
