@@ -237,20 +237,27 @@ def recording_table(path: str | Path, prefix: str = "/", salvage: bool = False) 
     if "/meta/summary" not in main.texts:
         notes.append("no flight summary recorded (the flight did not finish recording)")
     signals, refs = [], []
+    held: dict[str, list] = {}                # an entity in both files: its rows joined
     for rec in parts:
         for ent, (t, vals) in rec.scalars.items():
-            # the file's own names; a file cut short may hold the rows but not the static
-            # names (sent later), then the recorder's
-            names = rec.series.get(ent) or next((p.series[ent] for p in parts
-                                                 if ent in p.series), None)
-            if names is None and ent in _SERIES:
-                names = _SERIES[ent]
-            if names is None or len(names) != vals.shape[1]:
-                names = tuple(f"{ent.rsplit('/', 1)[-1]}_{j}" for j in range(vals.shape[1]))
-            if ent in REFERENCE_ENTITIES:
-                refs += [(column_name(ent, nm), v) for nm, v in zip(names, vals[-1])]
-            elif ent.startswith(prefix):
-                signals.append((ent, names, t, vals))
+            held.setdefault(ent, []).append((rec, t, vals))
+    for ent, pieces in held.items():
+        pieces = [p for p in pieces if p[2].shape[1:] == pieces[0][2].shape[1:]]
+        t = np.concatenate([p[1] for p in pieces])
+        vals = np.concatenate([p[2] for p in pieces])
+        order = np.argsort(t, kind="stable")
+        t, vals = t[order], vals[order]
+        # the file's own names; a file cut short may hold the rows but not the static names
+        # (sent later): then the recorder's
+        names = next((p.series[ent] for p in parts if ent in p.series), None)
+        if names is None and ent in _SERIES:
+            names = _SERIES[ent]
+        if names is None or len(names) != vals.shape[1]:
+            names = tuple(f"{ent.rsplit('/', 1)[-1]}_{j}" for j in range(vals.shape[1]))
+        if ent in REFERENCE_ENTITIES:
+            refs += [(column_name(ent, nm), v) for nm, v in zip(names, vals[-1])]
+        elif ent.startswith(prefix):
+            signals.append((ent, names, t, vals))
     if not signals:
         raise RecordingError(f"recording {path}: no scalar signal under {prefix}")
     run = run_fields(main.texts.get("/meta/run", ""))
