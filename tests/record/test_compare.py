@@ -3,6 +3,7 @@ its own colour and named by scenario/steering/commit; bad input refused before d
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from rt_sim.cli.main import main
 from rt_sim.record.recording import record_flight
 
+GOLDEN = Path(__file__).resolve().parents[2] / "recordings/golden/nominal-predictive/run.rrd"
 # matplotlib's first two cycle colours: run 1 and run 2
 C0, C1 = (0x1F, 0x77, 0xB4), (0xFF, 0x7F, 0x0E)
 
@@ -58,7 +60,9 @@ def test_compare_refuses_bad_input_and_draws_nothing(two_runs, tmp_path, capsys)
                         ([str(pred), str(pred), "--plot", str(tmp_path / "x.txt")], ".png"),
                         ([str(pred), "--plot", str(tmp_path / "x.png")], "two recordings"),
                         ([str(pred), str(tmp_path / "nope.rrd"), "--plot",
-                          str(tmp_path / "x.png")], "not found")):
+                          str(tmp_path / "x.png")], "not found"),
+                        ([str(pred), str(GOLDEN), "--plot", str(tmp_path / "x.png")],
+                         "rtsim-golden")):
         assert main(["compare", *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err, err
