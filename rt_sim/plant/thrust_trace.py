@@ -44,6 +44,9 @@ class TraceError(ValueError):
 
 def read_trace(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """(times s, vacuum thrusts lbf) of a trace file, every row checked (module docstring)."""
+    if not str(path):
+        raise TraceError('propulsion.trace_file: needed with propulsion.profile = "trace" '
+                         "(a CSV of t_s, thrust_vac_lbf)")
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -105,6 +105,8 @@ def test_missing_file_and_misplaced_key(tmp_path, capsys):
     assert main(["show", "nominal", *sum((["--set", s] for s in
                                           _trace_sets(tmp_path / "none.csv")), [])]) == 2
     assert "none.csv: not found" in capsys.readouterr().err
+    assert main(["show", "nominal", "--set", "propulsion.profile=trace"]) == 2
+    assert "propulsion.trace_file: needed with" in capsys.readouterr().err
     assert main(["show", "nominal", "--set", f"propulsion.trace_file={tmp_path}/x.csv"]) == 2
     assert 'unless propulsion.profile = "trace"' in capsys.readouterr().err
 
