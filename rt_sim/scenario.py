@@ -36,7 +36,11 @@ PLANT_SCHEMA: dict[str, Option] = {
                                "(90: vertical; Sec. 2.3)",
                                check=between(0.0, 180.0, open_ends=True), unit="deg"),
     "propulsion.profile": Option(str, "nominal", "vacuum thrust profile (Sec. 2.2, Appendix A)",
-                                 choices=("nominal", "scaled", "gradient", "sawtooth")),
+                                 choices=("nominal", "scaled", "gradient", "sawtooth", "trace")),
+    "propulsion.trace_file": Option(str, "", "your motor's trace: a CSV of t_s, thrust_vac_lbf "
+                                    "(path from the working directory; rt_sim/plant/"
+                                    "thrust_trace.py)", applies_when=("propulsion.profile",
+                                                                      ("trace",))),
     "propulsion.kburn2": Option(float, 1.0, "thrust scale of the 'scaled' profile (KBURN2, "
                                 "Eq. A.6)", check=greater(0.0),
                                 applies_when=("propulsion.profile", ("scaled",))),
@@ -68,8 +72,8 @@ PLANT_SCHEMA: dict[str, Option] = {
     "propulsion.hump_pct": Option(float, 0.0, "truth: a mid-web hump, thrust times "
                                   "1 + H sin(pi x), impulse kept", check=between(-20.0, 20.0),
                                   unit="%"),
-    "propulsion.sliver_pct": Option(float, 0.0, "truth: propellant burned in a longer tailoff "
-                                    "instead of the web, % of the load, impulse kept",
+    "propulsion.sliver_pct": Option(float, 0.0, "truth: propellant left unburned at burnout, "
+                                    "% of the load (thrust and mass flow times 1 - it)",
                                     check=between(-5.0, 5.0), unit="%"),
     "mass.dry_scale": Option(float, 1.0, "truth: factor on the dry (burnout) mass",
                              check=between(0.8, 1.2)),
@@ -286,4 +290,7 @@ def load_scenario(ref: str, overrides: list[str] | dict[str, Any] | None = None)
             explicit.add(key)
     checked = validate(SCHEMA, values)
     check_applicable(SCHEMA, checked, explicit)
+    if checked["propulsion.profile"] == "trace":       # the trace read and checked now
+        from rt_sim.plant.thrust_trace import trace_profile
+        trace_profile(checked["propulsion.trace_file"])
     return Scenario(checked["name"], checked, source, frozenset(explicit))

@@ -15,6 +15,7 @@ from rt_sim.plant import kernel as plant
 from rt_sim.plant import vehicle
 from rt_sim.plant.thrust import (burn_rate, burnout_time, disperse_motor, make_profile,
                                  motor_modes, perturb_shape)
+from rt_sim.plant.thrust_trace import trace_profile
 from rt_sim.plant.wind import (kernel_wind_table, make_wind_table, model_wind_table,
                                wind_direction_unit)
 from rt_sim.scenario import PLANT_SCHEMA, Scenario
@@ -88,11 +89,15 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
 
 
 def design_thrust_table(scn: Scenario, burn_rate_scale: float | None = None) -> np.ndarray:
-    """The scenario's motor before its random residual, Isp and masses: the named profile,
-    its low-order modes and its burn rate (``burn_rate_scale``: the scenario's by default).
-    The lot's predicted trace is this at the predicted burn rate (rt_sim/run/mission_load.py)."""
-    tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
-                       gradient_pct=scn["propulsion.gradient_pct"])
+    """The scenario's motor before its random residual, Isp and masses: the named profile (or
+    your trace: rt_sim/plant/thrust_trace.py), its low-order modes and its burn rate
+    (``burn_rate_scale``: the scenario's by default). The lot's predicted trace is this at
+    the predicted burn rate (rt_sim/run/mission_load.py)."""
+    if scn["propulsion.profile"] == "trace":
+        tab = trace_profile(scn["propulsion.trace_file"])
+    else:
+        tab = make_profile(scn["propulsion.profile"], kburn2=scn["propulsion.kburn2"],
+                           gradient_pct=scn["propulsion.gradient_pct"])
     tab = motor_modes(tab, scn["propulsion.progressivity_pct"], scn["propulsion.hump_pct"],
                       scn["propulsion.sliver_pct"])
     return burn_rate(tab, scn["propulsion.burn_rate_scale"] if burn_rate_scale is None

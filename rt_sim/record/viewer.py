@@ -322,10 +322,15 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     native viewer: until its window is closed).
     """
     from rt_sim.record.blueprint import save_blueprint
+    from rt_sim.record.files import read_recording
     path = Path(recording_path)
     if not path.is_file():
         raise ValueError(f"recording {path}: not found")
     files: list = recording_parts(path)
+    if len(files) == 1:
+        # an empty, truncated or non-Rerun file: one line before any viewer starts (a killed
+        # run's parts are opened together as they are)
+        read_recording(path, prefix="/meta/")
     if not _has_blueprint(files[0]):
         fd, rbl = tempfile.mkstemp(prefix="rtsim-", suffix=".rbl")
         os.close(fd)

@@ -37,6 +37,7 @@ from links.wire import Decoder, MsgType
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
+from rt_sim.record import names
 from rt_sim.provenance import git_commit
 from rt_sim.run.clock import NoClock
 from rt_sim.run.flight import fly_batch
@@ -97,18 +98,25 @@ class Divergence:
     also: tuple[str, ...] = ()                 # other signals out at the same sample
 
 
+@dataclass
+class Curves:
+    """A comparison's inputs: the golden's (t, rows x names) and the flown's, and each
+    signal's (abs, rel) tolerance."""
+    names: tuple[str, ...]
+    t_golden: np.ndarray
+    golden: np.ndarray
+    t_flown: np.ndarray
+    flown: np.ndarray
+    tolerances: dict[str, tuple[float, float]]
+
+
 # what a GNC engineer asks first of a changed flight: the thesis's two numbers
 HEADLINE = (("q_err_psf", "Q_err", "psf"), ("max_qalpha_deg_psf", "max q-alpha", "deg psf"))
 
 
 def unit_of(signal: str) -> str:
     """The unit a compared signal's name ends in (``qalpha_deg_psf`` -> ``deg psf``)."""
-    for suffix, unit in (("_deg_psf", "deg psf"), ("_deg", "deg"), ("_ft", "ft"),
-                         ("_fps", "ft/s"), ("_psf", "psf"), ("_slug", "slug"),
-                         ("_lbf", "lbf")):
-        if signal.endswith(suffix):
-            return unit
-    return ""
+    return names.unit_of(signal)
 
 
 @dataclass
@@ -120,6 +128,7 @@ class Report:
     n_signals: int
     # (label, unit, golden, flown) of HEADLINE, when both summaries have them
     headline: tuple[tuple[str, str, float, float], ...] = ()
+    curves: "Curves | None" = None        # what was compared, for a picture (regress_plots)
 
     def line(self) -> str:
         if self.passed:
@@ -296,7 +305,9 @@ def _report(name: str, gdir: Path, gold: dict, rec, tol) -> Report:
     summaries (the golden's summary.json)."""
     t_f, m_f = compare_matrix(rec)
     t_g, m_g = gold["compare"]
-    rep = compare(name, t_g, m_g, t_f, m_f, [c[0] for c in COMPARE_SIGNALS], tol)
+    names = [c[0] for c in COMPARE_SIGNALS]
+    rep = compare(name, t_g, m_g, t_f, m_f, names, tol)
+    rep.curves = Curves(tuple(names), t_g, m_g, t_f, m_f, tol)
     try:
         g_sum = json.loads((gdir / "summary.json").read_text())
     except (OSError, ValueError):
