@@ -220,6 +220,7 @@ PREDICTIVE = ("fsw.steering", ("predictive",))
 DEPENDENCIES = {
     "seed": ("sensors.noise", ("realistic",)),
     "propulsion.kburn2": ("propulsion.profile", ("scaled",)),
+    "propulsion.trace_file": ("propulsion.profile", ("trace",)),
     "propulsion.gradient_pct": ("propulsion.profile", ("gradient",)),
     "wind.direction": ("wind.profile", ("thesis99",)),
     "wind.scale": ("wind.profile", ("thesis99", "model")),
@@ -300,6 +301,12 @@ def test_key_without_effect_refused_in_a_user_file(key, tmp_path, capsys):
 def test_the_same_key_accepted_where_it_applies(key, tmp_path, capsys):
     other, allowed = DEPENDENCIES[key]
     value = SCHEMA[key].default
+    if key == "propulsion.trace_file":        # a trace profile needs a trace: the nominal one
+        from rt_sim.plant.thrust import nominal_profile
+        trace = tmp_path / "motor.csv"
+        rows = "".join(f"{t!r},{f!r}\n" for t, f, _m in nominal_profile().tolist())
+        trace.write_text("t_s,thrust_vac_lbf\n" + rows)
+        value = str(trace)
     f = tmp_path / "mine.toml"
     f.write_text(to_toml({key: value, other: allowed[0]}))
     assert main(["show", str(f)]) == 0
