@@ -50,6 +50,11 @@ FSW_SCHEMA: dict[str, Option] = {
                            "maneuver (12 s) to burnout", choices=tuple(STEERING_LAWS)),
     "fsw.nsteer": Option(int, 25, "steering cycles between predictive updates (Nsteer)",
                          check=between(1, 1000), applies_when=PREDICTIVE, unit="cycles"),
+    "fsw.nsteer_relieved": Option(int, 5, "steering cycles between predictive updates when "
+                                  "load relief is on (a sounding: fsw.qalpha_budget_deg_psf "
+                                  "keeps the loads of the more frequent corrections in "
+                                  "budget)", check=between(1, 1000), applies_when=PREDICTIVE,
+                                  unit="cycles"),
     "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
                               check=between(0, 100), applies_when=PREDICTIVE, unit="cycles"),
     "fsw.update_option": Option(int, 2, "1: step gamma_p at B; 2: parcel over Nsteer cycles",
@@ -131,6 +136,7 @@ FSW_SCHEMA: dict[str, Option] = {
 class FswConfig:
     steering: str = "predictive"
     nsteer: int = 25
+    nsteer_relieved: int = 5
     count_delay: int = 2
     update_option: int = 2
     altitude_compensation: bool = False

@@ -372,7 +372,7 @@ class FlightSoftware:
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         if self.predictive:
-            init_predictive_state(fs, cfg)
+            init_predictive_state(fs, cfg, relieved=sounding)
         else:
             fs[S.GAMMA_P] = math.nan
             fs[S.LAW_K:S.LAW_K + 3] = ((ref.gamma_kickf, ref.log_slope, 0.0)

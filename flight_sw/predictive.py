@@ -24,6 +24,7 @@ from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
 from links.jit import KERNEL
 
 STEER_PERIOD_S = 0.1
+LATE_Q_FRACTION = 0.80      # q this far below its maximum: past max q (fsw.nsteer_relieved)
 
 
 @dataclass
@@ -56,9 +57,15 @@ def update_log_full(fs):
     return fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP
 
 
-def init_predictive_state(fs: np.ndarray, cfg: FswConfig) -> None:
-    """The law's configuration (fsw.*) and initial state into ``fs`` (state.PS_*)."""
+def init_predictive_state(fs: np.ndarray, cfg: FswConfig, relieved: bool = False) -> None:
+    """The law's configuration (fsw.*) and initial state into ``fs`` (state.PS_*);
+    ``relieved``: load relief is on (a sounding), and once q has passed its maximum (fallen
+    LATE_Q_FRACTION below the largest seen) updates come every ``fsw.nsteer_relieved`` cycles
+    instead of ``fsw.nsteer``: the last updates that can still steer see the most of the
+    burn, and the falling q leaves the q-alpha budget the room for their corrections."""
     fs[S.PS_NSTEER] = cfg.nsteer
+    fs[S.PS_NSTEER_LATE] = cfg.nsteer_relieved if relieved else cfg.nsteer
+    fs[S.PS_Q_MAX] = 0.0
     fs[S.PS_COUNT_DELAY] = cfg.count_delay
     fs[S.PS_OPTION] = cfg.update_option
     fs[S.PS_ALT_COMP] = 1.0 if cfg.altitude_compensation else 0.0
@@ -79,7 +86,10 @@ def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, 
     day-of-launch sounding the predictor flies (wind_dol.NO_WIND: none). An update is
     appended to ``upd_log`` (row UPD_COUNT - UPD_DRAINED)."""
     Ts = STEER_PERIOD_S
-    nsteer = fs[S.PS_NSTEER]
+    q_est = 0.5 * vm.density_est(alt_ft, 1.0) * speed_fps * speed_fps
+    fs[S.PS_Q_MAX] = max(fs[S.PS_Q_MAX], q_est)
+    late = q_est < LATE_Q_FRACTION * fs[S.PS_Q_MAX]
+    nsteer = fs[S.PS_NSTEER_LATE] if late else fs[S.PS_NSTEER]
     if fs[S.PS_INITIALIZED] != 0.0:
         # Eq. 3.8-3.9: zero-alpha propagation over the last cycle
         vbar = 0.5 * (speed_fps + speed_prev_fps)

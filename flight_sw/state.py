@@ -99,6 +99,8 @@ DE_WINDOW = 20            # the model check's window, steering cycles (drag_esti
 DE_RECENT = _block(DE_WINDOW)  # misfit (1) or not (0), the latest DE_WINDOW
 # predictive: configuration (Sec. 3.3, fsw.*), then state; GAMMA_P above is gamma_p
 PS_NSTEER = _block(1)
+PS_NSTEER_LATE = _block(1)  # ... once q has passed its maximum (fsw.nsteer_relieved)
+PS_Q_MAX = _block(1)        # the largest q seen so far (the flight software's estimate), psf
 PS_COUNT_DELAY = _block(1)
 PS_OPTION = _block(1)
 PS_ALT_COMP = _block(1)

@@ -228,6 +228,7 @@ DEPENDENCIES = {
        for k in ("seed", "length_ft", "gust_fps", "gust_alt_ft", "gust_depth_ft",
                  "gust_direction_deg")},
     "fsw.nsteer": PREDICTIVE,
+    "fsw.nsteer_relieved": PREDICTIVE,
     "fsw.count_delay": PREDICTIVE,
     "fsw.update_option": PREDICTIVE,
     "fsw.altitude_compensation": PREDICTIVE,
