@@ -219,3 +219,22 @@ def test_relief_lowers_the_load_of_a_flight_through_a_measured_wind():
                                 ["fsw.qalpha_budget_deg_psf=1e9"])).summary
     assert off.max_qalpha_deg_psf > 12_000.0 > relieved.max_qalpha_deg_psf
     assert abs(relieved.q_err_psf) < 25.0
+
+
+def test_late_updates_come_more_often_once_q_has_passed_its_maximum_with_relief():
+    """With a sounding (load relief on) the predictive updates come every Nsteer cycles until
+    q has fallen 20 % below its maximum, every fsw.nsteer_relieved after; without one, every
+    Nsteer all along (the thesis's Sec. 7.2)."""
+    def gaps(sets):
+        rec = fly_batch(load_scenario("headwind", sets))
+        t = np.array([u.t_a_s for u in rec.predictive_updates])
+        return t, np.round(np.diff(t), 6), rec
+    t, d, _ = gaps([])
+    assert set(d) == {2.5}
+    t, d, rec = gaps(["fsw.wind_dol=thesis99", "fsw.wind_dol_direction=head"])
+    q = rec.fsw["qbar_est_psf"]
+    j = int(np.argmax(d < 2.5))                 # the first gap that ends at a late update
+    assert j > 0 and set(d[:j]) == {2.5} and set(d[j + 1:]) == {0.5}
+    assert 0.5 <= d[j] < 2.5 and round(d[j] / 0.5, 6) % 1 == 0   # the next 5th cycle
+    k = int(round(t[j + 1] / 0.01))
+    assert q[k] < 0.8 * np.nanmax(q[:k]) < q[int(round(t[j] / 0.01))]
