@@ -35,7 +35,7 @@ import numpy as np
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
-from flight_sw.options import OptionError, key_line
+from flight_sw.options import OptionError, flatten, key_line
 
 FORMAT = "rtsim-mission 1"
 MISSION_ENV = "RTSIM_MISSION_FILE"    # how rtsim hands the file's path to a flight software
@@ -214,7 +214,7 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
         where = f"{source}:{line}" if line else source
         return MissionError(f"{where}: {key}: {why}")
 
-    flat = _flatten(table)
+    flat = flatten(table)
     known = {f.key for f in SCALARS} | TOP | {f"{t}.{c}" for t, cols in ARRAYS.items()
                                               for c, _u in cols}
     for key in flat:
@@ -287,11 +287,7 @@ def _check_trace(tr, values, flat, fail) -> None:
         raise fail("motor.trace.t_s", f"{len(t)} rows; a trace has at least 3")
     if t[0] != 0.0:
         raise fail("motor.trace.t_s", f"starts at {t[0]:g} s; a trace starts at ignition, 0 s")
-    bad = np.nonzero(np.diff(t) <= 0.0)[0]
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise fail("motor.trace.t_s", f"row {i + 1}: {t[i]:g} s is not after {t[i - 1]:g} s "
-                   "(times must increase)")
+    _check_increasing(t, "motor.trace.t_s", "s", "after", "times", fail)
     neg = np.nonzero(f < 0.0)[0]
     if neg.size:
         raise fail("motor.trace.thrust_lbf", f"row {int(neg[0]) + 1}: {f[neg[0]]:g} lbf is "
@@ -308,30 +304,24 @@ def _check_trace(tr, values, flat, fail) -> None:
                    f"lb (more than {TRACE_MISMATCH_MAX:.0%} apart)")
 
 
+def _check_increasing(x, key: str, unit: str, word: str, what: str, fail) -> None:
+    """A column that must increase row by row: the first row that does not, named."""
+    bad = np.nonzero(np.diff(x) <= 0.0)[0]
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise fail(key, f"row {i + 1}: {x[i]:g} {unit} is not {word} {x[i - 1]:g} {unit} "
+                   f"({what} must increase)")
+
+
 def _check_sounding(snd, fail) -> None:
     alt, v = np.array(snd["alt_ft"]), np.array(snd["speed_fps"])
     if len(alt) < 2:
         raise fail("sounding.alt_ft", f"{len(alt)} rows; a sounding has at least 2")
-    bad = np.nonzero(np.diff(alt) <= 0.0)[0]
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise fail("sounding.alt_ft", f"row {i + 1}: {alt[i]:g} ft is not above {alt[i - 1]:g}"
-                   " ft (altitudes must increase)")
+    _check_increasing(alt, "sounding.alt_ft", "ft", "above", "altitudes", fail)
     out = np.nonzero((v < 0.0) | (v > 1000.0))[0]
     if out.size:
         raise fail("sounding.speed_fps", f"row {int(out[0]) + 1}: {v[out[0]]:g} ft/s is out of "
                    "range [0, 1000]")
-
-
-def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for k, v in table.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            flat.update(_flatten(v, key + "."))
-        else:
-            flat[key] = v
-    return flat
 
 
 def _table_line(text: str, key: str) -> int | None:
