@@ -31,15 +31,21 @@ import rerun as rr
 RAD2DEG = 180.0 / math.pi
 FRAME_S = 0.01
 FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
-# The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 5 == 0:
-# 20 Hz, the same frames from both processes); the recording keeps every frame. The web viewer
-# on software rendering fell 10-17 s behind a realtime flight at 100 Hz (issue 34).
-# RTSIM_LIVE_EVERY=N overrides it in both processes (bench/live_viewer_latency.py; 1: every
-# frame, as before).
-LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 5))
-# ... and gets them every LIVE_BLOCKS blocks of FLUSH_ROWS rows: the web viewer's cost is per
-# chunk (one per entity per send) more than per row. RTSIM_LIVE_BLOCKS overrides it.
-LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 1))
+# The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 25 == 0:
+# 4 Hz, the same frames from both processes), sent every LIVE_BLOCKS blocks of FLUSH_ROWS
+# rows (2: once a second); the recording keeps every frame. The web viewer's cost is per chunk
+# (one per entity per send) more than per row: in headless Chromium on software rendering, at
+# 1600 x 1000, a realtime nominal flight on this 2-core machine (load average ~1; Rerun's own
+# latency figure at 20 / 30 / 40 s, bench/live_viewer_latency.py, 2026-12-23):
+#   every 5th frame, sent every 0.5 s:   ingested 16.5 / 20.0 / 23.5 s behind (21.1 s at 30 s)
+#   every 25th frame, every 0.5 s:       15.3 / 18.0 / 19.6 s behind
+#   every 25th frame, every 1 s:         12.9 / 7.9 / 3.7 s latency, catching up
+#   every 25th frame, every 2 s:         7.5 / 4.7 / 2.2 s latency
+#   every 25th frame, every 4 s:         3.9 s at 20 s, then within the 4 s of a send
+# RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override them in both processes (1 and 1: every
+# frame, as before issue 34).
+LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 25))
+LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 2))
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
 # side, so tests/record/test_viewer.py holds these to them
