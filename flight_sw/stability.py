@@ -59,11 +59,12 @@ from flight_sw.core import reference_for
 from flight_sw.launch import T_KICK_S
 from flight_sw.vehicle_estimate import estimate_vehicle
 from links.jit import KERNEL
+from links.messages import COMMAND_DELAY_NS, FRAME_S, STEERING_DIVIDER
 
 DESIGN_TIMES_S = (12.0, 24.0, 31.1, 42.5)
-T = 0.01
-DELAY_S = 0.005
-TS = 0.1
+T = FRAME_S                              # the control cycle: one link frame
+DELAY_S = COMMAND_DELAY_NS / 1e9         # a command acts 5 ms after its frame
+TS = STEERING_DIVIDER * FRAME_S          # the steering cycle
 WN, ZETA = 62.8, 0.5
 W_CROSS = 4.0
 GM_TARGET_DB = 6.0

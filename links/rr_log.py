@@ -28,8 +28,9 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
+from links.messages import FRAME_S   # the one frame period
+
 RAD2DEG = 180.0 / math.pi
-FRAME_S = 0.01
 FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
 # The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 25 == 0:
 # 4 Hz, the same frames from both processes), sent every LIVE_BLOCKS blocks of FLUSH_ROWS

@@ -30,7 +30,7 @@ import rerun as rr
 
 from flight_sw.recorder import (APP_ID, FSW_GROUPS, PHASE_LOG_ENTITY, declare_predictive,
                                 log_predictive_updates, make_stream, phase_changes)
-from links.messages import COMMAND_DELAY_NS
+from links.messages import COMMAND_DELAY_NS, FRAME_S, STEERING_DIVIDER
 from links.rr_log import (FLUSH_ROWS, FSW_COLORS, LINK_COLORS, QALPHA_LINES, RAD2DEG,
                           TRUTH_COLORS, DictRowRecorder, ReferenceLines, RowRecorder, SendQueue,
                           colored, declare_series, frames_of, group, log_reference_lines,
@@ -111,7 +111,7 @@ GHOST_EVERY_S = 5.0
 PATH_COLOR = (80, 160, 255)
 ARROW_COLOR = (255, 120, 40)
 PATH_EVERY = 5                    # frames per 3D path point (20 Hz is smooth at this scale)
-FRAME_S = 0.01
+ARROW_EVERY = 10                  # frames per body-axis arrow (10 Hz)
 
 
 # ---- ids, paths, metadata -------------------------------------------------------------------
@@ -207,7 +207,7 @@ def estimate_errors(record) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     fsw_t = np.asarray(record.fsw_t_s)
     if "thrust_est_lbf" not in record.fsw:
         return np.empty(0), np.empty(0), np.empty(0)
-    update = (np.round(fsw_t * 100.0).astype(np.int64) % 10) == 0
+    update = (np.round(fsw_t / FRAME_S).astype(np.int64) % STEERING_DIVIDER) == 0
     t_tailoff = float(record.model.thrust_tab[-2, 0])
     win = update & (fsw_t > 1.0) & (fsw_t < t_tailoff)
     t = fsw_t[win]
@@ -416,7 +416,7 @@ class PlantRecorder:
             row[i] = get(LINK_SOURCES[i], math.nan)
         row[5] = cmd_pitch_yaw[0]
         row[6] = cmd_pitch_yaw[1]
-        self.link.add(k * 0.01, row)
+        self.link.add(k * FRAME_S, row)
         pos = (truth_row[P.T_DOWNRANGE], truth_row[P.T_CROSSRANGE], truth_row[P.T_ALT])
         th, ps = truth_row[P.T_THETA], truth_row[P.T_PSI]
         self._last_pose = (t_s, pos, (math.cos(ps) * math.cos(th), math.sin(ps),
@@ -427,7 +427,7 @@ class PlantRecorder:
                 self._path = np.vstack([self._path, np.empty_like(self._path)])
             self._path[self._npath] = pos
             self._npath += 1
-        if self._frames_seen % 10 == 0:
+        if self._frames_seen % ARROW_EVERY == 0:
             self._arrows.append(self._last_pose)
         if self._frames_seen % self.flush_rows == 0:
             self._queue_space()

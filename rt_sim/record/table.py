@@ -37,6 +37,7 @@ import numpy as np
 import pyarrow as pa
 
 from flight_sw.recorder import FSW_GROUPS, PRED_GROUPS, update_row
+from links.messages import FRAME_PERIOD_NS
 from links.rr_log import QALPHA_LIMITS_ENTITY, ns_of
 from rt_sim.record.files import (Recording, RecordingError, TruncatedRecording, read_recording,
                                  salvage_recording)
@@ -49,7 +50,7 @@ from rt_sim.record.names import column_name, unit_of
 APP_ID = "rtsim"
 INDEX_COLUMNS = ("frame", "sim_time_s")
 FORMATS = ("csv", "parquet")
-FRAME_NS = 10_000_000
+FRAME_NS = FRAME_PERIOD_NS
 REFERENCE_ENTITIES = (QALPHA_LIMITS_ENTITY, Q_TARGET_ENTITY, NOZZLE_LIMITS_ENTITY,
                       DEADLINE_ENTITY)
 # the groups a flight is recorded with, in the table's column order

@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from links.messages import FRAME_S
 from rt_sim.studies.regress import Report, unit_of
 from rt_sim.studies.regress_plots import band
 
@@ -51,7 +52,7 @@ def write_failures(reports: Sequence[Report], out: Path) -> Path:
         for rep in failing:
             c = rep.curves
             t_ns = np.round(c.t_golden * NS).astype(np.int64)
-            frames = np.round(c.t_golden * 100).astype(np.int64)
+            frames = np.round(c.t_golden / FRAME_S).astype(np.int64)
             for j, sig in enumerate(c.names):
                 g = c.golden[:, j]
                 f = np.interp(c.t_golden, c.t_flown, c.flown[:, j], left=np.nan, right=np.nan)
