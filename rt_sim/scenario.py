@@ -26,6 +26,14 @@ from flight_sw.options import (Option, OptionError, applies, at_least, between,
 WIND_MODEL = ("wind.profile", ("model",))       # the wind model's own keys apply with it
 MISSION = ("mission.load", ("vehicle",))        # the data load's knowledge errors apply with it
 SOUNDING = ("mission.sounding", ("measured",))
+# what the mission data load knows of the truth vehicle, each off by its error
+# mission.<name>_error_pct (rt_sim/run/mission_load.py)
+KNOWLEDGE_ERRORS = {
+    "burnout_weight": "the weighed burnout weight's error",
+    "propellant_weight": "the weighed propellant load's error",
+    "isp": "the lot's measured Isp's error",
+    "burn_rate": "the error of the burn rate predicted from the measured grain temperature",
+}
 
 PLANT_SCHEMA: dict[str, Option] = {
     "name": Option(str, "custom", "scenario name"),
@@ -130,18 +138,9 @@ PLANT_SCHEMA: dict[str, Option] = {
                            "nominal vehicle; vehicle: this truth vehicle as weighed and "
                            "measured, off by the knowledge errors mission.*_error_pct",
                            choices=("none", "vehicle")),
-    "mission.burnout_weight_error_pct": Option(float, 0.0, "the weighed burnout weight's "
-                                               "error", check=between(-10.0, 10.0),
-                                               applies_when=MISSION, unit="%"),
-    "mission.propellant_weight_error_pct": Option(float, 0.0, "the weighed propellant load's "
-                                                  "error", check=between(-10.0, 10.0),
-                                                  applies_when=MISSION, unit="%"),
-    "mission.isp_error_pct": Option(float, 0.0, "the lot's measured Isp's error",
-                                    check=between(-10.0, 10.0), applies_when=MISSION, unit="%"),
-    "mission.burn_rate_error_pct": Option(float, 0.0, "the error of the burn rate predicted "
-                                          "from the measured grain temperature",
-                                          check=between(-10.0, 10.0), applies_when=MISSION,
-                                          unit="%"),
+    **{f"mission.{name}_error_pct": Option(float, 0.0, what, check=between(-10.0, 10.0),
+                                           applies_when=MISSION, unit="%")
+       for name, what in KNOWLEDGE_ERRORS.items()},
     "mission.hump_sigma_pct": Option(float, 0.0, "the data load's 1 sigma of the motor's "
                                      "mid-web hump (its reproducibility; the drag filter then "
                                      "estimates the hump)", check=between(0.0, 10.0),

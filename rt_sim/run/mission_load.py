@@ -30,7 +30,7 @@ from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel, design_thrust_table
 from rt_sim.plant.thrust import G_FPS2, ISP_S
 from rt_sim.plant.wind import model_wind_table, wind_vector_fps
-from rt_sim.scenario import Scenario
+from rt_sim.scenario import KNOWLEDGE_ERRORS, Scenario
 
 SOUNDING_STEP_FT = 1000.0      # a rawinsonde's reporting levels, roughly
 SOUNDING_TOP_FT = 100_000.0    # the wind model's and thesis99's top
@@ -57,8 +57,7 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
     # as burnout weight, and unknown before flight
     s = 0.01 * scn["propulsion.sliver_pct"]
     m_bo = (float(tab[-1, 2]) - s * m0) / (1.0 - s)
-    err = {k: 0.01 * scn[f"mission.{k}_error_pct"]
-           for k in ("burnout_weight", "propellant_weight", "isp", "burn_rate")}
+    err = {k: 0.01 * scn[f"mission.{k}_error_pct"] for k in KNOWLEDGE_ERRORS}
     isp_truth = ISP_S * scn["propulsion.isp_scale"]
     burn_rate_truth = scn["propulsion.burn_rate_scale"] * (
         scn["propulsion.kburn2"] if scn["propulsion.profile"] == "scaled" else 1.0)
