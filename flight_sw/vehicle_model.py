@@ -152,23 +152,11 @@ def fraction_burned_on(tab, mass_slug):
 
 
 @njit(**KERNEL)
-def fraction_burned(mass_slug):
-    """x = (M0 - M) / (M0 - Mf) of the nominal motor: 0 at liftoff, 1 at burnout (Eq. A.8)."""
-    return (M0_SLUG - mass_slug) / (M0_SLUG - MF_SLUG)
-
-
-@njit(**KERNEL)
 def thrust_ratio_on(tab, isp_s, thrust_lbf, mass_slug):
     """KB = F / F_tab(M) (Eq. 3.17) against a motor table; 1 where it has no thrust (before
     the rise, after tailoff)."""
     f_nom = thrust_at_mass(tab, isp_s, mass_slug)
     return thrust_lbf / f_nom if f_nom > 1.0 else 1.0
-
-
-@njit(**KERNEL)
-def thrust_ratio(thrust_lbf, mass_slug):
-    """KB = F / F_nom(M) (Eq. 3.17) against the stored nominal table."""
-    return thrust_ratio_on(NOMINAL_THRUST_TABLE, ISP_S, thrust_lbf, mass_slug)
 
 
 @njit(**KERNEL)
@@ -180,12 +168,6 @@ def time_at_mass(tab, isp_s, mass):
     if abs(slope) > 1e-9:
         return tab[i - 1, 0] + (thrust_at_mass(tab, isp_s, mass) - f0) / slope
     return tab[i - 1, 0] + isp_s * G_FPS2 * (tab[i - 1, 2] - mass) / f0
-
-
-@njit(**KERNEL)
-def nominal_time_at_mass(tab, mass):
-    """time_at_mass at the nominal Isp."""
-    return time_at_mass(tab, ISP_S, mass)
 
 
 @njit(**KERNEL)
@@ -202,14 +184,8 @@ def average_thrust_ratio_on(tab, isp_s, t_s, mass_slug):
 
 
 @njit(**KERNEL)
-def average_thrust_ratio(t_s, mass_slug):
-    """average_thrust_ratio_on the nominal motor."""
-    return average_thrust_ratio_on(NOMINAL_THRUST_TABLE, ISP_S, t_s, mass_slug)
-
-
-@njit(**KERNEL)
 def xcg_est(mass_slug):
-    burned = fraction_burned(mass_slug)
+    burned = fraction_burned_on(NOMINAL_THRUST_TABLE, mass_slug)
     return XCG_LIFTOFF_FT + (XCG_BURNOUT_FT - XCG_LIFTOFF_FT) * min(max(burned, 0.0), 1.0)
 
 
@@ -262,9 +238,3 @@ def thrust_at_mass(tab, isp_s, mass):
     # F^2 = f0^2 + 2 slope Isp g (m_{i-1} - m)
     f2 = f0 * f0 + 2.0 * slope * isp_s * G_FPS2 * (tab[i - 1, 2] - mass)
     return math.sqrt(max(f2, 0.0))
-
-
-@njit(**KERNEL)
-def nominal_thrust_at_mass(tab, mass):
-    """thrust_at_mass at the nominal Isp."""
-    return thrust_at_mass(tab, ISP_S, mass)

@@ -9,6 +9,8 @@ from flight_sw.config import FswConfig, OptionError
 from flight_sw.drag_estimator import DragScaleEstimator, pressure_fine
 from flight_sw.wind_dol import NO_WIND
 
+NOM = vm.NOMINAL_THRUST_TABLE
+
 
 def test_option_default_adaptive_and_checked():
     assert FswConfig().drag_model == "adaptive"
@@ -30,7 +32,7 @@ def test_filter_separates_drag_from_thrust_level_and_gradient():
     for k in range(400):
         t = 2.0 + 0.1 * k
         burned = (vm.M0_SLUG - m) / (vm.M0_SLUG - vm.MF_SLUG)
-        f = 1.04 * vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, m) * (1 + 0.06 * burned)
+        f = 1.04 * vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m) * (1 + 0.06 * burned)
         drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)           # a q-shaped hump
         est.update(f - 0.95 * drag, m, drag)
         m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
@@ -51,7 +53,7 @@ def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_fl
         t = 2.0 + 0.1 * k
         phase = ((t - 1.0) % 20.6) / 20.6
         tri = 4.0 * phase - 1.0 if phase < 0.5 else 3.0 - 4.0 * phase      # -1 .. 1 .. -1
-        f = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, m) * (1.0 + 0.04 * tri)
+        f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m) * (1.0 + 0.04 * tri)
         drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
         kd.append(est.update(f - drag, m, drag, t))
         m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
@@ -75,7 +77,7 @@ def test_the_drag_factor_has_no_cliff():
         m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
         for k in range(400):
             t = 2.0 + 0.1 * k
-            f = vm.nominal_thrust_at_mass(vm.NOMINAL_THRUST_TABLE, m)
+            f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m)
             drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
             est.update(f - true_kd * drag, m, drag, t)
             m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
@@ -150,18 +152,19 @@ def test_pressure_table_is_us76_at_every_breakpoint():
 
 
 def test_the_mean_thrust_ratio_of_a_level_motor_is_its_level():
-    """average_thrust_ratio is the burn's time-average KB: the nominal time to burn down to the
-    mass over the time taken (the hot motor's shorter rise costs it 0.5 %)."""
+    """average_thrust_ratio_on is the burn's time-average KB: the nominal time to burn down to
+    the mass over the time taken (the hot motor's shorter rise costs it 0.5 %)."""
     from rt_sim.plant.thrust import scaled_profile, thrust_mass_at    # test only: truth
     for t in (0.5, 1.0, 20.0, 40.0):                 # the nominal table inverts itself
         _f, m = thrust_mass_at(vm.NOMINAL_THRUST_TABLE, t)
-        assert vm.nominal_time_at_mass(vm.NOMINAL_THRUST_TABLE, m) == pytest.approx(t, abs=1e-9)
-        assert t < 2.0 or vm.average_thrust_ratio(t, m) == pytest.approx(1.0, abs=1e-9)
+        assert vm.time_at_mass(NOM, vm.ISP_S, m) == pytest.approx(t, abs=1e-9)
+        assert t < 2.0 or vm.average_thrust_ratio_on(NOM, vm.ISP_S, t, m) == pytest.approx(
+            1.0, abs=1e-9)
     for kb in (0.9, 1.1):
         tab = scaled_profile(kb)
         for t in (15.0, 30.0):
             _f, m = thrust_mass_at(tab, t)
-            assert vm.average_thrust_ratio(t, m) == pytest.approx(kb, rel=0.01)
+            assert vm.average_thrust_ratio_on(NOM, vm.ISP_S, t, m) == pytest.approx(kb, rel=0.01)
 
 
 ADAPTIVE = {"fsw.thrust_trend": "adaptive"}

@@ -166,10 +166,10 @@ def test_density_functionalization_close_to_us76():
 
 def test_nominal_thrust_at_mass_inverts_the_table():
     tab = vm.NOMINAL_THRUST_TABLE
-    assert vm.nominal_thrust_at_mass(tab, tab[2, 2] + 1.0) == pytest.approx(tab[1, 1])
+    assert vm.thrust_at_mass(tab, vm.ISP_S, tab[2, 2] + 1.0) == pytest.approx(tab[1, 1])
     # mid-rise: F = 50,510 lbf at 0.5 s
     m_half = tab[0, 2] - 0.5 * 50510.13 * 0.5 / (vm.ISP_S * vm.G_FPS2)
-    assert vm.nominal_thrust_at_mass(tab, m_half) == pytest.approx(50510.13, rel=1e-6)
+    assert vm.thrust_at_mass(tab, vm.ISP_S, m_half) == pytest.approx(50510.13, rel=1e-6)
 
 
 def test_numba_cache_key_covers_the_layouts_kernels_freeze():
