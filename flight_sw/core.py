@@ -28,7 +28,7 @@ from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alp
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
-from flight_sw.drag_estimator import drag_kg, drag_trust, init_drag_state
+from flight_sw.drag_estimator import drag_kg, drag_trust
 from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
                               T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
@@ -318,7 +318,8 @@ class FlightSoftware:
     def __init__(self, cfg: FswConfig | None = None, mission: Mission | None = None):
         self.cfg = cfg = cfg or FswConfig()
         self.mission = mission
-        if mission is not None and mission.has_sounding() and cfg.wind_dol != "none":
+        loaded_sounding = mission is not None and mission.has_sounding()
+        if loaded_sounding and cfg.wind_dol != "none":
             raise OptionError(f"fsw.wind_dol: {cfg.wind_dol!r} and the mission data load's "
                               "sounding are two soundings; set fsw.wind_dol = \"none\" to fly "
                               "the data load's")
@@ -333,13 +334,15 @@ class FlightSoftware:
         ref = self.ref
         self.predictive = cfg.steering == "predictive"
         # the day-of-launch sounding the predictor flies, and the thrust-mass estimator's drag
-        # takes its air-relative speed from (fsw.wind_dol; NO_WIND: none)
-        self.wind_tab = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
-                                       cfg.wind_dol_scale) if self.predictive else NO_WIND
-        sounding = self.predictive and (cfg.wind_dol != "none" or (
-            mission is not None and mission.has_sounding()))
-        if self.predictive and mission is not None and mission.has_sounding():
+        # takes its air-relative speed from: the data load's, or fsw.wind_dol's (NO_WIND: none)
+        if not self.predictive:
+            self.wind_tab = NO_WIND
+        elif loaded_sounding:
             self.wind_tab = mission.sounding_table()
+        else:
+            self.wind_tab = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
+                                           cfg.wind_dol_scale)
+        sounding = self.predictive and (cfg.wind_dol != "none" or loaded_sounding)
         self.wind_mode = cfg.estimator_mode == "wind"
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
@@ -362,12 +365,8 @@ class FlightSoftware:
         if mission is not None:                 # the data load's motor (else the nominal one)
             vm.set_motor(fs, *mission.motor())
         init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
-                               cfg.mass_flow == "midpoint")
-        if mission is not None and (mission.hump_sigma_pct or mission.residual_sigma_pct):
-            # the motor's hump and residual as the data load states them (drag_estimator.py)
-            init_drag_state(fs, sigma_kh=0.01 * mission.hump_sigma_pct,
-                            sigma_shape=0.01 * mission.residual_sigma_pct,
-                            tau_shape_s=mission.residual_tau_s)
+                               cfg.mass_flow == "midpoint",
+                               **(mission.drag_prior() if mission is not None else {}))
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf

@@ -146,6 +146,13 @@ class Mission:
         level = m_prop * self.isp_s * vm.G_FPS2 / t[-1] / nom_mean
         return tab, self.isp_s, level
 
+    def drag_prior(self) -> dict[str, float]:
+        """The motor's reproducibility as the drag filter's prior on its hump and residual
+        states (drag_estimator.init_drag_state; 0: not modelled)."""
+        return {"sigma_kh": 0.01 * self.hump_sigma_pct,
+                "sigma_shape": 0.01 * self.residual_sigma_pct,
+                "tau_shape_s": self.residual_tau_s}
+
     def has_sounding(self) -> bool:
         return bool(self.sounding_alt_ft)
 

@@ -84,9 +84,11 @@ def flown_trend(kg, misfit):
 
 
 def init_thrust_mass_state(fs, steer_period_s: float, adaptive_drag: bool,
-                           midpoint_mass_flow: bool) -> None:
+                           midpoint_mass_flow: bool, **drag_prior) -> None:
     """The estimator's configuration and initial state into ``fs`` (state.TM_*, MASS_EST,
-    THRUST_EST, KD_EST, the drag filter's DE_*); CA_SCALE and P_SCALE are the state's own."""
+    THRUST_EST, KD_EST, the drag filter's DE_*, ``drag_prior`` the motor's reproducibility
+    for init_drag_state: mission.Mission.drag_prior); CA_SCALE and P_SCALE are the state's
+    own."""
     fs[S.TM_TS] = steer_period_s
     fs[S.TM_ADAPTIVE] = 1.0 if adaptive_drag else 0.0
     fs[S.TM_MIDPOINT] = 1.0 if midpoint_mass_flow else 0.0
@@ -94,7 +96,7 @@ def init_thrust_mass_state(fs, steer_period_s: float, adaptive_drag: bool,
     fs[S.TM_ACC:S.TM_ACC + 4] = 0.0
     vm.ensure_motor(fs)                         # no motor set: the stored nominal one
     fs[S.MASS_EST], fs[S.THRUST_EST], fs[S.KD_EST] = vm.motor_table(fs)[0, 2], 0.0, 1.0
-    init_drag_state(fs)
+    init_drag_state(fs, **drag_prior)
 
 
 @njit(**KERNEL)
