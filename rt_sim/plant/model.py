@@ -88,11 +88,10 @@ def build_params(*, gravity: bool = True, vacuum: bool = False, slave: bool = Fa
     return p
 
 
-def design_thrust_table(scn: Scenario, burn_rate_scale: float | None = None) -> np.ndarray:
+def design_thrust_table(scn: Scenario) -> np.ndarray:
     """The scenario's motor before its random residual, Isp and masses: the named profile (or
-    your trace: rt_sim/plant/thrust_trace.py), its low-order modes and its burn rate
-    (``burn_rate_scale``: the scenario's by default). The lot's predicted trace is this at
-    the predicted burn rate (rt_sim/run/mission_load.py)."""
+    your trace: rt_sim/plant/thrust_trace.py), its low-order modes and its burn rate. The
+    lot's predicted trace is this at the predicted burn rate (rt_sim/run/mission_load.py)."""
     if scn["propulsion.profile"] == "trace":
         tab = trace_profile(scn["propulsion.trace_file"])
     else:
@@ -100,8 +99,7 @@ def design_thrust_table(scn: Scenario, burn_rate_scale: float | None = None) -> 
                            gradient_pct=scn["propulsion.gradient_pct"])
     tab = motor_modes(tab, scn["propulsion.progressivity_pct"], scn["propulsion.hump_pct"],
                       scn["propulsion.sliver_pct"])
-    return burn_rate(tab, scn["propulsion.burn_rate_scale"] if burn_rate_scale is None
-                     else burn_rate_scale)
+    return burn_rate(tab, scn["propulsion.burn_rate_scale"])
 
 
 def truth_thrust_table(scn: Scenario) -> np.ndarray:

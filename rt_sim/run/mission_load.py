@@ -28,7 +28,7 @@ from flight_sw.mission import Mission, read_mission
 from flight_sw.options import OptionError
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel, design_thrust_table
-from rt_sim.plant.thrust import G_FPS2, ISP_S
+from rt_sim.plant.thrust import G_FPS2, ISP_S, burn_rate
 from rt_sim.plant.wind import model_wind_table, wind_vector_fps
 from rt_sim.scenario import KNOWLEDGE_ERRORS, Scenario
 
@@ -61,7 +61,6 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
     isp_truth = ISP_S * scn["propulsion.isp_scale"]
     burn_rate_truth = scn["propulsion.burn_rate_scale"] * (
         scn["propulsion.kburn2"] if scn["propulsion.profile"] == "scaled" else 1.0)
-    burn_rate = burn_rate_truth * (1.0 + err["burn_rate"])
     fields = dict(burnout_weight_lb=m_bo * G_FPS2 * (1.0 + err["burnout_weight"]),
                   propellant_weight_lb=(m0 - m_bo) * G_FPS2 * (1.0 + err["propellant_weight"]),
                   isp_s=isp_truth * (1.0 + err["isp"]),
@@ -70,17 +69,13 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
                   residual_tau_s=scn["mission.residual_tau_s"],
                   name=f"{scn.name}: the truth vehicle as weighed and measured")
     if scn["mission.trace"]:
-        scaled = scn["propulsion.profile"] == "scaled"
-        trace = design_thrust_table(scn, scn["propulsion.burn_rate_scale"] * (
-            1.0 + err["burn_rate"]))
-        if scaled:                       # KBURN2 is the profile's own burn rate: predicted too
-            trace = trace.copy()
-            trace[:, 0] /= 1.0 + err["burn_rate"]
-            trace[:, 1] *= 1.0 + err["burn_rate"]
+        # the truth's design motor (KBURN2 and the burn rate included) at the burn rate
+        # predicted for it
+        trace = burn_rate(design_thrust_table(scn), 1.0 + err["burn_rate"])
         fields.update(trace_t_s=tuple(trace[:, 0].tolist()),
                       trace_thrust_lbf=tuple(trace[:, 1].tolist()))
     else:
-        fields["burn_rate_scale"] = burn_rate
+        fields["burn_rate_scale"] = burn_rate_truth * (1.0 + err["burn_rate"])
     if scn["mission.sounding"] == "measured":
         alt, speed, toward = measured_sounding(scn, model)
         fields.update(sounding_alt_ft=alt, sounding_speed_fps=speed, sounding_toward_deg=toward)

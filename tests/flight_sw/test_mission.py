@@ -238,3 +238,16 @@ def test_late_updates_come_more_often_once_q_has_passed_its_maximum_with_relief(
     assert 0.5 <= d[j] < 2.5 and round(d[j] / 0.5, 6) % 1 == 0   # the next 5th cycle
     k = int(round(t[j + 1] / 0.01))
     assert q[k] < 0.8 * np.nanmax(q[:k]) < q[int(round(t[j] / 0.01))]
+
+
+def test_the_lots_trace_is_the_design_motor_at_its_predicted_burn_rate():
+    """mission.trace: the truth's design motor (KBURN2 and the burn rate in it) with its burn
+    rate off by mission.burn_rate_error_pct once: burn time over 1.01, thrust times it."""
+    from rt_sim.plant.model import design_thrust_table
+    scn = load_scenario("nominal", ["propulsion.profile=scaled", "propulsion.kburn2=1.05",
+                                    "propulsion.burn_rate_scale=0.98", "mission.load=vehicle",
+                                    "mission.trace=true", "mission.burn_rate_error_pct=1"])
+    design = design_thrust_table(scn)
+    m = mission_for(scn, build_truth_model(scn))
+    np.testing.assert_allclose(m.trace_t_s, design[:, 0] / 1.01, rtol=1e-12)
+    np.testing.assert_allclose(m.trace_thrust_lbf, design[:, 1] * 1.01, rtol=1e-12)
