@@ -35,7 +35,7 @@ import numpy as np
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
-from flight_sw.options import OptionError, flatten, key_line
+from flight_sw.options import OptionError, flatten, key_line, read_user_text
 
 FORMAT = "rtsim-mission 1"
 MISSION_ENV = "RTSIM_MISSION_FILE"    # how rtsim hands the file's path to a flight software
@@ -197,15 +197,8 @@ def _array(values) -> str:
 # ---- reading and checking ------------------------------------------------------------------
 def read_mission(path: str | Path) -> Mission:
     """The data load in ``path``; raises MissionError (one line: file, line, field)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionError(f"mission data load {path}: not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MissionError(f"mission data load {path}: cannot read ({exc.__class__.__name__})") \
-            from None
-    return parse_mission(text, str(path))
+    text = read_user_text(path, "mission data load", MissionError)
+    return parse_mission(text, str(Path(path)))
 
 
 def parse_mission(text: str, source: str = "<mission>") -> Mission:

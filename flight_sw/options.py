@@ -19,6 +19,7 @@ import difflib
 import math
 import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 
@@ -258,3 +259,14 @@ def key_line(text: str, key: str) -> int | None:
         if name and (f"{section}.{name}" if section else name) == key:
             return n
     return None
+
+
+def read_user_text(path, what: str, error: type[Exception] = OptionError) -> str:
+    """The text of a user's file (UTF-8), or ``error`` with one line naming it as given:
+    ``{what} {path}: not found`` or ``{what} {path}: cannot read (why)``."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{what} {path}: not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{what} {path}: cannot read ({exc.__class__.__name__})") from None

@@ -20,8 +20,8 @@ from typing import Any
 from flight_sw.config import FSW_SCHEMA
 from flight_sw.options import (Option, OptionError, applies, at_least, between,
                                check_applicable, check_conditions, closest, flatten, greater,
-                               inapplicable_reason, key_line, parse_assignment, to_toml,
-                               validate)
+                               inapplicable_reason, key_line, parse_assignment,
+                               read_user_text, to_toml, validate)
 
 WIND_MODEL = ("wind.profile", ("model",))       # the wind model's own keys apply with it
 MISSION = ("mission.load", ("vehicle",))        # the data load's knowledge errors apply with it
@@ -246,13 +246,7 @@ def builtin_names() -> list[str]:
 def _read_text(ref: str) -> tuple[str, str]:
     """(text, source) of a built-in name or a path; one-line errors for the rest."""
     if ref.endswith(".toml") or "/" in ref or Path(ref).exists():
-        path = Path(ref)
-        if not path.exists():
-            raise OptionError(f"scenario file {ref}: not found")
-        try:
-            return path.read_text(encoding="utf-8"), str(path)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise OptionError(f"scenario file {ref}: cannot read ({exc.__class__.__name__})")
+        return read_user_text(ref, "scenario file"), str(Path(ref))
     names = builtin_names()
     if ref not in names:
         near = closest(ref, names, cutoff=0.6)

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flight_sw.options import read_user_text
 # Eq. A.5 and the table's form are thrust.py's (one definition of each)
 from rt_sim.plant.thrust import (G_FPS2, ISP_S, M0_SLUG, MF_SLUG, _masses_from_thrust, _table,
                                  impulse_lbf_s)
@@ -47,14 +48,8 @@ def read_trace(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if not str(path):
         raise TraceError('propulsion.trace_file: needed with propulsion.profile = "trace" '
                          "(a CSV of t_s, thrust_vac_lbf)")
+    text = read_user_text(path, "propulsion.trace_file", TraceError)
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TraceError(f"propulsion.trace_file {path}: not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TraceError(f"propulsion.trace_file {path}: cannot read "
-                         f"({exc.__class__.__name__})") from None
     header_seen = False
     t: list[float] = []
     f: list[float] = []
