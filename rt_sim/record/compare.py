@@ -9,13 +9,13 @@ as tables (rt_sim/record/table.py): the same columns ``rtsim export`` writes.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from rt_sim.record.files import recording_file, written_whole
 from rt_sim.record.table import FlightTable, recording_table
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
@@ -90,12 +90,10 @@ def check_plot_path(out: Path) -> None:
 def save_figure(fig, out: Path) -> Path:
     """``fig`` to ``out`` (format from its suffix), whole or not at all, and closed."""
     from rt_sim.studies.plotting import pyplot
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
     try:
-        fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".").lower())
-        os.replace(tmp, out)
+        with written_whole(out) as tmp:
+            fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".").lower())
     finally:
-        tmp.unlink(missing_ok=True)
         pyplot().close(fig)
     return out
 
@@ -170,8 +168,6 @@ def write_overlay(tables: Sequence[FlightTable], labels: Sequence[str], out: Pat
     """One recording (app ``rtsim``) with every run's signals under its ``run_prefix``, each
     series named ``<series> <run label>`` in its run's shades, the reference lines of each
     run, the runs' metadata, and the overlay blueprint (blueprint.overlay_blueprint)."""
-    import uuid
-
     import rerun as rr
 
     from links.rr_log import send_rows
@@ -181,10 +177,7 @@ def write_overlay(tables: Sequence[FlightTable], labels: Sequence[str], out: Pat
     linked = any(any(e.startswith("/link/") for e in t.entity.values()) and
                  t.meta.get("mode") in ("realtime", "lockstep") for t in tables)
     prefixes = [run_prefix(i) for i in range(len(tables))]
-    rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4().hex)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
-    rec.set_sinks(rr.FileSink(str(tmp)))
-    try:
+    with recording_file(out, APP_ID) as rec:
         rec.send_blueprint(overlay_blueprint(prefixes, linked), make_active=True,
                            make_default=True)
         rec.log("/runs", rr.TextDocument("\n".join(
@@ -213,11 +206,6 @@ def write_overlay(tables: Sequence[FlightTable], labels: Sequence[str], out: Pat
                           ("source", "scenario", "steering", "git_commit", "run_id", "mode",
                            "complete", "notes")), media_type=rr.MediaType.MARKDOWN),
                 static=True)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
     return out
 
 
@@ -247,19 +235,9 @@ def view_runs(tables: Sequence[FlightTable], labels: Sequence[str], web: bool, *
               duration_s: float | None = None, announce=print) -> int:
     """``rtsim compare A.rrd B.rrd [--web]``: the overlay (``write_overlay``) in one viewer,
     served until Ctrl-C; the overlay file is removed when the viewer stops."""
-    import tempfile
-
-    from rt_sim.record.viewer import start_viewer
-    fd, name = tempfile.mkstemp(prefix="rtsim-compare-", suffix=".rrd")
-    os.close(fd)
-    path = Path(name)
-    try:
-        write_overlay(tables, labels, path)
-        viewer = start_viewer("web" if web else "spawn", (path,))
-    except BaseException:
-        path.unlink(missing_ok=True)
-        raise
-    viewer.temp_files.append(path)
+    from rt_sim.record.viewer import view_temporary
+    viewer = view_temporary(lambda path: write_overlay(tables, labels, path), web,
+                            "rtsim-compare-")
     announce(f"{viewer.describe()}  ({len(tables)} runs: "
              + ", ".join(f"{run_prefix(i).strip('/')} {lab}" for i, lab in enumerate(labels))
              + "; Ctrl-C to stop)")

@@ -11,13 +11,16 @@ from __future__ import annotations
 import os
 import re
 import subprocess
+import uuid
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 import pyarrow as pa
+import rerun as rr
 import rerun.chunk as rc
 
 from rt_sim.record.viewer import child_env, rerun_binary
@@ -26,6 +29,31 @@ from rt_sim.record.viewer import child_env, rerun_binary
 def _rerun(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
     return subprocess.run([rerun_binary(), *args], capture_output=True, text=True,
                           timeout=timeout_s, env=child_env())
+
+
+@contextmanager
+def written_whole(out: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``out`` to write to, renamed to ``out`` when the block ends
+    without an exception and removed in any case: ``out`` is never half-written."""
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
+    try:
+        yield tmp
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def recording_file(out: str | Path, app_id: str) -> Iterator[rr.RecordingStream]:
+    """A new Rerun recording of ``app_id`` written to ``out``, whole or not at all
+    (``written_whole``): flushed and closed when the block ends."""
+    with written_whole(out) as tmp:
+        rec = rr.RecordingStream(app_id, recording_id=uuid.uuid4().hex)
+        rec.set_sinks(rr.FileSink(str(tmp)))
+        yield rec
+        rec.flush()
+        rec.disconnect()
 
 
 def merge_recordings(parts: Sequence[str | Path], out: str | Path, compact: bool = False) -> Path:

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +39,7 @@ from flight_sw.recorder import FSW_GROUPS, PRED_GROUPS, update_row
 from links.messages import FRAME_PERIOD_NS
 from links.rr_log import QALPHA_LIMITS_ENTITY, ns_of
 from rt_sim.record.files import (Recording, RecordingError, TruncatedRecording, read_recording,
-                                 salvage_recording)
+                                 salvage_recording, written_whole)
 from rt_sim.record.recording import (DEADLINE_ENTITY, ERROR_GROUP, LINK_GROUPS, LINK_SOURCES,
                                      NOZZLE_LIMITS_ENTITY, PLANT_GROUPS, Q_TARGET_ENTITY,
                                      TRUTH_SOURCES, estimate_errors, fsw_part_path,
@@ -305,17 +304,13 @@ def write_table(table: FlightTable, out: str | Path, fmt: str) -> Path:
     if fmt not in FORMATS:
         raise ValueError(f"--to {fmt}: expected one of {', '.join(FORMATS)}")
     out = Path(out)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
-    try:
+    with written_whole(out) as tmp:
         if fmt == "csv":
             with open(tmp, "wb") as f:
                 f.write(("\n".join(csv_header(table)) + "\n").encode())
                 pcsv.write_csv(table.to_arrow(with_field_meta=False), f)
         else:
             pq.write_table(table.to_arrow(), tmp)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
     return out
 
 

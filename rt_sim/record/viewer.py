@@ -309,6 +309,23 @@ def start_viewer(mode: str, files: tuple = (), *, grpc_port: int = 0, web_port: 
     raise RuntimeError(f"rerun viewer did not start ({' '.join(cmd)}): {last_err}")
 
 
+def view_temporary(write, web: bool, prefix: str) -> Viewer:
+    """``write(path)`` a recording to a temporary file and open it in a viewer (web on
+    127.0.0.1, or native) that removes the file when it stops; the file is removed at once
+    if writing or starting fails."""
+    fd, name = tempfile.mkstemp(prefix=prefix, suffix=".rrd")
+    os.close(fd)
+    path = Path(name)
+    try:
+        write(path)
+        viewer = start_viewer("web" if web else "spawn", (path,))
+    except BaseException:
+        path.unlink(missing_ok=True)
+        raise
+    viewer.temp_files.append(path)
+    return viewer
+
+
 def _say(line: str) -> None:
     print(line, flush=True)
 

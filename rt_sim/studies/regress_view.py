@@ -8,8 +8,6 @@ large view on top, the worst beside it).
 """
 from __future__ import annotations
 
-import os
-import uuid
 from pathlib import Path
 from typing import Sequence
 
@@ -43,11 +41,9 @@ def write_failures(reports: Sequence[Report], out: Path) -> Path:
     import rerun as rr
 
     from links.rr_log import send_rows
+    from rt_sim.record.files import recording_file
     failing = [r for r in reports if not r.passed and r.curves is not None]
-    rec = rr.RecordingStream("rtsim", recording_id=uuid.uuid4().hex)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
-    rec.set_sinks(rr.FileSink(str(tmp)))
-    try:
+    with recording_file(out, "rtsim") as rec:
         rec.send_blueprint(failures_blueprint(failing), make_active=True, make_default=True)
         for rep in failing:
             c = rep.curves
@@ -71,11 +67,6 @@ def write_failures(reports: Sequence[Report], out: Path) -> Path:
                           np.column_stack([f - g, -half, half]))
             rec.log(f"/{rep.name}/report", rr.TextDocument(
                 "\n".join(rep.table()), media_type=rr.MediaType.TEXT), static=True)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
     return out
 
 
@@ -116,19 +107,8 @@ def failures_blueprint(failing: Sequence[Report]):
 def view_failures(reports: Sequence[Report], web: bool, *, duration_s: float | None = None,
                   announce=print) -> None:
     """The failing reports in one viewer, served until Ctrl-C; the file removed after."""
-    import tempfile
-
-    from rt_sim.record.viewer import start_viewer
-    fd, name = tempfile.mkstemp(prefix="rtsim-regress-", suffix=".rrd")
-    os.close(fd)
-    path = Path(name)
-    try:
-        write_failures(reports, path)
-        viewer = start_viewer("web" if web else "spawn", (path,))
-    except BaseException:
-        path.unlink(missing_ok=True)
-        raise
-    viewer.temp_files.append(path)
+    from rt_sim.record.viewer import view_temporary
+    viewer = view_temporary(lambda path: write_failures(reports, path), web, "rtsim-regress-")
     names = [r.name for r in reports if not r.passed]
     announce(f"{viewer.describe()}  (failing: {', '.join(names)}; Ctrl-C to stop)")
     viewer.wait_until_interrupted(duration_s)
