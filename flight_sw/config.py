@@ -81,6 +81,11 @@ FSW_SCHEMA: dict[str, Option] = {
                                         "command and the sounding's shear transients share "
                                         "(flight_sw/core.py relief_limit)", check=greater(0.0),
                                         unit="deg psf"),
+    "fsw.wind_feedforward_s": Option(float, 0.25, "with a sounding: the alpha loop is led "
+                                     "by the change the sounding's wind will make to the "
+                                     "air-relative alpha over this much of the climb "
+                                     "(flight_sw/core.py wind_feedforward); 0: none",
+                                     check=between(0.0, 5.0), unit="s"),
     "fsw.estimator_mode": Option(str, "wind",
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
@@ -149,6 +154,7 @@ class FswConfig:
     kst_scale: float = 1.0
     qalpha_limit_deg_psf: float = 10_000.0
     qalpha_budget_deg_psf: float = 9_000.0
+    wind_feedforward_s: float = 0.25
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"

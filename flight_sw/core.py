@@ -174,8 +174,11 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
         fs[S.FLARE_K] = min(fs[S.FLARE_K] + 1.0, float(FLARE_CYCLES))
         ac_p, ac_y = flared_alpha_cmd(fs)
         bias_f = max(0.0, 1.0 - (t - T_KICK_S) / RAMP_S)        # E_bias ramps out (Sec. 3.6)
-        err_p = ac_p - cv[S.C_ALPHA] + bias_f * fs[S.E_BIAS0]
-        err_y = ac_y - cv[S.C_ALPHA + 1] + bias_f * fs[S.E_BIAS0 + 1]
+        f = fs[S.FLARE_K] / FLARE_CYCLES       # the sounding's lead, between steering cycles
+        ff_p = fs[S.AC_FF0] + f * (fs[S.AC_FF1] - fs[S.AC_FF0])
+        ff_y = fs[S.AC_FF0 + 1] + f * (fs[S.AC_FF1 + 1] - fs[S.AC_FF0 + 1])
+        err_p = ac_p + ff_p - cv[S.C_ALPHA] + bias_f * fs[S.E_BIAS0]
+        err_y = ac_y + ff_y - cv[S.C_ALPHA + 1] + bias_f * fs[S.E_BIAS0 + 1]
         cmd_p, cmd_y = alpha_control(fs, kc_log, T_CONTROL_S, err_p, err_y, rate_p, rate_y,
                                      mass)
     cv[S.C_ALPHA_CMD] = ac_p
@@ -252,6 +255,11 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
         fs[S.GAMMA_C] = gamma_c
         if fs[S.SOUNDING] != 0.0:
             fs[S.AC_QA_NOW] = relief_limit(fs, wtab, cv[S.V_QBAR], alt, gamma)
+            if fs[S.AC_FF_LEAD] > 0.0:
+                climb = speed * math.sin(gamma) * T_STEER_S
+                fs[S.AC_FF0], fs[S.AC_FF0 + 1] = wind_feedforward(fs, wtab, alt, speed, gamma)
+                fs[S.AC_FF1], fs[S.AC_FF1 + 1] = wind_feedforward(fs, wtab, alt + climb, speed,
+                                                                  gamma)
         a_c = alpha_command_step(fs, cv, t, gamma_c, gamma_elev, speed, t_go, in_tailoff,
                                  T_STEER_S)
         fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
@@ -267,7 +275,11 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
 # has not yet nulled comes on top. So the command is left what the budget leaves after the
 # largest such transient the sounding shows over the next RELIEF_LOOKAHEAD_FT of climb:
 #     q alpha_c <= budget - q RELIEF_LAG_S |dw/dh| sin(gamma)
+# With the sounding's lead on (wind_feedforward below) the loop follows the shears the
+# sounding shows with less lag, and the allowance is RELIEF_LAG_LED_S: on seed 11's 1,705
+# runs, 1.0 s left 65 failures (q-alpha p99.865 9,420), 0.7 s 56 (9,783), 0.5 s 48 (10,316).
 RELIEF_LAG_S = 1.0
+RELIEF_LAG_LED_S = 0.5
 RELIEF_LOOKAHEAD_FT = 3000.0
 RELIEF_STEP_FT = 500.0
 
@@ -284,9 +296,26 @@ def relief_limit(fs, wtab, qbar, alt_ft, gamma):
         shear = max(shear, dw / RELIEF_STEP_FT)
         wx0, wy0 = wx1, wy1
         h += RELIEF_STEP_FT
-    transient_deg = math.degrees(RELIEF_LAG_S * shear * max(math.sin(gamma), 0.0))
+    lag_s = RELIEF_LAG_LED_S if fs[S.AC_FF_LEAD] > 0.0 else RELIEF_LAG_S
+    transient_deg = math.degrees(lag_s * shear * max(math.sin(gamma), 0.0))
     room = fs[S.AC_QA_BUDGET] - qbar * transient_deg
     return min(fs[S.AC_QA_LIMIT], max(room, 0.25 * fs[S.AC_QA_LIMIT]))
+
+
+# The alpha loop's lead from the sounding (fsw.wind_feedforward_s). The wind moves the
+# air-relative alpha away from the earth-relative one by d = (-w_x sin(gamma) / V, w_y / V)
+# (pitch, yaw; wind_estimator.py). Where it shears, d changes as the vehicle climbs, and a loop
+# that only sees the alpha it already has follows late. So the command is led by what the
+# sounding says d will do over the next fsw.wind_feedforward_s of climb, taken off:
+#     alpha_c' = alpha_c - (d(h + hdot L) - d(h))
+@njit(**KERNEL)
+def wind_feedforward(fs, wtab, alt_ft, speed_fps, gamma):
+    """(pitch, yaw) lead, rad, at ``alt_ft``."""
+    lead_ft = speed_fps * max(math.sin(gamma), 0.0) * fs[S.AC_FF_LEAD]
+    wx0, wy0 = wind_at(wtab, alt_ft)
+    wx1, wy1 = wind_at(wtab, alt_ft + lead_ft)
+    v = max(speed_fps, 1.0)
+    return (wx1 - wx0) * math.sin(gamma) / v, (wy1 - wy0) / v
 
 
 @njit(**KERNEL)
@@ -370,6 +399,7 @@ class FlightSoftware:
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
+        fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s
         if self.predictive:
             init_predictive_state(fs, cfg, relieved=sounding)
         else:

@@ -135,6 +135,9 @@ AC_LAST_KP = _block(1)
 AC_LIMITED = _block(1)
 AC_QA_NOW = _block(1)       # deg psf: the limit in force this cycle (load relief: core)
 AC_QA_BUDGET = _block(1)    # deg psf: fsw.qalpha_budget_deg_psf (with a sounding)
+AC_FF_LEAD = _block(1)      # s: fsw.wind_feedforward_s (with a sounding; 0: none)
+AC_FF0 = _block(2)          # rad: the sounding's feed-forward (pitch, yaw) at this steering
+AC_FF1 = _block(2)          # cycle and at the next (core.wind_feedforward)
 # the motor the flight software flies (flight_sw/mission.py: the nominal motor, or the mission
 # data load's): its vacuum Isp, its thrust level against the nominal motor (the kick table's
 # KB scale), and its (t s, F lbf, m slug) table, MOTOR_ROWS rows at most (vehicle_model.motor)

@@ -7,7 +7,8 @@ w_x sin(gamma) / V, so
 
     w_x = V (alpha_earth - alpha_air) / sin(gamma),     V_air ~ V - w_x cos(gamma)
 
-(yaw alike: a crossrange wind w_y = -V (alpha_y_earth - alpha_y_air)). The thesis's estimator
+(yaw alike: a wind w_y toward crossrange turns the air-relative velocity away from it, so
+w_y = V (alpha_y_earth - alpha_y_air), the sounding's convention, wind_dol.py). The thesis's estimator
 uses earth-relative velocity for the drag term, which is why winds cost it 0.6-0.9 % of thrust;
 with ``fsw.estimator_mode = "wind"`` the thrust-mass estimator and the vehicle estimate use
 V_air instead. Only trusted where the normal-force route to alpha_air means something
@@ -38,7 +39,7 @@ def wind_update(fs, cv, T):
         alpha_earth_p = wrap_pi(cv[S.C_THETA] - gamma)
         alpha_earth_y = wrap_pi(cv[S.C_PSI] - cv[S.C_CHI])
         wx = speed * (alpha_earth_p - fs[S.ALPHA]) / math.sin(gamma)
-        wy = -speed * (alpha_earth_y - fs[S.ALPHA + 1])
+        wy = speed * (alpha_earth_y - fs[S.ALPHA + 1])
     else:
         wx = wy = 0.0
     fs[S.WIND] += a * (wx - fs[S.WIND])

@@ -187,25 +187,32 @@ def test_motor_modes_keep_the_impulse_and_a_sliver_stays_on_board():
 
 
 # ------------------------------------------------------------------ load relief (a sounding)
-def _relief(wtab, qbar, alt_ft, gamma_deg):
+def _relief(wtab, qbar, alt_ft, gamma_deg, lead_s=None):
     import math as _m
     from flight_sw.core import relief_limit
     fs = FlightSoftware().fs
+    if lead_s is not None:
+        fs[S.AC_FF_LEAD] = lead_s
     return relief_limit(fs, wtab, qbar, alt_ft, _m.radians(gamma_deg))
 
 
-def test_relief_leaves_the_command_what_the_sounding_s_shears_leave_of_the_budget():
-    from flight_sw.core import RELIEF_LAG_S
+@pytest.mark.parametrize("lead_s", [0.0, 0.25])
+def test_relief_leaves_the_command_what_the_sounding_s_shears_leave_of_the_budget(lead_s):
+    from flight_sw.core import RELIEF_LAG_LED_S, RELIEF_LAG_S
+    lag_s = RELIEF_LAG_LED_S if lead_s > 0.0 else RELIEF_LAG_S
+
+    def relief(*a):
+        return _relief(*a, lead_s=lead_s)
     calm = np.array([[0.0, 0.0, 0.0], [100_000.0, 0.0, 0.0]])
-    assert _relief(calm, 2000.0, 30_000.0, 60.0) == 9_000.0       # the budget, not the limit
+    assert relief(calm, 2000.0, 30_000.0, 60.0) == 9_000.0       # the budget, not the limit
     # 50 ft/s of cross wind gained over 1,000 ft just ahead: a 50 / 1000 /s shear
     shear = np.array([[0.0, 0.0, 0.0], [30_500.0, 0.0, 0.0], [31_500.0, 0.0, 50.0],
                       [100_000.0, 0.0, 50.0]])
-    transient_deg = np.degrees(RELIEF_LAG_S * 0.05 * np.sin(np.radians(60.0)))
-    assert _relief(shear, 2000.0, 30_000.0, 60.0) == pytest.approx(
+    transient_deg = np.degrees(lag_s * 0.05 * np.sin(np.radians(60.0)))
+    assert relief(shear, 2000.0, 30_000.0, 60.0) == pytest.approx(
         9_000.0 - 2000.0 * transient_deg)
-    assert _relief(shear, 2000.0, 40_000.0, 60.0) == 9_000.0      # the shear is behind
-    assert _relief(shear, 9000.0, 30_000.0, 60.0) == 2_500.0      # never below a quarter
+    assert relief(shear, 2000.0, 40_000.0, 60.0) == 9_000.0      # the shear is behind
+    assert relief(shear, 9000.0, 30_000.0, 60.0) == 2_500.0      # never below a quarter
 
 
 def test_relief_lowers_the_load_of_a_flight_through_a_measured_wind():
@@ -251,3 +258,34 @@ def test_the_lots_trace_is_the_design_motor_at_its_predicted_burn_rate():
     m = mission_for(scn, build_truth_model(scn))
     np.testing.assert_allclose(m.trace_t_s, design[:, 0] / 1.01, rtol=1e-12)
     np.testing.assert_allclose(m.trace_thrust_lbf, design[:, 1] * 1.01, rtol=1e-12)
+
+
+def test_the_sounding_leads_the_alpha_loop_by_the_change_its_wind_will_make():
+    """wind_feedforward: the change the sounding's wind makes to the air-relative alpha over
+    the lead's climb, taken off the command (pitch: -w_x sin(gamma) / V; yaw: -w_y / V)."""
+    import math as _m
+    from flight_sw.core import wind_feedforward
+    fs = FlightSoftware().fs
+    fs[S.AC_FF_LEAD] = 0.5
+    v, gam = 2_000.0, _m.radians(30.0)                  # climbs 500 ft in the lead's 0.5 s
+    ramp = np.array([[0.0, 0.0, 0.0], [30_000.0, 0.0, 0.0], [31_000.0, 100.0, -40.0],
+                     [100_000.0, 100.0, -40.0]])
+    p, y = wind_feedforward(fs, ramp, 30_000.0, v, gam)
+    assert p == pytest.approx(50.0 * _m.sin(gam) / v)  # a tail wind gained: alpha led up
+    assert y == pytest.approx(-20.0 / v)
+    assert wind_feedforward(fs, ramp, 40_000.0, v, gam) == (0.0, 0.0)   # no shear ahead
+    fs[S.AC_FF_LEAD] = 0.0
+    assert wind_feedforward(fs, ramp, 30_000.0, v, gam) == (0.0, 0.0)
+
+
+def test_the_lead_cuts_the_loads_of_a_shear_the_sounding_shows():
+    """A flight through the model wind with its own sounding: the lead lowers max q-alpha
+    (seed 11's Monte Carlo run 0 of the program's set: 9,460 -> 8,000 deg psf or less)."""
+    from rt_sim.run.flight import fly_batch
+    from rt_sim.studies.dispersions import load_dispersions
+    from rt_sim.studies.draws import mc_scenario
+    dset = load_dispersions(None)
+    led, unled = (fly_batch(mc_scenario("nominal", 11, 0, dset, [f"fsw.wind_feedforward_s={x}"],
+                                        None)).summary for x in (0.25, 0.0))
+    assert unled.max_qalpha_deg_psf > 9_000.0
+    assert led.max_qalpha_deg_psf < 0.85 * unled.max_qalpha_deg_psf
