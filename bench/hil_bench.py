@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from rt_sim.run.clock import SPIN_NS
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 
@@ -36,7 +36,7 @@ def _args(mode):
 def recorded_realtime_flights(n: int = RECORDED_FLIGHTS) -> list:
     """``n`` nominal realtime flights in a row, each writing its recording; their summaries."""
     with tempfile.TemporaryDirectory() as tmp:
-        return [fly_linked(load_scenario("nominal"),
+        return [fly_scenario(load_scenario("nominal"),
                            FlyOptions(mode="realtime", record=str(Path(tmp) / f"rt{i}.rrd"),
                                       viewer="none")).summary for i in range(n)]
 
@@ -91,14 +91,14 @@ def plant_loss_to_fsw_exit_s(trials: int = 3) -> list[float]:
 
 
 def run(results: list) -> None:
-    lock = fly_linked(load_scenario("nominal"), _args("lockstep")).summary
+    lock = fly_scenario(load_scenario("nominal"), _args("lockstep")).summary
     results.append({"name": "lockstep_nominal_realtime_factor", "value": lock["realtime_factor"],
                     "unit": "x real time",
                     "baseline": {"name": "target", "value": 50.0, "unit": "x real time"}})
     results.append({"name": "lockstep_rtt_p50", "value": lock["rtt_us"]["p50"], "unit": "us",
                     "baseline": {"name": "lockstep_rtt_p99", "value": lock["rtt_us"]["p99"],
                                  "unit": "us"}})
-    rt = fly_linked(load_scenario("nominal"), _args("realtime")).summary
+    rt = fly_scenario(load_scenario("nominal"), _args("realtime")).summary
     bare = bare_loop_lateness_us(rt["frames"])
     for q in ("p50", "p99", "max"):
         base = {"p50": np.percentile(bare, 50), "p99": np.percentile(bare, 99),

@@ -20,9 +20,9 @@ from rt_sim.cli import campaign as cli_campaign
 from rt_sim.cli import data as cli_data
 from rt_sim.cli import keys as cli_keys
 from rt_sim.cli import regress as cli_regress
-from rt_sim.run.flight import compile_kernels, fly_batch
+from rt_sim.api import fly_scenario, scenario_of
+from rt_sim.run.flight import compile_kernels
 from rt_sim.run.fsw_process import StartFault
-from rt_sim.run.linked import fly_linked
 from rt_sim.run.options import MODES, FlyOptions
 from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
 from rt_sim.run.summary import format_summary
@@ -33,10 +33,7 @@ class UsageError(Exception):
 
 
 def _scenario_from_args(args):
-    sets = list(args.set or [])
-    if getattr(args, "steering", None):
-        sets.append(f"fsw.steering={args.steering}")
-    return load_scenario(args.scenario, sets)
+    return scenario_of(args.scenario, getattr(args, "steering", None), list(args.set or []))
 
 
 def cmd_fly(args) -> int:
@@ -45,25 +42,12 @@ def cmd_fly(args) -> int:
         scn = cli_campaign.montecarlo_scenario(args)
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
-    opts = FlyOptions.from_namespace(args)            # typed from here on
-    if opts.no_record and (opts.record or opts.viewer not in (None, "none")):
-        flag = f"--record {opts.record}" if opts.record else f"--viewer {opts.viewer}"
-        raise UsageError(f"{flag} and --no-record: choose one (--no-record: no recording, "
-                         "no viewer)")
-    _check_drills(scn, opts)
-    if opts.mode == "batch":
-        rec = fly_batch(scn, opts.mission)
-    else:
-        rec = fly_linked(scn, opts)
+    rec = fly_scenario(scn, FlyOptions.from_namespace(args))    # typed from here on
     try:
         print(format_summary(rec.summary))
         if args.summary:
             strict_json.write(args.summary, rec.summary, sort_keys=True)
-        if opts.mode == "batch":
-            if not opts.no_record:
-                from rt_sim.record.recording import record_and_show  # rerun: only when recording
-                record_and_show(rec, opts.record, opts.viewer)
-        elif rec.viewer is not None:
+        if rec.viewer is not None:
             from rt_sim.record.recording import serve_viewer      # rerun: only with a viewer
             # after the summary: a web viewer serves until Ctrl-C, unless the flight itself
             # was interrupted (one Ctrl-C ends everything)
@@ -77,21 +61,6 @@ def cmd_fly(args) -> int:
             serve_viewer(rec.viewer, serve=False)
         raise
     return exit_status(rec.summary.outcome)
-
-
-DRILL_KEYS = ("fault.kill_fsw_at_s", "fault.stop_fsw_at_s")
-
-
-def _check_drills(scn, opts: FlyOptions) -> None:
-    """A fault drill needs a flight-software process that rtsim started: refuse it where it
-    would silently not happen."""
-    for key in DRILL_KEYS:
-        if scn[key] > 0.0 and opts.mode == "batch":
-            raise UsageError(f"{key}: a fault drill needs a flight-software process "
-                             "(--mode lockstep or realtime), not --mode batch")
-        if scn[key] > 0.0 and opts.fsw == "external":
-            raise UsageError(f"{key}: a fault drill needs a flight software rtsim starts, "
-                             "not --fsw external")
 
 
 def cmd_compile(args) -> int:

@@ -19,6 +19,10 @@ class NoClock:
     def wait_frame(self, k: int) -> int:
         return 0
 
+    def deadline_ns(self, k: int) -> int:
+        """No deadline: every frame is due now."""
+        return time.monotonic_ns()
+
 
 class WallClock:
     """Absolute 10 ms deadlines on the monotonic clock (sleep, then spin the last fraction);

@@ -22,6 +22,8 @@ so a fused flight is bit-identical to a stepwise one (tests/run/test_batch.py), 
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, typeof, types
 
@@ -44,11 +46,11 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
     vehicle hits the ground: return the next frame to fly (n: the flight is done; less: drain
     the log, and call again from there unless the last frame ended below ground).
 
-    ``loop`` = (x, ideal, cmd_prev, truth_prev): the loop's state, carried between calls and
-    updated in place; ``sensor_model`` = (noise, err, mstate) (rt_sim/plant/sensors.py);
-    ``fsw`` = ``FlightSoftware.kernel_state()`` (its own state vectors and tables, updated in
-    place); ``plant_tabs`` = ``TruthModel.kernel_tables()``; ``out`` = (truth, cmds, sent,
-    tlm), filled by frame; ``steer`` = flight_sw.core.steering_cycle."""
+    The arguments are ``FusedArgs.kernel_args()``, plain tuples in the order of the named ones
+    below: ``loop`` a ``LoopState``, ``sensor_model`` a ``SensorModelArrays``, ``fsw`` a
+    ``FswArrays`` (``FlightSoftware.kernel_state()``), ``plant_tabs``
+    ``TruthModel.kernel_tables()``, ``out`` an ``Outputs``; ``steer`` =
+    flight_sw.core.steering_cycle."""
     x, ideal, cmd_prev, truth_prev = loop
     noise, err, mstate = sensor_model
     fs, cv, kick_t_s, kick_tab, kc_log, wind_tab, upd_log = fsw
@@ -84,6 +86,59 @@ _KERNELS: dict = {}          # _type_key(args) -> the fused loop compiled for th
 _STEERING_LOADED: set = set()   # _type_key(fsw state)s the steering cycle is loaded for
 
 
+class LoopState(NamedTuple):
+    """The loop's state, carried between kernel calls and updated in place."""
+    x: np.ndarray               # plant state
+    ideal: np.ndarray           # ideal sensor outputs
+    cmd_prev: np.ndarray        # the command applied last
+    truth_prev: np.ndarray      # the last truth row (aiding reads it)
+
+
+class SensorModelArrays(NamedTuple):
+    """The sensor model's arrays (rt_sim/plant/sensors.py)."""
+    noise: np.ndarray
+    err: np.ndarray
+    mstate: np.ndarray
+
+
+class FswArrays(NamedTuple):
+    """``FlightSoftware.kernel_state()`` by name: its state vectors and tables, updated in
+    place (flight_sw/core.py)."""
+    fs: np.ndarray              # the state vector (flight_sw/state.py)
+    cv: np.ndarray              # the cycle's values
+    kick_t_s: np.ndarray
+    kick_tab: np.ndarray
+    kc_log: np.ndarray
+    wind_tab: np.ndarray
+    upd_log: np.ndarray         # the log of predictive updates (drained when full)
+
+
+class Outputs(NamedTuple):
+    """What the kernel fills, by frame."""
+    truth: np.ndarray           # (n, N_TRUTH)
+    cmds: np.ndarray            # (n, 2)
+    sent: np.ndarray            # (n, N_SENSOR_VECTOR)
+    tlm: np.ndarray             # (n, N_TLM)
+
+
+class FusedArgs(NamedTuple):
+    """The fused loop's arguments but the steering cycle, by name. The kernel itself gets
+    them as plain tuples of arrays and scalars (``kernel_args``): numba types a named tuple
+    as another type, and the kernel's signature is the one ``fused_kernel`` compiles."""
+    k0: int
+    n: int
+    loop: LoopState
+    sensor_model: SensorModelArrays
+    aided: bool
+    fsw: FswArrays
+    plant_tabs: tuple           # TruthModel.kernel_tables()
+    out: Outputs
+
+    def kernel_args(self) -> tuple:
+        return (self.k0, self.n, tuple(self.loop), tuple(self.sensor_model), self.aided,
+                tuple(self.fsw), tuple(self.plant_tabs), tuple(self.out))
+
+
 def _type_key(a):
     """What numba's type of ``a`` depends on, for arrays, scalars and tuples of them: a cheap
     key (numba.typeof costs ~15 us an array, half a millisecond a flight's arguments)."""
@@ -95,54 +150,55 @@ def _type_key(a):
     return type(a)
 
 
-def fused_kernel(args: tuple):
+def fused_kernel(args: FusedArgs):
     """The fused loop compiled (or loaded) for these arguments' types (``_fly_frames``'s but
     ``steer``), once per process."""
-    key = _type_key(args)
+    plain = args.kernel_args()
+    key = _type_key(plain)
     kern = _KERNELS.get(key)
     if kern is None:
-        steer = types.FunctionType(types.void(*_steering_types(args)))
-        kern = _KERNELS[key] = njit(types.int64(*(typeof(a) for a in args), steer),
+        steer = types.FunctionType(types.void(*_steering_types(args.fsw)))
+        kern = _KERNELS[key] = njit(types.int64(*(typeof(a) for a in plain), steer),
                                     **KERNEL)(_fly_frames)
     return kern
 
 
-def _steering_types(args: tuple) -> tuple:
-    fs, cv, _t, kick_tab, _kc, wind_tab, upd_log = args[5]
-    return tuple(typeof(a) for a in (fs, cv, kick_tab, wind_tab, upd_log))
+def _steering_types(fsw: FswArrays) -> tuple:
+    return tuple(typeof(a) for a in (fsw.fs, fsw.cv, fsw.kick_tab, fsw.wind_tab, fsw.upd_log))
 
 
-def _load_steering(args: tuple) -> None:
+def _load_steering(fsw: FswArrays) -> None:
     """The steering cycle loaded under the key a Python call caches it by (its argument
     types), so that handing it over as a function finds it in memory instead of compiling it
     again under the function type's key (~1 s on a fresh machine); once per process."""
-    key = _type_key(args[5])
+    key = _type_key(tuple(fsw))
     if key not in _STEERING_LOADED:
-        steering_cycle.compile(_steering_types(args))
+        steering_cycle.compile(_steering_types(fsw))
         _STEERING_LOADED.add(key)
 
 
-def fused_args(scn: Scenario, model: TruthModel, fsw_state: tuple, n: int) -> tuple:
+def fused_args(scn: Scenario, model: TruthModel, fsw_state: tuple, n: int) -> FusedArgs:
     """The fused loop's arguments but the steering cycle, for a flight of ``n`` frames from
-    frame 0: (k0, n, loop, sensor_model, aided, fsw, plant_tabs, out)."""
+    frame 0."""
     st = LoopStart.of(scn, model, n)
     tlm = np.empty((n, S.N_TLM))
-    return (0, n, (st.x, st.ideal, st.cmd_prev, st.truth_prev),
-            (st.sensors.noise, st.sensors.err, st.sensors.state),
-            bool(scn["fsw.true_thrust_mass"]), fsw_state, model.kernel_tables(),
-            (st.truth, st.cmds, st.sent, tlm))
+    return FusedArgs(0, n, LoopState(st.x, st.ideal, st.cmd_prev, st.truth_prev),
+                     SensorModelArrays(st.sensors.noise, st.sensors.err, st.sensors.state),
+                     bool(scn["fsw.true_thrust_mass"]), FswArrays(*fsw_state),
+                     model.kernel_tables(), Outputs(st.truth, st.cmds, st.sent, tlm))
 
 
 def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> LoopResult:
     """A whole batch flight of ``n`` frames; Ctrl-C ends it with the frames flown so far."""
     args = fused_args(scn, model, fsw.kernel_state(), n)
     kern = fused_kernel(args)
-    _load_steering(args)
-    truth, cmds, sent, tlm = args[-1]
+    _load_steering(args.fsw)
+    plain = args.kernel_args()
+    truth, tlm, sent, cmds = args.out.truth, args.out.tlm, args.out.sent, args.out.cmds
     k, interrupted = 0, False
     try:
         while k < n:
-            k = kern(k, *args[1:], steering_cycle)
+            k = kern(k, *plain[1:], steering_cycle)
             fsw.drain_updates()
             if k < n and plant.below_ground(truth[k - 1]):
                 break                               # ground impact: the flight is over

@@ -8,8 +8,13 @@
   many in a row is a fault, more than ``run.max_late_commands`` in all makes the outcome
   ``late``.
 
-The frame loop is rt_sim/run/loop.py's, with a ``LinkPort`` (rt_sim/run/ports.py) and, paced,
-a ``WallClock`` (rt_sim/run/clock.py); the flight-software process is rt_sim/run/fsw_process.py.
+Which of them a flight is comes from its ``Wiring`` (rt_sim/run/wiring.py): its clock and its
+port. ``linked_session`` is the one way a linked run starts and ends (the credential, the
+flight-software process, the link, the handshake, the teardown): realtime, lockstep and
+``rtsim replay`` (rt_sim/studies/regress.py) all go through it. The frame loop is
+rt_sim/run/loop.py's, with a ``LinkPort`` (rt_sim/run/ports.py); the flight-software process
+is rt_sim/run/fsw_process.py. A recording is not this module's business: the caller hands in
+a ``RecorderSink`` that opens the live recorder (rt_sim/api.py gives rt_sim/record's).
 """
 from __future__ import annotations
 
@@ -18,9 +23,13 @@ import math
 import threading
 import time
 import uuid
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Iterator, Protocol
 
 import numpy as np
 
+from flight_sw.mission import Mission
 from links import realtime
 from links.auth import CREDENTIAL_ENV, RunCredential, remove_stale_credentials
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
@@ -29,15 +38,38 @@ from links.wire import Decoder, MsgType
 from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, describe, file_sets,
                                 free_loopback_port, make_config, tcp_endpoint)
 from rt_sim.plant.model import build_truth_model
-from rt_sim.run.clock import NoClock, WallClock
 from rt_sim.run.flight import FlightRecord, finish_record
 from rt_sim.run.fsw_process import fault_drill, fsw_command, start_fsw, stop_fsw, wait_for_fsw
-from rt_sim.run.loop import TruthSource, frames_to_fly, hit_ground, run_frames, warm_up_kernels
+from rt_sim.run.loop import frames_to_fly, hit_ground, run_frames, warm_up_kernels
 from rt_sim.run.mission_load import mission_for, remove_mission, write_mission
-from rt_sim.run.options import FlyOptions
+from rt_sim.run.options import FlyOptions, LinkOptions
 from rt_sim.run.ports import LinkPort
 from rt_sim.run.summary import Fault
 from rt_sim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from rt_sim.run.wiring import Wiring
+
+PLANT_SOFTWARE = "rtsim-plant 0.1.0"
+
+
+class LiveRecorder(Protocol):
+    """What a linked flight asks of its recorder (rt_sim/record/recording.py's
+    ``PlantRecorder``)."""
+
+    def fsw_recorder_args(self) -> dict:
+        """What the flight-software process is told to record to (its part, a live URL)."""
+
+    def on_frame(self, k: int, t_s: float, truth_row, cmd, stats: dict) -> None:
+        """One frame, as the frame loop sees it."""
+
+    def close(self, record=None) -> Path:
+        """The file, whole (with the flight software's part merged): its path."""
+
+
+# (run id, recording id) -> (the live recorder, the viewer it streams to or None), opened
+# first, so that a viewer shows the flight from its first frame
+RecorderSink = Callable[[str, str], tuple[LiveRecorder, object]]
 
 
 def percentiles_us(values_ns) -> dict:
@@ -49,12 +81,17 @@ def percentiles_us(values_ns) -> dict:
             "max": float(a.max())}
 
 
-class _Run:
-    """One linked flight's resources, opened in the start-up order and closed in reverse."""
+class LinkedSession:
+    """One linked run's resources, opened in the start-up order (``open``) and closed in
+    reverse (``close``); ``linked_session`` is the way to have one."""
 
-    def __init__(self, scn: Scenario, opts: FlyOptions):
-        self.scn, self.opts, self.mode = scn, opts, opts.mode
-        self.run_id = opts.run_id or f"r{uuid.uuid4().hex[:10]}"
+    def __init__(self, scn: Scenario, wiring: "Wiring", opts: LinkOptions, *,
+                 software: str = PLANT_SOFTWARE, mission: Mission | None = None,
+                 sink: RecorderSink | None = None, grace_s: float = 5.0,
+                 run_id_prefix: str = "r"):
+        self.scn, self.wiring, self.opts = scn, wiring, opts
+        self.software, self.mission, self.sink, self.grace_s = software, mission, sink, grace_s
+        self.run_id = opts.run_id or f"{run_id_prefix}{uuid.uuid4().hex[:10]}"
         self.recording_id = str(uuid.uuid4())
         # a free port is picked once the viewer has bound its own (choose_endpoint): picked
         # first, the viewer's gRPC server once took the same one while the plant compiled
@@ -67,7 +104,10 @@ class _Run:
         self.door: list[str] = []
         self.lost = threading.Event()
         self.recorder = self.viewer = self.link = self.proc = None
+        self.argv = None
         self.mission_file = None
+        self.fsw_status: int | None = None
+        self.dropped: dict = {}
 
     def _config(self, endpoint: str, credential_path: str | None):
         opts = self.opts
@@ -75,6 +115,22 @@ class _Run:
                            user_config_path=opts.zenoh_config, allow_remote=opts.allow_remote,
                            credential_file=credential_path, run_id=self.run_id,
                            max_sessions=1 + len(opts.connect))
+
+    def open(self, while_fsw_starts: Callable[[], None] | None = None) -> None:
+        """Start-up, in this order, so that nothing compiles or warms up once the handshake
+        is done and the flight software's silence timer can only start with frame 0: the
+        recorder (and its viewer); the endpoint and the credential; the flight-software
+        process (it compiles its kernels and opens its recorder, then connects and says
+        hello); ``while_fsw_starts`` (the plant's own kernels, compiling meanwhile on the
+        other core); then the plant listens and answers the hello (the flight software's
+        connection attempts retry until it does)."""
+        self.open_recorder()
+        self.choose_endpoint()
+        self.start_fsw()
+        if while_fsw_starts is not None:
+            while_fsw_starts()
+        self.open_link()
+        self.handshake()
 
     def choose_endpoint(self) -> None:
         """The listen endpoint and the plant's zenoh config. The closed door (links/auth.py):
@@ -105,32 +161,28 @@ class _Run:
             self.credential.remove()
 
     def open_recorder(self) -> None:
-        if self.opts.no_record:
-            return
-        from rt_sim.record.recording import open_live   # rerun: not on the no-record path
-        # its URL is printed as soon as it answers: live from frame 0
-        self.recorder, self.viewer = open_live(self.run_id, self.recording_id, self.scn,
-                                               self.mode, self.opts.record, self.opts.viewer)
+        if self.sink is not None:
+            # its URL is printed as soon as it answers: live from frame 0
+            self.recorder, self.viewer = self.sink(self.run_id, self.recording_id)
 
-    def start_fsw(self, model) -> None:
+    def start_fsw(self) -> None:
         """Start the flight software: it compiles its kernels and opens its recorder before it
         connects, so no zenoh session of either side is open while a compile hogs the CPU
         (a starved session can miss its lease)."""
         rec_args = self.recorder.fsw_recorder_args() if self.recorder is not None else None
         folder = str(self.credential.path.parent) if self.credential is not None else None
-        self.mission_file = write_mission(mission_for(self.scn, model, self.opts.mission),
-                                          self.run_id, folder)
+        self.mission_file = write_mission(self.mission, self.run_id, folder)
         self.argv = fsw_command(self.opts.fsw, self.scn, self.run_id, self.endpoint,
-                                self.recording_id, self.mode == "realtime", rec_args,
+                                self.recording_id, self.wiring.paced, rec_args,
                                 self.credential_path, self.mission_file)
         self.proc = start_fsw(self.argv, self.opts.fsw, self.run_id, self.endpoint,
-                              self.recording_id, self.mode, self.credential_path,
+                              self.recording_id, self.wiring.name, self.credential_path,
                               self.mission_file)
 
     def open_link(self) -> None:
         """Listen, once the plant is ready: its hello answers mean "frame 0 follows"."""
         self.link = PlantLink(self.run_id, config=self.conf, recording_id=self.recording_id,
-                              software="rtsim-plant 0.1.0", on_fsw_lost=self.lost.set)
+                              software=self.software, on_fsw_lost=self.lost.set)
         # The plant judges a command's seq against the frame it waits for (LinkPort), rather
         # than against the last one accepted: a forged or corrupt "future" seq must not make
         # the real answers look stale.
@@ -160,20 +212,29 @@ class _Run:
         # the link dropped at frame 0 more often beside a second suite (a starved flight
         # software missing its lease; links/realtime.py has the likely cause).
 
-    def end_of_run(self, frames: int, interrupted: bool, impact: bool) -> None:
-        reason = (EndReason.INTERRUPTED if interrupted else
-                  EndReason.GROUND_IMPACT if impact else EndReason.BURNOUT)
+    def port(self, clock, policy: str = "hold", max_late: int = 20,
+             lockstep_timeout_s: float = 10.0) -> LinkPort:
+        """The frame loop's port to the flight software, as the wiring says (lockstep or
+        paced by ``clock``), with the fault drill of the scenario when rtsim started it."""
+        port = self.wiring.port(self.link, clock, lockstep=self.wiring.lockstep,
+                                lost_event=self.lost, policy=policy, max_late=max_late,
+                                lockstep_timeout_s=lockstep_timeout_s)
+        port.drill = fault_drill(self.scn, self.proc)
+        return port
+
+    def end_of_run(self, reason: EndReason, frames: int, t_ns: int = 0) -> None:
         try:
-            self.link.send_end_of_run(reason, t_ns=frames * FRAME_PERIOD_NS,
-                                      last_seq=max(0, frames - 1))
+            self.link.send_end_of_run(reason, t_ns=t_ns, last_seq=max(0, frames - 1))
         except Exception:
             pass                                  # the link is closing: nothing to tell
 
-    def close(self, failed: bool) -> tuple[int | None, dict]:
-        """End the flight software and the link; on a failed start also the recorder (a
-        loadable file) and the viewer. Returns (fsw exit status, frames dropped by reason)."""
-        status = stop_fsw(self.proc)
-        dropped = self.link.dropped_while_peer_connected() if self.link is not None else {}
+    def close(self, failed: bool) -> None:
+        """End the flight software and the link; on a failed run also the recorder (a
+        loadable file) and the viewer. Sets ``fsw_status`` (its exit status) and ``dropped``
+        (frames dropped by reason)."""
+        self.fsw_status = stop_fsw(self.proc, grace_s=self.grace_s)
+        self.dropped = (self.link.dropped_while_peer_connected()
+                        if self.link is not None else {})
         if self.link is not None:
             self.link.close()
         self.remove_credential()
@@ -183,10 +244,25 @@ class _Run:
                 self.recorder.close()
             if self.viewer is not None:
                 self.viewer.stop()
-        return status, dropped
 
 
-def door_notes(opts: FlyOptions, conf, credential: bool) -> list[str]:
+@contextmanager
+def linked_session(scn: Scenario, wiring: "Wiring", opts: LinkOptions,
+                   while_fsw_starts: Callable[[], None] | None = None,
+                   **kw) -> Iterator[LinkedSession]:
+    """A linked run from the credential to the handshake, torn down on the way out (the
+    recorder and viewer too when the body raised). ``kw``: ``LinkedSession``'s."""
+    session = LinkedSession(scn, wiring, opts, **kw)
+    ok = False
+    try:
+        session.open(while_fsw_starts)
+        yield session
+        ok = True
+    finally:
+        session.close(failed=not ok)
+
+
+def door_notes(opts: LinkOptions, conf, credential: bool) -> list[str]:
     """The guarantees of PROTOCOL.md section 2 ("Who may join a run") that a run's flags and
     zenoh config turn off, one line each (none: the door is closed)."""
     notes = []
@@ -207,53 +283,42 @@ def door_notes(opts: FlyOptions, conf, credential: bool) -> list[str]:
     return notes
 
 
-def fly_linked(scn: Scenario, opts: FlyOptions) -> FlightRecord:
-    """Fly ``scn`` with the flight software in another process; returns a FlightRecord.
-
-    Start-up, in this order, so that nothing compiles or warms up once the handshake is done
-    and the flight software's silence timer can only start with frame 0: the viewer and the
-    plant's recorder; the flight-software process (it compiles its kernels and opens its
-    recorder, then connects and says hello); the plant's own kernels, compiling meanwhile on
-    the other core; then the plant listens and answers the hello (the flight software's
-    connection attempts retry until it does), and the clock starts as soon as it is accepted.
-    """
+def fly_linked(scn: Scenario, opts: FlyOptions, wiring: "Wiring",
+               sink: RecorderSink | None = None) -> FlightRecord:
+    """Fly ``scn`` with the flight software in another process (``wiring``: lockstep or
+    realtime); ``sink`` opens the live recorder (None: none). Returns a FlightRecord; the
+    clock starts as soon as the flight software's hello is accepted (``LinkedSession.open``
+    has the start-up order)."""
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    run = _Run(scn, opts)
     rec = None
-    try:
-        run.open_recorder()
-        run.choose_endpoint()
-        run.start_fsw(model)
-        warm_up_kernels(scn, model)           # compiles (or loads) while the child does its own
-        run.open_link()
-        run.handshake()
+    with linked_session(scn, wiring, opts.link, lambda: warm_up_kernels(scn, model),
+                        mission=mission_for(scn, model, opts.mission), sink=sink) as run:
         startup_s = time.perf_counter() - wall0
-        scheduling = realtime.elevate() if opts.mode == "realtime" else "normal"
+        paced = wiring.paced
+        scheduling = realtime.elevate() if paced else "normal"
         # the flight software rtsim started paces too: it gets what the plant got
         fsw_scheduling = (realtime.elevate_process(run.proc.pid, scheduling)
-                          if run.proc is not None and opts.mode == "realtime" else None)
-        clock = WallClock() if opts.mode == "realtime" else NoClock()
-        port = LinkPort(run.link, clock, lockstep=(opts.mode == "lockstep"),
-                        lost_event=run.lost, policy=scn["fault.fsw_loss"],
+                          if run.proc is not None and paced else None)
+        clock = wiring.clock()
+        port = run.port(clock, policy=scn["fault.fsw_loss"],
                         max_late=scn["fault.max_consecutive_late"],
                         lockstep_timeout_s=scn["run.lockstep_timeout_s"])
-        port.drill = fault_drill(scn, run.proc)
-        print(f"rtsim: {opts.mode} flight started: run id {run.run_id}, endpoint "
+        print(f"rtsim: {wiring.name} flight started: run id {run.run_id}, endpoint "
               f"{run.endpoint}", flush=True)
         loop0 = time.perf_counter()
         try:
-            res = _fly_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, clock,
+            res = _fly_frames(wiring.source(scn, model, frames_to_fly(scn, model)), port, clock,
                               run.recorder)
         finally:
             realtime.ordinary(scheduling)     # the summary and the recording are not paced
             if fsw_scheduling is not None:
                 realtime.ordinary_process(run.proc.pid, fsw_scheduling)
-        run.end_of_run(res.frames_flown, res.interrupted, hit_ground(res))
-        rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=opts.mode)
-    finally:
-        fsw_status, dropped = run.close(failed=rec is None)
-    _link_summary(rec, run, port, res, fsw_status, dropped, startup_s, scheduling)
+        reason = (EndReason.INTERRUPTED if res.interrupted else
+                  EndReason.GROUND_IMPACT if hit_ground(res) else EndReason.BURNOUT)
+        run.end_of_run(reason, res.frames_flown, t_ns=res.frames_flown * FRAME_PERIOD_NS)
+        rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=wiring.name)
+    _link_summary(rec, run, port, res, startup_s, scheduling)
     rec.summary.fsw_scheduling = fsw_scheduling
     if run.recorder is not None:
         # the file now; the viewer is served by the caller after it has shown the summary
@@ -283,11 +348,12 @@ def _fly_frames(source, port, clock, recorder):
         gc.unfreeze()
 
 
-def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status, dropped,
+def _link_summary(rec: FlightRecord, run: LinkedSession, port: LinkPort, res,
                   startup_s: float, scheduling: str) -> None:
     """The linked mode's part of the summary and timing: link counters, the fault (the
     port's, the loop's, or a flight software that exited with an error) and the outcome."""
     s = rec.summary
+    fsw_status, dropped = run.fsw_status, dict(run.dropped)
     s.run_id = run.run_id
     if run.opts.fsw != "builtin":
         s.steering = "external"
@@ -299,20 +365,20 @@ def _link_summary(rec: FlightRecord, run: _Run, port: LinkPort, res, fsw_status,
         dropped[reason] = dropped.get(reason, 0) + count
     s.dropped_frames = {k: v for k, v in dropped.items() if v}
     s.late_arrivals = port.late_arrivals
-    s.frame_lateness_us = percentiles_us(res.lateness_ns if run.mode == "realtime" else [])
+    s.frame_lateness_us = percentiles_us(res.lateness_ns if run.wiring.paced else [])
     s.rtt_us = percentiles_us(port.rtt_ns)
     s.fsw_exit_status = fsw_status
     port.check_second_writer(max(0, res.frames_flown - 1))   # evidence after the last frame
     s.second_writer = port.second_writer() or None
     s.door = list(run.door) or None
     faults = [f for f in (port.fault, res.fault, port.second_writer_fault) if f is not None]
-    fault = min(faults, key=lambda f: Fault.of(f).frame) if faults else None
+    fault = min(faults, key=lambda f: f.frame) if faults else None
     if fault is None and fsw_status not in (None, 0) and not res.interrupted:
         fault = Fault(f"flight software exited with status {fsw_status}", res.frames_flown,
                       frame_time_s(res.frames_flown), "none")
     if fault is not None:
-        s.fault = Fault.of(fault)
-    s.decide_outcome(run.scn["run.max_late_commands"] if run.mode == "realtime" else 0)
+        s.fault = fault
+    s.decide_outcome(run.wiring.max_late_commands(run.scn))
     rtt = np.asarray(port.frame_rtt_ns[:res.frames_flown], dtype=np.float64)
     rtt[rtt < 0] = math.nan
     rec.timing["round_trip_ns"] = rtt

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -36,11 +37,54 @@ from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, SV_AID_MA
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import TruthModel
 from rt_sim.plant.sensors import make_sensor_model
+from rt_sim.run.summary import Fault
 from rt_sim.scenario import Scenario
 
 
 class AbortFlight(Exception):
     """Raised by a port to end the flight (fault policy ``abort``)."""
+
+
+@runtime_checkable
+class Source(Protocol):
+    """Where the loop's sensor frames come from (``TruthSource``, ``ReplaySource``)."""
+
+    n: int                       # frames it can give
+    sent: np.ndarray             # (n, N_SENSOR_VECTOR): the frames given, by frame
+
+    def sense(self, k: int) -> np.ndarray:
+        """Sensor frame k as a vector (links.messages.SENSOR_FIELDS order)."""
+
+    def advance(self, k: int, cmd_prev: np.ndarray, cmd_new: np.ndarray) -> np.ndarray:
+        """t_k -> t_{k+1} under command k-1 then k: the truth row at t_{k+1} (NaN: none)."""
+
+
+@runtime_checkable
+class Port(Protocol):
+    """The flight software as the loop sees it (rt_sim/run/ports.py)."""
+
+    def exchange(self, frame, k: int):
+        """Sensor frame k in, NozzleCommand k out (None: it missed its deadline)."""
+
+    def frame_stats(self, stats: dict) -> None:
+        """The port's per-frame numbers into the loop's ``stats`` (none: leave it as is)."""
+
+    def telemetry_rows(self, n: int) -> list[dict]:
+        """The flight software's telemetry of frames 0..n-1, one dict a frame."""
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """The loop's pacing (rt_sim/run/clock.py)."""
+
+    def start(self) -> None:
+        """The flight starts now."""
+
+    def wait_frame(self, k: int) -> int:
+        """Wait for frame k's deadline; its lateness, ns."""
+
+    def deadline_ns(self, k: int) -> int:
+        """Frame k's deadline on the monotonic clock, ns."""
 
 
 @dataclass
@@ -53,7 +97,7 @@ class LoopResult:
     compute_ns: np.ndarray
     frames_flown: int
     interrupted: bool = False
-    fault: dict | None = None
+    fault: Fault | None = None
     sensors: np.ndarray | None = None
 
 
@@ -149,12 +193,16 @@ def warm_up_kernels(scn: Scenario, model: TruthModel) -> None:
     src.advance(0, src.st.cmd_prev, np.zeros(2))
 
 
-def run_frames(source, port, clock, on_frame=None) -> LoopResult:
+FrameSink = Callable[[int, float, np.ndarray, np.ndarray, dict], None]
+
+
+def run_frames(source: Source, port: Port, clock: Clock,
+               on_frame: FrameSink | None = None) -> LoopResult:
     """The frame loop over ``source.n`` frames. ``on_frame(k, t_s, truth_row, cmd, stats)``
     (optional) sees every frame, e.g. a recorder; ``stats`` holds the frame's
-    ``lateness_us``, ``compute_us``, the cumulative ``late`` count and, from a port that has
-    them (``port.frame_stats(stats)``), ``round_trip_us`` and the cumulative ``dropped``
-    count (one dict, reused)."""
+    ``lateness_us``, ``compute_us``, the cumulative ``late`` count and what the port adds
+    (``port.frame_stats(stats)``: the link's ``round_trip_us`` and cumulative ``dropped``
+    count) (one dict, reused)."""
     n = source.n
     truth = np.empty((n, plant.N_TRUTH))
     cmds = np.empty((n, 2))
@@ -167,7 +215,6 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
     fault = None
     stats: dict[str, float] = {}
     late_total = 0
-    port_stats = getattr(port, "frame_stats", None)
     clock.start()
     try:
         for k in range(n):
@@ -192,8 +239,7 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
                 stats["lateness_us"] = lateness[k] * 1e-3
                 stats["compute_us"] = compute[k] * 1e-3
                 stats["late"] = late_total
-                if port_stats is not None:
-                    port_stats(stats)
+                port.frame_stats(stats)
                 on_frame(k, (k + 1) * FRAME_S, truth_row, cmd_new, stats)
             if plant.below_ground(truth_row):
                 k += 1                      # ground impact: this frame was the flight's last
@@ -201,7 +247,7 @@ def run_frames(source, port, clock, on_frame=None) -> LoopResult:
         else:
             k = n
     except AbortFlight as exc:
-        fault = {"reason": str(exc), "frame": k, "t_s": frame_time_s(k), "policy": "abort"}
+        fault = Fault(str(exc), k, frame_time_s(k), "abort")
     except BaseException as exc:        # Ctrl-C, also from inside a numba kernel
         if not is_interrupt(exc):
             raise

@@ -1,4 +1,5 @@
-"""Typed options of one ``rtsim fly`` (built once at the CLI edge, rt_sim/cli/main.py)."""
+"""Typed options of one flight (built once: at the CLI edge, rt_sim/cli/main.py, or by the
+Python API, rt_sim/api.py): ``FlyOptions``, and its linked half, ``LinkOptions``."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
@@ -14,6 +15,20 @@ MODES: dict[str, str] = {
     "batch": "the flight software in-process, the fused numba loop, no pacing: the fastest "
              "(campaigns, Monte Carlo)",
 }
+
+
+@dataclass(frozen=True)
+class LinkOptions:
+    """How a linked flight reaches its flight software (rt_sim/run/linked.py)."""
+
+    fsw: str = "builtin"                 # builtin | external | a command
+    run_id: str | None = None            # None: generated
+    port: int = 0                        # zenoh listen port (0: a free one)
+    listen: str | None = None            # zenoh listen endpoint (wins over port)
+    connect: tuple[str, ...] = ()        # further zenoh endpoints to connect to
+    zenoh_config: str | None = None      # the user's zenoh JSON5 file
+    allow_remote: bool = False           # non-loopback endpoints allowed
+    auth: bool = True                    # a per-run credential closes the link (links/auth.py)
 
 
 @dataclass(frozen=True)
@@ -37,6 +52,11 @@ class FlyOptions:
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f"--mode {self.mode}: expected one of {', '.join(MODES)}")
+
+    @property
+    def link(self) -> LinkOptions:
+        """The options of the link (those a batch flight has no use for)."""
+        return LinkOptions(**{f.name: getattr(self, f.name) for f in fields(LinkOptions)})
 
     @classmethod
     def from_namespace(cls, ns) -> "FlyOptions":

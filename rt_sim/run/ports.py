@@ -19,7 +19,8 @@ from flight_sw.mission import Mission
 from flight_sw.state import TLM_NAMES
 from links.messages import COMMAND_DELAY_NS, NozzleCommand, SensorFrame, frame_time_s
 from links.transport import PlantLink
-from rt_sim.run.loop import AbortFlight
+from rt_sim.run.loop import AbortFlight, Clock
+from rt_sim.run.summary import Fault
 
 WAIT_SLICE_S = 0.02               # re-check the flight software's liveliness this often
 # A remote session closed mid-run: if no command comes within this (lockstep; paced: the
@@ -43,6 +44,9 @@ class InProcessPort:
         self.rows.append(dict(self.fsw.tlm))
         return cmd
 
+    def frame_stats(self, stats: dict) -> None:
+        """No link, no per-frame numbers of its own."""
+
     def telemetry_rows(self, n: int) -> list[dict]:
         """One telemetry dict per frame 0..n-1."""
         return self.rows[:n]
@@ -61,7 +65,7 @@ class LinkPort:
     the nozzle, or ``abort`` the run.
     """
 
-    def __init__(self, link: PlantLink, clock, lockstep: bool, lost_event: threading.Event,
+    def __init__(self, link: PlantLink, clock: Clock, lockstep: bool, lost_event: threading.Event,
                  policy: str = "hold", max_late: int = 20, lockstep_timeout_s: float = 10.0):
         self.link = link
         self.clock = clock
@@ -77,13 +81,13 @@ class LinkPort:
         self._answered = -1
         self._rtt_this_frame = -1
         self.telemetry: dict[int, tuple] = {}
-        self.fault: dict | None = None
+        self.fault: Fault | None = None
         self._late_run = 0
         self.drill = None               # fault drill hook: called with k before each frame
         # evidence of a second writer: a second, different COMMAND for a seq already answered
         self.conflicting_commands = 0
         self._taken: dict[int, tuple[float, float]] = {}
-        self.second_writer_fault: dict | None = None   # recorded, no policy: flying goes on
+        self.second_writer_fault: Fault | None = None   # recorded, no policy: flying goes on
         self._left_seen = 0
 
     def second_writer(self) -> dict[str, int]:
@@ -100,12 +104,12 @@ class LinkPort:
             return
         if self.conflicting_commands + getattr(self.link, "second_writer_evidence", 0):
             ev = ", ".join(f"{n.replace('_', ' ')} {c}" for n, c in self.second_writer().items())
-            self.second_writer_fault = {"reason": f"second writer on the link ({ev})",
-                                        "frame": k, "t_s": frame_time_s(k), "policy": "none"}
+            self.second_writer_fault = Fault(f"second writer on the link ({ev})", k,
+                                             frame_time_s(k), "none")
 
     def _declare_lost(self, k: int, reason: str):
         if self.fault is None:
-            self.fault = {"reason": reason, "frame": k, "t_s": frame_time_s(k), "policy": self.policy}
+            self.fault = Fault(reason, k, frame_time_s(k), self.policy)
         if self.policy == "abort":
             raise AbortFlight(reason)
 
@@ -134,7 +138,7 @@ class LinkPort:
         if self.drill is not None:
             self.drill(k)
         if self.fault is not None:
-            self._declare_lost(k, self.fault["reason"])
+            self._declare_lost(k, self.fault.reason)
             return self._policy_command(frame)
         if self.lost_event.is_set():
             self._declare_lost(k, "flight software lost (liveliness)")

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import threading
 import time
 import tomllib
 import uuid
@@ -30,22 +29,15 @@ from pathlib import Path
 import numpy as np
 
 from flight_sw.options import flatten, parse_assignment, validate
-from links.auth import RunCredential
 from links.messages import FRAME_PERIOD_NS, FRAME_S, EndReason
-from links.transport import PlantLink
-from links.wire import Decoder, MsgType
-from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim import strict_json
 from rt_sim.plant import kernel as plant
 from rt_sim.record import names
 from rt_sim.provenance import git_commit
-from rt_sim.run.clock import NoClock
-from rt_sim.run.flight import fly_batch
-from rt_sim.run.fsw_process import fsw_command, start_fsw, stop_fsw, wait_for_fsw
-from rt_sim.run.linked import fly_linked
-from rt_sim.run.loop import ReplaySource, run_frames
-from rt_sim.run.options import FlyOptions
-from rt_sim.run.ports import LinkPort
+from rt_sim.run import wiring
+from rt_sim.run.linked import linked_session
+from rt_sim.run.loop import run_frames
+from rt_sim.run.options import FlyOptions, LinkOptions
 from rt_sim.scenario import SCHEMA, Scenario, load_scenario
 
 GOLDEN_DIR = Path(__file__).resolve().parents[2] / "recordings" / "golden"
@@ -295,9 +287,7 @@ def _fly(scenario_toml: str, overrides: list[str], mode: str):
         k, v = parse_assignment(item)
         values[k] = v
     scn = Scenario(values.get("name", "golden"), validate(SCHEMA, values), "golden")
-    if mode == "batch":
-        return fly_batch(scn)
-    return fly_linked(scn, FlyOptions(mode=mode, no_record=True))
+    return wiring.fly(scn, FlyOptions(mode=mode, no_record=True))
 
 
 def _report(name: str, gdir: Path, gold: dict, rec, tol) -> Report:
@@ -380,39 +370,16 @@ def replay(recording: Path, fsw: str = "builtin", tolerances_path: Path | None =
     tol = load_tolerances(tolerances_path or GOLDEN_DIR / "tolerances.toml")
     values = flatten(tomllib.loads(gold["scenario_toml"]))
     scn = Scenario(values.get("name", "golden"), validate(SCHEMA, values), "golden")
-    run_id = f"replay{uuid.uuid4().hex[:8]}"
-    endpoint = tcp_endpoint(free_loopback_port())
-    lost = threading.Event()
-    # the door of every linked flight (links/auth.py): the run's credential, one session
-    cred = RunCredential.create(run_id)
-    try:
-        link = PlantLink(run_id, config=make_config(
-            "plant", listen=[endpoint], credential_file=cred.path, run_id=run_id,
-            max_sessions=1), software="rtsim-replay 0.1.0", on_fsw_lost=lost.set)
-    except BaseException:
-        cred.remove()
-        raise
-    link.decoder = Decoder(seq_check=False, accept={MsgType.COMMAND})
-    proc = None
     t_s, sensors = gold["sensor"]
-    try:
-        proc = start_fsw(fsw_command(fsw, scn, run_id, endpoint, "",
-                                     credential_file=str(cred.path)),
-                         fsw, run_id, endpoint, "", "replay", str(cred.path))
-        wait_for_fsw(link, proc, fsw)
-        port = LinkPort(link, NoClock(), lockstep=True, lost_event=lost, policy="hold",
-                        lockstep_timeout_s=timeout_s)
-        res = run_frames(ReplaySource(sensors), port, NoClock())
-        try:
-            link.send_end_of_run(EndReason.COMPLETED, last_seq=max(0, res.frames_flown - 1))
-        except Exception:
-            pass                                   # the link is closing: nothing to tell
-    finally:
-        stop_fsw(proc, grace_s=3.0)
-        link.close()
-        cred.remove()
+    # the door of every linked flight (links/auth.py): the run's credential, one session
+    with linked_session(scn, wiring.REPLAY, LinkOptions(fsw=fsw), software="rtsim-replay 0.1.0",
+                        grace_s=3.0, run_id_prefix="replay") as run:
+        clock = wiring.REPLAY.clock()
+        port = run.port(clock, policy="hold", lockstep_timeout_s=timeout_s)
+        res = run_frames(wiring.REPLAY.source(sensors), port, clock)
+        run.end_of_run(EndReason.COMPLETED, res.frames_flown)
     cmds = np.full((t_s.size, 2), np.nan)
-    k_end = port.fault["frame"] if port.fault is not None else res.frames_flown
+    k_end = port.fault.frame if port.fault is not None else res.frames_flown
     cmds[:k_end] = res.cmds[:k_end] * DEG
     t_c, recorded = gold["command"]
     tol_cmd = {f"nozzle_cmd_{ax}_deg": tol[f"nozzle_cmd_{ax}_deg"] for ax in ("pitch", "yaw")}

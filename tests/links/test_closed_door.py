@@ -22,7 +22,7 @@ from links.transport import PlantLink
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim.run import linked
 from rt_sim.run.flight import fly_batch
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.run.options import FlyOptions
 from rt_sim.scenario import load_scenario
 from tests.links.test_hostile_peer import _frames
@@ -86,7 +86,7 @@ def run_hooks(monkeypatch):
     takes to open its session and try its rounds."""
     got: dict = {"started": threading.Event(), "flying": threading.Event(), "attacking": None}
     create, start_run = auth.RunCredential.create.__func__, PlantLink.start_run
-    end_of_run = linked._Run.end_of_run
+    end_of_run = linked.LinkedSession.end_of_run
 
     def spy_create(cls, run_id, user=auth.DEFAULT_USER):
         got["credential"] = cred = create(cls, run_id, user)
@@ -103,7 +103,7 @@ def run_hooks(monkeypatch):
     def spy_end(self, *a, **kw):
         got["flying"].clear()
         return end_of_run(self, *a, **kw)
-    monkeypatch.setattr(linked._Run, "end_of_run", spy_end)
+    monkeypatch.setattr(linked.LinkedSession, "end_of_run", spy_end)
     monkeypatch.setattr(linked.RunCredential, "create", classmethod(spy_create))
     monkeypatch.setattr(PlantLink, "start_run", spy_start)
     return got
@@ -125,7 +125,7 @@ def _fly_with_intruder(scn, run_id, with_credential: bool, hooks, wrong_password
     t = threading.Thread(target=peer, daemon=True)
     t.start()
     try:
-        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
+        rec = fly_scenario(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
                                          no_record=True))
     finally:
         stop.set()
@@ -153,7 +153,7 @@ def test_a_third_peer_gets_no_session_and_changes_nothing(who, run_hooks):
 
 def test_the_credential_is_private_and_gone_after_the_run(run_hooks):
     scn = load_scenario("nominal", ["run.stop_s=0.5"])
-    rec = fly_linked(scn, FlyOptions(mode="lockstep", no_record=True))
+    rec = fly_scenario(scn, FlyOptions(mode="lockstep", no_record=True))
     assert rec.summary["outcome"] == "ok"
     cred = run_hooks["credential"]
     assert not cred.path.exists() and not cred.path.parent.exists()

@@ -29,7 +29,7 @@ from links.messages import (EndOfRun, FswTelemetry, Heartbeat, Hello, ImuFrame, 
 from links.wire import Decoder, MsgType
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim.run.flight import fly_batch
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.run.options import FlyOptions
 from rt_sim.scenario import load_scenario
 
@@ -110,7 +110,7 @@ def _fly_beside(scn, run_id: str, peer_fn, out: list, open_door: dict):
                             daemon=True)
     peer.start()
     try:
-        return fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
+        return fly_scenario(scn, FlyOptions(mode="lockstep", port=port, run_id=run_id,
                                           no_record=True, **open_door))
     finally:
         stop.set()
@@ -311,7 +311,7 @@ def test_a_client_mode_flight_software_forwarded_forged_sensor_frames_says_so(op
                             args=("clientfsw", tcp_endpoint(port), stop, sent))
     peer.start()
     try:
-        rec = fly_linked(scn, FlyOptions(mode="lockstep", port=port, run_id="clientfsw",
+        rec = fly_scenario(scn, FlyOptions(mode="lockstep", port=port, run_id="clientfsw",
                                          no_record=True, fsw=fsw, **open_door))
     finally:
         stop.set()

@@ -20,7 +20,7 @@ from links.transport import FswLink, PlantLink, SessionRefused
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim.run import linked
 from rt_sim.run.fsw_process import StartFault
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.run.options import FlyOptions
 from rt_sim.scenario import load_scenario
 
@@ -127,7 +127,7 @@ def test_the_fsw_rtsim_started_locked_out_is_a_fault_before_frame_0(monkeypatch)
     fsw = f"sh -c {shlex.quote(f'sleep 4; exec {sys.executable} -m flight_sw')}"
     try:
         with pytest.raises(StartFault, match="another process holds the run's session") as exc:
-            fly_linked(load_scenario("nominal", ["run.stop_s=1.0"]),
+            fly_scenario(load_scenario("nominal", ["run.stop_s=1.0"]),
                        FlyOptions(mode="lockstep", port=port, run_id=run_id, no_record=True,
                                   fsw=fsw))
     finally:
@@ -147,7 +147,7 @@ def test_the_cli_makes_a_fault_before_frame_0_exit_3_in_one_line(monkeypatch, ca
 
     def locked_out(_scn, _opts):
         raise StartFault("another process holds the run's session: test")
-    monkeypatch.setattr(cli, "fly_linked", locked_out)
+    monkeypatch.setattr(cli, "fly_scenario", locked_out)
     assert cli.main(["fly", "nominal", "--mode", "lockstep", "--no-record"]) == 3
     err = capsys.readouterr().err.strip()
     assert err == "rtsim: fault before frame 0: another process holds the run's session: test"

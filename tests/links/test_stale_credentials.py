@@ -11,7 +11,7 @@ from pathlib import Path
 
 from links import auth
 from links.procfs import process_start
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.run.options import FlyOptions
 from rt_sim.scenario import load_scenario
 
@@ -54,7 +54,7 @@ def test_dead_runs_credentials_go_at_the_next_start_and_a_live_ones_stay(tmp_pat
     mine = auth.RunCredential.create("mine")
     try:
         assert all(k.exists() for k in killed)
-        rec = fly_linked(load_scenario("nominal", ["run.stop_s=0.3"]),
+        rec = fly_scenario(load_scenario("nominal", ["run.stop_s=0.3"]),
                          FlyOptions(mode="lockstep", no_record=True))
         assert rec.summary["outcome"] == "ok", dict(rec.summary)
         left = _folders(tmp_path)

@@ -357,7 +357,7 @@ def test_a_ctrl_c_before_the_serving_still_ends_the_viewer(monkeypatch):
 
     rec = fly_batch(load_scenario("nominal", {"run.stop_s": 0.5}))
     viewer = rec.viewer = _FakeViewer()
-    monkeypatch.setattr(cli, "fly_linked", lambda scn, opts: rec)
+    monkeypatch.setattr(cli, "fly_scenario", lambda scn, opts: rec)
 
     def ctrl_c(summary):
         raise KeyboardInterrupt

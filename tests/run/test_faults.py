@@ -19,7 +19,7 @@ from links import wire
 from links.messages import FRAME_S, NozzleCommand
 from links.zenoh_config import free_loopback_port, make_config, tcp_endpoint
 from rt_sim.run.flight import fly_batch
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 from conftest import default_sigint
@@ -43,7 +43,7 @@ def test_fsw_killed_in_lockstep_is_the_fault_at_the_kill_frame_and_the_policy_ap
     """Lockstep waits for every command: the first frame the dead process cannot answer is the
     fault's, whatever the machine's load."""
     sets = [f"fault.kill_fsw_at_s={KILL_AT_S}", "fault.fsw_loss=center", "run.stop_s=4.0"]
-    rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
+    rec = fly_scenario(load_scenario("nominal", sets), _args("lockstep"))
     fault = rec.summary["fault"]
     assert fault["frame"] == KILL_FRAME, fault
     assert "liveliness" in fault["reason"] and fault["policy"] == "center"
@@ -61,7 +61,7 @@ def test_fsw_killed_in_realtime_is_a_fault_by_the_count_rule_at_the_latest():
     max_late = 20
     sets = [f"fault.kill_fsw_at_s={KILL_AT_S}", "fault.fsw_loss=center", "run.stop_s=4.0",
             f"fault.max_consecutive_late={max_late}"]
-    rec = fly_linked(load_scenario("nominal", sets), _args("realtime"))
+    rec = fly_scenario(load_scenario("nominal", sets), _args("realtime"))
     fault = rec.summary["fault"]
     k = fault["frame"]
     assert KILL_FRAME <= k <= KILL_FRAME + max_late - 1, fault
@@ -78,7 +78,7 @@ def test_fsw_killed_in_realtime_is_a_fault_by_the_count_rule_at_the_latest():
 
 def test_fsw_killed_with_abort_policy_ends_the_run():
     sets = ["fault.kill_fsw_at_s=2.0", "fault.fsw_loss=abort"]
-    rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
+    rec = fly_scenario(load_scenario("nominal", sets), _args("lockstep"))
     s = rec.summary
     assert s["aborted"] and s["fault"]["policy"] == "abort" and s["outcome"] == "aborted"
     assert s["fault"]["frame"] == round(2.0 / FRAME_S)       # lockstep: the kill's frame
@@ -92,7 +92,7 @@ def test_fsw_hung_in_lockstep_is_a_fault_at_the_first_missed_command():
     the fault (lockstep flies the batch trajectory or says it did not); the policy holds."""
     sets = ["fault.stop_fsw_at_s=2.0", "fault.max_consecutive_late=50", "fault.fsw_loss=hold",
             "run.lockstep_timeout_s=1.0", "run.stop_s=3.0"]
-    rec = fly_linked(load_scenario("nominal", sets), _args("lockstep"))
+    rec = fly_scenario(load_scenario("nominal", sets), _args("lockstep"))
     s = rec.summary
     assert "unresponsive" in s["fault"]["reason"] and "lockstep" in s["fault"]["reason"]
     assert s["fault"]["frame"] == 200 and s["fault"]["policy"] == "hold"
@@ -109,7 +109,7 @@ def test_fsw_hung_paced_counts_late_commands_then_applies_the_policy():
     max_late = 50
     sets = ["fault.stop_fsw_at_s=2.0", f"fault.max_consecutive_late={max_late}",
             "fault.fsw_loss=hold", "run.stop_s=3.0"]
-    rec = fly_linked(load_scenario("nominal", sets), _args("realtime"))
+    rec = fly_scenario(load_scenario("nominal", sets), _args("realtime"))
     fault = rec.summary["fault"]
     assert "unresponsive" in fault["reason"] and fault["policy"] == "hold"
     # every frame from the stop on is late, and the fault trips once max_late are late in a
@@ -315,7 +315,7 @@ def test_garbage_on_the_link_changes_nothing(open_door):
     rec = {}
 
     def fly():
-        rec["r"] = fly_linked(load_scenario("nominal"),
+        rec["r"] = fly_scenario(load_scenario("nominal"),
                               _args("lockstep", port=port, run_id=run_id, **open_door))
     f = threading.Thread(target=fly)
     t.start()
@@ -345,7 +345,7 @@ def test_two_runs_on_one_network_do_not_see_each_other(open_door):
     out = {}
 
     def fly(name, **kw):
-        out[name] = fly_linked(load_scenario("nominal", ["run.stop_s=8.0"]),
+        out[name] = fly_scenario(load_scenario("nominal", ["run.stop_s=8.0"]),
                                _args("lockstep", **kw))
     a = threading.Thread(target=fly, args=("a",),
                          kwargs=dict(port=port_a, run_id="runA", **open_door))

@@ -13,7 +13,7 @@ import psutil
 import pytest
 
 from rt_sim.run.flight import fly_batch
-from rt_sim.run.linked import fly_linked
+from rt_sim.api import fly_scenario
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 
@@ -33,7 +33,7 @@ def _args(mode, fsw="builtin"):
 
 @pytest.fixture(scope="module")
 def lockstep_nominal():
-    return fly_linked(load_scenario("nominal"), _args("lockstep"))
+    return fly_scenario(load_scenario("nominal"), _args("lockstep"))
 
 
 def test_lockstep_over_zenoh_is_bit_identical_to_batch(lockstep_nominal):
@@ -86,7 +86,7 @@ def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nomi
     from rt_sim.run.loop import TruthSource, frames_to_fly, run_frames
     from rt_sim.plant.model import build_truth_model
     scn = load_scenario("nominal", ["run.stop_s=10.0"])
-    rt = fly_linked(scn, _args("realtime"))
+    rt = fly_scenario(scn, _args("realtime"))
     assert rt.truth.shape[0] == 1000
     late = np.flatnonzero(rt.timing["late"])
     assert rt.summary["late_commands"] == late.size
@@ -110,7 +110,7 @@ def test_realtime_is_the_lockstep_trajectory_given_its_late_frames(lockstep_nomi
 
 def test_the_example_flight_software_flies_a_full_run():
     example = f"{sys.executable} {ROOT / 'examples' / 'gravity_turn_fsw.py'}"
-    rec = fly_linked(load_scenario("nominal"), _args("lockstep", fsw=example))
+    rec = fly_scenario(load_scenario("nominal"), _args("lockstep", fsw=example))
     s = rec.summary
     assert s["frames"] == NOMINAL_FRAMES and s["late_commands"] == 0
     assert s["steering"] == "external"

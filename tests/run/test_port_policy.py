@@ -56,8 +56,8 @@ def _fly(answers, frames: int, max_late: int, lockstep: bool = False):
 def test_the_fault_trips_at_the_max_late_th_late_command_in_a_row():
     port, got = _fly(lambda k: [k] if k < 3 else [], frames=12, max_late=5)
     assert [c.seq for c in got[:3]] == [0, 1, 2] and got[3:] == [None] * 9
-    assert port.fault is not None and port.fault["frame"] == 3 + 5 - 1
-    assert "5 late commands in a row" in port.fault["reason"]
+    assert port.fault is not None and port.fault.frame == 3 + 5 - 1
+    assert "5 late commands in a row" in port.fault.reason
 
 
 def test_a_command_in_time_starts_the_run_of_late_commands_again():
@@ -81,7 +81,7 @@ def test_a_command_for_a_later_frame_alone_is_late():
 
 def test_in_lockstep_one_missed_command_is_the_fault():
     port, got = _fly(lambda k: [k] if k < 2 else [], frames=5, max_late=100, lockstep=True)
-    assert port.fault is not None and port.fault["frame"] == 2 and "lockstep" in port.fault["reason"]
+    assert port.fault is not None and port.fault.frame == 2 and "lockstep" in port.fault.reason
 
 
 def test_the_late_budget_allows_exactly_max_late_commands():

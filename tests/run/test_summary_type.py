@@ -31,14 +31,13 @@ def _strict_loads(text: str):
 def _fly_cli(tmp_path, monkeypatch, name, argv):
     """``rtsim fly ... --summary``: (the FlightSummary of the flight, the JSON it wrote)."""
     flown = []
-    for fn in ("fly_batch", "fly_linked"):
-        real = getattr(cli, fn)
+    real = cli.fly_scenario
 
-        def spy(*args, _real=real, **kwargs):
-            rec = _real(*args, **kwargs)
-            flown.append(rec)
-            return rec
-        monkeypatch.setattr(cli, fn, spy)
+    def spy(*args, **kwargs):
+        rec = real(*args, **kwargs)
+        flown.append(rec)
+        return rec
+    monkeypatch.setattr(cli, "fly_scenario", spy)
     path = tmp_path / f"{name}.json"
     cli.main(["fly", "nominal", "--no-record", *argv, "--summary", str(path)])
     assert len(flown) == 1

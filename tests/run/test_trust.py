@@ -158,10 +158,10 @@ def test_lockstep_and_batch_recordings_hold_the_same_signals(tmp_path):
     """One telemetry vocabulary: the linked recording has every entity the batch one has, and
     the plant's record of a linked flight has every telemetry signal the batch one has; the
     Link tab's round trip and dropped counts are logged per frame."""
-    from rt_sim.run.linked import fly_linked
+    from rt_sim.api import fly_scenario
     from rt_sim.record.recording import entity_paths, read_scalars, record_flight
     scn = load_scenario("nominal", ["run.stop_s=13.0"])
-    lock = fly_linked(scn, _linked_args(record=str(tmp_path / "lock.rrd")))
+    lock = fly_scenario(scn, _linked_args(record=str(tmp_path / "lock.rrd")))
     batch = fly_batch(scn)
     record_flight(batch, tmp_path / "batch.rrd")
     assert entity_paths(tmp_path / "lock.rrd") == entity_paths(tmp_path / "batch.rrd")
