@@ -6,12 +6,13 @@ import collections
 import json
 import socket
 import time
+from dataclasses import dataclass
 from typing import Callable
 
 import zenoh
 
 from links import wire
-from links.link import DEFAULT_POLL_INTERVAL_S, _Link
+from links.link import DEFAULT_POLL_INTERVAL_S, _Link, _settings
 from links.messages import FswTelemetry, Hello, HelloStatus, NozzleCommand, Role, SensorFrame
 from links.wire import MsgType
 from links.zenoh_config import make_config, tcp_address
@@ -54,10 +55,33 @@ def _listening(addr: tuple[str, int]) -> bool:
         return False
 
 
+@dataclass(frozen=True)
+class FswLinkConfig:
+    """How the flight software's end opens and receives (``FswLink``'s docstring says what
+    each does)."""
+
+    connect: str | list[str] | None = None
+    config: zenoh.Config | None = None
+    user_config_path: str | None = None
+    allow_remote: bool = False
+    credential_file: str | None = None
+    software: str = "rtsim-fsw"
+    recording_id: str = ""
+    expect_frame_period_ns: int = 0
+    expect_command_delay_ns: int = 0
+    on_plant_lost: Callable[[], None] | None = None
+    on_plant_alive: Callable[[], None] | None = None
+    sensor_capacity: int = 256
+    rx: str = "queue"
+    poll_interval_s: float = DEFAULT_POLL_INTERVAL_S
+    spin_s: float = 0.0
+    telemetry_block: bool = False
+
+
 class FswLink(_Link):
     """The flight software's end: connects, receives sensor frames, publishes commands.
 
-    ``connect``: the plant's endpoint(s) (default ``tcp/127.0.0.1:7447``).
+    Configured by a ``FswLinkConfig`` (or its fields as keywords). ``connect``: the plant's endpoint(s) (default ``tcp/127.0.0.1:7447``).
     ``expect_frame_period_ns`` / ``expect_command_delay_ns``: sent in the hello (0 = accept
     whatever the plant runs). ``on_plant_lost()`` / ``on_plant_alive()`` run on zenoh's thread.
     ``rx``, ``sensor_capacity``, ``poll_interval_s``, ``spin_s``: how sensor frames are
@@ -71,33 +95,30 @@ class FswLink(_Link):
     DATA_IN = "sensors"
     DATA_TYPE = MsgType.SENSOR
 
-    def __init__(self, run_id: str, connect=None, *, config: zenoh.Config | None = None,
-                 user_config_path=None, allow_remote: bool = False,
-                 software: str = "rtsim-fsw", recording_id: str = "",
-                 expect_frame_period_ns: int = 0, expect_command_delay_ns: int = 0,
-                 on_plant_lost: Callable[[], None] | None = None,
-                 on_plant_alive: Callable[[], None] | None = None,
-                 sensor_capacity: int = 256,
-                 rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
-                 spin_s: float = 0.0, telemetry_block: bool = False,
-                 credential_file=None):
+    def __init__(self, run_id: str, settings: FswLinkConfig | None = None, /, **fields):
+        """``settings`` (a ``FswLinkConfig``) or its fields as keywords (over it, if both)."""
+        cfg = _settings(FswLinkConfig, settings, fields)
+        self.settings = cfg
+        config = cfg.config
         if config is None:
-            config = make_config("fsw", connect=connect, user_config_path=user_config_path,
-                                 allow_remote=allow_remote, credential_file=credential_file)
-        self.expect_frame_period_ns = expect_frame_period_ns
-        self.expect_command_delay_ns = expect_command_delay_ns
+            config = make_config("fsw", connect=cfg.connect, user_config_path=cfg.user_config_path,
+                                 allow_remote=cfg.allow_remote,
+                                 credential_file=cfg.credential_file)
+        self.expect_frame_period_ns = cfg.expect_frame_period_ns
+        self.expect_command_delay_ns = cfg.expect_command_delay_ns
         self.plant_hello: Hello | None = None
         self._hello_replies: collections.deque = collections.deque(maxlen=64)
         self._tcp_addresses = _tcp_addresses(config)
-        super().__init__(run_id, config=config, software=software, recording_id=recording_id,
-                         data_capacity=sensor_capacity, on_peer_lost=on_plant_lost,
-                         on_peer_alive=on_plant_alive, poll_interval_s=poll_interval_s,
-                         spin_s=spin_s, rx=rx)
+        super().__init__(run_id, config=config, software=cfg.software,
+                         recording_id=cfg.recording_id, data_capacity=cfg.sensor_capacity,
+                         on_peer_lost=cfg.on_plant_lost, on_peer_alive=cfg.on_plant_alive,
+                         poll_interval_s=cfg.poll_interval_s, spin_s=cfg.spin_s, rx=cfg.rx)
         try:
             self._data_pub = self._publisher(self.keys.command)
             # DROP when paced (it must never delay the next command); BLOCK in lockstep, where
             # the plant waits anyway and a recording or regression needs every frame's signals
-            self._telemetry_pub = self._publisher(self.keys.telemetry, block=telemetry_block)
+            self._telemetry_pub = self._publisher(self.keys.telemetry,
+                                                  block=cfg.telemetry_block)
         except BaseException:
             self.close()
             raise

@@ -6,6 +6,7 @@ docstring describes the keys and receive modes.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import os
 import queue
 import threading
@@ -31,6 +32,18 @@ _CLOSED = object()  # put in the data queue by close() to wake a blocked reader
 
 
 _zenoh_log_on = False
+
+
+def _settings(kind: type, settings, fields: dict):
+    """An end's configuration: ``settings`` (a ``kind``, or None for the defaults) with
+    ``fields`` over it; a TypeError names a field ``kind`` lacks."""
+    if settings is not None and not isinstance(settings, kind):
+        raise TypeError(f"{kind.__name__} expected, not {type(settings).__name__} (give "
+                        "endpoints by name: listen=..., connect=...)")
+    try:
+        return dataclasses.replace(settings, **fields) if settings is not None else kind(**fields)
+    except TypeError as exc:
+        raise TypeError(f"{kind.__name__}: {exc}") from None
 
 
 def zenoh_log_from_env() -> None:

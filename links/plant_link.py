@@ -4,22 +4,45 @@ from __future__ import annotations
 import queue
 import threading
 import time
+from dataclasses import dataclass
 from typing import Callable
 
 import zenoh
 
 from links import wire
-from links.link import _CLOSED, DEFAULT_POLL_INTERVAL_S, _Link, put_bounded
+from links.link import _CLOSED, DEFAULT_POLL_INTERVAL_S, _Link, _settings, put_bounded
 from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, FswTelemetry, Hello, HelloStatus,
                             NozzleCommand, RefuseReason, Role, SensorFrame)
 from links.wire import Decoder, MsgType
 from links.zenoh_config import make_config
 
 
+@dataclass(frozen=True)
+class PlantLinkConfig:
+    """How the plant's end opens and receives (``PlantLink``'s docstring says what each does)."""
+
+    listen: str | list[str] | None = None
+    config: zenoh.Config | None = None
+    user_config_path: str | None = None
+    allow_remote: bool = False
+    credential_file: str | None = None
+    software: str = "rtsim-plant"
+    recording_id: str = ""
+    frame_period_ns: int = FRAME_PERIOD_NS
+    command_delay_ns: int = COMMAND_DELAY_NS
+    on_fsw_lost: Callable[[], None] | None = None
+    on_fsw_alive: Callable[[], None] | None = None
+    command_capacity: int = 256
+    telemetry_capacity: int = 1024
+    rx: str = "queue"
+    poll_interval_s: float = DEFAULT_POLL_INTERVAL_S
+    spin_s: float = 0.0
+
+
 class PlantLink(_Link):
     """The plant's end: listens, publishes sensor frames, receives commands, answers hellos.
 
-    ``listen``: endpoint(s) to listen on (default ``tcp/127.0.0.1:7447``). ``config``: a
+    Configured by a ``PlantLinkConfig`` (or its fields as keywords). ``listen``: endpoint(s) to listen on (default ``tcp/127.0.0.1:7447``). ``config``: a
     ready ``zenoh.Config`` (from :func:`links.zenoh_config.make_config`) instead of
     ``listen``/``user_config_path``/``allow_remote``. ``frame_period_ns``/``command_delay_ns``
     are announced in the hello answer, and a flight software expecting other values is refused.
@@ -43,26 +66,22 @@ class PlantLink(_Link):
     DATA_IN = "command"
     DATA_TYPE = MsgType.COMMAND
 
-    def __init__(self, run_id: str, listen=None, *, config: zenoh.Config | None = None,
-                 user_config_path=None, allow_remote: bool = False,
-                 software: str = "rtsim-plant", recording_id: str = "",
-                 frame_period_ns: int = FRAME_PERIOD_NS,
-                 command_delay_ns: int = COMMAND_DELAY_NS,
-                 on_fsw_lost: Callable[[], None] | None = None,
-                 on_fsw_alive: Callable[[], None] | None = None,
-                 command_capacity: int = 256, telemetry_capacity: int = 1024,
-                 rx: str = "queue", poll_interval_s: float = DEFAULT_POLL_INTERVAL_S,
-                 spin_s: float = 0.0, credential_file=None):
+    def __init__(self, run_id: str, settings: PlantLinkConfig | None = None, /, **fields):
+        """``settings`` (a ``PlantLinkConfig``) or its fields as keywords (over it, if
+        both)."""
+        cfg = _settings(PlantLinkConfig, settings, fields)
+        self.settings = cfg
+        config = cfg.config
         if config is None:
-            config = make_config("plant", listen=listen, user_config_path=user_config_path,
-                                 allow_remote=allow_remote, credential_file=credential_file,
-                                 run_id=run_id)
+            config = make_config("plant", listen=cfg.listen, user_config_path=cfg.user_config_path,
+                                 allow_remote=cfg.allow_remote,
+                                 credential_file=cfg.credential_file, run_id=run_id)
         # One flight software per run: once the run has started (start_run), every hello is
         # refused BUSY, so no other peer is taken for the flight software mid-flight.
         self._running = False
         self.busy_hellos = 0
-        self.frame_period_ns = frame_period_ns
-        self.command_delay_ns = command_delay_ns
+        self.frame_period_ns = cfg.frame_period_ns
+        self.command_delay_ns = cfg.command_delay_ns
         self.fsw_hello: Hello | None = None
         self.refused_hellos = 0
         # Evidence of a second writer (PROTOCOL.md section 2, "What the plant sees"): HELLO
@@ -77,16 +96,16 @@ class PlantLink(_Link):
         self.sessions_left = 0
         self._hello_event = threading.Event()
         # Telemetry path: zenoh's callback -> own bounded FIFO -> decoded on the caller's thread.
-        self.telemetry_capacity = int(telemetry_capacity)
+        self.telemetry_capacity = int(cfg.telemetry_capacity)
         self.telemetry_overflow = 0
         # no max_jump here: telemetry is optional and informs no command, and a flight whose
         # first 100 TELEMETRY frames were lost must not lose the rest as `future`
         self.telemetry_decoder = Decoder(seq_check={MsgType.TELEMETRY}, accept={MsgType.TELEMETRY})
         self._tlm_q: queue.SimpleQueue = queue.SimpleQueue()
-        super().__init__(run_id, config=config, software=software, recording_id=recording_id,
-                         data_capacity=command_capacity, on_peer_lost=on_fsw_lost,
-                         on_peer_alive=on_fsw_alive, poll_interval_s=poll_interval_s,
-                         spin_s=spin_s, rx=rx)
+        super().__init__(run_id, config=config, software=cfg.software,
+                         recording_id=cfg.recording_id, data_capacity=cfg.command_capacity,
+                         on_peer_lost=cfg.on_fsw_lost, on_peer_alive=cfg.on_fsw_alive,
+                         poll_interval_s=cfg.poll_interval_s, spin_s=cfg.spin_s, rx=cfg.rx)
         try:
             self._data_pub = self._publisher(self.keys.sensors)
             # only the plant writes these keys: a sample on them from elsewhere is a forgery

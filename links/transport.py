@@ -44,10 +44,10 @@ rare), so the plant answers a hello whatever its main loop is doing; user callba
 """
 from __future__ import annotations
 
-from links.fsw_link import FswLink, HandshakeError, SessionRefused
+from links.fsw_link import FswLink, FswLinkConfig, HandshakeError, SessionRefused
 from links.keys import Keys, check_run_id
 from links.link import DEFAULT_POLL_INTERVAL_S, RX_MODES
-from links.plant_link import PlantLink
+from links.plant_link import PlantLink, PlantLinkConfig
 
-__all__ = ["PlantLink", "FswLink", "Keys", "HandshakeError", "SessionRefused", "check_run_id",
-           "DEFAULT_POLL_INTERVAL_S", "RX_MODES"]
+__all__ = ["PlantLink", "PlantLinkConfig", "FswLink", "FswLinkConfig", "Keys", "HandshakeError",
+           "SessionRefused", "check_run_id", "DEFAULT_POLL_INTERVAL_S", "RX_MODES"]

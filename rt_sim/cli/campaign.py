@@ -79,7 +79,8 @@ def cmd_campaign_thesis(args) -> int:
 
 
 def cmd_montecarlo(args) -> int:
-    from rt_sim.studies import montecarlo as mc      # numba and the plant (see _engine)
+    from rt_sim import api                           # numba and the plant (see _engine)
+    from rt_sim.studies import montecarlo as mc
     if args.runs is None:
         args.runs = mc.STANDARD_RUNS
     if args.runs < 1:
@@ -94,8 +95,8 @@ def cmd_montecarlo(args) -> int:
     with _engine(args) as engine:
         print(f"montecarlo: {args.runs} runs, seed {args.seed}, {args.steering}, on "
               f"{engine.description}", file=sys.stderr)
-        res = mc.run_campaign(args.runs, args.seed, args.steering, args.scenario, dset, engine,
-                              sets)
+        res = api.montecarlo(args.runs, args.seed, steering=args.steering,
+                             scenario=args.scenario, set=sets, dispersions=dset, engine=engine)
     paths = mc.write_outputs(res, out)
     mc.print_report(res, paths)
     return 0

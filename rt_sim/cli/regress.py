@@ -5,7 +5,8 @@ from pathlib import Path
 
 
 def cmd_regress(args) -> int:
-    from rt_sim.studies import regress      # numba and the plant load here, not for --help
+    from rt_sim import api                  # numba and the plant load here, not for --help
+    from rt_sim.studies import regress
     if args.update:
         if not args.reason:
             raise regress.GoldenError("--update needs --reason TEXT (it is kept beside the goldens)")
@@ -23,7 +24,7 @@ def cmd_regress(args) -> int:
         if not parent.is_dir() or (plot_dir.exists() and not plot_dir.is_dir()):
             raise regress.GoldenError(f"--plot {plot_dir}: not a directory, nor one to make "
                                       f"in an existing {parent}")
-    reports = regress.regress(args.set or [], mode=args.mode, only=args.run or None)
+    reports = api.regress(args.set or [], mode=args.mode, only=args.run or ())
     for r in reports:
         for line in r.table():
             print(line)

@@ -33,7 +33,7 @@ from flight_sw.mission import Mission
 from links import realtime
 from links.auth import CREDENTIAL_ENV, RunCredential, remove_stale_credentials
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
-from links.transport import PlantLink
+from links.transport import PlantLink, PlantLinkConfig
 from links.wire import Decoder, MsgType
 from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, describe, file_sets,
                                 free_loopback_port, make_config, tcp_endpoint)
@@ -181,8 +181,9 @@ class LinkedSession:
 
     def open_link(self) -> None:
         """Listen, once the plant is ready: its hello answers mean "frame 0 follows"."""
-        self.link = PlantLink(self.run_id, config=self.conf, recording_id=self.recording_id,
-                              software=self.software, on_fsw_lost=self.lost.set)
+        self.link = PlantLink(self.run_id, PlantLinkConfig(
+            config=self.conf, recording_id=self.recording_id, software=self.software,
+            on_fsw_lost=self.lost.set))
         # The plant judges a command's seq against the frame it waits for (LinkPort), rather
         # than against the last one accepted: a forged or corrupt "future" seq must not make
         # the real answers look stale.

@@ -31,7 +31,8 @@ from links.messages import (
     Role,
     SensorFrame,
 )
-from links.transport import FswLink, HandshakeError, Keys, PlantLink, check_run_id
+from links.transport import (FswLink, FswLinkConfig, HandshakeError, Keys, PlantLink,
+                             PlantLinkConfig, check_run_id)
 from links.zenoh_config import (
     DEFAULT_LEASE_MS,
     check_endpoints,
@@ -260,6 +261,25 @@ def test_queue_overflow_drops_oldest(endpoint):
         while (c := plant.poll_command()) is not None:
             got.append(c.seq)
         assert got == list(range(12, 20))  # the newest 8, in order
+
+
+def test_an_end_is_configured_by_one_object_or_its_fields(endpoint):
+    """PlantLinkConfig / FswLinkConfig: one object for an end's settings; keywords are its
+    fields (over the object when both are given); a field neither has is a TypeError naming
+    the configuration."""
+    plant_cfg = PlantLinkConfig(listen=endpoint, command_capacity=8, software="cfg-plant")
+    fsw_cfg = FswLinkConfig(connect=endpoint, software="cfg-fsw")
+    with PlantLink("cfg", plant_cfg, telemetry_capacity=4) as plant, \
+            FswLink("cfg", fsw_cfg) as fsw:
+        assert plant.settings == PlantLinkConfig(listen=endpoint, command_capacity=8,
+                                                 software="cfg-plant", telemetry_capacity=4)
+        assert plant.telemetry_capacity == 4 and plant.capacity == 8
+        assert fsw.hello(timeout_s=WAIT).software == "cfg-plant"
+        assert plant.fsw_hello.software == "cfg-fsw"
+    with pytest.raises(TypeError, match="PlantLinkConfig.*capacity_of_commands"):
+        PlantLink("cfg", listen=endpoint, capacity_of_commands=8)
+    with pytest.raises(TypeError, match="FswLinkConfig expected"):
+        FswLink("cfg", plant_cfg)
 
 
 def test_rx_mode_validated(endpoint):
