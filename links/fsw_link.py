@@ -81,7 +81,8 @@ class FswLinkConfig:
 class FswLink(_Link):
     """The flight software's end: connects, receives sensor frames, publishes commands.
 
-    Configured by a ``FswLinkConfig`` (or its fields as keywords). ``connect``: the plant's endpoint(s) (default ``tcp/127.0.0.1:7447``).
+    Configured by a ``FswLinkConfig`` (or its fields as keywords), whose fields are these.
+    ``connect``: the plant's endpoint(s) (default ``tcp/127.0.0.1:7447``).
     ``expect_frame_period_ns`` / ``expect_command_delay_ns``: sent in the hello (0 = accept
     whatever the plant runs). ``on_plant_lost()`` / ``on_plant_alive()`` run on zenoh's thread.
     ``rx``, ``sensor_capacity``, ``poll_interval_s``, ``spin_s``: how sensor frames are

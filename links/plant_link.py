@@ -42,7 +42,8 @@ class PlantLinkConfig:
 class PlantLink(_Link):
     """The plant's end: listens, publishes sensor frames, receives commands, answers hellos.
 
-    Configured by a ``PlantLinkConfig`` (or its fields as keywords). ``listen``: endpoint(s) to listen on (default ``tcp/127.0.0.1:7447``). ``config``: a
+    Configured by a ``PlantLinkConfig`` (or its fields as keywords), whose fields are these.
+    ``listen``: endpoint(s) to listen on (default ``tcp/127.0.0.1:7447``). ``config``: a
     ready ``zenoh.Config`` (from :func:`links.zenoh_config.make_config`) instead of
     ``listen``/``user_config_path``/``allow_remote``. ``frame_period_ns``/``command_delay_ns``
     are announced in the hello answer, and a flight software expecting other values is refused.

@@ -15,6 +15,7 @@ never reached frame 0. The recording and the viewer (rerun) are loaded only when
 """
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -132,10 +133,11 @@ def fly(scenario: str | Path | Scenario = "nominal", mode: str = "batch", *,
         raise ValueError("viewer: a viewer shows a recording; give record= too")
     link = link or LinkOptions()
     if fsw is not None:
-        link = LinkOptions(**{**link.__dict__, "fsw": fsw})
+        link = dataclasses.replace(link, fsw=fsw)
     opts = FlyOptions(mode=mode, record=None if record in (None, True, False) else str(record),
                       no_record=no_record, viewer=viewer_mode,
-                      mission=None if mission is None else str(mission), **link.__dict__)
+                      mission=None if mission is None else str(mission),
+                      **dataclasses.asdict(link))
     return fly_scenario(scn, opts)
 
 
@@ -147,9 +149,10 @@ def montecarlo(runs: int | None = None, seed: int = 0, *, steering: str = "predi
     index): ``rtsim fly --montecarlo S:INDEX``) and return its ``MonteCarloResult``:
     ``.stats`` (the statistics), ``.records`` (each run's draws and summary),
     ``.sensitivity``. ``runs`` None: the standard 1,705. ``dispersions``: a dispersion TOML's
-    path or a loaded ``DispersionSet`` (default the package's). On ``engine`` (a started rt_sim.studies.distributed.Engine),
-    else one made from ``scheduler`` (default: this process, serially; None: an embedded
-    loopback Dask cluster of ``workers``; or tcp://HOST:PORT)."""
+    path or a loaded ``DispersionSet`` (default the package's). On ``engine`` (a started
+    rt_sim.studies.distributed.Engine), else one made from ``scheduler`` (default: this
+    process, serially; None: an embedded loopback Dask cluster of ``workers``; or
+    tcp://HOST:PORT)."""
     from rt_sim.studies import montecarlo as mc          # dask's engine: only here
     from rt_sim.studies.dispersions import DispersionSet, load_dispersions
     from rt_sim.studies.distributed import Engine

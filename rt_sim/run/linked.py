@@ -292,7 +292,6 @@ def fly_linked(scn: Scenario, opts: FlyOptions, wiring: "Wiring",
     has the start-up order)."""
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
-    rec = None
     with linked_session(scn, wiring, opts.link, lambda: warm_up_kernels(scn, model),
                         mission=mission_for(scn, model, opts.mission), sink=sink) as run:
         startup_s = time.perf_counter() - wall0

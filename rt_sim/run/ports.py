@@ -4,7 +4,8 @@ from (``exchange(frame, k)``, None when it came too late).
 * ``InProcessPort``: ``FlightSoftware.step`` in this process (the stepwise batch check);
 * ``LinkPort``: the flight software behind the zenoh link (realtime, lockstep, replay).
 
-A port may also give the loop per-frame link numbers (``frame_stats``) and, after the
+Each is a ``Port`` (the protocol of rt_sim/run/loop.py): it also gives the loop its per-frame
+numbers (``frame_stats``: the link's round trip and drops; none in process) and, after the
 flight, the flight software's telemetry by frame (``telemetry_rows``).
 """
 from __future__ import annotations

@@ -90,4 +90,4 @@ def fly(scn: Scenario, opts: FlyOptions, sink=None) -> FlightRecord:
 
 def linked_modes() -> tuple[str, ...]:
     """The modes of ``rtsim fly`` that fly the flight software in its own process."""
-    return tuple(name for name in MODES if WIRING[name].linked)
+    return tuple(name for name, w in WIRING.items() if w.linked and name in MODES)

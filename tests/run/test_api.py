@@ -91,7 +91,7 @@ def test_the_wiring_table_names_every_mode_and_its_parts():
     assert (w["replay"].source, w["replay"].port) == (ReplaySource, LinkPort)
     assert [m.lockstep for m in w.values()] == [False, True, False, True]
     assert [m.paced for m in w.values()] == [False, False, True, False]
-    assert wiring.linked_modes() == ("realtime", "lockstep")
+    assert wiring.linked_modes() == ("lockstep", "realtime")
 
 
 FLIGHT_MODE = r"""["'](batch|lockstep|realtime|replay)["']"""
