@@ -63,7 +63,7 @@ def nan_estimator_record(flight):
 def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_record,
                                                                    tmp_path, monkeypatch,
                                                                    capsys):
-    import rt_sim.cli.main as ex             # the CLI flies what it imported
+    import rt_sim.run.wiring as ex           # the CLI flies through the mode's wiring
     monkeypatch.setattr(ex, "fly_batch", lambda scn, mission=None: nan_estimator_record)
     path = tmp_path / "s.json"
     assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--summary",
