@@ -55,7 +55,7 @@ def _paced(fn, n: int) -> np.ndarray:
 
 def paced_cost(rec, tmp: Path) -> tuple[dict, dict]:
     """PlantRecorder.add_frame at the real pace, beside a null frame (the row copy alone)."""
-    from rt_sim.record.recording import PlantRecorder
+    from rt_sim.record.live import PlantRecorder
     buf = np.empty((50, rec.truth.shape[1]))
 
     def null(k):
@@ -75,7 +75,7 @@ def _stats_us(ns: np.ndarray) -> dict[str, float]:
 
 
 def plant_cost(rec, tmp: Path) -> tuple[dict, float]:
-    from rt_sim.record.recording import PlantRecorder
+    from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("bench", None, tmp / "plant.rrd", scenario=rec.scenario, mode="bench")
     n = rec.truth.shape[0]
     stats = {"lateness_us": 3.0, "compute_us": 30.0, "round_trip_us": 110.0, "late": 0, "dropped": 0}
@@ -132,7 +132,7 @@ def naive_cost(rec, tmp: Path) -> dict:
 
 def batch_cost(tmp: Path) -> tuple[float, float, float]:
     from rt_sim.run.flight import fly_batch
-    from rt_sim.record.recording import record_flight
+    from rt_sim.record.batch import record_flight
     from rt_sim.scenario import load_scenario
     scn = load_scenario("nominal", ["run.extra_s=1.8"])          # 43.2 s burn + 1.8 s = 45 s
     fly_batch(scn)                                              # numba and rerun warm

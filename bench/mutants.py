@@ -4,7 +4,7 @@ Each mutant is applied to a fresh copy of the tree in a temporary directory (the
 is never edited), and the tests that guard that path run there with ``-x -q``; a mutant the
 suite fails on is killed, one it passes survives. The areas: the decoder's drop reasons
 (links/decoder.py), LinkPort's late-command and fault policy (rt_sim/run/ports.py), the
-outcome and exit status (rt_sim/run/outcome.py), and the refusal of a key without effect
+outcome and exit status (rt_sim/outcome.py), and the refusal of a key without effect
 (flight_sw/options.py, rt_sim/scenario.py), and two of the link's (links/realtime.py: a paced
 run's threads put back to ordinary scheduling after its frames; links/link.py: a run's drop counters end with its flight software).
 
@@ -51,7 +51,7 @@ LINK_TESTS = ["tests/links/test_realtime.py",
 TESTS = {"decoder": DECODER_TESTS, "ports": PORT_TESTS, "outcome": OUTCOME_TESTS,
          "applies_when": APPLIES_TESTS, "link": LINK_TESTS}
 
-D, P, O = "links/decoder.py", "rt_sim/run/ports.py", "rt_sim/run/outcome.py"
+D, P, O = "links/decoder.py", "rt_sim/run/ports.py", "rt_sim/outcome.py"
 MUTANTS = [
     # (n < MIN_FRAME_SIZE - 1 would be an equivalent mutant: check 4 then says "short" too)
     Mutant("decoder", "a frame shorter than a header reaches the unpack", D,

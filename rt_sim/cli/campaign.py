@@ -80,8 +80,10 @@ def cmd_campaign_thesis(args) -> int:
 
 def cmd_montecarlo(args) -> int:
     from rt_sim.studies import montecarlo as mc      # numba and the plant (see _engine)
+    from rt_sim.studies import montecarlo_report as mc_report
+    from rt_sim.studies import montecarlo_stats as mc_stats
     if args.runs is None:
-        args.runs = mc.STANDARD_RUNS
+        args.runs = mc_stats.STANDARD_RUNS
     if args.runs < 1:
         raise ValueError(f"--runs {args.runs}: must be at least 1")
     if args.seed < 0:
@@ -96,8 +98,8 @@ def cmd_montecarlo(args) -> int:
               f"{engine.description}", file=sys.stderr)
         res = mc.run_campaign(args.runs, args.seed, args.steering, args.scenario, dset, engine,
                               sets)
-    paths = mc.write_outputs(res, out)
-    mc.print_report(res, paths)
+    paths = mc_report.write_outputs(res, out)
+    mc_report.print_report(res, paths)
     return 0
 
 

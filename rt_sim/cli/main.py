@@ -24,8 +24,8 @@ from rt_sim.run.flight import compile_kernels, fly_batch
 from rt_sim.run.fsw_process import StartFault
 from rt_sim.run.linked import fly_linked
 from rt_sim.run.options import MODES, FlyOptions
-from rt_sim.run.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
-from rt_sim.run.summary import format_summary
+from rt_sim.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
+from rt_sim.record.summary_text import format_summary
 from rt_sim.scenario import builtin_names, load_scenario
 
 class UsageError(Exception):
@@ -61,10 +61,10 @@ def cmd_fly(args) -> int:
             strict_json.write(args.summary, rec.summary, sort_keys=True)
         if opts.mode == "batch":
             if not opts.no_record:
-                from rt_sim.record.recording import record_and_show  # rerun: only when recording
+                from rt_sim.record.show import record_and_show  # rerun: only when recording
                 record_and_show(rec, opts.record, opts.viewer)
         elif rec.viewer is not None:
-            from rt_sim.record.recording import serve_viewer      # rerun: only with a viewer
+            from rt_sim.record.show import serve_viewer  # rerun: only with a viewer
             # after the summary: a web viewer serves until Ctrl-C, unless the flight itself
             # was interrupted (one Ctrl-C ends everything)
             serve_viewer(rec.viewer, serve=not rec.summary.interrupted)
@@ -73,7 +73,7 @@ def cmd_fly(args) -> int:
         # session of its own, would outlive rtsim; it ends with the run, as after an
         # interrupted flight (a native viewer's window stays, as it always does)
         if rec.viewer is not None:
-            from rt_sim.record.recording import serve_viewer
+            from rt_sim.record.show import serve_viewer
             serve_viewer(rec.viewer, serve=False)
         raise
     return exit_status(rec.summary.outcome)

@@ -28,7 +28,7 @@ def _ts(name: str, *entities: str, y_range: tuple[float, float] | None = None) -
 
 
 def _path3d() -> rrb.Spatial3DView:
-    # latest-at: the path logged up to the cursor and the arrow at it (recording.log_path);
+    # latest-at: the path logged up to the cursor and the arrow at it (space.log_path);
     # seen from the side of the pitch plane (-y), z up, framing a nominal 80 kft boost
     return rrb.Spatial3DView(
         name="3D path and body axis", origin="/plant/space",

@@ -89,7 +89,7 @@ def check_plot_path(out: Path) -> None:
 
 def save_figure(fig, out: Path) -> Path:
     """``fig`` to ``out`` (format from its suffix), whole or not at all, and closed."""
-    from rt_sim.studies.plotting import pyplot
+    from rt_sim.plotting import pyplot
     try:
         with written_whole(out) as tmp:
             fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".").lower())
@@ -100,7 +100,7 @@ def save_figure(fig, out: Path) -> Path:
 
 def plot_runs(tables: Sequence[FlightTable], labels: Sequence[str], out: str | Path) -> Path:
     """The PANELS of every run overlaid, into ``out`` (.png, .pdf or .svg)."""
-    from rt_sim.studies.plotting import pyplot
+    from rt_sim.plotting import pyplot
     out = Path(out)
     check_plot_path(out)
     plt = pyplot()

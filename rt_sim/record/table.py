@@ -40,10 +40,12 @@ from links.messages import FRAME_PERIOD_NS
 from links.rr_log import QALPHA_LIMITS_ENTITY, ns_of
 from rt_sim.record.files import (Recording, RecordingError, TruncatedRecording, read_recording,
                                  salvage_recording, written_whole)
-from rt_sim.record.recording import (DEADLINE_ENTITY, ERROR_GROUP, LINK_GROUPS, LINK_SOURCES,
-                                     NOZZLE_LIMITS_ENTITY, PLANT_GROUPS, Q_TARGET_ENTITY,
-                                     TRUTH_SOURCES, estimate_errors, fsw_part_path,
-                                     fsw_params_text, timing_block)
+from rt_sim.record.batch import timing_block
+from rt_sim.record.derived import estimate_errors
+from rt_sim.record.entities import (DEADLINE_ENTITY, ERROR_GROUP, LINK_GROUPS, LINK_SOURCES,
+                                    NOZZLE_LIMITS_ENTITY, PLANT_GROUPS, Q_TARGET_ENTITY,
+                                    TRUTH_SOURCES, reference_lines)
+from rt_sim.record.meta import fsw_part_path, fsw_params_text
 from rt_sim.record.names import column_name, unit_of
 
 APP_ID = "rtsim"
@@ -131,7 +133,6 @@ def flight_table(record, run_id: str = "", reference: bool = True) -> FlightTabl
     """The table of a ``FlightRecord``: every signal its recording (``record_flight``) holds,
     from the same groups and arithmetic."""
     from rt_sim.provenance import git_commit
-    from rt_sim.record.recording import reference_lines
     signals = []
     n = len(record.fsw_t_s)
     truth_ns, fsw_ns = ns_of(record.truth_t_s), ns_of(record.fsw_t_s)

@@ -368,14 +368,11 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     return 0
 
 
-FSW_PART_SUFFIX = ".fsw.rrd"
-
-
 def recording_parts(path: Path) -> list[Path]:
     """The files of one run's recording: ``path``, and the flight software's part beside it
     when a killed run left it unmerged (``run.rrd`` + ``run.fsw.rrd``; given the part, the
     plant's file first). The viewer loads them into one recording (the same recording id)."""
-    from rt_sim.record.recording import fsw_part_path
+    from rt_sim.record.meta import FSW_PART_SUFFIX, fsw_part_path
     if path.name.endswith(FSW_PART_SUFFIX):
         main = path.with_name(path.name[:-len(FSW_PART_SUFFIX)] + ".rrd")
         return [main, path] if main.is_file() else [path]

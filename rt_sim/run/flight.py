@@ -30,7 +30,8 @@ from rt_sim.run.loop import (LoopResult, TruthSource, frames_to_fly, hit_ground,
 from rt_sim.run.memory import keep_freed_memory
 from rt_sim.run.mission_load import mission_for
 from rt_sim.run.ports import InProcessPort
-from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
+from rt_sim.run.metrics import add_burnout_numbers
+from rt_sim.run.summary import Fault, FlightSummary
 from rt_sim.scenario import Scenario, load_scenario
 
 

@@ -107,7 +107,7 @@ class _Run:
     def open_recorder(self) -> None:
         if self.opts.no_record:
             return
-        from rt_sim.record.recording import open_live   # rerun: not on the no-record path
+        from rt_sim.record.show import open_live  # rerun: not on the no-record path
         # its URL is printed as soon as it answers: live from frame 0
         self.recorder, self.viewer = open_live(self.run_id, self.recording_id, self.scn,
                                                self.mode, self.opts.record, self.opts.viewer)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from links.rr_log import QALPHA_LIMITS_DEG_PSF
-from rt_sim.studies.plotting import pyplot, save
+from rt_sim.plotting import pyplot, save
 from rt_sim.studies.thesis_tables import EST_T_START_S, Row, Table, flown_with, split_value
 
 # the limits the recordings draw (links.rr_log), each with its color and its meaning

@@ -223,7 +223,7 @@ def write_golden(rec, out_dir: Path) -> Path:
 
 def read_golden(gdir: Path) -> dict:
     """{'compare': (t, m), 'sensor': (t, m), 'command': (t, m), 'scenario_toml': str}."""
-    from rt_sim.record.recording import read_scalars     # rerun: see write_golden
+    from rt_sim.record.files import read_scalars  # rerun: see write_golden
     path = gdir / "run.rrd"
     if not path.exists():
         raise GoldenError(f"golden {gdir.name}: {path} not found (re-bless with --update)")

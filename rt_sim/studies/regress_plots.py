@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.ticker import SymmetricalLogLocator
 
 from rt_sim.record.compare import save_figure
-from rt_sim.studies.plotting import pyplot
+from rt_sim.plotting import pyplot
 from rt_sim.studies.regress import Report, unit_of
 
 BAND_COLOR = (0.62, 0.85, 0.55)          # the tolerance band: a green no line uses

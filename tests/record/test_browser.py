@@ -25,7 +25,8 @@ import numpy as np
 import pytest
 
 from links.rr_log import FSW_COLORS, LINK_COLORS, TRUTH_COLORS
-from rt_sim.record.recording import PATH_COLOR, record_flight
+from rt_sim.record.batch import record_flight
+from rt_sim.record.space import PATH_COLOR
 from rt_sim.record.viewer import HOST, start_viewer
 
 pytestmark = pytest.mark.browser       # make test-fast leaves these out
@@ -352,7 +353,7 @@ def test_finished_realtime_recording_loads_whole_in_rtsim_view(live_flight, play
     """`rtsim view --web` of the realtime flight's recording: its whole sim_time range gets
     into the viewer (a compacted file; 3,372 chunks took the page over 40 s: how long it
     takes is printed, not asserted)."""
-    from rt_sim.record.recording import chunk_count, read_scalars
+    from rt_sim.record.files import chunk_count, read_scalars
     rrd = live_flight["rrd"]
     end = max(float(t[-1]) for t, _v in read_scalars(rrd).values())
     assert end >= LIVE_STOP_S - 0.02

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rt_sim.cli.main import main
-from rt_sim.record.recording import record_flight
+from rt_sim.record.batch import record_flight
 
 GOLDEN = Path(__file__).resolve().parents[2] / "recordings/golden/nominal-predictive/run.rrd"
 # matplotlib's first two cycle colours: run 1 and run 2
@@ -76,7 +76,7 @@ def test_the_overlay_holds_every_run_under_its_prefix(two_runs, tmp_path):
     from rt_sim.record import compare
     from rt_sim.record.blueprint import overlay_tabs
     from rt_sim.record.files import read_recording
-    from rt_sim.record.recording import read_scalars
+    from rt_sim.record.files import read_scalars
     pred, log = two_runs
     tables = compare.read_runs([pred, log])
     labels = compare.run_labels(tables, [pred, log])

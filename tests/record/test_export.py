@@ -19,7 +19,8 @@ from flight_sw.recorder import FSW_GROUPS
 from links.rr_log import RAD2DEG
 from rt_sim.cli.main import main
 from rt_sim.plant import kernel as plant
-from rt_sim.record.recording import PLANT_GROUPS, record_flight
+from rt_sim.record.batch import record_flight
+from rt_sim.record.entities import PLANT_GROUPS
 from rt_sim.record.table import (column_name, flight_table, read_csv, recording_table,
                                  write_table)
 
@@ -120,7 +121,7 @@ KILLED = textwrap.dedent("""
     import numpy as np
     from flight_sw.recorder import FswRecorder
     from rt_sim.plant import kernel as plant
-    from rt_sim.record.recording import PlantRecorder
+    from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
     fr = FswRecorder(**pr.fsw_recorder_args(), flush_rows=25)
     row = np.zeros(plant.N_TRUTH)

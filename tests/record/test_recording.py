@@ -17,8 +17,10 @@ import pytest
 from flight_sw.recorder import FSW_GROUPS, PHASE_NAMES, FswRecorder, logged_tlm_keys
 from rt_sim.plant import kernel as plant
 from rt_sim.record.blueprint import view_entities
-from rt_sim.record.recording import (PLANT_GROUPS, PlantRecorder, entity_paths, merge_recordings,
-                              read_scalars, record_flight, recording_ids, verify_recording)
+from rt_sim.record.batch import record_flight
+from rt_sim.record.entities import PLANT_GROUPS
+from rt_sim.record.files import (entity_paths, merge_recordings, read_scalars, recording_ids, verify_recording)
+from rt_sim.record.live import PlantRecorder
 
 ROOT = Path(__file__).resolve().parents[2]
 REL = 1e-6
@@ -164,7 +166,7 @@ def test_two_processes_end_in_one_recording(tmp_path, flight):
     assert not (view_entities(True) - paths)
     # compacted as merged: a few chunks per entity, not one per entity every FLUSH_ROWS frames
     # (about 3,400 for this flight), which a viewer would ingest one by one
-    from rt_sim.record.recording import chunk_count
+    from rt_sim.record.files import chunk_count
     assert chunk_count(path) <= 3 * len(paths), chunk_count(path)
     _assert_matches_summary(path, rec.summary)
     d = read_scalars(path, "/fsw")
@@ -193,7 +195,7 @@ def test_fsw_recorder_without_update_list_logs_applied_updates(tmp_path, flight)
 KILLED = textwrap.dedent("""
     import sys, time
     import numpy as np
-    from rt_sim.record.recording import PlantRecorder
+    from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
     row = np.zeros(25)
     for k in range(100000):
@@ -240,7 +242,7 @@ def test_cli_batch_fly_records_and_prints_the_path(tmp_path, capsys):
 def test_default_record_path_is_timestamped_under_recordings():
     import datetime as dt
 
-    from rt_sim.record.recording import default_record_path
+    from rt_sim.record.meta import default_record_path
     p = default_record_path("nominal", "predictive", dt.datetime(2026, 12, 12, 5, 30, 0))
     assert p == Path("recordings/20261212-053000-nominal-predictive.rrd")
 

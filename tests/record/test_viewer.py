@@ -14,7 +14,8 @@ from pathlib import Path
 import psutil
 import pytest
 
-from rt_sim.record.recording import record_flight, recording_ids
+from rt_sim.record.batch import record_flight
+from rt_sim.record.files import recording_ids
 from rt_sim.record.viewer import HOST, resolve_mode, start_viewer
 from conftest import default_sigint, listening
 

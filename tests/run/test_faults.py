@@ -213,7 +213,7 @@ def test_sigint_stops_both_and_leaves_an_interrupted_summary(tmp_path):
     assert s["interrupted"] is True and 0.5 < s["t_reached_s"] < 40.0
     assert "INTERRUPTED at" in proc.stdout.read()
     # the recording was flushed and loads, both processes' parts in it
-    from rt_sim.record.recording import entity_paths, recording_ids, verify_recording
+    from rt_sim.record.files import entity_paths, recording_ids, verify_recording
     ok, msg = verify_recording(rrd)
     assert ok, msg
     assert len(recording_ids(rrd)) == 1

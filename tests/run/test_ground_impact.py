@@ -16,10 +16,11 @@ import pytest
 from links.messages import FRAME_S
 from rt_sim.plant import kernel as P
 from rt_sim.run.flight import fly_batch, fly_batch_stepwise
-from rt_sim.run.outcome import exit_status
-from rt_sim.run.summary import format_summary
+from rt_sim.outcome import exit_status
+from rt_sim.record.summary_text import format_summary
 from rt_sim.scenario import load_scenario
-from rt_sim.studies.montecarlo import RunRecord, deterministic_summary, failure_reason
+from rt_sim.studies.montecarlo import failure_reason
+from rt_sim.studies.montecarlo_records import RunRecord, deterministic_summary
 
 ROOT = Path(__file__).resolve().parents[2]
 INTO_THE_GROUND = ["launch.angle_deg=170"]

@@ -169,7 +169,7 @@ def test_default_run_listens_on_loopback_only(tmp_path):
 def test_a_lockstep_recording_holds_both_processes_and_the_summary_numbers(tmp_path):
     """Issue 5: one recording id, /plant and /fsw from the two processes, values read back with
     rerun's own reader equal to the summary's; passes `rerun rrd verify`."""
-    from rt_sim.record.recording import entity_paths, read_scalars, recording_ids, verify_recording
+    from rt_sim.record.files import entity_paths, read_scalars, recording_ids, verify_recording
     from rt_sim.cli.main import main
     rrd, summ = tmp_path / "run.rrd", tmp_path / "s.json"
     assert main(["fly", "nominal", "--mode", "lockstep", "--viewer", "none", "--record", str(rrd),

@@ -82,6 +82,7 @@ def test_summary_with_nan_estimates_is_strict_json_and_prints_n_a(nan_estimator_
 def test_montecarlo_stats_json_is_strict_when_nothing_flew(tmp_path, monkeypatch):
     import rt_sim.run.flight as ex
     from rt_sim.studies import montecarlo as mc
+    from rt_sim.studies import montecarlo_report as mc_report
 
     real = ex.fly_batch
 
@@ -92,7 +93,7 @@ def test_montecarlo_stats_json_is_strict_when_nothing_flew(tmp_path, monkeypatch
     monkeypatch.setattr(ex, "fly_batch", boom)
     res = mc.run_campaign(2, 5)
     assert math.isnan(res.stats["abs_q_err_psf_max"])
-    paths = mc.write_outputs(res, tmp_path)
+    paths = mc_report.write_outputs(res, tmp_path)
     data = _strict_loads(paths["json"].read_text())
     assert data["statistics"]["abs_q_err_psf_max"] is None
     assert data["statistics"]["exceptions"] == 2

@@ -7,7 +7,7 @@ import threading
 import time
 
 from links.messages import ImuFrame, NavFrame, NozzleCommand, SensorFrame
-from rt_sim.run.outcome import Outcome, flight_outcome
+from rt_sim.outcome import Outcome, flight_outcome
 from rt_sim.run.ports import LinkPort
 
 

@@ -167,7 +167,7 @@ def test_nozzle_at_limit_counts_stops_and_full_rate_frames_on_either_axis():
     import numpy as np
 
     from rt_sim.plant import kernel as plant
-    from rt_sim.run.summary import nozzle_at_limit
+    from rt_sim.run.metrics import nozzle_at_limit
     truth = np.zeros((6, plant.N_TRUTH))
     deg = math.radians
     truth[:, plant.T_NOZ_P] = [deg(5.5), deg(5.89), deg(5.9), deg(6.0), deg(6.0), -deg(6.0)]
@@ -182,7 +182,7 @@ def test_the_summary_counts_nozzle_limit_frames_after_the_launch_maneuver(flight
     12 s to burnout."""
     import numpy as np
 
-    from rt_sim.run.summary import NOZZLE_LIMIT_FROM_S, nozzle_at_limit
+    from rt_sim.run.metrics import NOZZLE_LIMIT_FROM_S, nozzle_at_limit
     counts = {}
     for name, sets in (("nominal", ()), ("headwind", ("fsw.transitions=thesis",))):
         rec = flight(name, *sets)

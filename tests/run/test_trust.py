@@ -18,7 +18,7 @@ from links.transport import PlantLink
 from links.zenoh_config import free_loopback_port, tcp_endpoint
 from rt_sim.plant import kernel as P
 from rt_sim.run.flight import fly_batch
-from rt_sim.run.outcome import EXIT_STATUS, Outcome, exit_status
+from rt_sim.outcome import EXIT_STATUS, Outcome, exit_status
 from rt_sim.scenario import load_scenario
 from rt_sim.run.options import FlyOptions
 
@@ -53,7 +53,7 @@ def test_first_flight_with_an_empty_numba_cache_flies_as_batch(tmp_path):
     for key in ("q_burnout_psf", "max_qalpha_deg_psf", "alt_burnout_ft", "v_burnout_fps",
                 "thrust_est_max_err_pct", "mass_est_max_err_pct"):
         assert s[key] == batch.summary[key], key
-    from rt_sim.record.recording import read_scalars
+    from rt_sim.record.files import read_scalars
     got = read_scalars(rrd, "/plant/aero/q")["/plant/aero/q"][1][:, 0]
     assert np.array_equal(got, batch.truth[:, P.T_QBAR])
 
@@ -159,7 +159,8 @@ def test_lockstep_and_batch_recordings_hold_the_same_signals(tmp_path):
     the plant's record of a linked flight has every telemetry signal the batch one has; the
     Link tab's round trip and dropped counts are logged per frame."""
     from rt_sim.run.linked import fly_linked
-    from rt_sim.record.recording import entity_paths, read_scalars, record_flight
+    from rt_sim.record.batch import record_flight
+    from rt_sim.record.files import entity_paths, read_scalars
     scn = load_scenario("nominal", ["run.stop_s=13.0"])
     lock = fly_linked(scn, _linked_args(record=str(tmp_path / "lock.rrd")))
     batch = fly_batch(scn)

@@ -11,6 +11,8 @@ import pytest
 
 from flight_sw.options import OptionError
 from rt_sim.studies import montecarlo as mc
+from rt_sim.studies import montecarlo_records as mc_records
+from rt_sim.studies import montecarlo_report as mc_report
 from rt_sim.studies.dispersions import (DEFAULT_FAILURE, FailureCriterion,
                                         default_dispersions_path, load_dispersions,
                                         parse_dispersions)
@@ -56,13 +58,13 @@ def test_a_bad_failure_table_is_refused_with_one_line_naming_the_key(table, msg)
 
 def test_the_failure_test_takes_the_criterion():
     at25 = FailureCriterion(25.0, 12_000.0, from_file=True)
-    rec = mc.RunRecord(0, 0, summary={"q_err_psf": -22.0, "max_qalpha_deg_psf": 11_000.0})
+    rec = mc_records.RunRecord(0, 0, summary={"q_err_psf": -22.0, "max_qalpha_deg_psf": 11_000.0})
     assert mc.failure_reason(rec) == "|Q_err| > 20 psf"               # the default
     assert mc.failure_reason(rec, at25) == ""
     rec.summary["max_qalpha_deg_psf"] = 12_100.0
     assert mc.failure_reason(rec, at25) == "max q-alpha > 12,000 deg psf"
     assert mc.failure_reason(rec, FailureCriterion(25.0, 13_000.0)) == ""
-    assert mc.failure_reason(mc.RunRecord(0, 0, summary={}), at25) == \
+    assert mc.failure_reason(mc_records.RunRecord(0, 0, summary={}), at25) == \
         "|Q_err| > 25 psf; max q-alpha > 12,000 deg psf"              # nothing to judge
 
 
@@ -70,7 +72,7 @@ def _campaign(tmp_path, name: str, failure: str):
     path = tmp_path / f"{name}.toml"
     path.write_text(failure + ONE_KEY)
     res = mc.run_campaign(3, 4, dset=load_dispersions(path))
-    return res, mc.write_outputs(res, tmp_path / path.stem)
+    return res, mc_report.write_outputs(res, tmp_path / path.stem)
 
 
 def test_the_campaign_judges_and_states_its_files_criterion(tmp_path):

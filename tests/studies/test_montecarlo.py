@@ -18,6 +18,10 @@ from conftest import listening
 
 from flight_sw.options import OptionError
 from rt_sim.studies import montecarlo as mc
+from rt_sim.studies import montecarlo_records as mc_records
+from rt_sim.studies import montecarlo_report as mc_report
+from rt_sim.studies import montecarlo_sensitivity as mc_sens
+from rt_sim.studies import montecarlo_stats as mc_stats
 from rt_sim.studies.dispersions import (default_dispersions_path, load_dispersions,
                                         parse_dispersions)
 from rt_sim.studies.distributed import INPROCESS, Engine, EngineError
@@ -152,7 +156,7 @@ def test_bad_dispersions_refused_with_one_line(table, msg):
 def test_twenty_runs_identical_run_twice(campaign_twice):
     a, b = campaign_twice
     assert len(a.records) == RUNS
-    assert mc.runs_csv(a) == mc.runs_csv(b)
+    assert mc_report.runs_csv(a) == mc_report.runs_csv(b)
     assert [r.summary for r in a.records] == [r.summary for r in b.records]
     assert a.stats == b.stats
 
@@ -167,7 +171,7 @@ def test_reflying_one_index_gives_its_summary_exactly(campaign_twice):
     assert cmd == f"rtsim fly nominal --mode batch --montecarlo {SEED}:7"
     args = build_parser().parse_args(cmd.split()[1:])
     flight = fly_batch(montecarlo_scenario(args))
-    assert mc.deterministic_summary(flight.summary) == rec.summary
+    assert mc_records.deterministic_summary(flight.summary) == rec.summary
 
 
 def test_serial_in_process_matches_the_cluster(campaign_twice, dset):
@@ -240,7 +244,7 @@ def test_identical_on_a_separately_started_local_scheduler(campaign_twice, dset,
                 tree += [c.pid for c in psutil.Process(p.pid).children(recursive=True)]
             for sock in listening(tree):
                 assert sock[0] == "127.0.0.1", sock
-        assert mc.runs_csv(b) == mc.runs_csv(a)
+        assert mc_report.runs_csv(b) == mc_report.runs_csv(a)
         assert b.engine == f"cluster {addr}, 2 workers"
     finally:
         _stop(procs)
@@ -281,31 +285,31 @@ def test_failures_are_counted_and_exceptions_kept(dset, monkeypatch):
     assert res.records[1].failure == "exception" and "boom" in res.records[1].error
     assert res.stats["exceptions"] == 1 and res.stats["flown"] == 2
     assert res.stats["failures"] >= 1 and 1 in res.stats["failure_indices"]
-    fake = mc.RunRecord(0, SEED, summary={"q_err_psf": 60.0, "max_qalpha_deg_psf": 12_500.0})
+    fake = mc_records.RunRecord(0, SEED, summary={"q_err_psf": 60.0, "max_qalpha_deg_psf": 12_500.0})
     assert mc.failure_reason(fake) == "|Q_err| > 20 psf; max q-alpha > 12,000 deg psf"
-    edge = mc.RunRecord(0, SEED, summary={"q_err_psf": -20.5, "max_qalpha_deg_psf": 11_999.0})
+    edge = mc_records.RunRecord(0, SEED, summary={"q_err_psf": -20.5, "max_qalpha_deg_psf": 11_999.0})
     assert mc.failure_reason(edge) == "|Q_err| > 20 psf"
 
 
 def test_the_requirement_statement():
     """1,705 runs without a failure show 99.865 % with 90 % confidence (binomial), and
     not one run fewer; a failure costs the confidence."""
-    assert mc.STANDARD_RUNS == 1705
-    assert mc.confidence_shown(1705, 0) == pytest.approx(1.0 - 0.99865 ** 1705)
-    assert mc.confidence_shown(1705, 0) >= 0.90 > mc.confidence_shown(1704, 0)
+    assert mc_stats.STANDARD_RUNS == 1705
+    assert mc_stats.confidence_shown(1705, 0) == pytest.approx(1.0 - 0.99865 ** 1705)
+    assert mc_stats.confidence_shown(1705, 0) >= 0.90 > mc_stats.confidence_shown(1704, 0)
     # with one failure: 1 - P(X = 0) - P(X = 1)
     p = 1.0 - 0.99865
     one = 1.0 - 0.99865 ** 1705 - 1705 * p * 0.99865 ** 1704
-    assert mc.confidence_shown(1705, 1) == pytest.approx(one, rel=1e-9)
-    assert mc.runs_for(0.99865, 0.90) == 1705 and mc.runs_for(0.999, 0.95) == 2995
-    req = mc.requirement({"runs": 1705, "failures": 0})
+    assert mc_stats.confidence_shown(1705, 1) == pytest.approx(one, rel=1e-9)
+    assert mc_stats.runs_for(0.99865, 0.90) == 1705 and mc_stats.runs_for(0.999, 0.95) == 2995
+    req = mc_stats.requirement({"runs": 1705, "failures": 0})
     assert req["shown"] and req["runs_needed_without_failure"] == 1705
-    assert not mc.requirement({"runs": 1705, "failures": 1})["shown"]
+    assert not mc_stats.requirement({"runs": 1705, "failures": 1})["shown"]
 
 
 def test_outputs_and_worst_case_commands(campaign_twice, tmp_path):
     a, _ = campaign_twice
-    paths = mc.write_outputs(a, tmp_path)
+    paths = mc_report.write_outputs(a, tmp_path)
     runs = paths["runs"].read_text().splitlines()
     assert len(runs) == RUNS + 1 and runs[0].startswith("index,in.propulsion.burn_rate_scale")
     text = paths["stats"].read_text()
@@ -327,10 +331,10 @@ def test_sensitivity_finds_the_key_that_drives_the_output(dset):
     for i in range(200):
         inputs = {d.key: rng.uniform(0.9, 1.1) for d in dset.dispersions}
         q = 100.0 * (inputs["propulsion.isp_scale"] - 1.0)
-        recs.append(mc.RunRecord(i, SEED, inputs=inputs,
+        recs.append(mc_records.RunRecord(i, SEED, inputs=inputs,
                                  summary={"q_err_psf": q, "max_qalpha_deg_psf": 5000.0 + i}))
-    res = mc.MonteCarloResult("nominal", "predictive", SEED, 200, dset, recs)
-    sens = mc.sensitivity(res)
+    res = mc_records.MonteCarloResult("nominal", "predictive", SEED, 200, dset, recs)
+    sens = mc_sens.sensitivity(res)
     rho = sens["spearman"]["q_err_psf"]
     assert rho["propulsion.isp_scale"] == pytest.approx(1.0)
     assert max(abs(v) for k, v in rho.items() if k != "propulsion.isp_scale") < 0.3
@@ -374,12 +378,12 @@ def test_set_applies_to_every_run_and_to_the_reflight():
     plain = mc.run_campaign(2, SEED, dset=dset)
     assert all(r.summary["q_err_psf"] != p.summary["q_err_psf"]
                for r, p in zip(res.records, plain.records))
-    assert mc.stats_json(res)["sets"] == list(sets)
-    assert "`fsw.drag_model=fixed`" in mc.stats_markdown(res)
+    assert mc_report.stats_json(res)["sets"] == list(sets)
+    assert "`fsw.drag_model=fixed`" in mc_report.stats_markdown(res)
     cmd = reflight_command(res.base, res.steering, SEED, 1, dset, res.sets)
     args = build_parser().parse_args(shlex.split(cmd)[1:])
     scn = montecarlo_scenario(args)
     assert scn["fsw.drag_model"] == "fixed" and scn["fsw.mass_flow"] == "thesis"
     from rt_sim.run.flight import fly_batch
-    again = mc.deterministic_summary(fly_batch(scn).summary)
+    again = mc_records.deterministic_summary(fly_batch(scn).summary)
     assert again == res.records[1].summary
