@@ -17,7 +17,7 @@ from flight_sw.predictor import RK4, predictive_update
 from flight_sw.wind_dol import NO_WIND
 from links.jit import KERNEL
 from rt_sim.plant import kernel as plant
-from links.messages import N_SENSOR_VECTOR, unflatten_sensor
+from links.messages import FRAME_S, N_SENSOR_VECTOR, STEERING_DIVIDER, unflatten_sensor
 from rt_sim.run.flight import fly_batch, fly_batch_stepwise
 from rt_sim.plant.model import build_truth_model
 from rt_sim.scenario import load_scenario
@@ -68,7 +68,7 @@ def plant_benchmarks(results: list) -> None:
     results.append({"name": "plant_frame_cost", "value": wall / n * 1e6, "unit": "us/frame",
                     "baseline": {"name": "trivial_rk4_frame_same_bookkeeping",
                                  "value": base / n * 1e6, "unit": "us/frame"}})
-    results.append({"name": "fixed_nozzle_flight_realtime_factor", "value": n * 0.01 / wall,
+    results.append({"name": "fixed_nozzle_flight_realtime_factor", "value": n * FRAME_S / wall,
                     "unit": "x real time",
                     "baseline": {"name": "target", "value": 2000.0, "unit": "x real time"}})
     # the same frames through the Python-level call the executive makes
@@ -116,8 +116,8 @@ def fsw_benchmarks(results: list) -> None:
         t0 = time.perf_counter()
         fresh.step(fr.imu, fr.nav, fr.seq)
         per.append(time.perf_counter() - t0)
-    steer = [p for i, p in enumerate(per) if i and i % 10 == 0]
-    ctrl = [p for i, p in enumerate(per) if i % 10]
+    steer = [p for i, p in enumerate(per) if i and i % STEERING_DIVIDER == 0]
+    ctrl = [p for i, p in enumerate(per) if i % STEERING_DIVIDER]
     results.append({"name": "fsw_step_cost_control_cycle", "value": statistics.median(ctrl) * 1e6,
                     "unit": "us (median)",
                     "baseline": {"name": "frame_period", "value": 10_000.0, "unit": "us"}})
@@ -128,7 +128,7 @@ def fsw_benchmarks(results: list) -> None:
     fly_batch_stepwise(scn)
     wall = _best(lambda: fly_batch(scn))
     wall_step = _best(lambda: fly_batch_stepwise(scn), repeat=3)
-    flight_s = model.frames_to_burnout() * 0.01
+    flight_s = model.frames_to_burnout() * FRAME_S
     plant_alone = next(r["value"] for r in results
                        if r["name"] == "fixed_nozzle_flight_realtime_factor")
     results.append({"name": "batch_predictive_flight_realtime_factor", "value": flight_s / wall,

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from links.messages import FRAME_PERIOD_NS
 from rt_sim.run.clock import SPIN_NS
 from rt_sim.run.linked import fly_linked
 from rt_sim.scenario import load_scenario
@@ -42,7 +43,7 @@ def recorded_realtime_flights(n: int = RECORDED_FLIGHTS) -> list:
 
 
 def bare_loop_lateness_us(frames: int) -> np.ndarray:
-    period = 10_000_000
+    period = FRAME_PERIOD_NS
     t0 = time.monotonic_ns() + period
     out = np.empty(frames)
     for k in range(frames):

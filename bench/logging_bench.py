@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from links.messages import FRAME_S
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -142,7 +143,7 @@ def batch_cost(tmp: Path) -> tuple[float, float, float]:
     t0 = time.perf_counter()
     record_flight(rec, tmp / "batch.rrd")
     rec_s = time.perf_counter() - t0
-    return fly_s, rec_s, rec.truth.shape[0] * 0.01
+    return fly_s, rec_s, rec.truth.shape[0] * FRAME_S
 
 
 def run(results: list) -> list:

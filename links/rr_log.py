@@ -31,7 +31,7 @@ import rerun as rr
 from links.messages import FRAME_S   # the one frame period
 
 RAD2DEG = 180.0 / math.pi
-FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
+FLUSH_ROWS = round(0.5 / FRAME_S)  # 0.5 s of frames (50): a flush twice a second
 # The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 25 == 0:
 # 4 Hz, the same frames from both processes), sent every LIVE_BLOCKS blocks of FLUSH_ROWS
 # rows (2: once a second); the recording keeps every frame. The web viewer's cost is per chunk

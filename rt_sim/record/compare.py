@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from links.messages import FRAME_PERIOD_NS
 from rt_sim.record.files import recording_file, written_whole
 from rt_sim.record.table import FlightTable, recording_table
 
@@ -227,7 +228,7 @@ def _log_references(rec, prefix: str, tab: FlightTable, label: str) -> None:
             names=[f"{n} {label}" for n, _v in pairs],
             colors=[list(REFERENCE_COLOR)] * len(pairs), widths=[1.0] * len(pairs)),
             static=True)
-        send_rows(rec, f"{prefix}{ent}", np.round(t / 1e7).astype(np.int64), t,
+        send_rows(rec, f"{prefix}{ent}", np.round(t / FRAME_PERIOD_NS).astype(np.int64), t,
                   np.tile([v for _n, v in pairs], (2, 1)))
 
 

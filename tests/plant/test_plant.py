@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import build_truth_model
 from rt_sim.scenario import load_scenario
@@ -26,7 +27,7 @@ def test_rocket_equation_in_vacuum_without_gravity():
     x0 = model.initial_state()
     n = model.frames_to_burnout()
     x, _ = _fly(model, x0, 0, n)
-    _f, m_end = thrust_mass_at(model.thrust_tab, n * 0.01)
+    _f, m_end = thrust_mass_at(model.thrust_tab, n * FRAME_S)
     dv_expected = ISP_S * G_FPS2 * math.log(x0_mass(model) / m_end)
     dv = float(np.linalg.norm(x[plant.S_VEL:plant.S_VEL + 3]))
     assert dv == pytest.approx(dv_expected, rel=1e-6)
@@ -53,7 +54,7 @@ def _actuator_response(step_rad, h, n_frames=30):
     out = []
     from rt_sim.plant.kernel import _rk4_step
     k = [np.empty(plant.N_STATE) for _ in range(5)]
-    for i in range(int(round(n_frames * 0.01 / h))):
+    for i in range(int(round(n_frames * FRAME_S / h))):
         _rk4_step(i * h, x, h, cmd[0], cmd[1], model.params, model.thrust_tab,
                   model.wind_tab, model.ca_tab, model.cn_tab, model.xcp_tab, *k)
         out.append((x[plant.S_DP], x[plant.S_DP + 1]))
@@ -108,7 +109,7 @@ def test_imu_on_the_pad_reads_plus_g_along_the_body_axis():
     model = build_truth_model(load_scenario("nominal"))
     x, rows = _fly(model, model.initial_state(), 0, 5)
     sens, _ = rows[0]
-    dv = sens[plant.O_DV:plant.O_DV + 3] / 0.01
+    dv = sens[plant.O_DV:plant.O_DV + 3] / FRAME_S
     assert dv[0] == pytest.approx(G_FPS2, rel=1e-12)
     assert abs(dv[1]) < 1e-12 and abs(dv[2]) < 1e-9
     assert np.all(sens[plant.O_DTH:plant.O_DTH + 3] == 0.0)
@@ -127,10 +128,10 @@ def test_imu_off_the_cg_reads_the_centripetal_term():
     x, rows = _fly(model, x, 0, 3)
     sens, truth = rows[-1]
     lever = X_IMU_FT - truth[plant.T_XCG]
-    dv = sens[plant.O_DV:plant.O_DV + 3] / 0.01
+    dv = sens[plant.O_DV:plant.O_DV + 3] / FRAME_S
     assert dv[0] == pytest.approx(-w * w * lever, rel=1e-9)
     assert abs(dv[2]) < 1e-9
-    assert sens[plant.O_DTH + 1] == pytest.approx(w * 0.01, rel=1e-12)
+    assert sens[plant.O_DTH + 1] == pytest.approx(w * FRAME_S, rel=1e-12)
 
 
 # Table 6-2: nominal predictive trajectory, (time s, velocity ft/s, flight path angle deg)

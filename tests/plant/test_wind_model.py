@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.model import build_truth_model, truth_wind
 from rt_sim.plant.wind import (ENVELOPE_K, MODEL_STEP_FT, THESIS99_TABLE, kernel_wind_table,
@@ -83,7 +84,7 @@ def test_a_scenario_flies_through_the_model_and_the_truth_reports_its_speed():
     assert factors.tolist() == [0.8, 0.8, 0.0]
     rec = fly_batch(scn)
     assert rec.summary.outcome == "ok"
-    k = int(25.0 / 0.01)
+    k = round(25.0 / FRAME_S)
     alt = rec.truth[k, plant.T_ALT]
     wx, wy = wind_vector_fps(tab, alt)
     assert rec.truth[k, plant.T_WIND] == pytest.approx(0.8 * math.hypot(wx, wy), rel=1e-9)

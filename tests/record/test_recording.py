@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from flight_sw.recorder import FSW_GROUPS, PHASE_NAMES, FswRecorder, logged_tlm_keys
+from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.record.blueprint import view_entities
 from rt_sim.record.batch import record_flight
@@ -195,12 +196,13 @@ def test_fsw_recorder_without_update_list_logs_applied_updates(tmp_path, flight)
 KILLED = textwrap.dedent("""
     import sys, time
     import numpy as np
+    from links.messages import FRAME_S
     from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
     row = np.zeros(25)
     for k in range(100000):
         row[0] = k
-        pr.add_frame(k, (k + 1) * 0.01, row, (0.0, 0.0), {})
+        pr.add_frame(k, (k + 1) * FRAME_S, row, (0.0, 0.0), {})
         if k == 200:
             pr.flush()                # frames 0..200 written to the file: then we are killed
             print("flushed", flush=True)
@@ -251,13 +253,13 @@ def test_a_cut_short_fsw_part_still_merges(tmp_path):
     part = tmp_path / "x.fsw.rrd"
     with FswRecorder("rid-cut", part, flush_rows=25) as r:
         for k in range(500):
-            r.add_step(k, k * 0.01, {"gamma_rad": 1.0, "phase": 1.0})
+            r.add_step(k, k * FRAME_S, {"gamma_rad": 1.0, "phase": 1.0})
     size = part.stat().st_size
     with open(part, "r+b") as f:                # a killed FSW process: the tail never written
         f.truncate(size * 2 // 3)
     pr = PlantRecorder("cut", "rid-cut", tmp_path / "x.rrd", flush_rows=25)
     for k in range(100):
-        pr.add_frame(k, (k + 1) * 0.01, np.zeros(plant.N_TRUTH), (0.0, 0.0), {})
+        pr.add_frame(k, (k + 1) * FRAME_S, np.zeros(plant.N_TRUTH), (0.0, 0.0), {})
     out = pr.close()                            # merges x.fsw.rrd, the default part
     assert recording_ids(out) == ["rid-cut"] and not part.exists()
     d = read_scalars(out)
@@ -274,12 +276,12 @@ def test_column_logger_sends_every_n_rows(tmp_path):
     rec.set_sinks(rr.FileSink(str(tmp_path / "cl.rrd")))
     log = ColumnLogger(rec, "/x/wide", ["a", "b"], flush_rows=7)
     for k in range(30):
-        log.add(k * 0.01, (k, 2 * k))
+        log.add(k * FRAME_S, (k, 2 * k))
     log.flush()
     rec.disconnect()
     t, v = read_scalars(tmp_path / "cl.rrd")["/x/wide"]
     assert v.shape == (30, 2) and np.array_equal(v[:, 1], 2 * np.arange(30))
-    assert np.allclose(t, np.arange(30) * 0.01)
+    assert np.allclose(t, np.arange(30) * FRAME_S)
 
 
 @pytest.mark.parametrize("live_blocks", [1, 3])
@@ -302,7 +304,7 @@ def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_pat
     tee = TeeStream(*streams)
     rows = RowRecorder(tee, (group("/x/wide", ("a", 0), ("b", 1)),), (0, 1), flush_rows=7)
     for k in range(100):
-        rows.add(k * 0.01, np.array([k, 2.0 * k]))
+        rows.add(k * FRAME_S, np.array([k, 2.0 * k]))
     rows.flush()
     tee.log("/x/note", rr.TextDocument("both"), static=True)
     tee.flush()
@@ -311,6 +313,6 @@ def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_pat
     t_live, v_live = read_scalars(tmp_path / "live.rrd")["/x/wide"]
     assert np.array_equal(v_file[:, 0], np.arange(100))
     assert np.array_equal(v_live[:, 0], np.arange(0, 100, LIVE_EVERY))
-    assert np.allclose(t_live, np.arange(0, 100, LIVE_EVERY) * 0.01)
+    assert np.allclose(t_live, np.arange(0, 100, LIVE_EVERY) * FRAME_S)
     for name in ("file", "live"):
         assert "/x/note" in entity_paths(tmp_path / f"{name}.rrd")
