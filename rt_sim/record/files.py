@@ -23,7 +23,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.chunk as rc
 
-from rt_sim.record.viewer import child_env, rerun_binary
+from rt_sim.record.binary import child_env, rerun_binary
 
 
 def _rerun(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:

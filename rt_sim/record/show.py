@@ -7,6 +7,7 @@ from pathlib import Path
 
 from rt_sim.record.batch import record_flight
 from rt_sim.record.live import PlantRecorder
+from rt_sim.record.viewer import start_viewer
 
 
 def _say(line: str) -> None:
@@ -26,7 +27,6 @@ def record_and_show(record, path: str | Path | None, viewer_mode: str | None,
                     announce=_say, serve_s: float | None = None) -> Path:
     """After a batch flight: start the viewer, record (streaming to it), print the path; with
     the web viewer, keep serving until Ctrl-C (or ``serve_s`` seconds)."""
-    from rt_sim.record.viewer import start_viewer
     viewer = start_viewer(viewer_mode or default_viewer_mode())
     try:
         out = record_flight(record, path, viewer)
@@ -72,7 +72,6 @@ def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=N
     ``plant_recorder.on_frame`` to ``run_frames``; after the flight software has exited,
     ``plant_recorder.close(record=...)`` merges its part (rt_sim/run/linked.py).
     """
-    from rt_sim.record.viewer import start_viewer
     viewer = start_viewer(viewer_mode or default_viewer_mode())
     if viewer is not None:
         announce(viewer.describe())

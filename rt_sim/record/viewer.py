@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import http.client
 import http.server
-import importlib.util
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -36,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from links.zenoh_config import free_loopback_port
+from rt_sim.record.binary import child_env, rerun_binary
 
 HOST = "127.0.0.1"
 MODES = ("spawn", "web", "none")
@@ -46,26 +45,6 @@ CSP = ("default-src 'self' data: blob:; "
        "style-src 'self' 'unsafe-inline'; font-src 'self' data:; img-src 'self' data: blob:; "
        "worker-src 'self' blob:; frame-src 'none'; "
        f"connect-src 'self' http://{HOST}:* ws://{HOST}:* data: blob:")
-
-
-def rerun_binary() -> str:
-    """The rerun CLI binary itself (not the Python wrapper, which would add a process)."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec and spec.submodule_search_locations:
-        exe = Path(list(spec.submodule_search_locations)[0]) / "rerun"
-        if exe.is_file():
-            return str(exe)
-    exe = shutil.which("rerun")
-    if exe is None:
-        raise RuntimeError("rerun CLI not found (pip install rerun-sdk)")
-    return exe
-
-
-def child_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["CI"] = "1"                 # rerun analytics off in this child, whatever the config
-    env.setdefault("RUST_LOG", "warn")
-    return env
 
 
 def has_display() -> bool:
