@@ -41,7 +41,7 @@ from links.rr_log import QALPHA_LIMITS_ENTITY, ns_of
 from rt_sim.record.files import (Recording, RecordingError, TruncatedRecording, read_recording,
                                  salvage_recording, written_whole)
 from rt_sim.record.batch import timing_block
-from rt_sim.record.derived import estimate_errors
+from rt_sim.record.derived import recorded_estimate_errors
 from rt_sim.record.entities import (DEADLINE_ENTITY, ERROR_GROUP, LINK_GROUPS, LINK_SOURCES,
                                     NOZZLE_LIMITS_ENTITY, PLANT_GROUPS, Q_TARGET_ENTITY,
                                     TRUTH_SOURCES, reference_lines)
@@ -148,7 +148,7 @@ def flight_table(record, run_id: str = "", reference: bool = True) -> FlightTabl
     if record.timing and n:
         for g, vals in _group_block(LINK_GROUPS, LINK_SOURCES, timing_block(record)):
             signals.append((g.entity, g.series, fsw_ns, vals))
-    t_err, f_err, m_err = estimate_errors(record)
+    t_err, f_err, m_err = recorded_estimate_errors(record)
     if t_err.size:
         signals.append((ERROR_GROUP.entity, ERROR_GROUP.series, ns_of(t_err),
                         np.stack([f_err, m_err], 1)))

@@ -2,7 +2,8 @@
 
 Q_err = q at burnout - Q_desired; max q-alpha and its time; burnout state; thrust and mass
 estimation errors for t > 16 s (Table 4-2), up to the start of tailoff, where a percentage of
-a vanishing thrust stops meaning anything; frames with the nozzle at a limit.
+a vanishing thrust stops meaning anything (the metric: rt_sim/record/derived.py
+``estimate_errors``); frames with the nozzle at a limit.
 """
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ import math
 
 import numpy as np
 
-from links.messages import FRAME_S, STEERING_DIVIDER
+from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS
+from rt_sim.record.derived import estimate_errors
 from rt_sim.run.summary import FlightSummary
 
 
@@ -71,22 +73,3 @@ def add_burnout_numbers(summ: FlightSummary, times_s: np.ndarray, truth: np.ndar
                                  EST_WINDOW_START_S)
     summ.thrust_est_max_err_pct = signed_max(ef)
     summ.mass_est_max_err_pct = signed_max(em)
-
-
-def estimate_errors(fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.ndarray,
-                    truth_t_s: np.ndarray, truth: np.ndarray, t_tailoff_s: float,
-                    t_start_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """THE thrust and mass estimate error metric, %: (t, thrust, mass) at each update in
-    (``t_start_s``, ``t_tailoff_s``). The summary, the campaign's Table 4-2 and the recording's
-    error plot use it with their own start.
-
-    Estimates are updated every steering cycle and describe the cycle just ended: the thrust
-    is its mean (compared with truth half a cycle earlier), the mass its end value. Between
-    updates they are held, so only the update instants are compared."""
-    frame = np.round(fsw_t_s / FRAME_S).astype(np.int64)
-    win = (frame % STEERING_DIVIDER == 0) & (fsw_t_s > t_start_s) & (fsw_t_s < t_tailoff_s)
-    t_w = fsw_t_s[win]
-    f_true = np.interp(t_w - 0.5 * STEERING_DIVIDER * FRAME_S, truth_t_s, truth[:, plant.T_FVAC])
-    m_true = np.interp(t_w, truth_t_s, truth[:, plant.T_MASS])
-    return (t_w, 100.0 * (thrust_est[win] - f_true) / f_true,
-            100.0 * (mass_est[win] - m_true) / m_true)

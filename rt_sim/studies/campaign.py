@@ -35,8 +35,8 @@ from flight_sw.predictor import INTEGRATORS as PREDICTOR_METHODS
 from flight_sw.predictor import predict_burnout, scaled_table
 from flight_sw.wind_dol import NO_WIND
 from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
+from rt_sim.record.derived import estimate_errors
 from rt_sim.run.flight import fly_batch
-from rt_sim.run.metrics import estimate_errors
 from rt_sim.scenario import load_scenario
 from rt_sim.studies.distributed import timed_map
 from rt_sim.studies.thesis_tables import (EST_T_CHECK_S, EST_T_START_S, INTEGRATORS, Case,
@@ -56,8 +56,8 @@ QALPHA_LIMIT_DEG_PSF = QALPHA_DESIGN_LIMIT_DEG_PSF
 # --------------------------------------------------------------------------- one flight
 def estimator_errors(rec) -> dict:
     """Table 4-2 numbers and the error histories, compared at the estimator's update
-    instants as ``rt_sim.run.metrics`` does (thrust: the cycle's mean, vs truth half a cycle
-    earlier; mass: its end value)."""
+    instants by the summary's metric (rt_sim/record/derived.py ``estimate_errors``; thrust:
+    the cycle's mean, vs truth half a cycle earlier; mass: its end value)."""
     t = rec.fsw_t_s
     f_est = rec.fsw.get("thrust_est_lbf")
     m_est = rec.fsw.get("mass_est_slug")
