@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from links.messages import FRAME_S
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -55,7 +56,7 @@ def _paced(fn, n: int) -> np.ndarray:
 
 def paced_cost(rec, tmp: Path) -> tuple[dict, dict]:
     """PlantRecorder.add_frame at the real pace, beside a null frame (the row copy alone)."""
-    from rt_sim.record.recording import PlantRecorder
+    from rt_sim.record.live import PlantRecorder
     buf = np.empty((50, rec.truth.shape[1]))
 
     def null(k):
@@ -75,7 +76,7 @@ def _stats_us(ns: np.ndarray) -> dict[str, float]:
 
 
 def plant_cost(rec, tmp: Path) -> tuple[dict, float]:
-    from rt_sim.record.recording import PlantRecorder
+    from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("bench", None, tmp / "plant.rrd", scenario=rec.scenario, mode="bench")
     n = rec.truth.shape[0]
     stats = {"lateness_us": 3.0, "compute_us": 30.0, "round_trip_us": 110.0, "late": 0, "dropped": 0}
@@ -132,7 +133,7 @@ def naive_cost(rec, tmp: Path) -> dict:
 
 def batch_cost(tmp: Path) -> tuple[float, float, float]:
     from rt_sim.run.flight import fly_batch
-    from rt_sim.record.recording import record_flight
+    from rt_sim.record.batch import record_flight
     from rt_sim.scenario import load_scenario
     scn = load_scenario("nominal", ["run.extra_s=1.8"])          # 43.2 s burn + 1.8 s = 45 s
     fly_batch(scn)                                              # numba and rerun warm
@@ -142,7 +143,7 @@ def batch_cost(tmp: Path) -> tuple[float, float, float]:
     t0 = time.perf_counter()
     record_flight(rec, tmp / "batch.rrd")
     rec_s = time.perf_counter() - t0
-    return fly_s, rec_s, rec.truth.shape[0] * 0.01
+    return fly_s, rec_s, rec.truth.shape[0] * FRAME_S
 
 
 def run(results: list) -> list:

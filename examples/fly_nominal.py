@@ -13,7 +13,7 @@ import argparse
 import sys
 
 import rt_sim
-from rt_sim.run.outcome import exit_status
+from rt_sim.outcome import exit_status
 
 
 def main(argv: list[str] | None = None) -> int:

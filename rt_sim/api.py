@@ -72,14 +72,15 @@ def check_flight(scn: Scenario, opts: FlyOptions) -> None:
 def _live_sink(scn: Scenario, opts: FlyOptions):
     """The recorder a linked flight streams to, opened when the run has its ids."""
     def open_sink(run_id: str, recording_id: str):
-        from rt_sim.record.recording import open_live       # rerun: only when recording
+        from rt_sim.record.show import open_live            # rerun: only when recording
         return open_live(run_id, recording_id, scn, opts.mode, opts.record, opts.viewer)
     return open_sink
 
 
 def _record_whole(rec: FlightRecord, opts: FlyOptions) -> None:
     """A flight in this process, recorded after it flew (streamed to the viewer, if any)."""
-    from rt_sim.record.recording import default_viewer_mode, record_flight
+    from rt_sim.record.batch import record_flight
+    from rt_sim.record.show import default_viewer_mode
     from rt_sim.record.viewer import start_viewer
     viewer = start_viewer(opts.viewer or default_viewer_mode())
     try:
@@ -96,7 +97,7 @@ def _record_whole(rec: FlightRecord, opts: FlyOptions) -> None:
 def fly_scenario(scn: Scenario, opts: FlyOptions) -> FlightRecord:
     """Fly ``scn`` as ``opts`` say, recorded unless ``opts.no_record``: a linked flight live
     (its viewer, if any, from frame 0), a batch one once flown. A viewer left running is
-    ``rec.viewer`` (``rt_sim.record.recording.serve_viewer`` serves or stops it)."""
+    ``rec.viewer`` (``rt_sim.record.show.serve_viewer`` serves or stops it)."""
     check_flight(scn, opts)
     linked = wiring.wiring_of(opts.mode).linked
     sink = _live_sink(scn, opts) if linked and not opts.no_record else None
@@ -147,16 +148,16 @@ def montecarlo(runs: int | None = None, seed: int = 0, *, steering: str = "predi
                workers: int = 2, progress: bool = False):
     """Fly runs 0..runs-1 of Monte Carlo campaign ``seed`` (each reproducible from (seed,
     index): ``rtsim fly --montecarlo S:INDEX``) and return its ``MonteCarloResult``:
-    ``.stats`` (the statistics), ``.records`` (each run's draws and summary),
-    ``.sensitivity``. ``runs`` None: the standard 1,705. ``dispersions``: a dispersion TOML's
+    ``.stats`` (the statistics), ``.records`` (each run's draws and summary). ``runs`` None: the standard 1,705. ``dispersions``: a dispersion TOML's
     path or a loaded ``DispersionSet`` (default the package's). On ``engine`` (a started
     rt_sim.studies.distributed.Engine), else one made from ``scheduler`` (default: this
     process, serially; None: an embedded loopback Dask cluster of ``workers``; or
     tcp://HOST:PORT)."""
     from rt_sim.studies import montecarlo as mc          # dask's engine: only here
+    from rt_sim.studies.montecarlo_stats import STANDARD_RUNS
     from rt_sim.studies.dispersions import DispersionSet, load_dispersions
     from rt_sim.studies.distributed import Engine
-    runs = mc.STANDARD_RUNS if runs is None else runs
+    runs = STANDARD_RUNS if runs is None else runs
     dset = (dispersions if isinstance(dispersions, DispersionSet) else
             load_dispersions(None if dispersions is None else str(dispersions)))
     if engine is not None:

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import http.client
 import http.server
-import importlib.util
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -36,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from links.zenoh_config import free_loopback_port
+from rt_sim.record.binary import child_env, rerun_binary
 
 HOST = "127.0.0.1"
 MODES = ("spawn", "web", "none")
@@ -46,26 +45,6 @@ CSP = ("default-src 'self' data: blob:; "
        "style-src 'self' 'unsafe-inline'; font-src 'self' data:; img-src 'self' data: blob:; "
        "worker-src 'self' blob:; frame-src 'none'; "
        f"connect-src 'self' http://{HOST}:* ws://{HOST}:* data: blob:")
-
-
-def rerun_binary() -> str:
-    """The rerun CLI binary itself (not the Python wrapper, which would add a process)."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec and spec.submodule_search_locations:
-        exe = Path(list(spec.submodule_search_locations)[0]) / "rerun"
-        if exe.is_file():
-            return str(exe)
-    exe = shutil.which("rerun")
-    if exe is None:
-        raise RuntimeError("rerun CLI not found (pip install rerun-sdk)")
-    return exe
-
-
-def child_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["CI"] = "1"                 # rerun analytics off in this child, whatever the config
-    env.setdefault("RUST_LOG", "warn")
-    return env
 
 
 def has_display() -> bool:
@@ -368,14 +347,11 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     return 0
 
 
-FSW_PART_SUFFIX = ".fsw.rrd"
-
-
 def recording_parts(path: Path) -> list[Path]:
     """The files of one run's recording: ``path``, and the flight software's part beside it
     when a killed run left it unmerged (``run.rrd`` + ``run.fsw.rrd``; given the part, the
     plant's file first). The viewer loads them into one recording (the same recording id)."""
-    from rt_sim.record.recording import fsw_part_path
+    from rt_sim.record.meta import FSW_PART_SUFFIX, fsw_part_path
     if path.name.endswith(FSW_PART_SUFFIX):
         main = path.with_name(path.name[:-len(FSW_PART_SUFFIX)] + ".rrd")
         return [main, path] if main.is_file() else [path]

@@ -5,7 +5,7 @@ the same flight a frame at a time through rt_sim/run/loop.py with the flight sof
 process, as its own process runs it (the fused loop's check); linked flights are
 rt_sim/run/linked.py. ``finish_record`` turns a loop's result into the record and its summary
 (a ``FlightSummary``, rt_sim/run/summary.py) with the flight's outcome
-(rt_sim/run/outcome.py).
+(rt_sim/outcome.py).
 """
 from __future__ import annotations
 
@@ -30,7 +30,8 @@ from rt_sim.run.loop import (LoopResult, TruthSource, frames_to_fly, hit_ground,
 from rt_sim.run.memory import keep_freed_memory
 from rt_sim.run.mission_load import mission_for
 from rt_sim.run.ports import InProcessPort
-from rt_sim.run.summary import Fault, FlightSummary, add_burnout_numbers
+from rt_sim.run.metrics import add_burnout_numbers
+from rt_sim.run.summary import Fault, FlightSummary
 from rt_sim.scenario import Scenario, load_scenario
 
 

@@ -25,7 +25,7 @@ import time
 import uuid
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Iterator, Protocol
+from typing import Callable, Iterator, Protocol
 
 import numpy as np
 
@@ -47,14 +47,27 @@ from rt_sim.run.ports import LinkPort
 from rt_sim.run.summary import Fault
 from rt_sim.scenario import Scenario
 
-if TYPE_CHECKING:
-    from rt_sim.run.wiring import Wiring
+class Wiring(Protocol):
+    """What a linked flight reads of its mode's wiring (rt_sim/run/wiring.py's ``Wiring``,
+    which is above this module: the table names ``fly_linked``)."""
+    name: str
+    source: type
+    port: type
+    clock: type
+
+    @property
+    def paced(self) -> bool: ...
+
+    @property
+    def lockstep(self) -> bool: ...
+
+    def max_late_commands(self, scn: Scenario) -> int: ...
 
 PLANT_SOFTWARE = "rtsim-plant 0.1.0"
 
 
 class LiveRecorder(Protocol):
-    """What a linked flight asks of its recorder (rt_sim/record/recording.py's
+    """What a linked flight asks of its recorder (rt_sim/record/live.py's
     ``PlantRecorder``)."""
 
     def fsw_recorder_args(self) -> dict:
@@ -85,7 +98,7 @@ class LinkedSession:
     """One linked run's resources, opened in the start-up order (``open``) and closed in
     reverse (``close``); ``linked_session`` is the way to have one."""
 
-    def __init__(self, scn: Scenario, wiring: "Wiring", opts: LinkOptions, *,
+    def __init__(self, scn: Scenario, wiring: Wiring, opts: LinkOptions, *,
                  software: str = PLANT_SOFTWARE, mission: Mission | None = None,
                  sink: RecorderSink | None = None, grace_s: float = 5.0,
                  run_id_prefix: str = "r"):
@@ -248,7 +261,7 @@ class LinkedSession:
 
 
 @contextmanager
-def linked_session(scn: Scenario, wiring: "Wiring", opts: LinkOptions,
+def linked_session(scn: Scenario, wiring: Wiring, opts: LinkOptions,
                    while_fsw_starts: Callable[[], None] | None = None,
                    **kw) -> Iterator[LinkedSession]:
     """A linked run from the credential to the handshake, torn down on the way out (the
@@ -284,7 +297,7 @@ def door_notes(opts: LinkOptions, conf, credential: bool) -> list[str]:
     return notes
 
 
-def fly_linked(scn: Scenario, opts: FlyOptions, wiring: "Wiring",
+def fly_linked(scn: Scenario, opts: FlyOptions, wiring: Wiring,
                sink: RecorderSink | None = None) -> FlightRecord:
     """Fly ``scn`` with the flight software in another process (``wiring``: lockstep or
     realtime); ``sink`` opens the live recorder (None: none). Returns a FlightRecord; the

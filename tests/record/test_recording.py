@@ -15,10 +15,13 @@ import numpy as np
 import pytest
 
 from flight_sw.recorder import FSW_GROUPS, PHASE_NAMES, FswRecorder, logged_tlm_keys
+from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
 from rt_sim.record.blueprint import view_entities
-from rt_sim.record.recording import (PLANT_GROUPS, PlantRecorder, entity_paths, merge_recordings,
-                              read_scalars, record_flight, recording_ids, verify_recording)
+from rt_sim.record.batch import record_flight
+from rt_sim.record.entities import PLANT_GROUPS
+from rt_sim.record.files import (entity_paths, merge_recordings, read_scalars, recording_ids, verify_recording)
+from rt_sim.record.live import PlantRecorder
 
 ROOT = Path(__file__).resolve().parents[2]
 REL = 1e-6
@@ -164,7 +167,7 @@ def test_two_processes_end_in_one_recording(tmp_path, flight):
     assert not (view_entities(True) - paths)
     # compacted as merged: a few chunks per entity, not one per entity every FLUSH_ROWS frames
     # (about 3,400 for this flight), which a viewer would ingest one by one
-    from rt_sim.record.recording import chunk_count
+    from rt_sim.record.files import chunk_count
     assert chunk_count(path) <= 3 * len(paths), chunk_count(path)
     _assert_matches_summary(path, rec.summary)
     d = read_scalars(path, "/fsw")
@@ -193,12 +196,13 @@ def test_fsw_recorder_without_update_list_logs_applied_updates(tmp_path, flight)
 KILLED = textwrap.dedent("""
     import sys, time
     import numpy as np
-    from rt_sim.record.recording import PlantRecorder
+    from links.messages import FRAME_S
+    from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
     row = np.zeros(25)
     for k in range(100000):
         row[0] = k
-        pr.add_frame(k, (k + 1) * 0.01, row, (0.0, 0.0), {})
+        pr.add_frame(k, (k + 1) * FRAME_S, row, (0.0, 0.0), {})
         if k == 200:
             pr.flush()                # frames 0..200 written to the file: then we are killed
             print("flushed", flush=True)
@@ -240,7 +244,7 @@ def test_cli_batch_fly_records_and_prints_the_path(tmp_path, capsys):
 def test_default_record_path_is_timestamped_under_recordings():
     import datetime as dt
 
-    from rt_sim.record.recording import default_record_path
+    from rt_sim.record.meta import default_record_path
     p = default_record_path("nominal", "predictive", dt.datetime(2026, 12, 12, 5, 30, 0))
     assert p == Path("recordings/20261212-053000-nominal-predictive.rrd")
 
@@ -249,13 +253,13 @@ def test_a_cut_short_fsw_part_still_merges(tmp_path):
     part = tmp_path / "x.fsw.rrd"
     with FswRecorder("rid-cut", part, flush_rows=25) as r:
         for k in range(500):
-            r.add_step(k, k * 0.01, {"gamma_rad": 1.0, "phase": 1.0})
+            r.add_step(k, k * FRAME_S, {"gamma_rad": 1.0, "phase": 1.0})
     size = part.stat().st_size
     with open(part, "r+b") as f:                # a killed FSW process: the tail never written
         f.truncate(size * 2 // 3)
     pr = PlantRecorder("cut", "rid-cut", tmp_path / "x.rrd", flush_rows=25)
     for k in range(100):
-        pr.add_frame(k, (k + 1) * 0.01, np.zeros(plant.N_TRUTH), (0.0, 0.0), {})
+        pr.add_frame(k, (k + 1) * FRAME_S, np.zeros(plant.N_TRUTH), (0.0, 0.0), {})
     out = pr.close()                            # merges x.fsw.rrd, the default part
     assert recording_ids(out) == ["rid-cut"] and not part.exists()
     d = read_scalars(out)
@@ -272,12 +276,12 @@ def test_column_logger_sends_every_n_rows(tmp_path):
     rec.set_sinks(rr.FileSink(str(tmp_path / "cl.rrd")))
     log = ColumnLogger(rec, "/x/wide", ["a", "b"], flush_rows=7)
     for k in range(30):
-        log.add(k * 0.01, (k, 2 * k))
+        log.add(k * FRAME_S, (k, 2 * k))
     log.flush()
     rec.disconnect()
     t, v = read_scalars(tmp_path / "cl.rrd")["/x/wide"]
     assert v.shape == (30, 2) and np.array_equal(v[:, 1], 2 * np.arange(30))
-    assert np.allclose(t, np.arange(30) * 0.01)
+    assert np.allclose(t, np.arange(30) * FRAME_S)
 
 
 @pytest.mark.parametrize("live_blocks", [1, 3])
@@ -300,7 +304,7 @@ def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_pat
     tee = TeeStream(*streams)
     rows = RowRecorder(tee, (group("/x/wide", ("a", 0), ("b", 1)),), (0, 1), flush_rows=7)
     for k in range(100):
-        rows.add(k * 0.01, np.array([k, 2.0 * k]))
+        rows.add(k * FRAME_S, np.array([k, 2.0 * k]))
     rows.flush()
     tee.log("/x/note", rr.TextDocument("both"), static=True)
     tee.flush()
@@ -309,6 +313,6 @@ def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_pat
     t_live, v_live = read_scalars(tmp_path / "live.rrd")["/x/wide"]
     assert np.array_equal(v_file[:, 0], np.arange(100))
     assert np.array_equal(v_live[:, 0], np.arange(0, 100, LIVE_EVERY))
-    assert np.allclose(t_live, np.arange(0, 100, LIVE_EVERY) * 0.01)
+    assert np.allclose(t_live, np.arange(0, 100, LIVE_EVERY) * FRAME_S)
     for name in ("file", "live"):
         assert "/x/note" in entity_paths(tmp_path / f"{name}.rrd")
