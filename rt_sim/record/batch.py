@@ -40,13 +40,7 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
                          linked=bool(timing))
     try:
         RowRecorder(rec, PLANT_GROUPS, TRUTH_SOURCES).send_block(record.truth_t_s, record.truth)
-        fsw = DictRowRecorder(rec, FSW_GROUPS)
-        n = len(record.fsw_t_s)
-        fsw.send_block(record.fsw_t_s, fsw.block_from_columns(record.fsw, n))
-        declare_predictive(rec)
-        log_predictive_updates(rec, record.predictive_updates)
-        if "phase" in record.fsw:
-            log_text_events(rec, PHASE_LOG_ENTITY, *phase_changes(record.fsw_t_s, record.fsw["phase"]))
+        log_fsw_telemetry(rec, record)
         if len(record.truth_t_s) == 0:
             return path                       # interrupted before frame 0: metadata only
         for lines in reference_lines(scn, bool(timing)):
@@ -60,6 +54,18 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
         rec.flush()
         rec.disconnect()
     return path
+
+
+def log_fsw_telemetry(rec: rr.RecordingStream, record) -> None:
+    """The flight software's signals as the record holds them (in process: every one; over the
+    link: its TELEMETRY frames), its predictive updates and its phase changes."""
+    fsw = DictRowRecorder(rec, FSW_GROUPS)
+    n = len(record.fsw_t_s)
+    fsw.send_block(record.fsw_t_s, fsw.block_from_columns(record.fsw, n))
+    declare_predictive(rec)
+    log_predictive_updates(rec, record.predictive_updates)
+    if "phase" in record.fsw:
+        log_text_events(rec, PHASE_LOG_ENTITY, *phase_changes(record.fsw_t_s, record.fsw["phase"]))
 
 
 def log_timing_batch(rec: rr.RecordingStream, record) -> None:

@@ -19,6 +19,7 @@ from links.messages import FRAME_S
 from links.rr_log import (FLUSH_ROWS, RowRecorder, SendQueue, declare_series,
                           log_reference_lines, warm_up)
 from rt_sim.plant import kernel as P
+from rt_sim.record.batch import log_fsw_telemetry
 from rt_sim.record.derived import log_estimate_errors
 from rt_sim.record.entities import (ERROR_GROUP, LINK_GROUPS, LINK_SOURCES, PLANT_GROUPS,
                                     TRUTH_SOURCES, reference_lines)
@@ -152,15 +153,19 @@ class PlantRecorder:
         if self.closed:
             return self.path
         self.flush()
+        parts = [Path(p) for p in (parts if parts is not None else [self.fsw_part])]
+        parts = [p for p in parts if p.is_file() and p.stat().st_size > 0]
         if record is not None:
+            if not parts:
+                # a flight software that wrote no part of its own (one of the user's): its
+                # signals are what its TELEMETRY frames carried (links/PROTOCOL.md)
+                log_fsw_telemetry(self.rec, record)
             log_estimate_errors(self.rec, record)
             log_ghost_axes(self.rec, record.truth_t_s, record.truth)
             log_summary(self.rec, record.summary)
         self.rec.flush()
         self.rec.disconnect()
         self.closed = True
-        parts = [Path(p) for p in (parts if parts is not None else [self.fsw_part])]
-        parts = [p for p in parts if p.is_file() and p.stat().st_size > 0]
         # compacted as it is merged: the flight went out in chunks of FLUSH_ROWS rows per
         # entity (about 3,400 for a nominal flight), and a viewer pays per chunk
         merge_recordings([self.path, *parts], self.path, compact=True)

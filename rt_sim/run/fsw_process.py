@@ -107,20 +107,31 @@ def fsw_command(spec: str, scn: Scenario, run_id: str, endpoint: str, recording_
     return [part.format(**subst) for part in shlex.split(spec)]
 
 
+def fsw_environment(run_id: str, endpoint: str, recording_id: str, mode: str,
+                    credential_file: str | None = None,
+                    mission_file: str | None = None) -> dict[str, str]:
+    """The variables a flight software of the run is given (links/PROTOCOL.md section 9):
+    in the environment of one rtsim starts, printed for an external one."""
+    env = {"RTSIM_RUN_ID": run_id, "RTSIM_ENDPOINT": endpoint,
+           "RTSIM_RECORDING_ID": recording_id, "RTSIM_MODE": mode}
+    if credential_file is not None:
+        env[CREDENTIAL_ENV] = credential_file
+    if mission_file is not None:
+        env[MISSION_ENV] = mission_file
+    return env
+
+
 def start_fsw(argv: list[str] | None, spec: str, run_id: str, endpoint: str,
               recording_id: str, mode: str, credential_file: str | None = None,
               mission_file: str | None = None) -> subprocess.Popen | None:
     """Start ``argv`` in its own session (None: an external one, nothing to start)."""
     if argv is None:
         return None
-    env = dict(os.environ, RTSIM_RUN_ID=run_id, RTSIM_ENDPOINT=endpoint,
-               RTSIM_RECORDING_ID=recording_id, RTSIM_MODE=mode)
+    env = dict(os.environ)
     env.pop(CREDENTIAL_ENV, None)           # never another run's
-    if credential_file is not None:
-        env[CREDENTIAL_ENV] = credential_file
     env.pop(MISSION_ENV, None)
-    if mission_file is not None:
-        env[MISSION_ENV] = mission_file
+    env.update(fsw_environment(run_id, endpoint, recording_id, mode, credential_file,
+                               mission_file))
     try:
         return subprocess.Popen(argv, env=env, start_new_session=True)
     except OSError as exc:

@@ -19,6 +19,7 @@ a ``RecorderSink`` that opens the live recorder (rt_sim/api.py gives rt_sim/reco
 from __future__ import annotations
 
 import gc
+import shlex
 import math
 import threading
 import time
@@ -39,7 +40,8 @@ from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, describe, fil
                                 free_loopback_port, make_config, tcp_endpoint)
 from rt_sim.plant.model import build_truth_model
 from rt_sim.run.flight import FlightRecord, finish_record
-from rt_sim.run.fsw_process import fault_drill, fsw_command, start_fsw, stop_fsw, wait_for_fsw
+from rt_sim.run.fsw_process import (fault_drill, fsw_command, fsw_environment, start_fsw,
+                                    stop_fsw, wait_for_fsw)
 from rt_sim.run.loop import frames_to_fly, hit_ground, run_frames, warm_up_kernels
 from rt_sim.run.mission_load import mission_for, remove_mission, write_mission
 from rt_sim.run.options import FlyOptions, LinkOptions
@@ -206,9 +208,15 @@ class LinkedSession:
         if self.argv is None:
             print(f"rtsim: waiting for a flight software: run id {self.run_id}, endpoint "
                   f"{self.endpoint}", flush=True)
+            env = fsw_environment(self.run_id, self.endpoint, self.recording_id,
+                                  self.wiring.name, self.credential_path, self.mission_file)
+            # what links/PROTOCOL.md section 9 says a flight software is given, for one of
+            # the user's own
+            print("rtsim: its environment (links/PROTOCOL.md section 9): "
+                  + " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items()), flush=True)
             if self.credential is not None:
                 print(f"rtsim: the run's credential is {self.credential_path} (mode 0600, "
-                      f"removed after the run); start the flight software with "
+                      f"removed after the run); rtsim's own flight software: "
                       f"{CREDENTIAL_ENV}={self.credential_path} python -m flight_sw "
                       f"--run-id {self.run_id} --connect {self.endpoint}", flush=True)
             elif not self.opts.auth:

@@ -209,8 +209,11 @@ def test_the_flight_software_refuses_a_bad_credential_file_in_one_line(tmp_path)
 
 
 def test_fsw_external_says_how_to_hand_over_the_credential_and_that_flies():
-    """``--fsw external`` prints the credential's path and the command; a flight software
-    started that way flies, and the credential is gone after the run."""
+    """``--fsw external`` prints the environment of links/PROTOCOL.md section 9 (run id,
+    endpoint, recording id, mode, the credential's path) and rtsim's own command; a flight
+    software started with that environment alone flies, and the credential is gone after
+    the run."""
+    import shlex
     port = free_loopback_port()
     plant = subprocess.Popen(
         [sys.executable, "-m", "rt_sim.cli", "fly", "nominal", "--mode", "lockstep",
@@ -218,20 +221,27 @@ def test_fsw_external_says_how_to_hand_over_the_credential_and_that_flies():
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     fsw = None
     try:
-        line = ""
+        lines: dict[str, str] = {}
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and "credential" not in line:
+        while time.monotonic() < deadline and not {"environment", "credential"} <= set(lines):
             line = plant.stdout.readline()
-            assert line, "rtsim ended before it printed the credential"
-        assert "credential" in line, line
-        cmd = line.split("flight software with ", 1)[1].split()
-        env_kv, argv = cmd[0], cmd[1:]
-        key, _, path = env_kv.partition("=")
-        assert key == "RTSIM_CREDENTIAL_FILE" and stat.S_IMODE(os.stat(path).st_mode) == 0o600
-        assert argv[:3] == ["python", "-m", "flight_sw"]
-        env = dict(os.environ, RTSIM_CREDENTIAL_FILE=path)
-        fsw = subprocess.run([sys.executable] + argv[1:], cwd=ROOT, env=env, timeout=120,
-                             capture_output=True, text=True)
+            assert line, "rtsim ended before it printed the environment and the credential"
+            if "its environment (links/PROTOCOL.md section 9): " in line:
+                lines["environment"] = line
+            elif "the run's credential is" in line:
+                lines["credential"] = line
+        given = dict(kv.split("=", 1) for kv in
+                     shlex.split(lines["environment"].split("section 9): ", 1)[1]))
+        assert set(given) == {"RTSIM_RUN_ID", "RTSIM_ENDPOINT", "RTSIM_RECORDING_ID",
+                              "RTSIM_MODE", "RTSIM_CREDENTIAL_FILE"}, given
+        assert given["RTSIM_MODE"] == "lockstep"
+        assert given["RTSIM_ENDPOINT"] == f"tcp/127.0.0.1:{port}"
+        path = given["RTSIM_CREDENTIAL_FILE"]
+        assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
+        assert f"RTSIM_CREDENTIAL_FILE={path} python -m flight_sw" in lines["credential"]
+        env = {k: v for k, v in os.environ.items() if not k.startswith("RTSIM_")}
+        fsw = subprocess.run([sys.executable, "-m", "flight_sw"], cwd=ROOT,
+                             env={**env, **given}, timeout=120, capture_output=True, text=True)
         rest, _ = plant.communicate(timeout=120)
         assert plant.returncode == 0, rest
         assert fsw.returncode == 0, fsw.stderr

@@ -190,7 +190,8 @@ def test_zenoh_keys_table_is_what_make_config_sets(tmp_path):
     documented = {r["key"].strip("`") for r in rows}
     from links.zenoh_config import BASE_DEFAULTS, CONNECT_RETRY
     assert set(BASE_DEFAULTS) <= documented
-    assert {f"connect/retry/{k}" for k in CONNECT_RETRY} <= documented
+    assert "connect/retry" in documented            # one object (zenoh refuses its keys one by one)
+    assert _config_value(conf, "connect/retry") == CONNECT_RETRY
     assert {"transport/link/tx/lease", "transport/auth/usrpwd/user",
             "transport/auth/usrpwd/password"} <= documented
 

@@ -173,3 +173,21 @@ def test_lockstep_and_batch_recordings_hold_the_same_signals(tmp_path):
     assert np.isfinite(timing[:, 2]).all() and len(t) == lock.summary["frames"]
     t, counts = read_scalars(tmp_path / "lock.rrd", "/link/counts")["/link/counts"]
     assert np.array_equal(counts[:, 1], np.zeros(len(t)))          # dropped, cumulative
+
+
+def test_a_flight_software_that_records_nothing_has_its_telemetry_recorded_by_the_plant(tmp_path):
+    """A flight software of the user's own (here rtsim's, started as a --fsw command, which
+    writes no Rerun part of its own) is recorded by what its TELEMETRY frames carried: the
+    plant's recording holds its signals, as the batch recording does."""
+    import sys
+
+    from rt_sim.api import fly_scenario
+    from rt_sim.record.files import read_scalars
+    scn = load_scenario("nominal", ["run.stop_s=13.0"])
+    cmd = f"{sys.executable} -m flight_sw --run-id {{run_id}} --connect {{endpoint}}"
+    rec = fly_scenario(scn, _linked_args(record=str(tmp_path / "own.rrd"), fsw=cmd))
+    assert rec.summary.outcome == "ok"
+    thrust = [e for e in read_scalars(tmp_path / "own.rrd", "/fsw") if "thrust" in e]
+    assert thrust, "no flight-software thrust signal in the plant's recording"
+    t, v = read_scalars(tmp_path / "own.rrd", thrust[0])[thrust[0]]
+    assert len(t) == rec.summary["frames"] and np.isfinite(v[len(t) // 2:]).any()
