@@ -22,11 +22,13 @@ term's posterior standard deviation over its prior. A ratio near 1 is a term the
 do not tell apart from the others: whatever it costs at burnout stays.
 
 What a term costs at burnout is measured, not modelled: `sensitivities` flies the nominal
-vehicle (batch, with the program's data load) with each term off by a known amount and takes
-the change in Q at burnout. For the drag factor, which the filter estimates, it is Q per unit
-of the filter's remaining error (truth CA x1.1: the factor at the last update against the
-truth's). The floor is then the root sum of squares of (Q per unit) x (posterior sigma): no
-flight software with this accelerometer and these priors can fly below it.
+vehicle (batch, with the set's data load and sounding) with each term off by a known amount
+and takes the change in Q at burnout. For the drag factor, which the filter estimates, it is
+Q per unit of the filter's remaining error (truth CA x1.1: the factor at the last update
+that still steers against the truth's). The floor is then the root sum of squares of (Q per
+unit) x (posterior sigma). The ratios bound every estimator that reads this accelerometer
+with these priors; the psf per unit are this guidance's (another could steer a known error
+out more cheaply), so the floor is this guidance's, with the best estimator it could have.
 
     python -m rt_sim.studies.information [--t-last S ...] [--noise-lbf N ...]
 """
@@ -39,6 +41,7 @@ from statistics import NormalDist
 
 import numpy as np
 
+from flight_sw.alpha_command import T_GO_ZERO_S
 from links.messages import FRAME_S, STEERING_DIVIDER
 
 STEER_PERIOD_S = STEERING_DIVIDER * FRAME_S
@@ -79,7 +82,8 @@ PRESSURE_TERM = Term("stored pressure", 0.0167, "5 % 3 sigma",
 
 PROGRAM = DispersionCase(
     "the program's set (dispersions.toml)",
-    ("mission.load=vehicle", "mission.hump_sigma_pct=0.333", "mission.residual_sigma_pct=0.3"),
+    ("mission.load=vehicle", "mission.hump_sigma_pct=0.333", "mission.residual_sigma_pct=0.3",
+     "mission.sounding=measured"),
     ((Term("thrust level KB", 0.00667, "the burn rate as predicted, 2 % 3 sigma", None), LEVEL),
      (Term("thrust gradient KG", 0.00667, "progressivity, 2 % 3 sigma", None), GRADIENT),
      (Term("hump KH", 0.00333, "the mid-web hump, 1 % 3 sigma", None), HUMP),
@@ -208,7 +212,10 @@ def sensitivities(case: DispersionCase) -> list[Sensitivity]:
     per = []
     for ca in (1.1, 0.9):
         rec = fly(f"aero.ca_scale={ca}")
-        t_last = rec.predictive_updates[-1].t_a_s
+        # the last update that still steers: alpha_c is zero for the last T_GO_ZERO_S
+        steers = [u.t_a_s for u in rec.predictive_updates
+                  if u.t_a_s <= rec.summary.t_burnout_s - T_GO_ZERO_S]
+        t_last = steers[-1]
         kd = float(rec.fsw["drag_scale_est"][np.searchsorted(rec.fsw_t_s, t_last)])
         how = f"truth CA x{ca}: the factor at the last update {kd:.4f}"
         if abs(ca - kd) < MIN_KD_LEFT:
