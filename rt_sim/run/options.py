@@ -32,18 +32,11 @@ class LinkOptions:
 
 
 @dataclass(frozen=True)
-class FlyOptions:
-    """How to fly a scenario (the scenario itself is a ``Scenario``)."""
+class FlyOptions(LinkOptions):
+    """How to fly a scenario (the scenario itself is a ``Scenario``): the link's options
+    (``LinkOptions``, which a batch flight has no use for) and the flight's own."""
 
     mode: str = "realtime"               # realtime | lockstep | batch
-    fsw: str = "builtin"                 # builtin | external | a command
-    run_id: str | None = None            # None: generated
-    port: int = 0                        # zenoh listen port (0: a free one)
-    listen: str | None = None            # zenoh listen endpoint (wins over port)
-    connect: tuple[str, ...] = ()        # further zenoh endpoints to connect to
-    zenoh_config: str | None = None      # the user's zenoh JSON5 file
-    allow_remote: bool = False           # non-loopback endpoints allowed
-    auth: bool = True                    # a per-run credential closes the link (links/auth.py)
     record: str | None = None            # recording path (None: recordings/<time>-...)
     no_record: bool = False              # no recording and no viewer
     viewer: str | None = None            # spawn | web | none (None: by terminal)

@@ -1,6 +1,6 @@
 """``rtsim keys [PREFIX]`` (issue 13): every key of the schema the scenarios are validated
 with, with what the validator really accepts; a prefix filters; a bad prefix is one line and
-exit 2; dependent keys say when they apply; the README's copies agree with the schema."""
+exit 2; dependent keys say when they apply; docs/REFERENCE.md's copies agree with the schema."""
 import re
 import tomllib
 from pathlib import Path
@@ -133,18 +133,18 @@ def test_a_dependent_key_says_when_it_applies(capsys):
         assert ("[applies when " in rows[key]) is (opt.applies_when is not None), key
 
 
-# ------------------------------------------------------------------ the README's copies
-README = (ROOT / "README.md").read_text()
+# ------------------------------------------------------------- docs/REFERENCE.md's copies
+README = (ROOT / "docs" / "REFERENCE.md").read_text()    # its "Scenarios" section
 
 
 def test_the_readme_example_is_the_listing():
     block = re.search(r"\$ rtsim keys (\S+)\n(.*?)\n```", README, re.S)
-    assert block, "README: the rtsim keys example"
+    assert block, "docs/REFERENCE.md: the rtsim keys example"
     assert block[2] == format_keys(block[1])
 
 
 def test_the_readme_dependency_table_is_the_schema():
-    """The README's table of keys that apply only under another key's value."""
+    """docs/REFERENCE.md's table of keys that apply only under another key's value."""
     section = README.split("Some keys only mean something under another key's value", 1)[1]
     table = {}
     for line in section.split("\n\n", 2)[1].splitlines()[2:]:

@@ -215,7 +215,7 @@ def test_no_record_with_a_recording_or_viewer_is_refused(extra, tmp_path, monkey
 
 
 # ------------------------------------------------------------------ keys without effect
-# The declared dependencies (the README's Scenarios section documents them): key -> (the key
+# The declared dependencies (docs/REFERENCE.md's "Scenarios" documents them): key -> (the key
 # it depends on, the values under which it has an effect)
 PREDICTIVE = ("fsw.steering", ("predictive",))
 DEPENDENCIES = {
