@@ -13,10 +13,18 @@ bar, enlarged 3x (``t10-top.png`` ...), where the figure is drawn, and prints be
 the page reports through the Viewer Control API: the newest sim time it holds, and the
 plant's sim time then (their difference: how far the data it has ingested trails the
 flight). Every process is on 127.0.0.1, bounded, and ended by its pid.
+
+Beside each reading: the figure read from the top bar by ``tesseract`` when it is installed
+(Debian's ``tesseract-ocr``; Rerun draws it only while it is over 1 s: no figure with data
+arriving is a latency under 1 s), the page's frame rate (requestAnimationFrame callbacks in
+one second: the web viewer takes in new data between frames, at most about 10 ms of it per
+frame) and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
+``end``: 0.3 s before the flight's last frame).
 """
 from __future__ import annotations
 
 import io
+import math
 import os
 import re
 import shutil
@@ -34,7 +42,39 @@ from rt_sim import strict_json  # noqa: E402
 from tests.record.test_browser import (CHROMIUM, FLAGS, START_LEAD_S, STATE_JS,  # noqa: E402
                                        sim_time_range)
 
-READ_AT_S = (10.0, 20.0, 30.0, 40.0)
+READ_AT = ("10", "20", "30", "40", "end")
+END_LEAD_S = 0.3                    # the "end" reading: this long before the last frame
+FPS_JS = """() => new Promise(done => { let n = 0; const t0 = performance.now();
+  const tick = () => { n++; if (performance.now() - t0 < 1000) requestAnimationFrame(tick);
+                       else done(n / ((performance.now() - t0) / 1000)); };
+  requestAnimationFrame(tick); })"""
+LATENCY_RE = re.compile(r"(\d+(?:[.,]\d+)?)\s*(ms|s)\b[^\n]{0,3}latency|latency:?\s*(\d+(?:[.,]\d+)?)\s*(ms|s)\b",
+                        re.IGNORECASE)
+
+
+def flight_end_s(sets: list[str]) -> float:
+    """The sim time of the nominal flight's last frame with these ``--set`` options."""
+    from rt_sim.run.flight import build_truth_model
+    from rt_sim.run.loop import frames_to_fly
+    from rt_sim.scenario import load_scenario
+    from links.messages import FRAME_S
+    scn = load_scenario("nominal", sets)
+    return frames_to_fly(scn, build_truth_model(scn)) * FRAME_S
+
+
+def read_figure(png: Path) -> tuple[float | None, str]:
+    """(Rerun's latency figure in s, or None if none is drawn; the text read) by tesseract."""
+    exe = shutil.which("tesseract")
+    if exe is None:
+        return None, "(tesseract not installed)"
+    text = subprocess.run([exe, str(png), "-"], capture_output=True, text=True).stdout
+    text = " ".join(text.split())
+    m = LATENCY_RE.search(text)
+    if not m:
+        return None, text
+    num, unit = (m.group(1), m.group(2)) if m.group(1) else (m.group(3), m.group(4))
+    v = float(num.replace(",", "."))
+    return (v / 1000.0 if unit.lower() == "ms" else v), text
 VIEWPORT = {"width": 1600, "height": 1000}
 HOST = "127.0.0.1"
 
@@ -44,9 +84,17 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     extra = argv[1:]
     viewport = dict(VIEWPORT)
-    if extra[:1] == ["--viewport"]:
-        w, h = extra[1].split("x")
-        viewport, extra = {"width": int(w), "height": int(h)}, extra[2:]
+    read_at = READ_AT
+    while extra[:1] in (["--viewport"], ["--at"]):
+        if extra[0] == "--viewport":
+            w, h = extra[1].split("x")
+            viewport = {"width": int(w), "height": int(h)}
+        else:
+            read_at = tuple(extra[1].split(","))
+        extra = extra[2:]
+    sets = [extra[i + 1] for i, a in enumerate(extra[:-1]) if a == "--set"]
+    t_last = flight_end_s(sets)
+    at_s = [t_last - END_LEAD_S if a == "end" else float(a) for a in read_at]
     env = dict(os.environ)
     env.pop("DISPLAY", None)
     env.pop("WAYLAND_DISPLAY", None)
@@ -81,25 +129,37 @@ def main(argv: list[str]) -> int:
             ctx.route("**/*", lambda r: r.continue_() if r.request.url.startswith(
                 (f"http://{HOST}:", "data:", "blob:")) else r.abort())
             page = ctx.new_page()
+            cdp = ctx.new_cdp_session(page)          # the page's main-thread busy time
+            cdp.send("Performance.enable")
             page.goto(m.group(1), wait_until="load", timeout=60_000)
             page.wait_for_function("() => !!window._handle", timeout=90_000)
-            for t_read in READ_AT_S:
+            for label, t_read in zip(read_at, at_s):
                 while time.monotonic() - t_start - START_LEAD_S < t_read:
                     time.sleep(0.05)
                 plant_t = time.monotonic() - t_start - START_LEAD_S
-                png = page.screenshot()
                 raw = page.evaluate(STATE_JS)
                 r = None if raw is None else sim_time_range(bytes(raw))
-                name = f"t{t_read:.0f}"
+                png = page.screenshot()          # seconds when the page draws slowly
+                shot_t = time.monotonic() - t_start - START_LEAD_S
+                name = "tend" if label == "end" else f"t{t_read:.0f}"
                 (out / f"{name}.png").write_bytes(png)
                 img = Image.open(io.BytesIO(png))
                 top = img.crop((0, 0, img.width, 40))
                 top.resize((top.width * 3, top.height * 3)).save(out / f"{name}-top.png")
+                busy = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
                 held = None if r is None else r[1]
-                readings.append({"at_s": round(plant_t, 2), "viewer_sim_time_s": held,
-                                 "ingest_lag_s": None if held is None else round(plant_t - held, 2)})
+                readings.append({"page_busy_s": round(busy.get("TaskDuration", math.nan), 2),
+                                 "at_s": round(plant_t, 2), "viewer_sim_time_s": held,
+                                 "ingest_lag_s": None if held is None else round(plant_t - held, 2),
+                                 "screenshot_at_s": round(shot_t, 2),
+                                 "load_avg_1min": round(os.getloadavg()[0], 2), "name": name})
+                later = [t for t in at_s if t > t_read]
+                # the frame rate takes a second: not when the next reading is near
+                fps = page.evaluate(FPS_JS) if not later or later[0] - t_read > 4.0 else None
+                readings[-1]["page_fps"] = None if fps is None else round(fps, 1)
                 print(strict_json.dumps(readings[-1]), flush=True)
             ctx.close()
+        wait(r"Ctrl-C to stop", 120.0)      # the flight's summary (its late commands) is out
     finally:
         shutil.rmtree(profile, ignore_errors=True)
         try:
@@ -108,9 +168,14 @@ def main(argv: list[str]) -> int:
         except (ProcessLookupError, subprocess.TimeoutExpired):
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
+    for r in readings:                  # read after the flight: tesseract takes a core
+        r["latency_figure_s"], r["top_text"] = read_figure(out / f"{r.pop('name')}-top.png")
     text = "\n".join(x for _t, x in lines)
     late = re.search(r"late commands\s+(\d+)", text)
     print(f"late commands {late.group(1) if late else '?'}")
+    print("latency figure (s; - : none drawn, under 1 s): " + "  ".join(
+        f"{r['at_s']:.0f}: {'-' if r['latency_figure_s'] is None else r['latency_figure_s']}"
+        for r in readings) + f"; load average at the end {os.getloadavg()[0]:.2f}")
     strict_json.write(out / "readings.json", readings, indent=1)
     (out / "rtsim.txt").write_text(text)
     return 0

@@ -47,6 +47,31 @@ FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a seco
 # frame, as before issue 34).
 LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 25))
 LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 2))
+# The entities the live stream carries (their per-frame rows and every other time-stamped
+# send; static data goes to both streams): LIVE_KEY, or every entity (None).
+LIVE_KEY = frozenset((
+    "/plant/trajectory", "/plant/gamma", "/fsw/steering", "/plant/aero/qalpha",
+    "/plant/nozzle", "/fsw/nozzle_cmd", "/link/timing",
+))
+
+
+def live_set_of(text: str | None) -> frozenset | None:
+    """``RTSIM_LIVE``: ``key`` (or unset) the key signals, ``all`` every entity, or entity
+    paths separated by commas."""
+    text = (text or "key").strip()
+    if text == "all":
+        return None
+    if text == "key":
+        return LIVE_KEY
+    return frozenset(x.strip() for x in text.split(",") if x.strip())
+
+
+LIVE_ENTITIES = live_set_of(os.environ.get("RTSIM_LIVE"))
+
+
+def live_wants(entity: str) -> bool:
+    """Does the live stream carry ``entity``'s time-stamped data?"""
+    return LIVE_ENTITIES is None or str(entity) in LIVE_ENTITIES
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
 # side, so tests/record/test_viewer.py holds these to them
@@ -144,6 +169,20 @@ class TeeStream:
     def __init__(self, file: rr.RecordingStream | None, live: rr.RecordingStream | None):
         self.file, self.live = file, live
         self._streams = tuple(r for r in (file, live) if r is not None)
+
+    def send_columns(self, entity_path, **kwargs) -> None:
+        """To the file; to the live stream if it carries the entity (``live_wants``)."""
+        if self.file is not None:
+            self.file.send_columns(entity_path, **kwargs)
+        if self.live is not None and live_wants(entity_path):
+            self.live.send_columns(entity_path, **kwargs)
+
+    def log(self, entity_path, *args, static: bool = False, **kwargs) -> None:
+        """To the file; static data and the entities it carries to the live stream too."""
+        if self.file is not None:
+            self.file.log(entity_path, *args, static=static, **kwargs)
+        if self.live is not None and (static or live_wants(entity_path)):
+            self.live.log(entity_path, *args, static=static, **kwargs)
 
     def __getattr__(self, name: str):
         methods = [getattr(r, name) for r in self._streams]
@@ -274,12 +313,17 @@ class RowRecorder:
         self._scale = np.array(scale)
         self._ncol = len(idx)
         ids = list(range(len(self.groups)))
-        self._packs = [ids[i:i + pack] for i in range(0, len(ids), pack)]
-        self._schemas = [pa.schema([*_INDEX_FIELDS, *(_scalar_field(self.groups[i].entity) for i in p)])
-                         for p in self._packs]
+        live_ids = [i for i in ids if live_wants(self.groups[i].entity)]
+        # (packs, their schemas) for the file and for the live stream (the entities it carries)
+        self._layouts = [self._packing(ids, pack), self._packing(live_ids, pack)]
         self._offsets: dict[tuple[int, int], pa.Array] = {}
         self._live_pending: list[tuple] = []     # live rows waiting for LIVE_BLOCKS blocks
         self._new_buffers()
+
+    def _packing(self, ids: list[int], pack: int) -> tuple[list, list]:
+        packs = [ids[i:i + pack] for i in range(0, len(ids), pack)]
+        return packs, [pa.schema([*_INDEX_FIELDS, *(_scalar_field(self.groups[i].entity)
+                                                     for i in p)]) for p in packs]
 
     def _new_buffers(self) -> None:
         # fresh arrays per block: the queued sends keep referring to the previous ones
@@ -318,23 +362,25 @@ class RowRecorder:
         """``put`` the sends of one block: every row to the file stream; the live viewer's
         rows (``live_rows``) to the live one, every LIVE_BLOCKS blocks (and at ``final``)."""
         file, live = split_stream(self.rec)
-        targets = [] if file is None or not len(frames) else [(file, frames, t_ns, vals)]
-        if live is not None:
+        targets = [] if file is None or not len(frames) else [(file, 0, frames, t_ns, vals)]
+        if live is not None and self._layouts[1][0]:
             keep = live_rows(frames)
             if keep.any():
                 self._live_pending.append((frames[keep], t_ns[keep], vals[keep]))
             if self._live_pending and (final or len(self._live_pending) >= LIVE_BLOCKS):
                 parts, self._live_pending = self._live_pending, []
-                targets.append((live, *(np.concatenate(c) for c in zip(*parts))))
-        for rec, f, t, v in targets:
-            for p in range(len(self._packs)):
-                put(lambda p=p, rec=rec, f=f, t=t, v=v: self._send_pack(p, f, t, v, rec))
+                targets.append((live, 1, *(np.concatenate(c) for c in zip(*parts))))
+        for rec, lay, f, t, v in targets:
+            for p in range(len(self._layouts[lay][0])):
+                put(lambda p=p, rec=rec, lay=lay, f=f, t=t, v=v:
+                    self._send_pack(p, f, t, v, rec, lay))
 
     def _send_pack(self, p: int, frames: np.ndarray, t_ns: np.ndarray, vals: np.ndarray,
-                   rec=None) -> None:
+                   rec=None, layout: int = 0) -> None:
         n = len(frames)
+        packs, schemas = self._layouts[layout]
         arrays = [pa.array(frames), pa.array(t_ns.astype("timedelta64[ns]"))]
-        for i in self._packs[p]:
+        for i in packs[p]:
             block = np.ascontiguousarray(vals[:, self._slices[i]])
             w = block.shape[1]
             off = self._offsets.get((n, w))
@@ -342,7 +388,7 @@ class RowRecorder:
                 off = self._offsets[(n, w)] = pa.array(np.arange(0, n * w + 1, w, dtype=np.int32))
             arrays.append(pa.ListArray.from_arrays(off, pa.array(block.ravel())))
         (rec or self.rec).send_record_batch(
-            pa.RecordBatch.from_arrays(arrays, schema=self._schemas[p]))
+            pa.RecordBatch.from_arrays(arrays, schema=schemas[p]))
 
     def flush(self) -> None:
         """Send everything buffered now (end of run, or before a viewer must see it)."""

@@ -130,6 +130,49 @@ def build_blueprint(linked: bool = True) -> rrb.Blueprint:
     )
 
 
+def _entities_of(view) -> list[str]:
+    contents = getattr(view, "contents", None)
+    paths = [str(c) for c in contents] if isinstance(contents, (list, tuple)) else []
+    origin = str(getattr(view, "origin", ""))
+    if origin and origin != "/":
+        paths += [origin, origin + "/path"]     # the 3D view: its path is what moves
+    return paths
+
+
+def live_blueprint(linked: bool = True, wants=None) -> rrb.Blueprint:
+    """The layout sent to a live viewer: ``build_blueprint``'s views that show at least one
+    entity the live stream carries (``wants(path)``, default links.rr_log.live_wants), the
+    run's documents, and nothing else (links/rr_log.py: the web viewer's cost is per view
+    drawn and per chunk taken in)."""
+    from links.rr_log import LIVE_ENTITIES, live_wants
+    if wants is None and LIVE_ENTITIES is None:
+        return build_blueprint(linked)
+    wants = wants or live_wants
+    tabs = []
+    for tab in [flight_tab(linked), steering_tab(), vehicle_tab()] + (
+            [link_tab()] if linked else []):
+        views, shown = [], []
+        for v in tab.contents:
+            live = {e for e in _entities_of(v) if wants(e)}
+            if live and not any(live <= s for s in shown):     # not a second q-alpha view
+                views.append(v)
+                shown.append(live)
+        if views:
+            tabs.append(rrb.Grid(*views, grid_columns=_columns(len(views)), name=tab.name))
+    tabs.append(meta_tab())
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs, active_tab=0),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
+        auto_views=False,
+    )
+
+
+def _columns(n: int) -> int:
+    return 1 if n == 1 else 2 if n <= 4 else 3 if n <= 9 else 4
+
+
 def view_entities(bp_linked: bool = True) -> set[str]:
     """Every entity path the blueprint names (for tests: each must exist in a recording)."""
     paths: set[str] = set()
@@ -151,7 +194,14 @@ def save_blueprint(path: str | Path, linked: bool = True) -> Path:
 
 
 def send_blueprint(rec: rr.RecordingStream, linked: bool = True) -> None:
-    rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    """The rtsim layout to ``rec``; a links.rr_log.TeeStream's live stream gets
+    ``live_blueprint`` instead."""
+    from links.rr_log import split_stream
+    file, live = split_stream(rec)
+    if file is not None:
+        file.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    if live is not None:
+        live.send_blueprint(live_blueprint(linked), make_active=True, make_default=True)
 
 
 def overlay_blueprint(prefixes, linked: bool = False) -> rrb.Blueprint:

@@ -43,7 +43,7 @@ from rt_sim.provenance import git_commit, versions
 # here too because tests and tools have always found them here
 from rt_sim.record.files import (chunk_count, entity_paths, merge_recordings,  # noqa: F401
                                  read_scalars, recording_ids, verify_recording)
-from rt_sim.record.blueprint import build_blueprint
+from rt_sim.record.blueprint import send_blueprint
 
 RECORDINGS_DIR = Path("recordings")
 
@@ -181,7 +181,7 @@ def open_recording(run_id: str, recording_id: str, path: str | Path | None, view
     url = viewer if isinstance(viewer, str) else getattr(viewer, "grpc_url", None)
     rec = make_stream(recording_id, path, url, APP_ID)
     rec.send_recording_name(f"{getattr(scenario, 'name', 'rtsim')} {mode} {run_id}".strip())
-    rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    send_blueprint(rec, linked)           # a live viewer gets the live layout
     declare_space(rec)
     log_meta(rec, run_id, scenario, mode)
     log_scale_axes(rec)

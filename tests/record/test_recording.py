@@ -280,6 +280,62 @@ def test_column_logger_sends_every_n_rows(tmp_path):
     assert np.allclose(t, np.arange(30) * 0.01)
 
 
+def test_the_live_stream_carries_only_its_entities_and_the_file_every_one(tmp_path, monkeypatch):
+    """With a live set (RTSIM_LIVE, links/rr_log.py): a RowRecorder's groups outside it, and
+    time-stamped sends to entities outside it, go to the file only; static data to both; the
+    file keeps every frame of every group."""
+    import rerun as rr
+
+    from links import rr_log
+    from links.rr_log import LIVE_EVERY, RowRecorder, TeeStream, group, send_rows
+    monkeypatch.setattr(rr_log, "LIVE_ENTITIES", rr_log.live_set_of("/x/a"))
+    streams = []
+    for name in ("file", "live"):
+        r = rr.RecordingStream("rtsim", recording_id="tee")
+        r.set_sinks(rr.FileSink(str(tmp_path / f"{name}.rrd")))
+        streams.append(r)
+    tee = TeeStream(*streams)
+    rows = RowRecorder(tee, (group("/x/a", ("a", 0)), group("/x/b", ("b", 1))), (0, 1),
+                       flush_rows=7)
+    for k in range(60):
+        rows.add(k * 0.01, np.array([k, 2.0 * k]))
+    rows.flush()
+    send_rows(tee, "/x/c", np.array([3]), np.array([30_000_000]), np.array([[1.0]]))
+    tee.log("/x/note", rr.TextDocument("both"), static=True)
+    tee.flush()
+    tee.disconnect()
+    file, live = (read_scalars(tmp_path / f"{n}.rrd") for n in ("file", "live"))
+    assert sorted(file) == ["/x/a", "/x/b", "/x/c"]
+    assert np.array_equal(file["/x/b"][1][:, 0], 2.0 * np.arange(60))
+    assert sorted(live) == ["/x/a"]
+    assert np.array_equal(live["/x/a"][1][:, 0], np.arange(0, 60, LIVE_EVERY))
+    assert "/x/note" in entity_paths(tmp_path / "live.rrd")
+
+
+def test_the_live_layout_shows_what_the_live_stream_carries():
+    """rt_sim/record/blueprint.py live_blueprint: its views are the full layout's views that
+    hold a live entity (one per set of live entities in a tab), so every key entity is drawn
+    in its first tab and no view is empty; RTSIM_LIVE=all gives the full layout."""
+    from links.rr_log import LIVE_KEY, live_set_of
+    from rt_sim.record.blueprint import _entities_of, build_blueprint, live_blueprint
+
+    def views(bp):
+        return [(tab.name, view.name) for tab in bp.root_container.contents
+                for view in tab.contents]
+
+    live = live_blueprint(True, lambda e: e in LIVE_KEY)
+    first = live.root_container.contents[0]
+    shown = {e for v in first.contents for e in _entities_of(v)}
+    assert LIVE_KEY <= shown
+    for tab in live.root_container.contents[:-1]:                  # the last: the run's documents
+        for v in tab.contents:
+            assert LIVE_KEY & set(_entities_of(v)), (tab.name, v.name)
+    assert len(first.contents) < len(build_blueprint(True).root_container.contents[0].contents)
+    assert live_set_of("all") is None and live_set_of(None) == LIVE_KEY
+    assert live_set_of(" /a, /b ") == {"/a", "/b"}
+    assert views(live_blueprint(True, lambda e: True)) == views(build_blueprint(True))
+
+
 @pytest.mark.parametrize("live_blocks", [1, 3])
 def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_path, live_blocks,
                                                                          monkeypatch):
@@ -292,6 +348,7 @@ def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_pat
     from links import rr_log
     from links.rr_log import LIVE_EVERY, RowRecorder, TeeStream, group
     monkeypatch.setattr(rr_log, "LIVE_BLOCKS", live_blocks)
+    monkeypatch.setattr(rr_log, "LIVE_ENTITIES", None)         # RTSIM_LIVE=all
     streams = []
     for name in ("file", "live"):
         r = rr.RecordingStream("rtsim", recording_id="tee")
