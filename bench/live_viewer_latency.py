@@ -16,9 +16,9 @@ flight). Every process is on 127.0.0.1, bounded, and ended by its pid.
 
 Beside each reading: the figure read from the top bar by ``tesseract`` when it is installed
 (Debian's ``tesseract-ocr``; Rerun draws it only while it is over 1 s: no figure with data
-arriving is a latency under 1 s), the page's frame rate (requestAnimationFrame callbacks in
-one second: the web viewer takes in new data between frames, at most about 10 ms of it per
-frame) and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
+arriving is a latency under 1 s), the frames the viewer has drawn so far (it takes in new data
+in its frames, at most about 10 ms of it per frame) and the page's main-thread busy time
+(Chrome's TaskDuration), and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
 ``end``: 0.3 s before the flight's last frame).
 """
 from __future__ import annotations
@@ -44,10 +44,9 @@ from tests.record.test_browser import (CHROMIUM, FLAGS, START_LEAD_S, STATE_JS, 
 
 READ_AT = ("10", "20", "30", "40", "end")
 END_LEAD_S = 0.3                    # the "end" reading: this long before the last frame
-FPS_JS = """() => new Promise(done => { let n = 0; const t0 = performance.now();
-  const tick = () => { n++; if (performance.now() - t0 < 1000) requestAnimationFrame(tick);
-                       else done(n / ((performance.now() - t0) / 1000)); };
-  requestAnimationFrame(tick); })"""
+# frames the viewer asks for (eframe draws each in a requestAnimationFrame callback)
+FRAMES_INIT_JS = """(() => { window.__frames = 0; const raf = window.requestAnimationFrame.bind(window);
+  window.requestAnimationFrame = cb => { window.__frames++; return raf(cb); }; })()"""
 LATENCY_RE = re.compile(r"(\d+(?:[.,]\d+)?)\s*(ms|s)\b[^\n]{0,3}latency|latency:?\s*(\d+(?:[.,]\d+)?)\s*(ms|s)\b",
                         re.IGNORECASE)
 
@@ -131,6 +130,7 @@ def main(argv: list[str]) -> int:
             page = ctx.new_page()
             cdp = ctx.new_cdp_session(page)          # the page's main-thread busy time
             cdp.send("Performance.enable")
+            page.add_init_script(FRAMES_INIT_JS)
             page.goto(m.group(1), wait_until="load", timeout=60_000)
             page.wait_for_function("() => !!window._handle", timeout=90_000)
             for label, t_read in zip(read_at, at_s):
@@ -139,24 +139,26 @@ def main(argv: list[str]) -> int:
                 plant_t = time.monotonic() - t_start - START_LEAD_S
                 raw = page.evaluate(STATE_JS)
                 r = None if raw is None else sim_time_range(bytes(raw))
-                png = page.screenshot()          # seconds when the page draws slowly
-                shot_t = time.monotonic() - t_start - START_LEAD_S
                 name = "tend" if label == "end" else f"t{t_read:.0f}"
-                (out / f"{name}.png").write_bytes(png)
-                img = Image.open(io.BytesIO(png))
-                top = img.crop((0, 0, img.width, 40))
-                top.resize((top.width * 3, top.height * 3)).save(out / f"{name}-top.png")
+                try:                             # seconds when the page draws slowly
+                    png = page.screenshot(timeout=60_000)
+                except pw.Error as exc:          # a page that draws no frame in a minute
+                    png = None
+                    print(f"no screenshot at {t_read:.0f} s: {str(exc).splitlines()[0]}", flush=True)
+                shot_t = time.monotonic() - t_start - START_LEAD_S
+                if png is not None:
+                    (out / f"{name}.png").write_bytes(png)
+                    img = Image.open(io.BytesIO(png))
+                    top = img.crop((0, 0, img.width, 40))
+                    top.resize((top.width * 3, top.height * 3)).save(out / f"{name}-top.png")
                 busy = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
                 held = None if r is None else r[1]
                 readings.append({"page_busy_s": round(busy.get("TaskDuration", math.nan), 2),
+                                 "frames": page.evaluate("() => window.__frames"),
                                  "at_s": round(plant_t, 2), "viewer_sim_time_s": held,
                                  "ingest_lag_s": None if held is None else round(plant_t - held, 2),
                                  "screenshot_at_s": round(shot_t, 2),
                                  "load_avg_1min": round(os.getloadavg()[0], 2), "name": name})
-                later = [t for t in at_s if t > t_read]
-                # the frame rate takes a second: not when the next reading is near
-                fps = page.evaluate(FPS_JS) if not later or later[0] - t_read > 4.0 else None
-                readings[-1]["page_fps"] = None if fps is None else round(fps, 1)
                 print(strict_json.dumps(readings[-1]), flush=True)
             ctx.close()
         wait(r"Ctrl-C to stop", 120.0)      # the flight's summary (its late commands) is out
@@ -169,7 +171,8 @@ def main(argv: list[str]) -> int:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     for r in readings:                  # read after the flight: tesseract takes a core
-        r["latency_figure_s"], r["top_text"] = read_figure(out / f"{r.pop('name')}-top.png")
+        top = out / f"{r.pop('name')}-top.png"
+        r["latency_figure_s"], r["top_text"] = read_figure(top) if top.is_file() else (None, "")
     text = "\n".join(x for _t, x in lines)
     late = re.search(r"late commands\s+(\d+)", text)
     print(f"late commands {late.group(1) if late else '?'}")

@@ -20,9 +20,9 @@ import numpy as np
 import rerun as rr
 
 from flight_sw.state import PHASE_NAMES
-from links.rr_log import (FLUSH_ROWS, FSW_COLORS, RAD2DEG, DictRowRecorder, Group, SendQueue,
-                          TeeStream, colored, declare_series, frames_of, group, log_text_events,
-                          ns_of, send_rows, warm_up)
+from links.rr_log import (FLUSH_ROWS, FROM_ENV, FSW_COLORS, RAD2DEG, DictRowRecorder, Group,
+                          SendQueue, TeeStream, colored, declare_series, frames_of, group,
+                          log_text_events, ns_of, send_rows, warm_up)
 
 APP_ID = "rtsim"
 
@@ -117,9 +117,10 @@ def phase_name(p: float) -> str:
 
 
 def make_stream(recording_id: str, path: str | Path | None, live_url: str | None,
-                app_id: str = APP_ID) -> rr.RecordingStream | TeeStream:
+                app_id: str = APP_ID, live_set=FROM_ENV) -> rr.RecordingStream | TeeStream:
     """A stream of the shared recording id to a file part and/or a live viewer's gRPC server:
-    with a viewer, a TeeStream of two (the viewer's gets every LIVE_EVERY-th frame's rows)."""
+    with a viewer, a TeeStream of two (the viewer's gets every LIVE_EVERY-th frame's rows of
+    the entities in ``live_set``: RTSIM_LIVE's, or None for every one)."""
     file = live = None
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -130,7 +131,7 @@ def make_stream(recording_id: str, path: str | Path | None, live_url: str | None
         live.set_sinks(rr.GrpcSink(live_url))
     if live is None:
         return file if file is not None else rr.RecordingStream(app_id, recording_id=recording_id)
-    return TeeStream(file, live)
+    return TeeStream(file, live, live_set)
 
 
 class FswRecorder:

@@ -67,11 +67,7 @@ def live_set_of(text: str | None) -> frozenset | None:
 
 
 LIVE_ENTITIES = live_set_of(os.environ.get("RTSIM_LIVE"))
-
-
-def live_wants(entity: str) -> bool:
-    """Does the live stream carry ``entity``'s time-stamped data?"""
-    return LIVE_ENTITIES is None or str(entity) in LIVE_ENTITIES
+FROM_ENV = "RTSIM_LIVE"                # a TeeStream's live set: LIVE_ENTITIES (the default)
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
 # side, so tests/record/test_viewer.py holds these to them
@@ -166,22 +162,29 @@ class TeeStream:
     logged to both (``tee.log(...)`` and every other stream method), except the per-frame rows
     of a ``RowRecorder``, which the live stream gets for every LIVE_EVERY-th frame only."""
 
-    def __init__(self, file: rr.RecordingStream | None, live: rr.RecordingStream | None):
+    def __init__(self, file: rr.RecordingStream | None, live: rr.RecordingStream | None,
+                 live_set: frozenset | None | str = FROM_ENV):
         self.file, self.live = file, live
         self._streams = tuple(r for r in (file, live) if r is not None)
+        # the entities whose time-stamped data the live stream carries; None: every one
+        self.live_set = LIVE_ENTITIES if live_set == FROM_ENV else live_set
+
+    def wants(self, entity) -> bool:
+        """Does the live stream carry ``entity``'s time-stamped data?"""
+        return self.live_set is None or str(entity) in self.live_set
 
     def send_columns(self, entity_path, **kwargs) -> None:
-        """To the file; to the live stream if it carries the entity (``live_wants``)."""
+        """To the file; to the live stream if it carries the entity."""
         if self.file is not None:
             self.file.send_columns(entity_path, **kwargs)
-        if self.live is not None and live_wants(entity_path):
+        if self.live is not None and self.wants(entity_path):
             self.live.send_columns(entity_path, **kwargs)
 
     def log(self, entity_path, *args, static: bool = False, **kwargs) -> None:
         """To the file; static data and the entities it carries to the live stream too."""
         if self.file is not None:
             self.file.log(entity_path, *args, static=static, **kwargs)
-        if self.live is not None and (static or live_wants(entity_path)):
+        if self.live is not None and (static or self.wants(entity_path)):
             self.live.log(entity_path, *args, static=static, **kwargs)
 
     def __getattr__(self, name: str):
@@ -313,7 +316,8 @@ class RowRecorder:
         self._scale = np.array(scale)
         self._ncol = len(idx)
         ids = list(range(len(self.groups)))
-        live_ids = [i for i in ids if live_wants(self.groups[i].entity)]
+        wants = getattr(rec, "wants", None)          # a TeeStream's live set
+        live_ids = [i for i in ids if wants is None or wants(self.groups[i].entity)]
         # (packs, their schemas) for the file and for the live stream (the entities it carries)
         self._layouts = [self._packing(ids, pack), self._packing(live_ids, pack)]
         self._offsets: dict[tuple[int, int], pa.Array] = {}

@@ -141,13 +141,11 @@ def _entities_of(view) -> list[str]:
 
 def live_blueprint(linked: bool = True, wants=None) -> rrb.Blueprint:
     """The layout sent to a live viewer: ``build_blueprint``'s views that show at least one
-    entity the live stream carries (``wants(path)``, default links.rr_log.live_wants), the
-    run's documents, and nothing else (links/rr_log.py: the web viewer's cost is per view
+    entity the live stream carries (``wants(path)``; None: every entity, the whole layout),
+    the run's documents, and nothing else (links/rr_log.py: the web viewer's cost is per view
     drawn and per chunk taken in)."""
-    from links.rr_log import LIVE_ENTITIES, live_wants
-    if wants is None and LIVE_ENTITIES is None:
+    if wants is None:
         return build_blueprint(linked)
-    wants = wants or live_wants
     tabs = []
     for tab in [flight_tab(linked), steering_tab(), vehicle_tab()] + (
             [link_tab()] if linked else []):
@@ -201,7 +199,8 @@ def send_blueprint(rec: rr.RecordingStream, linked: bool = True) -> None:
     if file is not None:
         file.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
     if live is not None:
-        live.send_blueprint(live_blueprint(linked), make_active=True, make_default=True)
+        live.send_blueprint(live_blueprint(linked, None if rec.live_set is None else rec.wants),
+                            make_active=True, make_default=True)
 
 
 def overlay_blueprint(prefixes, linked: bool = False) -> rrb.Blueprint:

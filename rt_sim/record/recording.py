@@ -171,15 +171,17 @@ def log_summary(rec: rr.RecordingStream, summary: Mapping) -> None:
 
 
 def open_recording(run_id: str, recording_id: str, path: str | Path | None, viewer=None, *,
-                   scenario=None, mode: str = "", linked: bool = True) -> rr.RecordingStream:
+                   scenario=None, mode: str = "", linked: bool = True,
+                   live_all: bool = False) -> rr.RecordingStream:
     """A stream of app ``rtsim`` and ``recording_id`` to ``path`` and, if given, a viewer.
 
     ``viewer``: an ``rt_sim.record.viewer.Viewer``, a gRPC URL, or None. Sends the blueprint and the
     static metadata. The FSW process joins the same recording with the same id
-    (flight_sw.recorder.FswRecorder).
+    (flight_sw.recorder.FswRecorder). ``live_all``: the viewer gets every entity (a batch
+    flight is sent whole, one chunk per entity), not RTSIM_LIVE's (links/rr_log.py).
     """
     url = viewer if isinstance(viewer, str) else getattr(viewer, "grpc_url", None)
-    rec = make_stream(recording_id, path, url, APP_ID)
+    rec = make_stream(recording_id, path, url, APP_ID, **({"live_set": None} if live_all else {}))
     rec.send_recording_name(f"{getattr(scenario, 'name', 'rtsim')} {mode} {run_id}".strip())
     send_blueprint(rec, linked)           # a live viewer gets the live layout
     declare_space(rec)
@@ -302,7 +304,7 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
     timing = getattr(record, "timing", None) or {}
     rec = open_recording(run_id, recording_id or new_recording_id(), path, viewer,
                          scenario=scn, mode=record.summary.get("mode", "batch"),
-                         linked=bool(timing))
+                         linked=bool(timing), live_all=True)
     try:
         RowRecorder(rec, PLANT_GROUPS, TRUTH_SOURCES).send_block(record.truth_t_s, record.truth)
         fsw = DictRowRecorder(rec, FSW_GROUPS)
