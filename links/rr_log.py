@@ -67,6 +67,7 @@ def live_set_of(text: str | None) -> frozenset | None:
 
 
 LIVE_ENTITIES = live_set_of(os.environ.get("RTSIM_LIVE"))
+LIVE_DOCUMENTS = "/meta/"               # the run's documents: always live (the Run tab)
 FROM_ENV = "RTSIM_LIVE"                # a TeeStream's live set: LIVE_ENTITIES (the default)
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
@@ -181,10 +182,13 @@ class TeeStream:
             self.live.send_columns(entity_path, **kwargs)
 
     def log(self, entity_path, *args, static: bool = False, **kwargs) -> None:
-        """To the file; static data and the entities it carries to the live stream too."""
+        """To the file; to the live stream too if it carries the entity, or it is one of the
+        run's documents (``/meta/...``): every static declaration is one more chunk for the
+        page to take in, in its first seconds."""
         if self.file is not None:
             self.file.log(entity_path, *args, static=static, **kwargs)
-        if self.live is not None and (static or self.wants(entity_path)):
+        if self.live is not None and (self.wants(entity_path) or
+                                      str(entity_path).startswith(LIVE_DOCUMENTS)):
             self.live.log(entity_path, *args, static=static, **kwargs)
 
     def __getattr__(self, name: str):
@@ -196,6 +200,44 @@ class TeeStream:
                 out = m(*args, **kwargs)
             return out
         return call
+
+
+@dataclass(frozen=True)
+class LiveEntity:
+    """The one entity a recorder's live rows go to while the live stream carries a chosen
+    set (``/live/plant``, ``/live/link``, ``/live/fsw``): the series of its groups in that
+    set, one after the other, so that a send is one chunk whatever the number of groups."""
+
+    group: Group                       # the merged entity: its path, series and colours
+    parts: tuple[tuple[str, slice], ...]   # (source group's entity, its series in ``group``)
+
+    @property
+    def entity(self) -> str:
+        return self.group.entity
+
+    def visible(self, entities) -> list[bool]:
+        """``visible_series`` of the merged entity showing the series of ``entities``."""
+        mask = [False] * len(self.group.series)
+        for e, sl in self.parts:
+            if e in entities:
+                mask[sl] = [True] * (sl.stop - sl.start)
+        return mask
+
+
+def live_entity(groups: Sequence[Group], wants) -> LiveEntity | None:
+    """The merged live entity of ``groups`` (those ``wants(entity)``), None if none is wanted;
+    named ``/live/`` + the first group's top level (``/plant/...`` -> ``/live/plant``)."""
+    live = [g for g in groups if wants(g.entity)]
+    if not live:
+        return None
+    series, colors, parts = [], [], []
+    for g in live:
+        parts.append((g.entity, slice(len(series), len(series) + len(g.series))))
+        series += g.series
+        colors += list(g.colors or ((128, 128, 128),) * len(g.series))
+    name = "/live/" + live[0].entity.strip("/").split("/")[0]
+    return LiveEntity(Group(name, tuple(series), tuple(series), (1.0,) * len(series),
+                            colors=tuple(colors)), tuple(parts))
 
 
 def split_stream(rec) -> tuple:
@@ -316,10 +358,19 @@ class RowRecorder:
         self._scale = np.array(scale)
         self._ncol = len(idx)
         ids = list(range(len(self.groups)))
-        wants = getattr(rec, "wants", None)          # a TeeStream's live set
-        live_ids = [i for i in ids if wants is None or wants(self.groups[i].entity)]
-        # (packs, their schemas) for the file and for the live stream (the entities it carries)
-        self._layouts = [self._packing(ids, pack), self._packing(live_ids, pack)]
+        # (packs, their schemas) for the file; the live stream: every entity the same way
+        # (RTSIM_LIVE=all), or the chosen ones merged into one entity (``live_entity``)
+        self._layouts = [self._packing(ids, pack), self._packing(ids, pack)]
+        self.live = None
+        live_stream = split_stream(rec)[1]
+        if live_stream is not None and rec.live_set is not None:
+            self.live = live_entity(self.groups, rec.wants)
+            self._layouts[1] = ([], [])
+            if self.live is not None:
+                by_entity = {g.entity: sl for g, sl in zip(self.groups, self._slices)}
+                self._live_cols = np.concatenate([np.arange(by_entity[e].start, by_entity[e].stop)
+                                                  for e, _sl in self.live.parts])
+                declare_series(live_stream, self.live.group)
         self._offsets: dict[tuple[int, int], pa.Array] = {}
         self._live_pending: list[tuple] = []     # live rows waiting for LIVE_BLOCKS blocks
         self._new_buffers()
@@ -367,13 +418,18 @@ class RowRecorder:
         rows (``live_rows``) to the live one, every LIVE_BLOCKS blocks (and at ``final``)."""
         file, live = split_stream(self.rec)
         targets = [] if file is None or not len(frames) else [(file, 0, frames, t_ns, vals)]
-        if live is not None and self._layouts[1][0]:
+        if live is not None and (self._layouts[1][0] or self.live is not None):
             keep = live_rows(frames)
             if keep.any():
                 self._live_pending.append((frames[keep], t_ns[keep], vals[keep]))
             if self._live_pending and (final or len(self._live_pending) >= LIVE_BLOCKS):
                 parts, self._live_pending = self._live_pending, []
-                targets.append((live, 1, *(np.concatenate(c) for c in zip(*parts))))
+                f, t, v = (np.concatenate(c) for c in zip(*parts))
+                if self.live is not None:        # one chunk: every live series of the recorder
+                    ent, cols = self.live.entity, self._live_cols
+                    put(lambda f=f, t=t, v=v: send_rows(live, ent, f, t, v[:, cols]))
+                else:
+                    targets.append((live, 1, f, t, v))
         for rec, lay, f, t, v in targets:
             for p in range(len(self._layouts[lay][0])):
                 put(lambda p=p, rec=rec, lay=lay, f=f, t=t, v=v:

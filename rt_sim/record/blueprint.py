@@ -140,20 +140,22 @@ def _entities_of(view) -> list[str]:
 
 
 def live_blueprint(linked: bool = True, wants=None) -> rrb.Blueprint:
-    """The layout sent to a live viewer: ``build_blueprint``'s views that show at least one
-    entity the live stream carries (``wants(path)``; None: every entity, the whole layout),
-    the run's documents, and nothing else (links/rr_log.py: the web viewer's cost is per view
-    drawn and per chunk taken in)."""
+    """The layout sent to a live viewer: ``build_blueprint``'s views that show an entity the
+    live stream carries (``wants(path)``; None: every entity, the whole layout) that no view
+    before them shows, drawing the merged live entities (links/rr_log.py ``live_entity``)
+    with only those series visible; the run's documents; nothing else. The web viewer's cost
+    is per view drawn and per chunk taken in, the blueprint's own included."""
     if wants is None:
         return build_blueprint(linked)
-    tabs = []
+    merged = live_entities(wants)
+    tabs, shown = [], []
     for tab in [flight_tab(linked), steering_tab(), vehicle_tab()] + (
             [link_tab()] if linked else []):
-        views, shown = [], []
+        views = []
         for v in tab.contents:
             live = {e for e in _entities_of(v) if wants(e)}
-            if live and not any(live <= s for s in shown):     # not a second q-alpha view
-                views.append(v)
+            if live and not any(live <= s for s in shown):     # nothing a view above shows
+                views.append(_live_view(v, live, merged))
                 shown.append(live)
         if views:
             tabs.append(rrb.Grid(*views, grid_columns=_columns(len(views)), name=tab.name))
@@ -165,6 +167,33 @@ def live_blueprint(linked: bool = True, wants=None) -> rrb.Blueprint:
         rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
         auto_views=False,
     )
+
+
+def live_entities(wants) -> list:
+    """The merged live entities (links/rr_log.py ``live_entity``) of the plant's truth, its
+    link timing and the flight software's telemetry, as their recorders send them."""
+    from flight_sw.recorder import FSW_GROUPS
+    from links.rr_log import live_entity
+    from rt_sim.record.recording import LINK_GROUPS, PLANT_GROUPS
+    return [m for m in (live_entity(g, wants) for g in (PLANT_GROUPS, LINK_GROUPS, FSW_GROUPS))
+            if m is not None]
+
+
+def _live_view(view, live: set, merged: list):
+    """``view`` drawing ``live`` (its entities the live stream carries): a time series of
+    group entities becomes the merged live entities with only those series visible."""
+    if not isinstance(view, rrb.TimeSeriesView):
+        return view
+    contents, overrides = [], {}
+    for m in merged:
+        mine = {e for e, _sl in m.parts} & live
+        if mine:
+            contents.append(m.entity)
+            overrides[m.entity] = rr.SeriesLines.from_fields(visible_series=m.visible(mine))
+    merged_parts = {e for m in merged for e, _sl in m.parts}
+    contents += [e for e in view.contents if e in live and e not in merged_parts]
+    return rrb.TimeSeriesView(name=view.name, origin="/", contents=contents, overrides=overrides,
+                              plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop))
 
 
 def _columns(n: int) -> int:

@@ -301,15 +301,33 @@ def test_the_live_stream_carries_only_its_entities_and_the_file_every_one(tmp_pa
         rows.add(k * 0.01, np.array([k, 2.0 * k]))
     rows.flush()
     send_rows(tee, "/x/c", np.array([3]), np.array([30_000_000]), np.array([[1.0]]))
-    tee.log("/x/note", rr.TextDocument("both"), static=True)
+    tee.log("/meta/note", rr.TextDocument("both"), static=True)
+    tee.log("/x/d", rr.TextDocument("file only"), static=True)
     tee.flush()
     tee.disconnect()
     file, live = (read_scalars(tmp_path / f"{n}.rrd") for n in ("file", "live"))
     assert sorted(file) == ["/x/a", "/x/b", "/x/c"]
     assert np.array_equal(file["/x/b"][1][:, 0], 2.0 * np.arange(60))
-    assert sorted(live) == ["/x/a"]
-    assert np.array_equal(live["/x/a"][1][:, 0], np.arange(0, 60, LIVE_EVERY))
-    assert "/x/note" in entity_paths(tmp_path / "live.rrd")
+    assert sorted(live) == ["/live/x"]                 # the live groups, merged: one chunk a send
+    t_live, v_live = live["/live/x"]
+    assert np.array_equal(v_live[:, 0], np.arange(0, 60, LIVE_EVERY))
+    assert np.allclose(t_live, np.arange(0, 60, LIVE_EVERY) * 0.01)
+    live_paths = entity_paths(tmp_path / "live.rrd")
+    assert "/meta/note" in live_paths and "/x/d" not in live_paths
+    assert {"/meta/note", "/x/d"} <= entity_paths(tmp_path / "file.rrd")
+
+
+def test_the_live_entity_merges_the_chosen_groups_series():
+    """links/rr_log.py live_entity: the chosen groups' series one after the other, under
+    /live/<top level>, and visible() shows exactly one group's series."""
+    from links.rr_log import live_entity
+    from rt_sim.record.recording import PLANT_GROUPS
+    chosen = {"/plant/gamma", "/plant/nozzle"}
+    m = live_entity(PLANT_GROUPS, lambda e: e in chosen)
+    assert m.entity == "/live/plant"
+    assert m.group.series == ("gamma_deg", "pitch_deg", "yaw_deg")
+    assert m.visible({"/plant/nozzle"}) == [False, True, True]
+    assert live_entity(PLANT_GROUPS, lambda e: False) is None
 
 
 def test_the_live_layout_shows_what_the_live_stream_carries():
@@ -317,23 +335,24 @@ def test_the_live_layout_shows_what_the_live_stream_carries():
     hold a live entity (one per set of live entities in a tab), so every key entity is drawn
     in its first tab and no view is empty; RTSIM_LIVE=all gives the full layout."""
     from links.rr_log import LIVE_KEY, live_set_of
-    from rt_sim.record.blueprint import _entities_of, build_blueprint, live_blueprint
+    from rt_sim.record.blueprint import build_blueprint, live_blueprint
 
     def views(bp):
         return [(tab.name, view.name) for tab in bp.root_container.contents
                 for view in tab.contents]
 
+    from rt_sim.record.blueprint import live_entities
     live = live_blueprint(True, lambda e: e in LIVE_KEY)
-    first = live.root_container.contents[0]
-    shown = {e for v in first.contents for e in _entities_of(v)}
-    assert LIVE_KEY <= shown
-    for tab in live.root_container.contents[:-1]:                  # the last: the run's documents
-        for v in tab.contents:
-            assert LIVE_KEY & set(_entities_of(v)), (tab.name, v.name)
-    assert len(first.contents) < len(build_blueprint(True).root_container.contents[0].contents)
+    merged = live_entities(lambda e: e in LIVE_KEY)
+    assert {e for m in merged for e, _sl in m.parts} == LIVE_KEY
+    tabs = live.root_container.contents
+    assert [t.name for t in tabs] == ["Flight", "Run"]        # nothing shown twice
+    drawn = {str(e) for v in tabs[0].contents for e in v.contents}
+    assert drawn == {m.entity for m in merged}
+    assert len(tabs[0].contents) < len(build_blueprint(True).root_container.contents[0].contents)
     assert live_set_of("all") is None and live_set_of(None) == LIVE_KEY
     assert live_set_of(" /a, /b ") == {"/a", "/b"}
-    assert views(live_blueprint(True, lambda e: True)) == views(build_blueprint(True))
+    assert views(live_blueprint(True, None)) == views(build_blueprint(True))     # RTSIM_LIVE=all
 
 
 @pytest.mark.parametrize("live_blocks", [1, 3])
