@@ -19,7 +19,9 @@ Beside each reading: the figure read from the top bar by ``tesseract`` when it i
 arriving is a latency under 1 s), the frames the viewer has drawn so far (it takes in new data
 in its frames, at most about 10 ms of it per frame) and the page's main-thread busy time
 (Chrome's TaskDuration), and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
-``end``: 0.3 s before the flight's last frame).
+``end``: 0.3 s before the flight's last frame). The page is opened once the flight has
+started; ``--open-at-url`` opens it as soon as rtsim prints its URL, before the clock starts,
+as a user who opens it at once would (the page's first seconds then overlap the start-up).
 """
 from __future__ import annotations
 
@@ -84,7 +86,11 @@ def main(argv: list[str]) -> int:
     extra = argv[1:]
     viewport = dict(VIEWPORT)
     read_at = READ_AT
-    while extra[:1] in (["--viewport"], ["--at"]):
+    open_at_url = False
+    while extra[:1] in (["--viewport"], ["--at"], ["--open-at-url"]):
+        if extra[0] == "--open-at-url":
+            open_at_url, extra = True, extra[1:]
+            continue
         if extra[0] == "--viewport":
             w, h = extra[1].split("x")
             viewport = {"width": int(w), "height": int(h)}
@@ -121,7 +127,8 @@ def main(argv: list[str]) -> int:
     profile = tempfile.mkdtemp(prefix="rtsim-chromium-")
     try:
         _t, m = wait(r"web viewer: (http://127\.0\.0\.1:\d+/\?url=\S+)")
-        t_start, _ = wait(r"flight started")
+        if not open_at_url:
+            t_start, _ = wait(r"flight started")
         with pw.sync_playwright() as play:
             ctx = play.chromium.launch_persistent_context(
                 profile, executable_path=CHROMIUM, headless=True, args=FLAGS, viewport=viewport)
@@ -133,6 +140,8 @@ def main(argv: list[str]) -> int:
             page.add_init_script(FRAMES_INIT_JS)
             page.goto(m.group(1), wait_until="load", timeout=60_000)
             page.wait_for_function("() => !!window._handle", timeout=90_000)
+            if open_at_url:
+                t_start, _ = wait(r"flight started")
             for label, t_read in zip(read_at, at_s):
                 while time.monotonic() - t_start - START_LEAD_S < t_read:
                     time.sleep(0.05)

@@ -34,17 +34,15 @@ RAD2DEG = 180.0 / math.pi
 FLUSH_ROWS = 50                    # 0.5 s of 10 ms frames: a flush twice a second
 # The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 25 == 0:
 # 4 Hz, the same frames from both processes), sent every LIVE_BLOCKS blocks of FLUSH_ROWS
-# rows (2: once a second); the recording keeps every frame. The web viewer's cost is per chunk
-# (one per entity per send) more than per row: in headless Chromium on software rendering, at
-# 1600 x 1000, a realtime nominal flight on this 2-core machine (load average ~1; Rerun's own
-# latency figure at 20 / 30 / 40 s, bench/live_viewer_latency.py, 2026-12-23):
-#   every 5th frame, sent every 0.5 s:   ingested 16.5 / 20.0 / 23.5 s behind (21.1 s at 30 s)
-#   every 25th frame, every 0.5 s:       15.3 / 18.0 / 19.6 s behind
-#   every 25th frame, every 1 s:         12.9 / 7.9 / 3.7 s latency, catching up
-#   every 25th frame, every 2 s:         7.5 / 4.7 / 2.2 s latency
-#   every 25th frame, every 4 s:         3.9 s at 20 s, then within the 4 s of a send
-# RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override them in both processes (1 and 1: every
-# frame, as before issue 34).
+# rows (2: once a second), of the key signals only (LIVE_KEY), each recorder's merged into one
+# entity (live_entity): one chunk per recorder per send. The recording keeps every frame of
+# every signal. Why (docs/performance.md has the figures): the web viewer takes in data only
+# in its frames, about 10 ms of it a frame, and on software rendering it draws 0.2-1 frames a
+# second; so its cost is per chunk (one per entity per send) and per view drawn, not per
+# row. The whole stream (about 50 chunks a second, 12 views) fell 24-35 s behind a realtime
+# flight at load 3-4; the key signals merged (3 chunks a second, 5 views) stay within the 1 s
+# of a send from 30 s on. RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override the rate in
+# both processes (1 and 1: every frame), RTSIM_LIVE the entities (live_set_of).
 LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 25))
 LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 2))
 # The entities the live stream carries (their per-frame rows and every other time-stamped
