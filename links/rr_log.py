@@ -34,19 +34,39 @@ RAD2DEG = 180.0 / math.pi
 FLUSH_ROWS = round(0.5 / FRAME_S)  # 0.5 s of frames (50): a flush twice a second
 # The live viewer gets the per-frame signals of every LIVE_EVERY-th frame (frame % 25 == 0:
 # 4 Hz, the same frames from both processes), sent every LIVE_BLOCKS blocks of FLUSH_ROWS
-# rows (2: once a second); the recording keeps every frame. The web viewer's cost is per chunk
-# (one per entity per send) more than per row: in headless Chromium on software rendering, at
-# 1600 x 1000, a realtime nominal flight on this 2-core machine (load average ~1; Rerun's own
-# latency figure at 20 / 30 / 40 s, bench/live_viewer_latency.py, 2026-12-23):
-#   every 5th frame, sent every 0.5 s:   ingested 16.5 / 20.0 / 23.5 s behind (21.1 s at 30 s)
-#   every 25th frame, every 0.5 s:       15.3 / 18.0 / 19.6 s behind
-#   every 25th frame, every 1 s:         12.9 / 7.9 / 3.7 s latency, catching up
-#   every 25th frame, every 2 s:         7.5 / 4.7 / 2.2 s latency
-#   every 25th frame, every 4 s:         3.9 s at 20 s, then within the 4 s of a send
-# RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override them in both processes (1 and 1: every
-# frame, as before issue 34).
+# rows (2: once a second), of the key signals only (LIVE_KEY), each recorder's merged into one
+# entity (live_entity): one chunk per recorder per send. The recording keeps every frame of
+# every signal. Why (docs/performance.md has the figures): the web viewer takes in data only
+# in its frames, about 10 ms of it a frame, and on software rendering it draws 0.2-1 frames a
+# second; so its cost is per chunk (one per entity per send) and per view drawn, not per
+# row. The whole stream (about 50 chunks a second, 12 views) fell 24-35 s behind a realtime
+# flight at load 3-4; the key signals merged (3 chunks a second, 5 views) stay within the 1 s
+# of a send from 30 s on. RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override the rate in
+# both processes (1 and 1: every frame), RTSIM_LIVE the entities (live_set_of).
 LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 25))
 LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 2))
+# The entities the live stream carries (their per-frame rows and every other time-stamped
+# send; static data goes to both streams): LIVE_KEY, or every entity (None).
+LIVE_KEY = frozenset((
+    "/plant/trajectory", "/plant/gamma", "/fsw/steering", "/plant/aero/qalpha",
+    "/plant/nozzle", "/fsw/nozzle_cmd", "/link/timing",
+))
+
+
+def live_set_of(text: str | None) -> frozenset | None:
+    """``RTSIM_LIVE``: ``key`` (or unset) the key signals, ``all`` every entity, or entity
+    paths separated by commas."""
+    text = (text or "key").strip()
+    if text == "all":
+        return None
+    if text == "key":
+        return LIVE_KEY
+    return frozenset(x.strip() for x in text.split(",") if x.strip())
+
+
+LIVE_ENTITIES = live_set_of(os.environ.get("RTSIM_LIVE"))
+LIVE_DOCUMENTS = "/meta/"               # the run's documents: always live (the Run tab)
+FROM_ENV = "RTSIM_LIVE"                # a TeeStream's live set: LIVE_ENTITIES (the default)
 # the q-alpha lines drawn: the flight software's command limit (fsw.qalpha_limit_deg_psf's
 # default) and the airframe's design load (rt_sim/plant/vehicle.py); links imports neither
 # side, so tests/record/test_viewer.py holds these to them
@@ -141,9 +161,33 @@ class TeeStream:
     logged to both (``tee.log(...)`` and every other stream method), except the per-frame rows
     of a ``RowRecorder``, which the live stream gets for every LIVE_EVERY-th frame only."""
 
-    def __init__(self, file: rr.RecordingStream | None, live: rr.RecordingStream | None):
+    def __init__(self, file: rr.RecordingStream | None, live: rr.RecordingStream | None,
+                 live_set: frozenset | None | str = FROM_ENV):
         self.file, self.live = file, live
         self._streams = tuple(r for r in (file, live) if r is not None)
+        # the entities whose time-stamped data the live stream carries; None: every one
+        self.live_set = LIVE_ENTITIES if live_set == FROM_ENV else live_set
+
+    def wants(self, entity) -> bool:
+        """Does the live stream carry ``entity``'s time-stamped data?"""
+        return self.live_set is None or str(entity) in self.live_set
+
+    def send_columns(self, entity_path, **kwargs) -> None:
+        """To the file; to the live stream if it carries the entity."""
+        if self.file is not None:
+            self.file.send_columns(entity_path, **kwargs)
+        if self.live is not None and self.wants(entity_path):
+            self.live.send_columns(entity_path, **kwargs)
+
+    def log(self, entity_path, *args, static: bool = False, **kwargs) -> None:
+        """To the file; to the live stream too if it carries the entity, or it is one of the
+        run's documents (``/meta/...``): every static declaration is one more chunk for the
+        page to take in, in its first seconds."""
+        if self.file is not None:
+            self.file.log(entity_path, *args, static=static, **kwargs)
+        if self.live is not None and (self.wants(entity_path) or
+                                      str(entity_path).startswith(LIVE_DOCUMENTS)):
+            self.live.log(entity_path, *args, static=static, **kwargs)
 
     def __getattr__(self, name: str):
         methods = [getattr(r, name) for r in self._streams]
@@ -154,6 +198,44 @@ class TeeStream:
                 out = m(*args, **kwargs)
             return out
         return call
+
+
+@dataclass(frozen=True)
+class LiveEntity:
+    """The one entity a recorder's live rows go to while the live stream carries a chosen
+    set (``/live/plant``, ``/live/link``, ``/live/fsw``): the series of its groups in that
+    set, one after the other, so that a send is one chunk whatever the number of groups."""
+
+    group: Group                       # the merged entity: its path, series and colours
+    parts: tuple[tuple[str, slice], ...]   # (source group's entity, its series in ``group``)
+
+    @property
+    def entity(self) -> str:
+        return self.group.entity
+
+    def visible(self, entities) -> list[bool]:
+        """``visible_series`` of the merged entity showing the series of ``entities``."""
+        mask = [False] * len(self.group.series)
+        for e, sl in self.parts:
+            if e in entities:
+                mask[sl] = [True] * (sl.stop - sl.start)
+        return mask
+
+
+def live_entity(groups: Sequence[Group], wants) -> LiveEntity | None:
+    """The merged live entity of ``groups`` (those ``wants(entity)``), None if none is wanted;
+    named ``/live/`` + the first group's top level (``/plant/...`` -> ``/live/plant``)."""
+    live = [g for g in groups if wants(g.entity)]
+    if not live:
+        return None
+    series, colors, parts = [], [], []
+    for g in live:
+        parts.append((g.entity, slice(len(series), len(series) + len(g.series))))
+        series += g.series
+        colors += list(g.colors or ((128, 128, 128),) * len(g.series))
+    name = "/live/" + live[0].entity.strip("/").split("/")[0]
+    return LiveEntity(Group(name, tuple(series), tuple(series), (1.0,) * len(series),
+                            colors=tuple(colors)), tuple(parts))
 
 
 def split_stream(rec) -> tuple:
@@ -274,12 +356,27 @@ class RowRecorder:
         self._scale = np.array(scale)
         self._ncol = len(idx)
         ids = list(range(len(self.groups)))
-        self._packs = [ids[i:i + pack] for i in range(0, len(ids), pack)]
-        self._schemas = [pa.schema([*_INDEX_FIELDS, *(_scalar_field(self.groups[i].entity) for i in p)])
-                         for p in self._packs]
+        # (packs, their schemas) for the file; the live stream: every entity the same way
+        # (RTSIM_LIVE=all), or the chosen ones merged into one entity (``live_entity``)
+        self._layouts = [self._packing(ids, pack), self._packing(ids, pack)]
+        self.live = None
+        live_stream = split_stream(rec)[1]
+        if live_stream is not None and rec.live_set is not None:
+            self.live = live_entity(self.groups, rec.wants)
+            self._layouts[1] = ([], [])
+            if self.live is not None:
+                by_entity = {g.entity: sl for g, sl in zip(self.groups, self._slices)}
+                self._live_cols = np.concatenate([np.arange(by_entity[e].start, by_entity[e].stop)
+                                                  for e, _sl in self.live.parts])
+                declare_series(live_stream, self.live.group)
         self._offsets: dict[tuple[int, int], pa.Array] = {}
         self._live_pending: list[tuple] = []     # live rows waiting for LIVE_BLOCKS blocks
         self._new_buffers()
+
+    def _packing(self, ids: list[int], pack: int) -> tuple[list, list]:
+        packs = [ids[i:i + pack] for i in range(0, len(ids), pack)]
+        return packs, [pa.schema([*_INDEX_FIELDS, *(_scalar_field(self.groups[i].entity)
+                                                     for i in p)]) for p in packs]
 
     def _new_buffers(self) -> None:
         # fresh arrays per block: the queued sends keep referring to the previous ones
@@ -318,23 +415,30 @@ class RowRecorder:
         """``put`` the sends of one block: every row to the file stream; the live viewer's
         rows (``live_rows``) to the live one, every LIVE_BLOCKS blocks (and at ``final``)."""
         file, live = split_stream(self.rec)
-        targets = [] if file is None or not len(frames) else [(file, frames, t_ns, vals)]
-        if live is not None:
+        targets = [] if file is None or not len(frames) else [(file, 0, frames, t_ns, vals)]
+        if live is not None and (self._layouts[1][0] or self.live is not None):
             keep = live_rows(frames)
             if keep.any():
                 self._live_pending.append((frames[keep], t_ns[keep], vals[keep]))
             if self._live_pending and (final or len(self._live_pending) >= LIVE_BLOCKS):
                 parts, self._live_pending = self._live_pending, []
-                targets.append((live, *(np.concatenate(c) for c in zip(*parts))))
-        for rec, f, t, v in targets:
-            for p in range(len(self._packs)):
-                put(lambda p=p, rec=rec, f=f, t=t, v=v: self._send_pack(p, f, t, v, rec))
+                f, t, v = (np.concatenate(c) for c in zip(*parts))
+                if self.live is not None:        # one chunk: every live series of the recorder
+                    ent, cols = self.live.entity, self._live_cols
+                    put(lambda f=f, t=t, v=v: send_rows(live, ent, f, t, v[:, cols]))
+                else:
+                    targets.append((live, 1, f, t, v))
+        for rec, lay, f, t, v in targets:
+            for p in range(len(self._layouts[lay][0])):
+                put(lambda p=p, rec=rec, lay=lay, f=f, t=t, v=v:
+                    self._send_pack(p, f, t, v, rec, lay))
 
     def _send_pack(self, p: int, frames: np.ndarray, t_ns: np.ndarray, vals: np.ndarray,
-                   rec=None) -> None:
+                   rec=None, layout: int = 0) -> None:
         n = len(frames)
+        packs, schemas = self._layouts[layout]
         arrays = [pa.array(frames), pa.array(t_ns.astype("timedelta64[ns]"))]
-        for i in self._packs[p]:
+        for i in packs[p]:
             block = np.ascontiguousarray(vals[:, self._slices[i]])
             w = block.shape[1]
             off = self._offsets.get((n, w))
@@ -342,7 +446,7 @@ class RowRecorder:
                 off = self._offsets[(n, w)] = pa.array(np.arange(0, n * w + 1, w, dtype=np.int32))
             arrays.append(pa.ListArray.from_arrays(off, pa.array(block.ravel())))
         (rec or self.rec).send_record_batch(
-            pa.RecordBatch.from_arrays(arrays, schema=self._schemas[p]))
+            pa.RecordBatch.from_arrays(arrays, schema=schemas[p]))
 
     def flush(self) -> None:
         """Send everything buffered now (end of run, or before a viewer must see it)."""

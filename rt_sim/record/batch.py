@@ -37,7 +37,7 @@ def record_flight(record, path: str | Path | None = None, viewer=None, run_id: s
     timing = getattr(record, "timing", None) or {}
     rec = open_recording(run_id, recording_id or new_recording_id(), path, viewer,
                          scenario=scn, mode=record.summary.get("mode", "batch"),
-                         linked=bool(timing))
+                         linked=bool(timing), live_all=True)
     try:
         RowRecorder(rec, PLANT_GROUPS, TRUTH_SOURCES).send_block(record.truth_t_s, record.truth)
         log_fsw_telemetry(rec, record)

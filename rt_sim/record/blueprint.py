@@ -130,6 +130,76 @@ def build_blueprint(linked: bool = True) -> rrb.Blueprint:
     )
 
 
+def _entities_of(view) -> list[str]:
+    contents = getattr(view, "contents", None)
+    paths = [str(c) for c in contents] if isinstance(contents, (list, tuple)) else []
+    origin = str(getattr(view, "origin", ""))
+    if origin and origin != "/":
+        paths += [origin, origin + "/path"]     # the 3D view: its path is what moves
+    return paths
+
+
+def live_blueprint(linked: bool = True, wants=None) -> rrb.Blueprint:
+    """The layout sent to a live viewer: ``build_blueprint``'s views that show an entity the
+    live stream carries (``wants(path)``; None: every entity, the whole layout) that no view
+    before them shows, drawing the merged live entities (links/rr_log.py ``live_entity``)
+    with only those series visible; the run's documents; nothing else. The web viewer's cost
+    is per view drawn and per chunk taken in, the blueprint's own included."""
+    if wants is None:
+        return build_blueprint(linked)
+    merged = live_entities(wants)
+    tabs, shown = [], []
+    for tab in [flight_tab(linked), steering_tab(), vehicle_tab()] + (
+            [link_tab()] if linked else []):
+        views = []
+        for v in tab.contents:
+            live = {e for e in _entities_of(v) if wants(e)}
+            if live and not any(live <= s for s in shown):     # nothing a view above shows
+                views.append(_live_view(v, live, merged))
+                shown.append(live)
+        if views:
+            tabs.append(rrb.Grid(*views, grid_columns=_columns(len(views)), name=tab.name))
+    tabs.append(meta_tab())
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs, active_tab=0),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
+        auto_views=False,
+    )
+
+
+def live_entities(wants) -> list:
+    """The merged live entities (links/rr_log.py ``live_entity``) of the plant's truth, its
+    link timing and the flight software's telemetry, as their recorders send them."""
+    from flight_sw.recorder import FSW_GROUPS
+    from links.rr_log import live_entity
+    from rt_sim.record.entities import LINK_GROUPS, PLANT_GROUPS
+    return [m for m in (live_entity(g, wants) for g in (PLANT_GROUPS, LINK_GROUPS, FSW_GROUPS))
+            if m is not None]
+
+
+def _live_view(view, live: set, merged: list):
+    """``view`` drawing ``live`` (its entities the live stream carries): a time series of
+    group entities becomes the merged live entities with only those series visible."""
+    if not isinstance(view, rrb.TimeSeriesView):
+        return view
+    contents, overrides = [], {}
+    for m in merged:
+        mine = {e for e, _sl in m.parts} & live
+        if mine:
+            contents.append(m.entity)
+            overrides[m.entity] = rr.SeriesLines.from_fields(visible_series=m.visible(mine))
+    merged_parts = {e for m in merged for e, _sl in m.parts}
+    contents += [e for e in view.contents if e in live and e not in merged_parts]
+    return rrb.TimeSeriesView(name=view.name, origin="/", contents=contents, overrides=overrides,
+                              plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop))
+
+
+def _columns(n: int) -> int:
+    return 1 if n == 1 else 2 if n <= 4 else 3 if n <= 9 else 4
+
+
 def view_entities(bp_linked: bool = True) -> set[str]:
     """Every entity path the blueprint names (for tests: each must exist in a recording)."""
     paths: set[str] = set()
@@ -151,7 +221,15 @@ def save_blueprint(path: str | Path, linked: bool = True) -> Path:
 
 
 def send_blueprint(rec: rr.RecordingStream, linked: bool = True) -> None:
-    rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    """The rtsim layout to ``rec``; a links.rr_log.TeeStream's live stream gets
+    ``live_blueprint`` instead."""
+    from links.rr_log import split_stream
+    file, live = split_stream(rec)
+    if file is not None:
+        file.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    if live is not None:
+        live.send_blueprint(live_blueprint(linked, None if rec.live_set is None else rec.wants),
+                            make_active=True, make_default=True)
 
 
 def overlay_blueprint(prefixes, linked: bool = False) -> rrb.Blueprint:

@@ -19,7 +19,7 @@ import rerun as rr
 
 from flight_sw.recorder import APP_ID, make_stream
 from rt_sim.provenance import git_commit, versions
-from rt_sim.record.blueprint import build_blueprint
+from rt_sim.record.blueprint import send_blueprint
 from rt_sim.record.space import declare_space, log_scale_axes
 from rt_sim.record.summary_text import format_summary
 
@@ -82,17 +82,19 @@ def log_summary(rec: rr.RecordingStream, summary: Mapping) -> None:
 
 
 def open_recording(run_id: str, recording_id: str, path: str | Path | None, viewer=None, *,
-                   scenario=None, mode: str = "", linked: bool = True) -> rr.RecordingStream:
+                   scenario=None, mode: str = "", linked: bool = True,
+                   live_all: bool = False) -> rr.RecordingStream:
     """A stream of app ``rtsim`` and ``recording_id`` to ``path`` and, if given, a viewer.
 
     ``viewer``: an ``rt_sim.record.viewer.Viewer``, a gRPC URL, or None. Sends the blueprint and the
     static metadata. The FSW process joins the same recording with the same id
-    (flight_sw.recorder.FswRecorder).
+    (flight_sw.recorder.FswRecorder). ``live_all``: the viewer gets every entity (a batch
+    flight is sent whole, one chunk per entity), not RTSIM_LIVE's (links/rr_log.py).
     """
     url = viewer if isinstance(viewer, str) else getattr(viewer, "grpc_url", None)
-    rec = make_stream(recording_id, path, url, APP_ID)
+    rec = make_stream(recording_id, path, url, APP_ID, **({"live_set": None} if live_all else {}))
     rec.send_recording_name(f"{getattr(scenario, 'name', 'rtsim')} {mode} {run_id}".strip())
-    rec.send_blueprint(build_blueprint(linked), make_active=True, make_default=True)
+    send_blueprint(rec, linked)           # a live viewer gets the live layout
     declare_space(rec)
     log_meta(rec, run_id, scenario, mode)
     log_scale_axes(rec)
