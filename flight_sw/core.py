@@ -303,7 +303,7 @@ def relief_limit(fs, wtab, qbar, alt_ft, gamma):
 
 
 # The alpha loop's lead from the sounding (fsw.wind_feedforward_s). The wind moves the
-# air-relative alpha away from the earth-relative one by d = (-w_x sin(gamma) / V, w_y / V)
+# air-relative alpha away from the earth-relative one by d = (-w_x sin(gamma) / V, -w_y / V)
 # (pitch, yaw; wind_estimator.py). Where it shears, d changes as the vehicle climbs, and a loop
 # that only sees the alpha it already has follows late. So the command is led by what the
 # sounding says d will do over the next fsw.wind_feedforward_s of climb, taken off:
