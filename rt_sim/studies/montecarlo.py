@@ -71,6 +71,8 @@ def failure_reason(rec: RunRecord, criterion: FailureCriterion = DEFAULT_FAILURE
         return "exception"
     if "t_impact_s" in rec.summary:
         return f"ground impact at {rec.summary['t_impact_s']:.2f} s"
+    if not math.isfinite(rec.summary.get("q_err_psf", math.nan)):
+        return "no burnout: the flight ended first (run.stop_s), so no Q_err"
     return "; ".join(criterion.reasons(rec.summary.get("q_err_psf", math.nan),
                                        rec.summary.get("max_qalpha_deg_psf", math.nan)))
 

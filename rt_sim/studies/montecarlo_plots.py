@@ -8,11 +8,11 @@ import numpy as np
 
 from rt_sim.plotting import pyplot, save
 from rt_sim.studies.montecarlo_records import MonteCarloResult
-from rt_sim.studies.montecarlo_stats import flown
+from rt_sim.studies.montecarlo_stats import measured
 
 
 def plot_scatter(res: MonteCarloResult, path: Path) -> Path:
-    ok = flown(res.records)
+    ok = measured(res.records)
     q = np.array([r.summary["q_err_psf"] for r in ok])
     qa = np.array([r.summary["max_qalpha_deg_psf"] for r in ok])
     failed = np.array([bool(r.failure) for r in ok], dtype=bool)

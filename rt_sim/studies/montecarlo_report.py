@@ -115,8 +115,8 @@ def _worst_lines(res: MonteCarloResult, n_worst: int) -> list[str]:
     for why, r in worst_cases(res, n_worst):
         sm = r.summary
         qa = (f"{sm['max_qalpha_deg_psf']:,.0f} ({sm['t_max_qalpha_s']:.2f})"
-              if sm else r.error)
-        qe = f"{sm['q_err_psf']:+.2f}" if sm else ""
+              if sm and "max_qalpha_deg_psf" in sm else r.error or "n/a")
+        qe = f"{sm['q_err_psf']:+.2f}" if sm and "q_err_psf" in sm else "n/a"
         lines.append(f"| {r.index} | {why} | {qe} | {qa} | {_row_inputs(res, r)} "
                      f"| `{_reflight(res, r)}` |")
     return lines

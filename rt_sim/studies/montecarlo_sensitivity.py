@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from rt_sim.studies.montecarlo_records import MonteCarloResult, RunRecord
-from rt_sim.studies.montecarlo_stats import flown
+from rt_sim.studies.montecarlo_stats import measured
 
 SENSITIVITY_OUTPUTS = ("q_err_psf", "max_qalpha_deg_psf")
 
@@ -44,8 +44,8 @@ def sensitivity(res: MonteCarloResult, n_worst: int = 3) -> dict:
     flown, and for the worst ``n_worst`` runs by |Q_err| and by max q-alpha the keys that put
     them there: each key's drawn value as a z-score over the campaign, times the sign of its
     correlation, largest |z rho| first."""
-    ok = flown(res.records)
-    if not ok:                                  # nothing flew: nothing to rank
+    ok = measured(res.records)
+    if not ok:                                  # nothing flew to burnout: nothing to rank
         return {"spearman": {}, "explained": {}, "worst": {}}
     keys = numeric_inputs(res)
     x = {k: np.array([float(r.inputs[k]) for r in ok]) for k in keys}
@@ -75,7 +75,7 @@ def sensitivity(res: MonteCarloResult, n_worst: int = 3) -> dict:
 def worst_cases(res: MonteCarloResult, n: int = 10) -> list[tuple[str, RunRecord]]:
     """(why, record) for the failures, then the n worst |Q_err| and max q-alpha not yet
     listed."""
-    ok = flown(res.records)
+    ok = measured(res.records)
     listed: dict[int, str] = {r.index: f"failure: {r.failure}" for r in res.records
                               if r.failure}
     by_q = sorted(ok, key=lambda r: -abs(r.summary["q_err_psf"]))[:n]

@@ -25,6 +25,7 @@ RELIABILITY = 0.99865                    # the requirement: P(success) ...
 CONFIDENCE = 0.90                        # ... shown with this confidence
 PERCENTILES = (0.135, 99.865)            # +-3 sigma of a normal distribution
 # the tabulated statistics: summary key, label in stats.md, its format there
+MEASURED_KEYS = ("q_err_psf", "max_qalpha_deg_psf")
 STAT_QUANTITIES = (("q_err_psf", "Q_err, psf", "{:+.2f}"),
                    ("max_qalpha_deg_psf", "max q-alpha, deg psf", "{:,.0f}"),
                    ("thrust_est_max_err_pct", "thrust est. max err (t > 16 s), %", "{:+.3f}"),
@@ -66,6 +67,13 @@ def flown(records: list[RunRecord]) -> list[RunRecord]:
     return [r for r in records if not r.error]
 
 
+def measured(records: list[RunRecord]) -> list[RunRecord]:
+    """The runs flown to burnout: those with a Q_err and a max q-alpha (a flight into the
+    ground, or one stopped by run.stop_s, has neither; an impact is a failure all the same)."""
+    return [r for r in flown(records)
+            if all(math.isfinite(r.summary.get(k, math.nan)) for k in MEASURED_KEYS)]
+
+
 def _quantity_stats(vals: np.ndarray) -> dict:
     """mean, std, min, max and the +-3 sigma percentiles of the finite ``vals``."""
     vals = vals[np.isfinite(vals)]
@@ -90,11 +98,12 @@ def _failure_counts(records: list[RunRecord]) -> dict:
 def statistics(records: list[RunRecord]) -> dict:
     ok = flown(records)
     out: dict[str, Any] = {"runs": len(records), "flown": len(ok),
-                           "exceptions": len(records) - len(ok)}
+                           "exceptions": len(records) - len(ok),
+                           "to_burnout": len(measured(records))}
     for key, _label, _fmt in STAT_QUANTITIES:
         out[key] = _quantity_stats(np.array([r.summary[key] for r in ok if key in r.summary],
                                             dtype=float))
-    abs_q = np.array([abs(r.summary["q_err_psf"]) for r in ok], dtype=float)
+    abs_q = np.array([abs(r.summary["q_err_psf"]) for r in measured(records)], dtype=float)
     out["abs_q_err_psf_max"] = float(abs_q.max()) if abs_q.size else math.nan
     out.update(_failure_counts(records))
     return out

@@ -65,7 +65,7 @@ def test_the_failure_test_takes_the_criterion():
     assert mc.failure_reason(rec, at25) == "max q-alpha > 12,000 deg psf"
     assert mc.failure_reason(rec, FailureCriterion(25.0, 13_000.0)) == ""
     assert mc.failure_reason(mc_records.RunRecord(0, 0, summary={}), at25) == \
-        "|Q_err| > 25 psf; max q-alpha > 12,000 deg psf"              # nothing to judge
+        "no burnout: the flight ended first (run.stop_s), so no Q_err"  # nothing to judge
 
 
 def _campaign(tmp_path, name: str, failure: str):

@@ -387,3 +387,19 @@ def test_set_applies_to_every_run_and_to_the_reflight():
     from rt_sim.run.flight import fly_batch
     again = mc_records.deterministic_summary(fly_batch(scn).summary)
     assert again == res.records[1].summary
+
+
+def test_a_campaign_whose_runs_end_before_burnout_says_so_and_does_not_crash(tmp_path):
+    """Runs without a Q_err (stopped before burnout; a flight into the ground likewise) are
+    failures with their reason, and the statistics, the ranking and the report go on with the
+    runs that reached burnout (there were none here: a KeyError used to end the campaign)."""
+    import rt_sim
+    from rt_sim.studies.montecarlo_report import write_outputs
+    from rt_sim.studies.montecarlo_stats import measured
+    res = rt_sim.montecarlo(runs=2, seed=1, set=["run.stop_s=5"])
+    assert [r.failure for r in res.records] == ["no burnout: the flight ended first "
+                                                "(run.stop_s), so no Q_err"] * 2
+    assert measured(res.records) == [] and res.stats["to_burnout"] == 0
+    assert res.stats["failures"] == 2
+    paths = write_outputs(res, tmp_path)
+    assert "no burnout" in paths["stats"].read_text()
