@@ -121,6 +121,12 @@ def build_blueprint(linked: bool = True) -> rrb.Blueprint:
     if linked:
         tabs.append(link_tab())
     tabs.append(meta_tab())
+    return _layout(tabs)
+
+
+def _layout(tabs: list) -> rrb.Blueprint:
+    """``tabs`` as rtsim's layout: the first one shown, the side panels and the time panel
+    collapsed, following sim_time, no views of the viewer's own choosing."""
     return rrb.Blueprint(
         rrb.Tabs(*tabs, active_tab=0),
         rrb.BlueprintPanel(state="collapsed"),
@@ -160,13 +166,7 @@ def live_blueprint(linked: bool = True, wants=None) -> rrb.Blueprint:
         if views:
             tabs.append(rrb.Grid(*views, grid_columns=_columns(len(views)), name=tab.name))
     tabs.append(meta_tab())
-    return rrb.Blueprint(
-        rrb.Tabs(*tabs, active_tab=0),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
-        auto_views=False,
-    )
+    return _layout(tabs)
 
 
 def live_entities(wants) -> list:
