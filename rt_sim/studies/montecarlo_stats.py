@@ -97,13 +97,14 @@ def _failure_counts(records: list[RunRecord]) -> dict:
 
 def statistics(records: list[RunRecord]) -> dict:
     ok = flown(records)
+    to_burnout = measured(records)
     out: dict[str, Any] = {"runs": len(records), "flown": len(ok),
                            "exceptions": len(records) - len(ok),
-                           "to_burnout": len(measured(records))}
+                           "to_burnout": len(to_burnout)}
     for key, _label, _fmt in STAT_QUANTITIES:
         out[key] = _quantity_stats(np.array([r.summary[key] for r in ok if key in r.summary],
                                             dtype=float))
-    abs_q = np.array([abs(r.summary["q_err_psf"]) for r in measured(records)], dtype=float)
+    abs_q = np.array([abs(r.summary["q_err_psf"]) for r in to_burnout], dtype=float)
     out["abs_q_err_psf_max"] = float(abs_q.max()) if abs_q.size else math.nan
     out.update(_failure_counts(records))
     return out
