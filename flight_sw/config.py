@@ -86,6 +86,17 @@ FSW_SCHEMA: dict[str, Option] = {
                                      "air-relative alpha over this much of the climb "
                                      "(flight_sw/core.py wind_feedforward); 0: none",
                                      check=between(0.0, 5.0), unit="s"),
+    "fsw.design_shear_per_kft": Option(float, 0.0, "without a sounding: load relief for a "
+                                       "shear not yet seen, as large as the in-flight wind "
+                                       "estimate's so far and at most this many ft/s per "
+                                       "1,000 ft (flight_sw/core.py shear_seen, relief_room; "
+                                       "15 was measured, docs/gnc.md); 0: none",
+                                       check=between(0.0, 200.0), unit="ft/s per kft"),
+    "fsw.residual_hypothesis": Option(bool, False, "without a thrust residual stated by the "
+                                      "data load: a second drag filter that models one runs "
+                                      "beside the first and is flown once the measurements "
+                                      "make it 100 times likelier (flight_sw/drag_estimator.py; "
+                                      "off by default: docs/gnc.md)"),
     "fsw.estimator_mode": Option(str, "wind",
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
@@ -155,6 +166,8 @@ class FswConfig:
     qalpha_limit_deg_psf: float = 10_000.0
     qalpha_budget_deg_psf: float = 9_000.0
     wind_feedforward_s: float = 0.25
+    design_shear_per_kft: float = 0.0
+    residual_hypothesis: bool = False
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"

@@ -260,6 +260,11 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
                 fs[S.AC_FF0], fs[S.AC_FF0 + 1] = wind_feedforward(fs, wtab, alt, speed, gamma)
                 fs[S.AC_FF1], fs[S.AC_FF1 + 1] = wind_feedforward(fs, wtab, alt + climb, speed,
                                                                   gamma)
+        elif fs[S.AC_DESIGN_SHEAR] > 0.0:
+            # no sounding: the room left after a shear the flight software cannot see yet,
+            # as large as those it has seen, up to the design shear
+            fs[S.AC_QA_NOW] = relief_room(fs, min(fs[S.AC_DESIGN_SHEAR], shear_seen(fs, alt)),
+                                          RELIEF_LAG_S, cv[S.V_QBAR], gamma)
         a_c = alpha_command_step(fs, cv, t, gamma_c, gamma_elev, speed, t_go, in_tailoff,
                                  T_STEER_S)
         fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
@@ -297,7 +302,36 @@ def relief_limit(fs, wtab, qbar, alt_ft, gamma):
         wx0, wy0 = wx1, wy1
         h += RELIEF_STEP_FT
     lag_s = RELIEF_LAG_LED_S if fs[S.AC_FF_LEAD] > 0.0 else RELIEF_LAG_S
-    transient_deg = math.degrees(lag_s * shear * max(math.sin(gamma), 0.0))
+    return relief_room(fs, shear, lag_s, qbar, gamma)
+
+
+SEEN_OVER_FT = 1000.0       # the seen shear: over this much climb, its largest decaying
+SEEN_DECAY_FT = 5000.0      # over this much
+
+
+@njit(**KERNEL)
+def shear_seen(fs, alt_ft):
+    """The largest shear of the in-flight wind estimate over SEEN_OVER_FT steps of climb so
+    far, forgotten over SEEN_DECAY_FT, 1/s."""
+    h0 = fs[S.AC_SEEN_AT]
+    if math.isnan(h0) or alt_ft < h0:
+        fs[S.AC_SEEN_AT], fs[S.AC_SEEN_AT + 1], fs[S.AC_SEEN_AT + 2] = alt_ft, fs[S.WIND], \
+            fs[S.WIND + 1]
+        return fs[S.AC_SHEAR_SEEN]
+    dh = alt_ft - h0
+    if dh >= SEEN_OVER_FT:
+        dwx, dwy = fs[S.WIND] - fs[S.AC_SEEN_AT + 1], fs[S.WIND + 1] - fs[S.AC_SEEN_AT + 2]
+        shear = math.sqrt(dwx * dwx + dwy * dwy) / dh
+        fs[S.AC_SHEAR_SEEN] = max(shear, fs[S.AC_SHEAR_SEEN] * math.exp(-dh / SEEN_DECAY_FT))
+        fs[S.AC_SEEN_AT], fs[S.AC_SEEN_AT + 1], fs[S.AC_SEEN_AT + 2] = alt_ft, fs[S.WIND], \
+            fs[S.WIND + 1]
+    return fs[S.AC_SHEAR_SEEN]
+
+
+@njit(**KERNEL)
+def relief_room(fs, shear_per_s, lag_s, qbar, gamma):
+    """What the budget leaves the command after a shear's transient, deg psf."""
+    transient_deg = math.degrees(lag_s * shear_per_s * max(math.sin(gamma), 0.0))
     room = fs[S.AC_QA_BUDGET] - qbar * transient_deg
     return min(fs[S.AC_QA_LIMIT], max(room, 0.25 * fs[S.AC_QA_LIMIT]))
 
@@ -395,11 +429,15 @@ class FlightSoftware:
             vm.set_motor(fs, *mission.motor())
         init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
                                cfg.mass_flow == "midpoint",
+                               second_hypothesis=cfg.residual_hypothesis,
                                **(mission.drag_prior() if mission is not None else {}))
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s
+        fs[S.AC_DESIGN_SHEAR] = 0.0 if sounding else 0.001 * cfg.design_shear_per_kft
+        fs[S.AC_SHEAR_SEEN] = 0.0
+        fs[S.AC_SEEN_AT:S.AC_SEEN_AT + 3] = math.nan
         if self.predictive:
             init_predictive_state(fs, cfg, relieved=sounding)
         else:

@@ -56,6 +56,13 @@ residual, 1 sigma each); the filter then carries both as states (KH, E) and does
 their stretches as drag. Without a load their priors are 0 and the filter is level + gradient
 + drag, as before.
 
+A motor the load does not describe (fsw.residual_hypothesis, off by default: docs/gnc.md).
+Without a residual stated, a second filter may run beside the first on the same measurements,
+modelling a residual of ALT_SIGMA_SHAPE over ALT_TAU_SHAPE_S (the "few percent" of a motor
+not characterised); the log likelihood ratio of the two is summed, and the second is flown
+(``flown``) once it passes LLR_SWITCH. The first filter keeps running and its model check
+stays the gate. On a motor the first model fits the ratio only falls, and nothing changes.
+
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
 280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor
 (3 sigma of the prior) has nu^2 / s = 9. In the flights the model fits (nominal, thrust level
@@ -112,26 +119,46 @@ KD_PLAUSIBLE = 4.5 * SIGMA_KD   # flown as estimated out to 4.5 sigma (16.8 %: t
 KD_IMPLAUSIBLE = 8.0 * SIGMA_KD  # ... and leaned back to the stored drag by 8 sigma (30 %)
 GATE_WINDOW = S.DE_WINDOW    # steering cycles (2 s; 20, the state's ring) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
+# The second hypothesis, without a residual stated: a trace that departs from its predicted
+# shape by the "few percent" of a motor not characterised (1 %, 1 sigma, over 10 s); flown
+# once the measurements make it LLR_SWITCH likelier (e^9.2: 10,000 to 1)
+ALT_SIGMA_SHAPE = 0.01
+ALT_TAU_SHAPE_S = 10.0
+LLR_SWITCH = 4.6
 
 
 def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
                     sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF,
                     sigma_kh: float = 0.0, sigma_shape: float = 0.0,
-                    tau_shape_s: float = TAU_SHAPE_S) -> None:
+                    tau_shape_s: float = TAU_SHAPE_S, second_hypothesis: bool = False) -> None:
     """The prior into the filter's slots of ``fs`` (state.DE_*): theta = (1, 0, 1, 0, 0), P
-    diagonal; the shape residual's correlation over a steering cycle and its process noise."""
+    diagonal; the shape residual's correlation over a steering cycle and its process noise.
+    Without a residual stated (``sigma_shape`` 0) and with ``second_hypothesis``, the second
+    filter (ALT_SIGMA_SHAPE over ALT_TAU_SHAPE_S) starts beside it (DE_ALT_*)."""
     vm.ensure_motor(fs)                         # the filter's F_nom(M): the motor flown
-    n = S.DE_N
-    fs[S.DE_THETA:S.DE_THETA + n] = (1.0, 0.0, 1.0, 0.0, 0.0)
-    fs[S.DE_P:S.DE_P + n * n] = 0.0
-    for i, sig in enumerate((sigma_kb, sigma_kg, sigma_kd, sigma_kh, sigma_shape)):
-        fs[S.DE_P + i * n + i] = sig ** 2
+    _init_filter(fs, S.DE_THETA, S.DE_P, S.DE_PHI, S.DE_Q,
+                 (sigma_kb, sigma_kg, sigma_kd, sigma_kh, sigma_shape), tau_shape_s)
     fs[S.DE_R] = sigma_z_lbf ** 2
-    phi = math.exp(-STEER_PERIOD_S / tau_shape_s)
-    fs[S.DE_PHI], fs[S.DE_Q] = phi, sigma_shape ** 2 * (1.0 - phi * phi)
     fs[S.DE_N_UPDATES] = fs[S.DE_N_MISFITS] = fs[S.DE_FELL_BACK] = fs[S.DE_N_RECENT] = 0.0
     fs[S.DE_FALLBACK_T] = math.nan
     fs[S.DE_RECENT:S.DE_RECENT + GATE_WINDOW] = 0.0
+    alt = second_hypothesis and sigma_shape == 0.0
+    fs[S.DE_ALT_ON] = 1.0 if alt else 0.0
+    _init_filter(fs, S.DE_ALT_THETA, S.DE_ALT_P, S.DE_ALT_PHI, S.DE_ALT_Q,
+                 (sigma_kb, sigma_kg, sigma_kd, sigma_kh, ALT_SIGMA_SHAPE if alt else 0.0),
+                 ALT_TAU_SHAPE_S)
+    fs[S.DE_LLR] = 0.0
+    fs[S.DE_SWITCH_T] = math.nan
+
+
+def _init_filter(fs, theta, p, phi_slot, q_slot, sigmas, tau_shape_s) -> None:
+    n = S.DE_N
+    fs[theta:theta + n] = (1.0, 0.0, 1.0, 0.0, 0.0)
+    fs[p:p + n * n] = 0.0
+    for i, sig in enumerate(sigmas):
+        fs[p + i * n + i] = sig ** 2
+    phi = math.exp(-STEER_PERIOD_S / tau_shape_s)
+    fs[phi_slot], fs[q_slot] = phi, sigmas[-1] ** 2 * (1.0 - phi * phi)
 
 
 @njit(**KERNEL)
@@ -140,7 +167,7 @@ def drag_kd(fs):
     stored drag) by KD_IMPLAUSIBLE (``drag_trust``); 1 once the model check found a misfit."""
     if fs[S.DE_FELL_BACK] != 0.0:
         return 1.0
-    kd = fs[S.DE_THETA + 2]
+    kd = fs[flown(fs) + 2]
     d = abs(kd - 1.0)
     if d <= KD_PLAUSIBLE:
         return kd
@@ -156,7 +183,8 @@ def drag_kg(fs):
     not to fit, or before the first measurement."""
     if fs[S.DE_FELL_BACK] != 0.0 or fs[S.DE_N_UPDATES] == 0.0:
         return 0.0
-    return fs[S.DE_THETA + 1] * drag_trust(fs)
+    return fs[flown(fs) + 1] * drag_trust(fs)
+
 
 
 @njit(**KERNEL)
@@ -168,7 +196,7 @@ def drag_trust(fs):
     ratio in step, without a jump); 0 once the model check found a misfit."""
     if fs[S.DE_FELL_BACK] != 0.0:
         return 0.0
-    d = abs(fs[S.DE_THETA + 2] - 1.0)
+    d = abs(fs[flown(fs) + 2] - 1.0)
     return min(1.0, max(0.0, (KD_IMPLAUSIBLE - d) / (KD_IMPLAUSIBLE - KD_PLAUSIBLE)))
 
 
@@ -182,20 +210,53 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     f_nom = vm.thrust_at_mass(motor, fs[S.MOTOR_ISP], mass_slug)
     burned = vm.fraction_burned_on(motor, mass_slug)
     n = S.DE_N
-    P, T = S.DE_P, S.DE_THETA
-    # predict: the shape residual E decays toward 0 and takes its process noise
-    phi = fs[S.DE_PHI]
+    # z = F_nom (KB + KG x + KH sin(pi x) + E) - KD D_fsw
+    h = np.empty(n)
+    h[0], h[1], h[2] = f_nom, f_nom * burned, -drag_lbf
+    h[3], h[4] = f_nom * math.sin(math.pi * min(max(burned, 0.0), 1.0)), f_nom
+    _predict(fs, S.DE_THETA, S.DE_P, fs[S.DE_PHI], fs[S.DE_Q])
+    innov, s, ph = _innovation(fs, S.DE_THETA, S.DE_P, h, z_lbf)
+    if fs[S.DE_ALT_ON] != 0.0:
+        # the second hypothesis on the same measurement: flown once the evidence is in
+        _predict(fs, S.DE_ALT_THETA, S.DE_ALT_P, fs[S.DE_ALT_PHI], fs[S.DE_ALT_Q])
+        innov2, s2, ph2 = _innovation(fs, S.DE_ALT_THETA, S.DE_ALT_P, h, z_lbf)
+        _correct(fs, S.DE_ALT_THETA, S.DE_ALT_P, ph2, s2, innov2)
+        if math.isnan(fs[S.DE_SWITCH_T]):
+            fs[S.DE_LLR] += _log_likelihood(innov2, s2) - _log_likelihood(innov, s)
+            if fs[S.DE_LLR] > LLR_SWITCH:
+                fs[S.DE_SWITCH_T] = t_s
+    # the model check stays the first filter's: a thrust of another shape than level +
+    # gradient (the sawtooth) falls back to the stored drag whichever filter is flown
+    if _gate(fs, innov, s, t_s):
+        return drag_kd(fs)
+    _correct(fs, S.DE_THETA, S.DE_P, ph, s, innov)
+    fs[S.DE_N_UPDATES] += 1.0
+    return drag_kd(fs)
+
+
+@njit(**KERNEL)
+def flown(fs):
+    """The first slot of the estimate flown: the first filter's, or the second's once taken."""
+    return S.DE_THETA if math.isnan(fs[S.DE_SWITCH_T]) else S.DE_ALT_THETA
+
+
+@njit(**KERNEL)
+def _predict(fs, T, P, phi, q):
+    """The shape residual E (the last state) decays toward 0 and takes its process noise."""
+    n = S.DE_N
     e = n - 1
     fs[T + e] *= phi
     for i in range(n):
         if i != e:
             fs[P + i * n + e] *= phi
             fs[P + e * n + i] *= phi
-    fs[P + e * n + e] = phi * phi * fs[P + e * n + e] + fs[S.DE_Q]
-    # measure: z = F_nom (KB + KG x + KH sin(pi x) + E) - KD D_fsw
-    h = np.empty(n)
-    h[0], h[1], h[2] = f_nom, f_nom * burned, -drag_lbf
-    h[3], h[4] = f_nom * math.sin(math.pi * min(max(burned, 0.0), 1.0)), f_nom
+    fs[P + e * n + e] = phi * phi * fs[P + e * n + e] + q
+
+
+@njit(**KERNEL)
+def _innovation(fs, T, P, h, z_lbf):
+    """(innovation, its variance h' P h + R, P h) of one filter's slots."""
+    n = S.DE_N
     ph = np.zeros(n)                                                       # P h
     for i in range(n):
         for j in range(n):
@@ -205,7 +266,30 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     for i in range(n):
         s += h[i] * ph[i]
         pred += h[i] * fs[T + i]
-    innov = z_lbf - pred
+    return z_lbf - pred, s, ph
+
+
+@njit(**KERNEL)
+def _correct(fs, T, P, ph, s, innov):
+    n = S.DE_N
+    for i in range(n):                                                     # theta += K innov
+        fs[T + i] += ph[i] / s * innov
+    for i in range(n):                                                     # P -= K h' P
+        for j in range(n):
+            fs[P + i * n + j] -= ph[i] * ph[j] / s
+
+
+@njit(**KERNEL)
+def _log_likelihood(innov, s):
+    """ln of the innovation's Gaussian density, a normalized innovation counted to GATE_NIS at
+    most (a lone misfit, the first cycle of tailoff, is not evidence for either model)."""
+    return -0.5 * (math.log(s) + min(innov * innov / s, GATE_NIS))
+
+
+@njit(**KERNEL)
+def _gate(fs, innov, s, t_s):
+    """The model check on one innovation: counts a misfit, and falls back (True) once the
+    window holds more than MAX_MISFITS of them."""
     misfit = innov * innov > GATE_NIS * s
     if misfit:
         fs[S.DE_N_MISFITS] += 1.0
@@ -216,14 +300,9 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
     for i in range(GATE_WINDOW):
         recent += fs[S.DE_RECENT + i]
     if recent > MAX_MISFITS:
-        return _fall_back(fs, t_s)
-    for i in range(n):                                                     # theta += K innov
-        fs[T + i] += ph[i] / s * innov
-    for i in range(n):                                                     # P -= K h' P
-        for j in range(n):
-            fs[P + i * n + j] -= ph[i] * ph[j] / s
-    fs[S.DE_N_UPDATES] += 1.0
-    return drag_kd(fs)
+        _fall_back(fs, t_s)
+        return True
+    return False
 
 
 @njit(**KERNEL)
@@ -240,9 +319,11 @@ class DragScaleEstimator:
     runs ``drag_update`` on its state's slots inside the steering cycle (core.py)."""
 
     def __init__(self, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
-                 sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF):
+                 sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF,
+                 second_hypothesis: bool = False):
         self.fs = S.new_state()
-        init_drag_state(self.fs, sigma_kb, sigma_kg, sigma_kd, sigma_z_lbf)
+        init_drag_state(self.fs, sigma_kb, sigma_kg, sigma_kd, sigma_z_lbf,
+                        second_hypothesis=second_hypothesis)
 
     def update(self, z_lbf: float, mass_slug: float, drag_lbf: float,
                t_s: float = math.nan) -> float:
@@ -250,7 +331,8 @@ class DragScaleEstimator:
 
     @property
     def theta(self) -> list[float]:
-        return self.fs[S.DE_THETA:S.DE_THETA + S.DE_N].tolist()
+        first = int(flown(self.fs))
+        return self.fs[first:first + S.DE_N].tolist()
 
     @property
     def kd(self) -> float:
@@ -262,11 +344,18 @@ class DragScaleEstimator:
 
     @property
     def kd_sigma(self) -> float:
-        return math.sqrt(self.fs[S.DE_P + 2 * S.DE_N + 2])
+        p = S.DE_P if int(flown(self.fs)) == S.DE_THETA else S.DE_ALT_P
+        return math.sqrt(self.fs[p + 2 * S.DE_N + 2])
 
     @property
     def n_misfits(self) -> int:
         return int(self.fs[S.DE_N_MISFITS])
+
+    @property
+    def switch_t_s(self) -> float | None:
+        """When the second hypothesis (a thrust residual) was taken up (None: it was not)."""
+        t = float(self.fs[S.DE_SWITCH_T])
+        return None if math.isnan(t) else t
 
     @property
     def fallback_t_s(self) -> float | None:

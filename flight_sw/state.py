@@ -97,6 +97,16 @@ DE_FALLBACK_T = _block(1)  # ... at this time, s
 DE_N_RECENT = _block(1)   # measurements so far (the window below is a ring)
 DE_WINDOW = 20            # the model check's window, steering cycles (drag_estimator.GATE_WINDOW)
 DE_RECENT = _block(DE_WINDOW)  # misfit (1) or not (0), the latest DE_WINDOW
+# ... and its second hypothesis (drag_estimator.py, "A motor the load does not describe"): a
+# filter that models a thrust residual the first does not, on the same measurements; the log
+# likelihood ratio of the two, and when the second was taken up (nan: not)
+DE_ALT_ON = _block(1)     # 1 while the second filter runs beside the first
+DE_ALT_THETA = _block(DE_N)
+DE_ALT_P = _block(DE_N * DE_N)
+DE_ALT_PHI = _block(1)
+DE_ALT_Q = _block(1)
+DE_LLR = _block(1)        # ln L(second) - ln L(first), summed over the measurements
+DE_SWITCH_T = _block(1)   # s
 # predictive: configuration (Sec. 3.3, fsw.*), then state; GAMMA_P above is gamma_p
 PS_NSTEER = _block(1)
 PS_NSTEER_LATE = _block(1)  # ... once q has passed its maximum (fsw.nsteer_relieved)
@@ -136,6 +146,9 @@ AC_LIMITED = _block(1)
 AC_QA_NOW = _block(1)       # deg psf: the limit in force this cycle (load relief: core)
 AC_QA_BUDGET = _block(1)    # deg psf: fsw.qalpha_budget_deg_psf (with a sounding)
 AC_FF_LEAD = _block(1)      # s: fsw.wind_feedforward_s (with a sounding; 0: none)
+AC_DESIGN_SHEAR = _block(1)  # 1/s: fsw.design_shear_per_kft / 1000 (without a sounding; 0: none)
+AC_SHEAR_SEEN = _block(1)   # 1/s: the shear of the wind estimate over the climb (core)
+AC_SEEN_AT = _block(3)      # ... its last (alt ft, w_x, w_y)
 AC_FF0 = _block(2)          # rad: the sounding's feed-forward (pitch, yaw) at this steering
 AC_FF1 = _block(2)          # cycle and at the next (core.wind_feedforward)
 # the motor the flight software flies (flight_sw/mission.py: the nominal motor, or the mission

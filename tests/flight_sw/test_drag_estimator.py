@@ -96,7 +96,7 @@ def test_a_stated_thrust_residual_is_not_read_as_drag():
     and the drag factor (truly 1 here) wanders less."""
     base = {"propulsion.shape_pct": 0.3, "propulsion.shape_tau_s": 4.0,
             "propulsion.shape_seed": 5, "mission.load": "vehicle"}
-    plain = _fly(**base)
+    plain = _fly(**base, **{"fsw.residual_hypothesis": False})     # the filter as it was
     told = _fly(**base, **{"mission.residual_sigma_pct": 0.3, "mission.hump_sigma_pct": 0.333})
     wander = {name: float(np.max(np.abs(r.fsw["drag_scale_est"] - 1.0)))
               for name, r in (("plain", plain), ("told", told))}
@@ -170,14 +170,17 @@ def test_the_mean_thrust_ratio_of_a_level_motor_is_its_level():
 ADAPTIVE = {"fsw.thrust_trend": "adaptive"}
 HOLD = {"fsw.thrust_trend": "hold"}
 GRADIENT10 = {"propulsion.profile": "gradient", "propulsion.gradient_pct": 10.0}
+# the trend modes compared on their own: the load relief for an unseen shear pinned off (its
+# default), which takes the held ratio's largest loads down too (fsw.design_shear_per_kft)
+NO_RELIEF = {"fsw.design_shear_per_kft": 0.0}
 
 
 def test_the_predictor_flies_the_mean_ratio_once_thrust_is_not_level_plus_gradient():
     """fsw.thrust_trend=adaptive: the sawtooth trips the drag filter's model check, and the
     predictor then flies the burn's mean ratio instead of the ratio of the moment (the thesis's
     hold): a smaller miss and a smaller load. A motor the model fits flies as held."""
-    held = _fly(**{"propulsion.profile": "sawtooth"}, **HOLD)
-    mean = _fly(**{"propulsion.profile": "sawtooth"}, **ADAPTIVE)
+    held = _fly(**{"propulsion.profile": "sawtooth"}, **HOLD, **NO_RELIEF)
+    mean = _fly(**{"propulsion.profile": "sawtooth"}, **ADAPTIVE, **NO_RELIEF)
     assert abs(mean.summary["q_err_psf"]) < abs(held.summary["q_err_psf"]) - 5.0
     assert mean.summary["max_qalpha_deg_psf"] < 12_000.0 < held.summary["max_qalpha_deg_psf"]
     for sets in ({}, GRADIENT10):
@@ -221,7 +224,7 @@ def test_the_estimated_gradient_is_flown_and_the_kick_retargeted_for_it():
     """fsw.thrust_trend=estimated (the default) on the 10 % gradient: the kick ends steeper than
     it was targeted at the pitchover, steering does not bend the path at 13-15 s, and Q lands
     where the held ratio misses by ~13 psf."""
-    est, held = _fly(**GRADIENT10), _fly(**GRADIENT10, **ADAPTIVE)
+    est, held = _fly(**GRADIENT10, **NO_RELIEF), _fly(**GRADIENT10, **ADAPTIVE, **NO_RELIEF)
     assert abs(est.summary["q_err_psf"]) < 3.0 < held.summary["q_err_psf"] - 8.0
     assert est.summary["max_qalpha_deg_psf"] < 0.7 * held.summary["max_qalpha_deg_psf"]
     t, gamma = est.fsw["t_s"], est.fsw["gamma_rad"]
@@ -254,3 +257,44 @@ def test_a_forecast_without_thrust_ends():
                               vm.ISP_S)
     assert math.isfinite(v) and math.isfinite(h) and math.isfinite(q)
     assert MAX_FORECAST_S > 2 * vm.NOMINAL_THRUST_TABLE[-1, 0]
+
+
+def _residual_flight(seed, second_hypothesis, sigma=0.01, true_kd=1.05):
+    """Synthetic: thrust with a Gauss-Markov residual of ``sigma`` over 10 s (the stress set's
+    shape), drag ``true_kd`` x the stored one, 100 lbf of noise; the filter told nothing of the
+    residual (no data load)."""
+    rng = np.random.default_rng(seed)
+    est = DragScaleEstimator(second_hypothesis=second_hypothesis)
+    m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
+    phi = math.exp(-0.1 / 10.0)
+    e = rng.normal(0.0, sigma)
+    for k in range(400):
+        t = 2.0 + 0.1 * k
+        e = phi * e + rng.normal(0.0, sigma * math.sqrt(1.0 - phi * phi))
+        f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m) * (1.0 + e)
+        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
+        est.update(f - true_kd * drag + rng.normal(0.0, 100.0), m, drag, t)
+        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+    return est
+
+
+def test_a_residual_nobody_stated_is_found_and_not_read_as_drag():
+    """Without a data load the filter is level + gradient + drag. A motor with a 1 % / 10 s
+    residual makes the second hypothesis (a filter that models one) far likelier within
+    seconds; flown, it reads less of the residual as drag than the first does."""
+    off = [abs(_residual_flight(s, False).kd - 1.05) for s in range(7)]
+    on = [_residual_flight(s, True) for s in range(7)]
+    assert all(e.switch_t_s is not None and e.switch_t_s < 15.0 for e in on), \
+        [e.switch_t_s for e in on]
+    err_on = [abs(e.kd - 1.05) for e in on]
+    assert np.sqrt(np.mean(np.square(err_on))) < 0.6 * np.sqrt(np.mean(np.square(off))), \
+        (err_on, off)
+
+
+def test_without_a_residual_the_second_hypothesis_is_never_taken():
+    """The thesis's motors (level + gradient, no residual) keep the first filter: the same
+    drag factor as with the second hypothesis off, to the bit."""
+    for seed in range(4):
+        on, off = _residual_flight(seed, True, sigma=0.0), _residual_flight(seed, False, sigma=0.0)
+        assert on.switch_t_s is None
+        assert on.kd == off.kd and on.kd == pytest.approx(1.05, abs=0.005)

@@ -289,3 +289,38 @@ def test_the_lead_cuts_the_loads_of_a_shear_the_sounding_shows():
                                         None)).summary for x in (0.25, 0.0))
     assert unled.max_qalpha_deg_psf > 9_000.0
     assert led.max_qalpha_deg_psf < 0.85 * unled.max_qalpha_deg_psf
+
+
+# ------------------------------------------------------- load relief without a sounding
+def test_without_a_sounding_relief_leaves_room_for_a_design_shear():
+    """relief_room: the budget less q times the design shear's transient over the loop's lag,
+    never below a quarter of the limit nor above it."""
+    import math as _m
+    from flight_sw import state as S
+    from flight_sw.core import RELIEF_LAG_S, relief_room
+    fs = S.new_state()
+    fs[S.AC_QA_LIMIT], fs[S.AC_QA_BUDGET] = 10_000.0, 9_000.0
+    shear = 0.015                                     # 15 ft/s per 1,000 ft
+    room = relief_room(fs, shear, RELIEF_LAG_S, 3000.0, _m.radians(45.0))
+    assert room == pytest.approx(9_000.0 - 3000.0 * _m.degrees(
+        RELIEF_LAG_S * shear * _m.sin(_m.radians(45.0))))
+    assert relief_room(fs, shear, RELIEF_LAG_S, 100.0, _m.radians(45.0)) == 9_000.0 - 100.0 * \
+        _m.degrees(RELIEF_LAG_S * shear * _m.sin(_m.radians(45.0)))
+    assert relief_room(fs, 0.0, RELIEF_LAG_S, 3000.0, 0.8) == 9_000.0
+    assert relief_room(fs, 1.0, RELIEF_LAG_S, 3000.0, 0.8) == 2_500.0
+
+
+def test_without_a_sounding_the_design_shear_lowers_the_loads_of_the_model_wind():
+    """The stress set's first runs (model winds, no sounding, no data load): with the relief
+    for an unseen shear (fsw.design_shear_per_kft=15; off by default) max q-alpha is never
+    higher than without it, and the largest loads come down."""
+    from rt_sim.run.flight import fly_batch
+    from rt_sim.studies.dispersions import load_dispersions
+    from rt_sim.studies.draws import mc_scenario
+    from rt_sim.studies.dispersions import default_dispersions_path
+    dset = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
+    on, off = ([fly_batch(mc_scenario("nominal", 11, i, dset, sets, None)).summary
+                .max_qalpha_deg_psf for i in range(8)]
+               for sets in (["fsw.design_shear_per_kft=15"], []))
+    assert all(a <= b for a, b in zip(on, off)), (on, off)
+    assert max(on) < 0.85 * max(off), (on, off)
