@@ -12,7 +12,7 @@ from typing import Callable
 import zenoh
 
 from links import wire
-from links.link import DEFAULT_POLL_INTERVAL_S, _Link, _settings
+from links.link import EndConfig, _Link, _settings
 from links.messages import FswTelemetry, Hello, HelloStatus, NozzleCommand, Role, SensorFrame
 from links.wire import MsgType
 from links.zenoh_config import make_config, tcp_address
@@ -56,25 +56,17 @@ def _listening(addr: tuple[str, int]) -> bool:
 
 
 @dataclass(frozen=True)
-class FswLinkConfig:
+class FswLinkConfig(EndConfig):
     """How the flight software's end opens and receives (``FswLink``'s docstring says what
     each does)."""
 
     connect: str | list[str] | None = None
-    config: zenoh.Config | None = None
-    user_config_path: str | None = None
-    allow_remote: bool = False
-    credential_file: str | None = None
     software: str = "rtsim-fsw"
-    recording_id: str = ""
     expect_frame_period_ns: int = 0
     expect_command_delay_ns: int = 0
     on_plant_lost: Callable[[], None] | None = None
     on_plant_alive: Callable[[], None] | None = None
     sensor_capacity: int = 256
-    rx: str = "queue"
-    poll_interval_s: float = DEFAULT_POLL_INTERVAL_S
-    spin_s: float = 0.0
     telemetry_block: bool = False
 
 

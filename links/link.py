@@ -31,6 +31,25 @@ RX_MODES = ("queue", "channel")
 _CLOSED = object()  # put in the data queue by close() to wake a blocked reader
 
 
+@dataclasses.dataclass(frozen=True)
+class EndConfig:
+    """What both ends' configurations hold (links/plant_link.py ``PlantLinkConfig``,
+    links/fsw_link.py ``FswLinkConfig``): the door (a ready zenoh ``config``, or
+    ``user_config_path`` / ``allow_remote``; ``credential_file``), what the hello names
+    (``software``, ``recording_id``) and how data is received (``rx``, ``poll_interval_s``,
+    ``spin_s``: links/transport.py). Each end's docstring says what each does."""
+
+    config: zenoh.Config | None = None
+    user_config_path: str | None = None
+    allow_remote: bool = False
+    credential_file: str | None = None
+    software: str = ""
+    recording_id: str = ""
+    rx: str = "queue"
+    poll_interval_s: float = DEFAULT_POLL_INTERVAL_S
+    spin_s: float = 0.0
+
+
 _zenoh_log_on = False
 
 

@@ -10,7 +10,7 @@ from typing import Callable
 import zenoh
 
 from links import wire
-from links.link import _CLOSED, DEFAULT_POLL_INTERVAL_S, _Link, _settings, put_bounded
+from links.link import _CLOSED, EndConfig, _Link, _settings, put_bounded
 from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, FswTelemetry, Hello, HelloStatus,
                             NozzleCommand, RefuseReason, Role, SensorFrame)
 from links.wire import Decoder, MsgType
@@ -18,25 +18,17 @@ from links.zenoh_config import make_config
 
 
 @dataclass(frozen=True)
-class PlantLinkConfig:
+class PlantLinkConfig(EndConfig):
     """How the plant's end opens and receives (``PlantLink``'s docstring says what each does)."""
 
     listen: str | list[str] | None = None
-    config: zenoh.Config | None = None
-    user_config_path: str | None = None
-    allow_remote: bool = False
-    credential_file: str | None = None
     software: str = "rtsim-plant"
-    recording_id: str = ""
     frame_period_ns: int = FRAME_PERIOD_NS
     command_delay_ns: int = COMMAND_DELAY_NS
     on_fsw_lost: Callable[[], None] | None = None
     on_fsw_alive: Callable[[], None] | None = None
     command_capacity: int = 256
     telemetry_capacity: int = 1024
-    rx: str = "queue"
-    poll_interval_s: float = DEFAULT_POLL_INTERVAL_S
-    spin_s: float = 0.0
 
 
 class PlantLink(_Link):
