@@ -27,6 +27,19 @@ ROOT = Path(__file__).resolve().parents[2]
 REL = 1e-6
 
 
+def _tee_to_files(tmp_path):
+    """A TeeStream whose file and live streams both write files (file.rrd, live.rrd), to be
+    read back."""
+    import rerun as rr
+
+    from links.rr_log import TeeStream
+    streams = []
+    for name in ("file", "live"):
+        r = rr.RecordingStream("rtsim", recording_id="tee")
+        r.set_sinks(rr.FileSink(str(tmp_path / f"{name}.rrd")))
+        streams.append(r)
+    return TeeStream(*streams)
+
 def _q_burnout_and_max_qalpha(path, t_bo):
     d = read_scalars(path, "/plant/aero")
     t_q, q = d["/plant/aero/q"]
@@ -291,14 +304,9 @@ def test_the_live_stream_carries_only_its_entities_and_the_file_every_one(tmp_pa
     import rerun as rr
 
     from links import rr_log
-    from links.rr_log import LIVE_EVERY, RowRecorder, TeeStream, group, send_rows
+    from links.rr_log import LIVE_EVERY, RowRecorder, group, send_rows
     monkeypatch.setattr(rr_log, "LIVE_ENTITIES", rr_log.live_set_of("/x/a"))
-    streams = []
-    for name in ("file", "live"):
-        r = rr.RecordingStream("rtsim", recording_id="tee")
-        r.set_sinks(rr.FileSink(str(tmp_path / f"{name}.rrd")))
-        streams.append(r)
-    tee = TeeStream(*streams)
+    tee = _tee_to_files(tmp_path)
     rows = RowRecorder(tee, (group("/x/a", ("a", 0)), group("/x/b", ("b", 1))), (0, 1),
                        flush_rows=7)
     for k in range(60):
@@ -369,15 +377,10 @@ def test_the_live_stream_gets_every_fifth_frame_and_the_file_every_frame(tmp_pat
     import rerun as rr
 
     from links import rr_log
-    from links.rr_log import LIVE_EVERY, RowRecorder, TeeStream, group
+    from links.rr_log import LIVE_EVERY, RowRecorder, group
     monkeypatch.setattr(rr_log, "LIVE_BLOCKS", live_blocks)
     monkeypatch.setattr(rr_log, "LIVE_ENTITIES", None)         # RTSIM_LIVE=all
-    streams = []
-    for name in ("file", "live"):
-        r = rr.RecordingStream("rtsim", recording_id="tee")
-        r.set_sinks(rr.FileSink(str(tmp_path / f"{name}.rrd")))
-        streams.append(r)
-    tee = TeeStream(*streams)
+    tee = _tee_to_files(tmp_path)
     rows = RowRecorder(tee, (group("/x/wide", ("a", 0), ("b", 1)),), (0, 1), flush_rows=7)
     for k in range(100):
         rows.add(k * FRAME_S, np.array([k, 2.0 * k]))
