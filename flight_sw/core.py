@@ -429,7 +429,7 @@ class FlightSoftware:
             vm.set_motor(fs, *mission.motor())
         init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
                                cfg.mass_flow == "midpoint",
-                               second_hypothesis=cfg.residual_hypothesis,
+                               residual_hypothesis=cfg.residual_hypothesis,
                                **(mission.drag_prior() if mission is not None else {}))
         init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)

@@ -130,10 +130,10 @@ LLR_SWITCH = 4.6
 def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
                     sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF,
                     sigma_kh: float = 0.0, sigma_shape: float = 0.0,
-                    tau_shape_s: float = TAU_SHAPE_S, second_hypothesis: bool = False) -> None:
+                    tau_shape_s: float = TAU_SHAPE_S, residual_hypothesis: bool = False) -> None:
     """The prior into the filter's slots of ``fs`` (state.DE_*): theta = (1, 0, 1, 0, 0), P
     diagonal; the shape residual's correlation over a steering cycle and its process noise.
-    Without a residual stated (``sigma_shape`` 0) and with ``second_hypothesis``, the second
+    Without a residual stated (``sigma_shape`` 0) and with ``residual_hypothesis``, the second
     filter (ALT_SIGMA_SHAPE over ALT_TAU_SHAPE_S) starts beside it (DE_ALT_*)."""
     vm.ensure_motor(fs)                         # the filter's F_nom(M): the motor flown
     _init_filter(fs, S.DE_THETA, S.DE_P, S.DE_PHI, S.DE_Q,
@@ -142,7 +142,7 @@ def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float 
     fs[S.DE_N_UPDATES] = fs[S.DE_N_MISFITS] = fs[S.DE_FELL_BACK] = fs[S.DE_N_RECENT] = 0.0
     fs[S.DE_FALLBACK_T] = math.nan
     fs[S.DE_RECENT:S.DE_RECENT + GATE_WINDOW] = 0.0
-    alt = second_hypothesis and sigma_shape == 0.0
+    alt = residual_hypothesis and sigma_shape == 0.0
     fs[S.DE_ALT_ON] = 1.0 if alt else 0.0
     _init_filter(fs, S.DE_ALT_THETA, S.DE_ALT_P, S.DE_ALT_PHI, S.DE_ALT_Q,
                  (sigma_kb, sigma_kg, sigma_kd, sigma_kh, ALT_SIGMA_SHAPE if alt else 0.0),
@@ -320,10 +320,10 @@ class DragScaleEstimator:
 
     def __init__(self, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
                  sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF,
-                 second_hypothesis: bool = False):
+                 residual_hypothesis: bool = False):
         self.fs = S.new_state()
         init_drag_state(self.fs, sigma_kb, sigma_kg, sigma_kd, sigma_z_lbf,
-                        second_hypothesis=second_hypothesis)
+                        residual_hypothesis=residual_hypothesis)
 
     def update(self, z_lbf: float, mass_slug: float, drag_lbf: float,
                t_s: float = math.nan) -> float:

@@ -12,6 +12,23 @@ from flight_sw.wind_dol import NO_WIND
 NOM = vm.NOMINAL_THRUST_TABLE
 
 
+def _synthetic(est, thrust_factor=lambda t, burned: 1.0, true_kd=1.0, noise=lambda: 0.0):
+    """400 steering cycles from 2 s past the thrust rise into ``est``: thrust the nominal
+    motor's times ``thrust_factor(t, fraction burned)``, a q-shaped drag hump ``true_kd`` x the
+    stored one, plus ``noise()`` lbf; the mass burned by that thrust. Returns the KD flown
+    after each cycle."""
+    m = float(NOM[1, 2]) - 1.0
+    kd = []
+    for k in range(400):
+        t = 2.0 + 0.1 * k
+        burned = (vm.M0_SLUG - m) / (vm.M0_SLUG - vm.MF_SLUG)
+        f = vm.thrust_at_mass(NOM, vm.ISP_S, m) * thrust_factor(t, burned)
+        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
+        kd.append(est.update(f - true_kd * drag + noise(), m, drag, t))
+        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+    return kd
+
+
 def test_option_default_adaptive_and_checked():
     assert FswConfig().drag_model == "adaptive"
     assert FswConfig.from_options({"fsw.drag_model": "fixed"}).drag_model == "fixed"
@@ -28,14 +45,7 @@ def test_pressure_fine_exact_at_30kft_and_close_to_ussa76():
 def test_filter_separates_drag_from_thrust_level_and_gradient():
     """Synthetic: thrust x1.04 with a 6 % gradient, true drag 0.95 x the stored one."""
     est = DragScaleEstimator()
-    m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0      # past the thrust rise
-    for k in range(400):
-        t = 2.0 + 0.1 * k
-        burned = (vm.M0_SLUG - m) / (vm.M0_SLUG - vm.MF_SLUG)
-        f = 1.04 * vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m) * (1 + 0.06 * burned)
-        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)           # a q-shaped hump
-        est.update(f - 0.95 * drag, m, drag)
-        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+    _synthetic(est, lambda t, burned: 1.04 * (1 + 0.06 * burned), true_kd=0.95)
     assert est.kd == pytest.approx(0.95, abs=0.003)
     assert est.theta[0] == pytest.approx(1.04, abs=0.003)
     assert est.n_misfits == 0 and est.fallback_t_s is None
@@ -46,17 +56,13 @@ def test_a_thrust_shape_the_model_cannot_fit_is_gated_then_the_stored_drag_is_fl
     cannot follow. Once the misfit persists the filter stops with KD = 1 (the stored drag)
     instead of reading the thrust's shape as drag; a level + gradient thrust, 3 sigma off the
     prior, is no misfit at all."""
-    est = DragScaleEstimator()
-    m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
-    kd = []
-    for k in range(400):
-        t = 2.0 + 0.1 * k
+    def sawtooth(t, burned):
         phase = ((t - 1.0) % 20.6) / 20.6
         tri = 4.0 * phase - 1.0 if phase < 0.5 else 3.0 - 4.0 * phase      # -1 .. 1 .. -1
-        f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m) * (1.0 + 0.04 * tri)
-        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
-        kd.append(est.update(f - drag, m, drag, t))
-        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+        return 1.0 + 0.04 * tri
+
+    est = DragScaleEstimator()
+    kd = _synthetic(est, sawtooth)
     assert est.fallback_t_s is not None and est.n_misfits > 5
     assert est.kd == 1.0 and kd[-1] == 1.0
     assert 2.0 < est.fallback_t_s < 30.0, est.fallback_t_s
@@ -74,13 +80,7 @@ def test_the_drag_factor_has_no_cliff():
     flown = {}
     for true_kd in (1.06, 1.08, 1.10, 1.12, 1.15, 1.25, 1.40):
         est = DragScaleEstimator()
-        m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
-        for k in range(400):
-            t = 2.0 + 0.1 * k
-            f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m)
-            drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
-            est.update(f - true_kd * drag, m, drag, t)
-            m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+        _synthetic(est, true_kd=true_kd)
         assert est.fallback_t_s is None, (true_kd, est.theta)
         flown[true_kd] = est.kd
     for true_kd in (1.06, 1.08, 1.10, 1.12, 1.15):
@@ -259,22 +259,21 @@ def test_a_forecast_without_thrust_ends():
     assert MAX_FORECAST_S > 2 * vm.NOMINAL_THRUST_TABLE[-1, 0]
 
 
-def _residual_flight(seed, second_hypothesis, sigma=0.01, true_kd=1.05):
+def _residual_flight(seed, residual_hypothesis, sigma=0.01, true_kd=1.05):
     """Synthetic: thrust with a Gauss-Markov residual of ``sigma`` over 10 s (the stress set's
     shape), drag ``true_kd`` x the stored one, 100 lbf of noise; the filter told nothing of the
     residual (no data load)."""
     rng = np.random.default_rng(seed)
-    est = DragScaleEstimator(second_hypothesis=second_hypothesis)
-    m = float(vm.NOMINAL_THRUST_TABLE[1, 2]) - 1.0
     phi = math.exp(-0.1 / 10.0)
     e = rng.normal(0.0, sigma)
-    for k in range(400):
-        t = 2.0 + 0.1 * k
+
+    def residual(t, burned):
+        nonlocal e
         e = phi * e + rng.normal(0.0, sigma * math.sqrt(1.0 - phi * phi))
-        f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m) * (1.0 + e)
-        drag = 12000.0 * math.exp(-((t - 28.0) / 9.0) ** 2)
-        est.update(f - true_kd * drag + rng.normal(0.0, 100.0), m, drag, t)
-        m -= f * 0.1 / (vm.ISP_S * vm.G_FPS2)
+        return 1.0 + e
+
+    est = DragScaleEstimator(residual_hypothesis=residual_hypothesis)
+    _synthetic(est, residual, true_kd, noise=lambda: rng.normal(0.0, 100.0))
     return est
 
 
