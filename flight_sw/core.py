@@ -47,12 +47,11 @@ from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
 from flight_sw.wind_dol import NO_WIND, air_relative, sounding_table, wind_at
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.jit import KERNEL
-from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEERING_DIVIDER,
-                            SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV, SV_NOZ_P, SV_NOZ_Y,
-                            ImuFrame, NavFrame, NozzleCommand, flatten_sensor)
+from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEER_PERIOD_S,
+                            STEERING_DIVIDER, SV_AID_MASS, SV_AID_THRUST, SV_DTH, SV_DV,
+                            SV_NOZ_P, SV_NOZ_Y, ImuFrame, NavFrame, NozzleCommand, flatten_sensor)
 
 T_CONTROL_S = FRAME_S                       # the control cycle is the link's frame
-T_STEER_S = STEERING_DIVIDER * FRAME_S       # 10 control cycles
 FLARE_CYCLES = 10           # a steering command change is parcelled over 10 control cycles
 
 PHASE_NAMES = S.PHASE_NAMES
@@ -256,7 +255,7 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
         if fs[S.SOUNDING] != 0.0:
             fs[S.AC_QA_NOW] = relief_limit(fs, wtab, cv[S.V_QBAR], alt, gamma)
             if fs[S.AC_FF_LEAD] > 0.0:
-                climb = speed * math.sin(gamma) * T_STEER_S
+                climb = speed * math.sin(gamma) * STEER_PERIOD_S
                 fs[S.AC_FF0], fs[S.AC_FF0 + 1] = wind_feedforward(fs, wtab, alt, speed, gamma)
                 fs[S.AC_FF1], fs[S.AC_FF1 + 1] = wind_feedforward(fs, wtab, alt + climb, speed,
                                                                   gamma)
@@ -266,7 +265,7 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
             fs[S.AC_QA_NOW] = relief_room(fs, min(fs[S.AC_DESIGN_SHEAR], shear_seen(fs, alt)),
                                           RELIEF_LAG_S, cv[S.V_QBAR], gamma)
         a_c = alpha_command_step(fs, cv, t, gamma_c, gamma_elev, speed, t_go, in_tailoff,
-                                 T_STEER_S)
+                                 STEER_PERIOD_S)
         fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
         fs[S.ALPHA_C_TARGET], fs[S.ALPHA_C_TARGET + 1] = a_c, 0.0
         fs[S.FLARE_K] = 0.0
@@ -427,7 +426,7 @@ class FlightSoftware:
         fs[S.SOUNDING] = 1.0 if sounding else 0.0
         if mission is not None:                 # the data load's motor (else the nominal one)
             vm.set_motor(fs, *mission.motor())
-        init_thrust_mass_state(fs, T_STEER_S, cfg.drag_model == "adaptive",
+        init_thrust_mass_state(fs, STEER_PERIOD_S, cfg.drag_model == "adaptive",
                                cfg.mass_flow == "midpoint",
                                residual_hypothesis=cfg.residual_hypothesis,
                                **(mission.drag_prior() if mission is not None else {}))

@@ -79,6 +79,7 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from links.jit import KERNEL
+from links.messages import STEER_PERIOD_S     # one measurement a steering cycle
 
 # Back-pressure for the drag estimator's force balance: P0 exp(-h / h's(h)), h's functionalized
 # vs altitude and exact (US 1976) at each breakpoint, as Eq. 4.4 does for density. The single
@@ -111,7 +112,6 @@ SIGMA_KD = 0.0373
 # reproducibility, flight_sw/mission.py); without one, the filter is level + gradient + drag
 # (their priors 0: the two states stay at 0 and take no part)
 TAU_SHAPE_S = 4.0
-STEER_PERIOD_S = 0.1         # one measurement a steering cycle
 SIGMA_Z_LBF = 300.0          # unexplained axial force per steering cycle (1 sigma)
 T_START_S = 2.0              # after the thrust rise (0-1 s) and the first second of flight
 GATE_NIS = 25.0              # a normalized innovation beyond 5 sigma is a misfit

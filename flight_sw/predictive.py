@@ -22,8 +22,8 @@ from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig
 from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
 from links.jit import KERNEL
+from links.messages import STEER_PERIOD_S
 
-STEER_PERIOD_S = 0.1
 LATE_Q_FRACTION = 0.80      # q this far below its maximum: past max q (fsw.nsteer_relieved)
 
 

@@ -59,12 +59,11 @@ from flight_sw.core import reference_for
 from flight_sw.launch import T_KICK_S
 from flight_sw.vehicle_estimate import estimate_vehicle
 from links.jit import KERNEL
-from links.messages import COMMAND_DELAY_NS, FRAME_S, STEERING_DIVIDER
+from links.messages import COMMAND_DELAY_NS, FRAME_S, STEER_PERIOD_S
 
 DESIGN_TIMES_S = (12.0, 24.0, 31.1, 42.5)
 T = FRAME_S                              # the control cycle: one link frame
 DELAY_S = COMMAND_DELAY_NS / 1e9         # a command acts 5 ms after its frame
-TS = STEERING_DIVIDER * FRAME_S          # the steering cycle
 WN, ZETA = 62.8, 0.5
 W_CROSS = 4.0
 GM_TARGET_DB = 6.0
@@ -141,7 +140,7 @@ def open_loop(veh, v: float, kc: float, steering: bool, w: np.ndarray = OMEGA,
     if steering:
         kp = k_prime_st(veh.qbar_psf, veh.cn_alpha, veh.ca, veh.thrust_lbf, veh.l_cp_ft,
                         veh.l_cg_ft, veh.mass_slug, v)
-        samp = ((1.0 - np.exp(-s * TS)) / (s * TS)) ** 2 * np.exp(-s * T)
+        samp = ((1.0 - np.exp(-s * STEER_PERIOD_S)) / (s * STEER_PERIOD_S)) ** 2 * np.exp(-s * T)
         fb = fb + kp * K_ST * (1.0 + K_INT / s) * samp * gamma * avg
     return kc * hold * act * (pi * fb + K_FB_S * q_est)
 

@@ -29,6 +29,7 @@ FRAME_PERIOD_NS = 10_000_000      # control cycle T = 10 ms: one frame (docs/ARC
 COMMAND_DELAY_NS = 5_000_000      # computational delay: command effective at t_k + 5 ms (Sec. 6.1)
 STEERING_DIVIDER = 10             # steering cycle Ts = 10 T = 100 ms
 FRAME_S = FRAME_PERIOD_NS / 1e9   # the frame period in seconds, for sim-time arithmetic
+STEER_PERIOD_S = STEERING_DIVIDER * FRAME_S   # the steering cycle, s (0.1)
 
 
 def frame_time_s(k: int) -> float:

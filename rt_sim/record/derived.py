@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from links.messages import FRAME_S, STEERING_DIVIDER
+from links.messages import FRAME_S, STEER_PERIOD_S, STEERING_DIVIDER
 from links.rr_log import declare_series, frames_of, ns_of, send_rows
 from rt_sim.plant import kernel as P
 from rt_sim.record.entities import ERROR_GROUP
@@ -28,7 +28,7 @@ def estimate_errors(fsw_t_s: np.ndarray, thrust_est: np.ndarray, mass_est: np.nd
     frame = np.round(fsw_t_s / FRAME_S).astype(np.int64)
     win = (frame % STEERING_DIVIDER == 0) & (fsw_t_s > t_start_s) & (fsw_t_s < t_tailoff_s)
     t_w = fsw_t_s[win]
-    f_true = np.interp(t_w - 0.5 * STEERING_DIVIDER * FRAME_S, truth_t_s, truth[:, P.T_FVAC])
+    f_true = np.interp(t_w - 0.5 * STEER_PERIOD_S, truth_t_s, truth[:, P.T_FVAC])
     m_true = np.interp(t_w, truth_t_s, truth[:, P.T_MASS])
     return (t_w, 100.0 * (thrust_est[win] - f_true) / f_true,
             100.0 * (mass_est[win] - m_true) / m_true)

@@ -50,7 +50,7 @@ def fsw_params_text(scenario) -> str:
     cfg = FswConfig.from_options(scenario.values)
     lines = [f"{k} = {v!r}" for k, v in asdict(cfg).items()]
     lines += ["", "# fixed by the flight software",
-              f"control_period_s = {core.T_CONTROL_S}", f"steering_period_s = {core.T_STEER_S}",
+              f"control_period_s = {core.T_CONTROL_S}", f"steering_period_s = {core.STEER_PERIOD_S}",
               f"flare_cycles = {core.FLARE_CYCLES}", f"kick_end_s = {core.T_KICK_S}"]
     return "\n".join(lines) + "\n"
 

@@ -42,9 +42,8 @@ from statistics import NormalDist
 import numpy as np
 
 from flight_sw.alpha_command import T_GO_ZERO_S
-from links.messages import FRAME_S, STEERING_DIVIDER
-
-STEER_PERIOD_S = STEERING_DIVIDER * FRAME_S
+from flight_sw.drag_estimator import SIGMA_KD
+from links.messages import STEER_PERIOD_S, STEERING_DIVIDER
 
 
 @dataclass(frozen=True)
@@ -75,7 +74,7 @@ class DispersionCase:
     limit_psf: float                  # its failure criterion on Q_err
 
 
-KD_TERM = Term("drag factor KD", 0.0373,
+KD_TERM = Term("drag factor KD", SIGMA_KD,
                "truth CA 10 % and stored CA 5 % (3 sigma), root sum of squares", None)
 PRESSURE_TERM = Term("stored pressure", 0.0167, "5 % 3 sigma",
                      ("fsw.pressure_scale=1.05", "fsw.pressure_scale=0.95"))
