@@ -60,7 +60,7 @@ A motor the load does not describe (fsw.residual_hypothesis, off by default: doc
 Without a residual stated, a second filter may run beside the first on the same measurements,
 modelling a residual of ALT_SIGMA_SHAPE over ALT_TAU_SHAPE_S (the "few percent" of a motor
 not characterised); the log likelihood ratio of the two is summed, and the second is flown
-(``flown``) once it passes LLR_SWITCH. The first filter keeps running and its model check
+(``flown_value``, faded in over SWITCH_FADE_S) once it passes LLR_SWITCH. The first filter keeps running and its model check
 stays the gate. On a motor the first model fits the ratio only falls, and nothing changes.
 
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
@@ -125,6 +125,7 @@ MAX_MISFITS = 5              # ... with more misfits than this: the model does n
 ALT_SIGMA_SHAPE = 0.01
 ALT_TAU_SHAPE_S = 10.0
 LLR_SWITCH = 4.6
+SWITCH_FADE_S = 2.0
 
 
 def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
@@ -149,6 +150,7 @@ def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float 
                  ALT_TAU_SHAPE_S)
     fs[S.DE_LLR] = 0.0
     fs[S.DE_SWITCH_T] = math.nan
+    fs[S.DE_ALT_W] = 0.0
 
 
 def _init_filter(fs, theta, p, phi_slot, q_slot, sigmas, tau_shape_s) -> None:
@@ -167,7 +169,7 @@ def drag_kd(fs):
     stored drag) by KD_IMPLAUSIBLE (``drag_trust``); 1 once the model check found a misfit."""
     if fs[S.DE_FELL_BACK] != 0.0:
         return 1.0
-    kd = fs[flown(fs) + 2]
+    kd = flown_value(fs, 2)
     d = abs(kd - 1.0)
     if d <= KD_PLAUSIBLE:
         return kd
@@ -183,7 +185,7 @@ def drag_kg(fs):
     not to fit, or before the first measurement."""
     if fs[S.DE_FELL_BACK] != 0.0 or fs[S.DE_N_UPDATES] == 0.0:
         return 0.0
-    return fs[flown(fs) + 1] * drag_trust(fs)
+    return flown_value(fs, 1) * drag_trust(fs)
 
 
 
@@ -196,7 +198,7 @@ def drag_trust(fs):
     ratio in step, without a jump); 0 once the model check found a misfit."""
     if fs[S.DE_FELL_BACK] != 0.0:
         return 0.0
-    d = abs(fs[flown(fs) + 2] - 1.0)
+    d = abs(flown_value(fs, 2) - 1.0)
     return min(1.0, max(0.0, (KD_IMPLAUSIBLE - d) / (KD_IMPLAUSIBLE - KD_PLAUSIBLE)))
 
 
@@ -225,6 +227,8 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
             fs[S.DE_LLR] += _log_likelihood(innov2, s2) - _log_likelihood(innov, s)
             if fs[S.DE_LLR] > LLR_SWITCH:
                 fs[S.DE_SWITCH_T] = t_s
+        else:
+            fs[S.DE_ALT_W] = min(1.0, (t_s - fs[S.DE_SWITCH_T]) / SWITCH_FADE_S)
     # the model check stays the first filter's: a thrust of another shape than level +
     # gradient (the sawtooth) falls back to the stored drag whichever filter is flown
     if _gate(fs, innov, s, t_s):
@@ -235,9 +239,15 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
 
 
 @njit(**KERNEL)
-def flown(fs):
-    """The first slot of the estimate flown: the first filter's, or the second's once taken."""
-    return S.DE_THETA if math.isnan(fs[S.DE_SWITCH_T]) else S.DE_ALT_THETA
+def flown_value(fs, i):
+    """Parameter ``i`` of the estimate flown: the first filter's, fading over SWITCH_FADE_S to
+    the second's once that is taken (a step in KD or KG would step the kick's target and the
+    path: stress run 139 lost control after one at 11.7 s)."""
+    a = fs[S.DE_THETA + i]
+    w = fs[S.DE_ALT_W]
+    if w == 0.0:
+        return a
+    return a + w * (fs[S.DE_ALT_THETA + i] - a)
 
 
 @njit(**KERNEL)
@@ -331,8 +341,7 @@ class DragScaleEstimator:
 
     @property
     def theta(self) -> list[float]:
-        first = int(flown(self.fs))
-        return self.fs[first:first + S.DE_N].tolist()
+        return [float(flown_value(self.fs, i)) for i in range(S.DE_N)]
 
     @property
     def kd(self) -> float:
@@ -344,7 +353,7 @@ class DragScaleEstimator:
 
     @property
     def kd_sigma(self) -> float:
-        p = S.DE_P if int(flown(self.fs)) == S.DE_THETA else S.DE_ALT_P
+        p = S.DE_P if self.fs[S.DE_ALT_W] == 0.0 else S.DE_ALT_P
         return math.sqrt(self.fs[p + 2 * S.DE_N + 2])
 
     @property

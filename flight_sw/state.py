@@ -107,6 +107,7 @@ DE_ALT_PHI = _block(1)
 DE_ALT_Q = _block(1)
 DE_LLR = _block(1)        # ln L(second) - ln L(first), summed over the measurements
 DE_SWITCH_T = _block(1)   # s
+DE_ALT_W = _block(1)      # how far the estimate flown has faded over to the second's, 0 to 1
 # predictive: configuration (Sec. 3.3, fsw.*), then state; GAMMA_P above is gamma_p
 PS_NSTEER = _block(1)
 PS_NSTEER_LATE = _block(1)  # ... once q has passed its maximum (fsw.nsteer_relieved)

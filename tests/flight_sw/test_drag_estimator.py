@@ -297,3 +297,17 @@ def test_without_a_residual_the_second_hypothesis_is_never_taken():
         on, off = _residual_flight(seed, True, sigma=0.0), _residual_flight(seed, False, sigma=0.0)
         assert on.switch_t_s is None
         assert on.kd == off.kd and on.kd == pytest.approx(1.05, abs=0.005)
+
+
+def test_taking_the_second_hypothesis_fades_in_and_keeps_control():
+    """The stress set's run 139 (no data load, a 1 % / 10 s thrust shape) takes the second
+    hypothesis at 11.7 s, just before the kick ends. Flown at once, its KD and KG stepped the
+    kick's target and control was lost (Q_err +1,095 psf, 186,000 deg psf); faded in over
+    SWITCH_FADE_S, the flight stays in hand."""
+    from rt_sim.run.flight import fly_batch
+    from rt_sim.studies.dispersions import default_dispersions_path, load_dispersions
+    from rt_sim.studies.draws import mc_scenario
+    dset = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
+    s = fly_batch(mc_scenario("nominal", 11, 139, dset, ["fsw.residual_hypothesis=true"],
+                              None)).summary
+    assert abs(s.q_err_psf) < 60.0 and s.max_qalpha_deg_psf < 15_000.0, s
