@@ -2,7 +2,8 @@
 (software rendering, a 1600 x 1000 window) at 10, 20, 30 and 40 s of a realtime nominal
 flight with ``--viewer web``.
 
-    .venv/bin/python -m bench.live_viewer_latency OUT_DIR [--viewport WxH] [--set KEY=VALUE ...]
+    .venv/bin/python -m bench.live_viewer_latency OUT_DIR [--viewport WxH] [--at 10,20,...]
+        [--late-open] [rtsim fly options: --viewer-wait S, --set KEY=VALUE ...]
 
 RTSIM_LIVE_EVERY / RTSIM_LIVE_BLOCKS in the environment set what the live stream gets
 (links/rr_log.py).
@@ -19,9 +20,16 @@ Beside each reading: the figure read from the top bar by ``tesseract`` when it i
 arriving is a latency under 1 s), the frames the viewer has drawn so far (it takes in new data
 in its frames, at most about 10 ms of it per frame) and the page's main-thread busy time
 (Chrome's TaskDuration), and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
-``end``: 0.3 s before the flight's last frame). The page is opened once the flight has
-started; ``--open-at-url`` opens it as soon as rtsim prints its URL, before the clock starts,
-as a user who opens it at once would (the page's first seconds then overlap the start-up).
+``end``: 0.3 s before the flight's last frame). The page is opened as soon as rtsim prints
+its URL, as a user would: rtsim holds the clock until it has connected and settled
+(``--viewer-wait``, ``--viewer-settle``; pass ``--viewer-wait 0`` to fly at once).
+``--late-open`` opens it only once the flight has started (with ``--viewer-wait 0``: a page
+opened mid-flight).
+
+Every wait here is playwright's own (``pause``): the loopback guard (``ctx.route``) is
+answered in this process, so while it sat in ``time.sleep`` the page's requests, its gRPC
+data among them, waited too. That held the page off its data until the first reading, and
+was most of the 10 s reading's 5-80 s latency before this was found.
 """
 from __future__ import annotations
 
@@ -80,16 +88,26 @@ VIEWPORT = {"width": 1600, "height": 1000}
 HOST = "127.0.0.1"
 
 
+def pause(page=None, ms: int = 50) -> None:
+    """Wait ``ms``; with a page, in playwright's own wait, which keeps its events flowing.
+    The loopback guard (``ctx.route``) is answered in this process: while it sleeps in
+    ``time.sleep`` no request of the page gets through, the viewer's gRPC data among them."""
+    if page is None:
+        time.sleep(ms / 1000.0)
+    else:
+        page.wait_for_timeout(ms)
+
+
 def main(argv: list[str]) -> int:
     out = Path(argv[0])
     out.mkdir(parents=True, exist_ok=True)
     extra = argv[1:]
     viewport = dict(VIEWPORT)
     read_at = READ_AT
-    open_at_url = False
-    while extra[:1] in (["--viewport"], ["--at"], ["--open-at-url"]):
-        if extra[0] == "--open-at-url":
-            open_at_url, extra = True, extra[1:]
+    open_at_url = True
+    while extra[:1] in (["--viewport"], ["--at"], ["--late-open"]):
+        if extra[0] == "--late-open":
+            open_at_url, extra = False, extra[1:]
             continue
         if extra[0] == "--viewport":
             w, h = extra[1].split("x")
@@ -112,14 +130,14 @@ def main(argv: list[str]) -> int:
     threading.Thread(target=lambda: [lines.append((time.monotonic(), ln.rstrip()))
                                      for ln in p.stdout], daemon=True).start()
 
-    def wait(pattern, timeout_s=240.0):
+    def wait(pattern, timeout_s=240.0, page=None):
         t_end = time.monotonic() + timeout_s
         while time.monotonic() < t_end:
             for t, x in list(lines):
                 m = re.search(pattern, x)
                 if m:
                     return t, m
-            time.sleep(0.05)
+            pause(page)
         raise SystemExit(f"no {pattern!r}:\n" + "\n".join(x for _t, x in lines))
     import playwright.sync_api as pw
     from PIL import Image
@@ -141,10 +159,10 @@ def main(argv: list[str]) -> int:
             page.goto(m.group(1), wait_until="load", timeout=60_000)
             page.wait_for_function("() => !!window._handle", timeout=90_000)
             if open_at_url:
-                t_start, _ = wait(r"flight started")
+                t_start, _ = wait(r"flight started", page=page)
             for label, t_read in zip(read_at, at_s):
                 while time.monotonic() - t_start - START_LEAD_S < t_read:
-                    time.sleep(0.05)
+                    pause(page)
                 plant_t = time.monotonic() - t_start - START_LEAD_S
                 raw = page.evaluate(STATE_JS)
                 r = None if raw is None else sim_time_range(bytes(raw))

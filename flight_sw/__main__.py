@@ -66,8 +66,9 @@ def parse_args(argv):
                     metavar="PATH", help="the run's credential (a 0600 'user:password' file; "
                     f"rtsim hands its path over as {CREDENTIAL_ENV})")
     ap.add_argument("--allow-remote", action="store_true")
-    ap.add_argument("--hello-timeout", type=float, default=30.0,
-                    help="how long to keep resending HELLO until the plant answers, s")
+    ap.add_argument("--hello-timeout", type=float, default=90.0,
+                    help="how long to keep resending HELLO until the plant answers, s (the "
+                         "plant may be compiling, or holding its clock for a live viewer)")
     ap.add_argument("--silence-timeout", type=float, default=None,
                     help="give up when no sensor frame came for this long once the run has "
                          f"begun, s (default {SILENCE_REALTIME_S} with --realtime, else "

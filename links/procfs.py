@@ -49,3 +49,39 @@ def threads(pid: int) -> list[int]:
         except OSError:
             pass
     return out
+
+
+def inodes_connected_to(port: int) -> set[str]:
+    """Socket inodes of ESTABLISHED TCP connections (this network namespace) whose remote end
+    is local port ``port``: the client side of every connection to a listener on it."""
+    out = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            with open(table, encoding="ascii") as fh:
+                rows = fh.read().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            f = row.split()
+            if len(f) > 9 and f[3] == "01" and int(f[2].rsplit(":", 1)[1], 16) == port:
+                out.add(f[9])
+    return out
+
+
+def socket_inodes(pids) -> set[str]:
+    """The inodes of the sockets that processes ``pids`` hold open (those we may read)."""
+    import os
+    out = set()
+    for p in pids:
+        try:
+            fds = os.listdir(f"/proc/{p}/fd")
+        except OSError:
+            continue
+        for fd in fds:
+            try:
+                target = os.readlink(f"/proc/{p}/fd/{fd}")
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                out.add(target[8:-1])
+    return out

@@ -23,7 +23,7 @@ from rt_sim.cli import regress as cli_regress
 from rt_sim.api import fly_scenario, scenario_of
 from rt_sim.run.flight import compile_kernels
 from rt_sim.run.fsw_process import StartFault
-from rt_sim.run.options import MODES, FlyOptions
+from rt_sim.run.options import MODES, VIEWER_SETTLE_S, VIEWER_WAIT_S, FlyOptions
 from rt_sim.outcome import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, exit_status
 from rt_sim.record.summary_text import format_summary
 from rt_sim.scenario import builtin_names, load_scenario
@@ -156,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--viewer", choices=("spawn", "web", "none"), default=None,
                      help="live viewer: native (web without a display), web on 127.0.0.1, or none "
                           "(default: spawn from a terminal, none otherwise)")
+    fly.add_argument("--viewer-wait", dest="viewer_wait_s", type=float, default=VIEWER_WAIT_S,
+                     metavar="S", help="with a live viewer, hold the clock up to S s for one to "
+                     f"connect (default {VIEWER_WAIT_S:g}; 0: start at once)")
+    fly.add_argument("--viewer-settle", dest="viewer_settle_s", type=float,
+                     default=VIEWER_SETTLE_S, metavar="S",
+                     help="then S s more for a web page to take in the start-up before frame 0 "
+                          f"(default {VIEWER_SETTLE_S:g})")
     fly.add_argument("--mission", metavar="PATH",
                      help="hand the flight software this mission data load (docs/MISSION.md: "
                           "weighed masses, the lot's Isp and burn rate or trace, the day's "

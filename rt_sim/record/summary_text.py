@@ -63,6 +63,8 @@ def format_summary(summary: Mapping) -> str:
     for key in ("late_arrivals", "late_commands", "frames"):
         if key in summary:
             lines.append(f"{key.replace('_', ' '):<30} {_cell('{}', summary[key]):>12}")
+    if summary.get("viewer_start"):
+        lines.append(f"{'viewer':<30} {summary['viewer_start']}")
     fsw_sched = summary.get("fsw_scheduling")
     if fsw_sched and fsw_sched != summary.get("scheduling"):
         lines.append(f"{'fsw scheduling':<30} {fsw_sched}")

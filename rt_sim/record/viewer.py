@@ -33,6 +33,7 @@ import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from links.procfs import inodes_connected_to, socket_inodes
 from links.zenoh_config import free_loopback_port
 from rt_sim.record.binary import child_env, rerun_binary
 
@@ -160,6 +161,46 @@ class Viewer:
 
     def alive(self) -> bool:
         return self.proc.poll() is None
+
+    def watchers(self, own_pids) -> int:
+        """Connections to the data port from processes other than ``own_pids`` (rtsim and the
+        flight software it started, whose recorders stream here): the viewers watching."""
+        return len(inodes_connected_to(self.grpc_port) - socket_inodes(own_pids))
+
+    def hold_for_watcher(self, wait_s: float, settle_s: float, own_pids,
+                         announce=None) -> str | None:
+        """Before the clock starts: wait up to ``wait_s`` for a viewer to connect (a page
+        opened on ``web_url``; the native viewer connects by itself), then ``settle_s`` more
+        for a web page to take in the start-up data, so it is drawing by frame 0.
+
+        Why: a software-rendered page spends its first seconds of data compiling and laying
+        out (bench/live_viewer_latency.py); flown at once, those seconds are the flight's
+        first ones, and the page trails by 2-5 s at 10 s of flight. Returns what happened, for
+        the summary (None: no wait asked). Ctrl-C ends the wait as it ends a flight."""
+        if wait_s <= 0:
+            return None
+        say = announce or (lambda line: print(line, flush=True))
+        if self.mode != "web":
+            settle_s = 0.0          # the native viewer is drawing once it has connected
+        say(f"rtsim: the clock starts once a viewer has connected (up to {wait_s:g} s"
+            + (f", then {settle_s:g} s for the page to take in the start-up" if settle_s > 0 else "")
+            + "; --viewer-wait 0: at once)")
+        t0 = time.monotonic()
+        while self.watchers(own_pids) == 0:
+            if time.monotonic() - t0 >= wait_s or not self.alive():
+                say(f"rtsim: no viewer connected within {wait_s:g} s: flying without one "
+                    "(the recording keeps every frame)")
+                return f"none connected within {wait_s:g} s"
+            time.sleep(0.1)
+        seen_s = time.monotonic() - t0
+        if settle_s > 0:
+            say(f"rtsim: viewer connected after {seen_s:.1f} s; the clock starts in "
+                f"{settle_s:g} s")
+            time.sleep(settle_s)
+        else:
+            say(f"rtsim: viewer connected after {seen_s:.1f} s")
+        return (f"connected after {seen_s:.1f} s, clock held {settle_s:g} s more"
+                if settle_s > 0 else f"connected after {seen_s:.1f} s")
 
     def describe(self) -> str:
         if self.mode == "web":

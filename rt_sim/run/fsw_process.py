@@ -22,7 +22,7 @@ from flight_sw.options import format_assignment
 from flight_sw.mission import MISSION_ENV
 from links.auth import CREDENTIAL_ENV
 from links.messages import FRAME_S
-from links.procfs import descendants
+from links.procfs import descendants, inodes_connected_to, socket_inodes
 from links.transport import PlantLink
 from links.zenoh_config import is_loopback_endpoint, tcp_address
 from rt_sim.scenario import Scenario
@@ -36,44 +36,13 @@ class StartFault(RuntimeError):
     """A fault before frame 0 (the run never started): one line, exit status 3."""
 
 
-def _inodes_connected_to(port: int) -> set[str]:
-    """Socket inodes of ESTABLISHED TCP connections (this network namespace) whose remote end
-    is local port ``port``: the client side of every connection to the plant's listener."""
-    out = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            with open(table, encoding="ascii") as fh:
-                rows = fh.read().splitlines()[1:]
-        except OSError:
-            continue
-        for row in rows:
-            f = row.split()
-            if len(f) > 9 and f[3] == "01" and int(f[2].rsplit(":", 1)[1], 16) == port:
-                out.add(f[9])
-    return out
-
-
 def holds_connection(pid: int, port: int) -> bool | None:
     """Does process ``pid`` (or a descendant) hold a TCP connection to local port ``port``?
     None where this cannot be told (no /proc)."""
     if not os.path.isdir("/proc/self/fd"):
         return None
-    inodes = _inodes_connected_to(port)
-    if not inodes:
-        return False
-    for p in descendants(pid):
-        try:
-            fds = os.listdir(f"/proc/{p}/fd")
-        except OSError:
-            continue
-        for fd in fds:
-            try:
-                target = os.readlink(f"/proc/{p}/fd/{fd}")
-            except OSError:
-                continue
-            if target.startswith("socket:[") and target[8:-1] in inodes:
-                return True
-    return False
+    inodes = inodes_connected_to(port)
+    return bool(inodes) and bool(inodes & socket_inodes(descendants(pid)))
 
 
 def _loopback_port(endpoint: str) -> int | None:

@@ -19,6 +19,7 @@ a ``RecorderSink`` that opens the live recorder (rt_sim/api.py gives rt_sim/reco
 from __future__ import annotations
 
 import gc
+import os
 import shlex
 import math
 import threading
@@ -34,6 +35,7 @@ from flight_sw.mission import Mission
 from links import realtime
 from links.auth import CREDENTIAL_ENV, RunCredential, remove_stale_credentials
 from links.messages import FRAME_PERIOD_NS, EndReason, frame_time_s
+from links.procfs import descendants
 from links.transport import PlantLink, PlantLinkConfig
 from links.wire import Decoder, MsgType
 from links.zenoh_config import (DEFAULT_ENDPOINT, check_endpoints, describe, file_sets,
@@ -103,8 +105,10 @@ class LinkedSession:
     def __init__(self, scn: Scenario, wiring: Wiring, opts: LinkOptions, *,
                  software: str = PLANT_SOFTWARE, mission: Mission | None = None,
                  sink: RecorderSink | None = None, grace_s: float = 5.0,
-                 run_id_prefix: str = "r"):
+                 run_id_prefix: str = "r", viewer_hold: tuple[float, float] = (0.0, 0.0)):
         self.scn, self.wiring, self.opts = scn, wiring, opts
+        self.viewer_hold = viewer_hold      # (wait, settle) s: Viewer.hold_for_watcher
+        self.viewer_start: str | None = None
         self.software, self.mission, self.sink, self.grace_s = software, mission, sink, grace_s
         self.run_id = opts.run_id or f"{run_id_prefix}{uuid.uuid4().hex[:10]}"
         self.recording_id = str(uuid.uuid4())
@@ -137,13 +141,14 @@ class LinkedSession:
         recorder (and its viewer); the endpoint and the credential; the flight-software
         process (it compiles its kernels and opens its recorder, then connects and says
         hello); ``while_fsw_starts`` (the plant's own kernels, compiling meanwhile on the
-        other core); then the plant listens and answers the hello (the flight software's
-        connection attempts retry until it does)."""
+        other core); a live viewer's hold (``viewer_hold``); then the plant listens and
+        answers the hello (the flight software's connection attempts retry until it does)."""
         self.open_recorder()
         self.choose_endpoint()
         self.start_fsw()
         if while_fsw_starts is not None:
             while_fsw_starts()
+        self.hold_for_viewer()
         self.open_link()
         self.handshake()
 
@@ -193,6 +198,15 @@ class LinkedSession:
         self.proc = start_fsw(self.argv, self.opts.fsw, self.run_id, self.endpoint,
                               self.recording_id, self.wiring.name, self.credential_path,
                               self.mission_file)
+
+    def hold_for_viewer(self) -> None:
+        """With a live viewer, the clock waits for one to connect and settle (rt_sim/record/
+        viewer.py ``hold_for_watcher``); the recorders of rtsim and of the flight software it
+        started stream to the same port, and are not counted."""
+        if self.viewer is None:
+            return
+        own = {os.getpid()} | (descendants(self.proc.pid) if self.proc is not None else set())
+        self.viewer_start = self.viewer.hold_for_watcher(*self.viewer_hold, own_pids=own)
 
     def open_link(self) -> None:
         """Listen, once the plant is ready: its hello answers mean "frame 0 follows"."""
@@ -314,7 +328,8 @@ def fly_linked(scn: Scenario, opts: FlyOptions, wiring: Wiring,
     wall0 = time.perf_counter()
     model = build_truth_model(scn)
     with linked_session(scn, wiring, opts.link, lambda: warm_up_kernels(scn, model),
-                        mission=mission_for(scn, model, opts.mission), sink=sink) as run:
+                        mission=mission_for(scn, model, opts.mission), sink=sink,
+                        viewer_hold=(opts.viewer_wait_s, opts.viewer_settle_s)) as run:
         startup_s = time.perf_counter() - wall0
         paced = wiring.paced
         scheduling = realtime.elevate() if paced else "normal"
@@ -380,6 +395,7 @@ def _link_summary(rec: FlightRecord, run: LinkedSession, port: LinkPort, res,
         s.steering = "external"
         s.fsw = run.opts.fsw
     s.startup_s = startup_s
+    s.viewer_start = run.viewer_start
     s.scheduling = scheduling
     s.recording_id = run.recording_id
     for reason, count in port.seq_drops.items():

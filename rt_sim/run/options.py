@@ -2,7 +2,14 @@
 Python API, rt_sim/api.py): ``FlyOptions``, and its linked half, ``LinkOptions``."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
+
+# A live viewer holds a linked flight's clock (``--viewer-wait``, ``--viewer-settle``): up to
+# this long for one to connect, then this long for a web page to take in the start-up data
+# (docs/performance.md "The live viewer" has the measurements behind the 8 s).
+VIEWER_WAIT_S = 30.0
+VIEWER_SETTLE_S = 8.0
 
 # the modes of `rtsim fly --mode`, each with what it does (its --help)
 MODES: dict[str, str] = {
@@ -40,11 +47,19 @@ class FlyOptions(LinkOptions):
     record: str | None = None            # recording path (None: recordings/<time>-...)
     no_record: bool = False              # no recording and no viewer
     viewer: str | None = None            # spawn | web | none (None: by terminal)
+    # a live viewer holds the clock: up to viewer_wait_s for one to connect, then
+    # viewer_settle_s for a web page to take in the start-up (rt_sim/record/viewer.py)
+    viewer_wait_s: float = VIEWER_WAIT_S
+    viewer_settle_s: float = VIEWER_SETTLE_S
     mission: str | None = None           # the user's mission data load (docs/MISSION.md)
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f"--mode {self.mode}: expected one of {', '.join(MODES)}")
+        for flag, value in (("--viewer-wait", self.viewer_wait_s),
+                            ("--viewer-settle", self.viewer_settle_s)):
+            if not (math.isfinite(value) and 0.0 <= value <= 3600.0):
+                raise ValueError(f"{flag} {value:g}: expected 0-3600 s")
 
     @property
     def link(self) -> LinkOptions:

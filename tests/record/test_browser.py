@@ -103,7 +103,7 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path, playwright):
                 t_end = time.monotonic() + WAIT_S
                 counts = None
                 while time.monotonic() < t_end:
-                    time.sleep(3.0)
+                    page.wait_for_timeout(3000)     # playwright's wait: the guard answers
                     png = page.screenshot()
                     counts = colour_cells(png)
                     # every view of the grid shows lines
@@ -294,11 +294,18 @@ def live_flight(playwright, tmp_path_factory):
     samples: list[tuple[float, float]] = []
     try:
         t_url, m = _wait_line(p, lines, r"web viewer: (http://127\.0\.0\.1:\d+/\?url=\S+)", 180)
-        t_start, _ = _wait_line(p, lines, r"flight started", 180)
-        assert t_url < t_start, "the URL must be printed before the flight starts"
-        browser = Browser(playwright, LIVE_VIEWPORT)
+        browser = Browser(playwright, LIVE_VIEWPORT)      # at once, as a user would
         browser.open(m.group(1))
-        t_open = time.monotonic() - t_start - START_LEAD_S
+        t_open = time.monotonic()
+        # the clock waits for the page (--viewer-wait): playwright's wait keeps the page's
+        # requests flowing through the loopback guard, which answers in this process
+        while not any("flight started" in x for _t, x in lines) and p.poll() is None \
+                and time.monotonic() - t_url < 180:
+            browser.page.wait_for_timeout(100)
+        t_start, _ = _wait_line(p, lines, r"flight started", 1)
+        t_seen, _ = _wait_line(p, lines, r"^rtsim: viewer connected after", 1)
+        assert t_url < t_seen < t_start, "the flight starts once the page has connected"
+        t_open -= t_start + START_LEAD_S
         while not any(x.startswith("recording: ") for _t, x in lines):
             now = time.monotonic()
             plant_t = now - t_start - START_LEAD_S
@@ -310,7 +317,7 @@ def live_flight(playwright, tmp_path_factory):
                 samples.append((plant_t, r[1]))
                 if len(samples) == 30:                 # mid-flight: what the user sees live
                     browser.page.screenshot(path=str(rrd.parent / "live.png"))
-            time.sleep(0.5)
+            browser.page.wait_for_timeout(500)    # (not time.sleep: the guard answers here)
         outside = list(browser.outside)
     finally:
         if browser is not None:
@@ -373,7 +380,7 @@ def test_finished_realtime_recording_loads_whole_in_rtsim_view(live_flight, play
                 t_first = now
             if r is not None and r[1] >= end - 1e-6:
                 break
-            time.sleep(0.2)
+            browser.page.wait_for_timeout(200)
         assert t_first is not None, "the viewer never reported a sim_time range"
         took = now - t_first
         print(f"rtsim view: {n_chunks} chunks; whole range (0-{end:.2f} s) {took:.1f} s after "
@@ -405,7 +412,7 @@ def test_compare_opens_both_flights_on_every_view(flight, tmp_path, playwright):
         browser.open(m.group(1))
         t_end = time.monotonic() + WAIT_S
         while time.monotonic() < t_end:
-            time.sleep(3.0)
+            browser.page.wait_for_timeout(3000)
             png = browser.page.screenshot()
             runs = [colour_cells(png, palette=RUN_PALETTES[i][:3]) for i in (0, 1)]
             both = np.minimum(*runs)

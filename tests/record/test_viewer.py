@@ -270,7 +270,7 @@ def test_linked_flight_serves_the_viewer_before_the_clock_starts(tmp_path):
     """With ``--fsw external`` the plant waits for a flight software that never comes: the
     clock has not started, yet the URL is out and both the page and the data endpoint
     answer. SIGTERM then ends rtsim and its viewer."""
-    p, out = _fly(["--mode", "realtime", "--viewer", "web", "--fsw", "external",
+    p, out = _fly(["--mode", "realtime", "--viewer", "web", "--viewer-wait", "0", "--fsw", "external",
                    "--record", str(tmp_path / "never.rrd")])
     pids: list[int] = []
     try:
@@ -294,17 +294,53 @@ def test_linked_flight_serves_the_viewer_before_the_clock_starts(tmp_path):
         _end(p, pids)
 
 
+def test_the_clock_waits_for_a_viewer_to_connect_and_settle(tmp_path):
+    """``--viewer web``: frame 0 waits until a viewer holds a connection to the data port,
+    then ``--viewer-settle`` more. rtsim's own recorders stream to that port too, and must
+    not count: 2 s after the wait is announced, with only they connected, no flight; once a
+    client (here a plain TCP connection, as a page's gRPC-web stream is) connects, it flies,
+    and its summary says when the viewer came."""
+    import socket
+    p, out = _fly(["--mode", "lockstep", "--viewer", "web", "--viewer-settle", "0.5",
+                   "--set", "run.stop_s=0.5", "--record", str(tmp_path / "held.rrd")])
+    pids: list[int] = []
+    try:
+        m = out.wait_for(URL_LINE, 120)
+        grpc_port = int(re.search(r"127\.0\.0\.1%3A(\d+)%2Fproxy", m.group(1)).group(1))
+        out.wait_for(r"^rtsim: the clock starts once a viewer has connected \(up to 30 s, "
+                     r"then 0\.5 s", 120)
+        pids = _rerun_pids(p.pid)
+        time.sleep(2.0)
+        assert "flight started" not in out.text(), out.text()
+        with socket.create_connection(("127.0.0.1", grpc_port), timeout=5):
+            t_connect = time.monotonic()
+            out.wait_for(r"^rtsim: viewer connected after \d+\.\d s; the clock starts in 0\.5 s", 30)
+            out.wait_for(r"flight started", 30)
+            started = [t for t, x in out.lines if x and "flight started" in x][0]
+            assert started - t_connect >= 0.5            # the settle
+            out.wait_for(r"^viewer\s+connected after \d+\.\d s, clock held 0\.5 s more$", 60)
+            out.wait_for(re.escape(m.group(1)) + r"\s+\(Ctrl-C to stop\)", 60)   # serving now
+            os.kill(p.pid, signal.SIGTERM)               # end the serving
+            rc = p.wait(timeout=30)
+            assert rc == 0, f"exit {rc}\n{out.text()}"
+    finally:
+        _end(p, pids)
+
+
 def test_sigterm_after_the_flight_stops_the_viewer_and_keeps_the_status(tmp_path):
     """After the summary a web viewer serves until Ctrl-C/SIGTERM; the signal ends the
     serving (one line, ``rtsim: viewer stopped``), the rerun processes go with it, and the
     exit status is the flight's (0), not 130."""
     rrd = tmp_path / "served.rrd"
-    p, out = _fly(["--mode", "lockstep", "--viewer", "web", "--set", "run.stop_s=2",
-                   "--record", str(rrd)])
+    p, out = _fly(["--mode", "lockstep", "--viewer", "web", "--viewer-wait", "1",
+                   "--set", "run.stop_s=2", "--record", str(rrd)])
     pids: list[int] = []
     try:
         first = out.wait_for(URL_LINE, 120)
+        # no page opened: the clock waits its 1 s for one, says so, and flies
+        out.wait_for(r"^rtsim: no viewer connected within 1 s: flying without one", 120)
         out.wait_for(r"flight started", 120)
+        out.wait_for(r"^viewer\s+none connected within 1 s$", 120)     # and the summary
         pids = _rerun_pids(p.pid)
         out.wait_for(r"^frames\s+200$", 120)                  # the summary's last line
         out.wait_for(re.escape(first.group(1)) + r"\s+\(Ctrl-C to stop\)", 60)

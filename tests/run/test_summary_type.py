@@ -17,7 +17,8 @@ FIELDS = {f.name for f in dataclasses.fields(FlightSummary)}
 # no flight below produces these: Ctrl-C, an external flight software, a recorded linked flight
 # (door, second_writer: only behind an open door, tests/links/test_hostile_peer.py)
 # (fsw_scheduling: realtime only)
-NOT_FLOWN_HERE = {"interrupted", "fsw", "recording", "door", "second_writer", "fsw_scheduling"}
+NOT_FLOWN_HERE = {"interrupted", "fsw", "recording", "door", "second_writer", "fsw_scheduling",
+                  "viewer_start"}   # the last: a live viewer (tests/record/test_viewer.py)
 
 
 def _no_constants(name):
