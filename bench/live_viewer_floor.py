@@ -63,7 +63,7 @@ def main():
             page.wait_for_function("() => !!window._handle", timeout=90000)
             for ta in (10, 20, 30, 40):
                 if ta > T: break
-                while time.monotonic() - t0 < ta: time.sleep(0.05)
+                while time.monotonic() - t0 < ta: page.wait_for_timeout(50)   # the guard answers here
                 now = time.monotonic() - t0
                 raw = page.evaluate(STATE_JS); r = None if raw is None else sim_time_range(bytes(raw))
                 png = page.screenshot()

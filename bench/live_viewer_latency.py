@@ -34,6 +34,7 @@ was most of the 10 s reading's 5-80 s latency before this was found.
 from __future__ import annotations
 
 import io
+import json
 import math
 import os
 import re
@@ -209,6 +210,29 @@ def main(argv: list[str]) -> int:
     strict_json.write(out / "readings.json", readings, indent=1)
     (out / "rtsim.txt").write_text(text)
     return 0
+
+
+def run(results: list) -> None:
+    """``make bench``: one realtime nominal flight with the page opened at its URL (skipped,
+    with a line, without Chromium or tesseract: ``make browser`` installs Chromium)."""
+    if not (Path(CHROMIUM).is_file() and shutil.which("tesseract")):
+        print("# live viewer: skipped (no chromium or no tesseract)", file=sys.stderr)
+        return
+    with tempfile.TemporaryDirectory(prefix="rtsim-live-bench-") as d:
+        main([d])
+        readings = json.loads((Path(d) / "readings.json").read_text())
+        text = (Path(d) / "rtsim.txt").read_text()
+    late = re.search(r"late commands\s+(\d+)", text)
+    figures = [r["latency_figure_s"] for r in readings if r["latency_figure_s"] is not None]
+    results.append({"name": "live_viewer_readings_over_1s", "value": float(sum(
+        f > 1.0 for f in figures)), "unit": f"of {len(readings)} readings",
+        "baseline": {"name": "target", "value": 0.0, "unit": "readings"}})
+    results.append({"name": "live_viewer_worst_latency_figure", "value": float(max(
+        figures, default=0.0)), "unit": "s (0: none drawn)",
+        "baseline": {"name": "target", "value": 1.0, "unit": "s"}})
+    results.append({"name": "live_viewer_flight_late_commands",
+                    "value": float(late.group(1)) if late else math.nan, "unit": "commands",
+                    "baseline": {"name": "target", "value": 0.0, "unit": "commands"}})
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from pathlib import Path
 from rt_sim import strict_json
 
 MODULES = ("bench.core_bench", "bench.link_bench", "bench.hil_bench", "bench.logging_bench",
-           "bench.mc_bench")
+           "bench.mc_bench", "bench.live_viewer_latency")
 
 
 def main() -> int:

@@ -458,3 +458,13 @@ def test_an_override_without_effect_is_refused_by_with_overrides_too():
         base.with_overrides({"propulsion.kburn2": 0.9})
     scaled = base.with_overrides({"propulsion.profile": "scaled", "propulsion.kburn2": 0.9})
     assert scaled["propulsion.kburn2"] == 0.9
+
+
+@pytest.mark.parametrize("flag,value", [("--viewer-wait", "-1"), ("--viewer-settle", "nan"),
+                                        ("--viewer-wait", "1e9")])
+def test_a_viewer_hold_out_of_range_is_refused(flag, value, capsys):
+    """The clock's hold for a live viewer (--viewer-wait, --viewer-settle): 0-3600 s, else one
+    line naming the flag, exit 2, before anything flies."""
+    assert main(["fly", "nominal", "--mode", "batch", "--no-record", flag, value]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and flag in err and "0-3600 s" in err
