@@ -23,6 +23,9 @@ def main():
                         float(os.environ.get("P", 1)), int(os.environ.get("R", 4)),
                         int(os.environ.get("V", 1)), float(os.environ.get("T", 40)))
     play = os.environ.get("PLAY", "following")
+    if len(sys.argv) < 2 or sys.argv[1].startswith("-"):   # --help: not a folder to make
+        print(__doc__)
+        sys.exit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
     out = sys.argv[1]; os.makedirs(out, exist_ok=True)
     viewer = start_viewer("web")
     rec = rr.RecordingStream("rtsim", recording_id="synth" + str(time.time()))

@@ -100,6 +100,9 @@ def pause(page=None, ms: int = 50) -> None:
 
 
 def main(argv: list[str]) -> int:
+    if not argv or argv[0].startswith("-"):      # --help, or options before OUT_DIR
+        print(__doc__)
+        return 0 if argv[:1] in (["-h"], ["--help"]) else 2
     out = Path(argv[0])
     out.mkdir(parents=True, exist_ok=True)
     extra = argv[1:]
