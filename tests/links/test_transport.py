@@ -501,14 +501,8 @@ def test_telemetry_queue_overflow_drops_oldest(endpoint):
 def _own_listening_sockets() -> list[tuple[str, int]]:
     """(ip hex, port) of every TCP socket in LISTEN state owned by this process (Linux)."""
     import os
-    inodes = set()
-    for fd in os.listdir("/proc/self/fd"):
-        try:
-            target = os.readlink(f"/proc/self/fd/{fd}")
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
+    from links.procfs import socket_inodes
+    inodes = socket_inodes([os.getpid()])
     out = []
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         with open(table) as fh:
