@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="live viewer: native (web without a display), web on 127.0.0.1, or none "
                           "(default: spawn from a terminal, none otherwise)")
     fly.add_argument("--viewer-wait", dest="viewer_wait_s", type=float, default=VIEWER_WAIT_S,
-                     metavar="S", help="with a live viewer, hold the clock up to S s for one to "
+                     metavar="S", help="with the web viewer, hold the clock up to S s for a page to "
                      f"connect (default {VIEWER_WAIT_S:g}; 0: start at once)")
     fly.add_argument("--viewer-settle", dest="viewer_settle_s", type=float,
                      default=VIEWER_SETTLE_S, metavar="S",

@@ -29,9 +29,13 @@ def serve_viewer(viewer, announce=_say, serve_s: float | None = None, serve: boo
     if web and not serve:
         viewer.wait_until_interrupted(0.0)
         return
-    announce(viewer.describe() + ("  (Ctrl-C to stop)" if web else ""))
-    if web:
-        viewer.wait_until_interrupted(serve_s)
+    if not web:
+        announce(viewer.describe())
+        return
+    # the line is said once the signal would end the serving, not the run: a SIGTERM that
+    # came right after it once made a good flight's exit 130
+    viewer.wait_until_interrupted(serve_s, ready=lambda: announce(
+        viewer.describe() + "  (Ctrl-C to stop)"))
 
 
 def open_live(run_id: str, recording_id: str, scenario, mode: str, record_path=None,

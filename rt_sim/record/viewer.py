@@ -169,19 +169,17 @@ class Viewer:
 
     def hold_for_watcher(self, wait_s: float, settle_s: float, own_pids,
                          announce=None) -> str | None:
-        """Before the clock starts: wait up to ``wait_s`` for a viewer to connect (a page
-        opened on ``web_url``; the native viewer connects by itself), then ``settle_s`` more
-        for a web page to take in the start-up data, so it is drawing by frame 0.
+        """Before the clock starts (the web viewer): wait up to ``wait_s`` for a page opened
+        on ``web_url`` to connect, then ``settle_s`` more for it to take in the start-up data,
+        so it is drawing by frame 0.
 
         Why: a software-rendered page spends its first seconds of data compiling and laying
         out (bench/live_viewer_latency.py); flown at once, those seconds are the flight's
         first ones, and the page trails by 2-5 s at 10 s of flight. Returns what happened, for
         the summary (None: no wait asked). Ctrl-C ends the wait as it ends a flight."""
-        if wait_s <= 0:
-            return None
+        if wait_s <= 0 or self.mode != "web":
+            return None     # the native viewer rtsim started is itself the watcher
         say = announce or (lambda line: print(line, flush=True))
-        if self.mode != "web":
-            settle_s = 0.0          # the native viewer is drawing once it has connected
         say(f"rtsim: the clock starts once a viewer has connected (up to {wait_s:g} s"
             + (f", then {settle_s:g} s for the page to take in the start-up" if settle_s > 0 else "")
             + "; --viewer-wait 0: at once)")
@@ -193,21 +191,17 @@ class Viewer:
                 return f"none connected within {wait_s:g} s"
             time.sleep(0.1)
         seen_s = time.monotonic() - t0
-        if settle_s > 0:
-            say(f"rtsim: viewer connected after {seen_s:.1f} s; the clock starts in "
-                f"{settle_s:g} s")
-            time.sleep(settle_s)
-        else:
-            say(f"rtsim: viewer connected after {seen_s:.1f} s")
-        return (f"connected after {seen_s:.1f} s, clock held {settle_s:g} s more"
-                if settle_s > 0 else f"connected after {seen_s:.1f} s")
+        say(f"rtsim: viewer connected after {seen_s:.1f} s; the clock starts in {settle_s:g} s")
+        time.sleep(settle_s)
+        return f"connected after {seen_s:.1f} s, clock held {settle_s:g} s more"
 
     def describe(self) -> str:
         if self.mode == "web":
             return f"web viewer: {self.web_url}"
         return f"native viewer (data at {self.grpc_url})"
 
-    def wait_until_interrupted(self, duration_s: float | None = None, announce=None) -> bool:
+    def wait_until_interrupted(self, duration_s: float | None = None, announce=None,
+                               ready=None) -> bool:
         """Keep serving until Ctrl-C or SIGTERM (rt_sim.cli maps it to KeyboardInterrupt), or
         ``duration_s`` (tests), then stop the server and say so in one line (stderr).
 
@@ -219,6 +213,8 @@ class Viewer:
         t_end = None if duration_s is None else time.monotonic() + duration_s
         interrupted = False
         try:
+            if ready is not None:
+                ready()      # "Ctrl-C to stop" inside: a signal right after it ends the serving
             while self.alive() and (t_end is None or time.monotonic() < t_end):
                 time.sleep(0.2)
         except KeyboardInterrupt:

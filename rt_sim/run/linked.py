@@ -200,7 +200,7 @@ class LinkedSession:
                               self.mission_file)
 
     def hold_for_viewer(self) -> None:
-        """With a live viewer, the clock waits for one to connect and settle (rt_sim/record/
+        """With the web viewer, the clock waits for a page to connect and settle (rt_sim/record/
         viewer.py ``hold_for_watcher``); the recorders of rtsim and of the flight software it
         started stream to the same port, and are not counted."""
         if self.viewer is None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-# A live viewer holds a linked flight's clock (``--viewer-wait``, ``--viewer-settle``): up to
+# The web viewer holds a linked flight's clock (``--viewer-wait``, ``--viewer-settle``): up to
 # this long for one to connect, then this long for a web page to take in the start-up data
 # (docs/performance.md "The live viewer" has the measurements behind the 8 s).
 VIEWER_WAIT_S = 30.0
@@ -47,7 +47,7 @@ class FlyOptions(LinkOptions):
     record: str | None = None            # recording path (None: recordings/<time>-...)
     no_record: bool = False              # no recording and no viewer
     viewer: str | None = None            # spawn | web | none (None: by terminal)
-    # a live viewer holds the clock: up to viewer_wait_s for one to connect, then
+    # the web viewer holds the clock: up to viewer_wait_s for a page to connect, then
     # viewer_settle_s for a web page to take in the start-up (rt_sim/record/viewer.py)
     viewer_wait_s: float = VIEWER_WAIT_S
     viewer_settle_s: float = VIEWER_SETTLE_S

@@ -379,7 +379,7 @@ class _FakeViewer:
     def describe(self) -> str:
         return "web viewer: http://127.0.0.1:1/"
 
-    def wait_until_interrupted(self, duration_s=None, announce=None) -> bool:
+    def wait_until_interrupted(self, duration_s=None, announce=None, ready=None) -> bool:
         self.stopped += 1
         return False
 
