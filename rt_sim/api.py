@@ -22,7 +22,7 @@ from typing import Any
 
 from rt_sim.run import wiring
 from rt_sim.run.flight import FlightRecord
-from rt_sim.run.options import FlyOptions, LinkOptions
+from rt_sim.run.options import VIEWER_SETTLE_S, VIEWER_WAIT_S, FlyOptions, LinkOptions
 from rt_sim.scenario import Scenario, load_scenario
 
 DRILL_KEYS = ("fault.kill_fsw_at_s", "fault.stop_fsw_at_s")
@@ -111,7 +111,8 @@ def fly(scenario: str | Path | Scenario = "nominal", mode: str = "batch", *,
         steering: str | None = None, set: Mapping[str, Any] | Iterable[str] | None = None,
         fsw: str | None = None, record: str | Path | bool | None = None,
         viewer: str | bool = False, mission: str | Path | None = None,
-        link: LinkOptions | None = None) -> FlightRecord:
+        link: LinkOptions | None = None, viewer_wait_s: float = VIEWER_WAIT_S,
+        viewer_settle_s: float = VIEWER_SETTLE_S) -> FlightRecord:
     """Fly one scenario and return its ``FlightRecord``.
 
     ``mode``: batch (in this process, the fastest), lockstep or realtime (the flight software
@@ -120,7 +121,9 @@ def fly(scenario: str | Path | Scenario = "nominal", mode: str = "batch", *,
     ``["key=value"]``; ``steering``: ``fsw.steering``. ``record``: a recording's path (True:
     recordings/<time>-<scenario>-<steering>.rrd; None or False: none). ``viewer``: "spawn",
     "web" (127.0.0.1) or True (spawn from a terminal, else none): it is left running as
-    ``rec.viewer``. ``mission``: a mission data load file (docs/MISSION.md)."""
+    ``rec.viewer``; with the web viewer a linked flight's clock waits up to ``viewer_wait_s``
+    for a page to connect, then ``viewer_settle_s`` (0: no wait; ``rtsim fly --viewer-wait``).
+    ``mission``: a mission data load file (docs/MISSION.md)."""
     scn = scenario_of(scenario, steering, set)
     if isinstance(viewer, bool):
         viewer_mode = None if viewer else "none"
@@ -138,6 +141,7 @@ def fly(scenario: str | Path | Scenario = "nominal", mode: str = "batch", *,
     opts = FlyOptions(mode=mode, record=None if record in (None, True, False) else str(record),
                       no_record=no_record, viewer=viewer_mode,
                       mission=None if mission is None else str(mission),
+                      viewer_wait_s=viewer_wait_s, viewer_settle_s=viewer_settle_s,
                       **dataclasses.asdict(link))
     return fly_scenario(scn, opts)
 
