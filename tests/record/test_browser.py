@@ -113,7 +113,7 @@ def test_web_viewer_renders_the_nominal_flight(flight, tmp_path, playwright):
                 # the README's picture is refreshed on request only: a test run leaves the
                 # checkout as it found it
                 target = SCREENSHOT if os.environ.get("RTSIM_UPDATE_SCREENSHOT") else \
-                    Path(profile).with_suffix(".png")
+                    tmp_path / "nominal.png"      # pytest's, not a file left in /tmp
                 target.parent.mkdir(exist_ok=True)
                 target.write_bytes(png)
             finally:
