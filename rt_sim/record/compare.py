@@ -239,8 +239,8 @@ def view_runs(tables: Sequence[FlightTable], labels: Sequence[str], web: bool, *
     from rt_sim.record.viewer import view_temporary
     viewer = view_temporary(lambda path: write_overlay(tables, labels, path), web,
                             "rtsim-compare-")
-    announce(f"{viewer.describe()}  ({len(tables)} runs: "
-             + ", ".join(f"{run_prefix(i).strip('/')} {lab}" for i, lab in enumerate(labels))
-             + "; Ctrl-C to stop)")
-    viewer.wait_until_interrupted(duration_s)
+    line = (f"{viewer.describe()}  ({len(tables)} runs: "
+            + ", ".join(f"{run_prefix(i).strip('/')} {lab}" for i, lab in enumerate(labels))
+            + "; Ctrl-C to stop)")
+    viewer.wait_until_interrupted(duration_s, ready=lambda: announce(line))
     return 0

@@ -32,8 +32,6 @@ def serve_viewer(viewer, announce=_say, serve_s: float | None = None, serve: boo
     if not web:
         announce(viewer.describe())
         return
-    # the line is said once the signal would end the serving, not the run: a SIGTERM that
-    # came right after it once made a good flight's exit 130
     viewer.wait_until_interrupted(serve_s, ready=lambda: announce(
         viewer.describe() + "  (Ctrl-C to stop)"))
 

@@ -214,7 +214,10 @@ class Viewer:
         interrupted = False
         try:
             if ready is not None:
-                ready()      # "Ctrl-C to stop" inside: a signal right after it ends the serving
+                # the "Ctrl-C to stop" line, said inside: a signal right after it ends the
+                # serving, not the run (said before it, one that landed in between made a
+                # good flight's exit 130)
+                ready()
             while self.alive() and (t_end is None or time.monotonic() < t_end):
                 time.sleep(0.2)
         except KeyboardInterrupt:
@@ -379,8 +382,8 @@ def view(recording_path: str | Path, web: bool, *, duration_s: float | None = No
     parts = [f for f in files if str(f).endswith(".rrd")]
     viewer.temp_files.extend(f for f in files if f not in parts)
     shown = " + ".join(str(f) for f in parts)
-    announce(f"{viewer.describe()}  ({shown}; Ctrl-C to stop)")
-    viewer.wait_until_interrupted(duration_s)
+    viewer.wait_until_interrupted(duration_s, ready=lambda: announce(
+        f"{viewer.describe()}  ({shown}; Ctrl-C to stop)"))
     return 0
 
 

@@ -110,5 +110,5 @@ def view_failures(reports: Sequence[Report], web: bool, *, duration_s: float | N
     from rt_sim.record.viewer import view_temporary
     viewer = view_temporary(lambda path: write_failures(reports, path), web, "rtsim-regress-")
     names = [r.name for r in reports if not r.passed]
-    announce(f"{viewer.describe()}  (failing: {', '.join(names)}; Ctrl-C to stop)")
-    viewer.wait_until_interrupted(duration_s)
+    viewer.wait_until_interrupted(duration_s, ready=lambda: announce(
+        f"{viewer.describe()}  (failing: {', '.join(names)}; Ctrl-C to stop)"))

@@ -420,8 +420,9 @@ def test_rtsim_view_opens_a_killed_runs_parts_together(tmp_path, monkeypatch, no
         def describe(self):
             return "viewer"
 
-        def wait_until_interrupted(self, _s):
-            return None
+        def wait_until_interrupted(self, _s, ready=None):
+            if ready is not None:        # the real one says its line as it starts serving
+                ready()
     monkeypatch.setattr(v, "start_viewer", lambda mode, files: opened.append(files) or FakeViewer())
     said = []
     assert v.view(run, web=True, announce=said.append) == 0
