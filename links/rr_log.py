@@ -41,8 +41,9 @@ FLUSH_ROWS = round(0.5 / FRAME_S)  # 0.5 s of frames (50): a flush twice a secon
 # second; so its cost is per chunk (one per entity per send) and per view drawn, not per
 # row. The whole stream (about 50 chunks a second, 12 views) trails a realtime flight by
 # about 5 s; the key signals merged (3 chunks a second, 5 views) stay within the 1 s of a
-# send from the first second (the page opened before the clock: --viewer-wait). RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override the rate in
-# both processes (1 and 1: every frame), RTSIM_LIVE the entities (live_set_of).
+# send from the first second (the page opened before the clock: --viewer-wait).
+# RTSIM_LIVE_EVERY=N and RTSIM_LIVE_BLOCKS=M override the rate in both processes (1 and 1:
+# every frame), RTSIM_LIVE the entities (live_set_of).
 LIVE_EVERY = max(1, int(os.environ.get("RTSIM_LIVE_EVERY") or 25))
 LIVE_BLOCKS = max(1, int(os.environ.get("RTSIM_LIVE_BLOCKS") or 2))
 # The entities the live stream carries (their per-frame rows and every other time-stamped

@@ -180,9 +180,8 @@ class Viewer:
         if wait_s <= 0 or self.mode != "web":
             return None     # the native viewer rtsim started is itself the watcher
         say = announce or (lambda line: print(line, flush=True))
-        say(f"rtsim: the clock starts once a viewer has connected (up to {wait_s:g} s"
-            + (f", then {settle_s:g} s for the page to take in the start-up" if settle_s > 0 else "")
-            + "; --viewer-wait 0: at once)")
+        say(f"rtsim: the clock starts once a viewer has connected (up to {wait_s:g} s, then "
+            f"{settle_s:g} s for the page to take in the start-up; --viewer-wait 0: at once)")
         t0 = time.monotonic()
         while self.watchers(own_pids) == 0:
             if time.monotonic() - t0 >= wait_s or not self.alive():

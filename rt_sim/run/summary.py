@@ -83,7 +83,7 @@ class FlightSummary(Mapping):
     run_id: str | None = None                       # the run id both processes log under
     fsw: str | None = None                          # --fsw command, when not the built-in
     startup_s: float | None = None                  # start to the clock's start
-    # a live viewer's hold of the clock (--viewer-wait): connected after how long, or none
+    # the web viewer's hold of the clock (--viewer-wait): connected after how long, or none
     viewer_start: str | None = None
     scheduling: str | None = None                   # realtime.elevate(): what was granted
     # realtime, a flight software rtsim started: what the plant gave it (links/realtime.py
