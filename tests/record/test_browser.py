@@ -207,6 +207,12 @@ class Browser:
             self.outside.append(url)
             route.abort()
 
+    def pause(self, ms: int) -> None:
+        """Wait ``ms`` in playwright's own wait. The guard above is answered in this
+        process, and only while it is inside a playwright call: in ``time.sleep`` every
+        request of the page waits, the viewer's gRPC data among them."""
+        self.page.wait_for_timeout(ms)
+
     def open(self, url: str) -> None:
         self.page.goto(url, wait_until="load", timeout=60_000)
         self.page.wait_for_function("() => !!window._handle", timeout=90_000)
@@ -264,7 +270,9 @@ def _rtsim(args: list[str]):
     return p, lines
 
 
-def _wait_line(p, lines, pattern: str, timeout_s: float):
+def _wait_line(p, lines, pattern: str, timeout_s: float, browser=None):
+    """The first line of ``p`` matching ``pattern`` (its arrival time, the match); with a
+    ``browser`` open, waiting in its ``pause``."""
     t_end = time.monotonic() + timeout_s
     while time.monotonic() < t_end:
         for t, text in list(lines):
@@ -273,7 +281,10 @@ def _wait_line(p, lines, pattern: str, timeout_s: float):
                 return t, m
         if p.poll() is not None and not any(re.search(pattern, x) for _t, x in lines):
             break
-        time.sleep(0.05)
+        if browser is None:
+            time.sleep(0.05)
+        else:
+            browser.pause(50)
     raise AssertionError(f"no {pattern!r} within {timeout_s} s:\n" + "\n".join(x for _t, x in lines))
 
 
@@ -297,12 +308,8 @@ def live_flight(playwright, tmp_path_factory):
         browser = Browser(playwright, LIVE_VIEWPORT)      # at once, as a user would
         browser.open(m.group(1))
         t_open = time.monotonic()
-        # the clock waits for the page (--viewer-wait): playwright's wait keeps the page's
-        # requests flowing through the loopback guard, which answers in this process
-        while not any("flight started" in x for _t, x in lines) and p.poll() is None \
-                and time.monotonic() - t_url < 180:
-            browser.page.wait_for_timeout(100)
-        t_start, _ = _wait_line(p, lines, r"flight started", 1)
+        # the clock waits for the page to connect (--viewer-wait)
+        t_start, _ = _wait_line(p, lines, r"flight started", 180 - (t_open - t_url), browser)
         t_seen, _ = _wait_line(p, lines, r"^rtsim: viewer connected after", 1)
         assert t_url < t_seen < t_start, "the flight starts once the page has connected"
         t_open -= t_start + START_LEAD_S
@@ -317,7 +324,7 @@ def live_flight(playwright, tmp_path_factory):
                 samples.append((plant_t, r[1]))
                 if len(samples) == 30:                 # mid-flight: what the user sees live
                     browser.page.screenshot(path=str(rrd.parent / "live.png"))
-            browser.page.wait_for_timeout(500)    # (not time.sleep: the guard answers here)
+            browser.pause(500)
         outside = list(browser.outside)
     finally:
         if browser is not None:
@@ -380,7 +387,7 @@ def test_finished_realtime_recording_loads_whole_in_rtsim_view(live_flight, play
                 t_first = now
             if r is not None and r[1] >= end - 1e-6:
                 break
-            browser.page.wait_for_timeout(200)
+            browser.pause(200)
         assert t_first is not None, "the viewer never reported a sim_time range"
         took = now - t_first
         print(f"rtsim view: {n_chunks} chunks; whole range (0-{end:.2f} s) {took:.1f} s after "
@@ -412,7 +419,7 @@ def test_compare_opens_both_flights_on_every_view(flight, tmp_path, playwright):
         browser.open(m.group(1))
         t_end = time.monotonic() + WAIT_S
         while time.monotonic() < t_end:
-            browser.page.wait_for_timeout(3000)
+            browser.pause(3000)
             png = browser.page.screenshot()
             runs = [colour_cells(png, palette=RUN_PALETTES[i][:3]) for i in (0, 1)]
             both = np.minimum(*runs)
