@@ -60,8 +60,9 @@ A motor the load does not describe (fsw.residual_hypothesis, off by default: doc
 Without a residual stated, a second filter may run beside the first on the same measurements,
 modelling a residual of ALT_SIGMA_SHAPE over ALT_TAU_SHAPE_S (the "few percent" of a motor
 not characterised); the log likelihood ratio of the two is summed, and the second is flown
-(``flown_value``, faded in over SWITCH_FADE_S) once it passes LLR_SWITCH. The first filter keeps running and its model check
-stays the gate. On a motor the first model fits the ratio only falls, and nothing changes.
+(``flown_value``, faded in over SWITCH_FADE_S) once it passes LLR_SWITCH. The first filter
+keeps running and its model check stays the gate. On a motor the first model fits the ratio
+only falls, and nothing changes.
 
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
 280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor
