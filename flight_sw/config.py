@@ -97,6 +97,11 @@ FSW_SCHEMA: dict[str, Option] = {
                                       "beside the first and is flown once the measurements "
                                       "make it 100 times likelier (flight_sw/drag_estimator.py; "
                                       "off by default: docs/gnc.md)"),
+    "fsw.nozzle_shaping": Option(str, "compensated", "the nozzle command sent: the controller's "
+                                 "output (none), or kept within the actuator's rate limit "
+                                 "by a phase-compensated rate limiter (compensated; "
+                                 "flight_sw/control.py shaped_command)",
+                                 choices=("none", "compensated")),
     "fsw.estimator_mode": Option(str, "wind",
                                  "thesis: earth-relative drag (Sec. 4); wind: air-relative, "
                                  "from the two angles of attack (Chapter 8)",
@@ -168,6 +173,7 @@ class FswConfig:
     wind_feedforward_s: float = 0.25
     design_shear_per_kft: float = 0.0
     residual_hypothesis: bool = False
+    nozzle_shaping: str = "compensated"
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"
     mass_flow: str = "midpoint"

@@ -20,6 +20,16 @@ from links.jit import KERNEL
 K_FB_S = 0.25
 K_I = 0.5
 NOZZLE_LIMIT_RAD = math.radians(6.0)
+# the nozzle actuator's rate limit (Sec. 2.1.1): the flight software's rating of it
+NOZZLE_RATE_LIMIT_RPS = math.radians(40.0)
+# the actuator as the flight software rates it (Sec. 2.1.1): natural frequency, rad/s, damping
+ACTUATOR_WN, ACTUATOR_ZETA = 62.8, 0.5
+SHAPING_NONE, SHAPING_COMPENSATED = 0, 1
+# shaped_command: the share of a turned command's gap to the output closed each cycle, and
+# the lead a ramp is sent with, s: the actuator's lag behind a ramp, 2 zeta / wn (16 ms)
+GAP_CLOSE = 0.1
+RAMP_LEAD_S = 2.0 * ACTUATOR_ZETA / ACTUATOR_WN
+SHAPINGS = ("none", "compensated")          # fsw.nozzle_shaping -> SHAPING_*
 
 # (estimated mass slug, K_c rad/rad) at t = 12.0, 24.0, 31.1, 42.5 s of the nominal trajectory,
 # from `python -m flight_sw.stability --design` (6 dB high-frequency gain margin at each).
@@ -66,15 +76,17 @@ def _limit(x):
 
 @njit(**KERNEL)
 def attitude_control(fs, log_tab, err_p, err_y, rate_p, rate_y, mass_slug):
-    """Launch maneuver: (pitch, yaw) nozzle commands from the attitude errors."""
+    """Launch maneuver: the controller's (pitch, yaw) outputs from the attitude errors, ahead
+    of the stop (``sent_command``)."""
     kc = kc_lookup(log_tab, mass_slug)
     fs[S.KC] = kc
-    return _limit(kc * (err_p - K_FB_S * rate_p)), _limit(kc * (err_y - K_FB_S * rate_y))
+    return kc * (err_p - K_FB_S * rate_p), kc * (err_y - K_FB_S * rate_y)
 
 
 @njit(**KERNEL)
 def alpha_control(fs, log_tab, T, err_p, err_y, rate_p, rate_y, mass_slug):
-    """Steering phase: (pitch, yaw) nozzle commands from the alpha errors."""
+    """Steering phase: the controller's (pitch, yaw) outputs from the alpha errors, ahead of the
+    stop (``sent_command``)."""
     kc = kc_lookup(log_tab, mass_slug)
     fs[S.KC] = kc
     out_p = 0.0
@@ -86,7 +98,55 @@ def alpha_control(fs, log_tab, T, err_p, err_y, rate_p, rate_y, mass_slug):
         raw = kc * (err + trial - K_FB_S * rate)
         if abs(raw) <= NOZZLE_LIMIT_RAD or abs(trial) < abs(fs[S.INTEG + i]):
             fs[S.INTEG + i] = trial          # integrate unless it winds further into a stop
-        out = _limit(kc * (err + fs[S.INTEG + i] - K_FB_S * rate))
+        out = kc * (err + fs[S.INTEG + i] - K_FB_S * rate)
+        if i == 0:
+            out_p = out
+        else:
+            out_y = out
+    return out_p, out_y
+
+
+@njit(**KERNEL)
+def sent_command(fs, raw_p, raw_y, T):
+    """The nozzle command sent for the controller's outputs: at the stop, and shaped when
+    fsw.nozzle_shaping says so."""
+    if fs[S.NOZ_SHAPING] == SHAPING_NONE:
+        return _limit(raw_p), _limit(raw_y)
+    return shaped_command(fs, raw_p, raw_y, T)
+
+
+@njit(**KERNEL)
+def shaped_command(fs, raw_p, raw_y, T):
+    """fsw.nozzle_shaping = "compensated": a phase-compensated rate limiter in the flight
+    software (the JAS 39 Gripen's answer to its rate-limit oscillations: Rundqwist and
+    Hillgren, AIAA Atmospheric Flight Mechanics Conference, 1996). The command sent never moves faster than the actuator's rate
+    limit, so the actuator itself is not rate limited. Within the rate it is the controller's
+    output, stopped at 6 deg, exactly. Beyond it, a plain limiter runs on toward the output's
+    old value after the output has turned back: that lag is what carries the loop into the
+    stop-to-stop limit cycle near 10 rad/s (docs/gnc.md, "Control-loop margins"). Here the
+    command turns back with the output at once. The output's moves are seen through a soft
+    stop (6 deg tanh(x / 6 deg)): beyond the stop a move counts the less the further out it
+    is, so small moves of an output far past the stop do not walk the command off it."""
+    step = NOZZLE_RATE_LIMIT_RPS * T
+    out_p = 0.0
+    out_y = 0.0
+    for i in range(2):
+        raw = raw_p if i == 0 else raw_y
+        prev, prev_raw = fs[S.NOZ_SENT + i], fs[S.NOZ_RAW + i]
+        gap = _limit(raw) - prev
+        if abs(gap) <= step:
+            out = _limit(raw)
+        else:
+            turn = NOZZLE_LIMIT_RAD * (math.tanh(raw / NOZZLE_LIMIT_RAD)
+                                       - math.tanh(prev_raw / NOZZLE_LIMIT_RAD))
+            if turn * gap < 0.0:             # the output turned back: turn with it
+                out = prev + max(-step, min(step, turn + GAP_CLOSE * gap))
+            else:
+                out = prev + (step if gap > 0.0 else -step)
+        out = _limit(out)
+        fs[S.NOZ_SENT + i], fs[S.NOZ_RAW + i] = out, raw
+        if abs(gap) > step:
+            out = _limit(out + RAMP_LEAD_S / T * (out - prev))
         if i == 0:
             out_p = out
         else:

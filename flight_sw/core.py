@@ -27,7 +27,8 @@ from flight_sw import vehicle_model as vm
 from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alpha_command_state
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
-from flight_sw.control import KC_LOG_SCHEDULE, alpha_control, attitude_control
+from flight_sw.control import (KC_LOG_SCHEDULE, SHAPINGS, alpha_control, attitude_control,
+                              sent_command)
 from flight_sw.drag_estimator import drag_kg, drag_trust
 from flight_sw.fixed_steering import exponential_gamma_c, logarithmic_gamma_c
 from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THETA_0, PROGRAMS,
@@ -180,6 +181,7 @@ def control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm):
         err_y = ac_y + ff_y - cv[S.C_ALPHA + 1] + bias_f * fs[S.E_BIAS0 + 1]
         cmd_p, cmd_y = alpha_control(fs, kc_log, T_CONTROL_S, err_p, err_y, rate_p, rate_y,
                                      mass)
+    cmd_p, cmd_y = sent_command(fs, cmd_p, cmd_y, T_CONTROL_S)
     cv[S.C_ALPHA_CMD] = ac_p
     cv[S.C_ALPHA_CMD + 1] = ac_y
     cv[S.C_CMD] = cmd_p
@@ -280,10 +282,21 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
 # largest such transient the sounding shows over the next RELIEF_LOOKAHEAD_FT of climb:
 #     q alpha_c <= budget - q RELIEF_LAG_S |dw/dh| sin(gamma)
 # With the sounding's lead on (wind_feedforward below) the loop follows the shears the
-# sounding shows with less lag, and the allowance is RELIEF_LAG_LED_S: on seed 11's 1,705
-# runs, 1.0 s left 65 failures (q-alpha p99.865 9,420), 0.7 s 56 (9,783), 0.5 s 48 (10,316).
+# sounding shows with less lag, and the allowance is shorter: RELIEF_LAG_LED_S, by the
+# sounding's level spacing. A sounding at 1,000 ft levels leaves the finer shears to the loop
+# (seed 11's 1,705 runs: 1.0 s left 65 failures, q-alpha p99.865 9,420; 0.7 s 56, 9,783;
+# 0.5 s 48, 10,316); one at the wind model's 250 ft rows (a Jimsphere's) leaves it only the
+# change by launch time (0.5 s: 57, 9,014; 0.3 s: 48, 9,733). docs/gnc.md has the tables.
 RELIEF_LAG_S = 1.0
-RELIEF_LAG_LED_S = 0.5
+RELIEF_LAG_LED_S = ((250.0, 0.3), (1000.0, 0.5))     # (level spacing ft, s), held beyond
+
+
+def led_relief_lag_s(wtab: np.ndarray) -> float:
+    """The relief's lag allowance with the lead, for a sounding's (alt ft, ...) rows: by its
+    median level spacing, linear between RELIEF_LAG_LED_S's points."""
+    spacing = float(np.median(np.diff(wtab[:, 0]))) if wtab.shape[0] > 1 else math.inf
+    (s0, lag0), (s1, lag1) = RELIEF_LAG_LED_S
+    return float(np.interp(spacing, (s0, s1), (lag0, lag1)))
 RELIEF_LOOKAHEAD_FT = 3000.0
 RELIEF_STEP_FT = 500.0
 
@@ -300,7 +313,7 @@ def relief_limit(fs, wtab, qbar, alt_ft, gamma):
         shear = max(shear, dw / RELIEF_STEP_FT)
         wx0, wy0 = wx1, wy1
         h += RELIEF_STEP_FT
-    lag_s = RELIEF_LAG_LED_S if fs[S.AC_FF_LEAD] > 0.0 else RELIEF_LAG_S
+    lag_s = fs[S.AC_RELIEF_LAG] if fs[S.AC_FF_LEAD] > 0.0 else RELIEF_LAG_S
     return relief_room(fs, shear, lag_s, qbar, gamma)
 
 
@@ -418,6 +431,7 @@ class FlightSoftware:
         fs[S.WIND_MODE] = 1.0 if self.wind_mode else 0.0
         fs[S.AID_CFG] = 1.0 if cfg.true_thrust_mass else 0.0
         fs[S.BIAS_ALPHA] = 1.0 if cfg.transitions == "bumpless" else 0.0
+        fs[S.NOZ_SHAPING] = SHAPINGS.index(cfg.nozzle_shaping)
         fs[S.THETA_0] = fs[S.GAMMA_KICKF] = math.nan   # set at the pitchover (KICK_KB_ROW)
         fs[S.KICK_ROW] = fs[S.KICK_KB_ROW] = fs[S.KICK_KB_PITCH] = math.nan
         # the steering cycle's configuration
@@ -434,6 +448,7 @@ class FlightSoftware:
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s
+        fs[S.AC_RELIEF_LAG] = led_relief_lag_s(self.wind_tab) if sounding else RELIEF_LAG_S
         fs[S.AC_DESIGN_SHEAR] = 0.0 if sounding else 0.001 * cfg.design_shear_per_kft
         fs[S.AC_SHEAR_SEEN] = 0.0
         fs[S.AC_SEEN_AT:S.AC_SEEN_AT + 3] = math.nan

@@ -54,7 +54,8 @@ from numba import njit
 
 from flight_sw import vehicle_model as vm
 from flight_sw.alpha_command import K_INT, K_ST, k_prime_st
-from flight_sw.control import K_FB_S, K_I, KC_SCHEDULE, NOZZLE_LIMIT_RAD, kc_for_mass
+from flight_sw.control import (ACTUATOR_WN, ACTUATOR_ZETA, K_FB_S, K_I, KC_SCHEDULE,
+                               NOZZLE_LIMIT_RAD, NOZZLE_RATE_LIMIT_RPS, kc_for_mass)
 from flight_sw.core import reference_for
 from flight_sw.launch import T_KICK_S
 from flight_sw.vehicle_estimate import estimate_vehicle
@@ -64,14 +65,14 @@ from links.messages import COMMAND_DELAY_NS, FRAME_S, STEER_PERIOD_S
 DESIGN_TIMES_S = (12.0, 24.0, 31.1, 42.5)
 T = FRAME_S                              # the control cycle: one link frame
 DELAY_S = COMMAND_DELAY_NS / 1e9         # a command acts 5 ms after its frame
-WN, ZETA = 62.8, 0.5
+WN, ZETA = ACTUATOR_WN, ACTUATOR_ZETA
 W_CROSS = 4.0
 GM_TARGET_DB = 6.0
 DESIGN_GM_DB = 6.05        # designed a little above the objective, so the stored 3 decimals keep it
 OMEGA = np.logspace(-2.5, math.log10(250.0), 6000)
 PM_TARGET_DEG = 30.0
 # the nozzle actuator's rate limit (Sec. 2.1.1); its position stop is the command's, 6 deg
-RATE_LIMIT_RPS = math.radians(40.0)
+RATE_LIMIT_RPS = NOZZLE_RATE_LIMIT_RPS
 # command amplitudes at the break point: the controller's output, ahead of the 6 deg stop
 DF_AMPLITUDES_DEG = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0, 20.0)
 DF_EVERY = 8              # OMEGA's points per simulated one (actuator_df)

@@ -60,7 +60,10 @@ KICK_KB_ROW = 50         # launch: the kick table's fractional thrust-level inde
 BIAS_ALPHA = 51          # core: 1 when E_bias takes in the alpha estimate (fsw.transitions)
 KICK_KB_PITCH = 52       # launch: the thrust level the kick was targeted for at the
                          # pitchover, before any re-targeting (launch.retarget_level)
-_next = 53
+NOZ_SHAPING = 53         # control: fsw.nozzle_shaping (control.SHAPING_*)
+NOZ_SENT = 54            # control: the nozzle command sent last cycle (2)
+NOZ_RAW = 56             # control: the controller's output last cycle (2)
+_next = 58
 
 
 def _block(n: int) -> int:
@@ -147,6 +150,7 @@ AC_LIMITED = _block(1)
 AC_QA_NOW = _block(1)       # deg psf: the limit in force this cycle (load relief: core)
 AC_QA_BUDGET = _block(1)    # deg psf: fsw.qalpha_budget_deg_psf (with a sounding)
 AC_FF_LEAD = _block(1)      # s: fsw.wind_feedforward_s (with a sounding; 0: none)
+AC_RELIEF_LAG = _block(1)   # s: the relief's lag allowance with the lead (core.led_relief_lag_s)
 AC_DESIGN_SHEAR = _block(1)  # 1/s: fsw.design_shear_per_kft / 1000 (without a sounding; 0: none)
 AC_SHEAR_SEEN = _block(1)   # 1/s: the shear of the wind estimate over the climb (core)
 AC_SEEN_AT = _block(3)      # ... its last (alt ft, w_x, w_y)

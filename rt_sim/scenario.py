@@ -166,6 +166,12 @@ PLANT_SCHEMA: dict[str, Option] = {
                                       check=between(0.0, 2.0), applies_when=SOUNDING),
     "mission.sounding_seed": Option(int, 0, "seed of that change", check=at_least(0),
                                     applies_when=SOUNDING),
+    "mission.sounding_step_ft": Option(float, 1000.0, "the sounding's levels: 1,000 ft, a "
+                                       "rawinsonde's reporting levels, roughly; 250 ft, the "
+                                       "wind model's own rows, as a radar-tracked Jimsphere "
+                                       "resolves them (docs/gnc.md, \"The rate limit\")",
+                                       check=between(250.0, 5000.0), applies_when=SOUNDING,
+                                       unit="ft"),
     "plant.step_ms": Option(float, 2.5, "truth: the plant's RK4 integration step "
                             "(each choice divides the 5 ms command delay; why 2.5: the Integration "
                             "step section of docs/REFERENCE.md)",

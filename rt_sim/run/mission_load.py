@@ -12,7 +12,8 @@ scenario's ``mission.*_error_pct``; a Monte Carlo draws both (rt_sim/studies/dis
   profile) times (1 + error). With ``mission.trace`` the lot's predicted trace is handed over
   instead: the truth profile and its low-order modes at that burn rate, without the trace's
   random residual (``propulsion.shape_pct``), which no prediction has;
-* sounding (``mission.sounding = "measured"``): the truth wind profile every SOUNDING_STEP_FT,
+* sounding (``mission.sounding = "measured"``): the truth wind profile every
+  ``mission.sounding_step_ft``,
   plus its change between the balloon and the flight: an independent wind-model profile
   (rt_sim/plant/wind.py) times ``mission.sounding_change``.
 """
@@ -32,7 +33,6 @@ from rt_sim.plant.thrust import G_FPS2, ISP_S, burn_rate
 from rt_sim.plant.wind import model_wind_table, wind_vector_fps
 from rt_sim.scenario import KNOWLEDGE_ERRORS, Scenario
 
-SOUNDING_STEP_FT = 1000.0      # a rawinsonde's reporting levels, roughly
 SOUNDING_TOP_FT = 100_000.0    # the wind model's and thesis99's top
 CHANGE_SEED_OFFSET = 7_919     # the change's model profile: another seed than any truth's
 
@@ -106,7 +106,8 @@ def remove_mission(path: str | None) -> None:
 def measured_sounding(scn: Scenario, model: TruthModel) -> tuple[tuple, tuple, tuple]:
     """(alt ft, speed ft/s, toward deg) of the sounding: the truth wind at the reporting levels
     plus the change between the balloon and the flight."""
-    alt = np.arange(0.0, SOUNDING_TOP_FT + 0.5 * SOUNDING_STEP_FT, SOUNDING_STEP_FT)
+    step = scn["mission.sounding_step_ft"]
+    alt = np.arange(0.0, SOUNDING_TOP_FT + 0.5 * step, step)
     fx, fy = model.params[plant.P_WIND_X], model.params[plant.P_WIND_X + 1]
     w = np.array([wind_vector_fps(model.wind_tab, a) for a in alt]) * np.array([fx, fy])
     change = scn["mission.sounding_change"]

@@ -145,7 +145,7 @@ def test_a_third_peer_gets_no_session_and_changes_nothing(who, run_hooks):
     assert seen.get("rounds", 0) >= ATTACK_ROUNDS, seen     # it did try, while the flight flew
     assert seen["peers"] == 0 and seen["samples"] == 0, seen
     s = rec.summary
-    assert s["outcome"] == "ok" and "fault" not in s, dict(s)
+    assert s["outcome"] == "ok" and "fault" not in s, (s.get("fault"), dict(s))
     assert not s["dropped_frames"], s["dropped_frames"]  # nothing even reached the decoders
     assert np.array_equal(rec.truth, clean.truth)
     assert np.array_equal(rec.nozzle_cmd, clean.nozzle_cmd)

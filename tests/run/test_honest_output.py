@@ -245,6 +245,7 @@ DEPENDENCIES = {
                  "residual_tau_s", "trace")},
     "mission.sounding_change": ("mission.sounding", ("measured",)),
     "mission.sounding_seed": ("mission.sounding", ("measured",)),
+    "mission.sounding_step_ft": ("mission.sounding", ("measured",)),
 }
 
 

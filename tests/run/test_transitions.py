@@ -1,6 +1,8 @@
 """The alpha loop's phase changes (issue 14, fsw.transitions): the thesis's steps saturate the
-nozzle command and set off the limit cycle the describing-function analysis predicts (the
-rate-limited nozzle running stop to stop at ~10 rad/s); the bumpless ones set off none."""
+nozzle command and, with the command sent as the controller gives it (fsw.nozzle_shaping =
+"none"), set off the limit cycle the describing-function analysis predicts (the rate-limited
+nozzle running stop to stop at ~10 rad/s); the bumpless ones set off none, and the
+phase-compensated command (the default) stops it."""
 import math
 
 import numpy as np
@@ -23,7 +25,7 @@ def _cycle_rps(t, x):
 
 
 def test_the_thesis_transition_sets_off_the_predicted_limit_cycle(flight):
-    thesis = flight("crosswind", "fsw.transitions=thesis")
+    thesis = flight("crosswind", "fsw.transitions=thesis", "fsw.nozzle_shaping=none")
     t = thesis.truth_t_s
     sel = (t > 13.0) & (t < 19.0)
     yaw = thesis.truth[sel, plant.T_NOZ_Y]
@@ -39,7 +41,8 @@ def test_the_terminal_step_sets_it_off_too_and_the_fade_does_not(flight):
     """The 10 % gradient with its thrust ratio held (fsw.thrust_trend=adaptive) flies its last
     seconds at a large alpha command: stepped to 0 at 3 s to go it sets the pitch nozzle
     cycling; faded over FADE_S it does not."""
-    thesis = flight("gradient10", "fsw.transitions=thesis", "fsw.thrust_trend=adaptive")
+    thesis = flight("gradient10", "fsw.transitions=thesis", "fsw.thrust_trend=adaptive",
+                    "fsw.nozzle_shaping=none")
     t = thesis.truth_t_s
     tb = thesis.summary["t_burnout_s"]
     late = (t > tb - T_GO_ZERO_S - 1.5) & (t < tb - 1.0)
@@ -62,3 +65,64 @@ def test_the_alpha_command_fades_into_the_terminal_phase():
     assert command(FADE_S, T_GO_ZERO_S + 0.5 * FADE_S) == pytest.approx(0.5 * full)
     assert command(FADE_S, T_GO_ZERO_S + FADE_S + 0.1) == pytest.approx(full)
     assert command(0.0, T_GO_ZERO_S - 0.01) == command(FADE_S, T_GO_ZERO_S - 0.01) == 0.0
+
+
+def test_the_compensated_command_stops_the_limit_cycle(flight):
+    """fsw.nozzle_shaping = "compensated" (flight_sw/control.py shaped_command): the thesis's
+    step at 12 s in the cross wind sets off no stop-to-stop cycle; the nozzle is at a limit
+    for a few frames instead of hundreds."""
+    shaped = flight("crosswind", "fsw.transitions=thesis", "fsw.nozzle_shaping=compensated")
+    plain = flight("crosswind", "fsw.transitions=thesis", "fsw.nozzle_shaping=none")
+    assert plain.summary["nozzle_at_limit_frames"] > 300
+    assert shaped.summary["nozzle_at_limit_frames"] < 30
+    t = shaped.truth_t_s
+    yaw = shaped.truth[(t > 14.0) & (t < 19.0), plant.T_NOZ_Y]
+    assert np.abs(yaw).max() < 0.5 * STOP_RAD
+    assert abs(shaped.summary["q_err_psf"]) < 5.0
+
+
+def _shaped(raws, start=0.0):
+    """(sent, shaped) for a sequence of controller outputs on the pitch axis: the command
+    shaped_command sends, and the rate-limited value it leads (state.NOZ_SENT)."""
+    from flight_sw import state as S
+    from flight_sw.control import SHAPING_COMPENSATED, sent_command
+    fs = S.new_state()
+    fs[S.NOZ_SHAPING] = SHAPING_COMPENSATED
+    fs[S.NOZ_SENT] = fs[S.NOZ_RAW] = start
+    sent, shaped = [], []
+    for r in raws:
+        sent.append(sent_command(fs, r, 0.0, 0.01)[0])
+        shaped.append(float(fs[S.NOZ_SENT]))
+    return sent, shaped
+
+
+def test_the_shaped_command_within_the_rate_is_the_output_at_the_stop():
+    from flight_sw.control import NOZZLE_LIMIT_RAD
+    raws = [math.radians(d) for d in (0.1, 0.3, 0.2, -0.1)]
+    assert _shaped(raws)[0] == raws                            # exactly: no shaping
+    assert _shaped([math.radians(7.0)], math.radians(5.9))[0] == [NOZZLE_LIMIT_RAD]
+
+
+def test_the_shaped_command_keeps_the_rate_and_turns_back_with_the_output():
+    from flight_sw.control import NOZZLE_LIMIT_RAD as L, NOZZLE_RATE_LIMIT_RPS, RAMP_LEAD_S
+    step = NOZZLE_RATE_LIMIT_RPS * 0.01
+    up = math.radians(4.0)
+    sent, shaped = _shaped([up, up, up])
+    assert shaped == pytest.approx([step, 2 * step, 3 * step])  # at the rate, toward the output
+    # ... sent ahead of the actuator's lag behind a ramp
+    assert sent == pytest.approx([x + RAMP_LEAD_S / 0.01 * step for x in shaped])
+    # the output turns back while the command is still below it: a plain limiter would run on
+    # up toward it; the command turns down at once, at the rate (its move seen through the
+    # soft stop, less a tenth of the gap, is more than the rate)
+    down = up - math.radians(1.5)
+    assert L * (math.tanh(down / L) - math.tanh(up / L)) + 0.1 * (down - 3 * step) < -step
+    assert _shaped([up, up, up, down])[1][3] == pytest.approx(2 * step)
+    # a small turn back is less than the tenth of the gap the command closes: it runs on
+    slight = up - math.radians(0.1)
+    assert _shaped([up, up, up, slight])[1][3] == pytest.approx(
+        3 * step + L * (math.tanh(slight / L) - math.tanh(up / L)) + 0.1 * (slight - 3 * step))
+    # an output far past the stop that wobbles does not walk the command off toward zero
+    far = math.radians(20.0)
+    wob = _shaped([far, far - math.radians(0.5)] * 20)[1]
+    assert max(a - b for a, b in zip(wob, wob[1:])) < math.radians(0.01)
+    assert wob[-1] == pytest.approx(L)
