@@ -169,7 +169,8 @@ PLANT_SCHEMA: dict[str, Option] = {
     "mission.sounding_step_ft": Option(float, 1000.0, "the sounding's levels: 1,000 ft, a "
                                        "rawinsonde's reporting levels, roughly; 250 ft, the "
                                        "wind model's own rows, as a radar-tracked Jimsphere "
-                                       "resolves them (docs/gnc.md, \"The rate limit\")",
+                                       "resolves them (the program's set's; docs/gnc.md, "
+                                       "\"What a finer sounding buys\")",
                                        check=between(250.0, 5000.0), applies_when=SOUNDING,
                                        unit="ft"),
     "plant.step_ms": Option(float, 2.5, "truth: the plant's RK4 integration step "
