@@ -11,8 +11,8 @@ import zenoh
 
 from links import wire
 from links.link import _CLOSED, EndConfig, _Link, _settings, put_bounded
-from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, FswTelemetry, Hello, HelloStatus,
-                            NozzleCommand, RefuseReason, Role, SensorFrame)
+from links.messages import (COMMAND_DELAY_NS, FRAME_PERIOD_NS, EndReason, FswTelemetry, Hello,
+                            HelloStatus, NozzleCommand, RefuseReason, Role, SensorFrame)
 from links.wire import Decoder, MsgType
 from links.zenoh_config import make_config
 
@@ -82,6 +82,13 @@ class PlantLink(_Link):
         # (sensors, control/plant) from another session. Counted on zenoh's threads.
         self.foreign_hellos = 0
         self.forged_plant_frames = 0
+        # ... until the run is over: once the plant has sent its END_OF_RUN and a session has
+        # closed (the flight software's, as it leaves), the one session the door allows is free
+        # and a peer holding the run's credential may join. What it sends cannot touch the
+        # flight flown; it is counted apart (``after_end_evidence``), not as a second writer.
+        self._ended = False
+        self._over = False
+        self.after_end_evidence = 0
         # remote sessions (zids): now, at start_run, joined and left since
         self._sessions: set[str] = set()
         self.sessions_at_start = 0
@@ -117,7 +124,21 @@ class PlantLink(_Link):
             raise
 
     def _on_forged(self, _sample) -> None:          # zenoh's thread
-        self.forged_plant_frames += 1
+        if self._over:
+            self.after_end_evidence += 1
+        else:
+            self.forged_plant_frames += 1
+
+    def _foreign_hello(self) -> None:
+        if self._over:
+            self.after_end_evidence += 1
+        else:
+            self.foreign_hellos += 1
+
+    def send_end_of_run(self, reason: int = EndReason.UNSPECIFIED, t_ns: int = 0,
+                        last_seq: int = 0, detail: str = "") -> None:
+        self._ended = True
+        super().send_end_of_run(reason, t_ns=t_ns, last_seq=last_seq, detail=detail)
 
     def _on_transport(self, event) -> None:         # zenoh's thread
         try:
@@ -130,6 +151,8 @@ class PlantLink(_Link):
         elif not put and zid in self._sessions:
             self._sessions.discard(zid)
             self.sessions_left += self._running
+            if self._ended:
+                self._over = True
 
     @property
     def sessions(self) -> int:
@@ -295,10 +318,10 @@ class PlantLink(_Link):
 
     def _on_hello(self, h: Hello) -> None:
         if h.status != HelloStatus.REQUEST:
-            self.foreign_hellos += 1     # an answer on the flight software's key: not its
+            self._foreign_hello()        # an answer on the flight software's key: not its
             return
         if self._is_foreign(h):
-            self.foreign_hellos += 1
+            self._foreign_hello()
         reason = RefuseReason.NONE
         if self._running:
             reason = RefuseReason.BUSY

@@ -73,6 +73,9 @@ def format_summary(summary: Mapping) -> str:
     if summary.get("second_writer"):
         ev = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in summary["second_writer"].items())
         lines.append(f"{'second writer':<30} {sum(summary['second_writer'].values()):>12} ({ev})")
+    if summary.get("after_run_messages"):
+        lines.append(f"{'messages after the run':<30} {summary['after_run_messages']:>12} "
+                     "(a peer that joined as the flight software left; not evidence)")
     if "fault" in summary:
         f = summary["fault"]
         lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "

@@ -407,6 +407,7 @@ def _link_summary(rec: FlightRecord, run: LinkedSession, port: LinkPort, res,
     s.fsw_exit_status = fsw_status
     port.check_second_writer(max(0, res.frames_flown - 1))   # evidence after the last frame
     s.second_writer = port.second_writer() or None
+    s.after_run_messages = getattr(run.link, "after_end_evidence", 0) or None
     s.door = list(run.door) or None
     faults = [f for f in (port.fault, res.fault, port.second_writer_fault) if f is not None]
     fault = min(faults, key=lambda f: f.frame) if faults else None

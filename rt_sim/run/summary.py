@@ -98,6 +98,9 @@ class FlightSummary(Mapping):
     fsw_exit_status: int | None = None              # the flight-software process's exit status
     # evidence of a second writer on the link, by kind (nonzero only; any is a fault)
     second_writer: dict[str, int] | None = None
+    # messages on the plant's keys once the run was over (a peer that joined as the flight
+    # software left: PROTOCOL.md section 2), not evidence; None when there were none
+    after_run_messages: int | None = None
     # the guarantees of PROTOCOL.md section 2 that this run's flags turn off, one line each
     door: list[str] | None = None
     recording: str | None = None                    # the .rrd written (recorded linked flights)

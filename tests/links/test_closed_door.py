@@ -326,3 +326,31 @@ def test_the_run_names_every_door_guarantee_its_flags_turn_off(tmp_path):
     f = tmp_path / "z.json5"
     f.write_text('{transport: {auth: {usrpwd: {user: "u", password: "p"}}}}')
     assert "replaces the run's credential" in notes(cred=False, user_file=f)[0]
+
+
+def test_what_comes_once_the_run_is_over_is_counted_apart(monkeypatch):
+    """The one session is free again once the flight software leaves after the plant's
+    END_OF_RUN, and a peer holding the credential may join before the plant closes (seen in
+    a full suite: 2 hellos and 24 forged frames after frame 4,319 made an ok flight a fault).
+    Evidence until the flight software's session closes after the END_OF_RUN counts; after,
+    it is counted apart."""
+    from types import SimpleNamespace
+    from links.link import _Link
+    monkeypatch.setattr(_Link, "send_end_of_run", lambda self, *a, **kw: None)
+    link = PlantLink.__new__(PlantLink)           # the counters alone, no zenoh session
+    link.foreign_hellos = link.forged_plant_frames = link.after_end_evidence = 0
+    link._ended = link._over = False
+    link._sessions, link._running = {"fsw"}, True
+    link.sessions_joined = link.sessions_left = 0
+
+    def session(zid, kind):
+        link._on_transport(SimpleNamespace(transport=SimpleNamespace(zid=zid), kind=kind))
+    link._on_forged(None)                        # during the flight: evidence
+    link.send_end_of_run()
+    link._on_forged(None)                        # after the END, the flight software still on
+    assert link.second_writer_evidence == 2 and link.after_end_evidence == 0
+    session("fsw", zenoh.SampleKind.DELETE)      # it leaves: the run is over
+    session("intruder", zenoh.SampleKind.PUT)
+    link._on_forged(None)
+    link._foreign_hello()
+    assert link.second_writer_evidence == 2 and link.after_end_evidence == 2

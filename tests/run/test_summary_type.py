@@ -18,6 +18,7 @@ FIELDS = {f.name for f in dataclasses.fields(FlightSummary)}
 # (door, second_writer: only behind an open door, tests/links/test_hostile_peer.py)
 # (fsw_scheduling: realtime only)
 NOT_FLOWN_HERE = {"interrupted", "fsw", "recording", "door", "second_writer", "fsw_scheduling",
+                  "after_run_messages",   # a peer after the run (tests/links/test_closed_door.py)
                   "viewer_start"}   # the last: a live viewer (tests/record/test_viewer.py)
 
 
