@@ -119,14 +119,20 @@ def sent_command(fs, raw_p, raw_y, T):
 def shaped_command(fs, raw_p, raw_y, T):
     """fsw.nozzle_shaping = "compensated": a phase-compensated rate limiter in the flight
     software (the JAS 39 Gripen's answer to its rate-limit oscillations: Rundqwist and
-    Hillgren, AIAA Atmospheric Flight Mechanics Conference, 1996). The command sent never moves faster than the actuator's rate
-    limit, so the actuator itself is not rate limited. Within the rate it is the controller's
-    output, stopped at 6 deg, exactly. Beyond it, a plain limiter runs on toward the output's
-    old value after the output has turned back: that lag is what carries the loop into the
-    stop-to-stop limit cycle near 10 rad/s (docs/gnc.md, "Control-loop margins"). Here the
-    command turns back with the output at once. The output's moves are seen through a soft
-    stop (6 deg tanh(x / 6 deg)): beyond the stop a move counts the less the further out it
-    is, so small moves of an output far past the stop do not walk the command off it."""
+    Hillgren, AIAA Atmospheric Flight Mechanics Conference, 1996).
+
+    The command sent never moves faster than the actuator's rate limit, so the actuator
+    itself is not rate limited; within the rate it is the controller's output, stopped at
+    6 deg, exactly. Beyond it a plain limiter runs on toward the output's old value after the
+    output has turned back: that lag is what carries the loop into the stop-to-stop limit
+    cycle near 10 rad/s (docs/gnc.md, "Control-loop margins"). Here:
+
+    * the command turns back with the output at once, by the output's move seen through a
+      soft stop (6 deg tanh(x / 6 deg): beyond the stop a move counts the less the further
+      out it is, so small moves of an output far past the stop do not walk the command off
+      it), plus GAP_CLOSE of its gap to the output (no offset kept once the output settles);
+    * a ramp is sent RAMP_LEAD_S ahead, the actuator's own lag behind a ramp.
+    """
     step = NOZZLE_RATE_LIMIT_RPS * T
     out_p = 0.0
     out_y = 0.0

@@ -289,6 +289,8 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
 # change by launch time (0.5 s: 57, 9,014; 0.3 s: 48, 9,733). docs/gnc.md has the tables.
 RELIEF_LAG_S = 1.0
 RELIEF_LAG_LED_S = ((250.0, 0.3), (1000.0, 0.5))     # (level spacing ft, s), held beyond
+RELIEF_LOOKAHEAD_FT = 3000.0
+RELIEF_STEP_FT = 500.0
 
 
 def led_relief_lag_s(wtab: np.ndarray) -> float:
@@ -297,8 +299,6 @@ def led_relief_lag_s(wtab: np.ndarray) -> float:
     spacing = float(np.median(np.diff(wtab[:, 0]))) if wtab.shape[0] > 1 else math.inf
     (s0, lag0), (s1, lag1) = RELIEF_LAG_LED_S
     return float(np.interp(spacing, (s0, s1), (lag0, lag1)))
-RELIEF_LOOKAHEAD_FT = 3000.0
-RELIEF_STEP_FT = 500.0
 
 
 @njit(**KERNEL)
