@@ -139,20 +139,19 @@ def shaped_command(fs, raw_p, raw_y, T):
     for i in range(2):
         raw = raw_p if i == 0 else raw_y
         prev, prev_raw = fs[S.NOZ_SENT + i], fs[S.NOZ_RAW + i]
-        gap = _limit(raw) - prev
+        target = _limit(raw)
+        gap = target - prev
         if abs(gap) <= step:
-            out = _limit(raw)
+            shaped = out = target
         else:
             turn = NOZZLE_LIMIT_RAD * (math.tanh(raw / NOZZLE_LIMIT_RAD)
                                        - math.tanh(prev_raw / NOZZLE_LIMIT_RAD))
             if turn * gap < 0.0:             # the output turned back: turn with it
-                out = prev + max(-step, min(step, turn + GAP_CLOSE * gap))
+                shaped = _limit(prev + max(-step, min(step, turn + GAP_CLOSE * gap)))
             else:
-                out = prev + (step if gap > 0.0 else -step)
-        out = _limit(out)
-        fs[S.NOZ_SENT + i], fs[S.NOZ_RAW + i] = out, raw
-        if abs(gap) > step:
-            out = _limit(out + RAMP_LEAD_S / T * (out - prev))
+                shaped = _limit(prev + (step if gap > 0.0 else -step))
+            out = _limit(shaped + RAMP_LEAD_S / T * (shaped - prev))
+        fs[S.NOZ_SENT + i], fs[S.NOZ_RAW + i] = shaped, raw
         if i == 0:
             out_p = out
         else:

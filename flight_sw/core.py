@@ -293,9 +293,12 @@ RELIEF_LOOKAHEAD_FT = 3000.0
 RELIEF_STEP_FT = 500.0
 
 
-def led_relief_lag_s(wtab: np.ndarray) -> float:
-    """The relief's lag allowance with the lead, for a sounding's (alt ft, ...) rows: by its
-    median level spacing, linear between RELIEF_LAG_LED_S's points."""
+def relief_lag_s(wtab: np.ndarray, lead_s: float) -> float:
+    """The relief's lag allowance for a sounding's (alt ft, ...) rows: RELIEF_LAG_S without
+    the lead; with it, by the sounding's median level spacing, linear between
+    RELIEF_LAG_LED_S's points."""
+    if lead_s <= 0.0:
+        return RELIEF_LAG_S
     spacing = float(np.median(np.diff(wtab[:, 0]))) if wtab.shape[0] > 1 else math.inf
     (s0, lag0), (s1, lag1) = RELIEF_LAG_LED_S
     return float(np.interp(spacing, (s0, s1), (lag0, lag1)))
@@ -313,8 +316,7 @@ def relief_limit(fs, wtab, qbar, alt_ft, gamma):
         shear = max(shear, dw / RELIEF_STEP_FT)
         wx0, wy0 = wx1, wy1
         h += RELIEF_STEP_FT
-    lag_s = fs[S.AC_RELIEF_LAG] if fs[S.AC_FF_LEAD] > 0.0 else RELIEF_LAG_S
-    return relief_room(fs, shear, lag_s, qbar, gamma)
+    return relief_room(fs, shear, fs[S.AC_RELIEF_LAG], qbar, gamma)
 
 
 SEEN_OVER_FT = 1000.0       # the seen shear: over this much climb, its largest decaying
@@ -448,7 +450,7 @@ class FlightSoftware:
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s
-        fs[S.AC_RELIEF_LAG] = led_relief_lag_s(self.wind_tab) if sounding else RELIEF_LAG_S
+        fs[S.AC_RELIEF_LAG] = relief_lag_s(self.wind_tab, cfg.wind_feedforward_s)
         fs[S.AC_DESIGN_SHEAR] = 0.0 if sounding else 0.001 * cfg.design_shear_per_kft
         fs[S.AC_SHEAR_SEEN] = 0.0
         fs[S.AC_SEEN_AT:S.AC_SEEN_AT + 3] = math.nan

@@ -190,11 +190,11 @@ def test_motor_modes_keep_the_impulse_and_a_sliver_stays_on_board():
 def _relief(wtab, qbar, alt_ft, gamma_deg, lead_s=None):
     import math as _m
     from flight_sw.core import relief_limit
-    from flight_sw.core import led_relief_lag_s
+    from flight_sw.core import relief_lag_s
     fs = FlightSoftware().fs
     if lead_s is not None:
         fs[S.AC_FF_LEAD] = lead_s
-        fs[S.AC_RELIEF_LAG] = led_relief_lag_s(wtab)      # as a flight with this sounding has it
+        fs[S.AC_RELIEF_LAG] = relief_lag_s(wtab, lead_s)   # as a flight with this sounding has it
     return relief_limit(fs, wtab, qbar, alt_ft, _m.radians(gamma_deg))
 
 
@@ -221,16 +221,17 @@ def test_the_led_relief_s_lag_allowance_follows_the_sounding_s_levels():
     """A sounding that resolves the wind model's 250 ft rows leaves the loop less to follow
     than one at 1,000 ft levels: its allowance is the shorter one, and a flight with it flies
     it."""
-    from flight_sw.core import RELIEF_LAG_LED_S, led_relief_lag_s
+    from flight_sw.core import RELIEF_LAG_LED_S, RELIEF_LAG_S, relief_lag_s
     from flight_sw.mission import Mission
 
     def levels(step_ft):
         alt = np.arange(0.0, 100_000.0 + 1.0, step_ft)
         return np.column_stack((alt, np.zeros_like(alt), np.zeros_like(alt)))
     (fine, lag_fine), (coarse, lag_coarse) = RELIEF_LAG_LED_S
-    assert led_relief_lag_s(levels(fine)) == lag_fine < lag_coarse
-    assert led_relief_lag_s(levels(coarse)) == led_relief_lag_s(levels(5000.0)) == lag_coarse
-    assert lag_fine < led_relief_lag_s(levels(500.0)) < lag_coarse
+    assert relief_lag_s(levels(fine), 0.25) == lag_fine < lag_coarse
+    assert relief_lag_s(levels(coarse), 0.25) == relief_lag_s(levels(5000.0), 0.25) == lag_coarse
+    assert lag_fine < relief_lag_s(levels(500.0), 0.25) < lag_coarse
+    assert relief_lag_s(levels(fine), 0.0) == RELIEF_LAG_S          # no lead: the full lag
     alt = tuple(float(a) for a in np.arange(0.0, 100_001.0, fine))
     m = Mission(sounding_alt_ft=alt, sounding_speed_fps=(10.0,) * len(alt),
                 sounding_toward_deg=(0.0,) * len(alt))
