@@ -97,6 +97,12 @@ FSW_SCHEMA: dict[str, Option] = {
                                       "beside the first and is flown once the measurements "
                                       "make it 100 times likelier (flight_sw/drag_estimator.py; "
                                       "off by default: docs/gnc.md)"),
+    "fsw.wind_path": Option(str, "air", "with a sounding, the path the predictive steering "
+                            "holds and the kick is targeted for: zero air-relative alpha "
+                            "through the measured wind (air: load relief by the path), or zero "
+                            "earth-relative alpha (earth, the thesis's path; "
+                            "flight_sw/predictor.py wind_turn)", choices=("air", "earth"),
+                            applies_when=PREDICTIVE),
     "fsw.nozzle_shaping": Option(str, "compensated", "the nozzle command sent: the controller's "
                                  "output (none), or kept within the actuator's rate limit "
                                  "by a phase-compensated rate limiter (compensated; "
@@ -173,6 +179,7 @@ class FswConfig:
     wind_feedforward_s: float = 0.25
     design_shear_per_kft: float = 0.0
     residual_hypothesis: bool = False
+    wind_path: str = "air"
     nozzle_shaping: str = "compensated"
     estimator_mode: str = "wind"
     drag_model: str = "adaptive"

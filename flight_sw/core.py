@@ -40,7 +40,8 @@ from flight_sw.options import OptionError
 from flight_sw.predictive import (PredictiveUpdate, init_predictive_state, predictive_step,
                                   update_log_full)
 from flight_sw.predictor import scaled_table
-from flight_sw.prelaunch import build_reference, stored_kick_table
+from flight_sw.prelaunch import (build_reference, offset_kick_table, stored_kick_table,
+                                 wind_kick_offset)
 from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
                                    thrust_mass_update)
@@ -420,6 +421,12 @@ class FlightSoftware:
             self.wind_tab = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
                                            cfg.wind_dol_scale)
         sounding = self.predictive and (cfg.wind_dol != "none" or loaded_sounding)
+        # the path of zero air-relative alpha through the sounding (fsw.wind_path): the kick
+        # ends where that path, not the calm one, reaches Q_desired
+        self.kick_offset_rad = 0.0
+        if sounding and cfg.wind_path == "air":
+            self.kick_offset_rad = wind_kick_offset(ref, self.wind_tab, cfg.q_desired_psf)
+            self.kick_tab = offset_kick_table(self.kick_t_s, self.kick_tab, self.kick_offset_rad)
         self.wind_mode = cfg.estimator_mode == "wind"
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()

@@ -3,9 +3,10 @@
 Every Nsteer steering cycles (point A) the predictor flies two zero-alpha trajectories to
 burnout from the current state, interpolates the flight path angle that gives Q_desired
 (gamma_simA) and propagates it over COUNTdelay cycles (gamma_simB, H_B). Between updates
-gamma_p, H_p follow the zero-alpha equations (Eq. 3.8-3.9). At B, option 1 sets gamma_p =
-gamma_simB (Eq. 3.6-3.7); option 2 spreads the correction over Nsteer cycles (Eq. 3.4-3.5,
-3.10-3.11). The initial pass (Fig. 3-3) starts gamma_p, H_p from the current state, so the
+gamma_p, H_p follow the zero-alpha equations (Eq. 3.8-3.9; with a sounding and
+fsw.wind_path = "air", plus the turn of the path of zero air-relative alpha,
+predictor.wind_turn). At B, option 1 sets gamma_p = gamma_simB (Eq. 3.6-3.7); option 2
+spreads the correction over Nsteer cycles (Eq. 3.4-3.5, 3.10-3.11). The initial pass (Fig. 3-3) starts gamma_p, H_p from the current state, so the
 first correction, like every later one, is applied as the option says.
 Optional altitude compensation: gamma_c = gamma_p - K_H (H - H_p) (Eq. 3.12).
 """
@@ -20,7 +21,7 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig
-from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table
+from flight_sw.predictor import INTEGRATORS, predictive_update, scaled_table, wind_turn
 from links.jit import KERNEL
 from links.messages import STEER_PERIOD_S
 
@@ -62,10 +63,12 @@ def init_predictive_state(fs: np.ndarray, cfg: FswConfig, relieved: bool = False
     ``relieved``: load relief is on (a sounding), and once q has passed its maximum (fallen
     LATE_Q_FRACTION below the largest seen) updates come every ``fsw.nsteer_relieved`` cycles
     instead of ``fsw.nsteer``: the last updates that can still steer see the most of the
-    burn, and the falling q leaves the q-alpha budget the room for their corrections."""
+    burn, and the falling q leaves the q-alpha budget the room for their corrections; with
+    ``fsw.wind_path = "air"`` the path is zero air-relative alpha through the sounding."""
     fs[S.PS_NSTEER] = cfg.nsteer
     fs[S.PS_NSTEER_LATE] = cfg.nsteer_relieved if relieved else cfg.nsteer
     fs[S.PS_Q_MAX] = 0.0
+    fs[S.PS_AIR_PATH] = 1.0 if relieved and cfg.wind_path == "air" else 0.0
     fs[S.PS_COUNT_DELAY] = cfg.count_delay
     fs[S.PS_OPTION] = cfg.update_option
     fs[S.PS_ALT_COMP] = 1.0 if cfg.altitude_compensation else 0.0
@@ -95,6 +98,10 @@ def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, 
         vbar = 0.5 * (speed_fps + speed_prev_fps)
         g_old = fs[S.GAMMA_P]
         fs[S.GAMMA_P] = g_old - (vm.G_FPS2 / vbar) * math.cos(g_old) * Ts
+        if fs[S.PS_AIR_PATH] != 0.0:
+            # the path of zero air-relative alpha through the sounding (fsw.wind_path)
+            fs[S.GAMMA_P] += wind_turn(vbar, g_old, alt_ft, mass_est, thrust_est,
+                                       fs[S.CA_SCALE] * drag_scale, fs[S.P_SCALE], wtab) * Ts
         fs[S.PS_H_P] += vbar * math.sin(g_old) * Ts
     cycle = fs[S.PS_CYCLE]
     if cycle % nsteer == 0.0:
@@ -141,7 +148,8 @@ def _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est, d
     out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est, motor,
                             fs[S.PS_Q_DES], fs[S.PS_STEP_S], int(fs[S.PS_INTEGRATOR]),
                             fs[S.CA_SCALE] * drag_scale, fs[S.P_SCALE],
-                            fs[S.PS_COUNT_DELAY] * STEER_PERIOD_S, thrust_slope, wtab, isp)
+                            fs[S.PS_COUNT_DELAY] * STEER_PERIOD_S, thrust_slope, wtab, isp,
+                            fs[S.PS_AIR_PATH] != 0.0)
     g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
     tau_bo = scaled_table(motor, mass_est, kb, thrust_slope, isp)[-1, 0]
     p = S.PS_PENDING

@@ -15,9 +15,16 @@ land on burnout. All numba; one call integrates one trajectory.
 
 With a day-of-launch sounding (``wtab``, flight_sw/wind_dol.py; NO_WIND: the equations above
 exactly) q and CA take the air-relative speed, the drag is projected on the path, and the Q
-at burnout is the air-relative one. The path stays the one the steering holds, zero
-earth-relative alpha: flying the last seconds' alpha_c = 0 as air-relative (thrust and drag
-along the air-relative velocity) was tried and missed by ~0.4 psf more in every wind row.
+at burnout is the air-relative one. The path is the one the steering holds (fsw.wind_path):
+
+* ``air_path`` (``air``, the default): zero *air-relative* alpha through the measured wind.
+  The body, the thrust and the drag lie along the air-relative velocity, which the wind turns
+  by eps = atan(w_x sin(gamma) / (V - w_x cos(gamma))) from the earth-relative one, so the
+  path turns by (F' - D) sin(eps) / (m V) on top of gravity (``wind_turn``): a tail wind lofts
+  it, a head wind bends it down, and the steady wind puts no alpha on the vehicle (thesis99
+  at 90 deg: max q-alpha 6,330 -> 3,786 deg psf in a tail wind, docs/gnc.md);
+* otherwise zero *earth-relative* alpha, Eq. 3.14 as written: holding it in a wind takes the
+  air-relative alpha that cancels the wind's turn, about eps (F' - D) / (F' + q S CN_alpha).
 """
 from __future__ import annotations
 
@@ -79,43 +86,64 @@ def scaled_table(nom_tab, m_est, kb, kg, isp_s):
 
 
 @njit(**KERNEL)
-def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s):
+def wind_turn(v, gam, h, m, f_lbf, ca_scale, p_scale, wtab):
+    """The path's turn rate flying zero air-relative alpha through the sounding's wind, on top
+    of gravity's, rad/s: (F' - D) sin(eps) / (m V), eps the angle by which the wind turns the
+    air-relative velocity from the earth-relative one (toward increasing gamma for a tail
+    wind); 0 in calm air."""
+    wx, wy = wind_at(wtab, h)
+    if wx == 0.0 and wy == 0.0:
+        return 0.0
+    v_air, along, normal = air_relative(v, gam, wx, wy)
+    drag_lbf = REF_AREA_FT2 * 0.5 * density_est(h, 1.0) * v_air * v_air * ca_est(v_air, ca_scale)
+    thrust_lbf = f_lbf - pressure_est(h, p_scale) * NOZZLE_AREA_FT2
+    return (thrust_lbf - drag_lbf) * math.sin(math.atan2(normal, along)) / (m * v)
+
+
+@njit(**KERNEL)
+def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s, air_path):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
     wx, wy = wind_at(wtab, h)
+    dg = -(G_FPS2 / v) * math.cos(gam)
     if wx == 0.0 and wy == 0.0:     # calm (no sounding): Eq. 3.13 as the thesis's
         q = 0.5 * rho * v * v
         dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
             - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
     else:
-        # the path the steering holds (earth-relative zero alpha, as Eq. 3.13-3.14), with the
-        # drag of the air-relative speed, projected on the path
+        # the path the steering holds, with the drag of the air-relative speed, projected on
+        # the path
         v_air, along, _normal = air_relative(v, gam, wx, wy)
         drag_acc = REF_AREA_FT2 * 0.5 * rho * v_air * v_air * ca_est(v_air, ca_scale) / m
         dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
             - drag_acc * along / max(v_air, 1.0) - G_FPS2 * math.sin(gam)
-    dg = -(G_FPS2 / v) * math.cos(gam)
+        if air_path:
+            dg += wind_turn(v, gam, h, m, f, ca_scale, p_scale, wtab)
     dh = v * math.sin(gam)
     dm = -f / (isp_s * G_FPS2)
     return dv, dg, dh, dm
 
 
 @njit(**KERNEL)
-def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab, isp_s):
-    """Integrate the zero-alpha equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m)."""
+def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab, isp_s,
+              air_path=False):
+    """Integrate the path's equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m).
+    ``air_path``: with a sounding, zero air-relative alpha (``wind_turn``)."""
     tau = 0.0
     while tau < tau_end - 1e-12:
         dt = min(step, tau_end - tau)
-        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s)
+        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s,
+                                    air_path)
         if method == RK4:
             k2v, k2g, k2h, k2m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g,
                                         h + 0.5 * dt * k1h, m + 0.5 * dt * k1m, tab, ca_scale,
-                                        p_scale, wtab, isp_s)
+                                        p_scale, wtab, isp_s, air_path)
             k3v, k3g, k3h, k3m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g,
                                         h + 0.5 * dt * k2h, m + 0.5 * dt * k2m, tab, ca_scale,
-                                        p_scale, wtab, isp_s)
+                                        p_scale, wtab, isp_s, air_path)
             k4v, k4g, k4h, k4m = _deriv(tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h,
-                                        m + dt * k3m, tab, ca_scale, p_scale, wtab, isp_s)
+                                        m + dt * k3m, tab, ca_scale, p_scale, wtab, isp_s,
+                                        air_path)
             v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             gam += dt / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
             h += dt / 6.0 * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
@@ -123,7 +151,7 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab,
         elif method == MODIFIED_EULER:
             zv, zg, zh, zm = v + dt * k1v, gam + dt * k1g, h + dt * k1h, m + dt * k1m
             k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab,
-                                     isp_s)
+                                     isp_s, air_path)
             v += 0.5 * dt * (k1v + k2v)
             gam += 0.5 * dt * (k1g + k2g)
             h += 0.5 * dt * (k1h + k2h)
@@ -138,12 +166,13 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab,
 
 
 @njit(**KERNEL)
-def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab, isp_s):
+def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab, isp_s,
+                    air_path=False):
     """Zero-alpha flight to burnout (the table's last time): (V, gamma, H, Q) at burnout, Q
     air-relative (earth-relative with no sounding, wtab = NO_WIND)."""
     tau_bo = min(tab[tab.shape[0] - 1, 0], MAX_FORECAST_S)
     vb, gb, hb, _mb = integrate(v, gam, h, m, tab, tau_bo, step, method, ca_scale, p_scale, wtab,
-                                isp_s)
+                                isp_s, air_path)
     wx, wy = wind_at(wtab, hb)
     v_air = air_relative(vb, gb, wx, wy)[0]        # |vb| exactly in calm air
     qb = 0.5 * density_est(hb, 1.0) * v_air * v_air
@@ -152,8 +181,9 @@ def predict_burnout(v, gam, h, m, tab, step, method, ca_scale, p_scale, wtab, is
 
 @njit(**KERNEL)
 def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_scale,
-                      p_scale, delay_s, kg, wtab, isp_s):
-    """One predictive update at point A (Sec. 3.3.1, steps 1-8).
+                      p_scale, delay_s, kg, wtab, isp_s, air_path=False):
+    """One predictive update at point A (Sec. 3.3.1, steps 1-8); ``air_path``: with a
+    sounding, the path is zero air-relative alpha (fsw.wind_path, ``wind_turn``).
 
     Returns (gamma_sim1, gamma_sim2, Q1, Q2, H1, H2, gamma_simA, gamma_simB, H_B, KB, K_H).
     """
@@ -161,12 +191,12 @@ def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_
     tab = scaled_table(nom_tab, m_est, kb, kg, isp_s)
     g1 = gam
     _v1, _gb1, h1, q1 = predict_burnout(v, g1, h, m_est, tab, step, method, ca_scale, p_scale,
-                                        wtab, isp_s)
+                                        wtab, isp_s, air_path)
     # a steeper path reaches burnout higher, in thinner air: perturb toward Q_desired
     dg = math.radians(1.0) if q1 > q_des else -math.radians(1.0)
     g2 = g1 + dg
     _v2, _gb2, h2, q2 = predict_burnout(v, g2, h, m_est, tab, step, method, ca_scale, p_scale,
-                                        wtab, isp_s)
+                                        wtab, isp_s, air_path)
     if q2 != q1:
         k = (q_des - q2) / (q2 - q1)                       # Eq. 3.2
     else:
@@ -175,7 +205,7 @@ def predictive_update(v, gam, h, m_est, f_est, nom_tab, q_des, step, method, ca_
     k_h = (g2 - g1) / (h2 - h1) if h2 != h1 else 0.0      # Eq. 3.3
     if delay_s > 0.0:
         _vb, g_b, h_b, _mb = integrate(v, g_a, h, m_est, tab, delay_s, step, method, ca_scale,
-                                       p_scale, wtab, isp_s)
+                                       p_scale, wtab, isp_s, air_path)
     else:
         g_b, h_b = g_a, h
     return g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h

@@ -10,7 +10,8 @@ zero-alpha trajectory to burnout with the predictor. It iterates
 and from that reference trajectory fits the logarithmic slope M (Eq. 5.15) and the exponential
 k_s and gamma_cmdf (Eq. 5.12-5.13, at max q and just before tailoff). The kick table
 (:func:`kick_table`, flight_sw/launch.py) repeats the kick's targeting for each launch angle of
-the launch maneuver's program (~3 ms each).
+the launch maneuver's program (~3 ms each). With a sounding and the path of zero air-relative
+alpha (fsw.wind_path = "air") every row's end moves by :func:`wind_kick_offset`.
 """
 from __future__ import annotations
 
@@ -117,9 +118,33 @@ class Reference:
     t_maxq_s: float
 
 
-def _zero_alpha_q(v, gam, alt, m, nom_tab, q_des_unused=None):
+def _zero_alpha_q(v, gam, alt, m, nom_tab, wtab=NO_WIND, air_path=False):
     tab = scaled_table(nom_tab, m, 1.0, 0.0, vm.ISP_S)
-    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0, NO_WIND, vm.ISP_S)[3]
+    return predict_burnout(v, gam, alt, m, tab, 0.1, RK4, 1.0, 1.0, wtab, vm.ISP_S, air_path)[3]
+
+
+def wind_kick_offset(ref: "Reference", wtab: np.ndarray, q_desired_psf: float) -> float:
+    """How much the kick's flight path angle at 12 s moves for a sounding's wind when the path
+    is zero air-relative alpha (fsw.wind_path = "air"), rad: the gamma at the reference's
+    12 s state whose continuation through the wind (predictor.wind_turn) reaches Q_desired,
+    less the calm reference's. A tail wind lofts that path, so the kick ends lower."""
+    v, alt, m, g0 = ref.v_kick_fps, ref.alt_kick_ft, ref.mass_kick_slug, ref.gamma_kickf
+    tab = vm.NOMINAL_THRUST_TABLE
+    g_w = _secant(lambda g: _zero_alpha_q(v, g, alt, m, tab, wtab, True) - q_desired_psf,
+                  g0 - math.radians(1.0), g0 + math.radians(1.0), 0.01)
+    return g_w - g0
+
+
+def offset_kick_table(times: np.ndarray, table: np.ndarray, dgamma: float) -> np.ndarray:
+    """A copy of a kick table whose rows end ``dgamma`` (rad) away: gamma_kickf moved by it,
+    the reference velocity direction by it times the fraction of the kick after the pitchover
+    (0 at its end, the whole at 12 s)."""
+    out = table.copy()
+    out[:, :, KT_GAMMA_KICKF] += dgamma
+    t_pitch = table[0, 0, KT_T_PITCH]
+    ramp = np.clip((times - t_pitch) / (T_KICK_S - t_pitch), 0.0, 1.0)
+    out[:, :, KT_GAMMA:] += dgamma * ramp
+    return np.ascontiguousarray(out)
 
 
 def _secant(fun, x0, x1, tol, iters=30):

@@ -115,6 +115,7 @@ DE_ALT_W = _block(1)      # how far the estimate flown has faded over to the sec
 PS_NSTEER = _block(1)
 PS_NSTEER_LATE = _block(1)  # ... once q has passed its maximum (fsw.nsteer_relieved)
 PS_Q_MAX = _block(1)        # the largest q seen so far (the flight software's estimate), psf
+PS_AIR_PATH = _block(1)     # 1: with a sounding, the path is zero air-relative alpha (fsw.wind_path)
 PS_COUNT_DELAY = _block(1)
 PS_OPTION = _block(1)
 PS_ALT_COMP = _block(1)

@@ -239,15 +239,15 @@ def test_the_led_relief_s_lag_allowance_follows_the_sounding_s_levels():
 
 
 def test_relief_lowers_the_load_of_a_flight_through_a_measured_wind():
-    """Run 0 of the default Monte Carlo, seed 11 (its sounding every 250 ft since 2026-12-24):
-    without relief a shear at max q takes it to 12,416 deg psf, relieved to 8,348. (Run 9 was
-    this test's flight with the 1,000 ft sounding: 15,253 without relief; with the finer
-    sounding the lead alone keeps it at 11,818.)"""
+    """Run 403 of the default Monte Carlo, seed 11: without relief it reaches 15,300 deg psf,
+    relieved 7,778. (Run 0 was this test's flight until the path of zero air-relative alpha
+    took its unrelieved load from 12,416 to 11,057; run 9 before it, with the 1,000 ft
+    sounding.)"""
     from rt_sim.studies.dispersions import load_dispersions
     from rt_sim.studies.draws import mc_scenario
     dset = load_dispersions()
-    relieved = fly_batch(mc_scenario("nominal", 11, 0, dset)).summary
-    off = fly_batch(mc_scenario("nominal", 11, 0, dset,
+    relieved = fly_batch(mc_scenario("nominal", 11, 403, dset)).summary
+    off = fly_batch(mc_scenario("nominal", 11, 403, dset,
                                 ["fsw.qalpha_budget_deg_psf=1e9"])).summary
     assert off.max_qalpha_deg_psf > 12_000.0 > relieved.max_qalpha_deg_psf
     assert abs(relieved.q_err_psf) < 25.0

@@ -66,3 +66,67 @@ def test_a_sounding_brings_the_tail_wind_in_and_the_head_wind_load_down(flight):
     assert over_dol.summary["max_qalpha_deg_psf"] < 0.85 * over.summary["max_qalpha_deg_psf"]
     for rec in (tail_dol, head_dol, over_dol):
         assert rec.summary["nozzle_at_limit_frames"] == 0
+
+
+def test_the_path_of_zero_air_relative_alpha_turns_with_the_wind():
+    """fsw.wind_path = "air": the body, thrust and drag along the air-relative velocity. A
+    tail wind turns that velocity up from the earth-relative one, so the path lofts; a head
+    wind bends it down, by the same amount for the same speed to first order; a wind across
+    the path, or none, does not turn it in the pitch plane."""
+    from flight_sw.predictor import wind_turn
+    v, g, h, m = _state_at_30s()
+    f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m)
+    turn = {d: wind_turn(v, g, h, m, f, 1.0, 1.0, sounding_table("thesis99", d))
+            for d in ("tail", "head", "cross")}
+    assert turn["tail"] > 1e-3 and turn["head"] < -1e-3      # rad/s: 0.06 deg/s and more
+    assert turn["tail"] == pytest.approx(-turn["head"], rel=0.15)
+    assert turn["cross"] == 0.0
+    assert wind_turn(v, g, h, m, f, 1.0, 1.0, NO_WIND) == 0.0
+    # it is the small-angle thrust-minus-drag turn: (F' - D) eps / (m V), eps ~ w sin(g) / V
+    wx, _ = wind_at(sounding_table("thesis99", "tail"), h)
+    eps = wx * math.sin(g) / (v - wx * math.cos(g))
+    assert 0.5 * eps * f / (m * v) < turn["tail"] < eps * f / (m * v)
+
+
+def test_the_kick_ends_where_the_winds_path_reaches_q_desired():
+    """The kick targeted for the sounding (prelaunch.wind_kick_offset): a tail wind lofts the
+    path of zero air-relative alpha, so the kick ends lower; a head wind, higher. The offset
+    table moves each row's end and its reference by the same angle at 12 s, none before the
+    pitchover."""
+    from flight_sw.core import prelaunch_for, reference_for
+    from flight_sw.launch import KT_GAMMA, KT_GAMMA_KICKF, KT_T_PITCH
+    from flight_sw.prelaunch import offset_kick_table, wind_kick_offset
+    ref = reference_for(1200.0)
+    off = {d: wind_kick_offset(ref, sounding_table("thesis99", d), 1200.0)
+           for d in ("tail", "head")}
+    assert math.radians(-10.0) < off["tail"] < math.radians(-1.0)
+    assert math.radians(1.0) < off["head"] < math.radians(10.0)
+    _ref, (times, table) = prelaunch_for(1200.0, "targeted")
+    kept = table.copy()
+    moved = offset_kick_table(times, table, off["tail"])
+    np.testing.assert_allclose(moved[..., KT_GAMMA_KICKF] - table[..., KT_GAMMA_KICKF],
+                               off["tail"], rtol=0, atol=1e-15)
+    before = times <= table[0, 0, KT_T_PITCH]
+    np.testing.assert_array_equal(moved[..., KT_GAMMA:][..., before],
+                                  table[..., KT_GAMMA:][..., before])
+    np.testing.assert_allclose(moved[..., -1] - table[..., -1], off["tail"], rtol=0, atol=1e-15)
+    # the stored table, which every flight in the process shares, is left as it was
+    np.testing.assert_array_equal(table, kept)
+
+
+def test_with_the_sounding_the_steady_winds_load_goes_with_the_path(flight):
+    """Flying the path of zero air-relative alpha (the default) against the thesis's path of
+    zero earth-relative alpha, with the thesis99 sounding: the tail and head winds' max q-alpha
+    falls below 0.8 of the earth path's and of the thesis's own (6,305 and 4,992 deg psf,
+    flown without a sounding), Q_err stays within 3 psf; without a sounding the option
+    changes nothing."""
+    for scn, wind, thesis in (("tailwind", "tail", 6_305.0), ("headwind", "head", 4_992.0)):
+        dol = ("fsw.wind_dol=thesis99", f"fsw.wind_dol_direction={wind}")
+        air = flight(scn, *dol)
+        earth = flight(scn, *dol, "fsw.wind_path=earth")
+        qa = air.summary["max_qalpha_deg_psf"]
+        assert qa < 0.8 * earth.summary["max_qalpha_deg_psf"] and qa < 0.8 * thesis
+        assert abs(air.summary["q_err_psf"]) < 3.0
+    calm_air = flight("headwind")
+    calm_earth = flight("headwind", "fsw.wind_path=earth")
+    np.testing.assert_array_equal(calm_air.truth, calm_earth.truth)

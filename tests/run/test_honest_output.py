@@ -237,6 +237,7 @@ DEPENDENCIES = {
     "fsw.step_s": PREDICTIVE,
     "fsw.thrust_trend": PREDICTIVE,
     "fsw.wind_dol": PREDICTIVE,
+    "fsw.wind_path": PREDICTIVE,
     "fsw.wind_dol_direction": ("fsw.wind_dol", ("thesis99",)),
     "fsw.wind_dol_scale": ("fsw.wind_dol", ("thesis99",)),
     **{f"mission.{k}": ("mission.load", ("vehicle",))
