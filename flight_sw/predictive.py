@@ -6,8 +6,9 @@ burnout from the current state, interpolates the flight path angle that gives Q_
 gamma_p, H_p follow the zero-alpha equations (Eq. 3.8-3.9; with a sounding and
 fsw.wind_path = "air", plus the turn of the path of zero air-relative alpha,
 predictor.wind_turn). At B, option 1 sets gamma_p = gamma_simB (Eq. 3.6-3.7); option 2
-spreads the correction over Nsteer cycles (Eq. 3.4-3.5, 3.10-3.11). The initial pass (Fig. 3-3) starts gamma_p, H_p from the current state, so the
-first correction, like every later one, is applied as the option says.
+spreads the correction over Nsteer cycles (Eq. 3.4-3.5, 3.10-3.11). The initial pass
+(Fig. 3-3) starts gamma_p, H_p from the current state, so the first correction, like every
+later one, is applied as the option says.
 Optional altitude compensation: gamma_c = gamma_p - K_H (H - H_p) (Eq. 3.12).
 """
 from __future__ import annotations

@@ -22,7 +22,7 @@ at burnout is the air-relative one. The path is the one the steering holds (fsw.
   by eps = atan(w_x sin(gamma) / (V - w_x cos(gamma))) from the earth-relative one, so the
   path turns by (F' - D) sin(eps) / (m V) on top of gravity (``wind_turn``): a tail wind lofts
   it, a head wind bends it down, and the steady wind puts no alpha on the vehicle (thesis99
-  at 90 deg: max q-alpha 6,330 -> 3,786 deg psf in a tail wind, docs/gnc.md);
+  at 90 deg: max q-alpha 6,330 -> 3,221 deg psf in a tail wind, docs/gnc.md);
 * otherwise zero *earth-relative* alpha, Eq. 3.14 as written: holding it in a wind takes the
   air-relative alpha that cancels the wind's turn, about eps (F' - D) / (F' + q S CN_alpha).
 """
@@ -101,49 +101,61 @@ def wind_turn(v, gam, h, m, f_lbf, ca_scale, p_scale, wtab):
 
 
 @njit(**KERNEL)
-def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s, air_path):
+def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s):
     f = interp(tab, tau)            # thrust: column 1 against time, column 0
     rho = density_est(h, 1.0)
     wx, wy = wind_at(wtab, h)
-    dg = -(G_FPS2 / v) * math.cos(gam)
     if wx == 0.0 and wy == 0.0:     # calm (no sounding): Eq. 3.13 as the thesis's
         q = 0.5 * rho * v * v
         dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
             - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
     else:
         # the path the steering holds, with the drag of the air-relative speed, projected on
-        # the path
+        # the path (and, on the path of zero air-relative alpha, the wind's turn: _air_turn)
         v_air, along, _normal = air_relative(v, gam, wx, wy)
         drag_acc = REF_AREA_FT2 * 0.5 * rho * v_air * v_air * ca_est(v_air, ca_scale) / m
         dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
             - drag_acc * along / max(v_air, 1.0) - G_FPS2 * math.sin(gam)
-        if air_path:
-            dg += wind_turn(v, gam, h, m, f, ca_scale, p_scale, wtab)
+    dg = -(G_FPS2 / v) * math.cos(gam)
     dh = v * math.sin(gam)
     dm = -f / (isp_s * G_FPS2)
     return dv, dg, dh, dm
 
 
 @njit(**KERNEL)
+def _air_turn(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab):
+    """wind_turn at a stage of the integration (the thrust of the table at ``tau``)."""
+    return wind_turn(v, gam, h, m, interp(tab, tau), ca_scale, p_scale, wtab)
+
+
+@njit(**KERNEL)
 def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab, isp_s,
               air_path=False):
     """Integrate the path's equations from tau = 0 to ``tau_end``; returns (V, gamma, H, m).
-    ``air_path``: with a sounding, zero air-relative alpha (``wind_turn``)."""
+    ``air_path``: with a sounding, zero air-relative alpha (``wind_turn`` added to each
+    stage's gamma rate; without it the thesis's equations, untouched)."""
     tau = 0.0
     while tau < tau_end - 1e-12:
         dt = min(step, tau_end - tau)
-        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s,
-                                    air_path)
+        k1v, k1g, k1h, k1m = _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s)
+        if air_path:
+            k1g += _air_turn(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab)
         if method == RK4:
-            k2v, k2g, k2h, k2m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g,
-                                        h + 0.5 * dt * k1h, m + 0.5 * dt * k1m, tab, ca_scale,
-                                        p_scale, wtab, isp_s, air_path)
-            k3v, k3g, k3h, k3m = _deriv(tau + 0.5 * dt, v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g,
-                                        h + 0.5 * dt * k2h, m + 0.5 * dt * k2m, tab, ca_scale,
-                                        p_scale, wtab, isp_s, air_path)
-            k4v, k4g, k4h, k4m = _deriv(tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h,
-                                        m + dt * k3m, tab, ca_scale, p_scale, wtab, isp_s,
-                                        air_path)
+            t2, v2, g2 = tau + 0.5 * dt, v + 0.5 * dt * k1v, gam + 0.5 * dt * k1g
+            h2, m2 = h + 0.5 * dt * k1h, m + 0.5 * dt * k1m
+            k2v, k2g, k2h, k2m = _deriv(t2, v2, g2, h2, m2, tab, ca_scale, p_scale, wtab, isp_s)
+            if air_path:
+                k2g += _air_turn(t2, v2, g2, h2, m2, tab, ca_scale, p_scale, wtab)
+            v3, g3 = v + 0.5 * dt * k2v, gam + 0.5 * dt * k2g
+            h3, m3 = h + 0.5 * dt * k2h, m + 0.5 * dt * k2m
+            k3v, k3g, k3h, k3m = _deriv(t2, v3, g3, h3, m3, tab, ca_scale, p_scale, wtab, isp_s)
+            if air_path:
+                k3g += _air_turn(t2, v3, g3, h3, m3, tab, ca_scale, p_scale, wtab)
+            t4, v4, g4, h4, m4 = tau + dt, v + dt * k3v, gam + dt * k3g, h + dt * k3h, \
+                m + dt * k3m
+            k4v, k4g, k4h, k4m = _deriv(t4, v4, g4, h4, m4, tab, ca_scale, p_scale, wtab, isp_s)
+            if air_path:
+                k4g += _air_turn(t4, v4, g4, h4, m4, tab, ca_scale, p_scale, wtab)
             v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             gam += dt / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
             h += dt / 6.0 * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
@@ -151,7 +163,9 @@ def integrate(v, gam, h, m, tab, tau_end, step, method, ca_scale, p_scale, wtab,
         elif method == MODIFIED_EULER:
             zv, zg, zh, zm = v + dt * k1v, gam + dt * k1g, h + dt * k1h, m + dt * k1m
             k2v, k2g, k2h, k2m = _deriv(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab,
-                                     isp_s, air_path)
+                                     isp_s)
+            if air_path:
+                k2g += _air_turn(tau + dt, zv, zg, zh, zm, tab, ca_scale, p_scale, wtab)
             v += 0.5 * dt * (k1v + k2v)
             gam += 0.5 * dt * (k1g + k2g)
             h += 0.5 * dt * (k1h + k2h)

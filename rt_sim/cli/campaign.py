@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from rt_sim.scenario import load_scenario
-from rt_sim.studies.dispersions import check_applies, load_dispersions
+from rt_sim.studies.dispersions import check_applies, check_sets, load_dispersions
 from rt_sim.studies.draws import mc_scenario, parse_run_ref
 
 STEERING = ("predictive", "logarithmic", "exponential")
@@ -90,7 +90,9 @@ def cmd_montecarlo(args) -> int:
         raise ValueError(f"--seed {args.seed}: must be >= 0")
     dset = load_dispersions(args.dispersions)
     sets = list(args.set or [])
-    # a bad base or --set, or a dispersion without effect on it: refused before any engine
+    # a bad base or --set, a --set the draws would override, or a dispersion without effect on
+    # the base: refused before any engine
+    check_sets(dset, sets)
     check_applies(dset, load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"]))
     out = _out_dir(args.out or f"results/montecarlo-s{args.seed}-{args.steering}")
     with _engine(args) as engine:
@@ -147,7 +149,7 @@ def register(subparsers) -> None:
                      help="base scenario the dispersions apply to (default nominal)")
     mcp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="scenario key for every run, before the draws (repeatable), e.g. "
-                          "--set fsw.drag_model=fixed; a dispersed key wins")
+                          "--set fsw.drag_model=fixed; a key the file draws in every run is refused")
     mcp.add_argument("--dispersions", metavar="PATH",
                      help="dispersion TOML (default: the package's rt_sim/studies/dispersions.toml)")
     mcp.add_argument("--out", metavar="DIR",
@@ -173,7 +175,7 @@ def register(subparsers) -> None:
 def montecarlo_scenario(args):
     """The scenario of ``rtsim fly SCENARIO --montecarlo S:INDEX[:PATH]``: exactly the one
     run INDEX of ``rtsim montecarlo --seed S --scenario SCENARIO`` flew (``--set`` is applied
-    before the draws; a dispersed key wins)."""
+    before the draws; one of a key the file draws in every run is refused)."""
     seed, index, path = parse_run_ref(args.montecarlo)
     dset = load_dispersions(path)
     return mc_scenario(args.scenario, seed, index, dset, list(args.set or []),

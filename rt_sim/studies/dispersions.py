@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from flight_sw.options import OptionError, condition_text, toml_literal
+from flight_sw.options import OptionError, condition_text, parse_assignment, toml_literal
 from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.scenario import SCHEMA, Scenario
 
@@ -340,6 +340,19 @@ def _possible(d: Dispersion | None, base: Scenario, key: str) -> set | None:
     else:
         return None
     return vals | {base[key]} if d.when else vals
+
+
+def check_sets(dset: DispersionSet, sets) -> None:
+    """Refuse (one line) a ``--set`` of a key the file draws in every run: the draw would win
+    and the setting would change nothing. A key drawn only ``when`` its condition holds keeps
+    the setting in the other runs, and is let through."""
+    drawn = {d.key for d in dset.dispersions if not d.when}
+    for item in sets:
+        key = parse_assignment(item)[0]
+        if key in drawn:
+            raise OptionError(f"--set {key}: the dispersion file ({dset.source}) draws it in "
+                              "every run, and the draw wins; change it in a copy of the file "
+                              "(--dispersions PATH)")
 
 
 def check_applies(dset: DispersionSet, base: Scenario) -> None:

@@ -16,7 +16,8 @@ import numpy as np
 
 from flight_sw.options import OptionError, applies
 from rt_sim.scenario import SCHEMA, Scenario, load_scenario
-from rt_sim.studies.dispersions import Dispersion, DispersionSet, check_applies, typed_value
+from rt_sim.studies.dispersions import (Dispersion, DispersionSet, check_applies, check_sets,
+                                        typed_value)
 
 NOISE_SEED_STREAM = "seed"
 TRUNC_MAX_TRIES = 10_000
@@ -79,8 +80,9 @@ def run_name(base: str, seed: int, index: int) -> str:
 def mc_scenario(base: str, seed: int, index: int, dset: DispersionSet,
                 sets: list[str] | None = None, steering: str | None = None) -> Scenario:
     """The scenario of run (seed, index): ``base`` with ``sets`` and ``steering``, then the
-    draws on top (a dispersed key overrides a ``--set`` of the same key)."""
+    draws on top (a ``--set`` of a key drawn in every run is refused: check_sets)."""
     sets = list(sets or [])
+    check_sets(dset, sets)
     if steering:
         sets.append(f"fsw.steering={steering}")
     scn = load_scenario(base, sets)

@@ -414,6 +414,30 @@ def test_montecarlo_refuses_a_dispersion_without_effect(tmp_path, capsys):
     assert main([*argv[:-2], "--scenario", "thrust110", "--out", str(tmp_path / "o")]) == 0
 
 
+def test_a_set_the_draws_would_override_is_refused(tmp_path, capsys):
+    """``--set`` of a key the dispersion file draws in every run would change nothing (the
+    draw wins): refused in one line, before any run, naming the key and the file, for a
+    campaign and for one run re-flown. A key drawn only ``when`` its condition holds keeps
+    the setting in the other runs and flies."""
+    disp = tmp_path / "d.toml"
+    disp.write_text('[aero.ca_scale]\ndist = "uniform"\nmin = 0.95\nmax = 1.05\n'
+                    '[propulsion.profile]\ndist = "choice"\nvalues = ["nominal", "scaled"]\n'
+                    '[aero.cn_alpha_scale]\ndist = "uniform"\nmin = 0.95\nmax = 1.05\n'
+                    'when = { "propulsion.profile" = "scaled" }\n')
+    out = tmp_path / "o"
+    base = ["montecarlo", "--runs", "2", "--seed", "1", "--scheduler", "inprocess",
+            "--no-progress", "--dispersions", str(disp), "--out", str(out)]
+    want = (f"rtsim: error: --set aero.ca_scale: the dispersion file ({disp}) draws it in every "
+            "run, and the draw wins; change it in a copy of the file (--dispersions PATH)")
+    assert main([*base, "--set", "aero.ca_scale=1.1"]) == 2
+    assert capsys.readouterr().err.strip() == want
+    assert not out.exists()
+    assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--montecarlo",
+                 f"1:0:{disp}", "--set", "aero.ca_scale=1.1"]) == 2
+    assert capsys.readouterr().err.strip() == want
+    assert main([*base, "--set", "aero.cn_alpha_scale=1.02"]) == 0
+
+
 def test_montecarlo_noise_seed_only_where_there_is_noise():
     from rt_sim.studies.dispersions import parse_dispersions
     from rt_sim.studies.draws import mc_scenario, noise_seed
