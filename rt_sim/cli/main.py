@@ -37,9 +37,9 @@ def _scenario_from_args(args):
 
 
 def cmd_fly(args) -> int:
-    scn = _scenario_from_args(args)
-    if args.montecarlo:
-        scn = cli_campaign.montecarlo_scenario(args)
+    # a Monte Carlo run's --set is judged on the run (its draws decided), not on the base
+    scn = (cli_campaign.montecarlo_scenario(args) if args.montecarlo
+           else _scenario_from_args(args))
     if args.summary:
         _check_writable(Path(args.summary), "--summary")
     rec = fly_scenario(scn, FlyOptions.from_namespace(args))    # typed from here on

@@ -435,6 +435,12 @@ def test_a_set_the_draws_would_override_is_refused(tmp_path, capsys):
     assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--montecarlo",
                  f"1:0:{disp}", "--set", "aero.ca_scale=1.1"]) == 2
     assert capsys.readouterr().err.strip() == want
+    # a run's --set is judged on the run: the program's set draws the sounding (the base
+    # scenario has none), and its levels in every run
+    assert main(["fly", "nominal", "--mode", "batch", "--no-record", "--montecarlo", "11:3",
+                 "--set", "mission.sounding_step_ft=1000"]) == 2
+    assert capsys.readouterr().err.strip().startswith(
+        "rtsim: error: --set mission.sounding_step_ft: the dispersion file (")
     assert main([*base, "--set", "aero.cn_alpha_scale=1.02"]) == 0
 
 
