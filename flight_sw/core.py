@@ -421,12 +421,6 @@ class FlightSoftware:
             self.wind_tab = sounding_table(cfg.wind_dol, cfg.wind_dol_direction,
                                            cfg.wind_dol_scale)
         sounding = self.predictive and (cfg.wind_dol != "none" or loaded_sounding)
-        # the path of zero air-relative alpha through the sounding (fsw.wind_path): the kick
-        # ends where that path, not the calm one, reaches Q_desired
-        self.kick_offset_rad = 0.0
-        if sounding and cfg.wind_path == "air":
-            self.kick_offset_rad = wind_kick_offset(ref, self.wind_tab, cfg.q_desired_psf)
-            self.kick_tab = offset_kick_table(self.kick_t_s, self.kick_tab, self.kick_offset_rad)
         self.wind_mode = cfg.estimator_mode == "wind"
         self.kc_log = KC_LOG_SCHEDULE
         fs = self.fs = S.new_state()
@@ -463,6 +457,12 @@ class FlightSoftware:
         fs[S.AC_SEEN_AT:S.AC_SEEN_AT + 3] = math.nan
         if self.predictive:
             init_predictive_state(fs, cfg, relieved=sounding)
+            if fs[S.PS_AIR_PATH] != 0.0:
+                # the path of zero air-relative alpha through the sounding (fsw.wind_path):
+                # the kick ends where that path, not the calm one, reaches Q_desired
+                self.kick_tab = offset_kick_table(
+                    self.kick_t_s, self.kick_tab,
+                    wind_kick_offset(ref, self.wind_tab, cfg.q_desired_psf))
         else:
             fs[S.GAMMA_P] = math.nan
             fs[S.LAW_K:S.LAW_K + 3] = ((ref.gamma_kickf, ref.log_slope, 0.0)

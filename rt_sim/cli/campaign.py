@@ -149,7 +149,8 @@ def register(subparsers) -> None:
                      help="base scenario the dispersions apply to (default nominal)")
     mcp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="scenario key for every run, before the draws (repeatable), e.g. "
-                          "--set fsw.drag_model=fixed; a key the file draws in every run is refused")
+                          "--set fsw.drag_model=fixed; one the file draws in every run is "
+                          "refused")
     mcp.add_argument("--dispersions", metavar="PATH",
                      help="dispersion TOML (default: the package's rt_sim/studies/dispersions.toml)")
     mcp.add_argument("--out", metavar="DIR",
@@ -175,7 +176,7 @@ def register(subparsers) -> None:
 def montecarlo_scenario(args):
     """The scenario of ``rtsim fly SCENARIO --montecarlo S:INDEX[:PATH]``: exactly the one
     run INDEX of ``rtsim montecarlo --seed S --scenario SCENARIO`` flew (``--set`` is applied
-    before the draws; one of a key the file draws in every run is refused)."""
+    before the draws; a ``--set`` of a key the file draws in every run is refused)."""
     seed, index, path = parse_run_ref(args.montecarlo)
     dset = load_dispersions(path)
     return mc_scenario(args.scenario, seed, index, dset, list(args.set or []),
