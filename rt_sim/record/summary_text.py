@@ -10,6 +10,7 @@ import math
 from collections.abc import Mapping
 
 from rt_sim.outcome import exit_status
+from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 
 
 SUMMARY_ROWS = (
@@ -80,6 +81,9 @@ def format_summary(summary: Mapping) -> str:
         f = summary["fault"]
         lines.append(f"FAULT at {f['t_s']:.2f} s (frame {f['frame']}): {f['reason']}; "
                      f"policy {f['policy']}")
+    if "t_overload_s" in summary:
+        lines.append(f"OVERLOAD at {summary['t_overload_s']:.2f} s: q-alpha passed the "
+                     f"structure's design limit, {QALPHA_DESIGN_LIMIT_DEG_PSF:,.0f} deg psf")
     if "t_impact_s" in summary:
         lines.append(f"GROUND IMPACT at {summary['t_impact_s']:.2f} s, "
                      f"{summary.get('downrange_impact_ft', math.nan):,.0f} ft downrange")

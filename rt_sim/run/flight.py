@@ -30,7 +30,7 @@ from rt_sim.run.loop import (LoopResult, TruthSource, frames_to_fly, hit_ground,
 from rt_sim.run.memory import keep_freed_memory
 from rt_sim.run.mission_load import mission_for
 from rt_sim.run.ports import InProcessPort
-from rt_sim.run.metrics import add_burnout_numbers
+from rt_sim.run.metrics import add_burnout_numbers, overload_time
 from rt_sim.run.summary import Fault, FlightSummary
 from rt_sim.scenario import Scenario, load_scenario
 
@@ -57,28 +57,23 @@ def fly_batch(scn: Scenario, mission_file: str | None = None) -> FlightRecord:
     """Plant and flight software in one process, no link, no clock: the fused loop;
     ``mission_file`` is a user's data load (else the scenario's mission.load)."""
     keep_freed_memory()               # once per process: a campaign's flights reuse pages
-    wall0 = time.perf_counter()
     model = build_truth_model(scn)
     fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model,
                                                                          mission_file))
     res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
-    wall = time.perf_counter() - wall0
-    return finish_record(scn, model, res, list(fsw.predictive_updates()), wall,
-                         mode="batch")
+    return finish_record(scn, model, res, list(fsw.predictive_updates()), mode="batch")
 
 
 def fly_batch_stepwise(scn: Scenario) -> FlightRecord:
     """``fly_batch`` through ``run_frames`` and an ``InProcessPort``: a frame at a time, the
     flight software called as the flight-software process calls it (the fused loop's check)."""
-    wall0 = time.perf_counter()
     model = build_truth_model(scn)
     port = InProcessPort(FswConfig.from_options(scn.values), mission_for(scn, model))
     res = run_frames(TruthSource(scn, model, frames_to_fly(scn, model)), port, NoClock())
-    wall = time.perf_counter() - wall0
-    return finish_record(scn, model, res, port.predictive_updates(), wall, mode="batch")
+    return finish_record(scn, model, res, port.predictive_updates(), mode="batch")
 
 
-def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightRecord:
+def finish_record(scn, model, res: LoopResult, updates, mode) -> FlightRecord:
     n = res.frames_flown
     truth_t = (np.arange(n) + 1) * FRAME_S
     fsw_t = np.arange(n) * FRAME_S
@@ -91,8 +86,8 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
         add_burnout_numbers(summ, truth_t, res.truth, fsw_t, tlm.get("thrust_est_lbf", nan),
                             tlm.get("mass_est_slug", nan), t_bo, t_tailoff,
                             scn["fsw.q_desired_psf"])
-    summ.wall_s = wall_s
-    summ.realtime_factor = (n * FRAME_S) / wall_s if wall_s > 0 else math.inf
+    summ.wall_s = res.wall_s
+    summ.realtime_factor = (n * FRAME_S) / res.wall_s if res.wall_s > 0 else math.inf
     summ.frames = n
     summ.late_commands = int(res.late.sum())
     if res.interrupted:
@@ -102,6 +97,9 @@ def finish_record(scn, model, res: LoopResult, updates, wall_s, mode) -> FlightR
         summ.fault = Fault.of(res.fault)
     if n * FRAME_S < t_bo - 1e-9:
         summ.t_reached_s = n * FRAME_S
+    t_over = overload_time(truth_t, res.truth, t_bo)
+    if t_over is not None:
+        summ.t_overload_s = t_over
     if hit_ground(res):
         summ.t_impact_s = float(truth_t[n - 1])
         summ.downrange_impact_ft = float(res.truth[n - 1, plant.T_DOWNRANGE])

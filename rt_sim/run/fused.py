@@ -22,6 +22,7 @@ so a fused flight is bit-identical to a stepwise one (tests/run/test_batch.py), 
 """
 from __future__ import annotations
 
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -196,6 +197,7 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
     plain = args.kernel_args()
     truth, tlm, sent, cmds = args.out.truth, args.out.tlm, args.out.sent, args.out.cmds
     k, interrupted = 0, False
+    wall0 = time.perf_counter()
     try:
         while k < n:
             k = kern(k, *plain[1:], steering_cycle)
@@ -206,8 +208,9 @@ def fly_fused(scn: Scenario, model: TruthModel, fsw: FlightSoftware, n: int) -> 
         if not is_interrupt(exc):
             raise
         interrupted = True
+    wall_s = time.perf_counter() - wall0
     by_name = np.ascontiguousarray(tlm[:k].T)      # one copy, a row per name
     columns = {name: by_name[S.TLM_NAMES.index(name)] for name in fsw.tlm_names}
     zeros = np.zeros(k, dtype=np.int64)
     return LoopResult(truth[:k], cmds[:k], columns, np.zeros(k, dtype=bool), zeros,
-                      zeros.copy(), k, interrupted, None, sent[:k])
+                      zeros.copy(), k, interrupted, None, sent[:k], wall_s)

@@ -342,7 +342,6 @@ def fly_linked(scn: Scenario, opts: FlyOptions, wiring: Wiring,
                         lockstep_timeout_s=scn["run.lockstep_timeout_s"])
         print(f"rtsim: {wiring.name} flight started: run id {run.run_id}, endpoint "
               f"{run.endpoint}", flush=True)
-        loop0 = time.perf_counter()
         try:
             res = _fly_frames(wiring.source(scn, model, frames_to_fly(scn, model)), port, clock,
                               run.recorder)
@@ -353,7 +352,7 @@ def fly_linked(scn: Scenario, opts: FlyOptions, wiring: Wiring,
         reason = (EndReason.INTERRUPTED if res.interrupted else
                   EndReason.GROUND_IMPACT if hit_ground(res) else EndReason.BURNOUT)
         run.end_of_run(reason, res.frames_flown, t_ns=res.frames_flown * FRAME_PERIOD_NS)
-        rec = finish_record(scn, model, res, [], time.perf_counter() - loop0, mode=wiring.name)
+        rec = finish_record(scn, model, res, [], mode=wiring.name)
     _link_summary(rec, run, port, res, startup_s, scheduling)
     rec.summary.fsw_scheduling = fsw_scheduling
     if run.recorder is not None:

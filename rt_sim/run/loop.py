@@ -99,6 +99,7 @@ class LoopResult:
     interrupted: bool = False
     fault: Fault | None = None
     sensors: np.ndarray | None = None
+    wall_s: float = math.nan        # the frames' wall time: no set-up, compile or prelaunch
 
 
 def hit_ground(res: LoopResult) -> bool:
@@ -216,6 +217,7 @@ def run_frames(source: Source, port: Port, clock: Clock,
     stats: dict[str, float] = {}
     late_total = 0
     clock.start()
+    wall0 = time.perf_counter()
     try:
         for k in range(n):
             c0 = time.perf_counter_ns()
@@ -252,7 +254,8 @@ def run_frames(source: Source, port: Port, clock: Clock,
         if not is_interrupt(exc):
             raise
         interrupted = True
+    wall_s = time.perf_counter() - wall0
     flown = k
     return LoopResult(truth[:flown], cmds[:flown], rows_to_columns(port.telemetry_rows(flown)),
                       late[:flown], lateness[:flown], compute[:flown], flown, interrupted,
-                      fault, source.sent[:flown])
+                      fault, source.sent[:flown], wall_s)

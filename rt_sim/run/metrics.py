@@ -13,7 +13,8 @@ import numpy as np
 
 from links.messages import FRAME_S
 from rt_sim.plant import kernel as plant
-from rt_sim.plant.vehicle import ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS
+from rt_sim.plant.vehicle import (ACT_POS_LIMIT_RAD, ACT_RATE_LIMIT_RPS,
+                                  QALPHA_DESIGN_LIMIT_DEG_PSF)
 from rt_sim.record.derived import estimate_errors
 from rt_sim.run.summary import FlightSummary
 
@@ -44,6 +45,15 @@ def nozzle_at_limit(truth: np.ndarray) -> np.ndarray:
         out |= np.abs(d) >= ACT_POS_LIMIT_RAD * (1.0 - 1e-9)
         out[1:] |= np.abs(np.diff(d)) >= step
     return out
+
+
+def overload_time(times_s: np.ndarray, truth: np.ndarray, t_burnout_s: float) -> float | None:
+    """The time (end of frame) of the first frame up to burnout whose q-alpha passed the
+    structure's design limit; None when none did. A flight that ended before burnout is judged
+    on the frames it flew."""
+    flown = times_s <= t_burnout_s + 1e-9
+    over = np.flatnonzero(truth[flown, plant.T_QALPHA] > QALPHA_DESIGN_LIMIT_DEG_PSF)
+    return float(times_s[flown][over[0]]) if over.size else None
 
 
 def add_burnout_numbers(summ: FlightSummary, times_s: np.ndarray, truth: np.ndarray,

@@ -78,6 +78,9 @@ class FlightSummary(Mapping):
     t_reached_s: float | None = None                # flown time, when it ended before burnout
     t_impact_s: float | None = None                 # ground impact: the end of the first
     downrange_impact_ft: float | None = None        # frame below ground, and its downrange
+    # the end of the first frame whose q-alpha passed the structure's design limit
+    # (rt_sim/plant/vehicle.py QALPHA_DESIGN_LIMIT_DEG_PSF), up to burnout
+    t_overload_s: float | None = None
     outcome: str = ""                               # rt_sim/outcome.py, from the above
     # -- linked modes only (rt_sim/run/linked.py)
     run_id: str | None = None                       # the run id both processes log under
@@ -135,6 +138,7 @@ class FlightSummary(Mapping):
         self.outcome = flight_outcome(interrupted=bool(self.interrupted),
                                       aborted=bool(self.aborted), fault=self.fault is not None,
                                       impact=self.t_impact_s is not None,
+                                      overload=self.t_overload_s is not None,
                                       late_commands=self.late_commands,
                                       max_late_commands=max_late_commands).value
         return self.outcome

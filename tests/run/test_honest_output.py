@@ -53,8 +53,8 @@ def nan_estimator_record(flight):
     res = LoopResult(rec.truth, rec.nozzle_cmd, {"thrust_est_lbf": np.full(n, np.nan),
                                                  "mass_est_slug": np.full(n, np.nan)},
                      np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
-                     np.zeros(n, dtype=np.int64), n)
-    out = finish_record(rec.scenario, rec.model, res, [], 0.0, mode="batch")
+                     np.zeros(n, dtype=np.int64), n, wall_s=0.0)
+    out = finish_record(rec.scenario, rec.model, res, [], mode="batch")
     assert math.isnan(out.summary["thrust_est_max_err_pct"])       # the case under test
     assert out.summary["realtime_factor"] == math.inf
     return out

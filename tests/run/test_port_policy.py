@@ -85,7 +85,7 @@ def test_in_lockstep_one_missed_command_is_the_fault():
 
 
 def test_the_late_budget_allows_exactly_max_late_commands():
-    kw = dict(interrupted=False, aborted=False, fault=False, impact=False)
+    kw = dict(interrupted=False, aborted=False, fault=False, impact=False, overload=False)
     assert flight_outcome(late_commands=10, max_late_commands=10, **kw) == Outcome.OK
     assert flight_outcome(late_commands=11, max_late_commands=10, **kw) == Outcome.LATE
     assert flight_outcome(late_commands=0, max_late_commands=0, **kw) == Outcome.OK
@@ -93,7 +93,8 @@ def test_the_late_budget_allows_exactly_max_late_commands():
 
 
 def test_the_outcome_is_the_worst_that_applies():
-    every = dict(interrupted=True, aborted=True, fault=True, impact=True, late_commands=99,
+    every = dict(interrupted=True, aborted=True, fault=True, impact=True, overload=True,
+                 late_commands=99,
                  max_late_commands=0)
     assert flight_outcome(**every) == Outcome.INTERRUPTED
     assert flight_outcome(**{**every, "interrupted": False}) == Outcome.ABORTED
@@ -101,4 +102,7 @@ def test_the_outcome_is_the_worst_that_applies():
     assert flight_outcome(**{**every, "interrupted": False, "aborted": False,
                              "fault": False}) == Outcome.IMPACT
     assert flight_outcome(**{**every, "interrupted": False, "aborted": False,
-                             "fault": False, "impact": False}) == Outcome.LATE
+                             "fault": False, "impact": False}) == Outcome.OVERLOAD
+    assert flight_outcome(**{**every, "interrupted": False, "aborted": False,
+                             "fault": False, "impact": False,
+                             "overload": False}) == Outcome.LATE

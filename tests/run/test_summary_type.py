@@ -52,6 +52,7 @@ CLI_FLIGHTS = {
     "fault": ["--mode", "lockstep", "--set", "fault.kill_fsw_at_s=1", "--set", "run.stop_s=2",
               "--set", "fault.fsw_loss=abort"],
     "impact": ["--mode", "batch", "--set", "launch.angle_deg=170"],     # into the ground
+    "overload": ["--mode", "batch", "--set", "launch.angle_deg=20", "--set", "run.stop_s=10"],
 }
 
 
