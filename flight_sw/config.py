@@ -98,10 +98,11 @@ FSW_SCHEMA: dict[str, Option] = {
                                       "make it 100 times likelier (flight_sw/drag_estimator.py; "
                                       "off by default: docs/gnc.md)"),
     "fsw.wind_path": Option(str, "air", "with a sounding, the path the predictive steering "
-                            "holds and the kick is targeted for: zero air-relative alpha "
-                            "through the measured wind (air: load relief by the path), or zero "
-                            "earth-relative alpha (earth, the thesis's path; "
-                            "flight_sw/predictor.py wind_turn)", choices=("air", "earth"),
+                            "holds and the kick is targeted for: zero air-relative alpha and "
+                            "sideslip through the measured wind, a cross wind turning the "
+                            "heading upwind (air: load relief by the path), or zero "
+                            "earth-relative alpha in the launch plane (earth, the thesis's path; "
+                            "flight_sw/predictor.py _air_deriv)", choices=("air", "earth"),
                             applies_when=PREDICTIVE),
     "fsw.nozzle_shaping": Option(str, "compensated", "the nozzle command sent: the controller's "
                                  "output (none), or kept within the actuator's rate limit "

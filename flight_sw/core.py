@@ -35,7 +35,7 @@ from flight_sw.launch import (KT_GAMMA, KT_GAMMA_KICKF, KT_KB, KT_T_HOLD, KT_THE
                               T_KICK_S, T_RETARGET_S, kb_row, kick_attitude_cmd, kick_row,
                               kick_value, retarget_level)
 from flight_sw.mission import Mission
-from flight_sw.navigation import nav_cycle, wrap_pi
+from flight_sw.navigation import heading_of, nav_cycle, wrap_pi
 from flight_sw.options import OptionError
 from flight_sw.predictive import (PredictiveUpdate, init_predictive_state, predictive_step,
                                   update_log_full)
@@ -46,7 +46,7 @@ from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
                                    thrust_mass_update)
 from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
-from flight_sw.wind_dol import NO_WIND, air_relative, sounding_table, wind_at
+from flight_sw.wind_dol import NO_WIND, air_relative, heading_wind, sounding_table, wind_at
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.jit import KERNEL
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEER_PERIOD_S,
@@ -213,11 +213,13 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     gamma, gamma_elev = cv[S.C_GAMMA], cv[S.C_GAMMA_ELEV]
     rate_q, rate_r = cv[S.C_RATE], cv[S.C_RATE + 1]
     w = math.sqrt(rate_q * rate_q + rate_r * rate_r)
+    heading = heading_of(cv[S.C_CHI], gamma_elev)
     speed_drag = air_speed(fs, speed, gamma) if fs[S.WIND_MODE] != 0.0 else speed
     if fs[S.SOUNDING] != 0.0:
-        # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed
-        wx, wy = wind_at(wtab, alt)
-        speed_drag = air_relative(speed, gamma, wx, wy)[0]
+        # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed, the
+        # wind taken in the velocity's heading (a cross wind's drift turns it upwind)
+        w_par, w_perp = heading_wind(wtab, alt, heading)
+        speed_drag = air_relative(speed, gamma_elev, w_par, w_perp)[0]
     thrust_mass_update(fs, fs[S.DVX_SUM], speed_drag, alt, w, t, fs[S.LIFTED_OFF] != 0.0)
     fs[S.DVX_SUM] = 0.0
     no_fit = misfit(fs)
@@ -249,7 +251,8 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     if t >= T_KICK_S - 1e-9:
         if predictive:
             gamma_c = predictive_step(fs, upd_log, t, gamma_elev, alt, speed, fs[S.SPEED_PREV],
-                                      mass, thrust_pred, fs[S.KD_EST], slope, wtab)
+                                      mass, thrust_pred, fs[S.KD_EST], slope, wtab,
+                                      heading)
         elif fs[S.STEER_LAW] == S.STEER_LOGARITHMIC:
             gamma_c = logarithmic_gamma_c(t, fs[S.LAW_K], fs[S.LAW_K + 1])
         else:

@@ -40,6 +40,20 @@ def angles(w, a, b, c, vx, vy, vz):
 
 
 @njit(**KERNEL)
+def heading_of(chi, gamma_elev):
+    """The earth velocity's heading in the horizontal plane, rad, toward crossrange +y from
+    the launch plane, from its angle out of that plane ``chi`` (positive to the right, -y) and
+    its elevation: sin = v_y / (V cos(gamma_elev)). Beyond vertical (gamma_elev past 90 deg)
+    the horizontal velocity points uprange and the heading is measured from there, so that
+    V (cos(gamma) cos(heading), cos(gamma) sin(heading), sin(gamma)) is the velocity. 0 within
+    1e-6 of the vertical, where it is not defined."""
+    c = math.cos(gamma_elev)
+    if abs(c) < 1e-6:
+        return 0.0
+    return math.asin(max(-1.0, min(1.0, -math.sin(chi) / c)))
+
+
+@njit(**KERNEL)
 def nav_cycle(sens, cv):
     """The navigation angles of sensor vector ``sens`` into the cycle values."""
     q, v = SV_QUAT, SV_VEL

@@ -83,8 +83,9 @@ def init_predictive_state(fs: np.ndarray, cfg: FswConfig, relieved: bool = False
 
 @njit(**KERNEL)
 def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, mass_est,
-                    thrust_est, drag_scale, thrust_slope, wtab):
-    """One steering cycle: returns gamma_c. ``drag_scale`` is the estimated factor on the
+                    thrust_est, drag_scale, thrust_slope, wtab, heading=0.0):
+    """One steering cycle: returns gamma_c. ``heading`` is the earth velocity's
+    (navigation.heading_of), which the air path's wind is taken in. ``drag_scale`` is the estimated factor on the
     stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA;
     ``thrust_slope`` the thrust ratio's trend per unit fraction burned (0: held); ``wtab`` the
     day-of-launch sounding the predictor flies (wind_dol.NO_WIND: none). An update is
@@ -100,14 +101,16 @@ def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, 
         g_old = fs[S.GAMMA_P]
         fs[S.GAMMA_P] = g_old - (vm.G_FPS2 / vbar) * math.cos(g_old) * Ts
         if fs[S.PS_AIR_PATH] != 0.0:
-            # the path of zero air-relative alpha through the sounding (fsw.wind_path)
+            # the path of zero air-relative alpha and sideslip through the sounding, in the
+            # plane of the velocity's heading (fsw.wind_path)
             fs[S.GAMMA_P] += wind_turn(vbar, g_old, alt_ft, mass_est, thrust_est,
-                                       fs[S.CA_SCALE] * drag_scale, fs[S.P_SCALE], wtab) * Ts
+                                       fs[S.CA_SCALE] * drag_scale, fs[S.P_SCALE], wtab,
+                                       heading) * Ts
         fs[S.PS_H_P] += vbar * math.sin(g_old) * Ts
     cycle = fs[S.PS_CYCLE]
     if cycle % nsteer == 0.0:
         _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est,
-                 drag_scale, thrust_slope, wtab)
+                 drag_scale, thrust_slope, wtab, heading)
         fs[S.PS_HAVE_PENDING] = 1.0
         fs[S.PS_PENDING_B] = cycle + fs[S.PS_COUNT_DELAY]
         if fs[S.PS_INITIALIZED] == 0.0:
@@ -143,14 +146,14 @@ def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, 
 
 @njit(**KERNEL)
 def _predict(fs, upd_log, t_s, gamma, alt_ft, speed_fps, mass_est, thrust_est, drag_scale,
-             thrust_slope, wtab):
+             thrust_slope, wtab, heading):
     """Point A: the update into PS_PENDING and the log."""
     motor, isp = vm.motor_table(fs), fs[S.MOTOR_ISP]
     out = predictive_update(speed_fps, gamma, alt_ft, mass_est, thrust_est, motor,
                             fs[S.PS_Q_DES], fs[S.PS_STEP_S], int(fs[S.PS_INTEGRATOR]),
                             fs[S.CA_SCALE] * drag_scale, fs[S.P_SCALE],
                             fs[S.PS_COUNT_DELAY] * STEER_PERIOD_S, thrust_slope, wtab, isp,
-                            fs[S.PS_AIR_PATH] != 0.0)
+                            fs[S.PS_AIR_PATH] != 0.0, heading)
     g1, g2, q1, q2, h1, h2, g_a, g_b, h_b, kb, k_h = out
     tau_bo = scaled_table(motor, mass_est, kb, thrust_slope, isp)[-1, 0]
     p = S.PS_PENDING

@@ -72,3 +72,12 @@ def air_relative(v, gam, wx, wy):
     along = v - wx * math.cos(gam)
     normal = wx * math.sin(gam)
     return math.sqrt(along * along + normal * normal + wy * wy), along, normal
+
+
+@njit(**KERNEL)
+def heading_wind(wtab, h, chi):
+    """The sounding's wind at ``h`` in the frame of the earth velocity's heading ``chi`` (rad,
+    toward crossrange +y from downrange): (along the heading, across it)."""
+    wx, wy = wind_at(wtab, h)
+    c, s = math.cos(chi), math.sin(chi)
+    return wx * c + wy * s, wy * c - wx * s

@@ -130,3 +130,89 @@ def test_with_the_sounding_the_steady_winds_load_goes_with_the_path(flight):
     calm_air = flight("headwind")
     calm_earth = flight("headwind", "fsw.wind_path=earth")
     np.testing.assert_array_equal(calm_air.truth, calm_earth.truth)
+
+
+def test_the_heading_is_the_velocitys_in_the_horizontal_plane():
+    """navigation.heading_of recovers chi from V (cos g cos chi, cos g sin chi, sin g), below
+    and beyond the vertical (a 118 deg launch's gamma counts past 90 deg)."""
+    from flight_sw.navigation import angles, heading_of
+    for g_deg in (30.0, 70.0, 89.0, 100.0, 150.0):
+        for chi_deg in (-20.0, -3.0, 0.0, 5.0):
+            g, chi = math.radians(g_deg), math.radians(chi_deg)
+            vel = 2000.0 * np.array([math.cos(g) * math.cos(chi), math.cos(g) * math.sin(chi),
+                                     math.sin(g)])
+            _th, _ps, _ga, g_elev, ch, _sp = angles(1.0, 0.0, 0.0, 0.0, *vel)
+            assert g_elev == pytest.approx(g, abs=1e-12)
+            assert heading_of(ch, g_elev) == pytest.approx(chi, abs=1e-9)
+    assert heading_of(0.3, math.pi / 2) == 0.0
+
+
+def test_a_cross_winds_path_turns_upwind_and_its_elevation_falls():
+    """On the path of zero air-relative alpha and sideslip, thrust along the air-relative
+    velocity pushes the earth velocity upwind: the heading turns away from the wind's
+    direction, the wind then meets the path partly as a head wind, and the elevation falls
+    faster than the plane's gravity turn. In the plane (heading 0, no cross wind) it is the
+    along-path model's turn, wind_turn."""
+    from flight_sw.predictor import _air_deriv, _deriv, integrate, wind_turn
+    from flight_sw.wind_dol import heading_wind
+    v, g, h, m = _state_at_30s()
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0, 0.0, vm.ISP_S)
+    cross = sounding_table("thesis99", "cross")               # toward +y
+    w_par, w_perp = heading_wind(cross, h, math.radians(-10.0))
+    assert w_par < 0.0 < w_perp                                # part head wind, the rest across
+    assert math.hypot(w_par, w_perp) == pytest.approx(wind_at(cross, h)[1], rel=1e-12)
+    _dv, dg0, _dh, _dm, dchi0 = _air_deriv(0.0, v, g, h, m, 0.0, tab, 1.0, 1.0, cross, vm.ISP_S)
+    _dv, dg10, _dh, _dm, _c = _air_deriv(0.0, v, g, h, m, math.radians(-10.0), tab, 1.0, 1.0,
+                                         cross, vm.ISP_S)
+    gravity = _deriv(0.0, v, g, h, m, tab, 1.0, 1.0, NO_WIND, vm.ISP_S)[1]
+    assert dchi0 < -1e-3                                       # upwind, rad/s
+    assert dg0 == pytest.approx(gravity, rel=1e-12)            # across the path: no pitch turn
+    assert dg10 < gravity - 1e-4
+    to_bo = tab[-1, 0]
+    _v, g_bo, _h, _m, chi_bo = integrate(v, g, h, m, tab, to_bo, 0.1, RK4, 1.0, 1.0, cross,
+                                         vm.ISP_S, True, 0.0)
+    g_plane = integrate(v, g, h, m, tab, to_bo, 0.1, RK4, 1.0, 1.0, cross, vm.ISP_S)[1]
+    assert chi_bo < math.radians(-2.0) and g_bo < g_plane
+    tail = sounding_table("thesis99", "tail")
+    f = vm.thrust_at_mass(vm.NOMINAL_THRUST_TABLE, vm.ISP_S, m)
+    dg_tail = _air_deriv(0.0, v, g, h, m, 0.0, tab, 1.0, 1.0, tail, vm.ISP_S)[1]
+    assert dg_tail - gravity == pytest.approx(wind_turn(v, g, h, m, f, 1.0, 1.0, tail),
+                                              rel=1e-9)
+
+
+def test_the_air_path_forecasts_the_cross_wind_flights_drift(flight):
+    """From the truth's state at 30 s of the cross-wind flight with the sounding, the air
+    path's integration forecasts the truth's heading at 40 s within 0.5 deg; the plane model
+    holds it, 2.7 deg off. (The elevation is the steering's: the flight flies alpha.)"""
+    from links.messages import SV_VEL
+    from flight_sw.navigation import angles, heading_of
+    from flight_sw.predictor import integrate
+    from rt_sim.plant import kernel as P
+    rec = flight("crosswind", "fsw.wind_dol=thesis99", "fsw.wind_dol_direction=cross")
+
+    def state(t):
+        j = int(round(t / 0.01))
+        _th, _ps, _g, g_elev, chi, speed = angles(1.0, 0.0, 0.0, 0.0,
+                                                  *rec.sensors[j, SV_VEL:SV_VEL + 3])
+        return speed, g_elev, heading_of(chi, g_elev), rec.truth[j, P.T_ALT], \
+            rec.truth[j, P.T_MASS]
+    v, g, chi, h, m = state(30.0)
+    chi40 = state(40.0)[2]
+    tab = scaled_table(vm.NOMINAL_THRUST_TABLE, m, 1.0, 0.0, vm.ISP_S)
+    wtab = sounding_table("thesis99", "cross")
+    chi_air = integrate(v, g, h, m, tab, 10.0, 0.1, RK4, 1.0, 1.0, wtab, vm.ISP_S, True,
+                        chi)[4]
+    assert chi40 < chi < 0.0                                   # the drift is upwind
+    assert abs(chi_air - chi40) < math.radians(0.5) < math.radians(2.0) < abs(chi - chi40)
+
+
+def test_with_the_sounding_the_cross_winds_load_goes_too(flight):
+    """The cross wind's rows with the sounding: the drift's head-wind part taken into the
+    path and the drag, max q-alpha is below 0.8 of the thesis's (4,632 deg psf at 90 deg,
+    flown without a sounding) and of the plane model's, and Q_err within 3 psf."""
+    dol = ("fsw.wind_dol=thesis99", "fsw.wind_dol_direction=cross")
+    air = flight("crosswind", *dol)
+    earth = flight("crosswind", *dol, "fsw.wind_path=earth")
+    qa = air.summary["max_qalpha_deg_psf"]
+    assert qa < 0.8 * 4_632.0 and qa < 0.8 * earth.summary["max_qalpha_deg_psf"]
+    assert abs(air.summary["q_err_psf"]) < 3.0
