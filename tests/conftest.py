@@ -4,8 +4,12 @@ a test locally but fails it in CI."""
 import copy
 import dataclasses
 import functools
+import json
 import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -45,6 +49,19 @@ def shared_flight(name: str, *sets: str):
 def flight():
     """flight(name, *sets) -> FlightRecord, flown once per session, handed out read-only."""
     return shared_flight
+
+
+def fly_cli(tmp_path: Path, mode: str, sets: list[str] | tuple[str, ...] = ()):
+    """``rtsim fly nominal --mode MODE --no-record --set ...`` in its own process, as a user
+    runs it: (the CompletedProcess, the summary JSON it wrote)."""
+    summary = tmp_path / "summary.json"
+    args = ["fly", "nominal", "--mode", mode, "--no-record", "--summary", str(summary)]
+    for item in sets:
+        args += ["--set", item]
+    proc = subprocess.run([sys.executable, "-m", "rt_sim.cli.main", *args],
+                          cwd=Path(__file__).resolve().parents[1], capture_output=True,
+                          text=True, timeout=300)
+    return proc, json.loads(summary.read_text())
 
 
 def in_ci() -> bool:

@@ -5,11 +5,6 @@ targeted kick has no row for it: the vehicle comes down 5.7 s after launch. Befo
 flew on underground to burnout (-4,419 ft at burnout) and the flight was ``ok``, exit 0."""
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -22,7 +17,8 @@ from rt_sim.scenario import load_scenario
 from rt_sim.studies.montecarlo import failure_reason
 from rt_sim.studies.montecarlo_records import RunRecord, deterministic_summary
 
-ROOT = Path(__file__).resolve().parents[2]
+from conftest import fly_cli
+
 INTO_THE_GROUND = ["launch.angle_deg=170"]
 
 
@@ -66,13 +62,7 @@ def test_a_monte_carlo_run_into_the_ground_is_a_failure(crash):
 def test_lockstep_ends_at_impact_and_exits_6(tmp_path, crash):
     """The linked path: the plant ends the run at impact (END_OF_RUN, ground impact), the
     flight software exits 0, and ``rtsim fly`` exits 6 with the batch flight's frames."""
-    summary = tmp_path / "s.json"
-    args = ["fly", "nominal", "--mode", "lockstep", "--no-record", "--summary", str(summary)]
-    for item in INTO_THE_GROUND:
-        args += ["--set", item]
-    proc = subprocess.run([sys.executable, "-m", "rt_sim.cli.main", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
-    s = json.loads(summary.read_text())
+    proc, s = fly_cli(tmp_path, "lockstep", INTO_THE_GROUND)
     assert proc.returncode == 6, proc.stdout[-1500:] + proc.stderr
     assert s["outcome"] == "impact" and s["fsw_exit_status"] == 0 and "fault" not in s
     assert s["frames"] == crash.summary.frames

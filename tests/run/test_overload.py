@@ -7,38 +7,27 @@ deg psf at 9.5 s and peaks near 69,000. Before, that flight was ``ok``, exit 0, 
 of -1,150 psf."""
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
-import pytest
 
 from rt_sim.outcome import exit_status
 from rt_sim.plant import kernel as P
 from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
 from rt_sim.record.summary_text import format_summary
-from rt_sim.run.flight import fly_batch
-from rt_sim.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parents[2]
-OVERLOADED = ["launch.angle_deg=20"]
+from conftest import fly_cli
 
-
-@pytest.fixture(scope="module")
-def overloaded():
-    return fly_batch(load_scenario("nominal", OVERLOADED))
+OVERLOADED = ("launch.angle_deg=20",)
 
 
-def test_the_first_frame_past_the_limit_is_the_overload(overloaded):
-    s = overloaded.summary
-    qa = overloaded.truth[:, P.T_QALPHA]
+def test_the_first_frame_past_the_limit_is_the_overload(flight):
+    rec = flight("nominal", *OVERLOADED)
+    s = rec.summary
+    qa = rec.truth[:, P.T_QALPHA]
     first = int(np.argmax(qa > QALPHA_DESIGN_LIMIT_DEG_PSF))
     limit = QALPHA_DESIGN_LIMIT_DEG_PSF
     assert qa[first] > limit and (qa[:first] <= limit).all()
-    assert s.t_overload_s == overloaded.truth_t_s[first] < s.t_burnout_s
-    assert s.max_qalpha_deg_psf > QALPHA_DESIGN_LIMIT_DEG_PSF
+    assert s.t_overload_s == rec.truth_t_s[first] < s.t_burnout_s
+    assert s.max_qalpha_deg_psf > limit
     assert s.outcome == "overload" and exit_status(s.outcome) == 7
     assert "t_impact_s" not in s and "fault" not in s       # it flew on to burnout
     text = format_summary(s)
@@ -51,23 +40,16 @@ def test_a_flight_within_the_limit_is_ok(flight):
     assert "t_overload_s" not in s and s.outcome == "ok"
 
 
-def test_a_flight_stopped_before_burnout_is_judged_on_what_it_flew():
-    s = fly_batch(load_scenario("nominal", [*OVERLOADED, "run.stop_s=9"])).summary
+def test_a_flight_stopped_before_burnout_is_judged_on_what_it_flew(flight):
+    s = flight("nominal", *OVERLOADED, "run.stop_s=9").summary
     assert "t_overload_s" not in s and s.outcome == "ok"
-    s = fly_batch(load_scenario("nominal", [*OVERLOADED, "run.stop_s=10"])).summary
+    s = flight("nominal", *OVERLOADED, "run.stop_s=10").summary
     assert s.outcome == "overload" and 9.0 < s.t_overload_s <= 10.0
 
 
-def test_lockstep_exits_7_with_the_batch_flights_overload(tmp_path, overloaded):
-    summary = tmp_path / "s.json"
-    args = ["fly", "nominal", "--mode", "lockstep", "--no-record", "--summary", str(summary),
-            "--set", "run.stop_s=10"]
-    for item in OVERLOADED:
-        args += ["--set", item]
-    proc = subprocess.run([sys.executable, "-m", "rt_sim.cli.main", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
-    s = json.loads(summary.read_text())
+def test_lockstep_exits_7_with_the_batch_flights_overload(tmp_path, flight):
+    proc, s = fly_cli(tmp_path, "lockstep", [*OVERLOADED, "run.stop_s=10"])
     assert proc.returncode == 7, proc.stdout[-1500:] + proc.stderr
     assert s["outcome"] == "overload" and s["fsw_exit_status"] == 0
-    assert s["t_overload_s"] == overloaded.summary.t_overload_s
+    assert s["t_overload_s"] == flight("nominal", *OVERLOADED).summary.t_overload_s
     assert "OVERLOAD at" in proc.stdout
