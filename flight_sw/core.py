@@ -262,9 +262,10 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
             fs[S.AC_QA_NOW] = relief_limit(fs, wtab, cv[S.V_QBAR], alt, gamma)
             if fs[S.AC_FF_LEAD] > 0.0:
                 climb = speed * math.sin(gamma) * STEER_PERIOD_S
-                fs[S.AC_FF0], fs[S.AC_FF0 + 1] = wind_feedforward(fs, wtab, alt, speed, gamma)
+                fs[S.AC_FF0], fs[S.AC_FF0 + 1] = wind_feedforward(fs, wtab, alt, speed, gamma,
+                                                                  heading)
                 fs[S.AC_FF1], fs[S.AC_FF1 + 1] = wind_feedforward(fs, wtab, alt + climb, speed,
-                                                                  gamma)
+                                                                  gamma, heading)
         elif fs[S.AC_DESIGN_SHEAR] > 0.0:
             # no sounding: the room left after a shear the flight software cannot see yet,
             # as large as those it has seen, up to the design shear
@@ -355,19 +356,21 @@ def relief_room(fs, shear_per_s, lag_s, qbar, gamma):
 
 
 # The alpha loop's lead from the sounding (fsw.wind_feedforward_s). The wind moves the
-# air-relative alpha away from the earth-relative one by d = (-w_x sin(gamma) / V, -w_y / V)
-# (pitch, yaw; wind_estimator.py). Where it shears, d changes as the vehicle climbs, and a loop
-# that only sees the alpha it already has follows late. So the command is led by what the
-# sounding says d will do over the next fsw.wind_feedforward_s of climb, taken off:
+# air-relative alpha away from the earth-relative one by d = (-w_par sin(gamma) / V, -w_perp /
+# V) (pitch, yaw; wind_estimator.py), w_par and w_perp the wind along and across the
+# velocity's heading (a cross wind's drift turns it: predictor._air_deriv). Where it shears,
+# d changes as the vehicle climbs, and a loop that only sees the alpha it already has follows
+# late. So the command is led by what the sounding says d will do over the next
+# fsw.wind_feedforward_s of climb, taken off:
 #     alpha_c' = alpha_c - (d(h + hdot L) - d(h))
 @njit(**KERNEL)
-def wind_feedforward(fs, wtab, alt_ft, speed_fps, gamma):
-    """(pitch, yaw) lead, rad, at ``alt_ft``."""
+def wind_feedforward(fs, wtab, alt_ft, speed_fps, gamma, heading=0.0):
+    """(pitch, yaw) lead, rad, at ``alt_ft``; ``heading`` the velocity's (rad)."""
     lead_ft = speed_fps * max(math.sin(gamma), 0.0) * fs[S.AC_FF_LEAD]
-    wx0, wy0 = wind_at(wtab, alt_ft)
-    wx1, wy1 = wind_at(wtab, alt_ft + lead_ft)
+    w_par0, w_perp0 = heading_wind(wtab, alt_ft, heading)
+    w_par1, w_perp1 = heading_wind(wtab, alt_ft + lead_ft, heading)
     v = max(speed_fps, 1.0)
-    return (wx1 - wx0) * math.sin(gamma) / v, (wy1 - wy0) / v
+    return (w_par1 - w_par0) * math.sin(gamma) / v, (w_perp1 - w_perp0) / v
 
 
 @njit(**KERNEL)
