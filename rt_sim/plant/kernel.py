@@ -108,7 +108,11 @@ T_NOZ_Y = 21
 T_RHO = 22
 T_PRESS = 23
 T_PSI = 24         # heading of the body axis out of the pitch plane, rad
-N_TRUTH = 25
+# the velocity's elevation above the horizontal, rad: the flight path angle the steering holds
+# (flight_sw/navigation.py gamma_elev); below T_GAMMA when the velocity leaves the pitch plane
+# (a cross wind's drift); counted past 90 deg beyond vertical, as T_GAMMA is
+T_GAMMA_ELEV = 25
+N_TRUTH = 26
 
 TRUTH_NAMES = (
     "alt_ft", "downrange_ft", "crossrange_ft", "vel_fps", "gamma_rad", "theta_rad",
@@ -386,6 +390,9 @@ def truth_outputs(t, x, P, thrust_tab, wind_tab, ca_tab, cn_tab, xcp_tab, out):
     out[T_CROSSRANGE] = x[S_POS + 1]
     out[T_VEL] = math.sqrt(vx * vx + vy * vy + vz * vz)
     out[T_GAMMA] = math.atan2(vz, vx) if (abs(vx) + abs(vz)) > 0.0 else math.atan2(r20, r00)
+    horiz = math.sqrt(vx * vx + vy * vy)
+    out[T_GAMMA_ELEV] = (math.atan2(vz, horiz if vx >= 0.0 else -horiz)
+                         if (horiz + abs(vz)) > 0.0 else out[T_GAMMA])
     out[T_THETA] = math.atan2(r20, r00)
     out[T_PSI] = math.asin(max(-1.0, min(1.0, r10)))
     out[T_VAIR] = vair

@@ -42,7 +42,11 @@ PANELS = (
            "plant/aero/qalpha_limits/limit_12000_deg_psf")),
     Panel("Alpha vs command (deg)", (("plant/aero/alpha/alpha_deg", "truth"),
                                      ("fsw/alpha/alpha_cmd_deg", "command"))),
-    Panel("Gamma vs command (deg)", (("plant/gamma/gamma_deg", "truth"),
+    # the command is the velocity's elevation; the pitch-plane angle lies above it when the
+    # velocity leaves the plane (a cross wind's drift), and is all a recording before the
+    # elevation was logged has
+    Panel("Gamma vs command (deg)", (("plant/gamma/gamma_elev_deg", "truth"),
+                                     ("plant/gamma/gamma_deg", "pitch plane"),
                                      ("fsw/steering/gamma_cmd_deg", "command"))),
     Panel("Nozzle pitch, commanded vs actual (deg)",
           (("plant/nozzle/pitch_deg", "truth"), ("fsw/nozzle_cmd/pitch_cmd_deg", "command")),
@@ -56,7 +60,8 @@ PANELS = (
     Panel("Estimate errors (%)", (("fsw/estimate/error_pct/thrust_err_pct", "thrust"),
                                   ("fsw/estimate/error_pct/mass_err_pct", "mass"))),
 )
-STYLE = {"truth": "-", "command": "--", "estimate": "--", "thrust": "-", "mass": ":"}
+STYLE = {"truth": "-", "pitch plane": ":", "command": "--", "estimate": "--", "thrust": "-",
+         "mass": ":"}
 
 
 def run_label(table: FlightTable) -> str:

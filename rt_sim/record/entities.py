@@ -24,7 +24,7 @@ PLANT_GROUPS = colored((
     group("/plant/speed", ("vel_fps", P.T_VEL), ("vair_fps", P.T_VAIR)),
     group("/plant/wind", ("wind_fps", P.T_WIND)),
     group("/plant/mach", ("mach", P.T_MACH)),
-    group("/plant/gamma", ("gamma_deg", P.T_GAMMA, D)),
+    group("/plant/gamma", ("gamma_deg", P.T_GAMMA, D), ("gamma_elev_deg", P.T_GAMMA_ELEV, D)),
     group("/plant/attitude", ("theta_deg", P.T_THETA, D), ("psi_deg", P.T_PSI, D)),
     group("/plant/rates", ("rate_q_dps", P.T_RATE_Q, D), ("rate_r_dps", P.T_RATE_R, D)),
     group("/plant/aero/alpha", ("alpha_deg", P.T_ALPHA, D), ("beta_deg", P.T_BETA, D)),

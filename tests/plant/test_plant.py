@@ -200,3 +200,22 @@ def test_the_in_place_frame_is_plant_frame_bit_for_bit():
         released.add(x_a[plant.S_RELEASED])
         cmd_prev = cmd
     assert released == {0.0, 1.0, 2.0}
+
+
+def test_the_truth_gives_the_elevation_the_steering_holds(flight):
+    """T_GAMMA_ELEV is the velocity's elevation, the angle the steering commands
+    (flight_sw/navigation.py gamma_elev). In the launch plane it is the pitch-plane gamma;
+    a cross wind's upwind drift puts it below, and the command follows it, not the
+    pitch-plane angle."""
+    calm = flight("nominal")
+    np.testing.assert_allclose(calm.truth[:, plant.T_GAMMA_ELEV], calm.truth[:, plant.T_GAMMA],
+                               rtol=0, atol=1e-12)
+    rec = flight("crosswind", "fsw.wind_dol=thesis99", "fsw.wind_dol_direction=cross")
+    t = rec.truth_t_s
+    steer = (t > 20.0) & (t < 40.0)
+    below = rec.truth[steer, plant.T_GAMMA] - rec.truth[steer, plant.T_GAMMA_ELEV]
+    assert below.min() > 0.0 and math.degrees(below.max()) > 0.5
+    cmd = rec.fsw["gamma_cmd_rad"][steer]          # the command for the frame that starts then
+    off_elev = np.abs(cmd - rec.truth[steer, plant.T_GAMMA_ELEV])
+    off_plane = np.abs(cmd - rec.truth[steer, plant.T_GAMMA])
+    assert math.degrees(off_elev.max()) < 0.3 < math.degrees(off_plane.max())

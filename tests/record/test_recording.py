@@ -210,9 +210,10 @@ KILLED = textwrap.dedent("""
     import sys, time
     import numpy as np
     from links.messages import FRAME_S
+    from rt_sim.plant.kernel import N_TRUTH
     from rt_sim.record.live import PlantRecorder
     pr = PlantRecorder("killed", "rid-killed", sys.argv[1], flush_rows=25)
-    row = np.zeros(25)
+    row = np.zeros(N_TRUTH)
     for k in range(100000):
         row[0] = k
         pr.add_frame(k, (k + 1) * FRAME_S, row, (0.0, 0.0), {})
@@ -337,8 +338,8 @@ def test_the_live_entity_merges_the_chosen_groups_series():
     chosen = {"/plant/gamma", "/plant/nozzle"}
     m = live_entity(PLANT_GROUPS, lambda e: e in chosen)
     assert m.entity == "/live/plant"
-    assert m.group.series == ("gamma_deg", "pitch_deg", "yaw_deg")
-    assert m.visible({"/plant/nozzle"}) == [False, True, True]
+    assert m.group.series == ("gamma_deg", "gamma_elev_deg", "pitch_deg", "yaw_deg")
+    assert m.visible({"/plant/nozzle"}) == [False, False, True, True]
     assert live_entity(PLANT_GROUPS, lambda e: False) is None
 
 
