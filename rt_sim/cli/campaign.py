@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from rt_sim.scenario import load_scenario
-from rt_sim.studies.dispersions import check_applies, check_sets, load_dispersions
+from rt_sim.studies.dispersions import check_applies, check_campaign, load_dispersions
 from rt_sim.studies.draws import mc_scenario, parse_run_ref
 
 STEERING = ("predictive", "logarithmic", "exponential")
@@ -90,10 +90,7 @@ def cmd_montecarlo(args) -> int:
         raise ValueError(f"--seed {args.seed}: must be >= 0")
     dset = load_dispersions(args.dispersions)
     sets = list(args.set or [])
-    # a bad base or --set, a --set the draws would override, or a dispersion without effect on
-    # the base: refused before any engine
-    check_sets(dset, sets)
-    check_applies(dset, load_scenario(args.scenario, [*sets, f"fsw.steering={args.steering}"]))
+    check_campaign(dset, args.scenario, sets, args.steering)     # refused before any engine
     out = _out_dir(args.out or f"results/montecarlo-s{args.seed}-{args.steering}")
     with _engine(args) as engine:
         print(f"montecarlo: {args.runs} runs, seed {args.seed}, {args.steering}, on "

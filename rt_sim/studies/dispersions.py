@@ -26,7 +26,7 @@ import numpy as np
 
 from flight_sw.options import OptionError, condition_text, parse_assignment, toml_literal
 from rt_sim.plant.vehicle import QALPHA_DESIGN_LIMIT_DEG_PSF
-from rt_sim.scenario import SCHEMA, Scenario
+from rt_sim.scenario import SCHEMA, Scenario, load_scenario
 
 NOT_DISPERSIBLE = ("seed", "name", "description")
 DISTS = {"constant": ("value",), "uniform": ("min", "max"), "normal": ("mean", "std"),
@@ -380,3 +380,15 @@ def check_applies(dset: DispersionSet, base: Scenario) -> None:
                               f"miss: add when = {{ \"{other}\" = {toml_literal(allowed[0])} }}")
         raise OptionError(f"dispersion {d.key}: {need} (the base scenario has "
                           f"{toml_literal(base[other])})")
+
+
+def check_campaign(dset: DispersionSet, base: str, sets, steering: str | None = None
+                   ) -> Scenario:
+    """The base scenario of a campaign's runs (``base`` with ``sets`` and, given, the
+    steering law), after refusing in one line what no run would fly as asked: a bad base or
+    set (load_scenario), a set the draws would override (check_sets), a dispersion without
+    effect on it (check_applies)."""
+    check_sets(dset, sets)
+    scn = load_scenario(base, [*sets, *([f"fsw.steering={steering}"] if steering else [])])
+    check_applies(dset, scn)
+    return scn

@@ -15,9 +15,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from flight_sw.options import OptionError, applies
-from rt_sim.scenario import SCHEMA, Scenario, load_scenario
-from rt_sim.studies.dispersions import (Dispersion, DispersionSet, check_applies, check_sets,
-                                        typed_value)
+from rt_sim.scenario import SCHEMA, Scenario
+from rt_sim.studies.dispersions import Dispersion, DispersionSet, check_campaign, typed_value
 
 NOISE_SEED_STREAM = "seed"
 TRUNC_MAX_TRIES = 10_000
@@ -80,13 +79,8 @@ def run_name(base: str, seed: int, index: int) -> str:
 def mc_scenario(base: str, seed: int, index: int, dset: DispersionSet,
                 sets: list[str] | None = None, steering: str | None = None) -> Scenario:
     """The scenario of run (seed, index): ``base`` with ``sets`` and ``steering``, then the
-    draws on top (a ``--set`` of a key drawn in every run is refused: check_sets)."""
-    sets = list(sets or [])
-    check_sets(dset, sets)
-    if steering:
-        sets.append(f"fsw.steering={steering}")
-    scn = load_scenario(base, sets)
-    check_applies(dset, scn)
+    draws on top (what no run would fly as asked is refused: check_campaign)."""
+    scn = check_campaign(dset, base, list(sets or []), steering)
     over = draw(dset, seed, index)
     over["name"] = run_name(scn.name, seed, index)
     # the noise seed only where there is noise (a seed without it would be refused: it has

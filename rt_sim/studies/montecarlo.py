@@ -32,9 +32,8 @@ from typing import Sequence
 
 from flight_sw.options import OptionError
 from rt_sim.run import flight as run_flight
-from rt_sim.scenario import load_scenario
 from rt_sim.studies.dispersions import (DEFAULT_FAILURE, DispersionSet, FailureCriterion,
-                                        check_applies, check_sets, load_dispersions)
+                                        check_campaign, load_dispersions)
 from rt_sim.studies.distributed import timed_map
 from rt_sim.studies.draws import mc_scenario
 from rt_sim.studies.montecarlo_records import MonteCarloResult, RunRecord, deterministic_summary
@@ -90,10 +89,7 @@ def run_campaign(runs: int, seed: int, steering: str = "predictive", base: str =
         raise OptionError(f"--seed {seed}: must be >= 0")
     dset = dset or load_dispersions()
     sets = tuple(sets)
-    # refuse a bad base or set, a set the draws would override, or a dispersion without
-    # effect, up front
-    check_sets(dset, sets)
-    check_applies(dset, load_scenario(base, [*sets, f"fsw.steering={steering}"]))
+    check_campaign(dset, base, sets, steering)           # what no run would fly: up front
     records, wall, description = timed_map(engine, run_one,
                                            [(base, steering, seed, i, dset, sets)
                                             for i in range(runs)], f"montecarlo {seed}")
