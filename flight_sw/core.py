@@ -213,7 +213,8 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
     gamma, gamma_elev = cv[S.C_GAMMA], cv[S.C_GAMMA_ELEV]
     rate_q, rate_r = cv[S.C_RATE], cv[S.C_RATE + 1]
     w = math.sqrt(rate_q * rate_q + rate_r * rate_r)
-    heading = heading_of(cv[S.C_CHI], gamma_elev)
+    # the velocity's heading, in which a sounding's wind is taken (without one, unused)
+    heading = heading_of(cv[S.C_CHI], gamma_elev) if fs[S.SOUNDING] != 0.0 else 0.0
     speed_drag = air_speed(fs, speed, gamma) if fs[S.WIND_MODE] != 0.0 else speed
     if fs[S.SOUNDING] != 0.0:
         # a day-of-launch sounding (fsw.wind_dol): the drag of its air-relative speed, the

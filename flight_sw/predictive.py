@@ -85,11 +85,11 @@ def init_predictive_state(fs: np.ndarray, cfg: FswConfig, relieved: bool = False
 def predictive_step(fs, upd_log, t_s, gamma, alt_ft, speed_fps, speed_prev_fps, mass_est,
                     thrust_est, drag_scale, thrust_slope, wtab, heading=0.0):
     """One steering cycle: returns gamma_c. ``heading`` is the earth velocity's
-    (navigation.heading_of), which the air path's wind is taken in. ``drag_scale`` is the estimated factor on the
-    stored drag (1 with fsw.drag_model = "fixed"), applied to the predictor's CA;
-    ``thrust_slope`` the thrust ratio's trend per unit fraction burned (0: held); ``wtab`` the
-    day-of-launch sounding the predictor flies (wind_dol.NO_WIND: none). An update is
-    appended to ``upd_log`` (row UPD_COUNT - UPD_DRAINED)."""
+    (navigation.heading_of), which the air path's wind is taken in. ``drag_scale`` is the
+    estimated factor on the stored drag (1 with fsw.drag_model = "fixed"), applied to the
+    predictor's CA; ``thrust_slope`` the thrust ratio's trend per unit fraction burned (0:
+    held); ``wtab`` the day-of-launch sounding the predictor flies (wind_dol.NO_WIND: none).
+    An update is appended to ``upd_log`` (row UPD_COUNT - UPD_DRAINED)."""
     Ts = STEER_PERIOD_S
     q_est = 0.5 * vm.density_est(alt_ft, 1.0) * speed_fps * speed_fps
     fs[S.PS_Q_MAX] = max(fs[S.PS_Q_MAX], q_est)

@@ -28,7 +28,7 @@ at burnout is the air-relative one. The path is the one the steering holds (fsw.
   - across it, the wind across the heading pushes the velocity upwind: the heading chi turns
     at -(F' - D) w_perp / (|V_air| m V cos(gamma)), and the cross wind then meets the path
     partly as a head wind, which bends it down (the thesis99 cross wind: heading -15 deg at
-    burnout, max q-alpha 4,299 -> 2,193 deg psf);
+    burnout, max q-alpha 4,299 -> 2,165 deg psf with the drag and the lead in the heading);
   so the steady wind puts no alpha on the vehicle. In calm air it is Eq. 3.13-3.16;
 * otherwise zero *earth-relative* alpha, Eq. 3.14 as written: holding it in a wind takes the
   air-relative alpha that cancels the wind's turn, about eps (F' - D) / (F' + q S CN_alpha).

@@ -125,9 +125,10 @@ def _zero_alpha_q(v, gam, alt, m, nom_tab, wtab=NO_WIND, air_path=False):
 
 def wind_kick_offset(ref: "Reference", wtab: np.ndarray, q_desired_psf: float) -> float:
     """How much the kick's flight path angle at 12 s moves for a sounding's wind when the path
-    is zero air-relative alpha (fsw.wind_path = "air"), rad: the gamma at the reference's
-    12 s state whose continuation through the wind (predictor.wind_turn) reaches Q_desired,
-    less the calm reference's. A tail wind lofts that path, so the kick ends lower."""
+    is zero air-relative alpha and sideslip (fsw.wind_path = "air"), rad: the gamma at the
+    reference's 12 s state whose continuation through the wind (predictor._air_deriv, from
+    heading 0) reaches Q_desired, less the calm reference's. A tail wind lofts that path, so
+    the kick ends lower; a head wind, or a cross wind's drift, bends it down."""
     v, alt, m, g0 = ref.v_kick_fps, ref.alt_kick_ft, ref.mass_kick_slug, ref.gamma_kickf
     tab = vm.NOMINAL_THRUST_TABLE
     g_w = _secant(lambda g: _zero_alpha_q(v, g, alt, m, tab, wtab, True) - q_desired_psf,
