@@ -74,9 +74,14 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.true_thrust_mass": Option(bool, False, "feed truth thrust and mass (Sec. 7.6)"),
     "fsw.kst_scale": Option(float, 1.0, "factor on the steering gain K_st (sensitivity studies)",
                             check=greater(0.0)),
+    "fsw.kst_scale_relieved": Option(float, 2.0, "a further factor on K_st when load relief "
+                                     "is on (a sounding): the steering closes its path errors "
+                                     "twice as fast, its loads held by the relief's budget "
+                                     "(docs/gnc.md, the steering gain with relief)",
+                                     check=between(0.1, 10.0), applies_when=PREDICTIVE),
     "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit",
                                        check=greater(0.0), unit="deg psf"),
-    "fsw.qalpha_budget_deg_psf": Option(float, 9_000.0, "load relief with a sounding (the "
+    "fsw.qalpha_budget_deg_psf": Option(float, 8_000.0, "load relief with a sounding (the "
                                         "data load's or fsw.wind_dol): the q-alpha the "
                                         "command and the sounding's shear transients share "
                                         "(flight_sw/core.py relief_limit)", check=greater(0.0),
@@ -175,8 +180,9 @@ class FswConfig:
     pressure_scale: float = 1.0
     true_thrust_mass: bool = False
     kst_scale: float = 1.0
+    kst_scale_relieved: float = 2.0
     qalpha_limit_deg_psf: float = 10_000.0
-    qalpha_budget_deg_psf: float = 9_000.0
+    qalpha_budget_deg_psf: float = 8_000.0
     wind_feedforward_s: float = 0.25
     design_shear_per_kft: float = 0.0
     residual_hypothesis: bool = False

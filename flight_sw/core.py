@@ -454,7 +454,9 @@ class FlightSoftware:
                                cfg.mass_flow == "midpoint",
                                residual_hypothesis=cfg.residual_hypothesis,
                                **(mission.drag_prior() if mission is not None else {}))
-        init_alpha_command_state(fs, cfg.kst_scale, cfg.qalpha_limit_deg_psf, T_KICK_S,
+        init_alpha_command_state(fs, cfg.kst_scale * (cfg.kst_scale_relieved if sounding
+                                                      else 1.0),
+                                 cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s

@@ -203,17 +203,21 @@ def test_relief_leaves_the_command_what_the_sounding_s_shears_leave_of_the_budge
     from flight_sw.core import RELIEF_LAG_LED_S, RELIEF_LAG_S
     lag_s = RELIEF_LAG_LED_S[-1][1] if lead_s > 0.0 else RELIEF_LAG_S   # levels 1,000 ft+ apart
 
+    from flight_sw.config import FswConfig
+    budget = FswConfig().qalpha_budget_deg_psf
+    assert budget < FswConfig().qalpha_limit_deg_psf
+
     def relief(*a):
         return _relief(*a, lead_s=lead_s)
     calm = np.array([[0.0, 0.0, 0.0], [100_000.0, 0.0, 0.0]])
-    assert relief(calm, 2000.0, 30_000.0, 60.0) == 9_000.0       # the budget, not the limit
+    assert relief(calm, 2000.0, 30_000.0, 60.0) == budget        # the budget, not the limit
     # 50 ft/s of cross wind gained over 1,000 ft just ahead: a 50 / 1000 /s shear
     shear = np.array([[0.0, 0.0, 0.0], [30_500.0, 0.0, 0.0], [31_500.0, 0.0, 50.0],
                       [100_000.0, 0.0, 50.0]])
     transient_deg = np.degrees(lag_s * 0.05 * np.sin(np.radians(60.0)))
     assert relief(shear, 2000.0, 30_000.0, 60.0) == pytest.approx(
-        9_000.0 - 2000.0 * transient_deg)
-    assert relief(shear, 2000.0, 40_000.0, 60.0) == 9_000.0      # the shear is behind
+        budget - 2000.0 * transient_deg)
+    assert relief(shear, 2000.0, 40_000.0, 60.0) == budget       # the shear is behind
     assert relief(shear, 9000.0, 30_000.0, 60.0) == 2_500.0      # never below a quarter
 
 
@@ -251,6 +255,36 @@ def test_relief_lowers_the_load_of_a_flight_through_a_measured_wind():
                                 ["fsw.qalpha_budget_deg_psf=1e9"])).summary
     assert off.max_qalpha_deg_psf > 12_000.0 > relieved.max_qalpha_deg_psf
     assert abs(relieved.q_err_psf) < 25.0
+
+
+def test_with_relief_the_steering_gain_is_raised_and_the_path_held_closer(flight):
+    """With a sounding (load relief on) K_st is scaled by fsw.kst_scale_relieved (2) on top of
+    fsw.kst_scale; without one it is the thesis's 0.5 /s. In the thesis99 head and tail winds
+    with the sounding the doubled gain holds gamma closer to its command over 13-40 s (rms
+    0.128 -> 0.097 and 0.105 -> 0.080 deg when written), Q_err within 1 psf; without a
+    sounding the option changes nothing."""
+    from flight_sw.config import FswConfig
+
+    def kst(**kw):
+        return FlightSoftware(FswConfig(**kw)).fs[S.AC_KST_SCALE]
+    assert kst() == 1.0
+    assert kst(wind_dol="thesis99") == 2.0
+    assert kst(wind_dol="thesis99", kst_scale=1.5) == 3.0
+    assert kst(wind_dol="thesis99", kst_scale_relieved=1.0) == 1.0
+    assert kst(wind_dol="thesis99", steering="logarithmic") == 1.0      # no relief: no raise
+
+    def rms_deg(rec):
+        t, e = rec.fsw["t_s"], rec.fsw["gamma_cmd_rad"] - rec.fsw["gamma_rad"]
+        m = (t >= 13.0) & (t <= 40.0)
+        return float(np.degrees(np.sqrt(np.mean(e[m] ** 2))))
+    for scn, wind in (("headwind", "head"), ("tailwind", "tail")):
+        dol = ("fsw.wind_dol=thesis99", f"fsw.wind_dol_direction={wind}")
+        raised = flight(scn, *dol)
+        thesis = flight(scn, *dol, "fsw.kst_scale_relieved=1")
+        assert rms_deg(raised) < 0.85 * rms_deg(thesis)
+        assert abs(raised.summary["q_err_psf"]) < 1.0
+    np.testing.assert_array_equal(flight("headwind").truth,
+                                  flight("headwind", "fsw.kst_scale_relieved=1").truth)
 
 
 def test_late_updates_come_more_often_once_q_has_passed_its_maximum_with_relief():

@@ -230,6 +230,7 @@ DEPENDENCIES = {
                  "gust_direction_deg")},
     "fsw.nsteer": PREDICTIVE,
     "fsw.nsteer_relieved": PREDICTIVE,
+    "fsw.kst_scale_relieved": PREDICTIVE,
     "fsw.count_delay": PREDICTIVE,
     "fsw.update_option": PREDICTIVE,
     "fsw.altitude_compensation": PREDICTIVE,
