@@ -24,7 +24,8 @@ from links.jit import KERNEL
 K_ST = 0.5          # 1/s
 K_INT = 0.5         # 1/s
 RAMP_S = 1.0        # steering-gain ramp after the launch maneuver
-T_GO_ZERO_S = 3.0
+T_GO_ZERO_S = 3.0   # the thesis's (Sec. 6.4: alpha near zero at staging); with relief,
+                    # fsw.terminal_s_relieved
 FADE_S = 1.0        # the bumpless fade into the terminal phase
 
 
@@ -37,9 +38,11 @@ def k_prime_st(qbar_psf, cn_alpha, ca, thrust_lbf, l_cp_ft, l_cg_ft, mass_slug, 
 
 
 def init_alpha_command_state(fs, kst_scale: float = 1.0, qalpha_limit_deg_psf: float = 10_000.0,
-                             t_start_s: float = 12.0, fade_s: float = 0.0) -> None:
+                             t_start_s: float = 12.0, fade_s: float = 0.0,
+                             t_go_zero_s: float = T_GO_ZERO_S) -> None:
     """The command's configuration and initial state into ``fs`` (state.AC_*)."""
     fs[S.AC_KST_SCALE], fs[S.AC_QA_LIMIT] = kst_scale, qalpha_limit_deg_psf
+    fs[S.AC_T_GO_ZERO] = t_go_zero_s
     fs[S.AC_QA_NOW] = qalpha_limit_deg_psf
     fs[S.AC_T_START], fs[S.AC_FADE] = t_start_s, fade_s
     fs[S.AC_E_INT] = fs[S.AC_LAST_ERR] = fs[S.AC_LAST_KP] = fs[S.AC_LIMITED] = 0.0
@@ -50,12 +53,13 @@ def alpha_command_step(fs, cv, t_s, gamma_c, gamma, speed_fps, t_go_s, in_tailof
     """One steering cycle: alpha_c, rad, from the vehicle estimate in ``cv`` (state.V_*)."""
     e = gamma_c - gamma
     fs[S.AC_LAST_ERR] = e
-    if in_tailoff or t_go_s < T_GO_ZERO_S:
+    t_go_zero = fs[S.AC_T_GO_ZERO]
+    if in_tailoff or t_go_s < t_go_zero:
         fs[S.AC_LIMITED] = 0.0
         return 0.0
     ramp = min(max((t_s - fs[S.AC_T_START]) / RAMP_S, 0.0), 1.0)
     fade_s = fs[S.AC_FADE]
-    fade = min((t_go_s - T_GO_ZERO_S) / fade_s, 1.0) if fade_s > 0.0 else 1.0
+    fade = min((t_go_s - t_go_zero) / fade_s, 1.0) if fade_s > 0.0 else 1.0
     qbar = cv[S.V_QBAR]
     kp = k_prime_st(qbar, cv[S.V_CNA], cv[S.V_CA], cv[S.V_F], cv[S.V_LCP], cv[S.V_LCG],
                     cv[S.V_MASS], speed_fps)

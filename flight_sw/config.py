@@ -79,9 +79,15 @@ FSW_SCHEMA: dict[str, Option] = {
                                      "twice as fast, its loads held by the relief's budget "
                                      "(docs/gnc.md, the steering gain with relief)",
                                      check=between(0.1, 10.0), applies_when=PREDICTIVE),
+    "fsw.terminal_s_relieved": Option(float, 2.0, "when load relief is on (a sounding): the "
+                                      "time to go to the estimated burnout from which the "
+                                      "alpha command is zero (the thesis's 3 s without; "
+                                      "docs/gnc.md, the terminal phase with relief)",
+                                      check=between(1.0, 10.0), applies_when=PREDICTIVE,
+                                      unit="s"),
     "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit",
                                        check=greater(0.0), unit="deg psf"),
-    "fsw.qalpha_budget_deg_psf": Option(float, 8_000.0, "load relief with a sounding (the "
+    "fsw.qalpha_budget_deg_psf": Option(float, 7_750.0, "load relief with a sounding (the "
                                         "data load's or fsw.wind_dol): the q-alpha the "
                                         "command and the sounding's shear transients share "
                                         "(flight_sw/core.py relief_limit)", check=greater(0.0),
@@ -181,8 +187,9 @@ class FswConfig:
     true_thrust_mass: bool = False
     kst_scale: float = 1.0
     kst_scale_relieved: float = 2.0
+    terminal_s_relieved: float = 2.0
     qalpha_limit_deg_psf: float = 10_000.0
-    qalpha_budget_deg_psf: float = 8_000.0
+    qalpha_budget_deg_psf: float = 7_750.0
     wind_feedforward_s: float = 0.25
     design_shear_per_kft: float = 0.0
     residual_hypothesis: bool = False

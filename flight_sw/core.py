@@ -24,7 +24,8 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
-from flight_sw.alpha_command import FADE_S, RAMP_S, alpha_command_step, init_alpha_command_state
+from flight_sw.alpha_command import (FADE_S, RAMP_S, T_GO_ZERO_S, alpha_command_step,
+                                     init_alpha_command_state)
 from flight_sw.alpha_estimator import alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.control import (KC_LOG_SCHEDULE, SHAPINGS, alpha_control, attitude_control,
@@ -277,7 +278,8 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
         fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
         fs[S.ALPHA_C_TARGET], fs[S.ALPHA_C_TARGET + 1] = a_c, 0.0
         fs[S.FLARE_K] = 0.0
-        fs[S.PHASE] = S.PHASE_TERMINAL if (in_tailoff or t_go < 3.0) else S.PHASE_STEER
+        fs[S.PHASE] = (S.PHASE_TERMINAL if (in_tailoff or t_go < fs[S.AC_T_GO_ZERO])
+                       else S.PHASE_STEER)
     fs[S.SPEED_PREV] = speed
 
 
@@ -457,7 +459,8 @@ class FlightSoftware:
         init_alpha_command_state(fs, cfg.kst_scale * (cfg.kst_scale_relieved if sounding
                                                       else 1.0),
                                  cfg.qalpha_limit_deg_psf, T_KICK_S,
-                                 FADE_S if cfg.transitions == "bumpless" else 0.0)
+                                 FADE_S if cfg.transitions == "bumpless" else 0.0,
+                                 cfg.terminal_s_relieved if sounding else T_GO_ZERO_S)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s
         fs[S.AC_RELIEF_LAG] = relief_lag_s(self.wind_tab, cfg.wind_feedforward_s)

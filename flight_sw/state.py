@@ -144,6 +144,7 @@ AC_KST_SCALE = _block(1)
 AC_QA_LIMIT = _block(1)     # deg psf
 AC_T_START = _block(1)
 AC_FADE = _block(1)
+AC_T_GO_ZERO = _block(1)    # s: alpha_c is zero from this time to go (fsw.terminal_s_relieved)
 AC_E_INT = _block(1)
 AC_LAST_ERR = _block(1)
 AC_LAST_KP = _block(1)

@@ -41,8 +41,8 @@ from statistics import NormalDist
 
 import numpy as np
 
-from flight_sw.alpha_command import T_GO_ZERO_S
 from flight_sw.drag_estimator import SIGMA_KD
+from flight_sw.state import PHASE_TERMINAL
 from links.messages import STEER_PERIOD_S, STEERING_DIVIDER
 
 
@@ -211,9 +211,11 @@ def sensitivities(case: DispersionCase) -> list[Sensitivity]:
     per = []
     for ca in (1.1, 0.9):
         rec = fly(f"aero.ca_scale={ca}")
-        # the last update that still steers: alpha_c is zero for the last T_GO_ZERO_S
-        steers = [u.t_a_s for u in rec.predictive_updates
-                  if u.t_a_s <= rec.summary.t_burnout_s - T_GO_ZERO_S]
+        # the last update that still steers: alpha_c is zero from the terminal phase on
+        # (T_GO_ZERO_S before the estimated burnout; fsw.terminal_s_relieved with relief)
+        terminal = rec.fsw["phase"] == PHASE_TERMINAL
+        t_terminal = rec.fsw_t_s[np.argmax(terminal)] if terminal.any() else np.inf
+        steers = [u.t_a_s for u in rec.predictive_updates if u.t_a_s <= t_terminal]
         t_last = steers[-1]
         kd = float(rec.fsw["drag_scale_est"][np.searchsorted(rec.fsw_t_s, t_last)])
         how = f"truth CA x{ca}: the factor at the last update {kd:.4f}"

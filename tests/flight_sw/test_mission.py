@@ -287,6 +287,26 @@ def test_with_relief_the_steering_gain_is_raised_and_the_path_held_closer(flight
                                   flight("headwind", "fsw.kst_scale_relieved=1").truth)
 
 
+def test_with_relief_the_alpha_command_runs_to_2_s_before_burnout(flight):
+    """The thesis commands zero alpha for the last 3 s to go (Sec. 6.4: alpha near zero at
+    staging); with relief from 2 s (fsw.terminal_s_relieved), which leaves the late updates'
+    corrections a second more. In the head wind with the thesis99 sounding the phase turns
+    terminal within a steering cycle of 2 s before the estimated burnout (3 s without a
+    sounding), the command is zero from then on, and the truth's total alpha at burnout stays
+    near zero (200 runs of seed 11: 0.55 deg at most, 0.51 with 3 s)."""
+    from flight_sw.state import PHASE_TERMINAL
+    from rt_sim.plant import kernel as K
+    for sets, t_go in ((("fsw.wind_dol=thesis99", "fsw.wind_dol_direction=head"), 2.0),
+                       ((), 3.0)):
+        rec = flight("headwind", *sets)
+        f = rec.fsw
+        i = int(np.argmax(f["phase"] == PHASE_TERMINAL))
+        assert t_go - 0.1 - 1e-9 <= f["t_burnout_est_s"][i] - f["t_s"][i] < t_go
+        assert np.all(f["alpha_cmd_rad"][f["t_s"] > f["t_s"][i] + 0.105] == 0.0)
+        j = np.searchsorted(rec.truth_t_s, rec.summary.t_burnout_s)
+        assert abs(np.degrees(rec.truth[j, K.T_ALPHA_TOT])) < 0.1
+
+
 def test_late_updates_come_more_often_once_q_has_passed_its_maximum_with_relief():
     """With a sounding (load relief on) the predictive updates come every Nsteer cycles until
     q has fallen 20 % below its maximum, every fsw.nsteer_relieved after; without one, every

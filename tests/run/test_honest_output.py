@@ -231,6 +231,7 @@ DEPENDENCIES = {
     "fsw.nsteer": PREDICTIVE,
     "fsw.nsteer_relieved": PREDICTIVE,
     "fsw.kst_scale_relieved": PREDICTIVE,
+    "fsw.terminal_s_relieved": PREDICTIVE,
     "fsw.count_delay": PREDICTIVE,
     "fsw.update_option": PREDICTIVE,
     "fsw.altitude_compensation": PREDICTIVE,
