@@ -50,6 +50,11 @@ GOLDEN_RUNS = (
     ("thrust110-predictive", "thrust110", ("fsw.steering=predictive",)),
     ("launch118-headwind-predictive", "launch118",
      ("fsw.steering=predictive", "wind.profile=thesis99", "wind.direction=head")),
+    # the program's mode: a mission data load and a measured sounding (load relief, the lead,
+    # the path through the wind, the raised steering gain, steering to 2 s before burnout)
+    ("sounding-model-wind-predictive", "nominal",
+     ("fsw.steering=predictive", "mission.load=vehicle", "mission.sounding=measured",
+      "mission.sounding_step_ft=250", "wind.profile=model", "wind.seed=3")),
 )
 
 DEG = 180.0 / math.pi
