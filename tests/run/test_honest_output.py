@@ -477,8 +477,9 @@ def test_golden_scenarios_fly_as_user_files():
     import tomllib
 
     from flight_sw.options import flatten, validate
+    from rt_sim.studies.regress import GOLDEN_RUNS
     files = sorted((ROOT / "recordings" / "golden").glob("*/scenario.toml"))
-    assert len(files) == 4
+    assert [f.parent.name for f in files] == sorted(name for name, _, _ in GOLDEN_RUNS)
     for f in files:
         text = f.read_text()
         assert load_scenario(str(f)).values == validate(SCHEMA, flatten(tomllib.loads(text)))
