@@ -77,12 +77,12 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.kst_scale_relieved": Option(float, 2.0, "a further factor on K_st when load relief "
                                      "is on (a sounding): the steering closes its path errors "
                                      "twice as fast, its loads held by the relief's budget "
-                                     "(docs/gnc.md, the steering gain with relief)",
+                                     "(docs/gnc.md, \"With relief\")",
                                      check=between(0.1, 10.0), applies_when=PREDICTIVE),
     "fsw.terminal_s_relieved": Option(float, 2.0, "when load relief is on (a sounding): the "
                                       "time to go to the estimated burnout from which the "
                                       "alpha command is zero (the thesis's 3 s without; "
-                                      "docs/gnc.md, the terminal phase with relief)",
+                                      "docs/gnc.md, \"With relief\")",
                                       check=between(1.0, 10.0), applies_when=PREDICTIVE,
                                       unit="s"),
     "fsw.qalpha_limit_deg_psf": Option(float, 10_000.0, "q-alpha command limit",
