@@ -47,7 +47,8 @@ from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
                                    thrust_mass_update)
 from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
-from flight_sw.wind_dol import NO_WIND, air_relative, heading_wind, sounding_table, wind_at
+from flight_sw.wind_dol import (NO_WIND, air_relative, heading_wind, pressure_at, sounding_table,
+                                wind_at)
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.jit import KERNEL
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEER_PERIOD_S,
@@ -81,9 +82,10 @@ def reference_for(q_desired_psf: float, launch_maneuver: str = "targeted"):
 
 # ---- the 100 Hz kernels --------------------------------------------------------------------
 @njit(**KERNEL)
-def estimate_cycle(fs, sens, cv, t_s):
+def estimate_cycle(fs, sens, cv, t_s, wtab):
     """Sensor vector (links.messages.SENSOR_FIELDS order) -> navigation angles, vehicle
-    estimate, rate, alpha and wind estimates, into the cycle values ``cv`` and state ``fs``."""
+    estimate, rate, alpha and wind estimates, into the cycle values ``cv`` and state ``fs``;
+    ``wtab`` the day's sounding (its pressure, where it carries one)."""
     T = T_CONTROL_S
     cv[S.C_T] = t_s
     nav_cycle(sens, cv)
@@ -107,7 +109,9 @@ def estimate_cycle(fs, sens, cv, t_s):
     speed = cv[S.C_SPEED]
     speed_air = air_speed(fs, speed, cv[S.C_GAMMA]) if fs[S.WIND_MODE] != 0.0 else speed
     cv[S.C_SPEED_AIR] = speed_air
-    vehicle_cycle(mass, thrust, speed_air, cv[S.C_ALT], fs[S.CA_SCALE], fs[S.P_SCALE], cv)
+    alt = cv[S.C_ALT]
+    vehicle_cycle(mass, thrust, speed_air, alt, fs[S.CA_SCALE],
+                  pressure_at(wtab, alt, vm.pressure_est(alt, fs[S.P_SCALE])), cv)
     dth_p, dth_y = sens[SV_DTH + 1], sens[SV_DTH + 2]
     noz_p, noz_y = sens[SV_NOZ_P], sens[SV_NOZ_Y]
     rate_update(fs, T, dth_p, dth_y, noz_p, noz_y, m_alpha(cv), m_delta(cv), cv[S.V_INERTIA])
@@ -222,7 +226,7 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
         # wind taken in the velocity's heading (a cross wind's drift turns it upwind)
         w_par, w_perp = heading_wind(wtab, alt, heading)
         speed_drag = air_relative(speed, gamma_elev, w_par, w_perp)[0]
-    thrust_mass_update(fs, fs[S.DVX_SUM], speed_drag, alt, w, t, fs[S.LIFTED_OFF] != 0.0)
+    thrust_mass_update(fs, wtab, fs[S.DVX_SUM], speed_drag, alt, w, t, fs[S.LIFTED_OFF] != 0.0)
     fs[S.DVX_SUM] = 0.0
     no_fit = misfit(fs)
     aided = cv[S.C_AIDED] != 0.0
@@ -548,7 +552,7 @@ class FlightSoftware:
         """One control cycle on a sensor vector (links.messages.SENSOR_FIELDS order) stamped
         ``t_s``: the (pitch, yaw) nozzle command, rad."""
         fs = self.fs
-        estimate_cycle(fs, sens, self.cv, t_s)
+        estimate_cycle(fs, sens, self.cv, t_s, self.wind_tab)
         if steering_due(fs):
             steering_cycle(fs, self.cv, self.kick_tab, self.wind_tab, self.upd_log)
             if update_log_full(fs):
@@ -583,7 +587,7 @@ def compile_cycle_kernels(parts: tuple[str, ...] = ("estimate", "control", "stee
     """Compile (or load) the cycle's kernels for a flight's argument types, without flying:
     ``rtsim compile`` shares them out between two processes (rt_sim/run/flight.py)."""
     fs, cv, kick_t_s, kick_tab, kc_log, wtab, upd_log = FlightSoftware.placeholder_kernel_state()
-    args = {"estimate": (estimate_cycle, (fs, np.empty(N_SENSOR_VECTOR), cv, 0.0)),
+    args = {"estimate": (estimate_cycle, (fs, np.empty(N_SENSOR_VECTOR), cv, 0.0, wtab)),
             "control": (control_cycle, (fs, cv, kick_t_s, kick_tab, kc_log, np.empty(S.N_TLM))),
             "steering": (steering_cycle, (fs, cv, kick_tab, wtab, upd_log))}
     for part in parts:

@@ -18,7 +18,9 @@ What the data load changes in flight:
   burn rate (thrust times it, times over it: Eq. A.6-A.7), the lot's Isp and the weighed
   masses; or from the lot's predicted trace;
 * the sounding the predictor flies and the thrust-mass estimator's drag takes its air speed
-  from (flight_sw/wind_dol.py), in place of a named built-in one.
+  from (flight_sw/wind_dol.py), in place of a named built-in one; with its optional
+  pressure column, the ambient pressure on the nozzle's exit wherever the flight software
+  uses one, in place of its stored models (wind_dol.pressure_at).
 
 Every field is checked when the file is read; a bad one is refused with one line naming the
 file, line and field (``MissionError``).
@@ -88,6 +90,9 @@ ARRAYS = {
     "motor.trace": (("t_s", "s"), ("thrust_lbf", "lbf")),
     "sounding": (("alt_ft", "ft"), ("speed_fps", "ft/s"), ("toward_deg", "deg")),
 }
+# a table's columns that may be left out (a sounding of winds alone carries no pressure)
+OPTIONAL_COLUMNS = {"sounding": (("pressure_psf", "psf"),)}
+PRESSURE_MAX_PSF = 2_500.0    # above any sea-level pressure (2,116 psf standard)
 TOP = {"format", "name"}
 
 
@@ -108,6 +113,7 @@ class Mission:
     sounding_alt_ft: tuple = ()            # the day's sounding: where the wind blows toward,
     sounding_speed_fps: tuple = ()         # in degrees from downrange toward crossrange
     sounding_toward_deg: tuple = ()        # (0 tail wind, 180 head wind, 90 cross)
+    sounding_pressure_psf: tuple = ()      # its pressure at each level (optional)
     name: str = ""
     source: str = field(default="", compare=False)
 
@@ -162,11 +168,15 @@ class Mission:
         return bool(self.sounding_alt_ft)
 
     def sounding_table(self) -> np.ndarray:
-        """The sounding as (alt ft, w_x, w_y) rows, as wind_dol.sounding_table gives them."""
+        """The sounding as (alt ft, w_x, w_y) rows, as wind_dol.sounding_table gives them,
+        with a fourth column, its pressure in psf, when it carries one
+        (wind_dol.pressure_at)."""
         a = np.radians(np.array(self.sounding_toward_deg, dtype=float))
         v = np.array(self.sounding_speed_fps, dtype=float)
-        return np.ascontiguousarray(np.column_stack(
-            (np.array(self.sounding_alt_ft, dtype=float), v * np.cos(a), v * np.sin(a))))
+        cols = [np.array(self.sounding_alt_ft, dtype=float), v * np.cos(a), v * np.sin(a)]
+        if self.sounding_pressure_psf:
+            cols.append(np.array(self.sounding_pressure_psf, dtype=float))
+        return np.ascontiguousarray(np.column_stack(cols))
 
     # ---- the file ------------------------------------------------------------------------
     def to_toml(self) -> str:
@@ -190,6 +200,8 @@ class Mission:
             out += ["", "[sounding]", f"alt_ft = {_array(self.sounding_alt_ft)}",
                     f"speed_fps = {_array(self.sounding_speed_fps)}",
                     f"toward_deg = {_array(self.sounding_toward_deg)}"]
+            if self.sounding_pressure_psf:
+                out.append(f"pressure_psf = {_array(self.sounding_pressure_psf)}")
         return "\n".join(out) + "\n"
 
 
@@ -222,7 +234,7 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
         return MissionError(f"{where}: {key}: {why}")
 
     flat = flatten(table)
-    known = {f.key for f in SCALARS} | TOP | {f"{t}.{c}" for t, cols in ARRAYS.items()
+    known = {f.key for f in SCALARS} | TOP | {f"{t}.{c}" for t, cols in _all_columns()
                                               for c, _u in cols}
     for key in flat:
         if key not in known:
@@ -249,14 +261,15 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
     arrays = {}
     for tab, cols in ARRAYS.items():
         present = [c for c, _u in cols if f"{tab}.{c}" in flat]
-        if not present:
+        optional = [(c, u) for c, u in OPTIONAL_COLUMNS.get(tab, ()) if f"{tab}.{c}" in flat]
+        if not present and not optional:
             continue
         if len(present) != len(cols):
             missing = next(c for c, _u in cols if c not in present)
             raise fail(f"{tab}.{missing}", f"missing (the [{tab}] table has "
                        f"{', '.join(c for c, _u in cols)})")
         arr = {}
-        for c, unit in cols:
+        for c, unit in cols + tuple(optional):
             key = f"{tab}.{c}"
             v = flat[key]
             if not isinstance(v, list) or not all(
@@ -265,9 +278,11 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
             if not all(math.isfinite(x) for x in v):
                 raise fail(key, "holds a value that is not finite")
             arr[c] = tuple(float(x) for x in v)
-        n = {len(v) for v in arr.values()}
-        if len(n) != 1:
-            raise fail(f"{tab}.{cols[1][0]}", "its columns differ in length")
+        n0 = len(arr[cols[0][0]])
+        short = next((c for c in arr if len(arr[c]) != n0), None)
+        if short is not None:
+            raise fail(f"{tab}.{short}", f"{len(arr[short])} rows; {tab}.{cols[0][0]} has {n0} "
+                       "(its columns differ in length)")
         arrays[tab] = arr
     if "motor.trace" in arrays:
         _check_trace(arrays["motor.trace"], values, flat, fail)
@@ -286,6 +301,7 @@ def parse_mission(text: str, source: str = "<mission>") -> Mission:
                    sounding_alt_ft=snd.get("alt_ft", ()),
                    sounding_speed_fps=snd.get("speed_fps", ()),
                    sounding_toward_deg=snd.get("toward_deg", ()),
+                   sounding_pressure_psf=snd.get("pressure_psf", ()),
                    name=flat.get("name", ""), source=source)
 
 
@@ -330,6 +346,17 @@ def _check_sounding(snd, fail) -> None:
     if out.size:
         raise fail("sounding.speed_fps", f"row {int(out[0]) + 1}: {v[out[0]]:g} ft/s is out of "
                    "range [0, 1000]")
+    if "pressure_psf" in snd:
+        p = np.array(snd["pressure_psf"])
+        out = np.nonzero((p <= 0.0) | (p > PRESSURE_MAX_PSF))[0]
+        if out.size:
+            raise fail("sounding.pressure_psf", f"row {int(out[0]) + 1}: {p[out[0]]:g} psf is out "
+                       f"of range (0, {PRESSURE_MAX_PSF:g}]")
+        rise = np.nonzero(np.diff(p) >= 0.0)[0]
+        if rise.size:
+            i = int(rise[0]) + 1
+            raise fail("sounding.pressure_psf", f"row {i + 1}: {p[i]:g} psf is not below "
+                       f"{p[i - 1]:g} psf (pressure falls with altitude)")
 
 
 def _table_line(text: str, key: str) -> int | None:
@@ -341,9 +368,14 @@ def _table_line(text: str, key: str) -> int | None:
     return None
 
 
+def _all_columns():
+    """(table, its required and optional columns) of every array table."""
+    return [(t, cols + OPTIONAL_COLUMNS.get(t, ())) for t, cols in ARRAYS.items()]
+
+
 def mission_fields() -> list[tuple[str, str, str]]:
     """(field, unit, what it is) of every field, for the documentation and its test."""
     rows = [(f.key, f.unit, f.doc) for f in SCALARS]
-    rows += [(f"{t}.{c}", u, "") for t, cols in ARRAYS.items() for c, u in cols]
+    rows += [(f"{t}.{c}", u, "") for t, cols in _all_columns() for c, u in cols]
     return rows
 

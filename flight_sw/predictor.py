@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flight_sw.wind_dol import air_relative, heading_wind, wind_at
+from flight_sw.wind_dol import air_relative, heading_wind, pressure_at, wind_at
 from flight_sw.vehicle_model import (G_FPS2, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est, density_est,
                                      fraction_burned_on, interp, pressure_est,
                                      thrust_at_mass)
@@ -92,15 +92,23 @@ def scaled_table(nom_tab, m_est, kb, kg, isp_s):
     return out
 
 
+@njit(inline="always", **KERNEL)
+def ambient_psf(wtab, h, p_scale):
+    """The pressure on the nozzle's exit the forecast flies: the sounding's where it carries
+    one, else the stored model (Eq. 4.5) times the study's error factor."""
+    return pressure_at(wtab, h, pressure_est(h, p_scale))
+
+
 @njit(**KERNEL)
-def _air_accel(v, gam, h, f_lbf, ca_scale, p_scale, w_par, w_perp):
+def _air_accel(v, gam, h, f_lbf, ca_scale, p_psf, w_par, w_perp):
     """(F' - D) / m's direction on the path of zero air-relative alpha and sideslip: the body,
     the thrust and the drag lie along the air-relative velocity. Returns (F' - D) (lbf) and
     that velocity's unit components along the earth velocity, along the normal gamma
-    increases toward and along the heading's normal (chi increasing)."""
+    increases toward and along the heading's normal (chi increasing). ``p_psf``: the ambient
+    pressure on the nozzle's exit."""
     v_air, along, normal = air_relative(v, gam, w_par, w_perp)
     drag_lbf = REF_AREA_FT2 * 0.5 * density_est(h, 1.0) * v_air * v_air * ca_est(v_air, ca_scale)
-    net_lbf = f_lbf - pressure_est(h, p_scale) * NOZZLE_AREA_FT2 - drag_lbf
+    net_lbf = f_lbf - p_psf * NOZZLE_AREA_FT2 - drag_lbf
     va = max(v_air, 1.0)
     return net_lbf, along / va, normal / va, -w_perp / va
 
@@ -114,7 +122,8 @@ def wind_turn(v, gam, h, m, f_lbf, ca_scale, p_scale, wtab, chi=0.0):
     w_par, w_perp = heading_wind(wtab, h, chi)
     if w_par == 0.0 and w_perp == 0.0:
         return 0.0
-    net_lbf, _a, n_gam, _n_chi = _air_accel(v, gam, h, f_lbf, ca_scale, p_scale, w_par, w_perp)
+    net_lbf, _a, n_gam, _n_chi = _air_accel(v, gam, h, f_lbf, ca_scale,
+                                            ambient_psf(wtab, h, p_scale), w_par, w_perp)
     return net_lbf * n_gam / (m * v)
 
 
@@ -125,14 +134,14 @@ def _deriv(tau, v, gam, h, m, tab, ca_scale, p_scale, wtab, isp_s):
     wx, wy = wind_at(wtab, h)
     if wx == 0.0 and wy == 0.0:     # calm (no sounding): Eq. 3.13 as the thesis's
         q = 0.5 * rho * v * v
-        dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
+        dv = (f - ambient_psf(wtab, h, p_scale) * NOZZLE_AREA_FT2) / m \
             - REF_AREA_FT2 * q * ca_est(v, ca_scale) / m - G_FPS2 * math.sin(gam)
     else:
         # zero earth-relative alpha with the drag of the air-relative speed, projected on
         # the path (fsw.wind_path = "earth"; the air path is _air_deriv)
         v_air, along, _normal = air_relative(v, gam, wx, wy)
         drag_acc = REF_AREA_FT2 * 0.5 * rho * v_air * v_air * ca_est(v_air, ca_scale) / m
-        dv = (f - pressure_est(h, p_scale) * NOZZLE_AREA_FT2) / m \
+        dv = (f - ambient_psf(wtab, h, p_scale) * NOZZLE_AREA_FT2) / m \
             - drag_acc * along / max(v_air, 1.0) - G_FPS2 * math.sin(gam)
     dg = -(G_FPS2 / v) * math.cos(gam)
     dh = v * math.sin(gam)
@@ -153,7 +162,8 @@ def _air_deriv(tau, v, gam, h, m, chi, tab, ca_scale, p_scale, wtab, isp_s):
     and with it the wind the path meets."""
     f = interp(tab, tau)
     w_par, w_perp = heading_wind(wtab, h, chi)
-    net_lbf, u_v, u_gam, u_chi = _air_accel(v, gam, h, f, ca_scale, p_scale, w_par, w_perp)
+    net_lbf, u_v, u_gam, u_chi = _air_accel(v, gam, h, f, ca_scale,
+                                            ambient_psf(wtab, h, p_scale), w_par, w_perp)
     acc = net_lbf / m
     cos_g = math.cos(gam)
     if abs(cos_g) < COS_GAMMA_MIN:

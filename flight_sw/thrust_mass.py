@@ -54,6 +54,7 @@ from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.drag_estimator import (T_START_S, drag_kg, drag_update, init_drag_state,
                                       pressure_fine)
+from flight_sw.wind_dol import NO_WIND, pressure_at
 from links.jit import KERNEL
 
 
@@ -107,9 +108,11 @@ def misfit(fs):
 
 
 @njit(**KERNEL)
-def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_off):
+def thrust_mass_update(fs, wtab, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_off):
     """One steering cycle: MASS_EST, THRUST_EST and KD_EST of ``fs`` from the cycle's dVx sum,
-    speed, altitude and body-rate magnitude (the module's equations)."""
+    speed, altitude and body-rate magnitude (the module's equations). The ambient pressure
+    on the nozzle's exit is the day's sounding's where ``wtab`` carries one
+    (wind_dol.pressure_at), else the stored model's."""
     Ts = fs[S.TM_TS]
     m_prev = fs[S.MASS_EST]
     isp_g = fs[S.MOTOR_ISP] * vm.G_FPS2
@@ -125,11 +128,13 @@ def thrust_mass_update(fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_of
         w_prev = fs[S.TM_W_PREV]
         a_cent = l_imu * (w_rps * w_rps + w_rps * w_prev + w_prev * w_prev) / 3.0
         if fs[S.TM_ADAPTIVE] != 0.0:
-            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_fine(alt_ft, fs[S.P_SCALE])
+            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_at(wtab, alt_ft,
+                                                          pressure_fine(alt_ft, fs[S.P_SCALE]))
             m_prev = _adapt_drag(fs, dvx_sum_fps / Ts + p_atmo_lbf / m_prev + a_cent,
                                  m_prev, drag_lbf, t_s)
         else:
-            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * vm.pressure_est(alt_ft, fs[S.P_SCALE])
+            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_at(wtab, alt_ft,
+                                                          vm.pressure_est(alt_ft, fs[S.P_SCALE]))
         a_atmo = p_atmo_lbf / m_prev          # at the mass re-evaluated with the newest KD
         a_aero = fs[S.KD_EST] * drag_lbf / m_prev
         a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent
@@ -205,7 +210,8 @@ class ThrustMassEstimator:
 
     def update(self, dvx_sum_fps: float, speed_fps: float, alt_ft: float, w_rps: float,
                t_s: float, lifted_off: bool) -> ThrustMassEstimate:
-        thrust_mass_update(self.fs, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lifted_off)
+        thrust_mass_update(self.fs, NO_WIND, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s,
+                           lifted_off)
         self.est = self._estimate()
         return self.est
 

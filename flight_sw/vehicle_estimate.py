@@ -19,14 +19,15 @@ from links.jit import KERNEL
 
 
 @njit(**KERNEL)
-def vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, pressure_scale, cv):
+def vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, ambient_psf, cv):
+    """The cycle's vehicle estimate into ``cv``; ``ambient_psf`` the pressure on the nozzle's
+    exit (the stored model's, or the day's sounding's: core.estimate_cycle)."""
     rho = vm.density_est(alt_ft, 1.0)
     mach = vm.mach_est(speed_fps, alt_ft)
     xcg = vm.xcg_est(mass_slug)
     cv[S.V_MASS] = mass_slug
     cv[S.V_FVAC] = thrust_vac_lbf
-    cv[S.V_F] = max(thrust_vac_lbf - vm.pressure_est(alt_ft, pressure_scale) * vm.NOZZLE_AREA_FT2,
-                    0.0)                                                   # Eq. B.5
+    cv[S.V_F] = max(thrust_vac_lbf - ambient_psf * vm.NOZZLE_AREA_FT2, 0.0)   # Eq. B.5
     cv[S.V_QBAR] = 0.5 * rho * speed_fps * speed_fps
     cv[S.V_MACH] = mach
     cv[S.V_CNA] = vm.cn_alpha_est(mach)
@@ -79,5 +80,6 @@ class VehicleEstimate:
 def estimate_vehicle(mass_slug: float, thrust_vac_lbf: float, speed_fps: float, alt_ft: float,
                      ca_scale: float = 1.0, pressure_scale: float = 1.0) -> VehicleEstimate:
     cv = S.new_cycle_values()
-    vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale, pressure_scale, cv)
+    vehicle_cycle(mass_slug, thrust_vac_lbf, speed_fps, alt_ft, ca_scale,
+                  vm.pressure_est(alt_ft, pressure_scale), cv)
     return VehicleEstimate.from_cycle(cv)

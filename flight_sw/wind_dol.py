@@ -66,6 +66,28 @@ def wind_at(wtab, alt_ft):
 
 
 @njit(**KERNEL)
+def pressure_at(wtab, alt_ft, stored_psf):
+    """The day's ambient pressure at ``alt_ft``, psf: the sounding's own (a fourth column,
+    the data load's sounding.pressure_psf; log-linear between levels, and beyond its ends by
+    the scale height of its two end levels), or ``stored_psf``, the flight software's stored
+    model, when the sounding carries none (every built-in one, and NO_WIND)."""
+    if wtab.shape[1] < 4:
+        return stored_psf
+    # the first level at or above alt_ft (the last: above the top), by bisection: the
+    # predictor asks for it at every stage of its forecast, through up to 400 levels
+    i, hi = 1, wtab.shape[0] - 1
+    while i < hi:
+        mid = (i + hi) // 2
+        if wtab[mid, 0] < alt_ft:
+            i = mid + 1
+        else:
+            hi = mid
+    # ln p linear in altitude through rows i-1 and i (extrapolated past the ends)
+    f = (alt_ft - wtab[i - 1, 0]) / (wtab[i, 0] - wtab[i - 1, 0])
+    return wtab[i - 1, 3] * math.exp(f * math.log(wtab[i, 3] / wtab[i - 1, 3]))
+
+
+@njit(**KERNEL)
 def air_relative(v, gam, wx, wy):
     """(|V_air|, its component along the earth velocity, its component along the normal that
     gamma increases toward) for earth speed v at flight path angle gam in the pitch plane."""

@@ -26,6 +26,7 @@ from flight_sw.options import (Option, OptionError, applies, at_least, between,
 WIND_MODEL = ("wind.profile", ("model",))       # the wind model's own keys apply with it
 MISSION = ("mission.load", ("vehicle",))        # the data load's knowledge errors apply with it
 SOUNDING = ("mission.sounding", ("measured",))
+SOUNDING_PRESSURE = ("mission.sounding_pressure", ("measured",))
 # what the mission data load knows of the truth vehicle, each off by its error
 # mission.<name>_error_pct (rt_sim/run/mission_load.py)
 KNOWLEDGE_ERRORS = {
@@ -181,6 +182,18 @@ PLANT_SCHEMA: dict[str, Option] = {
                                        "\"What a finer sounding buys\")",
                                        check=between(250.0, 5000.0), applies_when=SOUNDING,
                                        unit="ft"),
+    "mission.sounding_pressure": Option(str, "none", "the sounding's pressure: none, it "
+                                        "carries winds alone (a radar-tracked Jimsphere's; "
+                                        "the flight software flies its stored pressure, Eq. "
+                                        "4.5); measured: the truth's at each level, off by "
+                                        "mission.sounding_pressure_error_pct (a rawinsonde's, "
+                                        "flown beside it)", choices=("none", "measured"),
+                                        applies_when=SOUNDING),
+    "mission.sounding_pressure_error_pct": Option(float, 0.0, "that pressure's error at every "
+                                                  "level: the sonde's calibration and the "
+                                                  "change by launch time",
+                                                  check=between(-5.0, 5.0), unit="%",
+                                                  applies_when=SOUNDING_PRESSURE),
     "plant.step_ms": Option(float, 2.5, "truth: the plant's RK4 integration step "
                             "(each choice divides the 5 ms command delay; why 2.5: the Integration "
                             "step section of docs/REFERENCE.md)",

@@ -65,7 +65,7 @@ def _fly_frames(k0, n, loop, sensor_model, aided, fsw, plant_tabs, out, steer):
         if aided:
             s[SV_AID_THRUST] = truth_prev[plant.T_FVAC]
             s[SV_AID_MASS] = truth_prev[plant.T_MASS]
-        estimate_cycle(fs, s, cv, (k * FRAME_PERIOD_NS) * 1e-9)
+        estimate_cycle(fs, s, cv, (k * FRAME_PERIOD_NS) * 1e-9, wind_tab)
         if steering_due(fs):
             steer(fs, cv, kick_tab, wind_tab, upd_log)
         control_cycle(fs, cv, kick_t_s, kick_tab, kc_log, tlm[k])

@@ -15,7 +15,9 @@ scenario's ``mission.*_error_pct``; a Monte Carlo draws both (rt_sim/studies/dis
 * sounding (``mission.sounding = "measured"``): the truth wind profile every
   ``mission.sounding_step_ft``,
   plus its change between the balloon and the flight: an independent wind-model profile
-  (rt_sim/plant/wind.py) times ``mission.sounding_change``.
+  (rt_sim/plant/wind.py) times ``mission.sounding_change``; with
+  ``mission.sounding_pressure = "measured"`` also the truth's pressure at each level (US
+  1976) times (1 + ``mission.sounding_pressure_error_pct`` / 100).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ import numpy as np
 from flight_sw.mission import Mission, read_mission
 from flight_sw.options import OptionError
 from rt_sim.plant import kernel as plant
+from rt_sim.plant.atmosphere import atmosphere
 from rt_sim.plant.model import TruthModel, design_thrust_table
 from rt_sim.plant.thrust import G_FPS2, ISP_S, burn_rate
 from rt_sim.plant.wind import model_wind_table, wind_vector_fps
@@ -48,8 +51,7 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
     if scn["mission.load"] == "none":
         if scn["mission.sounding"] == "none":
             return None
-        alt, speed, toward = measured_sounding(scn, model)     # the nominal vehicle's load
-        return Mission(sounding_alt_ft=alt, sounding_speed_fps=speed, sounding_toward_deg=toward,
+        return Mission(**measured_sounding(scn, model),     # the nominal vehicle's load
                        name=f"{scn.name}: the day's sounding")
     tab = model.thrust_tab
     m0 = float(tab[0, 2])
@@ -78,8 +80,7 @@ def mission_for(scn: Scenario, model: TruthModel, path: str | None = None) -> Mi
     else:
         fields["burn_rate_scale"] = burn_rate_truth * (1.0 + err["burn_rate"])
     if scn["mission.sounding"] == "measured":
-        alt, speed, toward = measured_sounding(scn, model)
-        fields.update(sounding_alt_ft=alt, sounding_speed_fps=speed, sounding_toward_deg=toward)
+        fields.update(measured_sounding(scn, model))
     return Mission(**fields)
 
 
@@ -104,9 +105,10 @@ def remove_mission(path: str | None) -> None:
             pass
 
 
-def measured_sounding(scn: Scenario, model: TruthModel) -> tuple[tuple, tuple, tuple]:
-    """(alt ft, speed ft/s, toward deg) of the sounding: the truth wind at the reporting levels
-    plus the change between the balloon and the flight."""
+def measured_sounding(scn: Scenario, model: TruthModel) -> dict[str, tuple]:
+    """The sounding's fields of the data load (``Mission.sounding_*``): the truth wind at the
+    reporting levels plus the change between the balloon and the flight, and with
+    ``mission.sounding_pressure = "measured"`` the truth's pressure there, off by its error."""
     step = scn["mission.sounding_step_ft"]
     alt = np.arange(0.0, SOUNDING_TOP_FT + 0.5 * step, step)
     fx, fy = model.params[plant.P_WIND_X], model.params[plant.P_WIND_X + 1]
@@ -118,5 +120,9 @@ def measured_sounding(scn: Scenario, model: TruthModel) -> tuple[tuple, tuple, t
         w = w + change * np.array([wind_vector_fps(ch, a) for a in alt])
     speed = np.hypot(w[:, 0], w[:, 1])
     toward = np.degrees(np.arctan2(w[:, 1], w[:, 0]))
-    return (tuple(alt.tolist()), tuple(speed.tolist()),
-            tuple(float(math.fmod(d + 360.0, 360.0)) for d in toward))
+    out = dict(sounding_alt_ft=tuple(alt.tolist()), sounding_speed_fps=tuple(speed.tolist()),
+               sounding_toward_deg=tuple(float(math.fmod(d + 360.0, 360.0)) for d in toward))
+    if scn["mission.sounding_pressure"] == "measured":
+        k = 1.0 + 0.01 * scn["mission.sounding_pressure_error_pct"]
+        out["sounding_pressure_psf"] = tuple(k * atmosphere(float(a))[1] for a in alt)
+    return out

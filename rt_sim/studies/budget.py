@@ -16,7 +16,9 @@ What a row flies beside its own key:
   day's sounding is not: alone, on a base without wind, it would fly a wind change that is
   not there;
 * the file's constants that the key needs to have an effect: the one its ``applies_when``
-  names (the wind model's keys with ``wind.profile = "model"``) and, for a seeded process, the
+  names (the wind model's keys with ``wind.profile = "model"``), and the one that names in
+  turn (the sounding's pressure error flies with the sounding's pressure and the sounding;
+  the reference with them too), and, for a seeded process, the
   constants of its own section (``propulsion.shape_pct`` and ``shape_tau_s`` for
   ``propulsion.shape_seed``).
 
@@ -111,8 +113,11 @@ def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
     extra = data_load(dset)
     extra.update(d.when)
     cond = SCHEMA[d.key].applies_when
-    if cond is not None and cond[0] in constants:
+    while cond is not None and cond[0] in constants and cond[0] not in extra:
+        # and what that key needs in turn (the sounding's pressure error: the pressure, and
+        # the sounding)
         extra[cond[0]] = constants[cond[0]]
+        cond = SCHEMA[cond[0]].applies_when
     if is_seed(d.key):
         section = d.key.rsplit(".", 1)[0] + "."
         extra.update({k: v for k, v in constants.items() if k.startswith(section)})

@@ -12,7 +12,8 @@ deviation with a Gaussian prior, the program's set's 1 sigma (rt_sim/studies/dis
 the thrust level (the burn rate as predicted), the gradient (progressivity), the hump, the
 drag factor (the truth's CA and the stored CA together), the sliver S (the truth's motor
 burns its load but a sliver at a level S lower, in the same time: the same signature as a
-slower burn until burnout), the stored pressure, the lot's Isp as the load knows it and the
+slower burn until burnout), the pressure (the sounding's, or without one the stored
+model's), the lot's Isp as the load knows it and the
 weighed load. E is the motor's Gauss-Markov residual, one state a steering cycle with
 covariance sigma^2 exp(-|t_i - t_j| / tau).
 
@@ -82,14 +83,16 @@ PRESSURE_TERM = Term("stored pressure", 0.0167, "5 % 3 sigma",
 PROGRAM = DispersionCase(
     "the program's set (dispersions.toml)",
     ("mission.load=vehicle", "mission.hump_sigma_pct=0.333", "mission.residual_sigma_pct=0.3",
-     "mission.sounding=measured"),
+     "mission.sounding=measured", "mission.sounding_pressure=measured"),
     ((Term("thrust level KB", 0.00667, "the burn rate as predicted, 2 % 3 sigma", None), LEVEL),
      (Term("thrust gradient KG", 0.00667, "progressivity, 2 % 3 sigma", None), GRADIENT),
      (Term("hump KH", 0.00333, "the mid-web hump, 1 % 3 sigma", None), HUMP),
      (KD_TERM, DRAG),
      (Term("sliver S", 0.000667, "0.2 % of the load 3 sigma",
            ("propulsion.sliver_pct=0.2", "propulsion.sliver_pct=-0.2")), SLIVER),
-     (PRESSURE_TERM, PRESSURE),
+     (Term("the sounding's pressure", 0.00167, "0.5 % 3 sigma: the sonde and the change by "
+           "launch time", ("mission.sounding_pressure_error_pct=0.5",
+                           "mission.sounding_pressure_error_pct=-0.5")), PRESSURE),
      (Term("Isp as known", 0.001, "the lot's Isp, 0.3 % 3 sigma",
            ("mission.isp_error_pct=0.3", "mission.isp_error_pct=-0.3")), ISP),
      (Term("weighed load", 0.000333, "the propellant weighed, 0.1 % 3 sigma",

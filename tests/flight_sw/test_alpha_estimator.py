@@ -59,9 +59,10 @@ def test_the_crossover_rises_only_with_relief():
 def test_the_rising_crossover_cuts_a_gust_s_load_at_max_q():
     """Run 1,444 of the program's set, seed 14 (its largest load before): a shear at 24.8 s
     that its sounding shows no sign of. With the crossover at 4 rad/s throughout it reaches
-    10,435 deg psf; rising with q, 7,991, at the same Q_err, and the nozzle at a limit for
-    167 frames against 150 (the normal-force route's cycling at low q is what the rise with q
-    keeps out: 8 rad/s from the kick's end had it at its stops at 12-16 s)."""
+    9,611 deg psf; rising with q, 7,856, at the same Q_err, and the nozzle at a limit for
+    160 frames against 138 (the normal-force route's cycling at low q is what the rise with q
+    keeps out: 8 rad/s from the kick's end had it at its stops at 12-16 s). Before the
+    sounding carried the day's pressure: 10,435 and 7,991."""
     from rt_sim.run.flight import fly_batch
     from rt_sim.studies.dispersions import load_dispersions
     from rt_sim.studies.draws import mc_scenario
@@ -69,7 +70,7 @@ def test_the_rising_crossover_cuts_a_gust_s_load_at_max_q():
     rising, fixed = (fly_batch(mc_scenario("nominal", 14, 1444, dset,
                                            [f"fsw.crossover_scale_relieved={x}"])).summary
                      for x in (2.0, 1.0))
-    assert fixed.max_qalpha_deg_psf > 10_000.0
+    assert fixed.max_qalpha_deg_psf > 9_500.0
     assert rising.max_qalpha_deg_psf < 0.85 * fixed.max_qalpha_deg_psf
     assert abs(rising.q_err_psf - fixed.q_err_psf) < 0.5
     assert rising.nozzle_at_limit_frames < 1.25 * fixed.nozzle_at_limit_frames

@@ -132,6 +132,18 @@ BAD = [
      "sounding.alt_ft: row 3: 5000 ft is not above 10000 ft"),
     ("toward_deg = [180.0, 170.0, 160.0, 200.0]\n", "", "sounding.toward_deg: missing"),
     (f'format = "{FORMAT}"', 'format = "rtsim-mission 9"', ":1: format: must be"),
+    ("toward_deg = [180.0, 170.0, 160.0, 200.0]\n",
+     "toward_deg = [180.0, 170.0, 160.0, 200.0]\npressure_psf = [2116.2, 1455.6, 1500.0, 151.0]\n",
+     ":19: sounding.pressure_psf: row 3: 1500 psf is not below 1455.6 psf"),
+    ("toward_deg = [180.0, 170.0, 160.0, 200.0]\n",
+     "toward_deg = [180.0, 170.0, 160.0, 200.0]\npressure_psf = [2116.2, 0.0, -1.0, 151.0]\n",
+     ":19: sounding.pressure_psf: row 2: 0 psf is out of range (0, 2500]"),
+    ("toward_deg = [180.0, 170.0, 160.0, 200.0]\n",
+     "toward_deg = [180.0, 170.0, 160.0, 200.0]\npressure_psf = [2116.2, 1455.6, 629.7]\n",
+     ":19: sounding.pressure_psf: 3 rows; sounding.alt_ft has 4"),
+    ("alt_ft = [0.0, 10000.0, 30000.0, 60000.0]\nspeed_fps = [10.0, 80.0, 200.0, 60.0]\n"
+     "toward_deg = [180.0, 170.0, 160.0, 200.0]\n", "pressure_psf = [2116.2, 1455.6]\n",
+     "sounding.alt_ft: missing"),
     ("isp_s = 281.0", "isp_s = 281.0\n\n[relief]\ndesign_shear_per_kft = 300.0",
      ":12: relief.design_shear_per_kft: 300 ft/s per kft is out of range [0, 200]"),
     ("isp_s = 281.0", "isp_s = 281.0\n\n[relief]\ndesign_shear_per_kft = \"high\"",
@@ -410,6 +422,53 @@ def test_without_a_sounding_the_design_shear_lowers_the_loads_of_the_model_wind(
                for sets in (["fsw.design_shear_per_kft=15"], []))
     assert all(a <= b for a, b in zip(on, off)), (on, off)
     assert max(on) < 0.85 * max(off), (on, off)
+
+
+# ------------------------------------------- the sounding's pressure
+WITH_PRESSURE = GOOD.replace("toward_deg = [180.0, 170.0, 160.0, 200.0]\n",
+                             "toward_deg = [180.0, 170.0, 160.0, 200.0]\n"
+                             "pressure_psf = [2116.2, 1455.6, 629.7, 151.0]\n")
+
+
+def test_a_sounding_s_pressure_reads_back_and_is_its_table_s_fourth_column():
+    m = parse_mission(WITH_PRESSURE)
+    assert m.sounding_pressure_psf == (2116.2, 1455.6, 629.7, 151.0)
+    assert parse_mission(m.to_toml()) == m
+    tab = m.sounding_table()
+    assert tab.shape == (4, 4) and tab[2, 3] == 629.7
+    assert parse_mission(GOOD).sounding_table().shape == (4, 3)
+    assert "pressure_psf" not in parse_mission(GOOD).to_toml()
+
+
+def test_a_measured_sounding_s_pressure_is_the_truth_s_off_by_its_error():
+    from rt_sim.plant.atmosphere import atmosphere
+    base = ["mission.load=vehicle", "mission.sounding=measured", "mission.sounding_pressure=measured"]
+    for err in (0.0, 0.4):
+        m = mission_for(s := load_scenario(
+            "nominal", base + [f"mission.sounding_pressure_error_pct={err}"]), build_truth_model(s))
+        i = m.sounding_alt_ft.index(30000.0)
+        assert m.sounding_pressure_psf[i] == pytest.approx(atmosphere(30000.0)[1] * (1 + err / 100))
+    wind_only = mission_for(s := load_scenario("nominal", base[:2]), build_truth_model(s))
+    assert wind_only.has_sounding() and not wind_only.sounding_pressure_psf
+
+
+def test_with_the_sounding_s_pressure_the_stored_pressure_s_error_is_not_flown():
+    """The stored pressure 5 % high (Table 7-13's case) through the model wind with the
+    weighed vehicle and a measured sounding: without the sounding's pressure Q_err moves
+    -0.67 -> -10.23 psf; with it both fly -1.12, the stored model unused, and the sounding's
+    own 0.5 % error moves Q_err by about 1 psf."""
+    def q_err(*sets):
+        return fly_batch(load_scenario("nominal", [
+            "fsw.steering=predictive", "mission.load=vehicle", "mission.sounding=measured",
+            "mission.sounding_step_ft=250", "wind.profile=model", "wind.seed=3", *sets])
+        ).summary.q_err_psf
+    stored = [q_err(f"fsw.pressure_scale={k}") for k in (1.0, 1.05)]
+    assert stored[0] - stored[1] > 6.0
+    day = [q_err("mission.sounding_pressure=measured", f"fsw.pressure_scale={k}")
+           for k in (1.0, 1.05)]
+    assert day[0] == day[1]
+    off = q_err("mission.sounding_pressure=measured", "mission.sounding_pressure_error_pct=0.5")
+    assert 0.3 < abs(off - day[0]) < 3.0
 
 
 # ------------------------------------------- the data load's design shear (no sounding)

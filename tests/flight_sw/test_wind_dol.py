@@ -216,3 +216,26 @@ def test_with_the_sounding_the_cross_winds_load_goes_too(flight):
     qa = air.summary["max_qalpha_deg_psf"]
     assert qa < 0.8 * 4_632.0 and qa < 0.8 * earth.summary["max_qalpha_deg_psf"]
     assert abs(air.summary["q_err_psf"]) < 3.0
+
+
+def test_a_sounding_s_pressure_is_log_linear_between_levels_and_the_stored_without_one():
+    """wind_dol.pressure_at: the sounding's fourth column where it has one (exact at its
+    levels, ln p linear between, extrapolated by its end levels' scale heights), the stored
+    model's value where it has none."""
+    from rt_sim.plant.atmosphere import atmosphere      # test only: the truth
+    from flight_sw.wind_dol import pressure_at
+    alt = np.arange(0.0, 100_001.0, 1000.0)
+    p = np.array([atmosphere(a)[1] for a in alt])
+    tab = np.column_stack((alt, np.zeros_like(alt), np.zeros_like(alt), p))
+    assert pressure_at(tab, 30_000.0, -1.0) == p[30]
+    # between levels within 1e-4 of the truth (its scale height changes slowly)
+    for h in (250.0, 12_345.0, 36_500.0, 61_700.0):
+        assert pressure_at(tab, h, -1.0) == pytest.approx(atmosphere(h)[1], rel=1e-4)
+    # two levels 10 kft apart: the geometric mean halfway, and beyond the ends by the scale
+    # height of those two
+    two = np.array([[10_000.0, 0.0, 0.0, 1000.0], [20_000.0, 0.0, 0.0, 500.0]])
+    assert pressure_at(two, 15_000.0, -1.0) == pytest.approx(math.sqrt(1000.0 * 500.0))
+    assert pressure_at(two, 30_000.0, -1.0) == pytest.approx(250.0)
+    assert pressure_at(two, 0.0, -1.0) == pytest.approx(2000.0)
+    assert pressure_at(sounding_table("thesis99"), 30_000.0, 629.0) == 629.0
+    assert pressure_at(NO_WIND, 30_000.0, 629.0) == 629.0

@@ -249,12 +249,24 @@ DEPENDENCIES = {
     "mission.sounding_change": ("mission.sounding", ("measured",)),
     "mission.sounding_seed": ("mission.sounding", ("measured",)),
     "mission.sounding_step_ft": ("mission.sounding", ("measured",)),
+    "mission.sounding_pressure": ("mission.sounding", ("measured",)),
+    "mission.sounding_pressure_error_pct": ("mission.sounding_pressure", ("measured",)),
 }
 
 
 def test_declared_dependencies():
     declared = {k: o.applies_when for k, o in SCHEMA.items() if o.applies_when is not None}
     assert declared == DEPENDENCIES
+
+
+def _above(key: str) -> dict:
+    """What the key ``key`` depends on needs in turn, so that only ``key``'s own condition is
+    at stake (the sounding's pressure error: its pressure needs the sounding)."""
+    out, other = {}, DEPENDENCIES[key][0]
+    while other in DEPENDENCIES:
+        other, allowed = DEPENDENCIES[other]
+        out[other] = allowed[0]
+    return out
 
 
 def _off_value(key: str):
@@ -287,6 +299,8 @@ def test_key_without_effect_refused_through_set(key, capsys):
     default = SCHEMA[key].default          # the default, written by the user: still "set"
     argv = ["fly", "nominal", "--mode", "batch", "--no-record",
             "--set", _assignment(key, default), "--set", _assignment(other, off)]
+    for k, v in _above(key).items():
+        argv += ["--set", _assignment(k, v)]
     assert main(argv) == 2
     _one_line_naming(capsys, key, other, off)
 
@@ -296,7 +310,7 @@ def test_key_without_effect_refused_in_a_user_file(key, tmp_path, capsys):
     other, _ = DEPENDENCIES[key]
     off = _off_value(key)
     f = tmp_path / "mine.toml"
-    f.write_text(to_toml({key: SCHEMA[key].default, other: off}))
+    f.write_text(to_toml({key: SCHEMA[key].default, other: off, **_above(key)}))
     assert main(["fly", str(f), "--mode", "batch", "--no-record"]) == 2
     _one_line_naming(capsys, key, other, off)
     assert main(["show", str(f)]) == 2
@@ -314,11 +328,12 @@ def test_the_same_key_accepted_where_it_applies(key, tmp_path, capsys):
         trace.write_text("t_s,thrust_vac_lbf\n" + rows)
         value = str(trace)
     f = tmp_path / "mine.toml"
-    f.write_text(to_toml({key: value, other: allowed[0]}))
+    f.write_text(to_toml({key: value, other: allowed[0], **_above(key)}))
     assert main(["show", str(f)]) == 0
     shown = capsys.readouterr().out
     assert f"\n{key.split('.')[-1]} = " in shown or shown.startswith(f"{key} = ")
-    scn = load_scenario("nominal", [_assignment(other, allowed[0]), _assignment(key, value)])
+    scn = load_scenario("nominal", [*(_assignment(k, v) for k, v in _above(key).items()),
+                                    _assignment(other, allowed[0]), _assignment(key, value)])
     assert scn[key] == value and key in scn.explicit
 
 

@@ -66,6 +66,10 @@ def test_each_dispersion_is_flown_at_the_ends_of_its_range_with_what_it_needs():
     assert extras_for(d["propulsion.shape_seed"], dset) == {
         **load, "propulsion.shape_pct": 0.3, "propulsion.shape_tau_s": 4.0}
     assert extras_for(d["mass.dry_scale"], dset) == load
+    # a key whose condition has one of its own: the sounding's pressure error flies with the
+    # pressure and, for that, the sounding
+    assert extras_for(d["mission.sounding_pressure_error_pct"], dset) == {
+        **load, "mission.sounding_pressure": "measured", "mission.sounding": "measured"}
     assert data_load(stress) == {}
 
 
