@@ -10,15 +10,15 @@ other key at the base scenario's value, and each seeded random process (a key en
 What a row flies beside its own key:
 
 * the key's ``when`` conditions (KBURN2 flies with ``propulsion.profile = "scaled"``);
-* the file's mission data load (its constant ``mission.load`` and the constants that apply
-  with it: what the flight software is told of the vehicle is part of every flight of the set,
-  not a dispersion; the program's set flies every row with the weighed vehicle's load). The
-  day's sounding is not: alone, on a base without wind, it would fly a wind change that is
-  not there;
+* the file's mission data load (its constant ``mission.load`` and ``mission.sounding``, and
+  the constants that apply with them: what the flight software is told of the vehicle and
+  of the day is part of every flight of the set, not a dispersion; the program's set flies
+  every row with the weighed vehicle's load and the day's sounding, so with its load relief
+  and its pressure). The sounding's change by launch time is set to 0 in every row but its
+  own (``mission.sounding_seed``, which flies the file's): the sounding then measures the
+  row's own wind, calm on a calm base, and the change's cost is that row's;
 * the file's constants that the key needs to have an effect: the one its ``applies_when``
-  names (the wind model's keys with ``wind.profile = "model"``), and the one that names in
-  turn (the sounding's pressure error flies with the sounding's pressure and the sounding;
-  the reference with them too), and, for a seeded process, the
+  names (the wind model's keys with ``wind.profile = "model"``) and, for a seeded process, the
   constants of its own section (``propulsion.shape_pct`` and ``shape_tau_s`` for
   ``propulsion.shape_seed``).
 
@@ -113,26 +113,36 @@ def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
     extra = data_load(dset)
     extra.update(d.when)
     cond = SCHEMA[d.key].applies_when
-    while cond is not None and cond[0] in constants and cond[0] not in extra:
-        # and what that key needs in turn (the sounding's pressure error: the pressure, and
-        # the sounding)
+    if cond is not None and cond[0] in constants:
         extra[cond[0]] = constants[cond[0]]
-        cond = SCHEMA[cond[0]].applies_when
     if is_seed(d.key):
         section = d.key.rsplit(".", 1)[0] + "."
         extra.update({k: v for k, v in constants.items() if k.startswith(section)})
     return extra
 
 
+LOAD_ROOTS = ("mission.load", "mission.sounding")    # the data load's two parts
+
+
+def _in_load(key: str) -> bool:
+    """Is ``key`` one of LOAD_ROOTS, or a key that applies only with one (in turn)?"""
+    while key not in LOAD_ROOTS:
+        cond = SCHEMA[key].applies_when
+        if cond is None:
+            return False
+        key = cond[0]
+    return True
+
+
 def data_load(dset: DispersionSet) -> dict:
-    """The file's constant mission data load: ``mission.load`` and the keys that apply with
-    it (module docstring)."""
-    out = {}
-    for c in dset.dispersions:
-        cond = SCHEMA[c.key].applies_when
-        if c.dist == "constant" and (c.key == "mission.load" or (
-                cond is not None and cond[0] == "mission.load")):
-            out[c.key] = typed_value(c.key, c.p("value"))
+    """The file's constant mission data load (module docstring): ``mission.load`` and the
+    keys that apply with it, and the day's sounding, ``mission.sounding`` and the keys that
+    apply with it in turn, its change by launch time at 0: the sounding measures the
+    flight's own wind, and the change is the row of ``mission.sounding_seed``."""
+    out = {c.key: typed_value(c.key, c.p("value")) for c in dset.dispersions
+           if c.dist == "constant" and _in_load(c.key)}
+    if out.get("mission.sounding", "none") != "none":
+        out["mission.sounding_change"] = 0.0
     return out
 
 

@@ -58,18 +58,28 @@ def test_each_dispersion_is_flown_at_the_ends_of_its_range_with_what_it_needs():
     stress = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
     assert extras_for(_by_key(stress)["propulsion.kburn2"], stress) == {
         "propulsion.profile": "scaled"}
-    # every row flies with the program's data load (not its sounding: a row of its own)
+    # every row flies with the program's data load and its sounding, the sounding's change by
+    # launch time at 0 but in its own row's flights
     load = data_load(dset)
     assert load["mission.load"] == "vehicle" and load["mission.residual_sigma_pct"] == 0.3
-    assert "mission.sounding" not in load
+    assert load["mission.sounding"] == "measured" and load["mission.sounding_pressure"] == \
+        "measured" and load["mission.sounding_change"] == 0.0
+    change = extras_for(d["mission.sounding_seed"], dset)
+    assert change == {**load, "mission.sounding_change": 0.15}
     assert extras_for(d["wind.gust_fps"], dset) == {**load, "wind.profile": "model"}
     assert extras_for(d["propulsion.shape_seed"], dset) == {
         **load, "propulsion.shape_pct": 0.3, "propulsion.shape_tau_s": 4.0}
     assert extras_for(d["mass.dry_scale"], dset) == load
-    # a key whose condition has one of its own: the sounding's pressure error flies with the
-    # pressure and, for that, the sounding
-    assert extras_for(d["mission.sounding_pressure_error_pct"], dset) == {
-        **load, "mission.sounding_pressure": "measured", "mission.sounding": "measured"}
+    # a key of the sounding whose condition has one of its own: the sounding's pressure
+    # error flies with the pressure and, for that, the sounding, both of the data load
+    assert extras_for(d["mission.sounding_pressure_error_pct"], dset) == load
+    text = SMALL + "".join(f'\n[{k}]\ndist = "constant"\nvalue = "measured"\n' for k in (
+        "mission.sounding", "mission.sounding_pressure")) + (
+        '\n[mission.sounding_pressure_error_pct]\ndist = "uniform"\nmin = -0.5\nmax = 0.5\n')
+    small = parse_dispersions(tomllib.loads(text), "small")
+    assert extras_for(_by_key(small)["mission.sounding_pressure_error_pct"], small) == {
+        "mission.sounding": "measured", "mission.sounding_pressure": "measured",
+        "mission.sounding_change": 0.0}
     assert data_load(stress) == {}
 
 
