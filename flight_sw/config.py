@@ -51,9 +51,9 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.nsteer": Option(int, 25, "steering cycles between predictive updates (Nsteer)",
                          check=between(1, 1000), applies_when=PREDICTIVE, unit="cycles"),
     "fsw.nsteer_relieved": Option(int, 5, "steering cycles between predictive updates when "
-                                  "load relief is on (a sounding: fsw.qalpha_budget_deg_psf "
-                                  "keeps the loads of the more frequent corrections in "
-                                  "budget)", check=between(1, 1000), applies_when=PREDICTIVE,
+                                  "load relief is on (a sounding, or without one a design "
+                                  "shear: fsw.qalpha_budget_deg_psf keeps the loads of the "
+                                  "more frequent corrections in budget)", check=between(1, 1000), applies_when=PREDICTIVE,
                                   unit="cycles"),
     "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
                               check=between(0, 100), applies_when=PREDICTIVE, unit="cycles"),
@@ -75,7 +75,8 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.kst_scale": Option(float, 1.0, "factor on the steering gain K_st (sensitivity studies)",
                             check=greater(0.0)),
     "fsw.kst_scale_relieved": Option(float, 2.0, "a further factor on K_st when load relief "
-                                     "is on (a sounding): the steering closes its path errors "
+                                     "is on (a sounding, or without one a design shear): the "
+                                     "steering closes its path errors "
                                      "twice as fast, its loads held by the relief's budget "
                                      "(docs/gnc.md, \"With relief\")",
                                      check=between(0.1, 10.0), applies_when=PREDICTIVE),
@@ -87,8 +88,8 @@ FSW_SCHEMA: dict[str, Option] = {
                                            "alpha_estimator.py; docs/gnc.md, \"The alpha "
                                            "estimate's crossover rises with q\"); 1: the "
                                            "thesis's 4 rad/s", check=between(1.0, 4.0)),
-    "fsw.terminal_s_relieved": Option(float, 2.0, "when load relief is on (a sounding): the "
-                                      "time to go to the estimated burnout from which the "
+    "fsw.terminal_s_relieved": Option(float, 2.0, "when load relief is on (a sounding, or "
+                                      "without one a design shear): the time to go to the estimated burnout from which the "
                                       "alpha command is zero (the thesis's 3 s without; "
                                       "docs/gnc.md, \"With relief\")",
                                       check=between(1.0, 10.0), applies_when=PREDICTIVE,
@@ -107,11 +108,12 @@ FSW_SCHEMA: dict[str, Option] = {
                                      "(flight_sw/core.py wind_feedforward); 0: none",
                                      check=between(0.0, 5.0), unit="s"),
     "fsw.design_shear_per_kft": Option(float, 0.0, "without a sounding: load relief for a "
-                                       "shear not yet seen, as large as the in-flight wind "
-                                       "estimate's so far and at most this many ft/s per "
-                                       "1,000 ft (flight_sw/core.py shear_seen, relief_room); "
-                                       "0: none, or the mission data load's "
-                                       "relief.design_shear_per_kft (docs/MISSION.md)",
+                                       "shear not yet seen: the alpha command is left what "
+                                       "the q-alpha budget leaves after the transient of a "
+                                       "shear of this many ft/s per 1,000 ft (flight_sw/"
+                                       "core.py relief_room), and the steering flies its "
+                                       "relieved settings; 0: none, or the mission data "
+                                       "load's relief.design_shear_per_kft (docs/MISSION.md)",
                                        check=between(0.0, 200.0), unit="ft/s per kft"),
     "fsw.residual_hypothesis": Option(bool, False, "without a thrust residual stated by the "
                                       "data load: a second drag filter that models one runs "

@@ -273,10 +273,10 @@ def steering_cycle(fs, cv, kick_tab, wtab, upd_log):
                 fs[S.AC_FF1], fs[S.AC_FF1 + 1] = wind_feedforward(fs, wtab, alt + climb, speed,
                                                                   gamma, heading)
         elif fs[S.AC_DESIGN_SHEAR] > 0.0:
-            # no sounding: the room left after a shear the flight software cannot see yet,
-            # as large as those it has seen, up to the design shear
-            fs[S.AC_QA_NOW] = relief_room(fs, min(fs[S.AC_DESIGN_SHEAR], shear_seen(fs, alt)),
-                                          RELIEF_LAG_S, cv[S.V_QBAR], gamma)
+            # no sounding: the room left after the transient of the design shear, a shear
+            # the flight software cannot see coming
+            fs[S.AC_QA_NOW] = relief_room(fs, fs[S.AC_DESIGN_SHEAR], RELIEF_LAG_S,
+                                          cv[S.V_QBAR], gamma)
         a_c = alpha_command_step(fs, cv, t, gamma_c, gamma_elev, speed, t_go, in_tailoff,
                                  STEER_PERIOD_S)
         fs[S.ALPHA_C_PREV], fs[S.ALPHA_C_PREV + 1] = flared_alpha_cmd(fs)
@@ -329,29 +329,6 @@ def relief_limit(fs, wtab, qbar, alt_ft, gamma):
         wx0, wy0 = wx1, wy1
         h += RELIEF_STEP_FT
     return relief_room(fs, shear, fs[S.AC_RELIEF_LAG], qbar, gamma)
-
-
-SEEN_OVER_FT = 1000.0       # the seen shear: over this much climb, its largest decaying
-SEEN_DECAY_FT = 5000.0      # over this much
-
-
-@njit(**KERNEL)
-def shear_seen(fs, alt_ft):
-    """The largest shear of the in-flight wind estimate over SEEN_OVER_FT steps of climb so
-    far, forgotten over SEEN_DECAY_FT, 1/s."""
-    h0 = fs[S.AC_SEEN_AT]
-    if math.isnan(h0) or alt_ft < h0:
-        fs[S.AC_SEEN_AT], fs[S.AC_SEEN_AT + 1], fs[S.AC_SEEN_AT + 2] = alt_ft, fs[S.WIND], \
-            fs[S.WIND + 1]
-        return fs[S.AC_SHEAR_SEEN]
-    dh = alt_ft - h0
-    if dh >= SEEN_OVER_FT:
-        dwx, dwy = fs[S.WIND] - fs[S.AC_SEEN_AT + 1], fs[S.WIND + 1] - fs[S.AC_SEEN_AT + 2]
-        shear = math.sqrt(dwx * dwx + dwy * dwy) / dh
-        fs[S.AC_SHEAR_SEEN] = max(shear, fs[S.AC_SHEAR_SEEN] * math.exp(-dh / SEEN_DECAY_FT))
-        fs[S.AC_SEEN_AT], fs[S.AC_SEEN_AT + 1], fs[S.AC_SEEN_AT + 2] = alt_ft, fs[S.WIND], \
-            fs[S.WIND + 1]
-    return fs[S.AC_SHEAR_SEEN]
 
 
 @njit(**KERNEL)
@@ -465,26 +442,25 @@ class FlightSoftware:
                                cfg.mass_flow == "midpoint",
                                residual_hypothesis=cfg.residual_hypothesis,
                                **(mission.drag_prior() if mission is not None else {}))
-        init_alpha_command_state(fs, cfg.kst_scale * (cfg.kst_scale_relieved if sounding
+        # load relief: the sounding's, or without one the program's relief for a shear not
+        # yet seen, its design shear, from the data load (or the option)
+        design_shear = 0.0 if sounding else 0.001 * (loaded_shear or cfg.design_shear_per_kft)
+        relieved = sounding or design_shear > 0.0
+        # with relief the steering's gain is raised, its alpha command runs to
+        # fsw.terminal_s_relieved before burnout, its late updates come more often and the
+        # alpha estimate's crossover rises with q; without, the thesis's design throughout
+        init_alpha_command_state(fs, cfg.kst_scale * (cfg.kst_scale_relieved if relieved
                                                       else 1.0),
                                  cfg.qalpha_limit_deg_psf, T_KICK_S,
                                  FADE_S if cfg.transitions == "bumpless" else 0.0,
-                                 cfg.terminal_s_relieved if sounding else T_GO_ZERO_S)
+                                 cfg.terminal_s_relieved if relieved else T_GO_ZERO_S)
         fs[S.AC_QA_BUDGET] = cfg.qalpha_budget_deg_psf
         fs[S.AC_FF_LEAD] = cfg.wind_feedforward_s
         fs[S.AC_RELIEF_LAG] = relief_lag_s(self.wind_tab, cfg.wind_feedforward_s)
-        # the program's relief for a shear not yet seen, from its data load (or the option)
-        fs[S.AC_DESIGN_SHEAR] = 0.0 if sounding else 0.001 * (loaded_shear or
-                                                              cfg.design_shear_per_kft)
-        fs[S.AC_SHEAR_SEEN] = 0.0
-        # with either relief (the sounding's, or the design shear's) the alpha estimate's
-        # crossover rises with q; without, the thesis's 4 rad/s. The steering's own "relieved"
-        # settings (the gain, the terminal time, the late updates) are the sounding's alone.
-        any_relief = sounding or fs[S.AC_DESIGN_SHEAR] > 0.0
-        fs[S.AE_XOVER_SCALE] = cfg.crossover_scale_relieved if any_relief else 1.0
-        fs[S.AC_SEEN_AT:S.AC_SEEN_AT + 3] = math.nan
+        fs[S.AC_DESIGN_SHEAR] = design_shear
+        fs[S.AE_XOVER_SCALE] = cfg.crossover_scale_relieved if relieved else 1.0
         if self.predictive:
-            init_predictive_state(fs, cfg, relieved=sounding)
+            init_predictive_state(fs, cfg, relieved=relieved, sounding=sounding)
             if fs[S.PS_AIR_PATH] != 0.0:
                 # the path of zero air-relative alpha through the sounding (fsw.wind_path):
                 # the kick ends where that path, not the calm one, reaches Q_desired

@@ -83,8 +83,8 @@ SCALARS = (
           "that residual's correlation time", required=False),
     Field("relief.design_shear_per_kft", 0.0, 0.0, 200.0, "ft/s per kft",
           "without a sounding: the load relief leaves the alpha command room for a shear not "
-          "yet seen, as large as the in-flight wind estimate's so far and at most this "
-          "(0: none)", required=False),
+          "yet seen, this large, and the steering flies its relieved settings (0: none)",
+          required=False),
 )
 ARRAYS = {
     "motor.trace": (("t_s", "s"), ("thrust_lbf", "lbf")),

@@ -59,17 +59,19 @@ def update_log_full(fs):
     return fs[S.UPD_COUNT] - fs[S.UPD_DRAINED] >= S.UPD_CAP
 
 
-def init_predictive_state(fs: np.ndarray, cfg: FswConfig, relieved: bool = False) -> None:
+def init_predictive_state(fs: np.ndarray, cfg: FswConfig, relieved: bool = False,
+                          sounding: bool = False) -> None:
     """The law's configuration (fsw.*) and initial state into ``fs`` (state.PS_*);
-    ``relieved``: load relief is on (a sounding), and once q has passed its maximum (fallen
-    LATE_Q_FRACTION below the largest seen) updates come every ``fsw.nsteer_relieved`` cycles
-    instead of ``fsw.nsteer``: the last updates that can still steer see the most of the
-    burn, and the falling q leaves the q-alpha budget the room for their corrections; with
-    ``fsw.wind_path = "air"`` the path is zero air-relative alpha through the sounding."""
+    ``relieved``: load relief is on (a sounding, or without one a design shear), and once q
+    has passed its maximum (fallen LATE_Q_FRACTION below the largest seen) updates come every
+    ``fsw.nsteer_relieved`` cycles instead of ``fsw.nsteer``: the last updates that can
+    still steer see the most of the burn, and the falling q leaves the q-alpha budget the
+    room for their corrections; with a ``sounding`` and ``fsw.wind_path = "air"`` the path is
+    zero air-relative alpha through the sounding's wind."""
     fs[S.PS_NSTEER] = cfg.nsteer
     fs[S.PS_NSTEER_LATE] = cfg.nsteer_relieved if relieved else cfg.nsteer
     fs[S.PS_Q_MAX] = 0.0
-    fs[S.PS_AIR_PATH] = 1.0 if relieved and cfg.wind_path == "air" else 0.0
+    fs[S.PS_AIR_PATH] = 1.0 if sounding and cfg.wind_path == "air" else 0.0
     fs[S.PS_COUNT_DELAY] = cfg.count_delay
     fs[S.PS_OPTION] = cfg.update_option
     fs[S.PS_ALT_COMP] = 1.0 if cfg.altitude_compensation else 0.0

@@ -154,9 +154,8 @@ PLANT_SCHEMA: dict[str, Option] = {
                                      check=between(0.5, 60.0), applies_when=MISSION, unit="s"),
     "mission.design_shear_per_kft": Option(float, 0.0, "the data load's design shear: "
                                            "without a sounding, the load relief leaves the "
-                                           "alpha command room for a shear not yet seen, as "
-                                           "large as the in-flight wind estimate's so far and "
-                                           "at most this (0: none; the program's set: 30; "
+                                           "alpha command room for a shear not yet seen, "
+                                           "this large (0: none; the program's set: 30; "
                                            "docs/gnc.md, \"Without a sounding, from the data "
                                            "load\")", check=between(0.0, 200.0),
                                            applies_when=MISSION, unit="ft/s per kft"),

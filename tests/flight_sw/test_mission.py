@@ -492,20 +492,31 @@ def test_the_data_load_s_design_shear_reads_back_and_is_flown_only_without_a_sou
                           ).fs[S.AC_DESIGN_SHEAR] == 0.0
     with pytest.raises(OptionError, match="two design shears"):
         FlightSoftware(FswConfig(design_shear_per_kft=15.0), no_snd)
+    # the design shear is load relief: the steering's relieved settings, as with a sounding,
+    # but not the path through a sounding's wind it has not got
+    flown = {name: FlightSoftware(mission=m).fs for name, m in (
+        ("shear", no_snd), ("sounding", with_snd),
+        ("none", dataclasses.replace(no_snd, design_shear_per_kft=0.0)))}
+    for slot, relieved, thesis in ((S.AC_KST_SCALE, 2.0, 1.0), (S.AC_T_GO_ZERO, 2.0, 3.0),
+                                   (S.PS_NSTEER_LATE, 5.0, 25.0), (S.AE_XOVER_SCALE, 2.0, 1.0)):
+        assert (flown["shear"][slot], flown["sounding"][slot], flown["none"][slot]) == (
+            relieved, relieved, thesis), slot
+    assert (flown["shear"][S.PS_AIR_PATH], flown["sounding"][S.PS_AIR_PATH]) == (0.0, 1.0)
 
 
 def test_the_program_s_design_shear_lowers_the_model_wind_s_load_without_a_sounding():
     """The weighed vehicle through the model wind (seed 6) without a sounding: with the
     program's design shear in its data load (mission.design_shear_per_kft = 30, rtsim writes
-    it) max q-alpha falls from 10,200 to 8,266 deg psf, Q_err -2.92 -> -2.75 psf. With a
-    sounding the design shear is inert: that flight is the same with it and without."""
+    it) max q-alpha falls from 10,200 to 7,669 deg psf, and with the relieved steering it
+    flies Q_err -2.92 -> -0.67 psf. With a sounding the design shear is inert: that flight is
+    the same with it and without."""
     def fly(**kw):
         return fly_batch(load_scenario("nominal", {"mission.load": "vehicle",
                                                    "wind.profile": "model", "wind.seed": 6,
                                                    **kw})).summary
     relieved, unrelieved = (fly(**{"mission.design_shear_per_kft": x}) for x in (30.0, 0.0))
     assert relieved.max_qalpha_deg_psf < 0.85 * unrelieved.max_qalpha_deg_psf
-    assert abs(relieved.q_err_psf - unrelieved.q_err_psf) < 0.5
+    assert abs(relieved.q_err_psf) < abs(unrelieved.q_err_psf) - 1.0
     sounded = [fly(**{"mission.design_shear_per_kft": x, "mission.sounding": "measured"})
                for x in (30.0, 0.0)]
     assert sounded[0].max_qalpha_deg_psf == sounded[1].max_qalpha_deg_psf
