@@ -53,7 +53,8 @@ FSW_SCHEMA: dict[str, Option] = {
     "fsw.nsteer_relieved": Option(int, 5, "steering cycles between predictive updates when "
                                   "load relief is on (a sounding, or without one a design "
                                   "shear: fsw.qalpha_budget_deg_psf keeps the loads of the "
-                                  "more frequent corrections in budget)", check=between(1, 1000), applies_when=PREDICTIVE,
+                                  "more frequent corrections in budget)",
+                                  check=between(1, 1000), applies_when=PREDICTIVE,
                                   unit="cycles"),
     "fsw.count_delay": Option(int, 2, "steering cycles from point A to point B (COUNTdelay)",
                               check=between(0, 100), applies_when=PREDICTIVE, unit="cycles"),
@@ -89,7 +90,8 @@ FSW_SCHEMA: dict[str, Option] = {
                                            "estimate's crossover rises with q\"); 1: the "
                                            "thesis's 4 rad/s", check=between(1.0, 4.0)),
     "fsw.terminal_s_relieved": Option(float, 2.0, "when load relief is on (a sounding, or "
-                                      "without one a design shear): the time to go to the estimated burnout from which the "
+                                      "without one a design shear): the time to go to the "
+                                      "estimated burnout from which the "
                                       "alpha command is zero (the thesis's 3 s without; "
                                       "docs/gnc.md, \"With relief\")",
                                       check=between(1.0, 10.0), applies_when=PREDICTIVE,

@@ -47,7 +47,7 @@ from flight_sw.rate_estimator import rate_update
 from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
                                    thrust_mass_update)
 from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
-from flight_sw.wind_dol import (NO_WIND, air_relative, heading_wind, pressure_at, sounding_table,
+from flight_sw.wind_dol import (NO_WIND, air_relative, ambient_psf, heading_wind, sounding_table,
                                 wind_at)
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.jit import KERNEL
@@ -111,7 +111,7 @@ def estimate_cycle(fs, sens, cv, t_s, wtab):
     cv[S.C_SPEED_AIR] = speed_air
     alt = cv[S.C_ALT]
     vehicle_cycle(mass, thrust, speed_air, alt, fs[S.CA_SCALE],
-                  pressure_at(wtab, alt, vm.pressure_est(alt, fs[S.P_SCALE])), cv)
+                  ambient_psf(wtab, alt, fs[S.P_SCALE]), cv)
     dth_p, dth_y = sens[SV_DTH + 1], sens[SV_DTH + 2]
     noz_p, noz_y = sens[SV_NOZ_P], sens[SV_NOZ_Y]
     rate_update(fs, T, dth_p, dth_y, noz_p, noz_y, m_alpha(cv), m_delta(cv), cv[S.V_INERTIA])

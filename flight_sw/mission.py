@@ -328,13 +328,16 @@ def _check_trace(tr, values, flat, fail) -> None:
                    f"lb (more than {TRACE_MISMATCH_MAX:.0%} apart)")
 
 
-def _check_increasing(x, key: str, unit: str, word: str, what: str, fail) -> None:
-    """A column that must increase row by row: the first row that does not, named."""
-    bad = np.nonzero(np.diff(x) <= 0.0)[0]
+def _check_increasing(x, key: str, unit: str, word: str, what: str, fail,
+                      falling: bool = False) -> None:
+    """A column that must increase row by row (``falling``: decrease): the first row that
+    does not, named."""
+    step = np.diff(x)
+    bad = np.nonzero(step >= 0.0 if falling else step <= 0.0)[0]
     if bad.size:
         i = int(bad[0]) + 1
         raise fail(key, f"row {i + 1}: {x[i]:g} {unit} is not {word} {x[i - 1]:g} {unit} "
-                   f"({what} must increase)")
+                   f"({what} must {'fall' if falling else 'increase'})")
 
 
 def _check_sounding(snd, fail) -> None:
@@ -352,11 +355,8 @@ def _check_sounding(snd, fail) -> None:
         if out.size:
             raise fail("sounding.pressure_psf", f"row {int(out[0]) + 1}: {p[out[0]]:g} psf is out "
                        f"of range (0, {PRESSURE_MAX_PSF:g}]")
-        rise = np.nonzero(np.diff(p) >= 0.0)[0]
-        if rise.size:
-            i = int(rise[0]) + 1
-            raise fail("sounding.pressure_psf", f"row {i + 1}: {p[i]:g} psf is not below "
-                       f"{p[i - 1]:g} psf (pressure falls with altitude)")
+        _check_increasing(p, "sounding.pressure_psf", "psf", "below", "pressures",
+                          fail, falling=True)
 
 
 def _table_line(text: str, key: str) -> int | None:

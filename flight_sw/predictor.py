@@ -40,10 +40,9 @@ import math
 import numpy as np
 from numba import njit
 
-from flight_sw.wind_dol import air_relative, heading_wind, pressure_at, wind_at
+from flight_sw.wind_dol import air_relative, ambient_psf, heading_wind, wind_at
 from flight_sw.vehicle_model import (G_FPS2, NOZZLE_AREA_FT2, REF_AREA_FT2, ca_est, density_est,
-                                     fraction_burned_on, interp, pressure_est,
-                                     thrust_at_mass)
+                                     fraction_burned_on, interp, thrust_at_mass)
 from links.jit import KERNEL
 
 RK4 = 0
@@ -90,13 +89,6 @@ def scaled_table(nom_tab, m_est, kb, kg, isp_s):
             fsum = 1e-9
         out[j, 0] = out[j - 1, 0] + 2.0 * G_FPS2 * isp_s * (out[j - 1, 2] - out[j, 2]) / fsum
     return out
-
-
-@njit(inline="always", **KERNEL)
-def ambient_psf(wtab, h, p_scale):
-    """The pressure on the nozzle's exit the forecast flies: the sounding's where it carries
-    one, else the stored model (Eq. 4.5) times the study's error factor."""
-    return pressure_at(wtab, h, pressure_est(h, p_scale))
 
 
 @njit(**KERNEL)

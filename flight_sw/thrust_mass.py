@@ -54,7 +54,7 @@ from flight_sw import state as S
 from flight_sw import vehicle_model as vm
 from flight_sw.drag_estimator import (T_START_S, drag_kg, drag_update, init_drag_state,
                                       pressure_fine)
-from flight_sw.wind_dol import NO_WIND, pressure_at
+from flight_sw.wind_dol import NO_WIND, ambient_psf, pressure_at
 from links.jit import KERNEL
 
 
@@ -133,8 +133,7 @@ def thrust_mass_update(fs, wtab, dvx_sum_fps, speed_fps, alt_ft, w_rps, t_s, lif
             m_prev = _adapt_drag(fs, dvx_sum_fps / Ts + p_atmo_lbf / m_prev + a_cent,
                                  m_prev, drag_lbf, t_s)
         else:
-            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * pressure_at(wtab, alt_ft,
-                                                          vm.pressure_est(alt_ft, fs[S.P_SCALE]))
+            p_atmo_lbf = vm.NOZZLE_AREA_FT2 * ambient_psf(wtab, alt_ft, fs[S.P_SCALE])
         a_atmo = p_atmo_lbf / m_prev          # at the mass re-evaluated with the newest KD
         a_aero = fs[S.KD_EST] * drag_lbf / m_prev
         a_thrust = dvx_sum_fps / Ts + a_aero + a_atmo + a_cent

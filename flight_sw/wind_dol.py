@@ -21,6 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
+from flight_sw.vehicle_model import pressure_est
 from links.jit import KERNEL
 
 SOUNDINGS = {
@@ -85,6 +86,14 @@ def pressure_at(wtab, alt_ft, stored_psf):
     # ln p linear in altitude through rows i-1 and i (extrapolated past the ends)
     f = (alt_ft - wtab[i - 1, 0]) / (wtab[i, 0] - wtab[i - 1, 0])
     return wtab[i - 1, 3] * math.exp(f * math.log(wtab[i, 3] / wtab[i - 1, 3]))
+
+
+@njit(inline="always", **KERNEL)
+def ambient_psf(wtab, alt_ft, p_scale):
+    """The pressure on the nozzle's exit the flight software flies: the sounding's where it
+    carries one (pressure_at), else the stored model (Eq. 4.5) times the study's error
+    factor (fsw.pressure_scale)."""
+    return pressure_at(wtab, alt_ft, pressure_est(alt_ft, p_scale))
 
 
 @njit(**KERNEL)

@@ -106,10 +106,15 @@ def is_seed(key: str) -> bool:
     return key.rsplit(".", 1)[-1].endswith("seed")
 
 
+def constants_of(dset: DispersionSet) -> dict:
+    """The file's constant keys and their values."""
+    return {c.key: typed_value(c.key, c.p("value")) for c in dset.dispersions
+            if c.dist == "constant"}
+
+
 def extras_for(d: Dispersion, dset: DispersionSet) -> dict:
     """What key ``d`` flies with beside itself (module docstring)."""
-    constants = {c.key: typed_value(c.key, c.p("value")) for c in dset.dispersions
-                 if c.dist == "constant"}
+    constants = constants_of(dset)
     extra = data_load(dset)
     extra.update(d.when)
     cond = SCHEMA[d.key].applies_when
@@ -139,8 +144,7 @@ def data_load(dset: DispersionSet) -> dict:
     keys that apply with it, and the day's sounding, ``mission.sounding`` and the keys that
     apply with it in turn, its change by launch time at 0: the sounding measures the
     flight's own wind, and the change is the row of ``mission.sounding_seed``."""
-    out = {c.key: typed_value(c.key, c.p("value")) for c in dset.dispersions
-           if c.dist == "constant" and _in_load(c.key)}
+    out = {k: v for k, v in constants_of(dset).items() if _in_load(k)}
     if out.get("mission.sounding", "none") != "none":
         out["mission.sounding_change"] = 0.0
     return out

@@ -442,7 +442,8 @@ def test_a_sounding_s_pressure_reads_back_and_is_its_table_s_fourth_column():
 
 def test_a_measured_sounding_s_pressure_is_the_truth_s_off_by_its_error():
     from rt_sim.plant.atmosphere import atmosphere
-    base = ["mission.load=vehicle", "mission.sounding=measured", "mission.sounding_pressure=measured"]
+    base = ["mission.load=vehicle", "mission.sounding=measured",
+            "mission.sounding_pressure=measured"]
     for err in (0.0, 0.4):
         m = mission_for(s := load_scenario(
             "nominal", base + [f"mission.sounding_pressure_error_pct={err}"]), build_truth_model(s))
