@@ -92,6 +92,18 @@ def fsw_benchmarks(results: list) -> None:
     t_upd = _best(lambda: [predictive_update(*args) for _ in range(reps)]) / reps
     results.append({"name": "predictive_update_cost", "value": t_upd * 1e6, "unit": "us",
                     "baseline": {"name": "target", "value": 200.0, "unit": "us"}})
+    # ... through a sounding as the program's set flies one: 400 levels 250 ft apart with the
+    # day's pressure, on the path of zero air-relative alpha (the wind and the pressure are
+    # looked up at every stage of the forecast)
+    alt = np.arange(0.0, 100_000.0, 250.0)
+    sounding = np.ascontiguousarray(np.column_stack(
+        (alt, -0.5e-3 * alt, 0.2e-3 * alt, 2116.2 * np.exp(-alt / 27_000.0))))
+    args_snd = (*args[:13], sounding, vm.ISP_S, True, 0.0)
+    predictive_update(*args_snd)
+    t_snd = _best(lambda: [predictive_update(*args_snd) for _ in range(reps)]) / reps
+    results.append({"name": "predictive_update_cost_sounding", "value": t_snd * 1e6,
+                    "unit": "us", "baseline": {"name": "predictive_update_cost",
+                                               "value": t_upd * 1e6, "unit": "us"}})
     # one step(): replay the sensor frames of a nominal batch flight into a fresh instance
     scn = load_scenario("nominal")
     model = build_truth_model(scn)

@@ -58,12 +58,24 @@ def wind_at(wtab, alt_ft):
         return wtab[0, 1], wtab[0, 2]
     if alt_ft > wtab[n - 1, 0]:
         return 0.0, 0.0
-    i = 1
-    while wtab[i, 0] < alt_ft:
-        i += 1
+    i = level_above(wtab, alt_ft)
     f = (alt_ft - wtab[i - 1, 0]) / (wtab[i, 0] - wtab[i - 1, 0])
     return (wtab[i - 1, 1] + f * (wtab[i, 1] - wtab[i - 1, 1]),
             wtab[i - 1, 2] + f * (wtab[i, 2] - wtab[i - 1, 2]))
+
+
+@njit(inline="always", **KERNEL)
+def level_above(wtab, alt_ft):
+    """The first row from 1 at or above ``alt_ft`` (the last: above the top), by bisection:
+    the predictor asks at every stage of its forecast, through up to 400 levels."""
+    i, hi = 1, wtab.shape[0] - 1
+    while i < hi:
+        mid = (i + hi) // 2
+        if wtab[mid, 0] < alt_ft:
+            i = mid + 1
+        else:
+            hi = mid
+    return i
 
 
 @njit(**KERNEL)
@@ -74,15 +86,7 @@ def pressure_at(wtab, alt_ft, stored_psf):
     model, when the sounding carries none (every built-in one, and NO_WIND)."""
     if wtab.shape[1] < 4:
         return stored_psf
-    # the first level at or above alt_ft (the last: above the top), by bisection: the
-    # predictor asks for it at every stage of its forecast, through up to 400 levels
-    i, hi = 1, wtab.shape[0] - 1
-    while i < hi:
-        mid = (i + hi) // 2
-        if wtab[mid, 0] < alt_ft:
-            i = mid + 1
-        else:
-            hi = mid
+    i = level_above(wtab, alt_ft)
     # ln p linear in altitude through rows i-1 and i (extrapolated past the ends)
     f = (alt_ft - wtab[i - 1, 0]) / (wtab[i, 0] - wtab[i - 1, 0])
     return wtab[i - 1, 3] * math.exp(f * math.log(wtab[i, 3] / wtab[i - 1, 3]))

@@ -239,3 +239,20 @@ def test_a_sounding_s_pressure_is_log_linear_between_levels_and_the_stored_witho
     assert pressure_at(two, 0.0, -1.0) == pytest.approx(2000.0)
     assert pressure_at(sounding_table("thesis99"), 30_000.0, 629.0) == 629.0
     assert pressure_at(NO_WIND, 30_000.0, 629.0) == 629.0
+
+
+def test_a_soundings_wind_is_linear_between_its_levels_found_by_bisection():
+    """wind_dol.wind_at through 400 uneven levels (a Jimsphere's, as the program's set flies):
+    numpy's linear interpolation at and between every level, the first row's wind below it,
+    calm above the last; NO_WIND's two rows calm everywhere."""
+    rng = np.random.default_rng(5)
+    alt = np.concatenate(([0.0], np.cumsum(rng.uniform(50.0, 450.0, 399))))
+    wx, wy = rng.normal(0.0, 80.0, 400), rng.normal(0.0, 40.0, 400)
+    tab = np.ascontiguousarray(np.column_stack((alt, wx, wy)))
+    mids = 0.5 * (alt[1:] + alt[:-1])
+    for h in np.concatenate((alt, mids, alt[1:] - 1e-6)):
+        assert wind_at(tab, h) == pytest.approx((np.interp(h, alt, wx), np.interp(h, alt, wy)),
+                                                abs=1e-9)
+    assert wind_at(tab, -100.0) == (wx[0], wy[0])
+    assert wind_at(tab, alt[-1] + 1.0) == (0.0, 0.0)
+    assert wind_at(NO_WIND, 12_345.0) == (0.0, 0.0)
