@@ -117,6 +117,12 @@ FSW_SCHEMA: dict[str, Option] = {
                                        "relieved settings; 0: none, or the mission data "
                                        "load's relief.design_shear_per_kft (docs/MISSION.md)",
                                        check=between(0.0, 200.0), unit="ft/s per kft"),
+    "fsw.sounding_check_z": Option(float, 50.0, "with a sounding: until the kick ends, the "
+                                   "wind measured in flight is fitted as a factor on the "
+                                   "sounding's, and once the fit is this far from 1 (in the "
+                                   "estimate's noise, ft/s sqrt(s)) the sounding is flown "
+                                   "times that factor (flight_sw/sounding_check.py); 0: off",
+                                   check=at_least(0.0), unit="ft/s sqrt(s)"),
     "fsw.residual_hypothesis": Option(bool, False, "without a thrust residual stated by the "
                                       "data load: a second drag filter that models one runs "
                                       "beside the first and is flown once the measurements "
@@ -207,6 +213,7 @@ class FswConfig:
     qalpha_budget_deg_psf: float = 7_750.0
     wind_feedforward_s: float = 0.25
     design_shear_per_kft: float = 0.0
+    sounding_check_z: float = 50.0
     residual_hypothesis: bool = False
     wind_path: str = "air"
     nozzle_shaping: str = "compensated"

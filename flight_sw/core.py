@@ -49,6 +49,7 @@ from flight_sw.thrust_mass import (flown_trend, init_thrust_mass_state, misfit,
 from flight_sw.vehicle_estimate import m_alpha, m_delta, vehicle_cycle
 from flight_sw.wind_dol import (NO_WIND, air_relative, ambient_psf, heading_wind, sounding_table,
                                 wind_at)
+from flight_sw.sounding_check import check_update, init_check_state
 from flight_sw.wind_estimator import air_speed, wind_update
 from links.jit import KERNEL
 from links.messages import (FRAME_PERIOD_NS, FRAME_S, N_SENSOR_VECTOR, STEER_PERIOD_S,
@@ -117,8 +118,9 @@ def estimate_cycle(fs, sens, cv, t_s, wtab):
     rate_update(fs, T, dth_p, dth_y, noz_p, noz_y, m_alpha(cv), m_delta(cv), cv[S.V_INERTIA])
     alpha_update(fs, cv, T, dth_p, dth_y, sens[SV_DV + 1], sens[SV_DV + 2], noz_p, noz_y)
     fs[S.DVX_SUM] += sens[SV_DV]
-    if fs[S.WIND_MODE] != 0.0:
+    if fs[S.WIND_MODE] != 0.0 or fs[S.SC_Z_LIMIT] > 0.0:
         wind_update(fs, cv, T)
+    check_update(fs, cv, wtab, T)           # how much of the sounding is the wind flown?
     for i in range(2):
         cv[S.C_RATE + i] = fs[S.RATE + i]
         cv[S.C_ALPHA + i] = fs[S.ALPHA + i]
@@ -436,6 +438,7 @@ class FlightSoftware:
         fs[S.STEER_LAW] = S.STEER_LAWS.index(cfg.steering)
         fs[S.TREND_MODE] = S.TREND_MODES.index(cfg.thrust_trend)
         fs[S.SOUNDING] = 1.0 if sounding else 0.0
+        init_check_state(fs, cfg.sounding_check_z if sounding else 0.0)
         if mission is not None:                 # the data load's motor (else the nominal one)
             vm.set_motor(fs, *mission.motor())
         init_thrust_mass_state(fs, STEER_PERIOD_S, cfg.drag_model == "adaptive",
@@ -478,6 +481,7 @@ class FlightSoftware:
         self.tlm_row = np.full(S.N_TLM, math.nan)
         self.tlm_names = tuple(n for n in S.TLM_NAMES
                                if (self.wind_mode or n not in S.TLM_WIND_ONLY)
+                               and (sounding or n not in S.TLM_SOUNDING_ONLY)
                                and (self.predictive or n not in S.TLM_PREDICTIVE_ONLY))
         self._tlm_index = [S.TLM_NAMES.index(n) for n in self.tlm_names]
         self._sens = np.empty(N_SENSOR_VECTOR)
@@ -550,6 +554,12 @@ class FlightSoftware:
         n = int(fs[S.UPD_COUNT] - fs[S.UPD_DRAINED])
         self._updates.extend(PredictiveUpdate(*row) for row in self.upd_log[:n].tolist())
         fs[S.UPD_DRAINED] = fs[S.UPD_COUNT]
+
+    @property
+    def sounding_factor(self) -> tuple[float, float]:
+        """(the factor the sounding's winds are flown times, when it was set s; nan: never):
+        sounding_check.py."""
+        return float(self.fs[S.SC_FACTOR]), float(self.fs[S.SC_AT])
 
     def predictive_updates(self) -> list[PredictiveUpdate]:
         """Every predictive update so far, at its point-A time (none under a fixed law): the

@@ -42,6 +42,7 @@ FSW_GROUPS: tuple[Group, ...] = colored((
     group("/fsw/estimate/t_burnout", ("t_burnout_est_s", "t_burnout_est_s")),
     group("/fsw/estimate/drag_scale", ("drag_scale_est", "drag_scale_est")),
     group("/fsw/estimate/wind", ("wind_x_est_fps", "wind_x_est_fps"), ("wind_y_est_fps", "wind_y_est_fps")),
+    group("/fsw/estimate/sounding_factor", ("sounding_factor", "sounding_factor")),
     group("/fsw/control/kc", ("kc", "kc")),
     group("/fsw/phase", ("phase", "phase")),
 ), FSW_COLORS)

@@ -158,6 +158,14 @@ AC_FF0 = _block(2)          # rad: the sounding's feed-forward (pitch, yaw) at t
 AC_FF1 = _block(2)          # cycle and at the next (core.wind_feedforward)
 AE_XOVER_SCALE = _block(1)  # alpha_estimator: the crossover's largest factor over its 4 rad/s
 #                             as q rises, with relief (fsw.crossover_scale_relieved; 1: none)
+# sounding_check: configuration, then state
+SC_Z_LIMIT = _block(1)      # ft/s sqrt(s): fsw.sounding_check_z (0: off)
+SC_REF = _block(2)          # ft/s: the sounding's wind through the wind estimate's filter
+SC_RR = _block(1)           # sum |ref|^2 T
+SC_ER = _block(1)           # sum est . ref T
+SC_Z = _block(1)            # the largest |z| so far, signed
+SC_FACTOR = _block(1)       # the factor the sounding's winds are flown times (1: as loaded)
+SC_AT = _block(1)           # s: when it was set (nan: not)
 # the motor the flight software flies (flight_sw/mission.py: the nominal motor, or the mission
 # data load's): its vacuum Isp, its thrust level against the nominal motor (the kick table's
 # KB scale), and its (t s, F lbf, m slug) table, MOTOR_ROWS rows at most (vehicle_model.motor)
@@ -246,6 +254,7 @@ _TLM_SOURCE: dict[str, tuple[int, int]] = {
     "drag_scale_est": (FS_VEC, KD_EST),
     "wind_x_est_fps": (FS_VEC, WIND),
     "wind_y_est_fps": (FS_VEC, WIND + 1),
+    "sounding_factor": (FS_VEC, SC_FACTOR),
 }
 TLM_NAMES: tuple[str, ...] = ("t_s", *TELEMETRY_NAMES)
 N_TLM = len(TLM_NAMES)
@@ -255,6 +264,7 @@ if set(_TLM_SOURCE) != set(TLM_NAMES):
     raise ImportError(f"telemetry slots without a name: {sorted(set(_TLM_SOURCE) - set(TLM_NAMES))}")
 # names that mean something only with the wind estimator, or with predictive steering
 TLM_WIND_ONLY = frozenset({"wind_x_est_fps", "wind_y_est_fps"})
+TLM_SOUNDING_ONLY = frozenset({"sounding_factor"})
 TLM_PREDICTIVE_ONLY = frozenset({"gamma_p_rad", "gamma_sim1_rad", "gamma_sim2_rad", "q1_psf",
                                  "q2_psf", "gamma_sim_a_rad", "gamma_sim_b_rad", "kb"})
 

@@ -22,7 +22,8 @@ from typing import Iterable
 from links.messages import SENSOR_LAYOUT, TELEMETRY_NAMES
 
 MAGIC = b"RTSM"
-PROTOCOL_VERSION = 2          # 2: TELEMETRY gained drag_scale_est, wind_x_est_fps, wind_y_est_fps
+PROTOCOL_VERSION = 3          # 2: TELEMETRY gained drag_scale_est, wind_x_est_fps, wind_y_est_fps;
+                              # 3: sounding_factor
 
 
 class MsgType(IntEnum):

@@ -215,7 +215,7 @@ class Hello:
     recording_id: str = ""
     status: int = HelloStatus.REQUEST
     reason: int = RefuseReason.NONE
-    proto_version: int = 2          # links.wire.PROTOCOL_VERSION
+    proto_version: int = 3          # links.wire.PROTOCOL_VERSION
     capabilities: int = 0
     frame_period_ns: int = 0
     command_delay_ns: int = 0
@@ -290,6 +290,9 @@ TELEMETRY_NAMES: tuple[str, ...] = (
     "drag_scale_est",         # adaptive drag model: the factor KD on the stored drag (1: fixed)
     "wind_x_est_fps",         # wind estimate, earth x (downrange); NaN without the wind estimator
     "wind_y_est_fps",         # wind estimate, earth y (crossrange); NaN without the wind estimator
+    # protocol version 3
+    "sounding_factor",        # the factor the sounding's winds are flown times, as the in-flight
+                              # check set it (1: as loaded); NaN without a sounding
 )
 
 _TELEMETRY_INDEX = {name: i for i, name in enumerate(TELEMETRY_NAMES)}

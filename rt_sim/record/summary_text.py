@@ -25,6 +25,8 @@ SUMMARY_ROWS = (
     ("thrust est. max err (t>16 s)", "thrust_est_max_err_pct", "%", "{:+.3f}"),
     ("mass est. max err (t>16 s)", "mass_est_max_err_pct", "%", "{:+.3f}"),
     ("nozzle at a limit, 12 s-burnout", "nozzle_at_limit_frames", "frames", "{}"),
+    ("sounding flown times", "sounding_factor", "", "{:+.2f}"),
+    ("  from (the in-flight check)", "t_sounding_factor_s", "s", "{:.2f}"),
     ("wall time", "wall_s", "s", "{:.2f}"),
     ("real-time factor", "realtime_factor", "x", "{:.1f}"),
 )

@@ -30,7 +30,7 @@ from rt_sim.run.loop import (LoopResult, TruthSource, frames_to_fly, hit_ground,
 from rt_sim.run.memory import keep_freed_memory
 from rt_sim.run.mission_load import mission_for
 from rt_sim.run.ports import InProcessPort
-from rt_sim.run.metrics import add_burnout_numbers, overload_time
+from rt_sim.run.metrics import add_burnout_numbers, add_sounding_factor, overload_time
 from rt_sim.run.summary import Fault, FlightSummary
 from rt_sim.scenario import Scenario, load_scenario
 
@@ -86,6 +86,7 @@ def finish_record(scn, model, res: LoopResult, updates, mode) -> FlightRecord:
         add_burnout_numbers(summ, truth_t, res.truth, fsw_t, tlm.get("thrust_est_lbf", nan),
                             tlm.get("mass_est_slug", nan), t_bo, t_tailoff,
                             scn["fsw.q_desired_psf"])
+    add_sounding_factor(summ, fsw_t, tlm.get("sounding_factor"))
     summ.wall_s = res.wall_s
     summ.realtime_factor = (n * FRAME_S) / res.wall_s if res.wall_s > 0 else math.inf
     summ.frames = n

@@ -83,3 +83,19 @@ def add_burnout_numbers(summ: FlightSummary, times_s: np.ndarray, truth: np.ndar
                                  EST_WINDOW_START_S)
     summ.thrust_est_max_err_pct = signed_max(ef)
     summ.mass_est_max_err_pct = signed_max(em)
+
+
+def add_sounding_factor(summ: FlightSummary, fsw_t_s: np.ndarray,
+                        factor: np.ndarray | None) -> None:
+    """The flight software's sounding factor (its telemetry ``sounding_factor``, where it
+    sent one: a flight with a sounding) into ``summ``: the last value, and the first time it
+    left 1 (flight_sw/sounding_check.py)."""
+    if factor is None:
+        return
+    known = np.isfinite(factor)
+    if not known.any():
+        return
+    summ.sounding_factor = float(factor[known][-1])
+    moved = np.flatnonzero(known & (factor != 1.0))
+    if moved.size:
+        summ.t_sounding_factor_s = float(fsw_t_s[moved[0]])

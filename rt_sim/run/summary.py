@@ -66,6 +66,10 @@ class FlightSummary(Mapping):
     nozzle_at_limit_frames: int | None = None       # frames 12 s-burnout at a nozzle limit
     thrust_est_max_err_pct: float | None = None     # signed max thrust estimate error, t>16 s
     mass_est_max_err_pct: float | None = None       # signed max mass estimate error, t>16 s
+    # with a sounding: the factor its winds were flown times at the end (its telemetry
+    # sounding_factor: flight_sw/sounding_check.py), and when the check set it (None: never)
+    sounding_factor: float | None = None
+    t_sounding_factor_s: float | None = None
     # -- how it flew (every flight)
     wall_s: float = math.nan                        # wall time of the frame loop
     realtime_factor: float = math.nan               # flown time / wall_s (inf for wall_s 0)

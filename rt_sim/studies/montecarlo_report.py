@@ -23,7 +23,7 @@ from rt_sim.studies.montecarlo_stats import (CONFIDENCE, PERCENTILES, RELIABILIT
 OUTPUT_KEYS = ("q_err_psf", "max_qalpha_deg_psf", "t_max_qalpha_s", "q_burnout_psf",
                "max_qbar_psf", "alt_burnout_ft", "v_burnout_fps", "gamma_burnout_deg",
                "downrange_burnout_ft", "t_burnout_s", "thrust_est_max_err_pct",
-               "mass_est_max_err_pct", "nozzle_at_limit_frames")
+               "mass_est_max_err_pct", "nozzle_at_limit_frames", "sounding_factor")
 
 
 def _fmt(v: Any) -> str:

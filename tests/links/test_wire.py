@@ -114,9 +114,9 @@ def test_special_floats_bit_exact_in_sensor():
 
 def test_sizes_and_header():
     assert wire.HEADER_SIZE == 32 and wire.TRAILER_SIZE == 4
-    assert wire.FRAME_SIZES == {1: 204, 2: 60, 3: 196, 4: 52, 5: 100, 6: 252}
+    assert wire.FRAME_SIZES == {1: 204, 2: 60, 3: 196, 4: 52, 5: 100, 6: 260}
     assert wire.PAYLOAD_SIZES[MsgType.SENSOR] == 168
-    assert wire.PAYLOAD_SIZES[MsgType.TELEMETRY] == 8 * len(TELEMETRY_NAMES) == 216
+    assert wire.PAYLOAD_SIZES[MsgType.TELEMETRY] == 8 * len(TELEMETRY_NAMES) == 224
     for msg in ALL:
         buf = wire.encode(msg)
         magic, ver, mtype, seq, t_ns, plen, flags = wire.HEADER.unpack_from(buf)
@@ -416,8 +416,8 @@ def test_sensor_nan_only_allowed_in_aid_fields(index):
 # ---- TELEMETRY ---------------------------------------------------------------------------
 
 def test_telemetry_names_once_and_layout():
-    assert len(TELEMETRY_NAMES) == len(set(TELEMETRY_NAMES)) == 27
-    assert TELEMETRY_NAMES[0] == "phase" and TELEMETRY_NAMES[-1] == "wind_y_est_fps"
+    assert len(TELEMETRY_NAMES) == len(set(TELEMETRY_NAMES)) == 28
+    assert TELEMETRY_NAMES[0] == "phase" and TELEMETRY_NAMES[-1] == "sounding_factor"
     assert wire.LAYOUTS["TELEMETRY"] == tuple((n, "d") for n in TELEMETRY_NAMES)
     assert MsgType.TELEMETRY == 6
 
@@ -438,9 +438,9 @@ def test_telemetry_from_dict_and_as_dict():
 def test_telemetry_round_trip_with_nans():
     t = telemetry(11)
     buf = wire.encode_telemetry(t)
-    assert len(buf) == wire.FRAME_SIZES[MsgType.TELEMETRY] == 252
+    assert len(buf) == wire.FRAME_SIZES[MsgType.TELEMETRY] == 260
     hdr = wire.HEADER.unpack_from(buf)
-    assert hdr[2] == 6 and hdr[3] == 11 and hdr[4] == 110_000_000 and hdr[5] == 216
+    assert hdr[2] == 6 and hdr[3] == 11 and hdr[4] == 110_000_000 and hdr[5] == 224
     d = Decoder()
     out = d.decode(buf)
     assert out == t and type(out) is FswTelemetry
