@@ -53,6 +53,9 @@ CLI_FLIGHTS = {
               "--set", "fault.fsw_loss=abort"],
     "impact": ["--mode", "batch", "--set", "launch.angle_deg=170"],     # into the ground
     "overload": ["--mode", "batch", "--set", "launch.angle_deg=20", "--set", "run.stop_s=10"],
+    # a sounding the flight software's check finds reversed (flight_sw/sounding_check.py)
+    "sounding": ["--mode", "batch", "--set", "fsw.wind_dol=thesis99", "--set",
+                 "wind.profile=thesis99", "--set", "wind.direction=tail"],
 }
 
 
