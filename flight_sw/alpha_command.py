@@ -4,7 +4,11 @@
     K'_st = m V / [q S (CN_alpha - CA) + F' + q S CN_alpha l_cp / l_cg]          (D.15-D.17)
 
 K'_st turns a wanted gamma rate into the alpha that produces it, so the steering loop keeps the
-same dynamics (K_st = 0.5 /s) all along the boost. |q alpha_c| is limited to 10,000 deg psf.
+same dynamics (K_st = 0.5 /s) all along the boost. |q alpha_c| is limited to 10,000 deg psf;
+once the sounding check has corrected the sounding (sounding_check.py), |alpha_c| also to what
+a quarter of the nozzle's travel trims (TRIM_FRACTION, state.AC_TRIM): the airframe is
+statically unstable, and a command the nozzle must hold near its stop leaves it nothing to
+stop the rotation with.
 K_st ramps from zero to its value over the first second of steering (Sec. 3.6), and alpha_c is
 zero for the last 3 s before burnout and through tailoff (Sec. 2.5.1, 6.4): a step, or with
 ``fade_s`` (fsw.transitions = "bumpless") a linear fade over the fade_s before. Sideslip
@@ -18,6 +22,7 @@ import math
 from numba import njit
 
 from flight_sw import state as S
+from flight_sw.control import NOZZLE_LIMIT_RAD
 from flight_sw.vehicle_model import REF_AREA_FT2
 from links.jit import KERNEL
 
@@ -27,6 +32,12 @@ RAMP_S = 1.0        # steering-gain ramp after the launch maneuver
 T_GO_ZERO_S = 3.0   # the thesis's (Sec. 6.4: alpha near zero at staging); with relief,
                     # fsw.terminal_s_relieved
 FADE_S = 1.0        # the bumpless fade into the terminal phase
+# |alpha_c| <= TRIM_FRACTION delta_max M_delta / M_alpha (vehicle_estimate.py): the nozzle
+# trimming at most a quarter of its travel. The program's set's commands trim up to 17 %
+# (seed 11, 300 runs). After a sounding the flight found reversed the steering asked 11 deg
+# at q 700 psf, 35 %, and with the 90 % motor the vehicle tumbled (Q_err +650 psf, 108,761 deg
+# psf); capped, it lands within 1 psf (docs/gnc.md, "A wrong sounding, checked in flight").
+TRIM_FRACTION = 0.25
 
 
 @njit(**KERNEL)
@@ -46,6 +57,7 @@ def init_alpha_command_state(fs, kst_scale: float = 1.0, qalpha_limit_deg_psf: f
     fs[S.AC_QA_NOW] = qalpha_limit_deg_psf
     fs[S.AC_T_START], fs[S.AC_FADE] = t_start_s, fade_s
     fs[S.AC_E_INT] = fs[S.AC_LAST_ERR] = fs[S.AC_LAST_KP] = fs[S.AC_LIMITED] = 0.0
+    fs[S.AC_TRIM] = 0.0
 
 
 @njit(**KERNEL)
@@ -66,6 +78,9 @@ def alpha_command_step(fs, cv, t_s, gamma_c, gamma, speed_fps, t_go_s, in_tailof
     fs[S.AC_LAST_KP] = kp
     gain = ramp * kp * K_ST * fs[S.AC_KST_SCALE]
     lim = math.radians(fs[S.AC_QA_NOW] / max(qbar, 1.0))
+    m_alpha = qbar * REF_AREA_FT2 * cv[S.V_CNA] * cv[S.V_LCP]      # destabilizing: > 0
+    if fs[S.AC_TRIM] > 0.0 and m_alpha > 0.0:
+        lim = min(lim, fs[S.AC_TRIM] * NOZZLE_LIMIT_RAD * cv[S.V_F] * cv[S.V_LCG] / m_alpha)
     e_int = fs[S.AC_E_INT] + e * Ts
     alpha_c = gain * (e + K_INT * e_int)
     limited = abs(alpha_c) > lim

@@ -22,8 +22,11 @@ the rest of the flight: its winds are scaled in the table the kernels fly (the p
 measurement of its own, is kept), and everything that flies it follows. After the kick the
 factor is left as it is: a correction that late costs more than it saves (a head-for-tail
 sounding corrected at 16 s lands 45 psf low, at 20 s 95 psf, against 84 never corrected), and
-it is the kick and the first steering that a wrong sounding bends.
-State: state.SC_*.
+it is the kick and the first steering that a wrong sounding bends. The kick has flown the
+path for the sounding as loaded, so the steering's correction from it is held to what the
+nozzle trims with a quarter of its travel (alpha_command.TRIM_FRACTION): uncapped, with the
+90 % motor, a reversed sounding's correction asked 11 deg at q 700 psf and the vehicle tumbled.
+State: state.SC_*, and state.AC_TRIM.
 """
 from __future__ import annotations
 
@@ -32,6 +35,7 @@ import math
 from numba import njit
 
 from flight_sw import state as S
+from flight_sw.alpha_command import TRIM_FRACTION
 from flight_sw.wind_dol import wind_at
 from flight_sw.wind_estimator import FILTER_RPS, MIN_QBAR_PSF, MIN_SIN_GAMMA
 from links.jit import KERNEL
@@ -83,6 +87,9 @@ def scale_sounding(fs, wtab, c, t_s):
     """Fly the sounding's winds times ``c`` from now on."""
     fs[S.SC_FACTOR] = c
     fs[S.SC_AT] = t_s
+    # the path the kick flew is now off the sounding's: the steering's correction is held to
+    # what the nozzle trims with three quarters of its travel to spare (alpha_command.py)
+    fs[S.AC_TRIM] = TRIM_FRACTION
     for i in range(wtab.shape[0]):
         wtab[i, 1] *= c
         wtab[i, 2] *= c

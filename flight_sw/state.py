@@ -153,6 +153,7 @@ AC_QA_NOW = _block(1)       # deg psf: the limit in force this cycle (load relie
 AC_QA_BUDGET = _block(1)    # deg psf: fsw.qalpha_budget_deg_psf (with a sounding)
 AC_FF_LEAD = _block(1)      # s: fsw.wind_feedforward_s (with a sounding; 0: none)
 AC_RELIEF_LAG = _block(1)   # s: the relief's lag allowance with a sounding (core.relief_lag_s)
+AC_TRIM = _block(1)         # the nozzle travel the command may need to trim (0: no such limit)
 AC_DESIGN_SHEAR = _block(1)  # 1/s: fsw.design_shear_per_kft / 1000 (without a sounding; 0: none)
 AC_FF0 = _block(2)          # rad: the sounding's feed-forward (pitch, yaw) at this steering
 AC_FF1 = _block(2)          # cycle and at the next (core.wind_feedforward)

@@ -33,6 +33,20 @@ def test_a_head_wind_sounding_on_a_tail_wind_day_is_flown_reversed(flight):
     assert trusted.summary["sounding_factor"] == 1.0
 
 
+def test_the_correction_from_the_kicks_path_stays_within_the_nozzles_reach(flight):
+    """With the 90 % motor the reversed sounding's correction asked 11 deg of alpha at q 700
+    psf right after the kick, 35 % of the nozzle's travel to trim, and the vehicle tumbled
+    (+650 psf, 108,761 deg psf). Held to a quarter of the travel, it lands within 3 psf, in
+    every launch angle."""
+    for angle in (62, 90, 118):
+        rec = flight("thrust90", *HEAD_SOUNDING, "wind.profile=thesis99",
+                     "wind.direction=tail", f"launch.angle_deg={angle}")
+        assert rec.summary["sounding_factor"] == pytest.approx(-1.0, abs=0.05)
+        assert rec.summary["outcome"] == "ok"
+        assert abs(rec.summary["q_err_psf"]) < 3.0
+        assert rec.summary["max_qalpha_deg_psf"] < 9_000.0
+
+
 def test_a_sounding_on_a_calm_day_is_flown_as_none_of_it(flight):
     checked = flight("nominal", *HEAD_SOUNDING)
     trusted = flight("nominal", *HEAD_SOUNDING, OFF)
@@ -74,5 +88,5 @@ def test_a_data_loads_wrong_sounding_is_caught_as_the_kick_flies(tmp_path):
     assert checked.summary.sounding_factor == pytest.approx(0.0, abs=0.05)
     assert 5.0 < checked.summary.t_sounding_factor_s < 8.0
     assert abs(checked.summary.q_err_psf) < 5.0
-    assert checked.summary.max_qalpha_deg_psf < 12_000.0
+    assert checked.summary.max_qalpha_deg_psf < 9_000.0
     assert math.isfinite(checked.summary.q_burnout_psf)
