@@ -23,6 +23,7 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw.control import NOZZLE_LIMIT_RAD
+from flight_sw.vehicle_estimate import m_alpha, m_delta
 from flight_sw.vehicle_model import REF_AREA_FT2
 from links.jit import KERNEL
 
@@ -78,9 +79,10 @@ def alpha_command_step(fs, cv, t_s, gamma_c, gamma, speed_fps, t_go_s, in_tailof
     fs[S.AC_LAST_KP] = kp
     gain = ramp * kp * K_ST * fs[S.AC_KST_SCALE]
     lim = math.radians(fs[S.AC_QA_NOW] / max(qbar, 1.0))
-    m_alpha = qbar * REF_AREA_FT2 * cv[S.V_CNA] * cv[S.V_LCP]      # destabilizing: > 0
-    if fs[S.AC_TRIM] > 0.0 and m_alpha > 0.0:
-        lim = min(lim, fs[S.AC_TRIM] * NOZZLE_LIMIT_RAD * cv[S.V_F] * cv[S.V_LCG] / m_alpha)
+    if fs[S.AC_TRIM] > 0.0:
+        m_a = m_alpha(cv)                                          # destabilizing: > 0
+        if m_a > 0.0:
+            lim = min(lim, fs[S.AC_TRIM] * NOZZLE_LIMIT_RAD * m_delta(cv) / m_a)
     e_int = fs[S.AC_E_INT] + e * Ts
     alpha_c = gain * (e + K_INT * e_int)
     limited = abs(alpha_c) > lim

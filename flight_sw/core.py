@@ -555,12 +555,6 @@ class FlightSoftware:
         self._updates.extend(PredictiveUpdate(*row) for row in self.upd_log[:n].tolist())
         fs[S.UPD_DRAINED] = fs[S.UPD_COUNT]
 
-    @property
-    def sounding_factor(self) -> tuple[float, float]:
-        """(the factor the sounding's winds are flown times, when it was set s; nan: never):
-        sounding_check.py."""
-        return float(self.fs[S.SC_FACTOR]), float(self.fs[S.SC_AT])
-
     def predictive_updates(self) -> list[PredictiveUpdate]:
         """Every predictive update so far, at its point-A time (none under a fixed law): the
         flight software's own list, which it extends."""

@@ -37,7 +37,7 @@ from numba import njit
 from flight_sw import state as S
 from flight_sw.alpha_command import TRIM_FRACTION
 from flight_sw.wind_dol import wind_at
-from flight_sw.wind_estimator import FILTER_RPS, MIN_QBAR_PSF, MIN_SIN_GAMMA
+from flight_sw.wind_estimator import FILTER_RPS, estimate_gated
 from links.jit import KERNEL
 
 CHECK_END_S = 12.0          # the kick's end (launch.T_KICK_S): after it, the factor is kept
@@ -45,10 +45,11 @@ C_RANGE = (-1.0, 2.0)       # from the sounding reversed to twice it
 
 
 def init_check_state(fs, z_limit: float) -> None:
-    """The check's configuration into ``fs``: its limit on |z| (0: off)."""
+    """The check's configuration into ``fs``: its limit on |z| (0: off, as without a
+    sounding)."""
     fs[S.SC_Z_LIMIT] = z_limit
     fs[S.SC_REF:S.SC_REF + 2] = 0.0
-    fs[S.SC_RR] = fs[S.SC_ER] = fs[S.SC_Z] = 0.0
+    fs[S.SC_RR] = fs[S.SC_ER] = 0.0
     fs[S.SC_FACTOR] = 1.0
     fs[S.SC_AT] = math.nan
 
@@ -56,13 +57,10 @@ def init_check_state(fs, z_limit: float) -> None:
 @njit(**KERNEL)
 def check_update(fs, cv, wtab, T):
     """One control cycle, after the wind estimate (wind_estimator.wind_update)."""
-    if fs[S.SOUNDING] == 0.0 or fs[S.SC_Z_LIMIT] <= 0.0 or not math.isnan(fs[S.SC_AT]):
-        return
     t = cv[S.C_T]
-    if t > CHECK_END_S:
-        return
-    gamma, qbar = cv[S.C_GAMMA], cv[S.V_QBAR]
-    gated = qbar >= MIN_QBAR_PSF and abs(math.sin(gamma)) >= MIN_SIN_GAMMA
+    if fs[S.SC_Z_LIMIT] <= 0.0 or not math.isnan(fs[S.SC_AT]) or t > CHECK_END_S:
+        return                      # off (no sounding, or 0), done, or past the kick
+    gated = estimate_gated(cv)
     # the sounding as the wind estimate would read it: the same gate, the same filter
     ux, uy = wind_at(wtab, cv[S.C_ALT]) if gated else (0.0, 0.0)
     a = FILTER_RPS * T
@@ -76,7 +74,6 @@ def check_update(fs, cv, wtab, T):
     if fs[S.SC_RR] <= 0.0:
         return
     z = (fs[S.SC_ER] - fs[S.SC_RR]) / math.sqrt(fs[S.SC_RR])
-    fs[S.SC_Z] = z if abs(z) > abs(fs[S.SC_Z]) else fs[S.SC_Z]
     if abs(z) > fs[S.SC_Z_LIMIT]:
         c = min(max(fs[S.SC_ER] / fs[S.SC_RR], C_RANGE[0]), C_RANGE[1])
         scale_sounding(fs, wtab, c, t)

@@ -164,7 +164,6 @@ SC_Z_LIMIT = _block(1)      # ft/s sqrt(s): fsw.sounding_check_z (0: off)
 SC_REF = _block(2)          # ft/s: the sounding's wind through the wind estimate's filter
 SC_RR = _block(1)           # sum |ref|^2 T
 SC_ER = _block(1)           # sum est . ref T
-SC_Z = _block(1)            # the largest |z| so far, signed
 SC_FACTOR = _block(1)       # the factor the sounding's winds are flown times (1: as loaded)
 SC_AT = _block(1)           # s: when it was set (nan: not)
 # the motor the flight software flies (flight_sw/mission.py: the nominal motor, or the mission

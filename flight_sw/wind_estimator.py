@@ -30,12 +30,18 @@ MIN_SIN_GAMMA = 0.3
 FILTER_RPS = 1.0          # smooth the estimate: the difference of two angles is noisy
 
 
+@njit(inline="always", **KERNEL)
+def estimate_gated(cv):
+    """Does the wind estimate mean something this cycle (q and the climb high enough)?"""
+    return cv[S.V_QBAR] >= MIN_QBAR_PSF and abs(math.sin(cv[S.C_GAMMA])) >= MIN_SIN_GAMMA
+
+
 @njit(**KERNEL)
 def wind_update(fs, cv, T):
     """One cycle, after the alpha estimator."""
     gamma, speed = cv[S.C_GAMMA], cv[S.C_SPEED]
     a = FILTER_RPS * T
-    if cv[S.V_QBAR] >= MIN_QBAR_PSF and abs(math.sin(gamma)) >= MIN_SIN_GAMMA:
+    if estimate_gated(cv):
         alpha_earth_p = wrap_pi(cv[S.C_THETA] - gamma)
         alpha_earth_y = wrap_pi(cv[S.C_PSI] - cv[S.C_CHI])
         wx = speed * (alpha_earth_p - fs[S.ALPHA]) / math.sin(gamma)
