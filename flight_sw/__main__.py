@@ -47,6 +47,11 @@ EXIT_SECOND_WRITER = 6
 SILENCE_REALTIME_S = 2.0  # a hung plant is seen by the lease (3 s); this is a live one gone quiet
 SILENCE_LOCKSTEP_S = 10.0
 START_TIMEOUT_S = 60.0   # from the accepted hello to sensor frame 0 (the plant is warm by then)
+# The plant's liveliness DELETE can reach us before the END_OF_RUN it sent before closing
+# (zenoh 1.10 on loopback: up to 0.8 ms after it, in 12 of 300 of rtsim's plant's ends, 49 of
+# 200 when its token was undeclared before its session closed; links/PROTOCOL.md section 6).
+# So a token that goes is the plant lost only if no END_OF_RUN follows within this long.
+END_OF_RUN_GRACE_S = 0.25
 
 
 def parse_args(argv):
@@ -153,25 +158,32 @@ def main(argv=None) -> int:
 
 
 def _serve(fsw, link, lost: threading.Event, telemetry: bool, recorder=None,
-           silence_s: float = SILENCE_REALTIME_S, start_timeout_s: float = START_TIMEOUT_S) -> int:
+           silence_s: float = SILENCE_REALTIME_S, start_timeout_s: float = START_TIMEOUT_S,
+           end_grace_s: float = END_OF_RUN_GRACE_S) -> int:
     """Answer sensor frames until the run ends or the plant is gone.
 
     The main thread blocks in the link's fastest receive (no timeout); a watchdog thread ends
     the loop by closing the link when the plant says the run is over, its liveliness token
-    goes, or it falls silent: for ``silence_s`` once sensor frames flow, or for
-    ``start_timeout_s`` before the first (the silence timer starts at the first frame).
+    goes and no END_OF_RUN follows within ``end_grace_s``, or it falls silent: for
+    ``silence_s`` once sensor frames flow, or for ``start_timeout_s`` before the first (the
+    silence timer starts at the first frame).
     """
     state = {"why": None, "rx": time.monotonic(), "seq": -1}
 
     def watchdog() -> None:
+        lost_at = None
         while state["why"] is None:
             time.sleep(0.02)
+            now = time.monotonic()
             limit = silence_s if state["seq"] >= 0 else start_timeout_s
             if link.peer_end_of_run is not None:
                 state["why"] = "end"
             elif lost.is_set() or not link.plant_alive:
+                lost_at = now if lost_at is None else lost_at
+                if now - lost_at < end_grace_s:
+                    continue
                 state["why"] = "liveliness lost"
-            elif time.monotonic() - state["rx"] > limit:
+            elif now - state["rx"] > limit:
                 state["why"] = (f"no sensor frame for {limit:.1f} s" if state["seq"] >= 0
                                 else f"no first sensor frame within {limit:.0f} s")
             else:
