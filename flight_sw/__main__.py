@@ -48,7 +48,7 @@ SILENCE_REALTIME_S = 2.0  # a hung plant is seen by the lease (3 s); this is a l
 SILENCE_LOCKSTEP_S = 10.0
 START_TIMEOUT_S = 60.0   # from the accepted hello to sensor frame 0 (the plant is warm by then)
 # The plant's liveliness DELETE can reach us before the END_OF_RUN it sent before closing
-# (zenoh 1.10 on loopback: up to 0.8 ms after it, in 12 of 300 of rtsim's plant's ends, 49 of
+# (zenoh 1.10 on loopback: up to 1.1 ms after it, in 28 of 900 of rtsim's plant's ends, 49 of
 # 200 when its token was undeclared before its session closed; links/PROTOCOL.md section 6).
 # So a token that goes is the plant lost only if no END_OF_RUN follows within this long.
 END_OF_RUN_GRACE_S = 0.25

@@ -380,7 +380,7 @@ class _Link:
             self._closed = True
             # the liveliness token goes with the session, not before it: undeclared right
             # after an END_OF_RUN, its DELETE reached the peer before the END_OF_RUN in 49 of
-            # 200 ends (zenoh 1.10, loopback); closed with the session, in 12 of 300
+            # 200 ends (zenoh 1.10, loopback); closed with the session, in 28 of 900
             for name in ("_alive_sub", "_control_sub", "_data_sub", "_telemetry_sub",
                          "_control_pub", "_data_pub", "_telemetry_pub"):
                 ent = getattr(self, name, None)
