@@ -1,4 +1,4 @@
-"""The sounding checked in flight, before the kick ends (``fsw.sounding_check``).
+"""The sounding checked in flight, before the kick ends (``fsw.sounding_check_z``).
 
 A sounding is flown by everything that uses one: the kick's target, the predictor's drag and
 path, the load relief's room, the alpha loop's lead (prelaunch.py, predictor.py, core.py). One

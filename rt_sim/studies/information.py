@@ -270,21 +270,20 @@ def report(case: DispersionCase, t_lasts: list[float], noises: list[float]) -> s
             "|---|---|---|---|---|"]
     out += [f"| {s.name} | {s.psf_per_sigma:.2f} | {r[s.name]:.2f} | {fl.by_term[s.name]:.2f} | "
             f"{s.how} |" for s in sens]
-    kd_sens = next((s for s in sens if s.name == KD_TERM.name), None)
-    if kd_sens is not None:
-        # a deterministic drag error d alone: the linear-Gaussian estimator leaves
-        # (P_post P0^-1) d of it, and the drag factor's prior is independent of the rest, so
-        # the fraction left is (posterior / prior)^2
-        left, per_unit = r[KD_TERM.name] ** 2, kd_sens.psf_per_sigma / KD_TERM.sigma
-        need = 2.0 / (CA_CASE * per_unit)
-        out += ["", f"Truth CA x{1 + CA_CASE:g} alone (the drag factor {100 * CA_CASE:g} % off, "
-                f"{CA_CASE / KD_TERM.sigma:.1f} sigma of its prior): the estimator best for "
-                f"this set leaves {left:.2f} of it at the last update (a factor of "
-                f"{1 + CA_CASE * (1 - left):.4f}; the flights above: the factor they reach), "
-                f"{CA_CASE * left * per_unit:.1f} psf at {per_unit:.0f} psf per unit. Within "
-                f"2 psf needs at most {need:.2f} left, a posterior / prior of "
-                f"{math.sqrt(need):.2f}: an estimator that does it for this one flight does "
-                "worse for the set."]
+    # a deterministic drag error d alone: the linear-Gaussian estimator leaves (P_post P0^-1) d
+    # of it, and the drag factor's prior is independent of the rest, so the fraction left is
+    # (posterior / prior)^2 (sensitivities always measures the drag factor's row)
+    kd_sens = next(s for s in sens if s.name == KD_TERM.name)
+    left, per_unit = r[KD_TERM.name] ** 2, kd_sens.psf_per_sigma / KD_TERM.sigma
+    need = 2.0 / (CA_CASE * per_unit)
+    out += ["", f"Truth CA x{1 + CA_CASE:g} alone (the drag factor {100 * CA_CASE:g} % off, "
+            f"{CA_CASE / KD_TERM.sigma:.1f} sigma of its prior): the estimator best for "
+            f"this set leaves {left:.2f} of it at the last update (a factor of "
+            f"{1 + CA_CASE * (1 - left):.4f}; the flights above: the factor they reach), "
+            f"{CA_CASE * left * per_unit:.1f} psf at {per_unit:.0f} psf per unit. Within "
+            f"2 psf needs at most {need:.2f} left, a posterior / prior of "
+            f"{math.sqrt(need):.2f}: an estimator that does it for this one flight does "
+            "worse for the set."]
     out += ["", f"Floor, from these terms alone (the residual's own share, the hump, the wind and "
             f"the loop are not in it): Q_err 1 sigma {fl.q_sigma_psf:.1f} psf (3 sigma "
             f"{3 * fl.q_sigma_psf:.1f}); at |Q_err| > {case.limit_psf:g} psf, "
