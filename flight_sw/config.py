@@ -81,14 +81,15 @@ FSW_SCHEMA: dict[str, Option] = {
                                      "twice as fast, its loads held by the relief's budget "
                                      "(docs/gnc.md, \"With relief\")",
                                      check=between(0.1, 10.0), applies_when=PREDICTIVE),
-    "fsw.crossover_scale_relieved": Option(float, 2.0, "when load relief is on (a sounding, "
+    "fsw.crossover_scale_relieved": Option(float, 8.0, "when load relief is on (a sounding, "
                                            "or without one the data load's design shear): "
                                            "the alpha estimate's crossover rises from the "
-                                           "thesis's 4 rad/s at 1,500 psf in proportion to "
-                                           "q, up to this many times it (flight_sw/"
-                                           "alpha_estimator.py; docs/gnc.md, \"The alpha "
-                                           "estimate's crossover rises with q\"); 1: the "
-                                           "thesis's 4 rad/s", check=between(1.0, 4.0)),
+                                           "thesis's 4 rad/s at 375 psf in proportion to "
+                                           "q, up to this many times it, 32 rad/s from "
+                                           "3,000 psf (flight_sw/alpha_estimator.py; "
+                                           "docs/gnc.md, \"The alpha estimate at the "
+                                           "accelerometer's speed\"); 1: the thesis's 4 "
+                                           "rad/s", check=between(1.0, 16.0)),
     "fsw.terminal_s_relieved": Option(float, 2.0, "when load relief is on (a sounding, or "
                                       "without one a design shear): the time to go to the "
                                       "estimated burnout from which the "
@@ -208,7 +209,7 @@ class FswConfig:
     kst_scale: float = 1.0
     kst_scale_relieved: float = 2.0
     terminal_s_relieved: float = 2.0
-    crossover_scale_relieved: float = 2.0
+    crossover_scale_relieved: float = 8.0
     qalpha_limit_deg_psf: float = 10_000.0
     qalpha_budget_deg_psf: float = 7_750.0
     wind_feedforward_s: float = 0.25

@@ -4,7 +4,8 @@ Low frequencies: the attitude-change rate, delta-theta / T. It is the mean rate 
 cycle, i.e. the rate half a cycle ago, so it is compared with the estimate propagated to that
 instant. High frequencies: angular acceleration from the measured nozzle deflection and the
 angle-of-attack estimate through the moment model, (M_alpha alpha + M_delta delta) / I.
-State: state.RATE, state.ACC.
+State: state.RATE, state.ACC, and state.ACC_PREV, the cycle before's (the alpha estimator
+averages the two over the frame).
 """
 from __future__ import annotations
 
@@ -27,4 +28,5 @@ def rate_update(fs, T, dtheta_pitch, dtheta_yaw, nozzle_pitch, nozzle_yaw, m_alp
         mid = fs[S.RATE + i] + 0.5 * T * acc
         # propagate with the model, pull toward the measurement at the crossover
         fs[S.RATE + i] += T * acc + CROSSOVER_RPS * T * (meas - mid)
+        fs[S.ACC_PREV + i] = fs[S.ACC + i]
         fs[S.ACC + i] = acc

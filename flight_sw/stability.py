@@ -41,7 +41,8 @@ saturated. Harmonic balance, 1 + L(jw, A) = 0, is a limit cycle of amplitude A a
 margin near 0 at some A warns of one. The last lines give, per design point, the largest
 amplitude at which the objectives still hold, and the amplitude and frequency at which the
 loop comes closest to a limit cycle: a saturated command (8-12 deg) at ~10 rad/s, where the
-nozzle runs stop to stop at its rate limit. Flights show that cycle (table 8-transitions).
+nozzle runs stop to stop at its rate limit. Flights show that cycle (the thesis's terminal
+step on the 10 % gradient, tests/run/test_transitions.py).
 """
 from __future__ import annotations
 

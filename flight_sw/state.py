@@ -63,7 +63,8 @@ KICK_KB_PITCH = 52       # launch: the thrust level the kick was targeted for at
 NOZ_SHAPING = 53         # control: fsw.nozzle_shaping (control.SHAPING_*)
 NOZ_SENT = 54            # control: the nozzle command sent last cycle (2)
 NOZ_RAW = 56             # control: the controller's output last cycle (2)
-_next = 58
+ACC_PREV = 58            # rate_estimator: the angular accelerations of the cycle before (2)
+_next = 60
 
 
 def _block(n: int) -> int:

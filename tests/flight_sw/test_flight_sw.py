@@ -128,8 +128,8 @@ def test_the_limited_loop_margins():
     """Below the rate limit's onset the limited loop is the linear one; the rate limit then
     costs phase margin as the amplitude grows, though no amplitude up to the 6 deg command stop
     comes near closing the loop; a saturated command (8-12 deg) brings it within a few degrees
-    of harmonic balance at ~10 rad/s, the nozzle running stop to stop (the flights of
-    tests/run/test_transitions.py show that cycle). The largest amplitude meeting the
+    of harmonic balance at ~10 rad/s, the nozzle running stop to stop (a flight of
+    tests/run/test_transitions.py sets that cycle off). The largest amplitude meeting the
     objectives is a real boundary."""
     rows = st.limited_margins()
     for (lin, lin_s), point in zip(schedule_margins(), rows):

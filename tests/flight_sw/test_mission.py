@@ -499,7 +499,7 @@ def test_the_data_load_s_design_shear_reads_back_and_is_flown_only_without_a_sou
         ("shear", no_snd), ("sounding", with_snd),
         ("none", dataclasses.replace(no_snd, design_shear_per_kft=0.0)))}
     for slot, relieved, thesis in ((S.AC_KST_SCALE, 2.0, 1.0), (S.AC_T_GO_ZERO, 2.0, 3.0),
-                                   (S.PS_NSTEER_LATE, 5.0, 25.0), (S.AE_XOVER_SCALE, 2.0, 1.0)):
+                                   (S.PS_NSTEER_LATE, 5.0, 25.0), (S.AE_XOVER_SCALE, 8.0, 1.0)):
         assert (flown["shear"][slot], flown["sounding"][slot], flown["none"][slot]) == (
             relieved, relieved, thesis), slot
     assert (flown["shear"][S.PS_AIR_PATH], flown["sounding"][S.PS_AIR_PATH]) == (0.0, 1.0)

@@ -1,8 +1,9 @@
 """The alpha loop's phase changes (issue 14, fsw.transitions): the thesis's steps saturate the
-nozzle command and, with the command sent as the controller gives it (fsw.nozzle_shaping =
-"none"), set off the limit cycle the describing-function analysis predicts (the rate-limited
-nozzle running stop to stop at ~10 rad/s); the bumpless ones set off none, and the
-phase-compensated command (the default) stops it."""
+nozzle command and bring the loop near the limit cycle the describing-function analysis
+predicts (the rate-limited nozzle running stop to stop at ~10 rad/s); the terminal step on
+the 10 % gradient sets it off with the command sent as the controller gives it
+(fsw.nozzle_shaping = "none"). The bumpless ones set off none, and the phase-compensated
+command (the default) stops it."""
 import math
 
 import numpy as np
@@ -16,28 +17,25 @@ from rt_sim.plant import kernel as plant
 STOP_RAD = math.radians(6.0)
 
 
-def _cycle_rps(t, x):
-    """The frequency of an oscillation from its zero crossings."""
-    s = np.signbit(x)
-    cross = np.nonzero(s[1:] != s[:-1])[0]
-    assert len(cross) >= 6, "no oscillation"
-    return math.pi / float(np.mean(np.diff(t[cross])))
-
-
-def test_the_thesis_transition_sets_off_the_predicted_limit_cycle(flight):
+def test_the_cross_wind_s_step_stays_short_of_the_predicted_limit_cycle(flight):
+    """The describing function puts the saturated loop 1.5 deg of phase from harmonic balance
+    at ~10 rad/s (flight_sw/stability.py). With the IMU's reading moved to the CG by the
+    lever arm's end-of-frame angular acceleration, the estimate's extra phase closed it: the
+    thesis's step at 12 s in the cross wind set the yaw nozzle running stop to stop for 690
+    frames. With the frame's mean (flight_sw/alpha_estimator.py) it stays short of it: 68
+    frames, the nozzle within half its stop from 13 s (docs/gnc.md, "The alpha estimate at
+    the accelerometer's speed")."""
     thesis = flight("crosswind", "fsw.transitions=thesis", "fsw.nozzle_shaping=none")
     t = thesis.truth_t_s
-    sel = (t > 13.0) & (t < 19.0)
-    yaw = thesis.truth[sel, plant.T_NOZ_Y]
-    assert yaw.max() > 0.99 * STOP_RAD and yaw.min() < -0.99 * STOP_RAD    # stop to stop
+    yaw = thesis.truth[(t > 13.0) & (t < 19.0), plant.T_NOZ_Y]
+    assert np.abs(yaw).max() < 0.5 * STOP_RAD
     _lm, m = st.closest_to_a_limit_cycle(st.limited_margins())
-    assert m.pm_deg < 10.0
-    assert _cycle_rps(t[sel], yaw) == pytest.approx(m.w_gc, rel=0.15)     # measured ~10.1
-    assert thesis.summary["nozzle_at_limit_frames"] > 300
+    assert 0.0 < m.pm_deg < 10.0
+    assert 0 < thesis.summary["nozzle_at_limit_frames"] < 150
     assert flight("crosswind").summary["nozzle_at_limit_frames"] == 0     # bumpless: none
 
 
-def test_the_terminal_step_sets_it_off_too_and_the_fade_does_not(flight):
+def test_the_terminal_step_sets_it_off_and_the_fade_does_not(flight):
     """The 10 % gradient with its thrust ratio held (fsw.thrust_trend=adaptive) flies its last
     seconds at a large alpha command: stepped to 0 at 3 s to go it sets the pitch nozzle
     cycling; faded over FADE_S it does not."""
@@ -69,16 +67,19 @@ def test_the_alpha_command_fades_into_the_terminal_phase():
 
 def test_the_compensated_command_stops_the_limit_cycle(flight):
     """fsw.nozzle_shaping = "compensated" (flight_sw/control.py shaped_command): the thesis's
-    step at 12 s in the cross wind sets off no stop-to-stop cycle; the nozzle is at a limit
-    for a few frames instead of hundreds."""
-    shaped = flight("crosswind", "fsw.transitions=thesis", "fsw.nozzle_shaping=compensated")
-    plain = flight("crosswind", "fsw.transitions=thesis", "fsw.nozzle_shaping=none")
-    assert plain.summary["nozzle_at_limit_frames"] > 300
-    assert shaped.summary["nozzle_at_limit_frames"] < 30
+    terminal step on the 10 % gradient with its thrust ratio held runs the pitch nozzle stop
+    to stop with the command as the controller gives it (242 frames at a limit); compensated,
+    it does not (29), at about the same Q_err."""
+    sets = ("fsw.transitions=thesis", "fsw.thrust_trend=adaptive")
+    shaped = flight("gradient10", *sets, "fsw.nozzle_shaping=compensated")
+    plain = flight("gradient10", *sets, "fsw.nozzle_shaping=none")
+    assert plain.summary["nozzle_at_limit_frames"] > 150
+    assert shaped.summary["nozzle_at_limit_frames"] < 0.25 * plain.summary["nozzle_at_limit_frames"]
     t = shaped.truth_t_s
-    yaw = shaped.truth[(t > 14.0) & (t < 19.0), plant.T_NOZ_Y]
-    assert np.abs(yaw).max() < 0.5 * STOP_RAD
-    assert abs(shaped.summary["q_err_psf"]) < 5.0
+    tb = shaped.summary["t_burnout_s"]
+    pitch = shaped.truth[(t > tb - T_GO_ZERO_S - 1.5) & (t < tb - 1.0), plant.T_NOZ_P]
+    assert not (pitch.max() > 0.99 * STOP_RAD and pitch.min() < -0.99 * STOP_RAD)
+    assert abs(shaped.summary["q_err_psf"] - plain.summary["q_err_psf"]) < 2.0
 
 
 def _shaped(raws, start=0.0):
