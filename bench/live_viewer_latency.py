@@ -16,8 +16,9 @@ plant's sim time then (their difference: how far the data it has ingested trails
 flight). Every process is on 127.0.0.1, bounded, and ended by its pid.
 
 Beside each reading: the figure read from the top bar by ``tesseract`` when it is installed
-(Debian's ``tesseract-ocr``; Rerun draws it only while it is over 1 s: no figure with data
-arriving is a latency under 1 s), the frames the viewer has drawn so far (it takes in new data
+(Debian's ``tesseract-ocr``; Rerun draws it only while the latency is large enough: none
+drawn with data arriving is a small latency, and figures from 0.3 s up have been read; without
+tesseract the summary says so, and the ``tNN-top.png`` images are there to look at), the frames the viewer has drawn so far (it takes in new data
 in its frames, at most about 10 ms of it per frame) and the page's main-thread busy time
 (Chrome's TaskDuration), and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
 ``end``: 0.3 s before the flight's last frame). The page is opened as soon as rtsim prints
@@ -202,7 +203,7 @@ def main(argv: list[str]) -> int:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     for r in readings:                  # read after the flight: tesseract takes a core
-        top = out / f"{r.pop('name')}-top.png"
+        top = out / f"{r['name']}-top.png"
         r["latency_figure_s"], r["top_text"] = read_figure(top) if top.is_file() else (None, "")
     text = "\n".join(x for _t, x in lines)
     late = re.search(r"late commands\s+(\d+)", text)
