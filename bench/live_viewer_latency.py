@@ -18,8 +18,9 @@ flight). Every process is on 127.0.0.1, bounded, and ended by its pid.
 Beside each reading: the figure read from the top bar by ``tesseract`` when it is installed
 (Debian's ``tesseract-ocr``; Rerun draws it only while the latency is large enough: none
 drawn with data arriving is a small latency, and figures from 0.3 s up have been read; without
-tesseract the summary says so, and the ``tNN-top.png`` images are there to look at), the frames the viewer has drawn so far (it takes in new data
-in its frames, at most about 10 ms of it per frame) and the page's main-thread busy time
+tesseract the summary says so, and the ``tNN-top.png`` images are there to look at), the
+frames the viewer has drawn so far (it takes in new data in its frames, at most about 10 ms
+of it per frame) and the page's main-thread busy time
 (Chrome's TaskDuration), and the machine's load average. ``--at 10,20,end`` chooses the readings (s of flight;
 ``end``: 0.3 s before the flight's last frame). The page is opened as soon as rtsim prints
 its URL, as a user would: rtsim holds the clock until it has connected and settled
@@ -213,7 +214,7 @@ def main(argv: list[str]) -> int:
               + ", ".join(f"{r['name']}-top.png" for r in readings) + f" in {out}; load "
               f"average at the end {os.getloadavg()[0]:.2f}")
     else:
-        print("latency figure (s; - : none drawn, under 1 s): " + "  ".join(
+        print("latency figure (s; - : none drawn): " + "  ".join(
             f"{r['at_s']:.0f}: {'-' if r['latency_figure_s'] is None else r['latency_figure_s']}"
             for r in readings) + f"; load average at the end {os.getloadavg()[0]:.2f}")
     strict_json.write(out / "readings.json", readings, indent=1)

@@ -11,6 +11,7 @@ from flight_sw.alpha_estimator import CROSSOVER_RPS, XOVER_Q_PSF, alpha_update
 from flight_sw.config import FswConfig
 from flight_sw.core import FlightSoftware
 from flight_sw.mission import Mission
+from flight_sw.vehicle_model import REF_AREA_FT2
 
 T = 0.01
 
@@ -24,7 +25,6 @@ def _pull(qbar_psf: float, scale: float) -> float:
     fs[S.HAVE_PATH], fs[S.PATH], fs[S.PATH + 1] = 1.0, 0.5, 0.0
     fs[S.ALPHA], fs[S.ALPHA + 1] = 0.0, 0.0
     fs[S.AE_XOVER_SCALE] = scale
-    from flight_sw.vehicle_model import REF_AREA_FT2
     a_n = -qbar_psf * REF_AREA_FT2 * 3.0 * math.radians(1.0) / 800.0    # 1 deg of alpha
     alpha_update(fs, cv, T, 0.0, 0.0, 0.0, a_n * T, 0.0, 0.0)
     assert fs[S.ALPHA_LF] == pytest.approx(math.radians(1.0))
@@ -82,7 +82,6 @@ def test_the_imu_s_reading_is_moved_to_the_cg_with_the_frame_s_mean_angular_acce
     angular accelerations at the frame's two ends (the rate estimator's ACC_PREV and ACC), not
     the end's alone: the normal-force alpha of a still vehicle whose angular acceleration
     went from 0 to 1 rad/s^2 over the frame is that of 0.5 rad/s^2 times L_imu."""
-    from flight_sw.vehicle_model import REF_AREA_FT2
     qbar, cna, mass, l_imu = 2000.0, 3.0, 800.0, 10.0
     fs, cv = S.new_state(), S.new_cycle_values()
     cv[S.V_QBAR], cv[S.V_CNA], cv[S.V_MASS], cv[S.V_F], cv[S.V_LIMU] = qbar, cna, mass, 1e5, l_imu

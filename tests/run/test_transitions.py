@@ -15,6 +15,17 @@ from flight_sw.vehicle_estimate import estimate_vehicle
 from rt_sim.plant import kernel as plant
 
 STOP_RAD = math.radians(6.0)
+TERMINAL_STEP = ("fsw.transitions=thesis", "fsw.thrust_trend=adaptive")   # on gradient10
+
+
+def _stop_to_stop(x) -> bool:
+    return bool(x.max() > 0.99 * STOP_RAD and x.min() < -0.99 * STOP_RAD)
+
+
+def _terminal_pitch(rec):
+    """The pitch nozzle from 1.5 s before the terminal phase to 1 s before burnout."""
+    t, tb = rec.truth_t_s, rec.summary["t_burnout_s"]
+    return rec.truth[(t > tb - T_GO_ZERO_S - 1.5) & (t < tb - 1.0), plant.T_NOZ_P]
 
 
 def test_the_cross_wind_s_step_stays_short_of_the_predicted_limit_cycle(flight):
@@ -39,13 +50,8 @@ def test_the_terminal_step_sets_it_off_and_the_fade_does_not(flight):
     """The 10 % gradient with its thrust ratio held (fsw.thrust_trend=adaptive) flies its last
     seconds at a large alpha command: stepped to 0 at 3 s to go it sets the pitch nozzle
     cycling; faded over FADE_S it does not."""
-    thesis = flight("gradient10", "fsw.transitions=thesis", "fsw.thrust_trend=adaptive",
-                    "fsw.nozzle_shaping=none")
-    t = thesis.truth_t_s
-    tb = thesis.summary["t_burnout_s"]
-    late = (t > tb - T_GO_ZERO_S - 1.5) & (t < tb - 1.0)
-    pitch = thesis.truth[late, plant.T_NOZ_P]
-    assert pitch.max() > 0.99 * STOP_RAD and pitch.min() < -0.99 * STOP_RAD
+    thesis = flight("gradient10", *TERMINAL_STEP, "fsw.nozzle_shaping=none")
+    assert _stop_to_stop(_terminal_pitch(thesis))
     assert thesis.summary["nozzle_at_limit_frames"] > 100
     assert flight("gradient10", "fsw.thrust_trend=adaptive").summary[
         "nozzle_at_limit_frames"] == 0
@@ -70,15 +76,11 @@ def test_the_compensated_command_stops_the_limit_cycle(flight):
     terminal step on the 10 % gradient with its thrust ratio held runs the pitch nozzle stop
     to stop with the command as the controller gives it (242 frames at a limit); compensated,
     it does not (29), at about the same Q_err."""
-    sets = ("fsw.transitions=thesis", "fsw.thrust_trend=adaptive")
-    shaped = flight("gradient10", *sets, "fsw.nozzle_shaping=compensated")
-    plain = flight("gradient10", *sets, "fsw.nozzle_shaping=none")
+    shaped = flight("gradient10", *TERMINAL_STEP, "fsw.nozzle_shaping=compensated")
+    plain = flight("gradient10", *TERMINAL_STEP, "fsw.nozzle_shaping=none")
     assert plain.summary["nozzle_at_limit_frames"] > 150
     assert shaped.summary["nozzle_at_limit_frames"] < 0.25 * plain.summary["nozzle_at_limit_frames"]
-    t = shaped.truth_t_s
-    tb = shaped.summary["t_burnout_s"]
-    pitch = shaped.truth[(t > tb - T_GO_ZERO_S - 1.5) & (t < tb - 1.0), plant.T_NOZ_P]
-    assert not (pitch.max() > 0.99 * STOP_RAD and pitch.min() < -0.99 * STOP_RAD)
+    assert not _stop_to_stop(_terminal_pitch(shaped))
     assert abs(shaped.summary["q_err_psf"] - plain.summary["q_err_psf"]) < 2.0
 
 
