@@ -124,11 +124,12 @@ FSW_SCHEMA: dict[str, Option] = {
                                    "estimate's noise, ft/s sqrt(s)) the sounding is flown "
                                    "times that factor (flight_sw/sounding_check.py); 0: off",
                                    check=at_least(0.0), unit="ft/s sqrt(s)"),
-    "fsw.residual_hypothesis": Option(bool, False, "without a thrust residual stated by the "
+    "fsw.residual_hypothesis": Option(bool, True, "without a thrust residual stated by the "
                                       "data load: a second drag filter that models one runs "
                                       "beside the first and is flown once the measurements "
-                                      "make it 100 times likelier (flight_sw/drag_estimator.py; "
-                                      "off by default: docs/gnc.md)"),
+                                      "make it 100 times likelier, not before the kick's end "
+                                      "and the model check's window after it (14 s; "
+                                      "flight_sw/drag_estimator.py, docs/gnc.md)"),
     "fsw.wind_path": Option(str, "air", "with a sounding, the path the predictive steering "
                             "holds and the kick is targeted for: zero air-relative alpha and "
                             "sideslip through the measured wind, a cross wind turning the "
@@ -215,7 +216,7 @@ class FswConfig:
     wind_feedforward_s: float = 0.25
     design_shear_per_kft: float = 0.0
     sounding_check_z: float = 50.0
-    residual_hypothesis: bool = False
+    residual_hypothesis: bool = True
     wind_path: str = "air"
     nozzle_shaping: str = "compensated"
     estimator_mode: str = "wind"

@@ -56,13 +56,13 @@ residual, 1 sigma each); the filter then carries both as states (KH, E) and does
 their stretches as drag. Without a load their priors are 0 and the filter is level + gradient
 + drag, as before.
 
-A motor the load does not describe (fsw.residual_hypothesis, off by default: docs/gnc.md).
-Without a residual stated, a second filter may run beside the first on the same measurements,
+A motor the load does not describe (fsw.residual_hypothesis, the default: docs/gnc.md).
+Without a residual stated, a second filter runs beside the first on the same measurements,
 modelling a residual of ALT_SIGMA_SHAPE over ALT_TAU_SHAPE_S (the "few percent" of a motor
 not characterised); the log likelihood ratio of the two is summed, and the second is flown
-(``flown_value``, faded in over SWITCH_FADE_S) once it passes LLR_SWITCH. The first filter
-keeps running and its model check stays the gate. On a motor the first model fits the ratio
-only falls, and nothing changes.
+(``flown_value``, faded in over SWITCH_FADE_S) once it passes LLR_SWITCH, from
+T_SWITCH_MIN_S on. The first filter keeps running and its model check stays the gate. On a
+motor the first model fits the ratio only falls, and nothing changes.
 
 A lone misfit is used as any measurement (the first cycle of tailoff gives one, nu^2 / s 80-
 280, in flights the model fits). 5 sigma, not 3: the first measurement of a 10 % hot motor
@@ -79,6 +79,7 @@ from numba import njit
 
 from flight_sw import state as S
 from flight_sw import vehicle_model as vm
+from flight_sw.launch import T_KICK_S
 from links.jit import KERNEL
 from links.messages import STEER_PERIOD_S     # one measurement a steering cycle
 
@@ -122,10 +123,16 @@ GATE_WINDOW = S.DE_WINDOW    # steering cycles (2 s; 20, the state's ring) ...
 MAX_MISFITS = 5              # ... with more misfits than this: the model does not fit
 # The second hypothesis, without a residual stated: a trace that departs from its predicted
 # shape by the "few percent" of a motor not characterised (1 %, 1 sigma, over 10 s); flown
-# once the measurements make it LLR_SWITCH likelier (e^9.2: 10,000 to 1)
+# once the measurements make it LLR_SWITCH likelier (e^4.6: 100 to 1), and not before
+# T_SWITCH_MIN_S: the kick's end and one whole window of the model check after it. A switch
+# during the kick re-targets it (stress run 139 lost control after one at 11.7 s, docs/
+# gnc.md), and a thrust of neither shape must meet the check first: the sawtooth makes the
+# second hypothesis 100 times likelier at 3.5 s, 10^11 times by 7 s, and is found by the
+# check at 13.3-13.4 s, when its thrust turns
 ALT_SIGMA_SHAPE = 0.01
 ALT_TAU_SHAPE_S = 10.0
 LLR_SWITCH = 4.6
+T_SWITCH_MIN_S = T_KICK_S + GATE_WINDOW * STEER_PERIOD_S       # 14 s
 SWITCH_FADE_S = 2.0
 
 
@@ -226,7 +233,7 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
         _correct(fs, S.DE_ALT_THETA, S.DE_ALT_P, ph2, s2, innov2)
         if math.isnan(fs[S.DE_SWITCH_T]):
             fs[S.DE_LLR] += _log_likelihood(innov2, s2) - _log_likelihood(innov, s)
-            if fs[S.DE_LLR] > LLR_SWITCH:
+            if fs[S.DE_LLR] > LLR_SWITCH and t_s >= T_SWITCH_MIN_S:
                 fs[S.DE_SWITCH_T] = t_s
         else:
             fs[S.DE_ALT_W] = min(1.0, (t_s - fs[S.DE_SWITCH_T]) / SWITCH_FADE_S)

@@ -6,7 +6,8 @@ import pytest
 
 from flight_sw import vehicle_model as vm
 from flight_sw.config import FswConfig, OptionError
-from flight_sw.drag_estimator import DragScaleEstimator, pressure_fine
+from flight_sw.drag_estimator import (LLR_SWITCH, T_SWITCH_MIN_S, DragScaleEstimator,
+                                      pressure_fine)
 from flight_sw.wind_dol import NO_WIND
 
 NOM = vm.NOMINAL_THRUST_TABLE
@@ -280,11 +281,14 @@ def _residual_flight(seed, residual_hypothesis, sigma=0.01, true_kd=1.05):
 def test_a_residual_nobody_stated_is_found_and_not_read_as_drag():
     """Without a data load the filter is level + gradient + drag. A motor with a 1 % / 10 s
     residual makes the second hypothesis (a filter that models one) far likelier within
-    seconds; flown, it reads less of the residual as drag than the first does."""
+    seconds; it is taken once it may be (the kick's end and the model check's window after it:
+    six seeds of seven at that first cycle, one 1.3 s later), and flown, it reads less of the
+    residual as drag than the first does."""
     off = [abs(_residual_flight(s, False).kd - 1.05) for s in range(7)]
     on = [_residual_flight(s, True) for s in range(7)]
-    assert all(e.switch_t_s is not None and e.switch_t_s < 15.0 for e in on), \
-        [e.switch_t_s for e in on]
+    taken = [e.switch_t_s for e in on]
+    assert all(T_SWITCH_MIN_S <= t < T_SWITCH_MIN_S + 2.0 for t in taken), taken
+    assert sum(t < T_SWITCH_MIN_S + 0.05 for t in taken) >= 5, taken
     err_on = [abs(e.kd - 1.05) for e in on]
     assert np.sqrt(np.mean(np.square(err_on))) < 0.6 * np.sqrt(np.mean(np.square(off))), \
         (err_on, off)
@@ -299,15 +303,49 @@ def test_without_a_residual_the_second_hypothesis_is_never_taken():
         assert on.kd == off.kd and on.kd == pytest.approx(1.05, abs=0.005)
 
 
-def test_taking_the_second_hypothesis_fades_in_and_keeps_control():
-    """The stress set's run 139 (no data load, a 1 % / 10 s thrust shape) takes the second
-    hypothesis at 11.7 s, just before the kick ends. Flown at once, its KD and KG stepped the
-    kick's target and control was lost (Q_err +1,095 psf, 186,000 deg psf); faded in over
-    SWITCH_FADE_S, the flight stays in hand."""
-    from rt_sim.run.flight import fly_batch
+def _fly_keeping_state(scn):
+    """A batch flight, and the flight software's state at its end."""
+    from flight_sw.core import FlightSoftware
+    from rt_sim.run.flight import build_truth_model, finish_record, fly_fused, frames_to_fly
+    from rt_sim.run.mission_load import mission_for
+    model = build_truth_model(scn)
+    fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model, None))
+    res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
+    rec = finish_record(scn, model, res, list(fsw.predictive_updates()), mode="batch")
+    return rec, fsw.fs
+
+
+def test_the_sawtooth_meets_the_model_check_before_the_second_hypothesis():
+    """The sawtooth is neither model's, but the second fits it better: 100 times likelier at
+    3.5 s. Taken then (no T_SWITCH_MIN_S), it was flown until the first filter's check fell
+    back at 13.4 s and its forecast of a longer burn cost the thesis's sawtooth rows up to
+    3,600 deg psf. Now the check comes first, and the flight is the one flown without the
+    second hypothesis, to the bit."""
+    from flight_sw import state as S
+    from rt_sim.scenario import load_scenario
+    wind = ["wind.profile=thesis99", "wind.direction=head"]
+    on, fs = _fly_keeping_state(load_scenario("sawtooth", wind))
+    off, _ = _fly_keeping_state(load_scenario("sawtooth", wind + ["fsw.residual_hypothesis=false"]))
+    assert fs[S.DE_ALT_ON] == 1.0 and fs[S.DE_LLR] > LLR_SWITCH    # the evidence was in ...
+    assert fs[S.DE_FALLBACK_T] < T_SWITCH_MIN_S                      # ... before the check fell back
+    assert math.isnan(fs[S.DE_SWITCH_T])
+    assert np.array_equal(on.truth, off.truth)
+
+
+def test_the_stress_sets_run_139_takes_the_second_hypothesis_after_the_kick():
+    """The stress set's run 139 (no data load, a 1 % / 10 s thrust shape) found the second
+    hypothesis likelier at 11.7 s, just before the kick ends. Taken at once, its KD and KG
+    stepped the kick's target and control was lost (Q_err +1,095 psf, 186,000 deg psf). Now it
+    is taken at 14 s, faded in over SWITCH_FADE_S, and lands 19 psf closer than the first
+    filter alone (+34.5 against +53.9)."""
+    from flight_sw import state as S
     from rt_sim.studies.dispersions import default_dispersions_path, load_dispersions
     from rt_sim.studies.draws import mc_scenario
     dset = load_dispersions(default_dispersions_path().with_name("dispersions_stress.toml"))
-    s = fly_batch(mc_scenario("nominal", 11, 139, dset, ["fsw.residual_hypothesis=true"],
-                              None)).summary
-    assert abs(s.q_err_psf) < 60.0 and s.max_qalpha_deg_psf < 15_000.0, s
+    on, fs = _fly_keeping_state(mc_scenario("nominal", 11, 139, dset, [], None))
+    off, _ = _fly_keeping_state(mc_scenario("nominal", 11, 139, dset,
+                                            ["fsw.residual_hypothesis=false"], None))
+    assert T_SWITCH_MIN_S <= fs[S.DE_SWITCH_T] < T_SWITCH_MIN_S + 0.15
+    assert on.summary.max_qalpha_deg_psf < 15_000.0, on.summary
+    assert abs(on.summary.q_err_psf) < abs(off.summary.q_err_psf) - 10.0, (on.summary,
+                                                                         off.summary)
