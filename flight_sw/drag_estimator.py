@@ -133,7 +133,7 @@ ALT_SIGMA_SHAPE = 0.01
 ALT_TAU_SHAPE_S = 10.0
 LLR_SWITCH = 4.6
 T_SWITCH_MIN_S = T_KICK_S + GATE_WINDOW * STEER_PERIOD_S       # 14 s
-SWITCH_FADE_S = 2.0
+SWITCH_FADE_S = 0.5
 
 
 def init_drag_state(fs: np.ndarray, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
@@ -249,8 +249,9 @@ def drag_update(fs, z_lbf, mass_slug, drag_lbf, t_s):
 @njit(**KERNEL)
 def flown_value(fs, i):
     """Parameter ``i`` of the estimate flown: the first filter's, fading over SWITCH_FADE_S to
-    the second's once that is taken (a step in KD or KG would step the kick's target and the
-    path: stress run 139 lost control after one at 11.7 s)."""
+    the second's once that is taken (no step in the alpha command; a step inside the kick
+    stepped its target, and stress run 139 lost control after one at 11.7 s. After the kick a
+    longer fade costs loads: docs/gnc.md)."""
     a = fs[S.DE_THETA + i]
     w = fs[S.DE_ALT_W]
     if w == 0.0:

@@ -336,8 +336,8 @@ def test_the_stress_sets_run_139_takes_the_second_hypothesis_after_the_kick():
     """The stress set's run 139 (no data load, a 1 % / 10 s thrust shape) found the second
     hypothesis likelier at 11.7 s, just before the kick ends. Taken at once, its KD and KG
     stepped the kick's target and control was lost (Q_err +1,095 psf, 186,000 deg psf). Now it
-    is taken at 14 s, faded in over SWITCH_FADE_S, and lands 19 psf closer than the first
-    filter alone (+34.5 against +53.9)."""
+    is taken at 14 s, faded in over SWITCH_FADE_S, and lands 18 psf closer than the first
+    filter alone (+35.4 against +53.9)."""
     from flight_sw import state as S
     from rt_sim.studies.dispersions import default_dispersions_path, load_dispersions
     from rt_sim.studies.draws import mc_scenario
