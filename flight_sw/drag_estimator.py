@@ -335,7 +335,10 @@ def _fall_back(fs, t_s):
 
 class DragScaleEstimator:
     """The filter on a state vector of its own, for analysis and tests: the flight software
-    runs ``drag_update`` on its state's slots inside the steering cycle (core.py)."""
+    runs ``drag_update`` on its state's slots inside the steering cycle (core.py). Unlike the
+    flight software's default, the second hypothesis is off unless asked for, so that the
+    first filter can be tested alone; with it, ``update`` needs the cycle's time (without one
+    the second is never taken: T_SWITCH_MIN_S)."""
 
     def __init__(self, sigma_kb: float = SIGMA_KB, sigma_kg: float = SIGMA_KG,
                  sigma_kd: float = SIGMA_KD, sigma_z_lbf: float = SIGMA_Z_LBF,
