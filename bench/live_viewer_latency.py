@@ -209,14 +209,14 @@ def main(argv: list[str]) -> int:
     text = "\n".join(x for _t, x in lines)
     late = re.search(r"late commands\s+(\d+)", text)
     print(f"late commands {late.group(1) if late else '?'}")
+    load = f"load average at the end {os.getloadavg()[0]:.2f}"
     if shutil.which("tesseract") is None:      # nothing was read: "-" would claim none drawn
         print("latency figure: not read (tesseract not installed): look at "
-              + ", ".join(f"{r['name']}-top.png" for r in readings) + f" in {out}; load "
-              f"average at the end {os.getloadavg()[0]:.2f}")
+              + ", ".join(f"{r['name']}-top.png" for r in readings) + f" in {out}; {load}")
     else:
         print("latency figure (s; - : none drawn): " + "  ".join(
             f"{r['at_s']:.0f}: {'-' if r['latency_figure_s'] is None else r['latency_figure_s']}"
-            for r in readings) + f"; load average at the end {os.getloadavg()[0]:.2f}")
+            for r in readings) + f"; {load}")
     strict_json.write(out / "readings.json", readings, indent=1)
     (out / "rtsim.txt").write_text(text)
     return 0

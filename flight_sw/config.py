@@ -26,6 +26,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from flight_sw.alpha_command import FADE_S
+from flight_sw.drag_estimator import T_SWITCH_MIN_S
 from flight_sw.wind_dol import DIRECTIONS, SOUNDINGS
 from flight_sw.launch import PROGRAMS
 from flight_sw.options import (Option, OptionError, at_least, between, check_conditions, greater,
@@ -128,8 +129,9 @@ FSW_SCHEMA: dict[str, Option] = {
                                       "data load: a second drag filter that models one runs "
                                       "beside the first and is flown once the measurements "
                                       "make it 100 times likelier, not before the kick's end "
-                                      "and the model check's window after it (14 s; "
-                                      "flight_sw/drag_estimator.py, docs/gnc.md)"),
+                                      "and the model check's window after it "
+                                      f"({T_SWITCH_MIN_S:g} s; flight_sw/drag_estimator.py, "
+                                      "docs/gnc.md)"),
     "fsw.wind_path": Option(str, "air", "with a sounding, the path the predictive steering "
                             "holds and the kick is targeted for: zero air-relative alpha and "
                             "sideslip through the measured wind, a cross wind turning the "

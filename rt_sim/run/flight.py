@@ -56,12 +56,19 @@ class FlightRecord:
 def fly_batch(scn: Scenario, mission_file: str | None = None) -> FlightRecord:
     """Plant and flight software in one process, no link, no clock: the fused loop;
     ``mission_file`` is a user's data load (else the scenario's mission.load)."""
+    return fly_batch_with_fsw(scn, mission_file)[0]
+
+
+def fly_batch_with_fsw(scn: Scenario, mission_file: str | None = None
+                       ) -> tuple[FlightRecord, FlightSoftware]:
+    """``fly_batch``, and the flight software it flew, its state as the flight left it (for
+    studies of what the estimators concluded: flight_sw/state.py's slots)."""
     keep_freed_memory()               # once per process: a campaign's flights reuse pages
     model = build_truth_model(scn)
     fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model,
                                                                          mission_file))
     res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
-    return finish_record(scn, model, res, list(fsw.predictive_updates()), mode="batch")
+    return finish_record(scn, model, res, list(fsw.predictive_updates()), mode="batch"), fsw
 
 
 def fly_batch_stepwise(scn: Scenario) -> FlightRecord:

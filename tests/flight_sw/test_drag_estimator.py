@@ -305,13 +305,8 @@ def test_without_a_residual_the_second_hypothesis_is_never_taken():
 
 def _fly_keeping_state(scn):
     """A batch flight, and the flight software's state at its end."""
-    from flight_sw.core import FlightSoftware
-    from rt_sim.run.flight import build_truth_model, finish_record, fly_fused, frames_to_fly
-    from rt_sim.run.mission_load import mission_for
-    model = build_truth_model(scn)
-    fsw = FlightSoftware(FswConfig.from_options(scn.values), mission_for(scn, model, None))
-    res = fly_fused(scn, model, fsw, frames_to_fly(scn, model))
-    rec = finish_record(scn, model, res, list(fsw.predictive_updates()), mode="batch")
+    from rt_sim.run.flight import fly_batch_with_fsw
+    rec, fsw = fly_batch_with_fsw(scn)
     return rec, fsw.fs
 
 
